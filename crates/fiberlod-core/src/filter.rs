@@ -1,0 +1,349 @@
+//! Filters: estimates of the footprint's effective BCSDF `f_eff` from its
+//! baked linear statistics alone (MATH.md §3, §5, §6). Each filter is a value
+//! with one method, [`Filter::eval`]; all return radiance under unit
+//! irradiance, like [`bcsdf::response`] averaged over the footprint.
+
+use crate::bake::{sym3_quad, Stats};
+use crate::bcsdf::{self, gaussian, n_r, n_tt, Angles, Params, Rgb};
+use crate::vmf;
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+use std::f32::consts::PI;
+
+pub trait Filter: Sync {
+    /// `wi`, `wo`: unit directions in the tangent map's (T, B, N) frame.
+    fn eval(&self, stats: &Stats, wi: Vec3, wo: Vec3) -> Rgb;
+}
+
+/// Every filter method, by its CLI id.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    Naive,
+    Toksvig,
+    Moments,
+    VmfPaper,
+    Vmf,
+}
+
+impl Method {
+    pub const ALL: [Method; 5] = [Method::Naive, Method::Toksvig, Method::Moments, Method::VmfPaper, Method::Vmf];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Naive => "naive",
+            Method::Toksvig => "toksvig",
+            Method::Moments => "moments",
+            Method::VmfPaper => "vmf-paper",
+            Method::Vmf => "vmf",
+        }
+    }
+
+    /// The filter with the project's default settings.
+    pub fn filter(self, params: Params) -> Box<dyn Filter> {
+        match self {
+            Method::Naive => Box::new(Naive(params)),
+            Method::Toksvig => Box::new(Toksvig(params)),
+            Method::Moments => Box::new(Moments(params)),
+            Method::VmfPaper => Box::new(VmfPaper(params)),
+            Method::Vmf => Box::new(Vmf { params, options: VmfOptions::default() }),
+        }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
+            let names: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
+            format!("unknown method '{s}' (expected one of {})", names.join(", "))
+        })
+    }
+}
+
+/// Shading the BCSDF at a single tangent with (possibly widened) longitudinal
+/// widths: `c · S · cos θi`, the shared core of the three baselines.
+fn shade_single(p: &Params, c: f32, t: Vec3, wi: Vec3, wo: Vec3, beta_r: f32, beta_tt: f32) -> Rgb {
+    let q = Params { beta_r, beta_tt, ..*p };
+    let a = Angles::new(t, wi, wo);
+    (bcsdf::eval_r(&q, &a) + bcsdf::eval_tt(&q, &a) + bcsdf::eval_d(&q)) * (c * a.cos_theta_i)
+}
+
+/// Normalised mean tangent and its coverage-normalised length `|t̄|`.
+/// A footprint whose tangents cancel exactly shades the surface normal.
+fn mean_tangent(s: &Stats) -> (Vec3, f32) {
+    let c = s.mean[3];
+    let ct = Vec3::new(s.mean[0], s.mean[1], s.mean[2]);
+    let len = ct.length();
+    if c <= 0.0 || len <= 1e-9 * c {
+        return (Vec3::Z, 0.0);
+    }
+    (ct / len, (len / c).min(1.0))
+}
+
+/// `naive`: shade once at the normalised mipmapped mean tangent (MATH.md §6).
+pub struct Naive(pub Params);
+
+impl Filter for Naive {
+    fn eval(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
+        let (t, _) = mean_tangent(s);
+        shade_single(&self.0, s.mean[3], t, wi, wo, self.0.beta_r, self.0.beta_tt)
+    }
+}
+
+/// `toksvig`: widen both longitudinal lobes by `σ² = (1−|t̄|)/|t̄|` (MATH.md §6).
+pub struct Toksvig(pub Params);
+
+impl Filter for Toksvig {
+    fn eval(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
+        let (t, len) = mean_tangent(s);
+        let var = if len > 0.0 { (1.0 - len) / len } else { 1e4 };
+        let p = &self.0;
+        let (br, btt) = ((p.beta_r * p.beta_r + var).sqrt(), (p.beta_tt * p.beta_tt + var).sqrt());
+        shade_single(p, s.mean[3], t, wi, wo, br, btt)
+    }
+}
+
+/// `∇_t θh` at unit `t`, in the plane ⊥ t: `(P_t wi / cos θi + P_t wo / cos θo)/2`.
+/// Its length is `cos(φ/2)` (MATH.md §5).
+#[inline]
+pub fn grad_theta_h(t: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
+    let unit_perp = |w: Vec3| {
+        let p = w - t * w.dot(t);
+        let l = p.length();
+        if l > 1e-6 {
+            p / l
+        } else {
+            Vec3::ZERO
+        }
+    };
+    0.5 * (unit_perp(wi) + unit_perp(wo))
+}
+
+/// `moments`: LEAN / Zirr–Kaplanyan-style covariance widening adapted to
+/// tangents (MATH.md §6): both longitudinal widths grow by `gᵀ Cov g` with
+/// `g = ∇θh` at the normalised mean.
+pub struct Moments(pub Params);
+
+impl Filter for Moments {
+    fn eval(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
+        let c = s.mean[3];
+        if c <= 0.0 {
+            return Rgb::ZERO;
+        }
+        let (t, _) = mean_tangent(s);
+        let e = Vec3::new(s.mean[0], s.mean[1], s.mean[2]) / c;
+        let g = grad_theta_h(t, wi, wo);
+        let second = s.m2.map(|x| x / c);
+        let var = (sym3_quad(&second, g) - e.dot(g).powi(2)).max(0.0);
+        let p = &self.0;
+        let (br, btt) = ((p.beta_r * p.beta_r + var).sqrt(), (p.beta_tt * p.beta_tt + var).sqrt());
+        shade_single(p, c, t, wi, wo, br, btt)
+    }
+}
+
+/// A cluster's vMF and the fiber-frame geometry at its mean direction.
+struct ClusterGeom {
+    weight: f32,
+    mu: Vec3,
+    kappa: f32,
+    a: Angles,
+    /// `∇θh` at μ (⊥ μ, length `cos(φ/2)`).
+    grad: Vec3,
+}
+
+#[inline]
+fn cluster_geom(cl: &[f32; 4], wi: Vec3, wo: Vec3) -> Option<ClusterGeom> {
+    let weight = cl[3];
+    if weight <= 0.0 {
+        return None;
+    }
+    let (mu, kappa) = vmf::from_mean(Vec3::new(cl[0], cl[1], cl[2]) / weight);
+    Some(ClusterGeom { weight, mu, kappa, a: Angles::new(mu, wi, wo), grad: grad_theta_h(mu, wi, wo) })
+}
+
+/// The slowly varying factors common to every lobe at one direction:
+/// `cos θi / cos²θd`, times each lobe's azimuthal term.
+#[inline]
+fn slow_factors(p: &Params, a: &Angles) -> (f32, f32, f32) {
+    let s = a.cos_theta_i / a.cos2_theta_d;
+    (s * n_r(a.cos_half_phi), s * n_tt(p.gamma_tt, a.phi), a.cos_theta_i)
+}
+
+/// The paper's spherical-Gaussian longitudinal term, convolved with
+/// `vMF(μ, κ)` by the classic closed form (MATH.md §5, R lobe).
+///
+/// `M(t) = g(β; θh(t) − α)` is written as `a·exp(λ(v·t − 1))` with
+/// `λ = |∇θh|²/β²`: the paper's λ "approximated from β and" the view
+/// geometry, i.e. the SG's curvature matches the Gaussian's along the
+/// direction in which θh moves. `v` lies on the great circle from μ along
+/// `∇θh`, at the first-order distance `δ = (α − θh(μ))/|∇θh|` to the
+/// highlight band (clamped to 90°), and `a` makes the SG equal `M` at μ. So
+/// the result is exact as `κ → ∞`, and tends to the constant `M(μ)` as
+/// `∇θh → 0` (forward scattering), where a fixed `λ = 1/β²` would fail.
+pub fn sg_longitudinal(beta: f32, alpha: f32, theta_h: f32, grad_len: f32, kappa: f32) -> f32 {
+    let lambda = grad_len * grad_len / (beta * beta);
+    let delta = if grad_len > 1e-6 { ((alpha - theta_h) / grad_len).clamp(-PI / 2.0, PI / 2.0) } else { 0.0 };
+    let one_minus_cos = 2.0 * (0.5 * delta).sin().powi(2);
+    let amp = gaussian(beta, theta_h - alpha) * (lambda * one_minus_cos).exp();
+    let lp = kappa * lambda / (kappa + lambda).max(1e-20);
+    amp * kappa / (kappa + lambda).max(1e-20) * (-lp * one_minus_cos).exp()
+}
+
+/// `vmf-paper`: K fixed clusters (the bake's), the SG closed form for R and
+/// TT's longitudinal term, and every slow factor (`N_R`, `N_TT`, `1/cos²θd`,
+/// `cos θi`) at the cluster centre μ, as in the paper's CCV base term.
+pub struct VmfPaper(pub Params);
+
+impl Filter for VmfPaper {
+    fn eval(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
+        let p = &self.0;
+        let d = bcsdf::eval_d(p);
+        let mut sum = Rgb::ZERO;
+        for cl in &s.clusters {
+            let Some(g) = cluster_geom(cl, wi, wo) else { continue };
+            let gl = g.a.cos_half_phi;
+            let (sr, stt, ci) = slow_factors(p, &g.a);
+            let mr = sg_longitudinal(p.beta_r, p.alpha_r, g.a.theta_h, gl, g.kappa);
+            let mtt = sg_longitudinal(p.beta_tt, p.alpha_tt, g.a.theta_h, gl, g.kappa);
+            sum += (p.a_r * (0.5 * mr * sr) + p.a_tt * (0.5 * mtt * stt) + d * ci) * g.weight;
+        }
+        sum
+    }
+}
+
+/// How `vmf` estimates the spread of θh inside one cluster.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Spread {
+    /// Isotropic vMF: per-axis tangent-plane variance `A(κ)/κ`.
+    Isotropic,
+    /// The cluster's stored second moment: `σh² = gᵀ M₂ g` (g ⊥ μ).
+    Covariance,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VmfOptions {
+    pub spread: Spread,
+    /// Average θh's mean and variance and the slow factors over five sigma
+    /// points of each cluster (needs covariance), instead of at μ alone.
+    pub sigma_points: bool,
+}
+
+impl Default for VmfOptions {
+    fn default() -> Self {
+        VmfOptions { spread: Spread::Covariance, sigma_points: false }
+    }
+}
+
+/// `vmf`: the project's method (MATH.md §5, band-aware R/TT [ours]). Each
+/// cluster's longitudinal Gaussians are widened by the variance of θh over
+/// the cluster, `g(√(β² + σh²); θh(μ) − α)`, with `σh² = gᵀ Σ g` along the
+/// exact gradient `g = ∇θh` (length `cos(φ/2)`), so forward scattering is
+/// not over-widened. Slow factors at μ, or at sigma points (ablation).
+pub struct Vmf {
+    pub params: Params,
+    pub options: VmfOptions,
+}
+
+impl Vmf {
+    /// Tangent-plane covariance of cluster `j` about μ, as a symmetric
+    /// second moment (valid for vectors ⊥ μ); isotropic from κ otherwise.
+    fn spread_var(&self, s: &Stats, j: usize, g: &ClusterGeom) -> f32 {
+        match (self.options.spread, s.cluster_m2.get(j)) {
+            (Spread::Covariance, Some(m)) => (sym3_quad(m, g.grad) / g.weight).max(0.0),
+            _ => g.grad.length_squared() * isotropic_axis_var(g.kappa),
+        }
+    }
+}
+
+/// Per-axis tangent-plane variance of `vMF(κ)`: `(1 − E[(μ·t)²])/2 = A(κ)/κ`.
+#[inline]
+fn isotropic_axis_var(kappa: f32) -> f32 {
+    if kappa < 1e-3 {
+        1.0 / 3.0
+    } else {
+        vmf::mean_resultant_length(kappa) / kappa
+    }
+}
+
+impl Filter for Vmf {
+    fn eval(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
+        let p = &self.params;
+        let d = bcsdf::eval_d(p);
+        let (br2, btt2) = (p.beta_r * p.beta_r, p.beta_tt * p.beta_tt);
+        let mut sum = Rgb::ZERO;
+        for (j, cl) in s.clusters.iter().enumerate() {
+            let Some(g) = cluster_geom(cl, wi, wo) else { continue };
+            let lobe = if self.options.sigma_points && !s.cluster_m2.is_empty() {
+                sigma_point_lobes(p, &s.cluster_m2[j], &g, wi, wo)
+            } else {
+                let var = self.spread_var(s, j, &g);
+                let (sr, stt, ci) = slow_factors(p, &g.a);
+                let mr = gaussian((br2 + var).sqrt(), g.a.theta_h - p.alpha_r);
+                let mtt = gaussian((btt2 + var).sqrt(), g.a.theta_h - p.alpha_tt);
+                [0.5 * mr * sr, 0.5 * mtt * stt, ci]
+            };
+            sum += (p.a_r * lobe[0] + p.a_tt * lobe[1] + d * lobe[2]) * g.weight;
+        }
+        sum
+    }
+}
+
+/// Unscented transform over the cluster's tangent-plane covariance: sigma
+/// points `μ ± √(3λ_k) e_k` (weights 1/6) and μ (weight 1/3), mapped onto the
+/// sphere. θh's mean and variance over them set the widened Gaussian; the slow
+/// factors are averaged over them.
+fn sigma_point_lobes(p: &Params, m2: &[f32; 6], g: &ClusterGeom, wi: Vec3, wo: Vec3) -> [f32; 3] {
+    let (e1, e2) = vmf::basis(g.mu);
+    let w = g.weight;
+    let (a, b, c) = (sym3_quad(m2, e1) / w, sym3_quad(m2, e2) / w, {
+        // e1ᵀ M e2 from the polarisation identity.
+        let plus = sym3_quad(m2, e1 + e2) / w;
+        0.5 * (plus - sym3_quad(m2, e1) / w - sym3_quad(m2, e2) / w)
+    });
+    // Eigen-decomposition of the 2×2 [[a, c], [c, b]].
+    let (tr, det) = (a + b, a * b - c * c);
+    let disc = (0.25 * tr * tr - det).max(0.0).sqrt();
+    let (l1, l2) = ((0.5 * tr + disc).max(0.0), (0.5 * tr - disc).max(0.0));
+    let ang = 0.5 * (2.0 * c).atan2(a - b);
+    let (sa, ca) = ang.sin_cos();
+    let (u1, u2) = (e1 * ca + e2 * sa, e2 * ca - e1 * sa);
+    let pts = [
+        (g.mu, 1.0 / 3.0),
+        (exp_map(g.mu, u1 * (3.0 * l1).sqrt()), 1.0 / 6.0),
+        (exp_map(g.mu, -u1 * (3.0 * l1).sqrt()), 1.0 / 6.0),
+        (exp_map(g.mu, u2 * (3.0 * l2).sqrt()), 1.0 / 6.0),
+        (exp_map(g.mu, -u2 * (3.0 * l2).sqrt()), 1.0 / 6.0),
+    ];
+    let (mut mean, mut sq, mut slow) = (0.0, 0.0, [0.0f32; 3]);
+    for (t, wt) in pts {
+        let an = Angles::new(t, wi, wo);
+        mean += wt * an.theta_h;
+        sq += wt * an.theta_h * an.theta_h;
+        let f = slow_factors(p, &an);
+        slow[0] += wt * f.0;
+        slow[1] += wt * f.1;
+        slow[2] += wt * f.2;
+    }
+    let var = (sq - mean * mean).max(0.0);
+    let mr = gaussian((p.beta_r * p.beta_r + var).sqrt(), mean - p.alpha_r);
+    let mtt = gaussian((p.beta_tt * p.beta_tt + var).sqrt(), mean - p.alpha_tt);
+    [0.5 * mr * slow[0], 0.5 * mtt * slow[1], slow[2]]
+}
+
+/// The point at geodesic offset `d` (⊥ μ) from μ.
+#[inline]
+fn exp_map(mu: Vec3, d: Vec3) -> Vec3 {
+    let l = d.length();
+    if l < 1e-9 {
+        return mu;
+    }
+    (mu * l.cos() + d * (l.sin() / l)).normalize()
+}
