@@ -1,1 +1,301 @@
-fn main() {}
+//! `fiberlod`: bake tangent maps, render the plane-ortho scene with every
+//! filter, and measure them against the exact reference.
+
+mod commands;
+mod output;
+
+use clap::{Args, Parser, Subcommand};
+use fiberlod_core::bake::ClusterMode;
+use fiberlod_core::bcsdf::Preset;
+use fiberlod_core::tangent_map::Pattern;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "fiberlod",
+    version,
+    about = "Far-field fiber BCSDF filtering with vMF tangent mixtures (Wei & Song 2025)",
+    long_about = "fiberlod filters a fiber BCSDF (R, TT and D lobes) jointly with a tangent map, so that \
+knitted and woven cloth shade correctly at every level of detail. It bakes tangent maps into linear \
+MIP-mapped vMF cluster statistics, renders them with five filters, and scores every filter against an \
+exact reference.\n\nStart with `fiberlod demo`."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Generate a procedural tangent map (knit, plain, twill or satin) and a false-colour preview.
+    Pattern(PatternArgs),
+    /// Bake a tangent map into cluster, mean and moment pyramids (a .flbake file).
+    Bake(BakeArgs),
+    /// Validate a tangent map (.png/.exr) or bake file (.flbake) and print what it holds.
+    Inspect(InspectArgs),
+    /// Render the plane-ortho scene with one method; writes linear EXR and sRGB PNG.
+    RenderOrtho(RenderArgs),
+    /// Sweep pattern × configuration × LoD × method against the exact reference.
+    Compare(CompareArgs),
+    /// Run a default comparison on knit and plain weave, print the summary and write images.
+    Demo(DemoArgs),
+    /// Measure the per-cluster integral F(μ, κ) of vmf and vmf-paper against brute-force quadrature.
+    CheckLobes(CheckLobesArgs),
+    /// Ablation of vmf's parts: cluster placement, widening, covariance, sigma points and K.
+    Ablate(AblateArgs),
+}
+
+/// Where a tangent map comes from.
+#[derive(Args, Clone)]
+pub struct MapSource {
+    /// Tangent map: a .png/.exr file, or `builtin:knit|plain|twill|satin` for a default procedural map.
+    #[arg(value_name = "MAP")]
+    pub map: String,
+}
+
+#[derive(Args)]
+pub struct PatternArgs {
+    /// Which pattern: knit (stockinette), plain, twill or satin.
+    pub pattern: Pattern,
+    /// Output tangent map: .png (16-bit, t = 2·rgb − 1, coverage in alpha) or .exr (float).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Tile resolution in texels (a power of two ≥ 8).
+    #[arg(long, default_value_t = 256)]
+    pub resolution: u32,
+    /// Pattern cells across the tile [default: 4 for knit, 8 for woven].
+    #[arg(long)]
+    pub repeats: Option<u32>,
+    /// Yarn width as a fraction of the yarn pitch, in (0, 1]; the rest is gap (coverage 0).
+    #[arg(long)]
+    pub yarn_width: Option<f32>,
+    /// Ply/fiber twist angle around the yarn axis, in degrees.
+    #[arg(long)]
+    pub twist: Option<f32>,
+    /// Knit loop dip out of the plane, or woven crimp angle, in degrees.
+    #[arg(long)]
+    pub dip: Option<f32>,
+    /// Seed of the pattern's small deterministic jitter.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Where to write the false-colour preview PNG [default: OUTPUT with .preview.png].
+    #[arg(long)]
+    pub preview: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct BakeArgs {
+    #[command(flatten)]
+    pub source: MapSource,
+    /// Number of clusters K (1..=64).
+    #[arg(short, default_value_t = 16)]
+    pub k: usize,
+    /// Cluster directions: fixed (spherical Fibonacci, as in the paper) or adaptive (seeded spherical k-means).
+    #[arg(long, default_value = "adaptive")]
+    pub clusters: ClusterMode,
+    /// Do not store per-cluster second moments (halves the size; vmf then uses isotropic spreads).
+    #[arg(long)]
+    pub no_covariance: bool,
+    /// Seed of the k-means initialisation.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output bake file (.flbake).
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+#[derive(Args)]
+pub struct InspectArgs {
+    /// A tangent map (.png/.exr) or bake file (.flbake).
+    pub file: PathBuf,
+}
+
+#[derive(Args)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub source: MapSource,
+    /// Method: reference, naive, toksvig, moments, vmf-paper, vmf (or vmf:none, vmf:iso, vmf:sigma).
+    #[arg(short, long, default_value = "vmf")]
+    pub method: String,
+    /// A standard light/view configuration: F1–F4 (front) or B1–B4 (back).
+    #[arg(long, default_value = "B1", conflicts_with_all = ["wi", "wo"])]
+    pub config: String,
+    /// Light direction as θ,φ in degrees (θ from the normal; > 90 lights from behind). Needs --wo.
+    #[arg(long, value_parser = parse_angles, requires = "wo")]
+    pub wi: Option<(f32, f32)>,
+    /// View direction as θ,φ in degrees. Needs --wi.
+    #[arg(long, value_parser = parse_angles, requires = "wi")]
+    pub wo: Option<(f32, f32)>,
+    /// Level of detail: each pixel covers 2^LOD × 2^LOD texels (fractional allowed).
+    #[arg(long, default_value_t = 3.0)]
+    pub lod: f32,
+    /// Image size in pixels, WxH or N.
+    #[arg(long, default_value = "256", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Tiling offset in level-0 texels, x,y.
+    #[arg(long, default_value = "0,0", value_parser = parse_pair)]
+    pub offset: (f32, f32),
+    /// Clusters K when baking on the fly.
+    #[arg(short, default_value_t = 16)]
+    pub k: usize,
+    /// Use this bake instead of baking MAP on the fly (its clusters must suit the method).
+    #[arg(long)]
+    pub bake: Option<PathBuf>,
+    /// Material preset: demo, silk, cotton, polyester, fleece, gabardine.
+    #[arg(long, default_value = "demo")]
+    pub material: Preset,
+    /// Output linear EXR; a tonemapped PNG is written beside it.
+    #[arg(short, long, default_value = "render.exr")]
+    pub output: PathBuf,
+}
+
+#[derive(Args, Clone)]
+pub struct SweepArgs {
+    /// Patterns, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "knit,plain")]
+    pub patterns: Vec<Pattern>,
+    /// Configurations, comma-separated (F1–F4, B1–B4).
+    #[arg(long, value_delimiter = ',', default_value = "F1,F2,F3,F4,B1,B2,B3,B4")]
+    pub configs: Vec<String>,
+    /// LoDs, comma-separated; ranges like 0-7 allowed.
+    #[arg(long, default_value = "0-7", value_parser = parse_lods)]
+    pub lods: std::vec::Vec<f32>,
+    /// Image size in pixels (square).
+    #[arg(long, default_value_t = 256)]
+    pub size: u32,
+    /// Clusters K for vmf (adaptive) and vmf-paper (fixed).
+    #[arg(short, default_value_t = 16)]
+    pub k: usize,
+    /// Seed for patterns and k-means; recorded in the outputs.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Material preset.
+    #[arg(long, default_value = "demo")]
+    pub material: Preset,
+}
+
+#[derive(Args)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    pub sweep: SweepArgs,
+    /// Methods, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "naive,toksvig,moments,vmf-paper,vmf")]
+    pub methods: Vec<fiberlod_core::filter::Method>,
+    /// Also write every cell's EXR, PNG and ꟻLIP error map (large).
+    #[arg(long)]
+    pub images: bool,
+    /// Output folder.
+    #[arg(short, long, default_value = "fiberlod-out/compare")]
+    pub output: PathBuf,
+}
+
+#[derive(Args)]
+pub struct DemoArgs {
+    /// Output folder.
+    #[arg(short, long, default_value = "fiberlod-out/demo")]
+    pub output: PathBuf,
+    /// Image size in pixels (square).
+    #[arg(long, default_value_t = 256)]
+    pub size: u32,
+}
+
+#[derive(Args)]
+pub struct CheckLobesArgs {
+    /// Quasi-Monte Carlo samples per brute-force integral.
+    #[arg(long, default_value_t = 1 << 17)]
+    pub samples: usize,
+    /// Random (μ, wi, wo) triples per (κ, β) pair; a quarter are grazing.
+    #[arg(long, default_value_t = 48)]
+    pub angles: usize,
+    /// Seed of the angle sweep.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Filters to check, comma-separated (vmf-paper, vmf, vmf:none, vmf:iso, vmf:sigma).
+    #[arg(long, value_delimiter = ',', default_value = "vmf-paper,vmf")]
+    pub methods: Vec<String>,
+    /// Also write every case as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct AblateArgs {
+    #[command(flatten)]
+    pub sweep: SweepArgs,
+    /// Output folder.
+    #[arg(short, long, default_value = "fiberlod-out/ablate")]
+    pub output: PathBuf,
+}
+
+fn parse_pair(s: &str) -> Result<(f32, f32), String> {
+    let (a, b) = s.split_once(',').ok_or_else(|| format!("expected two numbers 'a,b', got '{s}'"))?;
+    let num = |x: &str| x.trim().parse::<f32>().map_err(|_| format!("'{x}' is not a number"));
+    let (a, b) = (num(a)?, num(b)?);
+    if !a.is_finite() || !b.is_finite() {
+        return Err(format!("'{s}' is not finite"));
+    }
+    Ok((a, b))
+}
+
+fn parse_angles(s: &str) -> Result<(f32, f32), String> {
+    let (t, p) = parse_pair(s)?;
+    if !(0.0..=180.0).contains(&t) {
+        return Err(format!("θ = {t}° is outside 0..=180"));
+    }
+    Ok((t, p))
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once(['x', 'X']).unwrap_or((s, s));
+    let num = |x: &str| match x.trim().parse::<u32>() {
+        Ok(v) if (1..=16384).contains(&v) => Ok(v),
+        _ => Err(format!("'{x}' is not a size in 1..=16384")),
+    };
+    Ok((num(w)?, num(h)?))
+}
+
+fn parse_lods(s: &str) -> Result<Vec<f32>, String> {
+    let mut out = Vec::new();
+    for part in s.split(',') {
+        let part = part.trim();
+        if let Some((a, b)) = part.split_once('-').filter(|(a, _)| !a.is_empty()) {
+            let (a, b) = (
+                a.parse::<u32>().map_err(|_| format!("bad LoD range '{part}'"))?,
+                b.parse::<u32>().map_err(|_| format!("bad LoD range '{part}'"))?,
+            );
+            if a > b {
+                return Err(format!("empty LoD range '{part}'"));
+            }
+            out.extend((a..=b).map(|l| l as f32));
+        } else {
+            let l = part.parse::<f32>().map_err(|_| format!("'{part}' is not a LoD"))?;
+            if !(l >= 0.0) {
+                return Err(format!("LoD {l} is below 0"));
+            }
+            out.push(l);
+        }
+    }
+    Ok(out)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Pattern(a) => commands::pattern(a),
+        Command::Bake(a) => commands::bake(a),
+        Command::Inspect(a) => commands::inspect(a),
+        Command::RenderOrtho(a) => commands::render_ortho(a),
+        Command::Compare(a) => commands::compare(a),
+        Command::Demo(a) => commands::demo(a),
+        Command::CheckLobes(a) => commands::check_lobes(a),
+        Command::Ablate(a) => commands::ablate(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -63,7 +63,10 @@ impl Default for BakeOptions {
 impl BakeOptions {
     pub fn validate(&self) -> Result<()> {
         if self.k == 0 || self.k > K_MAX {
-            return Err(Error::param("k", format!("K = {} is out of range: fiberlod supports 1..={K_MAX} clusters", self.k)));
+            return Err(Error::param(
+                "k",
+                format!("K = {} is out of range: fiberlod supports 1..={K_MAX} clusters", self.k),
+            ));
         }
         Ok(())
     }
@@ -79,7 +82,10 @@ pub fn sym3_outer(t: Vec3, c: f32) -> Sym3 {
 /// `gᵀ M g` for a symmetric `M`.
 #[inline]
 pub fn sym3_quad(m: &Sym3, g: Vec3) -> f32 {
-    m[0] * g.x * g.x + m[1] * g.y * g.y + m[2] * g.z * g.z + 2.0 * (m[3] * g.x * g.y + m[4] * g.x * g.z + m[5] * g.y * g.z)
+    m[0] * g.x * g.x
+        + m[1] * g.y * g.y
+        + m[2] * g.z * g.z
+        + 2.0 * (m[3] * g.x * g.y + m[4] * g.x * g.z + m[5] * g.y * g.z)
 }
 
 /// One MIP level. All arrays are row-major; cluster arrays are texel-major
@@ -291,7 +297,10 @@ impl Bake {
     /// Checks a LoD against the pyramid, naming the valid range.
     pub fn check_lod(&self, lod: f32) -> Result<()> {
         if !(lod >= 0.0 && lod <= self.max_lod()) {
-            return Err(Error::param("lod", format!("LoD {lod} is outside this pyramid's range 0..={}", self.max_lod())));
+            return Err(Error::param(
+                "lod",
+                format!("LoD {lod} is outside this pyramid's range 0..={}", self.max_lod()),
+            ));
         }
         Ok(())
     }
@@ -370,5 +379,161 @@ impl Stats {
         if covariance {
             self.cluster_m2.resize(k, [0.0; 6]);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tangent_map::{generate, Pattern, PatternParams, Texel};
+
+    fn knit(res: u32) -> TangentMap {
+        generate(
+            Pattern::Knit,
+            &PatternParams { resolution: res, repeats: (res / 8).min(4), ..PatternParams::default_for(Pattern::Knit) },
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn fibonacci_dirs_are_unit_and_spread() {
+        for n in [1, 2, 8, 16, 64] {
+            let d = fibonacci_dirs(n);
+            assert_eq!(d.len(), n);
+            assert!(d.iter().all(|v| (v.length() - 1.0).abs() < 1e-5));
+            // Equal-area cells: the mean is close to the origin.
+            let m: Vec3 = d.iter().copied().sum::<Vec3>() / n as f32;
+            assert!(n < 8 || m.length() < 0.05, "n={n}: |mean| = {}", m.length());
+        }
+    }
+
+    #[test]
+    fn kmeans_is_deterministic_and_beats_fixed_cells() {
+        let map = knit(64);
+        let ts: Vec<Vec3> = map.texels().iter().map(|x| x.t).collect();
+        let cs: Vec<f32> = map.texels().iter().map(|x| x.c).collect();
+        let a = kmeans_dirs(&ts, &cs, 8, 3, 30);
+        assert_eq!(a, kmeans_dirs(&ts, &cs, 8, 3, 30));
+        assert_ne!(a, kmeans_dirs(&ts, &cs, 8, 4, 30), "the seed must matter");
+        // Adaptive directions fit the map's tangents better than fixed cells.
+        let cost = |dirs: &[Vec3]| -> f32 {
+            ts.iter().zip(&cs).map(|(t, c)| c * (1.0 - dirs[nearest(dirs, *t)].dot(*t))).sum()
+        };
+        assert!(cost(&a) < 0.5 * cost(&fibonacci_dirs(8)), "{} vs {}", cost(&a), cost(&fibonacci_dirs(8)));
+    }
+
+    /// Every level is the exact average of its level-0 block (linearity),
+    /// and cluster statistics partition the mean ones.
+    #[test]
+    fn pyramid_levels_are_exact_box_averages() {
+        let map = knit(32);
+        let b = Bake::new(&map, BakeOptions { k: 8, ..BakeOptions::default() }).unwrap();
+        assert_eq!(b.levels.len(), 6);
+        let k = b.k();
+        for (li, l) in b.levels.iter().enumerate() {
+            let s = 1usize << li;
+            for y in 0..l.height as usize {
+                for x in 0..l.width as usize {
+                    let mut want = [0.0f64; 4];
+                    for dy in 0..s {
+                        for dx in 0..s {
+                            let t = map.texels()[(y * s + dy) * 32 + x * s + dx];
+                            let ct = t.t * t.c;
+                            for (w, v) in want.iter_mut().zip([ct.x, ct.y, ct.z, t.c]) {
+                                *w += v as f64 / (s * s) as f64;
+                            }
+                        }
+                    }
+                    let i = y * l.width as usize + x;
+                    for c in 0..4 {
+                        assert!((l.mean[i][c] as f64 - want[c]).abs() < 1e-5, "level {li} ({x},{y})");
+                        let sum: f32 = (0..k).map(|j| l.clusters[i * k + j][c]).sum();
+                        assert!((sum as f64 - want[c]).abs() < 1e-5);
+                    }
+                    let m2sum: f32 = (0..k).map(|j| l.cluster_m2[i * k + j][0]).sum();
+                    assert!((m2sum - l.m2[i][0]).abs() < 1e-5);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sampling_is_trilinear_and_wraps() {
+        let map = knit(16);
+        let b = Bake::new(&map, BakeOptions { k: 4, ..BakeOptions::default() }).unwrap();
+        let mut s = Stats::default();
+        // A texel centre at an integer LoD returns that texel exactly.
+        let l = &b.levels[2];
+        b.sample((1.5) / 4.0, (2.5) / 4.0, 2.0, &mut s);
+        assert_eq!(s.mean, l.mean[2 * 4 + 1]);
+        // Half-way between levels: the average of both levels' values.
+        let (mut a, mut c) = (Stats::default(), Stats::default());
+        b.sample(0.3, 0.7, 1.0, &mut a);
+        b.sample(0.3, 0.7, 2.0, &mut c);
+        b.sample(0.3, 0.7, 1.5, &mut s);
+        for i in 0..4 {
+            assert!((s.mean[i] - 0.5 * (a.mean[i] + c.mean[i])).abs() < 1e-6);
+        }
+        // Repeat addressing: u and u + 1 (and u − 1) agree.
+        b.sample(0.01, 0.99, 0.0, &mut a);
+        b.sample(1.01, -0.01, 0.0, &mut c);
+        for i in 0..4 {
+            assert!((a.mean[i] - c.mean[i]).abs() < 1e-5);
+        }
+        // At the top level every tap is the whole-map mean.
+        b.sample(0.123, 0.456, b.max_lod(), &mut s);
+        let top = b.levels.last().unwrap().mean[0];
+        assert!(s.mean.iter().zip(top).all(|(a, b)| (a - b).abs() < 1e-6), "{:?} vs {top:?}", s.mean);
+    }
+
+    #[test]
+    fn bad_options_and_maps_are_refused() {
+        let map = knit(16);
+        for k in [0, K_MAX + 1] {
+            let e = Bake::new(&map, BakeOptions { k, ..BakeOptions::default() }).unwrap_err().to_string();
+            assert!(e.contains(&format!("K = {k}")) && e.contains("1..=64"), "{e}");
+        }
+        let odd = TangentMap::new(12, 12, vec![Texel { t: Vec3::X, c: 1.0 }; 144]).unwrap();
+        let e = Bake::new(&odd, BakeOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("12×12") && e.contains("power of two"), "{e}");
+        let b = Bake::new(&map, BakeOptions { k: 2, ..BakeOptions::default() }).unwrap();
+        for lod in [-0.5, 4.5, f32::NAN] {
+            let e = b.check_lod(lod).unwrap_err().to_string();
+            assert!(e.contains("0..=4"), "{e}");
+        }
+        assert!(b.check_lod(4.0).is_ok() && b.check_lod(0.0).is_ok());
+    }
+
+    #[test]
+    fn file_round_trip_and_corruption() {
+        let map = knit(16);
+        let path = std::path::Path::new("test.flbake");
+        for cov in [false, true] {
+            let b = Bake::new(&map, BakeOptions { k: 5, covariance: cov, ..BakeOptions::default() }).unwrap();
+            let bytes = file::to_bytes(&b);
+            assert_eq!(file::from_bytes(&bytes, path).unwrap(), b);
+            // Truncated anywhere: a clear error, never a panic.
+            for cut in [0, 7, 11, 20, 43, 100, bytes.len() / 2, bytes.len() - 1] {
+                let e = file::from_bytes(&bytes[..cut], path).unwrap_err().to_string();
+                assert!(e.starts_with("test.flbake: "), "{e}");
+                assert!(cut < 12 || e.contains("truncated"), "cut {cut}: {e}");
+            }
+            // One flipped payload byte: the checksum catches it.
+            let mut bad = bytes.clone();
+            bad[bytes.len() / 2] ^= 0x10;
+            assert!(file::from_bytes(&bad, path).unwrap_err().to_string().contains("checksum"));
+            // A future version is refused by name.
+            let mut v2 = bytes.clone();
+            v2[8] = 2;
+            let e = file::from_bytes(&v2, path).unwrap_err().to_string();
+            assert!(e.contains("version 2") && e.contains("version 1"), "{e}");
+            let mut k0 = bytes.clone();
+            k0[12..16].copy_from_slice(&0u32.to_le_bytes());
+            assert!(file::from_bytes(&k0, path).unwrap_err().to_string().contains("K = 0"));
+        }
+        let e = file::from_bytes(b"PNG\x89 not a bake file", path).unwrap_err().to_string();
+        assert!(e.contains("bad magic"), "{e}");
+        let e = file::load(std::path::Path::new("/nonexistent/x.flbake")).unwrap_err().to_string();
+        assert!(e.contains("/nonexistent/x.flbake"), "{e}");
     }
 }

@@ -58,14 +58,8 @@ pub enum Preset {
 }
 
 impl Preset {
-    pub const ALL: [Preset; 6] = [
-        Preset::Demo,
-        Preset::Silk,
-        Preset::Cotton,
-        Preset::Polyester,
-        Preset::Fleece,
-        Preset::Gabardine,
-    ];
+    pub const ALL: [Preset; 6] =
+        [Preset::Demo, Preset::Silk, Preset::Cotton, Preset::Polyester, Preset::Fleece, Preset::Gabardine];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -113,13 +107,10 @@ impl Preset {
 impl std::str::FromStr for Preset {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        Preset::ALL
-            .into_iter()
-            .find(|p| p.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<_> = Preset::ALL.iter().map(|p| p.name()).collect();
-                format!("unknown material preset '{s}' (expected one of {})", names.join(", "))
-            })
+        Preset::ALL.into_iter().find(|p| p.name() == s).ok_or_else(|| {
+            let names: Vec<_> = Preset::ALL.iter().map(|p| p.name()).collect();
+            format!("unknown material preset '{s}' (expected one of {})", names.join(", "))
+        })
     }
 }
 
@@ -151,11 +142,7 @@ impl Angles {
         let cos2_theta_d = (0.5 * (1.0 + cos_diff)).max(COS2_THETA_D_MIN);
         // cos φ between the projections of wi and wo onto the normal plane.
         let denom = ci * co;
-        let cos_phi = if denom > 1e-6 {
-            ((wi.dot(wo) - si * so) / denom).clamp(-1.0, 1.0)
-        } else {
-            1.0
-        };
+        let cos_phi = if denom > 1e-6 { ((wi.dot(wo) - si * so) / denom).clamp(-1.0, 1.0) } else { 1.0 };
         Angles {
             sin_theta_i: si,
             cos_theta_i: ci,
@@ -300,11 +287,7 @@ mod tests {
 
     #[test]
     fn sign_symmetry_without_tilts() {
-        let p = Params {
-            alpha_r: 0.0,
-            alpha_tt: 0.0,
-            ..Params::default()
-        };
+        let p = Params { alpha_r: 0.0, alpha_tt: 0.0, ..Params::default() };
         let mut rng = Rng::new(3);
         for _ in 0..10_000 {
             let (t, wi, wo) = (rng.dir(), rng.dir(), rng.dir());
@@ -380,8 +363,10 @@ mod tests {
             for beta in [1.0f32, 2.0, 6.0, 10.0, 15.0, 27.0] {
                 for th in [0.0f32, 20.0, 40.0, 60.0] {
                     let (b, a) = (beta.to_radians(), alpha.to_radians());
-                    let r = Params { a_r: Vec3::ONE, a_tt: zero, a_d: zero, beta_r: b, alpha_r: a, ..Params::default() };
-                    let tt = Params { a_r: zero, a_tt: Vec3::ONE, a_d: zero, beta_tt: b, alpha_tt: a, ..Params::default() };
+                    let r =
+                        Params { a_r: Vec3::ONE, a_tt: zero, a_d: zero, beta_r: b, alpha_r: a, ..Params::default() };
+                    let tt =
+                        Params { a_r: zero, a_tt: Vec3::ONE, a_d: zero, beta_tt: b, alpha_tt: a, ..Params::default() };
                     let want = longitudinal_furnace(b, a, th.to_radians());
                     for (name, p) in [("R", r), ("TT", tt)] {
                         let e = furnace(&p, th.to_radians());

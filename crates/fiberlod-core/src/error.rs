@@ -16,12 +16,7 @@ pub enum Error {
     Format { path: PathBuf, msg: String },
     /// One texel of a tangent map is unusable.
     #[error("{path}: texel ({x}, {y}): {msg}")]
-    Texel {
-        path: PathBuf,
-        x: u32,
-        y: u32,
-        msg: String,
-    },
+    Texel { path: PathBuf, x: u32, y: u32, msg: String },
     /// A parameter given by the caller is out of range.
     #[error("{name}: {msg}")]
     Param { name: String, msg: String },
@@ -31,21 +26,12 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Error::Io {
-            path: path.into(),
-            source,
-        }
+        Error::Io { path: path.into(), source }
     }
     pub fn format(path: impl Into<PathBuf>, msg: impl Into<String>) -> Self {
-        Error::Format {
-            path: path.into(),
-            msg: msg.into(),
-        }
+        Error::Format { path: path.into(), msg: msg.into() }
     }
     pub fn param(name: impl Into<String>, msg: impl Into<String>) -> Self {
-        Error::Param {
-            name: name.into(),
-            msg: msg.into(),
-        }
+        Error::Param { name: name.into(), msg: msg.into() }
     }
 }

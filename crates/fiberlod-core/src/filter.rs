@@ -67,6 +67,24 @@ impl std::str::FromStr for Method {
     }
 }
 
+/// A filter by name: a [`Method`] id, or one of `vmf`'s ablation variants
+/// `vmf:none` (no widening), `vmf:iso` (isotropic vMF spread) and
+/// `vmf:sigma` (covariance and sigma points).
+pub fn by_name(name: &str, params: Params) -> Result<Box<dyn Filter>, String> {
+    let vmf = |spread, sigma_points, widen| -> Box<dyn Filter> {
+        Box::new(Vmf { params, options: VmfOptions { spread, sigma_points, widen } })
+    };
+    Ok(match name {
+        "vmf:none" => vmf(Spread::Covariance, false, false),
+        "vmf:iso" => vmf(Spread::Isotropic, false, true),
+        "vmf:sigma" => vmf(Spread::Covariance, true, true),
+        _ => name
+            .parse::<Method>()
+            .map_err(|e| format!("{e}, or a variant vmf:none, vmf:iso, vmf:sigma"))?
+            .filter(params),
+    })
+}
+
 /// Shading the BCSDF at a single tangent with (possibly widened) longitudinal
 /// widths: `c · S · cos θi`, the shared core of the three baselines.
 fn shade_single(p: &Params, c: f32, t: Vec3, wi: Vec3, wo: Vec3, beta_r: f32, beta_tt: f32) -> Rgb {
@@ -188,12 +206,16 @@ fn slow_factors(p: &Params, a: &Angles) -> (f32, f32, f32) {
 /// the result is exact as `κ → ∞`, and tends to the constant `M(μ)` as
 /// `∇θh → 0` (forward scattering), where a fixed `λ = 1/β²` would fail.
 pub fn sg_longitudinal(beta: f32, alpha: f32, theta_h: f32, grad_len: f32, kappa: f32) -> f32 {
+    const INV_SQRT_2PI: f32 = 0.398_942_3;
     let lambda = grad_len * grad_len / (beta * beta);
     let delta = if grad_len > 1e-6 { ((alpha - theta_h) / grad_len).clamp(-PI / 2.0, PI / 2.0) } else { 0.0 };
     let one_minus_cos = 2.0 * (0.5 * delta).sin().powi(2);
-    let amp = gaussian(beta, theta_h - alpha) * (lambda * one_minus_cos).exp();
-    let lp = kappa * lambda / (kappa + lambda).max(1e-20);
-    amp * kappa / (kappa + lambda).max(1e-20) * (-lp * one_minus_cos).exp()
+    // a·κ/(κ+λ)·exp(λ'(cos δ − 1)) with a = M(μ)·exp(λ(1 − cos δ)) and
+    // λ' = κλ/(κ+λ), combined in one exponent so neither factor overflows.
+    let x = theta_h - alpha;
+    let denom = (kappa + lambda).max(1e-20);
+    let exponent = -0.5 * x * x / (beta * beta) + lambda * lambda / denom * one_minus_cos;
+    INV_SQRT_2PI / beta * kappa / denom * exponent.exp()
 }
 
 /// `vmf-paper`: K fixed clusters (the bake's), the SG closed form for R and
@@ -234,11 +256,13 @@ pub struct VmfOptions {
     /// Average θh's mean and variance and the slow factors over five sigma
     /// points of each cluster (needs covariance), instead of at μ alone.
     pub sigma_points: bool,
+    /// Widen the longitudinal lobes by the cluster's θh variance at all.
+    pub widen: bool,
 }
 
 impl Default for VmfOptions {
     fn default() -> Self {
-        VmfOptions { spread: Spread::Covariance, sigma_points: false }
+        VmfOptions { spread: Spread::Covariance, sigma_points: false, widen: true }
     }
 }
 
@@ -284,7 +308,7 @@ impl Filter for Vmf {
             let lobe = if self.options.sigma_points && !s.cluster_m2.is_empty() {
                 sigma_point_lobes(p, &s.cluster_m2[j], &g, wi, wo)
             } else {
-                let var = self.spread_var(s, j, &g);
+                let var = if self.options.widen { self.spread_var(s, j, &g) } else { 0.0 };
                 let (sr, stt, ci) = slow_factors(p, &g.a);
                 let mr = gaussian((br2 + var).sqrt(), g.a.theta_h - p.alpha_r);
                 let mtt = gaussian((btt2 + var).sqrt(), g.a.theta_h - p.alpha_tt);
@@ -346,4 +370,154 @@ fn exp_map(mu: Vec3, d: Vec3) -> Vec3 {
         return mu;
     }
     (mu * l.cos() + d * (l.sin() / l)).normalize()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bake::{sym3_outer, Bake, BakeOptions, ClusterMode};
+    use crate::bcsdf::response;
+    use crate::tangent_map::{generate, Pattern, PatternParams};
+
+    fn rng(seed: u64) -> impl FnMut() -> f32 {
+        let mut s = seed;
+        move || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 40) as f32) / (1u64 << 24) as f32
+        }
+    }
+
+    fn dir(u: &mut impl FnMut() -> f32) -> Vec3 {
+        vmf::sample(Vec3::Z, 0.0, u(), u())
+    }
+
+    /// A footprint of one texel: every method but vmf-paper is exact, and
+    /// vmf-paper's SG is exact in the limit up to κ_max's spread (1e-3).
+    #[test]
+    fn one_texel_footprints_reproduce_the_texel() {
+        let p = Params::default();
+        let mut u = rng(5);
+        for _ in 0..5000 {
+            let (t, wi, wo, c) = (dir(&mut u), dir(&mut u), dir(&mut u), 0.2 + 0.8 * u());
+            let ct = t * c;
+            let mut s = Stats { mean: [ct.x, ct.y, ct.z, c], m2: sym3_outer(t, c), ..Stats::default() };
+            s.clusters = vec![[0.0; 4]; 3];
+            s.clusters[1] = s.mean;
+            s.cluster_m2 = vec![[0.0; 6]; 3];
+            s.cluster_m2[1] = s.m2;
+            let want = response(&p, t, c, wi, wo);
+            let scale = want.max_element().max(1e-3);
+            for m in Method::ALL {
+                let got = m.filter(p).eval(&s, wi, wo);
+                let tol = if m == Method::VmfPaper { 2e-3 } else { 2e-4 };
+                assert!(
+                    (got - want).abs().max_element() <= tol * scale,
+                    "{m}: {got} vs {want} (t={t} wi={wi} wo={wo})"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn sg_longitudinal_is_exact_in_the_limit_and_tends_to_constant() {
+        let (beta, alpha) = (6f32.to_radians(), (-3f32).to_radians());
+        for th in [-0.3f32, -0.05, 0.0, 0.1, 0.4] {
+            for grad in [1.0f32, 0.5, 0.1, 1e-4, 0.0] {
+                let got = sg_longitudinal(beta, alpha, th, grad, 1e9);
+                let want = gaussian(beta, th - alpha);
+                assert!((got - want).abs() <= 1e-4 * want.max(1e-6), "θh={th} |g|={grad}: {got} vs {want}");
+            }
+        }
+        // A wide vMF spreads the lobe: the peak value drops.
+        assert!(sg_longitudinal(beta, alpha, alpha, 1.0, 50.0) < 0.9 * gaussian(beta, 0.0));
+    }
+
+    #[test]
+    fn filters_are_finite_and_nonnegative_on_arbitrary_statistics() {
+        let p = Params::default();
+        let mut u = rng(9);
+        for i in 0..3000 {
+            let k = 4;
+            let mut s = Stats::default();
+            let mut total = [0.0f32; 4];
+            let mut m2 = [0.0f32; 6];
+            s.clusters = vec![[0.0; 4]; k];
+            s.cluster_m2 = vec![[0.0; 6]; k];
+            for j in 0..k {
+                // Random mixtures of a few unit tangents, some cancelling.
+                for _ in 0..(i % 4) {
+                    let (t, c) = (dir(&mut u), u());
+                    let o = sym3_outer(t, c);
+                    for c2 in 0..6 {
+                        s.cluster_m2[j][c2] += o[c2];
+                        m2[c2] += o[c2];
+                    }
+                    for (a, b) in s.clusters[j].iter_mut().zip([t.x * c, t.y * c, t.z * c, c]) {
+                        *a += b;
+                    }
+                }
+                for c2 in 0..4 {
+                    total[c2] += s.clusters[j][c2];
+                }
+            }
+            s.mean = total;
+            s.m2 = m2;
+            if i % 7 == 0 {
+                s.mean = [0.0, 0.0, 0.0, 0.5]; // tangents that cancel exactly
+            }
+            let (wi, wo) = (dir(&mut u), dir(&mut u));
+            for m in Method::ALL {
+                let v = m.filter(p).eval(&s, wi, wo);
+                assert!(v.is_finite() && v.min_element() >= 0.0, "{m}: {v}");
+            }
+            let sp =
+                Vmf { params: p, options: VmfOptions { spread: Spread::Covariance, sigma_points: true, widen: true } };
+            let v = sp.eval(&s, wi, wo);
+            assert!(v.is_finite() && v.min_element() >= 0.0, "sigma points: {v}");
+        }
+    }
+
+    /// The gradient identity of MATH.md §5: `|P_t ∇θh| = cos(φ/2)`, and it
+    /// predicts θh's change under a small rotation of t.
+    #[test]
+    fn grad_theta_h_matches_finite_differences() {
+        let mut u = rng(13);
+        for _ in 0..2000 {
+            let (t, wi, wo) = (dir(&mut u), dir(&mut u), dir(&mut u));
+            let a = Angles::new(t, wi, wo);
+            if a.cos_theta_i < 0.05 || wo.dot(t).abs() > 0.99 {
+                continue;
+            }
+            let g = grad_theta_h(t, wi, wo);
+            assert!((g.length() - a.cos_half_phi).abs() < 1e-3, "{} vs {}", g.length(), a.cos_half_phi);
+            let (e1, _) = vmf::basis(t);
+            let h = 1e-3;
+            let t2 = (t + e1 * h).normalize();
+            let fd = (Angles::new(t2, wi, wo).theta_h - a.theta_h) / h;
+            assert!((fd - g.dot(e1)).abs() < 2e-2, "{fd} vs {}", g.dot(e1));
+        }
+    }
+
+    /// On a knit at a coarse LoD, the joint filters beat tangent filtering
+    /// (a plane-ortho smoke test; the full sweep is `fiberlod compare`).
+    #[test]
+    fn vmf_beats_baselines_on_a_coarse_knit_footprint() {
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let bake =
+            Bake::new(&map, BakeOptions { k: 16, mode: ClusterMode::Adaptive, covariance: true, seed: 1 }).unwrap();
+        let p = Params::default();
+        let mut s = Stats::default();
+        bake.sample(0.5, 0.5, bake.max_lod(), &mut s);
+        for cfg in crate::scene::CONFIGS {
+            let (wi, wo) = (cfg.wi(), cfg.wo());
+            let want: Vec3 =
+                map.texels().iter().map(|x| response(&p, x.t, x.c, wi, wo)).sum::<Vec3>() / map.texels().len() as f32;
+            let err = |m: Method| ((m.filter(p).eval(&s, wi, wo) - want).length() / want.length()) as f64;
+            let (v, t, mo) = (err(Method::Vmf), err(Method::Toksvig), err(Method::Moments));
+            assert!(v < 0.05, "{}: vmf relative error {v}", cfg.id);
+            assert!(v < t && v < mo, "{}: vmf {v}, toksvig {t}, moments {mo}", cfg.id);
+        }
+    }
 }

@@ -5,8 +5,10 @@
 
 pub mod bake;
 pub mod bcsdf;
+pub mod compare;
 pub mod error;
 pub mod filter;
+pub mod lobes;
 pub mod metrics;
 pub mod raster;
 pub mod reference;

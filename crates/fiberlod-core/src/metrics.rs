@@ -113,42 +113,30 @@ pub struct FlipResult {
 }
 
 impl FlipResult {
-    /// Writes the error map as an 8-bit PNG in ꟻLIP's magma colour map (the
-    /// LUT shipped with ꟻLIP, via `nv_flip::magma_lut`). Values are clamped
-    /// to `[0, 1]` first. Does not create missing directories.
+    /// The error map in ꟻLIP's magma colour map (the LUT shipped with ꟻLIP,
+    /// via `nv_flip::magma_lut`), RGB8. Values are clamped to `[0, 1]` first:
+    /// the LUT index wraps modulo 256, so out-of-range values must not reach it.
+    pub fn error_map_rgb8(&self) -> Vec<u8> {
+        let clamped: Vec<f32> =
+            self.error_map.iter().map(|&e| if e.is_nan() { 1.0 } else { e.clamp(0.0, 1.0) }).collect();
+        let map = nv_flip::FlipImageFloat::with_data(self.width, self.height, &clamped);
+        map.apply_color_lut(&nv_flip::magma_lut()).to_vec()
+    }
+
+    /// Writes [`FlipResult::error_map_rgb8`] as an 8-bit PNG. Does not create
+    /// missing directories.
     pub fn save_error_map_png(&self, path: &Path) -> Result<()> {
         let n = self.width as usize * self.height as usize;
         if self.error_map.len() != n {
             return Err(Error::param(
                 "error_map",
-                format!(
-                    "holds {} values, but {}x{} needs {n}",
-                    self.error_map.len(),
-                    self.width,
-                    self.height
-                ),
+                format!("holds {} values, but {}x{} needs {n}", self.error_map.len(), self.width, self.height),
             ));
         }
-        if n == 0
-            || n.checked_mul(3)
-                .and_then(|b| u32::try_from(b).ok())
-                .is_none()
-        {
-            return Err(Error::param(
-                "error_map",
-                format!("cannot colour a {}x{} map", self.width, self.height),
-            ));
+        if n == 0 || n.checked_mul(3).and_then(|b| u32::try_from(b).ok()).is_none() {
+            return Err(Error::param("error_map", format!("cannot colour a {}x{} map", self.width, self.height)));
         }
-        // The LUT index wraps modulo 256, so out-of-range values must not
-        // reach it.
-        let clamped: Vec<f32> = self
-            .error_map
-            .iter()
-            .map(|&e| if e.is_nan() { 1.0 } else { e.clamp(0.0, 1.0) })
-            .collect();
-        let map = nv_flip::FlipImageFloat::with_data(self.width, self.height, &clamped);
-        let rgb = map.apply_color_lut(&nv_flip::magma_lut()).to_vec();
-        save_rgb8_png(path, self.width, self.height, &rgb)
+        save_rgb8_png(path, self.width, self.height, &self.error_map_rgb8())
     }
 }
 
@@ -167,35 +155,20 @@ pub fn flip(test: &Image, reference: &Image, exposure: f32, ppd: f32) -> Result<
     check_pair(test, reference)?;
     check_exposure(exposure)?;
     if !(ppd.is_finite() && ppd > 0.0) {
-        return Err(Error::param(
-            "ppd",
-            format!("pixels per degree must be finite and positive, got {ppd}"),
-        ));
+        return Err(Error::param("ppd", format!("pixels per degree must be finite and positive, got {ppd}")));
     }
     let (width, height) = (reference.width, reference.height);
     // nv-flip computes `width * height * 3` in u32.
-    let fits = width
-        .checked_mul(height)
-        .and_then(|n| n.checked_mul(3))
-        .is_some();
+    let fits = width.checked_mul(height).and_then(|n| n.checked_mul(3)).is_some();
     if !fits {
-        return Err(Error::param(
-            "image",
-            format!("{width}x{height} is too large for FLIP"),
-        ));
+        return Err(Error::param("image", format!("{width}x{height} is too large for FLIP")));
     }
     let (ref8, test8) = rayon::join(|| reference.to_srgb8(exposure), || test.to_srgb8(exposure));
     let ref_img = nv_flip::FlipImageRgb8::with_data(width, height, &ref8);
     let test_img = nv_flip::FlipImageRgb8::with_data(width, height, &test8);
     let error_map = nv_flip::flip(ref_img, test_img, ppd).to_vec();
-    let mean =
-        (error_map.iter().map(|&e| f64::from(e)).sum::<f64>() / error_map.len() as f64) as f32;
-    Ok(FlipResult {
-        mean,
-        error_map,
-        width,
-        height,
-    })
+    let mean = (error_map.iter().map(|&e| f64::from(e)).sum::<f64>() / error_map.len() as f64) as f32;
+    Ok(FlipResult { mean, error_map, width, height })
 }
 
 /// Both images well formed, non-empty and of one size.
@@ -212,21 +185,14 @@ fn check_pair(test: &Image, reference: &Image) -> Result<()> {
         ));
     }
     if test.data.is_empty() {
-        return Err(Error::param(
-            "reference",
-            format!("empty {}x{} image", reference.width, reference.height),
-        ));
+        return Err(Error::param("reference", format!("empty {}x{} image", reference.width, reference.height)));
     }
     Ok(())
 }
 
 /// `sum_i f(a_i, b_i)` in `f64`, in parallel over fixed chunks and then
 /// summed in chunk order, so the result is deterministic.
-fn chunked_sum(
-    a: &[glam::Vec3],
-    b: &[glam::Vec3],
-    f: impl Fn(glam::Vec3, glam::Vec3) -> f64 + Sync,
-) -> f64 {
+fn chunked_sum(a: &[glam::Vec3], b: &[glam::Vec3], f: impl Fn(glam::Vec3, glam::Vec3) -> f64 + Sync) -> f64 {
     let partial: Vec<f64> = a
         .par_chunks(SUM_CHUNK)
         .zip(b.par_chunks(SUM_CHUNK))
@@ -276,8 +242,7 @@ mod tests {
     }
 
     fn temp_dir(name: &str) -> PathBuf {
-        let dir =
-            std::env::temp_dir().join(format!("fiberlod-metrics-{name}-{}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!("fiberlod-metrics-{name}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("create temp dir");
         dir
     }
@@ -309,13 +274,9 @@ mod tests {
         let a = scene(300, 200);
         let b = add_noise(&a, 0.1, 7);
         let m = mse(&b, &a).expect("mse");
-        let serial: f64 = a
-            .data
-            .iter()
-            .zip(&b.data)
-            .map(|(x, y)| (x.as_dvec3() - y.as_dvec3()).length_squared())
-            .sum::<f64>()
-            / (3 * a.data.len()) as f64;
+        let serial: f64 =
+            a.data.iter().zip(&b.data).map(|(x, y)| (x.as_dvec3() - y.as_dvec3()).length_squared()).sum::<f64>()
+                / (3 * a.data.len()) as f64;
         assert!((m - serial).abs() <= 1e-12 * serial, "{m} vs {serial}");
         assert_eq!(m, mse(&b, &a).expect("mse again"));
     }
@@ -327,15 +288,9 @@ mod tests {
         let base = rel_mse(&t, &r).expect("rel_mse");
         assert!(base > 0.0);
         for s in [1e-3f32, 0.5, 4.0, 1e3] {
-            let scale = |img: &Image| Image {
-                data: img.data.iter().map(|v| *v * s).collect(),
-                ..img.clone()
-            };
+            let scale = |img: &Image| Image { data: img.data.iter().map(|v| *v * s).collect(), ..img.clone() };
             let scaled = rel_mse(&scale(&t), &scale(&r)).expect("rel_mse");
-            assert!(
-                ((scaled - base) / base).abs() < 1e-5,
-                "s = {s}: {scaled} vs {base}"
-            );
+            assert!(((scaled - base) / base).abs() < 1e-5, "s = {s}: {scaled} vs {base}");
         }
     }
 
@@ -354,33 +309,18 @@ mod tests {
         for res in [mse(&a, &b), rel_mse(&a, &b)] {
             assert!(matches!(res, Err(Error::Param { .. })), "{res:?}");
         }
-        assert!(matches!(
-            flip(&a, &b, 1.0, DEFAULT_PPD),
-            Err(Error::Param { .. })
-        ));
-        let broken = Image {
-            width: 4,
-            height: 4,
-            data: vec![Vec3::ZERO; 3],
-        };
+        assert!(matches!(flip(&a, &b, 1.0, DEFAULT_PPD), Err(Error::Param { .. })));
+        let broken = Image { width: 4, height: 4, data: vec![Vec3::ZERO; 3] };
         assert!(matches!(mse(&broken, &a), Err(Error::Param { .. })));
         let empty = Image::new(0, 0);
         assert!(matches!(mse(&empty, &empty), Err(Error::Param { .. })));
-        assert!(matches!(
-            flip(&empty, &empty, 1.0, DEFAULT_PPD),
-            Err(Error::Param { .. })
-        ));
+        assert!(matches!(flip(&empty, &empty, 1.0, DEFAULT_PPD), Err(Error::Param { .. })));
     }
 
     #[test]
     fn flip_rejects_bad_parameters() {
         let a = scene(8, 8);
-        for (e, p) in [
-            (0.0, 67.0),
-            (f32::NAN, 67.0),
-            (1.0, 0.0),
-            (1.0, f32::INFINITY),
-        ] {
+        for (e, p) in [(0.0, 67.0), (f32::NAN, 67.0), (1.0, 0.0), (1.0, f32::INFINITY)] {
             assert!(matches!(flip(&a, &a, e, p), Err(Error::Param { .. })));
         }
     }
@@ -433,8 +373,7 @@ mod tests {
             assert_eq!((r.width, r.height), (96, 64));
             assert_eq!(r.error_map.len(), 96 * 64);
             assert!(r.error_map.iter().all(|e| (0.0..=1.0).contains(e)));
-            let mean =
-                r.error_map.iter().map(|&e| f64::from(e)).sum::<f64>() / r.error_map.len() as f64;
+            let mean = r.error_map.iter().map(|&e| f64::from(e)).sum::<f64>() / r.error_map.len() as f64;
             assert!((f64::from(r.mean) - mean).abs() < 1e-6);
             last = r.mean;
         }
@@ -474,12 +413,7 @@ mod tests {
         assert_eq!(png.dimensions(), (16, 8));
 
         // Magma: 0 is near black, 1 is a light yellow-white.
-        let ends = FlipResult {
-            mean: 0.5,
-            error_map: vec![0.0, 1.0, 7.0],
-            width: 3,
-            height: 1,
-        };
+        let ends = FlipResult { mean: 0.5, error_map: vec![0.0, 1.0, 7.0], width: 3, height: 1 };
         ends.save_error_map_png(&path).expect("save");
         let png = image::open(&path).expect("open").into_rgb8();
         let lo = png.get_pixel(0, 0).0;

@@ -43,11 +43,7 @@ pub struct Image {
 impl Image {
     /// A black image.
     pub fn new(width: u32, height: u32) -> Self {
-        Image {
-            width,
-            height,
-            data: vec![Vec3::ZERO; pixel_count(width, height)],
-        }
+        Image { width, height, data: vec![Vec3::ZERO; pixel_count(width, height)] }
     }
 
     /// An image whose pixel `(x, y)` is `f(x, y)`; rows are computed in
@@ -55,15 +51,12 @@ impl Image {
     pub fn from_fn(width: u32, height: u32, f: impl Fn(u32, u32) -> Vec3 + Sync) -> Self {
         let mut img = Image::new(width, height);
         if width > 0 {
-            img.data
-                .par_chunks_mut(width as usize)
-                .enumerate()
-                .for_each(|(y, row)| {
-                    for (x, px) in row.iter_mut().enumerate() {
-                        // x < width and y < height, both of which are u32.
-                        *px = f(x as u32, y as u32);
-                    }
-                });
+            img.data.par_chunks_mut(width as usize).enumerate().for_each(|(y, row)| {
+                for (x, px) in row.iter_mut().enumerate() {
+                    // x < width and y < height, both of which are u32.
+                    *px = f(x as u32, y as u32);
+                }
+            });
         }
         img
     }
@@ -88,12 +81,7 @@ impl Image {
     }
 
     fn index(&self, x: u32, y: u32) -> usize {
-        assert!(
-            x < self.width && y < self.height,
-            "pixel ({x}, {y}) outside a {}x{} image",
-            self.width,
-            self.height
-        );
+        assert!(x < self.width && y < self.height, "pixel ({x}, {y}) outside a {}x{} image", self.width, self.height);
         y as usize * self.width as usize + x as usize
     }
 
@@ -109,11 +97,7 @@ impl Image {
             sum[2] += f64::from(v.z);
         }
         let n = self.data.len() as f64;
-        Vec3::new(
-            (sum[0] / n) as f32,
-            (sum[1] / n) as f32,
-            (sum[2] / n) as f32,
-        )
+        Vec3::new((sum[0] / n) as f32, (sum[1] / n) as f32, (sum[2] / n) as f32)
     }
 
     /// Checks that `data` holds exactly `width * height` pixels.
@@ -159,23 +143,11 @@ impl Image {
         let file = File::open(path).map_err(|e| Error::io(path, e))?;
         let mut reader = ImageReader::new(BufReader::new(file));
         reader.set_format(ImageFormat::OpenExr);
-        let rgb = reader
-            .decode()
-            .map_err(|e| image_error(path, e))?
-            .into_rgb32f();
+        let rgb = reader.decode().map_err(|e| image_error(path, e))?.into_rgb32f();
         let (width, height) = rgb.dimensions();
-        let data = rgb
-            .as_raw()
-            .chunks_exact(3)
-            .map(|c| Vec3::new(c[0], c[1], c[2]))
-            .collect();
-        let img = Image {
-            width,
-            height,
-            data,
-        };
-        img.check_layout("image")
-            .map_err(|e| Error::format(path, e.to_string()))?;
+        let data = rgb.as_raw().chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
+        let img = Image { width, height, data };
+        img.check_layout("image").map_err(|e| Error::format(path, e.to_string()))?;
         Ok(img)
     }
 
@@ -245,11 +217,7 @@ pub fn srgb_to_linear(x: f32) -> f32 {
 ///
 /// Returns `(width, height, bytes)`; [`Error::Param`] if an image's byte
 /// count is not `3 * width * height` or the sheet would be too large.
-pub fn tile_rgb8(
-    images: &[(u32, u32, Vec<u8>)],
-    columns: u32,
-    pad: u32,
-) -> Result<(u32, u32, Vec<u8>)> {
+pub fn tile_rgb8(images: &[(u32, u32, Vec<u8>)], columns: u32, pad: u32) -> Result<(u32, u32, Vec<u8>)> {
     if images.is_empty() {
         return Ok((0, 0, Vec::new()));
     }
@@ -263,27 +231,19 @@ pub fn tile_rgb8(
         }
     }
     let n = images.len();
-    let cols = if columns == 0 {
-        n
-    } else {
-        (columns as usize).min(n)
-    };
+    let cols = if columns == 0 { n } else { (columns as usize).min(n) };
     let rows = n.div_ceil(cols);
     let cell_w = images.iter().map(|i| i.0 as usize).max().unwrap_or(0);
     let cell_h = images.iter().map(|i| i.1 as usize).max().unwrap_or(0);
     let pad = pad as usize;
     let too_large = || Error::param("tile_rgb8", "the sheet would be too large");
     let extent = |cells: usize, cell: usize| -> Option<u32> {
-        let total = cells
-            .checked_mul(cell)?
-            .checked_add((cells + 1).checked_mul(pad)?)?;
+        let total = cells.checked_mul(cell)?.checked_add((cells + 1).checked_mul(pad)?)?;
         u32::try_from(total).ok()
     };
     let width = extent(cols, cell_w).ok_or_else(too_large)?;
     let height = extent(rows, cell_h).ok_or_else(too_large)?;
-    let len = pixel_count(width, height)
-        .checked_mul(3)
-        .ok_or_else(too_large)?;
+    let len = pixel_count(width, height).checked_mul(3).ok_or_else(too_large)?;
     let mut out: Vec<u8> = TILE_PAD_RGB8.iter().copied().cycle().take(len).collect();
     let stride = width as usize * 3;
     for (i, (w, _, bytes)) in images.iter().enumerate() {
@@ -308,10 +268,7 @@ pub fn save_rgb8_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result
     if expected != Some(rgb.len()) {
         return Err(Error::param(
             "rgb",
-            format!(
-                "{} bytes, but RGB8 {width}x{height} needs 3*{width}*{height}",
-                rgb.len()
-            ),
+            format!("{} bytes, but RGB8 {width}x{height} needs 3*{width}*{height}", rgb.len()),
         ));
     }
     check_nonempty(path, width, height)?;
@@ -331,10 +288,7 @@ pub(crate) fn pixel_count(width: u32, height: u32) -> usize {
 /// Exposures must be finite and positive.
 pub(crate) fn check_exposure(exposure: f32) -> Result<()> {
     if !(exposure.is_finite() && exposure > 0.0) {
-        return Err(Error::param(
-            "exposure",
-            format!("must be finite and positive, got {exposure}"),
-        ));
+        return Err(Error::param("exposure", format!("must be finite and positive, got {exposure}")));
     }
     Ok(())
 }
@@ -342,10 +296,7 @@ pub(crate) fn check_exposure(exposure: f32) -> Result<()> {
 /// Image files cannot be empty.
 fn check_nonempty(path: &Path, width: u32, height: u32) -> Result<()> {
     if width == 0 || height == 0 {
-        return Err(Error::param(
-            path.display().to_string(),
-            format!("cannot write an empty {width}x{height} image"),
-        ));
+        return Err(Error::param(path.display().to_string(), format!("cannot write an empty {width}x{height} image")));
     }
     Ok(())
 }
@@ -371,16 +322,13 @@ mod tests {
     use std::path::PathBuf;
 
     fn temp_dir(name: &str) -> PathBuf {
-        let dir =
-            std::env::temp_dir().join(format!("fiberlod-raster-{name}-{}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!("fiberlod-raster-{name}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("create temp dir");
         dir
     }
 
     fn gradient(w: u32, h: u32) -> Image {
-        Image::from_fn(w, h, |x, y| {
-            Vec3::new(x as f32 * 0.37, y as f32 * 1.5e-3, (x * y) as f32 + 1e-7)
-        })
+        Image::from_fn(w, h, |x, y| Vec3::new(x as f32 * 0.37, y as f32 * 1.5e-3, (x * y) as f32 + 1e-7))
     }
 
     #[test]
@@ -507,23 +455,10 @@ mod tests {
     #[test]
     fn layout_and_size_checks() {
         let dir = temp_dir("layout");
-        let bad = Image {
-            width: 3,
-            height: 3,
-            data: vec![Vec3::ZERO; 4],
-        };
-        assert!(matches!(
-            bad.save_exr(&dir.join("bad.exr")),
-            Err(Error::Param { .. })
-        ));
-        assert!(matches!(
-            save_rgb8_png(&dir.join("bad.png"), 2, 2, &[0; 11]),
-            Err(Error::Param { .. })
-        ));
-        assert!(matches!(
-            Image::new(0, 4).save_exr(&dir.join("empty.exr")),
-            Err(Error::Param { .. })
-        ));
+        let bad = Image { width: 3, height: 3, data: vec![Vec3::ZERO; 4] };
+        assert!(matches!(bad.save_exr(&dir.join("bad.exr")), Err(Error::Param { .. })));
+        assert!(matches!(save_rgb8_png(&dir.join("bad.png"), 2, 2, &[0; 11]), Err(Error::Param { .. })));
+        assert!(matches!(Image::new(0, 4).save_exr(&dir.join("empty.exr")), Err(Error::Param { .. })));
         std::fs::remove_dir_all(&dir).ok();
     }
 
@@ -553,9 +488,6 @@ mod tests {
         let (w, h, _) = tile_rgb8(&[a.clone(), b, c], 0, 0).expect("hstack");
         assert_eq!((w, h), (6, 2));
         assert_eq!(tile_rgb8(&[], 3, 2).expect("empty"), (0, 0, Vec::new()));
-        assert!(matches!(
-            tile_rgb8(&[(2, 2, vec![0; 3])], 1, 0),
-            Err(Error::Param { .. })
-        ));
+        assert!(matches!(tile_rgb8(&[(2, 2, vec![0; 3])], 1, 0), Err(Error::Param { .. })));
     }
 }

@@ -121,11 +121,7 @@ fn check_texel(t: Vec3, c: f32, tolerance: f32) -> std::result::Result<(Vec3, f3
     }
     let len = t.length();
     if len < ZERO_LENGTH {
-        return Err(format!(
-            "tangent has zero length (|t| = {} < {})",
-            fmt_num(len),
-            fmt_num(ZERO_LENGTH)
-        ));
+        return Err(format!("tangent has zero length (|t| = {} < {})", fmt_num(len), fmt_num(ZERO_LENGTH)));
     }
     let err = (len - 1.0).abs();
     if err > tolerance {
@@ -161,12 +157,7 @@ fn check_all(path: &Path, width: u32, texels: &mut [Texel], tolerance: f32) -> R
             }
             Err(msg) => {
                 let w = width as usize;
-                return Err(Error::Texel {
-                    path: path.to_path_buf(),
-                    x: (i % w) as u32,
-                    y: (i / w) as u32,
-                    msg,
-                });
+                return Err(Error::Texel { path: path.to_path_buf(), x: (i % w) as u32, y: (i / w) as u32, msg });
             }
         }
     }
@@ -181,21 +172,14 @@ enum FileKind {
 }
 
 fn file_kind(path: &Path) -> Result<FileKind> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("png") => Ok(FileKind::Png),
         Some("exr") => Ok(FileKind::Exr),
-        Some(other) => Err(Error::format(
-            path,
-            format!("unknown tangent map extension '.{other}' (expected .png or .exr)"),
-        )),
-        None => Err(Error::format(
-            path,
-            "tangent map has no extension (expected .png or .exr)",
-        )),
+        Some(other) => {
+            Err(Error::format(path, format!("unknown tangent map extension '.{other}' (expected .png or .exr)")))
+        }
+        None => Err(Error::format(path, "tangent map has no extension (expected .png or .exr)")),
     }
 }
 
@@ -218,18 +202,14 @@ where
     C: std::ops::Deref<Target = [P::Subpixel]>,
 {
     let mut bytes = Cursor::new(Vec::new());
-    img.write_to(&mut bytes, format)
-        .map_err(|e| Error::format(path, format!("cannot encode {format:?}: {e}")))?;
+    img.write_to(&mut bytes, format).map_err(|e| Error::format(path, format!("cannot encode {format:?}: {e}")))?;
     std::fs::write(path, bytes.into_inner()).map_err(|e| Error::io(path, e))
 }
 
 fn require_png(path: &Path) -> Result<()> {
     match file_kind(path) {
         Ok(FileKind::Png) => Ok(()),
-        _ => Err(Error::format(
-            path,
-            "this output is always PNG; name it *.png",
-        )),
+        _ => Err(Error::format(path, "this output is always PNG; name it *.png")),
     }
 }
 
@@ -239,32 +219,17 @@ impl TangentMap {
     /// policy (module docs); renormalises tangents off unit by at most 1e-3.
     pub fn new(width: u32, height: u32, mut texels: Vec<Texel>) -> Result<Self> {
         if width == 0 || height == 0 {
-            return Err(Error::param(
-                "size",
-                format!("a tangent map must be at least 1×1, got {width}×{height}"),
-            ));
+            return Err(Error::param("size", format!("a tangent map must be at least 1×1, got {width}×{height}")));
         }
         let expected = width as u64 * height as u64;
         if texels.len() as u64 != expected {
             return Err(Error::param(
                 "texels",
-                format!(
-                    "expected {width}×{height} = {expected} texels, got {}",
-                    texels.len()
-                ),
+                format!("expected {width}×{height} = {expected} texels, got {}", texels.len()),
             ));
         }
-        check_all(
-            Path::new("<memory>"),
-            width,
-            &mut texels,
-            NEW_LENGTH_TOLERANCE,
-        )?;
-        Ok(Self {
-            width,
-            height,
-            texels,
-        })
+        check_all(Path::new("<memory>"), width, &mut texels, NEW_LENGTH_TOLERANCE)?;
+        Ok(Self { width, height, texels })
     }
 
     pub fn width(&self) -> u32 {
@@ -317,14 +282,7 @@ impl TangentMap {
         }
         let mut texels = decode_texels(path, img)?;
         let report = check_all(path, width, &mut texels, LOAD_LENGTH_TOLERANCE)?;
-        Ok((
-            Self {
-                width,
-                height,
-                texels,
-            },
-            report,
-        ))
+        Ok((Self { width, height, texels }, report))
     }
 
     /// Errors unless the map is square with a power-of-two side, as the MIP
@@ -335,10 +293,7 @@ impl TangentMap {
         } else {
             Err(Error::format(
                 path,
-                format!(
-                    "{}×{} is not a square power of two; the MIP pyramid needs one",
-                    self.width, self.height
-                ),
+                format!("{}×{} is not a square power of two; the MIP pyramid needs one", self.width, self.height),
             ))
         }
     }
@@ -351,16 +306,9 @@ impl TangentMap {
                 write_image(path, &img, ImageFormat::Png)
             }
             FileKind::Exr => {
-                let data = self
-                    .texels
-                    .iter()
-                    .flat_map(|t| [t.t.x, t.t.y, t.t.z, t.c])
-                    .collect();
-                let img =
-                    ImageBuffer::<Rgba<f32>, Vec<f32>>::from_raw(self.width, self.height, data)
-                        .ok_or_else(|| {
-                            Error::format(path, "texel buffer does not match the size")
-                        })?;
+                let data = self.texels.iter().flat_map(|t| [t.t.x, t.t.y, t.t.z, t.c]).collect();
+                let img = ImageBuffer::<Rgba<f32>, Vec<f32>>::from_raw(self.width, self.height, data)
+                    .ok_or_else(|| Error::format(path, "texel buffer does not match the size"))?;
                 write_image(path, &img, ImageFormat::OpenExr)
             }
         }
@@ -433,59 +381,21 @@ impl FromF32 for u16 {
 fn decode_texels(path: &Path, img: image::DynamicImage) -> Result<Vec<Texel>> {
     use image::DynamicImage as D;
     fn from_unorm<const N: usize>(px: &[f32; N], max: f32) -> Texel {
-        let t = Vec3::new(
-            unorm_to_snorm(px[0] / max),
-            unorm_to_snorm(px[1] / max),
-            unorm_to_snorm(px[2] / max),
-        );
+        let t = Vec3::new(unorm_to_snorm(px[0] / max), unorm_to_snorm(px[1] / max), unorm_to_snorm(px[2] / max));
         let c = if N == 4 { px[N - 1] / max } else { 1.0 };
         Texel { t, c }
     }
-    let wrong = |what: &str| {
-        Error::format(
-            path,
-            format!("expected RGB or RGBA tangent map, got {what}"),
-        )
-    };
+    let wrong = |what: &str| Error::format(path, format!("expected RGB or RGBA tangent map, got {what}"));
     let texels = match img {
         D::ImageLuma8(_) | D::ImageLuma16(_) => return Err(wrong("1 channel (grey)")),
         D::ImageLumaA8(_) | D::ImageLumaA16(_) => return Err(wrong("2 channels (grey + alpha)")),
-        D::ImageRgb8(im) => im
-            .pixels()
-            .map(|p| from_unorm(&p.0.map(f32::from), 255.0))
-            .collect(),
-        D::ImageRgba8(im) => im
-            .pixels()
-            .map(|p| from_unorm(&p.0.map(f32::from), 255.0))
-            .collect(),
-        D::ImageRgb16(im) => im
-            .pixels()
-            .map(|p| from_unorm(&p.0.map(f32::from), 65535.0))
-            .collect(),
-        D::ImageRgba16(im) => im
-            .pixels()
-            .map(|p| from_unorm(&p.0.map(f32::from), 65535.0))
-            .collect(),
-        D::ImageRgb32F(im) => im
-            .pixels()
-            .map(|p| Texel {
-                t: Vec3::from_array(p.0),
-                c: 1.0,
-            })
-            .collect(),
-        D::ImageRgba32F(im) => im
-            .pixels()
-            .map(|p| Texel {
-                t: Vec3::new(p.0[0], p.0[1], p.0[2]),
-                c: p.0[3],
-            })
-            .collect(),
-        other => {
-            return Err(Error::format(
-                path,
-                format!("unsupported pixel layout {:?}", other.color()),
-            ))
-        }
+        D::ImageRgb8(im) => im.pixels().map(|p| from_unorm(&p.0.map(f32::from), 255.0)).collect(),
+        D::ImageRgba8(im) => im.pixels().map(|p| from_unorm(&p.0.map(f32::from), 255.0)).collect(),
+        D::ImageRgb16(im) => im.pixels().map(|p| from_unorm(&p.0.map(f32::from), 65535.0)).collect(),
+        D::ImageRgba16(im) => im.pixels().map(|p| from_unorm(&p.0.map(f32::from), 65535.0)).collect(),
+        D::ImageRgb32F(im) => im.pixels().map(|p| Texel { t: Vec3::from_array(p.0), c: 1.0 }).collect(),
+        D::ImageRgba32F(im) => im.pixels().map(|p| Texel { t: Vec3::new(p.0[0], p.0[1], p.0[2]), c: p.0[3] }).collect(),
+        other => return Err(Error::format(path, format!("unsupported pixel layout {:?}", other.color()))),
     };
     Ok(texels)
 }
@@ -526,12 +436,7 @@ pub enum Pattern {
 }
 
 impl Pattern {
-    pub const ALL: [Pattern; 4] = [
-        Pattern::Knit,
-        Pattern::Plain,
-        Pattern::Twill,
-        Pattern::Satin,
-    ];
+    pub const ALL: [Pattern; 4] = [Pattern::Knit, Pattern::Plain, Pattern::Twill, Pattern::Satin];
 
     /// The name used on the command line and in files.
     pub fn name(self) -> &'static str {
@@ -559,15 +464,9 @@ impl FromStr for Pattern {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
         let s = s.trim();
-        Pattern::ALL
-            .into_iter()
-            .find(|p| p.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| {
-                Error::param(
-                    "pattern",
-                    format!("unknown pattern '{s}' (expected knit, plain, twill or satin)"),
-                )
-            })
+        Pattern::ALL.into_iter().find(|p| p.name().eq_ignore_ascii_case(s)).ok_or_else(|| {
+            Error::param("pattern", format!("unknown pattern '{s}' (expected knit, plain, twill or satin)"))
+        })
     }
 }
 
@@ -611,16 +510,10 @@ impl PatternParams {
     fn validate(&self, pattern: Pattern) -> Result<()> {
         let r = self.resolution;
         if !(8..=MAX_RESOLUTION).contains(&r) || !r.is_power_of_two() {
-            return Err(Error::param(
-                "resolution",
-                format!("{r} is not a power of two in 8..={MAX_RESOLUTION}"),
-            ));
+            return Err(Error::param("resolution", format!("{r} is not a power of two in 8..={MAX_RESOLUTION}")));
         }
         if r.checked_rem(self.repeats) != Some(0) {
-            return Err(Error::param(
-                "repeats",
-                format!("{} does not divide the resolution {r}", self.repeats),
-            ));
+            return Err(Error::param("repeats", format!("{} does not divide the resolution {r}", self.repeats)));
         }
         let period = r / self.repeats;
         let yarns = harness(pattern).unwrap_or(1);
@@ -633,31 +526,18 @@ impl PatternParams {
                 format!(
                     "{} repeats leave {period} texels per {}; at least {min_period} are needed",
                     self.repeats,
-                    if pattern.is_woven() {
-                        "weave repeat"
-                    } else {
-                        "stitch"
-                    }
+                    if pattern.is_woven() { "weave repeat" } else { "stitch" }
                 ),
             ));
         }
         if !(self.yarn_width > 0.0 && self.yarn_width <= 1.0) {
-            return Err(Error::param(
-                "yarn_width",
-                format!("{} is not in (0, 1]", self.yarn_width),
-            ));
+            return Err(Error::param("yarn_width", format!("{} is not in (0, 1]", self.yarn_width)));
         }
         if self.ply_twist_deg.is_nan() || self.ply_twist_deg.abs() >= 90.0 {
-            return Err(Error::param(
-                "ply_twist_deg",
-                format!("{} is not in (-90, 90)", self.ply_twist_deg),
-            ));
+            return Err(Error::param("ply_twist_deg", format!("{} is not in (-90, 90)", self.ply_twist_deg)));
         }
         if !(0.0..90.0).contains(&self.dip_deg) {
-            return Err(Error::param(
-                "dip_deg",
-                format!("{} is not in [0, 90)", self.dip_deg),
-            ));
+            return Err(Error::param("dip_deg", format!("{} is not in [0, 90)", self.dip_deg)));
         }
         Ok(())
     }
@@ -867,11 +747,7 @@ impl Stitch {
                 (eta <= KNIT_ETA1 - cut).then_some(s)
             }
             KnitSeg::Head | KnitSeg::Sinker => {
-                let (lo, hi) = if seg == KnitSeg::Head {
-                    self.head_span()
-                } else {
-                    self.sinker_span()
-                };
+                let (lo, hi) = if seg == KnitSeg::Head { self.head_span() } else { self.sinker_span() };
                 if !(lo..=hi).contains(&xi) {
                     return None;
                 }
@@ -894,11 +770,7 @@ impl Stitch {
 
     /// An arc's centre η and dη/dξ at fraction τ of its span of width `w`.
     fn arc(&self, seg: KnitSeg, tau: f32, w: f32) -> (f32, f32) {
-        let (base, dir) = if seg == KnitSeg::Head {
-            (KNIT_ETA0, -1.0)
-        } else {
-            (KNIT_ETA1, 1.0)
-        };
+        let (base, dir) = if seg == KnitSeg::Head { (KNIT_ETA0, -1.0) } else { (KNIT_ETA1, 1.0) };
         let centre = base + dir * KNIT_ARC * (PI * tau).sin();
         let deriv = dir * KNIT_ARC * PI / w * (PI * tau).cos();
         (centre, deriv)
@@ -918,11 +790,7 @@ impl Stitch {
                 }
             }
             KnitSeg::Head | KnitSeg::Sinker => {
-                let (lo, hi) = if seg == KnitSeg::Head {
-                    self.head_span()
-                } else {
-                    self.sinker_span()
-                };
+                let (lo, hi) = if seg == KnitSeg::Head { self.head_span() } else { self.sinker_span() };
                 let tau = ((xi - lo) / (hi - lo)).clamp(0.0, 1.0);
                 let (_, deriv) = self.arc(seg, tau, hi - lo);
                 (Vec2::new(1.0, deriv), tau, Vec2::Y, -1.0)
@@ -961,12 +829,7 @@ fn knit_texel(params: &PatternParams, x: u32, y: u32) -> Texel {
             let stitch = Stitch::new(params, wale, course);
             let xi = ((lx - dw * i64::from(cell)) as f32 + 0.5) / cellf;
             let eta = ((ly - dc * i64::from(cell)) as f32 + 0.5) / cellf;
-            for seg in [
-                KnitSeg::LeftLeg,
-                KnitSeg::RightLeg,
-                KnitSeg::Head,
-                KnitSeg::Sinker,
-            ] {
+            for seg in [KnitSeg::LeftLeg, KnitSeg::RightLeg, KnitSeg::Head, KnitSeg::Sinker] {
                 let Some(s) = stitch.offset(seg, xi, eta) else {
                     continue;
                 };
@@ -983,15 +846,7 @@ fn knit_texel(params: &PatternParams, x: u32, y: u32) -> Texel {
                     Some(b) => layer < b.layer || (layer == b.layer && s.abs() < b.s.abs()),
                 };
                 if better {
-                    best = Some(KnitHit {
-                        layer,
-                        wale,
-                        course,
-                        seg,
-                        xi,
-                        eta,
-                        s,
-                    });
+                    best = Some(KnitHit { layer, wale, course, seg, xi, eta, s });
                 }
             }
         }
@@ -999,10 +854,7 @@ fn knit_texel(params: &PatternParams, x: u32, y: u32) -> Texel {
     match best {
         Some(hit) => {
             let stitch = Stitch::new(params, hit.wale, hit.course);
-            Texel {
-                t: stitch.tangent(hit.seg, hit.xi, hit.eta, hit.s),
-                c: if hit.layer < 2 { 1.0 } else { 0.0 },
-            }
+            Texel { t: stitch.tangent(hit.seg, hit.xi, hit.eta, hit.s), c: if hit.layer < 2 { 1.0 } else { 0.0 } }
         }
         None => Texel { t: Vec3::Y, c: 0.0 },
     }
@@ -1087,17 +939,11 @@ fn woven_texel(pattern: Pattern, harness: u32, params: &PatternParams, x: u32, y
     let c = if in_warp || in_weft { 1.0 } else { 0.0 };
 
     // Crimp of the visible yarn along its own length.
-    let (index, s, along, along_base, axis) = if warp_on_top {
-        (warp, s_warp, gv, base_v, 0)
-    } else {
-        (weft, s_weft, gu, base_u, 1)
-    };
+    let (index, s, along, along_base, axis) =
+        if warp_on_top { (warp, s_warp, gv, base_v, 0) } else { (weft, s_weft, gu, base_u, 1) };
     let state = |k: i64| -> f32 {
-        let over = if axis == 0 {
-            warp_up(pattern, index, along_base + k)
-        } else {
-            !warp_up(pattern, along_base + k, index)
-        };
+        let over =
+            if axis == 0 { warp_up(pattern, index, along_base + k) } else { !warp_up(pattern, along_base + k, index) };
         if over {
             1.0
         } else {
@@ -1110,11 +956,7 @@ fn woven_texel(pattern: Pattern, harness: u32, params: &PatternParams, x: u32, y
     let slope = 0.5 * (state(k + 1) - state(k)) * (PI * f).sin();
     let (_, twist_scale, dip_scale) = yarn_jitter(params, axis, index, yarns);
     let theta = params.dip_deg.to_radians() * dip_scale * slope;
-    let (d, cross) = if axis == 0 {
-        (Vec2::Y, Vec3::X)
-    } else {
-        (Vec2::X, Vec3::Y)
-    };
+    let (d, cross) = if axis == 0 { (Vec2::Y, Vec3::X) } else { (Vec2::X, Vec3::Y) };
     let a = tilted_axis(d, theta);
     let t = ply_fiber(a, cross, s, params.ply_twist_deg.to_radians() * twist_scale);
     Texel { t, c }
@@ -1178,10 +1020,7 @@ mod tests {
             let (a, b) = (gen(p), gen(p));
             assert_eq!(a.texels().len(), b.texels().len());
             for (ta, tb) in a.texels().iter().zip(b.texels()) {
-                assert_eq!(
-                    ta.t.to_array().map(f32::to_bits),
-                    tb.t.to_array().map(f32::to_bits)
-                );
+                assert_eq!(ta.t.to_array().map(f32::to_bits), tb.t.to_array().map(f32::to_bits));
                 assert_eq!(ta.c.to_bits(), tb.c.to_bits());
             }
             // The seed matters.
@@ -1198,11 +1037,7 @@ mod tests {
             let m = gen(p);
             assert_eq!((m.width(), m.height()), (256, 256));
             for t in m.texels() {
-                assert!(
-                    (t.t.length() - 1.0).abs() <= 1e-5,
-                    "{p}: |t| = {}",
-                    t.t.length()
-                );
+                assert!((t.t.length() - 1.0).abs() <= 1e-5, "{p}: |t| = {}", t.t.length());
                 assert!(t.c == 0.0 || t.c == 1.0, "{p}: c = {}", t.c);
             }
         }
@@ -1215,11 +1050,7 @@ mod tests {
         let n = i64::from(m.width());
         let mut sum = 0.0;
         for j in 0..n {
-            let (a, b) = if vertical {
-                (m.at(k, j), m.at(k + 1, j))
-            } else {
-                (m.at(j, k), m.at(j, k + 1))
-            };
+            let (a, b) = if vertical { (m.at(k, j), m.at(k + 1, j)) } else { (m.at(j, k), m.at(j, k + 1)) };
             sum += (a.t - b.t).length() + (a.c - b.c).abs();
         }
         sum / n as f32
@@ -1239,11 +1070,7 @@ mod tests {
                 for x in 0..nu {
                     let t = *m.at(i64::from(x), i64::from(y));
                     for (dx, dy) in [(nu, 0), (0, nu), (nu, nu), (2 * nu, 3 * nu)] {
-                        assert_eq!(
-                            pattern_texel(p, &params, x + dx, y + dy),
-                            t,
-                            "{p} ({x}, {y})"
-                        );
+                        assert_eq!(pattern_texel(p, &params, x + dx, y + dy), t, "{p} ({x}, {y})");
                     }
                 }
             }
@@ -1257,10 +1084,7 @@ mod tests {
                 let same_phase_max = (1..i64::from(params.repeats))
                     .map(|r| line_diff(&m, r * period - 1, vertical))
                     .fold(0.0f32, f32::max);
-                assert!(
-                    seam <= 1.5 * same_phase_max + 1e-3,
-                    "{p}: seam {seam} vs same phase {same_phase_max}"
-                );
+                assert!(seam <= 1.5 * same_phase_max + 1e-3, "{p}: seam {seam} vs same phase {same_phase_max}");
             }
         }
     }
@@ -1290,23 +1114,15 @@ mod tests {
         let params = PatternParams::default_for(Pattern::Knit);
         let m = generate(Pattern::Knit, &params).unwrap();
         let bound = (params.dip_deg.to_radians() / 2.0).sin();
-        let steep = m
-            .texels()
-            .iter()
-            .filter(|t| t.c > 0.0 && t.t.z.abs() > bound)
-            .count();
-        assert!(
-            steep as f32 > 0.02 * m.texels().len() as f32,
-            "only {steep} texels with |z| > {bound}"
-        );
+        let steep = m.texels().iter().filter(|t| t.c > 0.0 && t.t.z.abs() > bound).count();
+        assert!(steep as f32 > 0.02 * m.texels().len() as f32, "only {steep} texels with |z| > {bound}");
         // The dip tilts both ways: into and out of the fabric.
         assert!(m.texels().iter().any(|t| t.c > 0.0 && t.t.z > bound));
         assert!(m.texels().iter().any(|t| t.c > 0.0 && t.t.z < -bound));
         // Both legs of the V are present, with their consistent directions:
         // up the left leg and down the right one. (The twist turns one more
         // upright and the other more slanted, so they do not mirror exactly.)
-        let count =
-            |f: &dyn Fn(Vec3) -> bool| m.texels().iter().filter(|t| t.c > 0.0 && f(t.t)).count();
+        let count = |f: &dyn Fn(Vec3) -> bool| m.texels().iter().filter(|t| t.c > 0.0 && f(t.t)).count();
         let (up, down) = (count(&|t| t.y < -0.5), count(&|t| t.y > 0.5));
         assert!(up > 15_000 && down > 15_000, "{up} {down}");
     }
@@ -1333,12 +1149,8 @@ mod tests {
         let plain = gen(Pattern::Plain);
         for p in [Pattern::Twill, Pattern::Satin] {
             let other = gen(p);
-            let differing = plain
-                .texels()
-                .iter()
-                .zip(other.texels())
-                .filter(|(a, b)| (a.t - b.t).length() > 0.1)
-                .count();
+            let differing =
+                plain.texels().iter().zip(other.texels()).filter(|(a, b)| (a.t - b.t).length() > 0.1).count();
             assert!(
                 differing as f32 > 0.1 * plain.texels().len() as f32,
                 "{p} differs from plain in only {differing} texels"
@@ -1368,10 +1180,7 @@ mod tests {
         assert_eq!(m.at(-1, -1), m.at(w - 1, h - 1));
         assert_eq!(m.at(w, 0), m.at(0, 0));
         assert_eq!(m.at(3 - 5 * w, 7 + 9 * h), m.at(3, 7));
-        assert_eq!(
-            m.at(i64::MIN, i64::MAX),
-            m.at(i64::MIN.rem_euclid(w), i64::MAX.rem_euclid(h))
-        );
+        assert_eq!(m.at(i64::MIN, i64::MAX), m.at(i64::MIN.rem_euclid(w), i64::MAX.rem_euclid(h)));
         assert_eq!(m.at(5, 2), &m.texels()[(2 * w + 5) as usize]);
     }
 
@@ -1385,12 +1194,7 @@ mod tests {
         assert_eq!((back.width(), back.height()), (m.width(), m.height()));
         let tol = 2.0 / 65535.0 * 2.0;
         for (a, b) in m.texels().iter().zip(back.texels()) {
-            assert!(
-                (a.t - b.t).abs().max_element() <= tol,
-                "{:?} vs {:?}",
-                a.t,
-                b.t
-            );
+            assert!((a.t - b.t).abs().max_element() <= tol, "{:?} vs {:?}", a.t, b.t);
             assert!((b.t.length() - 1.0).abs() <= 1e-5);
             assert_eq!(a.c, b.c);
         }
@@ -1407,12 +1211,7 @@ mod tests {
         // Half a quantisation step, plus what renormalisation moves.
         let tol = 3.0 / 255.0;
         for (a, b) in m.texels().iter().zip(back.texels()) {
-            assert!(
-                (a.t - b.t).abs().max_element() <= tol,
-                "{:?} vs {:?}",
-                a.t,
-                b.t
-            );
+            assert!((a.t - b.t).abs().max_element() <= tol, "{:?} vs {:?}", a.t, b.t);
             assert_eq!(a.c, b.c);
         }
         assert!(report.renormalised > 0);
@@ -1429,10 +1228,7 @@ mod tests {
         std::fs::remove_file(&path).ok();
         assert_eq!(report.renormalised, 0);
         for (a, b) in m.texels().iter().zip(back.texels()) {
-            assert_eq!(
-                a.t.to_array().map(f32::to_bits),
-                b.t.to_array().map(f32::to_bits)
-            );
+            assert_eq!(a.t.to_array().map(f32::to_bits), b.t.to_array().map(f32::to_bits));
             assert_eq!(a.c.to_bits(), b.c.to_bits());
         }
     }
@@ -1441,9 +1237,7 @@ mod tests {
     fn rgb_png_has_full_coverage() {
         let path = temp_path("rgb.png");
         // (0, 0, 1) in 8 bits: rgb = (0.5, 0.5, 1).
-        image::RgbImage::from_pixel(4, 3, Rgb([128, 128, 255]))
-            .save(&path)
-            .unwrap();
+        image::RgbImage::from_pixel(4, 3, Rgb([128, 128, 255])).save(&path).unwrap();
         let m = TangentMap::load(&path).unwrap();
         std::fs::remove_file(&path).ok();
         assert_eq!((m.width(), m.height()), (4, 3));
@@ -1485,10 +1279,9 @@ mod tests {
 
     #[test]
     fn corrupt_files_are_format_errors() {
-        for (name, bytes) in [
-            ("garbage.png", b"definitely not a png".to_vec()),
-            ("garbage.exr", b"definitely not an exr".to_vec()),
-        ] {
+        for (name, bytes) in
+            [("garbage.png", b"definitely not a png".to_vec()), ("garbage.exr", b"definitely not an exr".to_vec())]
+        {
             let path = temp_path(name);
             std::fs::write(&path, bytes).unwrap();
             let (p, _) = format_error(TangentMap::load(&path).unwrap_err());
@@ -1507,17 +1300,10 @@ mod tests {
     #[test]
     fn grey_png_is_refused() {
         let path = temp_path("grey.png");
-        image::GrayImage::from_pixel(4, 4, image::Luma([128]))
-            .save(&path)
-            .unwrap();
+        image::GrayImage::from_pixel(4, 4, image::Luma([128])).save(&path).unwrap();
         let (_, msg) = format_error(TangentMap::load(&path).unwrap_err());
-        assert_eq!(
-            msg,
-            "expected RGB or RGBA tangent map, got 1 channel (grey)"
-        );
-        image::GrayAlphaImage::from_pixel(4, 4, image::LumaA([128, 255]))
-            .save(&path)
-            .unwrap();
+        assert_eq!(msg, "expected RGB or RGBA tangent map, got 1 channel (grey)");
+        image::GrayAlphaImage::from_pixel(4, 4, image::LumaA([128, 255])).save(&path).unwrap();
         let (_, msg) = format_error(TangentMap::load(&path).unwrap_err());
         std::fs::remove_file(&path).ok();
         assert!(msg.contains("2 channels (grey + alpha)"), "{msg}");
@@ -1548,9 +1334,7 @@ mod tests {
         // 8-bit mid-grey, the usual painted "no direction", is zero too, even
         // in a gap.
         let path = temp_path("zero.png");
-        image::RgbaImage::from_pixel(4, 4, Rgba([128, 128, 128, 0]))
-            .save(&path)
-            .unwrap();
+        image::RgbaImage::from_pixel(4, 4, Rgba([128, 128, 128, 0])).save(&path).unwrap();
         let (_, _, _, msg) = texel_error(TangentMap::load(&path).unwrap_err());
         std::fs::remove_file(&path).ok();
         assert!(msg.starts_with("tangent has zero length"), "{msg}");
@@ -1574,9 +1358,7 @@ mod tests {
         // A texel in another convention: a [0, 1] normal map without the
         // 2·rgb − 1 remap reads as length √3·0.5 ≈ 0.87 or so.
         let path = temp_path("normalmap.png");
-        image::RgbImage::from_pixel(2, 2, Rgb([255, 255, 255]))
-            .save(&path)
-            .unwrap();
+        image::RgbImage::from_pixel(2, 2, Rgb([255, 255, 255])).save(&path).unwrap();
         let (_, _, _, msg) = texel_error(TangentMap::load(&path).unwrap_err());
         std::fs::remove_file(&path).ok();
         assert!(msg.contains("is not unit"), "{msg}");
@@ -1602,10 +1384,7 @@ mod tests {
         let m = TangentMap::new(256, 200, texels(256 * 200)).unwrap();
         let (p, msg) = format_error(m.require_pow2_square(path).unwrap_err());
         assert_eq!(p, path);
-        assert_eq!(
-            msg,
-            "256×200 is not a square power of two; the MIP pyramid needs one"
-        );
+        assert_eq!(msg, "256×200 is not a square power of two; the MIP pyramid needs one");
         let m = TangentMap::new(48, 48, texels(48 * 48)).unwrap();
         assert!(m.require_pow2_square(path).is_err());
         let m = TangentMap::new(64, 64, texels(64 * 64)).unwrap();
@@ -1623,10 +1402,7 @@ mod tests {
         let mut texels = vec![good; 16];
         texels[6].t = Vec3::new(f32::NAN, 0.0, 0.0);
         let (p, x, y, msg) = texel_error(TangentMap::new(4, 4, texels.clone()).unwrap_err());
-        assert_eq!(
-            (p.as_path(), x, y, msg.as_str()),
-            (Path::new("<memory>"), 2, 1, "tangent is NaN")
-        );
+        assert_eq!((p.as_path(), x, y, msg.as_str()), (Path::new("<memory>"), 2, 1, "tangent is NaN"));
         texels[6].t = Vec3::X * 1.01;
         texel_error(TangentMap::new(4, 4, texels.clone()).unwrap_err());
         texels[6].t = Vec3::X * 1.0005;
@@ -1638,101 +1414,25 @@ mod tests {
     fn bad_params_are_refused() {
         let p = PatternParams::default_for(Pattern::Knit);
         let cases: Vec<(&str, PatternParams)> = vec![
-            (
-                "resolution",
-                PatternParams {
-                    resolution: 100,
-                    ..p.clone()
-                },
-            ),
-            (
-                "resolution",
-                PatternParams {
-                    resolution: 4,
-                    ..p.clone()
-                },
-            ),
-            (
-                "resolution",
-                PatternParams {
-                    resolution: 1 << 20,
-                    ..p.clone()
-                },
-            ),
-            (
-                "yarn_width",
-                PatternParams {
-                    yarn_width: 0.0,
-                    ..p.clone()
-                },
-            ),
-            (
-                "yarn_width",
-                PatternParams {
-                    yarn_width: 1.2,
-                    ..p.clone()
-                },
-            ),
-            (
-                "yarn_width",
-                PatternParams {
-                    yarn_width: f32::NAN,
-                    ..p.clone()
-                },
-            ),
-            (
-                "repeats",
-                PatternParams {
-                    repeats: 0,
-                    ..p.clone()
-                },
-            ),
-            (
-                "repeats",
-                PatternParams {
-                    repeats: 3,
-                    ..p.clone()
-                },
-            ),
-            (
-                "repeats",
-                PatternParams {
-                    repeats: 64,
-                    ..p.clone()
-                },
-            ),
-            (
-                "ply_twist_deg",
-                PatternParams {
-                    ply_twist_deg: 90.0,
-                    ..p.clone()
-                },
-            ),
-            (
-                "dip_deg",
-                PatternParams {
-                    dip_deg: -1.0,
-                    ..p.clone()
-                },
-            ),
-            (
-                "dip_deg",
-                PatternParams {
-                    dip_deg: f32::NAN,
-                    ..p.clone()
-                },
-            ),
+            ("resolution", PatternParams { resolution: 100, ..p.clone() }),
+            ("resolution", PatternParams { resolution: 4, ..p.clone() }),
+            ("resolution", PatternParams { resolution: 1 << 20, ..p.clone() }),
+            ("yarn_width", PatternParams { yarn_width: 0.0, ..p.clone() }),
+            ("yarn_width", PatternParams { yarn_width: 1.2, ..p.clone() }),
+            ("yarn_width", PatternParams { yarn_width: f32::NAN, ..p.clone() }),
+            ("repeats", PatternParams { repeats: 0, ..p.clone() }),
+            ("repeats", PatternParams { repeats: 3, ..p.clone() }),
+            ("repeats", PatternParams { repeats: 64, ..p.clone() }),
+            ("ply_twist_deg", PatternParams { ply_twist_deg: 90.0, ..p.clone() }),
+            ("dip_deg", PatternParams { dip_deg: -1.0, ..p.clone() }),
+            ("dip_deg", PatternParams { dip_deg: f32::NAN, ..p.clone() }),
         ];
         for (field, params) in cases {
             let (name, msg) = param_error(generate(Pattern::Knit, &params).unwrap_err());
             assert_eq!(name, field, "{msg}");
         }
         // Satin needs 5 yarns of at least 2 texels per repeat.
-        let satin = PatternParams {
-            resolution: 64,
-            repeats: 8,
-            ..PatternParams::default_for(Pattern::Satin)
-        };
+        let satin = PatternParams { resolution: 64, repeats: 8, ..PatternParams::default_for(Pattern::Satin) };
         param_error(generate(Pattern::Satin, &satin).unwrap_err());
         assert!(generate(Pattern::Plain, &satin).is_ok());
     }
@@ -1748,10 +1448,7 @@ mod tests {
             let m = generate(p, &params).unwrap();
             assert_eq!(m.width(), params.resolution);
         }
-        let params = PatternParams {
-            resolution: 1024,
-            ..PatternParams::default_for(Pattern::Knit)
-        };
+        let params = PatternParams { resolution: 1024, ..PatternParams::default_for(Pattern::Knit) };
         let m = generate(Pattern::Knit, &params).unwrap();
         // Same stitch count, finer sampling: about the same coverage.
         let c0 = gen(Pattern::Knit).coverage_mean();
@@ -1800,10 +1497,7 @@ mod tests {
         let d = PatternParams::default_for(Pattern::Knit);
         assert_eq!((d.resolution, d.repeats, d.dip_deg), (256, 4, 30.0));
         let d = PatternParams::default_for(Pattern::Satin);
-        assert_eq!(
-            (d.repeats, d.dip_deg, d.yarn_width, d.ply_twist_deg, d.seed),
-            (8, 12.0, 0.85, 25.0, 1)
-        );
+        assert_eq!((d.repeats, d.dip_deg, d.yarn_width, d.ply_twist_deg, d.seed), (8, 12.0, 0.85, 25.0, 1));
         let json = serde_json::to_string(&d).unwrap();
         assert_eq!(serde_json::from_str::<PatternParams>(&json).unwrap(), d);
     }

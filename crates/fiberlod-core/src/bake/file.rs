@@ -104,7 +104,9 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
     let u32_at = |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
     let version = u32_at(8);
     if version != VERSION {
-        return Err(bad(format!("bake file version {version} is not supported (this build reads version {VERSION}); re-bake the map")));
+        return Err(bad(format!(
+            "bake file version {version} is not supported (this build reads version {VERSION}); re-bake the map"
+        )));
     }
     if bytes.len() < HEADER {
         return Err(bad(format!("truncated: header needs {HEADER} bytes, file has {}", bytes.len())));
@@ -129,12 +131,18 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
         return Err(bad(format!("level-0 size {width}×{height} is not a square power of two up to 32768")));
     }
     if levels != width.trailing_zeros() as usize + 1 {
-        return Err(bad(format!("{levels} levels do not match a {width}×{width} pyramid ({} expected)", width.trailing_zeros() + 1)));
+        return Err(bad(format!(
+            "{levels} levels do not match a {width}×{width} pyramid ({} expected)",
+            width.trailing_zeros() + 1
+        )));
     }
     let want = expected_len(k, cov, width, levels);
     if bytes.len() != want {
         let what = if bytes.len() < want { "truncated" } else { "trailing bytes" };
-        return Err(bad(format!("{what}: expected {want} bytes for K={k}, {width}², {levels} levels, found {}", bytes.len())));
+        return Err(bad(format!(
+            "{what}: expected {want} bytes for K={k}, {width}², {levels} levels, found {}",
+            bytes.len()
+        )));
     }
     let stored = u64::from_le_bytes(bytes[want - 8..].try_into().expect("8 bytes"));
     if stored != fnv1a(&bytes[..want - 8]) {
@@ -142,10 +150,7 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
     }
     let mut pos = HEADER;
     let mut take = |n: usize| -> Vec<f32> {
-        let v = bytes[pos..pos + 4 * n]
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-            .collect();
+        let v = bytes[pos..pos + 4 * n].chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
         pos += 4 * n;
         v
     };
