@@ -180,7 +180,7 @@ pub fn render_ortho(a: RenderArgs) -> Res {
     };
     let view = OrthoView { width: a.size.0, height: a.size.1, lod: a.lod, offset: a.offset };
     let max_lod = map.width().trailing_zeros() as f32;
-    if !(a.lod >= 0.0 && a.lod <= max_lod) {
+    if a.lod.is_nan() || a.lod < 0.0 || a.lod > max_lod {
         return Err(format!("--lod {}: outside this map's pyramid range 0..={max_lod}", a.lod));
     }
     let params = a.material.params();

@@ -270,7 +270,7 @@ fn parse_lods(s: &str) -> Result<Vec<f32>, String> {
             out.extend((a..=b).map(|l| l as f32));
         } else {
             let l = part.parse::<f32>().map_err(|_| format!("'{part}' is not a LoD"))?;
-            if !(l >= 0.0) {
+            if l.is_nan() || l < 0.0 {
                 return Err(format!("LoD {l} is below 0"));
             }
             out.push(l);

@@ -27,7 +27,7 @@ pub fn progress(len: u64, what: &str) -> ProgressBar {
 /// Sheet cells are cropped to this many pixels from the top-left corner.
 const SHEET_CELL: u32 = 128;
 
-fn crop_rgb8(w: u32, h: u32, data: &[u8], size: u32) -> (u32, u32, Vec<u8>) {
+fn crop_rgb8(w: u32, h: u32, data: &[u8], size: u32) -> Rgb8 {
     let (cw, ch) = (w.min(size), h.min(size));
     let mut out = Vec::with_capacity((cw * ch * 3) as usize);
     for y in 0..ch {
@@ -39,9 +39,12 @@ fn crop_rgb8(w: u32, h: u32, data: &[u8], size: u32) -> (u32, u32, Vec<u8>) {
 
 /// Collects, per (pattern, configuration), one sheet row per LoD:
 /// the reference, each method, then each method's ꟻLIP map.
+/// An RGB8 image: width, height, bytes.
+type Rgb8 = (u32, u32, Vec<u8>);
+
 #[derive(Default)]
 pub struct Sheets {
-    rows: Vec<(String, Vec<(u32, u32, Vec<u8>)>)>,
+    rows: Vec<(String, Vec<Rgb8>)>,
 }
 
 impl Sheets {

@@ -309,8 +309,8 @@ impl Bake {
     /// coordinate `(u, v)` (one tile = [0,1)²) and a LoD already checked by
     /// [`Bake::check_lod`], exactly as a GPU sampler with repeat addressing
     /// and linear mip filtering would. Taps of zero weight are skipped.
-    pub fn sample(&self, u: f32, v: f32, lod: f32, out: &mut Stats) {
-        out.reset(self.k(), self.has_covariance());
+    pub fn sample(&self, u: f32, v: f32, lod: f32, channels: Channels, out: &mut Stats) {
+        out.reset(self.k(), channels, self.has_covariance());
         let l0 = lod.floor().max(0.0) as usize;
         let frac = lod - l0 as f32;
         let l0 = l0.min(self.levels.len() - 1);
@@ -334,15 +334,16 @@ impl Bake {
                 if wt == 0.0 {
                     continue;
                 }
-                let tx = (x0 as i64 + dx).rem_euclid(w) as usize;
-                let ty = (y0 as i64 + dy).rem_euclid(h) as usize;
+                // Repeat addressing; sizes are powers of two, so a mask wraps.
+                let tx = ((x0 as i64 + dx) & (w - 1)) as usize;
+                let ty = ((y0 as i64 + dy) & (h - 1)) as usize;
                 let i = ty * w as usize + tx;
                 add(&mut out.mean, &l.mean[i], wt);
                 add(&mut out.m2, &l.m2[i], wt);
                 for (o, s) in out.clusters.iter_mut().zip(&l.clusters[i * k..(i + 1) * k]) {
                     add(o, s, wt);
                 }
-                if !l.cluster_m2.is_empty() {
+                if !out.cluster_m2.is_empty() {
                     for (o, s) in out.cluster_m2.iter_mut().zip(&l.cluster_m2[i * k..(i + 1) * k]) {
                         add(o, s, wt);
                     }
@@ -370,22 +371,39 @@ pub struct Stats {
 }
 
 impl Stats {
-    fn reset(&mut self, k: usize, covariance: bool) {
+    fn reset(&mut self, k: usize, channels: Channels, covariance: bool) {
         self.mean = [0.0; 4];
         self.m2 = [0.0; 6];
         self.clusters.clear();
-        self.clusters.resize(k, [0.0; 4]);
+        if channels.clusters {
+            self.clusters.resize(k, [0.0; 4]);
+        }
         self.cluster_m2.clear();
-        if covariance {
+        if channels.clusters && channels.cluster_m2 && covariance {
             self.cluster_m2.resize(k, [0.0; 6]);
         }
     }
+}
+
+/// Which statistics a filter reads beyond the mean `(c·t, c)`, so that a
+/// renderer fetches only those (as a shader binds only its textures).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Channels {
+    pub clusters: bool,
+    /// Per-cluster second moments (when the bake has them).
+    pub cluster_m2: bool,
+}
+
+impl Channels {
+    pub const ALL: Channels = Channels { clusters: true, cluster_m2: true };
+    pub const MEAN_ONLY: Channels = Channels { clusters: false, cluster_m2: false };
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::tangent_map::{generate, Pattern, PatternParams, Texel};
+    const ALL: Channels = Channels::ALL;
 
     fn knit(res: u32) -> TangentMap {
         generate(
@@ -445,10 +463,10 @@ mod tests {
                         }
                     }
                     let i = y * l.width as usize + x;
-                    for c in 0..4 {
-                        assert!((l.mean[i][c] as f64 - want[c]).abs() < 1e-5, "level {li} ({x},{y})");
+                    for (c, want) in want.iter().enumerate() {
+                        assert!((l.mean[i][c] as f64 - want).abs() < 1e-5, "level {li} ({x},{y})");
                         let sum: f32 = (0..k).map(|j| l.clusters[i * k + j][c]).sum();
-                        assert!((sum as f64 - want[c]).abs() < 1e-5);
+                        assert!((sum as f64 - want).abs() < 1e-5);
                     }
                     let m2sum: f32 = (0..k).map(|j| l.cluster_m2[i * k + j][0]).sum();
                     assert!((m2sum - l.m2[i][0]).abs() < 1e-5);
@@ -464,24 +482,24 @@ mod tests {
         let mut s = Stats::default();
         // A texel centre at an integer LoD returns that texel exactly.
         let l = &b.levels[2];
-        b.sample((1.5) / 4.0, (2.5) / 4.0, 2.0, &mut s);
+        b.sample((1.5) / 4.0, (2.5) / 4.0, 2.0, ALL, &mut s);
         assert_eq!(s.mean, l.mean[2 * 4 + 1]);
         // Half-way between levels: the average of both levels' values.
         let (mut a, mut c) = (Stats::default(), Stats::default());
-        b.sample(0.3, 0.7, 1.0, &mut a);
-        b.sample(0.3, 0.7, 2.0, &mut c);
-        b.sample(0.3, 0.7, 1.5, &mut s);
+        b.sample(0.3, 0.7, 1.0, ALL, &mut a);
+        b.sample(0.3, 0.7, 2.0, ALL, &mut c);
+        b.sample(0.3, 0.7, 1.5, ALL, &mut s);
         for i in 0..4 {
             assert!((s.mean[i] - 0.5 * (a.mean[i] + c.mean[i])).abs() < 1e-6);
         }
         // Repeat addressing: u and u + 1 (and u − 1) agree.
-        b.sample(0.01, 0.99, 0.0, &mut a);
-        b.sample(1.01, -0.01, 0.0, &mut c);
+        b.sample(0.01, 0.99, 0.0, ALL, &mut a);
+        b.sample(1.01, -0.01, 0.0, ALL, &mut c);
         for i in 0..4 {
             assert!((a.mean[i] - c.mean[i]).abs() < 1e-5);
         }
         // At the top level every tap is the whole-map mean.
-        b.sample(0.123, 0.456, b.max_lod(), &mut s);
+        b.sample(0.123, 0.456, b.max_lod(), ALL, &mut s);
         let top = b.levels.last().unwrap().mean[0];
         assert!(s.mean.iter().zip(top).all(|(a, b)| (a - b).abs() < 1e-6), "{:?} vs {top:?}", s.mean);
     }

@@ -134,8 +134,9 @@ impl Angles {
     pub fn new(t: Vec3, wi: Vec3, wo: Vec3) -> Angles {
         let si = wi.dot(t).clamp(-1.0, 1.0);
         let so = wo.dot(t).clamp(-1.0, 1.0);
-        let ci = (1.0 - si * si).max(0.0).sqrt();
-        let co = (1.0 - so * so).max(0.0).sqrt();
+        // cos θ = |w × t|, not √(1 − sin²θ): that cancels when w ∥ ±t.
+        let ci = wi.cross(t).length().min(1.0);
+        let co = wo.cross(t).length().min(1.0);
         // θi + θo and θo − θi from one atan2 and one sqrt, without two asin.
         let theta_h = 0.5 * (si * co + ci * so).atan2(ci * co - si * so);
         let cos_diff = co * ci + so * si; // cos(θo − θi) = cos 2θd

@@ -3,7 +3,9 @@
 //! with one method, [`Filter::eval`]; all return radiance under unit
 //! irradiance, like [`bcsdf::response`] averaged over the footprint.
 
-use crate::bake::{sym3_quad, Stats};
+mod lanes;
+
+use crate::bake::{sym3_quad, Channels, Stats};
 use crate::bcsdf::{self, gaussian, n_r, n_tt, Angles, Params, Rgb};
 use crate::vmf;
 use glam::Vec3;
@@ -13,6 +15,12 @@ use std::f32::consts::PI;
 pub trait Filter: Sync {
     /// `wi`, `wo`: unit directions in the tangent map's (T, B, N) frame.
     fn eval(&self, stats: &Stats, wi: Vec3, wo: Vec3) -> Rgb;
+
+    /// The statistics `eval` reads; renderers sample only these. The mean
+    /// and moment pyramids are always sampled.
+    fn channels(&self) -> Channels {
+        Channels::ALL
+    }
 }
 
 /// Every filter method, by its CLI id.
@@ -109,6 +117,10 @@ fn mean_tangent(s: &Stats) -> (Vec3, f32) {
 pub struct Naive(pub Params);
 
 impl Filter for Naive {
+    fn channels(&self) -> Channels {
+        Channels::MEAN_ONLY
+    }
+
     fn eval(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
         let (t, _) = mean_tangent(s);
         shade_single(&self.0, s.mean[3], t, wi, wo, self.0.beta_r, self.0.beta_tt)
@@ -119,6 +131,10 @@ impl Filter for Naive {
 pub struct Toksvig(pub Params);
 
 impl Filter for Toksvig {
+    fn channels(&self) -> Channels {
+        Channels::MEAN_ONLY
+    }
+
     fn eval(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
         let (t, len) = mean_tangent(s);
         let var = if len > 0.0 { (1.0 - len) / len } else { 1e4 };
@@ -150,6 +166,10 @@ pub fn grad_theta_h(t: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
 pub struct Moments(pub Params);
 
 impl Filter for Moments {
+    fn channels(&self) -> Channels {
+        Channels::MEAN_ONLY
+    }
+
     fn eval(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
         let c = s.mean[3];
         if c <= 0.0 {
@@ -224,6 +244,10 @@ pub fn sg_longitudinal(beta: f32, alpha: f32, theta_h: f32, grad_len: f32, kappa
 pub struct VmfPaper(pub Params);
 
 impl Filter for VmfPaper {
+    fn channels(&self) -> Channels {
+        Channels { clusters: true, cluster_m2: false }
+    }
+
     fn eval(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
         let p = &self.0;
         let d = bcsdf::eval_d(p);
@@ -298,7 +322,22 @@ fn isotropic_axis_var(kappa: f32) -> f32 {
 }
 
 impl Filter for Vmf {
+    fn channels(&self) -> Channels {
+        Channels { clusters: true, cluster_m2: self.options.spread == Spread::Covariance || self.options.sigma_points }
+    }
+
     fn eval(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
+        if self.options == VmfOptions::default() && !s.cluster_m2.is_empty() {
+            return lanes::eval_covariance(&self.params, s, wi, wo);
+        }
+        self.eval_scalar(s, wi, wo)
+    }
+}
+
+impl Vmf {
+    /// The readable one-cluster-at-a-time evaluation; every option goes
+    /// through here, and the default one also has a vectorised twin.
+    pub fn eval_scalar(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
         let p = &self.params;
         let d = bcsdf::eval_d(p);
         let (br2, btt2) = (p.beta_r * p.beta_r, p.beta_tt * p.beta_tt);
@@ -456,8 +495,8 @@ mod tests {
                         *a += b;
                     }
                 }
-                for c2 in 0..4 {
-                    total[c2] += s.clusters[j][c2];
+                for (t, v) in total.iter_mut().zip(s.clusters[j]) {
+                    *t += v;
                 }
             }
             s.mean = total;
@@ -474,6 +513,29 @@ mod tests {
                 Vmf { params: p, options: VmfOptions { spread: Spread::Covariance, sigma_points: true, widen: true } };
             let v = sp.eval(&s, wi, wo);
             assert!(v.is_finite() && v.min_element() >= 0.0, "sigma points: {v}");
+        }
+    }
+
+    /// The vectorised default path is the scalar path, to f32 rounding: 1e-4
+    /// of the pixel, the worst case being a cluster with `wi` within 1° of ±μ,
+    /// where `cos θi` and `∇θh` are ill-conditioned in either form.
+    #[test]
+    fn vectorised_vmf_matches_scalar_vmf() {
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let bake =
+            Bake::new(&map, BakeOptions { k: 16, mode: ClusterMode::Adaptive, covariance: true, seed: 1 }).unwrap();
+        let mut u = rng(21);
+        let mut s = Stats::default();
+        for preset in crate::bcsdf::Preset::ALL {
+            let f = Vmf { params: preset.params(), options: VmfOptions::default() };
+            for _ in 0..2000 {
+                bake.sample(u(), u(), u() * bake.max_lod(), Channels::ALL, &mut s);
+                let (wi, wo) = (dir(&mut u), dir(&mut u));
+                let (a, b) = (f.eval(&s, wi, wo), f.eval_scalar(&s, wi, wo));
+                assert!((a - b).abs().max_element() <= 1e-4 * b.max_element() + 1e-7, "{preset:?}: {a} vs {b}");
+            }
         }
     }
 
@@ -509,7 +571,7 @@ mod tests {
             Bake::new(&map, BakeOptions { k: 16, mode: ClusterMode::Adaptive, covariance: true, seed: 1 }).unwrap();
         let p = Params::default();
         let mut s = Stats::default();
-        bake.sample(0.5, 0.5, bake.max_lod(), &mut s);
+        bake.sample(0.5, 0.5, bake.max_lod(), Channels::ALL, &mut s);
         for cfg in crate::scene::CONFIGS {
             let (wi, wo) = (cfg.wi(), cfg.wo());
             let want: Vec3 =

@@ -38,7 +38,7 @@ pub fn brute_force(p: &Params, mu: Vec3, kappa: f32, wi: Vec3, wo: Vec3, n: usiz
         .with_min_len(4096)
         .map(|i| {
             let u1 = ((i as f64 + 0.5) / n as f64) as f32;
-            let u2 = ((i as f64 * g + 0.3183) % 1.0) as f32;
+            let u2 = ((i as f64 * g + 0.25) % 1.0) as f32;
             response(p, vmf::sample(mu, kappa, u1, u2), 1.0, wi, wo).as_dvec3()
         })
         .sum();
@@ -142,7 +142,8 @@ pub fn percentile(sorted: &[f32], q: f64) -> f32 {
 /// for the grazing cases.
 pub fn report(spec: &LobeSpec, cases: &[LobeCase]) -> String {
     let mut out = String::from("| method | cases | p50 | p90 | p99 | max |\n|---|---|---|---|---|---|\n");
-    let mut groups: Vec<(String, Box<dyn Fn(&LobeCase) -> bool>)> = vec![("all".into(), Box::new(|_| true))];
+    type Keep = Box<dyn Fn(&LobeCase) -> bool>;
+    let mut groups: Vec<(String, Keep)> = vec![("all".into(), Box::new(|_| true))];
     for &k in &spec.kappas {
         groups.push((format!("κ = {k}"), Box::new(move |c: &LobeCase| c.kappa == k)));
     }

@@ -60,8 +60,10 @@ pub fn rel_mse(test: &Image, reference: &Image) -> Result<f64> {
 }
 
 /// The exposure of one comparison, taken from its reference: the one that
-/// maps the 99th percentile of the reference's luminance to 1.0, so the
-/// brightest 1 % of pixels clip in the tonemapped image.
+/// maps the 99th percentile of the reference's luminance to
+/// [`EXPOSURE_WHITE`]. The headroom above it matters: mapping it to 1.0 would
+/// clip any method that over-estimates a flat, bright reference (a coarse
+/// LoD, back-lit) and make its ꟻLIP error vanish.
 ///
 /// - Luminance is Rec. 709 / sRGB `Y = 0.2126 R + 0.7152 G + 0.0722 B` on the
 ///   linear values; negative values count as 0 and non-finite pixels are
@@ -75,6 +77,14 @@ pub fn rel_mse(test: &Image, reference: &Image) -> Result<f64> {
 ///
 /// The result is always finite and positive.
 pub fn exposure_for(reference: &Image) -> f32 {
+    exposure_for_white(reference).map_or(1.0, |e| e * EXPOSURE_WHITE)
+}
+
+/// Where the reference's 99th-percentile luminance lands after tonemapping:
+/// over-estimates of up to `1/0.7 − 1 ≈ 43%` stay unclipped.
+pub const EXPOSURE_WHITE: f32 = 0.7;
+
+fn exposure_for_white(reference: &Image) -> Option<f32> {
     let mut lum: Vec<f32> = reference
         .data
         .iter()
@@ -83,7 +93,7 @@ pub fn exposure_for(reference: &Image) -> f32 {
         .map(|y| y.max(0.0))
         .collect();
     if lum.is_empty() {
-        return 1.0;
+        return None;
     }
     let n = lum.len();
     let rank = ((0.99 * n as f64).ceil() as usize).clamp(1, n);
@@ -93,11 +103,7 @@ pub fn exposure_for(reference: &Image) -> f32 {
         white = lum.iter().copied().fold(0.0, f32::max);
     }
     let exposure = 1.0 / white;
-    if white > 0.0 && exposure.is_finite() {
-        exposure
-    } else {
-        1.0
-    }
+    (white > 0.0 && exposure.is_finite()).then_some(exposure)
 }
 
 /// A ꟻLIP comparison: the mean error and the per-pixel error map.
@@ -335,19 +341,19 @@ mod tests {
 
         // 100 grey pixels of luminance 1..=100: the 99th percentile is 99.
         let ramp = Image::from_fn(10, 10, |x, y| Vec3::splat((y * 10 + x + 1) as f32));
-        assert!((exposure_for(&ramp) - 1.0 / 99.0).abs() < 1e-7);
+        assert!((exposure_for(&ramp) - EXPOSURE_WHITE / 99.0).abs() < 1e-7);
 
         // One lit pixel on black: fall back to the maximum.
         let mut dot = Image::new(20, 20);
         dot.set(3, 4, Vec3::new(0.0, 2.0, 0.0));
-        assert!((exposure_for(&dot) - 1.0 / (0.7152 * 2.0)).abs() < 1e-5);
+        assert!((exposure_for(&dot) - EXPOSURE_WHITE / (0.7152 * 2.0)).abs() < 1e-5);
 
         // Non-finite and negative pixels are ignored.
         let mut odd = Image::from_fn(10, 10, |_, _| Vec3::splat(0.5));
         odd.set(0, 0, Vec3::splat(f32::NAN));
         odd.set(1, 0, Vec3::splat(f32::INFINITY));
         odd.set(2, 0, Vec3::splat(-5.0));
-        assert!((exposure_for(&odd) - 2.0).abs() < 1e-5);
+        assert!((exposure_for(&odd) - 2.0 * EXPOSURE_WHITE).abs() < 1e-5);
         let mut denormal = Image::new(4, 4);
         denormal.data.fill(Vec3::splat(1e-45));
         assert!(exposure_for(&denormal).is_finite());

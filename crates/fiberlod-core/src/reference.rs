@@ -90,13 +90,14 @@ mod tests {
         let vals: Vec<DVec3> = (0..n * n).map(|i| DVec3::splat(((i * 37) % 11) as f64)).collect();
         let sat = PeriodicSat::new(n, &vals);
         let f = |x: i64, y: i64| vals[(y.rem_euclid(n as i64) as usize) * n + x.rem_euclid(n as i64) as usize].x;
-        for (x0, y0, s) in [(0.0, 0.0, 1.0), (0.5, 0.25, 1.5), (-3.3, 5.7, 2.25), (6.0, 7.0, 19.5), (-20.1, -0.9, 0.3)]
+        for (x0, y0, s) in
+            [(0.0f64, 0.0f64, 1.0f64), (0.5, 0.25, 1.5), (-3.3, 5.7, 2.25), (6.0, 7.0, 19.5), (-20.1, -0.9, 0.3)]
         {
             // Brute force: every texel weighted by its exact overlap with the box.
             let (x1, y1) = (x0 + s, y0 + s);
             let mut sum = 0.0;
-            for ty in (y0 as f64).floor() as i64 - 1..=(y1 as f64).ceil() as i64 {
-                for tx in (x0 as f64).floor() as i64 - 1..=(x1 as f64).ceil() as i64 {
+            for ty in y0.floor() as i64 - 1..=y1.ceil() as i64 {
+                for tx in x0.floor() as i64 - 1..=x1.ceil() as i64 {
                     let wx = ((tx + 1) as f64).min(x1) - (tx as f64).max(x0);
                     let wy = ((ty + 1) as f64).min(y1) - (ty as f64).max(y0);
                     if wx > 0.0 && wy > 0.0 {

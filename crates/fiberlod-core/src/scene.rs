@@ -77,7 +77,7 @@ impl OrthoView {
         let n = map_size as f64;
         let u = ((x as f64 + 0.5) * s + self.offset.0 as f64) / n;
         let v = ((y as f64 + 0.5) * s + self.offset.1 as f64) / n;
-        (u.rem_euclid(1.0) as f32, v.rem_euclid(1.0) as f32)
+        ((u - u.floor()) as f32, (v - v.floor()) as f32)
     }
 }
 
@@ -88,10 +88,11 @@ pub fn render(bake: &Bake, filter: &dyn Filter, view: &OrthoView, wi: Vec3, wo: 
     let n = bake.levels[0].width;
     let (w, h) = (view.width, view.height);
     let mut img = Image::new(w, h);
+    let channels = filter.channels();
     img.data.par_chunks_mut(w as usize).enumerate().for_each_init(Stats::default, |stats, (y, row)| {
         for (x, px) in row.iter_mut().enumerate() {
             let (u, v) = view.uv(x as u32, y as u32, n);
-            bake.sample(u, v, view.lod, stats);
+            bake.sample(u, v, view.lod, channels, stats);
             *px = filter.eval(stats, wi, wo);
         }
     });
