@@ -88,6 +88,16 @@ pub fn sym3_quad(m: &Sym3, g: Vec3) -> f32 {
         + 2.0 * (m[3] * g.x * g.y + m[4] * g.x * g.z + m[5] * g.y * g.z)
 }
 
+/// `M g` for a symmetric `M`.
+#[inline]
+pub fn sym3_mul(m: &Sym3, g: Vec3) -> Vec3 {
+    Vec3::new(
+        m[0] * g.x + m[3] * g.y + m[4] * g.z,
+        m[3] * g.x + m[1] * g.y + m[5] * g.z,
+        m[4] * g.x + m[5] * g.y + m[2] * g.z,
+    )
+}
+
 /// One MIP level. All arrays are row-major; cluster arrays are texel-major
 /// (`[texel][cluster]`).
 #[derive(Clone, Debug, PartialEq)]

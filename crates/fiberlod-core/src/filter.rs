@@ -5,7 +5,7 @@
 
 mod lanes;
 
-use crate::bake::{sym3_quad, Channels, Stats};
+use crate::bake::{sym3_mul, sym3_quad, Channels, Stats};
 use crate::bcsdf::{self, gaussian, n_r, n_tt, Angles, Params, Rgb};
 use crate::vmf;
 use glam::Vec3;
@@ -75,20 +75,22 @@ impl std::str::FromStr for Method {
     }
 }
 
-/// A filter by name: a [`Method`] id, or one of `vmf`'s ablation variants
-/// `vmf:none` (no widening), `vmf:iso` (isotropic vMF spread) and
-/// `vmf:sigma` (covariance and sigma points).
+/// A filter by name: a [`Method`] id, or one of `vmf`'s ablation variants:
+/// `vmf:none` (no widening, no tilt), `vmf:iso` (isotropic vMF spread),
+/// `vmf:sigma` (sigma points), `vmf:no-tilt` and `vmf:tilt-tt` (tilt R and TT).
 pub fn by_name(name: &str, params: Params) -> Result<Box<dyn Filter>, String> {
-    let vmf = |spread, sigma_points, widen| -> Box<dyn Filter> {
-        Box::new(Vmf { params, options: VmfOptions { spread, sigma_points, widen } })
+    let vmf = |spread, sigma_points, widen, tilt| -> Box<dyn Filter> {
+        Box::new(Vmf { params, options: VmfOptions { spread, sigma_points, widen, tilt } })
     };
     Ok(match name {
-        "vmf:none" => vmf(Spread::Covariance, false, false),
-        "vmf:iso" => vmf(Spread::Isotropic, false, true),
-        "vmf:sigma" => vmf(Spread::Covariance, true, true),
+        "vmf:none" => vmf(Spread::Covariance, false, false, Tilt::None),
+        "vmf:iso" => vmf(Spread::Isotropic, false, true, Tilt::None),
+        "vmf:sigma" => vmf(Spread::Covariance, true, true, Tilt::None),
+        "vmf:no-tilt" => vmf(Spread::Covariance, false, true, Tilt::None),
+        "vmf:tilt-tt" => vmf(Spread::Covariance, false, true, Tilt::RAndTT),
         _ => name
             .parse::<Method>()
-            .map_err(|e| format!("{e}, or a variant vmf:none, vmf:iso, vmf:sigma"))?
+            .map_err(|e| format!("{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt"))?
             .filter(params),
     })
 }
@@ -282,11 +284,25 @@ pub struct VmfOptions {
     pub sigma_points: bool,
     /// Widen the longitudinal lobes by the cluster's θh variance at all.
     pub widen: bool,
+    /// Which lobes evaluate their slow factors where the lobe's weight sits
+    /// in the cluster (see `tilted`) rather than at μ.
+    pub tilt: Tilt,
+}
+
+/// See [`VmfOptions::tilt`]. Tilting TT as well was measured to hurt: at
+/// B4 its `N_TT(φ)` changes too fast across a cluster for a first-order
+/// shift (`fiberlod ablate`, column `vmf+tilt-tt`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Tilt {
+    None,
+    R,
+    RAndTT,
 }
 
 impl Default for VmfOptions {
     fn default() -> Self {
-        VmfOptions { spread: Spread::Covariance, sigma_points: false, widen: true }
+        VmfOptions { spread: Spread::Covariance, sigma_points: false, widen: true, tilt: Tilt::R }
     }
 }
 
@@ -301,6 +317,17 @@ pub struct Vmf {
 }
 
 impl Vmf {
+    /// `Σ g` in the plane ⊥ μ: the cluster's covariance applied to `∇θh`.
+    fn spread_times_grad(&self, s: &Stats, j: usize, g: &ClusterGeom) -> Vec3 {
+        match (self.options.spread, s.cluster_m2.get(j)) {
+            (Spread::Covariance, Some(m)) => {
+                let v = sym3_mul(m, g.grad) / g.weight;
+                v - g.mu * v.dot(g.mu)
+            }
+            _ => g.grad * isotropic_axis_var(g.kappa),
+        }
+    }
+
     /// Tangent-plane covariance of cluster `j` about μ, as a symmetric
     /// second moment (valid for vectors ⊥ μ); isotropic from κ otherwise.
     fn spread_var(&self, s: &Stats, j: usize, g: &ClusterGeom) -> f32 {
@@ -310,6 +337,22 @@ impl Vmf {
         }
     }
 }
+
+/// Where a lobe's weight sits inside a cluster. With θh linear in the
+/// tangent-plane offset δ (`θh ≈ θh(μ) + g·δ`) and δ ~ N(0, Σ), the product
+/// `g(β; θh − α)·N(δ; 0, Σ)` is a Gaussian in δ centred at `−Σg·x/v`
+/// (`x = θh(μ) − α`, `v = β² + gᵀΣg`): evaluating the slow factors there
+/// captures, to first order, their correlation with the lobe. A real
+/// cluster has bounded support, so the offset's Mahalanobis length
+/// `|x/v|·√(gᵀΣg)` is capped at [`TILT_MAX_SIGMA`].
+fn tilted(mu: Vec3, sigma_g: Vec3, x_over_v: f32, var: f32) -> Vec3 {
+    let m = x_over_v.abs() * var.sqrt();
+    let k = if m > TILT_MAX_SIGMA { x_over_v * (TILT_MAX_SIGMA / m) } else { x_over_v };
+    exp_map(mu, sigma_g * -k)
+}
+
+/// The cap on the tilt, in cluster standard deviations.
+pub const TILT_MAX_SIGMA: f32 = 1.0;
 
 /// Per-axis tangent-plane variance of `vMF(κ)`: `(1 − E[(μ·t)²])/2 = A(κ)/κ`.
 #[inline]
@@ -348,10 +391,17 @@ impl Vmf {
                 sigma_point_lobes(p, &s.cluster_m2[j], &g, wi, wo)
             } else {
                 let var = if self.options.widen { self.spread_var(s, j, &g) } else { 0.0 };
-                let (sr, stt, ci) = slow_factors(p, &g.a);
-                let mr = gaussian((br2 + var).sqrt(), g.a.theta_h - p.alpha_r);
-                let mtt = gaussian((btt2 + var).sqrt(), g.a.theta_h - p.alpha_tt);
-                [0.5 * mr * sr, 0.5 * mtt * stt, ci]
+                let (vr, vtt) = (br2 + var, btt2 + var);
+                let (xr, xtt) = (g.a.theta_h - p.alpha_r, g.a.theta_h - p.alpha_tt);
+                let (mut sr, mut stt, ci) = slow_factors(p, &g.a);
+                if self.options.tilt != Tilt::None {
+                    let sg = self.spread_times_grad(s, j, &g);
+                    sr = slow_factors(p, &Angles::new(tilted(g.mu, sg, xr / vr, var), wi, wo)).0;
+                    if self.options.tilt == Tilt::RAndTT {
+                        stt = slow_factors(p, &Angles::new(tilted(g.mu, sg, xtt / vtt, var), wi, wo)).1;
+                    }
+                }
+                [0.5 * gaussian(vr.sqrt(), xr) * sr, 0.5 * gaussian(vtt.sqrt(), xtt) * stt, ci]
             };
             sum += (p.a_r * lobe[0] + p.a_tt * lobe[1] + d * lobe[2]) * g.weight;
         }
@@ -509,8 +559,10 @@ mod tests {
                 let v = m.filter(p).eval(&s, wi, wo);
                 assert!(v.is_finite() && v.min_element() >= 0.0, "{m}: {v}");
             }
-            let sp =
-                Vmf { params: p, options: VmfOptions { spread: Spread::Covariance, sigma_points: true, widen: true } };
+            let sp = Vmf {
+                params: p,
+                options: VmfOptions { spread: Spread::Covariance, sigma_points: true, widen: true, tilt: Tilt::None },
+            };
             let v = sp.eval(&s, wi, wo);
             assert!(v.is_finite() && v.min_element() >= 0.0, "sigma points: {v}");
         }

@@ -87,7 +87,8 @@ fn gauss(inv_beta2_half: f32, norm: f32, x: f32) -> f32 {
 }
 
 /// Evaluates every occupied cluster of `s` (which must carry per-cluster
-/// second moments) with covariance widening and slow factors at μ.
+/// second moments) with covariance widening, R's slow factors at its tilted
+/// point and TT's and D's at μ: [`super::VmfOptions::default`].
 pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
     const INV_SQRT_2PI: f32 = 0.398_942_3;
     // Indices of the occupied clusters; lanes past the end get W = 0.
@@ -136,7 +137,6 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
             let cos_phi = if den > 1e-6 { ((wiwo - si * so) / den).clamp(-1.0, 1.0) } else { 1.0 };
             let sin_phi = ((1.0 - cos_phi) * (1.0 + cos_phi)).max(0.0).sqrt();
             let phi = atan2(sin_phi, cos_phi);
-            let cos_half_phi = (0.5 * (1.0 + cos_phi)).max(0.0).sqrt();
             // ∇θh = ((wi − μ si)/ci + (wo − μ so)/co) / 2.
             let (ii, io) = (if ci > 1e-6 { 0.5 / ci } else { 0.0 }, if co > 1e-6 { 0.5 / co } else { 0.0 });
             let gx = (wi.x - mx * si) * ii + (wo.x - mx * so) * io;
@@ -148,7 +148,38 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
                 + 2.0 * (m[3][l] * gx * gy + m[4][l] * gx * gz + m[5][l] * gy * gz))
                 .max(0.0);
             let (vr, vtt) = (br2 + var, btt2 + var);
-            let mr = gauss(0.5 / vr, INV_SQRT_2PI / vr.sqrt(), theta_h - p.alpha_r);
+            let xr = theta_h - p.alpha_r;
+            // R's slow factors at the tilted point μ ⊕ (−Σg·k), k = x/v capped
+            // at one cluster σ (see `super::tilted`).
+            let (sgx, sgy, sgz) = (
+                m[0][l] * gx + m[3][l] * gy + m[4][l] * gz,
+                m[3][l] * gx + m[1][l] * gy + m[5][l] * gz,
+                m[4][l] * gx + m[5][l] * gy + m[2][l] * gz,
+            );
+            let along = sgx * mx + sgy * my + sgz * mz;
+            let (sgx, sgy, sgz) = (sgx - mx * along, sgy - my * along, sgz - mz * along);
+            let kr = xr / vr;
+            let mahal = kr.abs() * var.sqrt();
+            let kr = if mahal > super::TILT_MAX_SIGMA { kr * (super::TILT_MAX_SIGMA / mahal) } else { kr };
+            let (dx, dy, dz) = (-sgx * kr, -sgy * kr, -sgz * kr);
+            let d2 = dx * dx + dy * dy + dz * dz;
+            // cos|d| and sin|d|/|d| by their Taylor series (|d| ≤ ~1 rad).
+            let cosd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (1.0 / 40320.0))));
+            let sincd = 1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0 - d2 * (1.0 / 362880.0))));
+            let (tx, ty, tz) = (mx * cosd + dx * sincd, my * cosd + dy * sincd, mz * cosd + dz * sincd);
+            let tinv = 1.0 / (tx * tx + ty * ty + tz * tz).sqrt();
+            let (tx, ty, tz) = (tx * tinv, ty * tinv, tz * tinv);
+            let sit = wi.x * tx + wi.y * ty + wi.z * tz;
+            let sot = wo.x * tx + wo.y * ty + wo.z * tz;
+            let (ax, ay, az) = (wi.y * tz - wi.z * ty, wi.z * tx - wi.x * tz, wi.x * ty - wi.y * tx);
+            let (bx, by, bz) = (wo.y * tz - wo.z * ty, wo.z * tx - wo.x * tz, wo.x * ty - wo.y * tx);
+            let cit = (ax * ax + ay * ay + az * az).sqrt().min(1.0);
+            let cot = (bx * bx + by * by + bz * bz).sqrt().min(1.0);
+            let cos2dt = (0.5 * (1.0 + cot * cit + sot * sit)).max(COS2_THETA_D_MIN);
+            let dent = cit * cot;
+            let cos_phit = if dent > 1e-6 { ((wiwo - sit * sot) / dent).clamp(-1.0, 1.0) } else { 1.0 };
+            let slow_r = cit / cos2dt * 0.25 * (0.5 * (1.0 + cos_phit)).max(0.0).sqrt();
+            let mr = gauss(0.5 / vr, INV_SQRT_2PI / vr.sqrt(), xr);
             let mtt = gauss(0.5 / vtt, INV_SQRT_2PI / vtt.sqrt(), theta_h - p.alpha_tt);
             let xt = PI - phi;
             let ntt = ntt_norm
@@ -156,7 +187,7 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
                     + exp_neg(-(xt - 2.0 * PI) * (xt - 2.0 * PI) * inv_g2h)
                     + exp_neg(-(xt + 2.0 * PI) * (xt + 2.0 * PI) * inv_g2h));
             let slow = ci / cos2d;
-            lr[l] = w[l] * 0.5 * mr * slow * 0.25 * cos_half_phi;
+            lr[l] = w[l] * 0.5 * mr * slow_r;
             ltt[l] = w[l] * 0.5 * mtt * slow * ntt;
             ld[l] = w[l] * ci;
         }
