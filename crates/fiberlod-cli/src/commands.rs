@@ -19,8 +19,36 @@ fn err(e: fiberlod_core::Error) -> String {
     e.to_string()
 }
 
-/// Loads `builtin:<pattern>` or a .png/.exr file, warning about
-/// renormalised tangents.
+/// Like [`err`], but a core parameter error is named by the command-line
+/// option that sets it (`flags` maps core names to options), e.g.
+/// `k: K = 0 …` becomes `-k: K = 0 …`.
+fn err_opt(flags: &'static [(&'static str, &'static str)]) -> impl Fn(fiberlod_core::Error) -> String {
+    move |e| match e {
+        fiberlod_core::Error::Param { name, msg } => match flags.iter().find(|(n, _)| *n == name) {
+            Some((_, flag)) => format!("{flag}: {msg}"),
+            None => format!("{name}: {msg}"),
+        },
+        other => other.to_string(),
+    }
+}
+
+const K_FLAG: &[(&str, &str)] = &[("k", "-k")];
+const PATTERN_FLAGS: &[(&str, &str)] = &[
+    ("resolution", "--resolution"),
+    ("repeats", "--repeats"),
+    ("yarn_width", "--yarn-width"),
+    ("ply_twist_deg", "--twist"),
+    ("dip_deg", "--dip"),
+];
+const SWEEP_FLAGS: &[(&str, &str)] = &[("config", "--configs"), ("size", "--size"), ("k", "-k")];
+
+/// Length errors up to this come from quantisation alone (8-bit PNG gives
+/// `| |t| − 1 | ≲ 0.014`, 16-bit ≲ 6e-5), so renormalising them is not
+/// worth a warning.
+const QUANTISATION_LENGTH_ERROR: f32 = 0.015;
+
+/// Loads `builtin:<pattern>` or a .png/.exr file, warning about tangents
+/// that were renormalised by more than quantisation explains.
 pub fn load_map(source: &str) -> Result<TangentMap, String> {
     if let Some(name) = source.strip_prefix("builtin:") {
         let p: Pattern = name.parse().map_err(|e| format!("{source}: {e}"))?;
@@ -28,7 +56,7 @@ pub fn load_map(source: &str) -> Result<TangentMap, String> {
     }
     let path = Path::new(source);
     let (map, report) = TangentMap::load_with_report(path).map_err(err)?;
-    if report.renormalised > 0 {
+    if report.renormalised > 0 && report.max_length_error > QUANTISATION_LENGTH_ERROR {
         eprintln!(
             "warning: {source}: renormalised {} tangents (largest length error {:.4})",
             report.renormalised, report.max_length_error
@@ -53,7 +81,7 @@ pub fn pattern(a: PatternArgs) -> Res {
     if let Some(v) = a.dip {
         p.dip_deg = v;
     }
-    let map = generate(a.pattern, &p).map_err(err)?;
+    let map = generate(a.pattern, &p).map_err(err_opt(PATTERN_FLAGS))?;
     map.save(&a.output).map_err(err)?;
     let preview = a.preview.unwrap_or_else(|| sibling(&a.output, "preview.png"));
     map.save_preview(&preview).map_err(err)?;
@@ -77,7 +105,7 @@ fn sibling(path: &Path, ext: &str) -> PathBuf {
 pub fn bake(a: BakeArgs) -> Res {
     let map = load_map(&a.source.map)?;
     let opts = BakeOptions { k: a.k, mode: a.clusters, covariance: !a.no_covariance, seed: a.seed };
-    opts.validate().map_err(err)?;
+    opts.validate().map_err(err_opt(K_FLAG))?;
     map.require_pow2_square(Path::new(&a.source.map)).map_err(err)?;
     let t0 = std::time::Instant::now();
     let b = Bake::new(&map, opts).map_err(err)?;
@@ -101,6 +129,10 @@ pub fn inspect(a: InspectArgs) -> Res {
     match ext.as_str() {
         "flbake" => inspect_bake(&a.file),
         "png" | "exr" => inspect_map(&a.file),
+        "" => Err(format!(
+            "{}: the file has no extension (expected a tangent map .png/.exr or a bake .flbake)",
+            a.file.display()
+        )),
         _ => Err(format!(
             "{}: unknown file type '.{ext}' (expected a tangent map .png/.exr or a bake .flbake)",
             a.file.display()
@@ -165,6 +197,9 @@ fn inspect_bake(path: &Path) -> Res {
 }
 
 pub fn render_ortho(a: RenderArgs) -> Res {
+    if a.output.extension().is_none_or(|e| !e.eq_ignore_ascii_case("exr")) {
+        return Err(format!("{}: the output must be an .exr file (a .png is written beside it)", a.output.display()));
+    }
     let map = load_map(&a.source.map)?;
     map.require_pow2_square(Path::new(&a.source.map)).map_err(err)?;
     let (wi, wo, label) = match (a.wi, a.wo) {
@@ -174,7 +209,7 @@ pub fn render_ortho(a: RenderArgs) -> Res {
             "explicit".into(),
         ),
         _ => {
-            let c = scene::config(&a.config).map_err(err)?;
+            let c = scene::config(&a.config).map_err(err_opt(&[("config", "--config")]))?;
             (c.wi(), c.wo(), c.id.to_string())
         }
     };
@@ -184,10 +219,10 @@ pub fn render_ortho(a: RenderArgs) -> Res {
         return Err(format!("--lod {}: outside this map's pyramid range 0..={max_lod}", a.lod));
     }
     let params = a.material.params();
-    let refimg = reference::render(&map, &params, &view, wi, wo);
-    let exposure = metrics::exposure_for(&refimg);
-    let img = if a.method == "reference" {
-        refimg.clone()
+    // The method, and the bake it samples, are checked before the (slower)
+    // reference render.
+    let filtered = if a.method == "reference" {
+        None
     } else {
         let f = filter::by_name(&a.method, params).map_err(|e| format!("--method: {e}"))?;
         let bake = match &a.bake {
@@ -212,14 +247,17 @@ pub fn render_ortho(a: RenderArgs) -> Res {
                     covariance: true,
                 });
                 Bake::new(&map, BakeOptions { k: entry.k, mode: entry.clusters, covariance: entry.covariance, seed: 1 })
-                    .map_err(err)?
+                    .map_err(err_opt(K_FLAG))?
             }
         };
-        scene::render(&bake, f.as_ref(), &view, wi, wo).map_err(err)?
+        Some((f, bake))
     };
-    if a.output.extension().is_none_or(|e| !e.eq_ignore_ascii_case("exr")) {
-        return Err(format!("{}: the output must be an .exr file (a .png is written beside it)", a.output.display()));
-    }
+    let refimg = reference::render(&map, &params, &view, wi, wo);
+    let exposure = metrics::exposure_for(&refimg);
+    let img = match filtered {
+        None => refimg.clone(),
+        Some((f, bake)) => scene::render(&bake, f.as_ref(), &view, wi, wo).map_err(err)?,
+    };
     img.save_exr(&a.output).map_err(err)?;
     let png = a.output.with_extension("png");
     img.save_png(&png, exposure).map_err(err)?;
@@ -252,23 +290,33 @@ fn spec_from(s: &SweepArgs, entries: Vec<Entry>) -> CompareSpec {
 /// Runs a sweep with a progress bar, writes every output into `dir`, and
 /// returns the Markdown summary.
 fn run_sweep(spec: &CompareSpec, dir: &Path, images: bool, title: &str) -> Result<String, String> {
-    create_dir(dir)?;
     let images_dir = dir.join("images");
+    let fresh = !dir.exists();
+    let result = sweep_into(spec, dir, &images_dir, images, title);
+    if result.is_err() && fresh {
+        // Do not leave behind the empty folders of a sweep that failed
+        // (remove_dir only removes empty ones).
+        let _ = std::fs::remove_dir(&images_dir);
+        let _ = std::fs::remove_dir(dir);
+    }
+    result
+}
+
+fn sweep_into(spec: &CompareSpec, dir: &Path, images_dir: &Path, images: bool, title: &str) -> Result<String, String> {
+    create_dir(dir)?;
     if images {
-        create_dir(&images_dir)?;
+        create_dir(images_dir)?;
     }
     let cells = spec.patterns.len() * spec.configs.len() * spec.lods.len();
     let bar = progress(cells as u64, "cells");
     let mut sheets = Sheets::default();
     let rows = compare::run(spec, |cell| {
-        sheets
-            .add(cell, images.then_some(images_dir.as_path()))
-            .map_err(|m| fiberlod_core::Error::param("output", m))?;
+        sheets.add(cell, images.then_some(images_dir)).map_err(|m| fiberlod_core::Error::param("output", m))?;
         bar.set_message(format!("{} {}", cell.pattern, cell.config.id));
         bar.inc(1);
         Ok(())
     })
-    .map_err(err)?;
+    .map_err(err_opt(SWEEP_FLAGS))?;
     bar.finish_and_clear();
     let columns = 1 + 2 * spec.entries.len() as u32;
     sheets.write(dir, columns)?;

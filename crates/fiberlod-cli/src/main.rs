@@ -89,7 +89,7 @@ pub struct BakeArgs {
     #[command(flatten)]
     pub source: MapSource,
     /// Number of clusters K (1..=64).
-    #[arg(short, default_value_t = 16)]
+    #[arg(short, default_value_t = 16, allow_negative_numbers = true)]
     pub k: usize,
     /// Cluster directions: fixed (spherical Fibonacci, as in the paper) or adaptive (seeded spherical k-means).
     #[arg(long, default_value = "adaptive")]
@@ -128,7 +128,7 @@ pub struct RenderArgs {
     #[arg(long, value_parser = parse_angles, requires = "wi")]
     pub wo: Option<(f32, f32)>,
     /// Level of detail: each pixel covers 2^LOD × 2^LOD texels (fractional allowed).
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
     pub lod: f32,
     /// Image size in pixels, WxH or N.
     #[arg(long, default_value = "256", value_parser = parse_size)]
@@ -137,7 +137,7 @@ pub struct RenderArgs {
     #[arg(long, default_value = "0,0", value_parser = parse_pair)]
     pub offset: (f32, f32),
     /// Clusters K when baking on the fly.
-    #[arg(short, default_value_t = 16)]
+    #[arg(short, default_value_t = 16, allow_negative_numbers = true)]
     pub k: usize,
     /// Use this bake instead of baking MAP on the fly (its clusters must suit the method).
     #[arg(long)]
@@ -165,7 +165,7 @@ pub struct SweepArgs {
     #[arg(long, default_value_t = 256)]
     pub size: u32,
     /// Clusters K for vmf (adaptive) and vmf-paper (fixed).
-    #[arg(short, default_value_t = 16)]
+    #[arg(short, default_value_t = 16, allow_negative_numbers = true)]
     pub k: usize,
     /// Seed for patterns and k-means; recorded in the outputs.
     #[arg(long, default_value_t = 1)]
@@ -279,8 +279,56 @@ fn parse_lods(s: &str) -> Result<Vec<f32>, String> {
     Ok(out)
 }
 
+/// A clap usage error as one line: the message, its indented list items
+/// (joined with commas) and tips (after semicolons), without the usage
+/// synopsis and the "For more information" footer.
+fn one_line(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let mut out = String::new();
+    let mut in_list = false;
+    for line in text.lines() {
+        let l = line.trim();
+        if l.is_empty() {
+            in_list = false;
+            continue;
+        }
+        if l.starts_with("Usage:") || l.starts_with("For more information") {
+            break;
+        }
+        if out.is_empty() {
+            out.push_str(l);
+        } else if out.ends_with(':') {
+            out.push(' ');
+            out.push_str(l);
+            in_list = true;
+        } else if in_list {
+            out.push_str(", ");
+            out.push_str(l);
+        } else {
+            out.push_str("; ");
+            out.push_str(l);
+        }
+    }
+    if out.starts_with("error: ") {
+        out
+    } else {
+        format!("error: {out}")
+    }
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            // --help, --version and a bare `fiberlod` print their text as clap does.
+            if !e.use_stderr() || e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                e.exit();
+            }
+            eprintln!("{}", one_line(&e));
+            return ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2));
+        }
+    };
     let result = match cli.command {
         Command::Pattern(a) => commands::pattern(a),
         Command::Bake(a) => commands::bake(a),

@@ -534,7 +534,7 @@ mod tests {
             for cut in [0, 7, 11, 20, 43, 100, bytes.len() / 2, bytes.len() - 1] {
                 let e = file::from_bytes(&bytes[..cut], path).unwrap_err().to_string();
                 assert!(e.starts_with("test.flbake: "), "{e}");
-                assert!(cut < 12 || e.contains("truncated"), "cut {cut}: {e}");
+                assert!(e.contains("truncated"), "cut {cut}: {e}");
             }
             // One flipped payload byte: the checksum catches it.
             let mut bad = bytes.clone();

@@ -98,8 +98,11 @@ fn expected_len(k: usize, cov: bool, width: usize, levels: usize) -> usize {
 /// Parses and validates a bake file; `path` only names it in errors.
 pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
     let bad = |msg: String| Error::format(path, msg);
-    if bytes.len() < 12 || &bytes[..8] != MAGIC {
+    if !bytes.starts_with(MAGIC) && !MAGIC.starts_with(bytes) {
         return Err(bad("not a fiberlod bake file (bad magic; expected \"FLODBAKE\")".into()));
+    }
+    if bytes.len() < 12 {
+        return Err(bad(format!("truncated: the magic and version need 12 bytes, file has {}", bytes.len())));
     }
     let u32_at = |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
     let version = u32_at(8);

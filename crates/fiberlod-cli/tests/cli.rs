@@ -1,0 +1,495 @@
+//! End-to-end tests of the `fiberlod` binary: bad input must fail with one
+//! `error: ` line that names the file, field or texel and what is wrong, and
+//! never panic; a few fast commands must produce what they promise.
+
+use image::{ImageBuffer, Luma, Rgba};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// A fresh folder under the system temp dir, removed on drop.
+struct Tmp(PathBuf);
+
+impl Tmp {
+    fn new(name: &str) -> Self {
+        static COUNTER: AtomicUsize = AtomicUsize::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("fiberlod-cli-{name}-{}-{n}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("create temp dir");
+        Tmp(dir)
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+
+    /// Runs `fiberlod args…` inside this folder.
+    fn run(&self, args: &[&str]) -> Output {
+        Command::new(env!("CARGO_BIN_EXE_fiberlod"))
+            .args(args)
+            .current_dir(&self.0)
+            .env_remove("RUST_BACKTRACE")
+            .output()
+            .expect("run fiberlod")
+    }
+}
+
+impl Drop for Tmp {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn stdout(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Asserts a failure with exactly one `error: ` line on stderr that contains
+/// every one of `needles`; returns that line.
+fn assert_error(out: &Output, args: &[&str], needles: &[&str]) -> String {
+    let err = stderr(out);
+    assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
+    assert!(!out.status.success(), "{args:?} succeeded; stderr:\n{err}");
+    let line = err.strip_suffix('\n').unwrap_or(&err);
+    assert!(!line.contains('\n'), "{args:?}: stderr is not one line:\n{err}");
+    assert!(line.starts_with("error: "), "{args:?}: stderr does not start with 'error: ': {line}");
+    for n in needles {
+        assert!(line.contains(n), "{args:?}: expected {n:?} in: {line}");
+    }
+    line.to_string()
+}
+
+/// Runs a command that must fail; see [`assert_error`].
+fn fails(tmp: &Tmp, args: &[&str], needles: &[&str]) -> String {
+    assert_error(&tmp.run(args), args, needles)
+}
+
+/// Runs a command that must succeed, without panicking; returns stdout.
+fn succeeds(tmp: &Tmp, args: &[&str]) -> Output {
+    let out = tmp.run(args);
+    let err = stderr(&out);
+    assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
+    assert!(out.status.success(), "{args:?} failed:\n{err}");
+    out
+}
+
+// ---------------------------------------------------------------------------
+// Writing test maps.
+
+/// Writes a float RGBA EXR of unit tangents (1, 0, 0) with coverage 1, with
+/// `bad` at texel (bx, by).
+fn write_exr(path: &Path, size: u32, (bx, by): (u32, u32), bad: [f32; 4]) {
+    let img = ImageBuffer::<Rgba<f32>, Vec<f32>>::from_fn(size, size, |x, y| {
+        if (x, y) == (bx, by) {
+            Rgba(bad)
+        } else {
+            Rgba([1.0, 0.0, 0.0, 1.0])
+        }
+    });
+    img.save(path).expect("write EXR");
+}
+
+/// Writes a 16-bit RGBA PNG whose every tangent is `t` (stored as (t + 1)/2).
+fn write_png16(path: &Path, width: u32, height: u32, t: [f32; 3]) {
+    let q = |v: f32| (((v + 1.0) * 0.5).clamp(0.0, 1.0) * 65535.0).round() as u16;
+    let img = ImageBuffer::<Rgba<u16>, Vec<u16>>::from_pixel(width, height, Rgba([q(t[0]), q(t[1]), q(t[2]), 65535]));
+    img.save(path).expect("write PNG");
+}
+
+/// Deterministic pseudo-random bytes (xorshift).
+fn garbage(n: usize) -> Vec<u8> {
+    let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
+    (0..n)
+        .map(|_| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 24) as u8
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------
+// 1–3: missing, unreadable and unknown files.
+
+#[test]
+fn missing_file() {
+    let tmp = Tmp::new("missing");
+    fails(&tmp, &["inspect", "/nonexistent.png"], &["/nonexistent.png", "No such file"]);
+    fails(&tmp, &["inspect", "/nonexistent.flbake"], &["/nonexistent.flbake", "No such file"]);
+    fails(&tmp, &["bake", "missing.exr", "-o", "x.flbake"], &["missing.exr", "No such file"]);
+    fails(&tmp, &["render-ortho", "missing.png", "--size", "8"], &["missing.png", "No such file"]);
+    assert!(!tmp.path("x.flbake").exists());
+}
+
+#[test]
+fn unreadable_file() {
+    let tmp = Tmp::new("unreadable");
+    // A directory where a file is expected (permissions do not bite as root).
+    std::fs::create_dir(tmp.path("dir.png")).unwrap();
+    std::fs::create_dir(tmp.path("dir.flbake")).unwrap();
+    fails(&tmp, &["inspect", "dir.png"], &["dir.png", "Is a directory"]);
+    fails(&tmp, &["inspect", "dir.flbake"], &["dir.flbake", "Is a directory"]);
+    fails(&tmp, &["bake", "dir.png", "-o", "x.flbake"], &["dir.png", "Is a directory"]);
+    // An output that cannot be written: its folder does not exist.
+    fails(&tmp, &["bake", "builtin:plain", "-k", "2", "-o", "nodir/x.flbake"], &["nodir/x.flbake", "No such file"]);
+    fails(&tmp, &["pattern", "plain", "--resolution", "32", "-o", "nodir/p.png"], &["nodir/p.png", "No such file"]);
+}
+
+#[test]
+fn unknown_format_and_garbage() {
+    let tmp = Tmp::new("format");
+    std::fs::write(tmp.path("notes.txt"), "not a map\n").unwrap();
+    std::fs::write(tmp.path("map.tga"), garbage(256)).unwrap();
+    std::fs::write(tmp.path("noise.png"), garbage(4096)).unwrap();
+    std::fs::write(tmp.path("noise.exr"), garbage(4096)).unwrap();
+    std::fs::write(tmp.path("noise.flbake"), garbage(4096)).unwrap();
+    fails(&tmp, &["inspect", "notes.txt"], &["notes.txt", "unknown file type '.txt'"]);
+    fails(&tmp, &["inspect", "noext"], &["noext", "no extension"]);
+    fails(&tmp, &["bake", "map.tga", "-o", "x.flbake"], &["map.tga", "'.tga'", "expected .png or .exr"]);
+    fails(&tmp, &["bake", "noext", "-o", "x.flbake"], &["noext", "no extension"]);
+    fails(&tmp, &["inspect", "noise.png"], &["noise.png", "cannot decode Png"]);
+    fails(&tmp, &["bake", "noise.png", "-o", "x.flbake"], &["noise.png", "cannot decode Png"]);
+    fails(&tmp, &["inspect", "noise.exr"], &["noise.exr", "cannot decode OpenExr"]);
+    fails(&tmp, &["inspect", "noise.flbake"], &["noise.flbake", "bad magic"]);
+    // A tangent map given where a bake is expected.
+    write_png16(&tmp.path("unit.png"), 8, 8, [1.0, 0.0, 0.0]);
+    fails(
+        &tmp,
+        &["render-ortho", "unit.png", "--bake", "unit.png", "--size", "8", "--lod", "1"],
+        &["unit.png", "bad magic"],
+    );
+    assert!(!tmp.path("x.flbake").exists());
+}
+
+// ---------------------------------------------------------------------------
+// 4–5: bad image contents.
+
+#[test]
+fn wrong_channel_count() {
+    let tmp = Tmp::new("channels");
+    ImageBuffer::<Luma<u8>, Vec<u8>>::from_pixel(16, 16, Luma([128])).save(tmp.path("grey.png")).unwrap();
+    let line = fails(&tmp, &["bake", "grey.png", "-o", "x.flbake"], &["grey.png", "1 channel", "RGB or RGBA"]);
+    assert!(line.contains("grey"), "{line}");
+    fails(&tmp, &["inspect", "grey.png"], &["grey.png", "1 channel"]);
+    image::DynamicImage::ImageLumaA8(ImageBuffer::from_pixel(16, 16, image::LumaA([128, 255])))
+        .save(tmp.path("greyalpha.png"))
+        .unwrap();
+    fails(&tmp, &["bake", "greyalpha.png", "-o", "x.flbake"], &["greyalpha.png", "2 channels"]);
+}
+
+#[test]
+fn bad_texels_name_their_coordinates() {
+    let tmp = Tmp::new("texels");
+    /// File name, bad texel, its RGBA value, what the error must say.
+    type Case = (&'static str, (u32, u32), [f32; 4], &'static str);
+    let cases: &[Case] = &[
+        ("nan.exr", (3, 5), [f32::NAN, 0.0, 0.0, 1.0], "tangent is NaN"),
+        ("inf.exr", (0, 7), [0.0, f32::INFINITY, 0.0, 1.0], "tangent is infinite"),
+        ("zero.exr", (6, 1), [0.0, 0.0, 0.0, 1.0], "zero length"),
+        ("long.exr", (2, 4), [2.0, 0.0, 0.0, 1.0], "tangent length 2 is not unit"),
+        ("short.exr", (7, 0), [0.5, 0.0, 0.0, 1.0], "tangent length 0.5 is not unit"),
+        ("cover.exr", (5, 6), [0.0, 1.0, 0.0, 1.5], "coverage 1.5 is outside [0, 1]"),
+        ("covnan.exr", (1, 2), [0.0, 1.0, 0.0, f32::NAN], "coverage is NaN"),
+    ];
+    for &(name, (x, y), bad, what) in cases {
+        write_exr(&tmp.path(name), 8, (x, y), bad);
+        let texel = format!("texel ({x}, {y})");
+        fails(&tmp, &["bake", name, "-o", "x.flbake"], &[name, &texel, what]);
+        fails(&tmp, &["inspect", name], &[name, &texel, what]);
+        fails(&tmp, &["render-ortho", name, "--size", "8", "--lod", "1"], &[name, &texel, what]);
+    }
+    assert!(!tmp.path("x.flbake").exists());
+    assert!(!tmp.path("render.exr").exists());
+}
+
+#[test]
+fn slightly_non_unit_png16_is_renormalised_with_a_warning() {
+    let tmp = Tmp::new("renorm");
+    // Length ≈ 1.05, within the 0.9..1.1 load tolerance.
+    let s = 1.05 / 3f32.sqrt();
+    write_png16(&tmp.path("long.png"), 16, 16, [s, s, s]);
+    let out = succeeds(&tmp, &["bake", "long.png", "-k", "2", "-o", "long.flbake"]);
+    let err = stderr(&out);
+    let line = err.strip_suffix('\n').unwrap_or(&err);
+    assert!(!line.contains('\n'), "one warning line expected:\n{err}");
+    assert!(line.starts_with("warning: long.png: renormalised 256 tangents"), "{line}");
+    assert!(line.contains("largest length error 0.05"), "{line}");
+    assert!(tmp.path("long.flbake").exists());
+    let out = succeeds(&tmp, &["inspect", "long.png"]);
+    assert!(stdout(&out).contains("renormalised    256 tangents"), "{}", stdout(&out));
+
+    // Exactly unit up to 16-bit quantisation (as `pattern` writes): no warning.
+    succeeds(&tmp, &["pattern", "plain", "--resolution", "32", "-o", "plain.png"]);
+    let out = succeeds(&tmp, &["bake", "plain.png", "-k", "2", "-o", "plain.flbake"]);
+    assert_eq!(stderr(&out), "", "quantisation alone must not warn");
+}
+
+// ---------------------------------------------------------------------------
+// 6: bake files.
+
+#[test]
+fn damaged_bake_files() {
+    let tmp = Tmp::new("bakefile");
+    succeeds(&tmp, &["bake", "builtin:knit", "-k", "4", "-o", "good.flbake"]);
+    let good = std::fs::read(tmp.path("good.flbake")).unwrap();
+    let out = succeeds(&tmp, &["inspect", "good.flbake"]);
+    assert!(stdout(&out).contains("K = 4"), "{}", stdout(&out));
+
+    let n = good.len();
+    for cut in [0, 5, 8, 11, 12, 30, 43, 44, 100, n / 2, n - 8, n - 1] {
+        let name = format!("cut{cut}.flbake");
+        std::fs::write(tmp.path(&name), &good[..cut]).unwrap();
+        fails(&tmp, &["inspect", &name], &[&name, "truncated"]);
+    }
+    let mut long = good.clone();
+    long.extend_from_slice(b"tail");
+    std::fs::write(tmp.path("long.flbake"), &long).unwrap();
+    fails(&tmp, &["inspect", "long.flbake"], &["long.flbake", "trailing bytes"]);
+
+    let mut flipped = good.clone();
+    flipped[n / 2] ^= 0x10;
+    std::fs::write(tmp.path("flipped.flbake"), &flipped).unwrap();
+    fails(&tmp, &["inspect", "flipped.flbake"], &["flipped.flbake", "checksum"]);
+
+    let mut v2 = good.clone();
+    v2[8] = 2;
+    std::fs::write(tmp.path("v2.flbake"), &v2).unwrap();
+    fails(&tmp, &["inspect", "v2.flbake"], &["v2.flbake", "version 2", "version 1"]);
+    // A damaged bake given to render-ortho fails the same way.
+    fails(
+        &tmp,
+        &["render-ortho", "builtin:knit", "--bake", "flipped.flbake", "--size", "8", "--lod", "1"],
+        &["flipped.flbake", "checksum"],
+    );
+}
+
+// ---------------------------------------------------------------------------
+// 7–10: parameters.
+
+#[test]
+fn cluster_count_out_of_range() {
+    let tmp = Tmp::new("k");
+    for k in ["0", "65"] {
+        let want = format!("-k: K = {k}");
+        fails(&tmp, &["bake", "builtin:knit", "-k", k, "-o", "x.flbake"], &[&want, "1..=64"]);
+        fails(&tmp, &["render-ortho", "builtin:knit", "-k", k, "--size", "8", "--lod", "1"], &[&want, "1..=64"]);
+    }
+    fails(&tmp, &["bake", "builtin:knit", "-k", "-3", "-o", "x.flbake"], &["'-3'", "-k <K>"]);
+    fails(&tmp, &["bake", "builtin:knit", "-k", "many", "-o", "x.flbake"], &["'many'", "-k <K>"]);
+    assert!(!tmp.path("x.flbake").exists());
+    assert!(!tmp.path("render.exr").exists());
+}
+
+#[test]
+fn non_power_of_two_map() {
+    let tmp = Tmp::new("pow2");
+    write_png16(&tmp.path("m24.png"), 24, 24, [0.0, 1.0, 0.0]);
+    write_png16(&tmp.path("m16x8.png"), 16, 8, [0.0, 1.0, 0.0]);
+    fails(&tmp, &["bake", "m24.png", "-o", "x.flbake"], &["m24.png", "24×24", "not a square power of two"]);
+    fails(&tmp, &["render-ortho", "m24.png", "--size", "8", "--lod", "1"], &["m24.png", "24×24", "power of two"]);
+    fails(&tmp, &["bake", "m16x8.png", "-o", "x.flbake"], &["m16x8.png", "16×8", "not a square power of two"]);
+    // It still loads, and inspect says it is not bakeable.
+    let out = succeeds(&tmp, &["inspect", "m24.png"]);
+    assert!(stdout(&out).contains("no: not a square power of two"), "{}", stdout(&out));
+    assert!(!tmp.path("x.flbake").exists());
+}
+
+#[test]
+fn lod_outside_the_pyramid() {
+    let tmp = Tmp::new("lod");
+    for lod in ["--lod=-1", "--lod=-0.5", "--lod=9", "--lod=8.01"] {
+        fails(&tmp, &["render-ortho", "builtin:knit", lod, "--size", "8"], &["--lod", "outside", "0..=8"]);
+    }
+    // A negative LoD as a separate word is a number, not a flag.
+    fails(&tmp, &["render-ortho", "builtin:knit", "--lod", "-1", "--size", "8"], &["--lod -1", "0..=8"]);
+    fails(&tmp, &["render-ortho", "builtin:knit", "--lod", "NaN", "--size", "8"], &["--lod NaN", "0..=8"]);
+    fails(&tmp, &["render-ortho", "builtin:knit", "--lod", "abc"], &["'abc'", "--lod"]);
+    fails(&tmp, &["compare", "--lods", "5-2", "-o", "out"], &["--lods", "empty LoD range '5-2'"]);
+    fails(&tmp, &["compare", "--lods=-1", "-o", "out"], &["--lods", "below 0"]);
+    assert!(!tmp.path("render.exr").exists());
+    assert!(!tmp.path("out").exists());
+}
+
+#[test]
+fn unknown_names_and_bad_sizes() {
+    let tmp = Tmp::new("names");
+    let knit = ["render-ortho", "builtin:knit", "--size", "8", "--lod", "1"];
+    let with = |extra: &[&'static str]| -> Vec<&'static str> { knit.iter().chain(extra).copied().collect() };
+    fails(&tmp, &with(&["--method", "foo"]), &["--method", "unknown method 'foo'", "vmf"]);
+    fails(&tmp, &with(&["--config", "Z9"]), &["--config: unknown configuration 'Z9'", "B1"]);
+    fails(&tmp, &with(&["--material", "velvet"]), &["--material", "velvet"]);
+    fails(&tmp, &with(&["-o", "r.png"]), &["r.png", "must be an .exr"]);
+    fails(&tmp, &with(&["--wi", "200,0", "--wo", "0,0"]), &["--wi", "outside 0..=180"]);
+    fails(&tmp, &with(&["--wi", "10,0"]), &["required", "--wo"]);
+    fails(&tmp, &with(&["--offset", "1"]), &["--offset", "'a,b'"]);
+    fails(&tmp, &with(&["--frobnicate"]), &["unexpected argument '--frobnicate'"]);
+    fails(&tmp, &["pattern", "velvet", "-o", "x.png"], &["'velvet'", "unknown pattern", "knit"]);
+    fails(&tmp, &["pattern", "knit", "--resolution", "24", "-o", "x.png"], &["--resolution: 24", "power of two"]);
+    // The default 8 repeats of plain weave do not fit 16 texels: name the option to change.
+    fails(&tmp, &["pattern", "plain", "--resolution", "16", "-o", "x.png"], &["--repeats: 8 repeats", "at least 4"]);
+    fails(&tmp, &["pattern", "knit", "--yarn-width", "0", "-o", "x.png"], &["--yarn-width: 0", "(0, 1]"]);
+    fails(&tmp, &["pattern", "knit", "--twist", "90", "-o", "x.png"], &["--twist: 90"]);
+    fails(&tmp, &["pattern", "knit", "--dip=-5", "-o", "x.png"], &["--dip: -5"]);
+    fails(&tmp, &["pattern", "knit", "-o", "x.tga"], &["x.tga", "'.tga'"]);
+    fails(&tmp, &["bake", "builtin:velvet", "-o", "x.flbake"], &["builtin:velvet", "unknown pattern 'velvet'"]);
+    fails(&tmp, &["bake", "builtin:knit", "--clusters", "x", "-o", "x.flbake"], &["--clusters", "'x'"]);
+    for size in ["0", "0x8", "8x0", "99999", "big"] {
+        let args = ["render-ortho", "builtin:knit", "--size", size];
+        let quoted = format!("'{size}'");
+        fails(&tmp, &args, &["--size", &quoted]);
+    }
+    fails(&tmp, &["compare", "--methods", "foo", "-o", "out"], &["--methods", "'foo'"]);
+    fails(&tmp, &["compare", "--patterns", "velvet", "-o", "out"], &["--patterns", "'velvet'"]);
+    // Sweeps: bad values are refused before anything is written.
+    let sweep = ["--patterns", "plain", "--lods", "1", "--size", "8", "-o", "out"];
+    let with_sweep = |cmd: &'static str, extra: &[&'static str]| -> Vec<&'static str> {
+        [cmd].iter().chain(&sweep).chain(extra).copied().collect()
+    };
+    fails(&tmp, &with_sweep("compare", &["--configs", "Z9"]), &["--configs: unknown configuration 'Z9'"]);
+    fails(&tmp, &with_sweep("compare", &["--configs", "B1", "-k", "0"]), &["-k: K = 0"]);
+    fails(&tmp, &with_sweep("ablate", &["--configs", "B1", "-k", "65"]), &["-k: K = 65"]);
+    fails(&tmp, &["compare", "--size", "0", "-o", "out"], &["--size: image size 0", "1..=4096"]);
+    fails(&tmp, &["demo", "--size", "0", "-o", "out"], &["--size: image size 0"]);
+    fails(&tmp, &["check-lobes", "--methods", "foo"], &["--methods", "unknown method 'foo'"]);
+    fails(&tmp, &["check-lobes", "--samples", "10"], &["--samples 10", "1024"]);
+    fails(&tmp, &["frob"], &["unrecognized subcommand 'frob'"]);
+    fails(&tmp, &["bake"], &["required", "--output <OUTPUT>", "<MAP>"]);
+    for f in ["x.png", "x.flbake", "render.exr", "out"] {
+        assert!(!tmp.path(f).exists(), "{f} was written");
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Positive smoke tests.
+
+#[test]
+fn pattern_writes_map_and_preview() {
+    let tmp = Tmp::new("pattern");
+    let out = succeeds(&tmp, &["pattern", "knit", "-o", "k.png"]);
+    assert!(stdout(&out).contains("wrote k.png (256×256"), "{}", stdout(&out));
+    assert!(tmp.path("k.png").is_file() && tmp.path("k.preview.png").is_file());
+    let map = image::open(tmp.path("k.png")).unwrap();
+    assert_eq!((map.width(), map.height()), (256, 256));
+    let out = succeeds(&tmp, &["inspect", "k.png"]);
+    assert!(stdout(&out).contains("bakeable        yes"), "{}", stdout(&out));
+}
+
+#[test]
+fn bake_then_inspect() {
+    let tmp = Tmp::new("bake");
+    let out = succeeds(&tmp, &["bake", "builtin:plain", "-k", "8", "-o", "p.flbake"]);
+    assert!(stdout(&out).contains("K = 8"), "{}", stdout(&out));
+    let out = succeeds(&tmp, &["inspect", "p.flbake"]);
+    let text = stdout(&out);
+    assert!(text.contains("K = 8"), "{text}");
+    assert!(text.contains("256×256, 9 levels"), "{text}");
+    assert_eq!(text.lines().filter(|l| l.trim_start().starts_with(|c: char| c.is_ascii_digit())).count(), 8);
+}
+
+#[test]
+fn render_ortho_writes_exr_and_png() {
+    let tmp = Tmp::new("render");
+    let out = succeeds(
+        &tmp,
+        &["render-ortho", "builtin:knit", "--method", "vmf", "--lod", "4", "--size", "32", "-o", "r.exr"],
+    );
+    assert!(stdout(&out).contains("relative MSE"), "{}", stdout(&out));
+    let exr = image::open(tmp.path("r.exr")).unwrap();
+    let png = image::open(tmp.path("r.png")).unwrap();
+    assert_eq!((exr.width(), exr.height()), (32, 32));
+    assert_eq!((png.width(), png.height()), (32, 32));
+}
+
+#[test]
+fn compare_writes_results_json() {
+    let tmp = Tmp::new("compare");
+    succeeds(&tmp, &["compare", "--patterns", "knit", "--configs", "B1", "--lods", "2", "--size", "32", "-o", "out"]);
+    let text = std::fs::read_to_string(tmp.path("out/results.json")).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let rows = json.as_array().expect("results.json is an array");
+    assert_eq!(rows.len(), 5, "one row per method");
+    let fields = ["scene", "pattern", "config", "lod", "method", "mse", "rel_mse", "flip", "eval_ns_per_pixel"];
+    for row in rows {
+        for f in fields {
+            assert!(row.get(f).is_some(), "row lacks {f}: {row}");
+        }
+        assert_eq!(row["pattern"], "knit");
+        assert_eq!(row["config"], "B1");
+        assert_eq!(row["lod"].as_f64(), Some(2.0));
+        for f in ["mse", "rel_mse", "flip", "eval_ns_per_pixel"] {
+            assert!(row[f].as_f64().is_some_and(|v| v.is_finite() && v >= 0.0), "{f} in {row}");
+        }
+    }
+    let mut methods: Vec<&str> = rows.iter().map(|r| r["method"].as_str().unwrap()).collect();
+    methods.sort_unstable();
+    assert_eq!(methods, ["moments", "naive", "toksvig", "vmf", "vmf-paper"]);
+    for f in ["results.csv", "summary.md", "meta.json", "sheet_knit_B1.png"] {
+        assert!(tmp.path("out").join(f).is_file(), "{f} missing");
+    }
+}
+
+#[test]
+fn help_of_every_subcommand() {
+    let tmp = Tmp::new("help");
+    let common = ["--patterns", "--configs", "--lods", "--size", "-k", "--seed", "--material"];
+    let subcommands: &[(&str, &[&str])] = &[
+        (
+            "pattern",
+            &[
+                "<PATTERN>",
+                "--output",
+                "--resolution",
+                "--repeats",
+                "--yarn-width",
+                "--twist",
+                "--dip",
+                "--seed",
+                "--preview",
+            ],
+        ),
+        ("bake", &["<MAP>", "-k", "--clusters", "--no-covariance", "--seed", "--output"]),
+        ("inspect", &["<FILE>"]),
+        (
+            "render-ortho",
+            &[
+                "<MAP>",
+                "--method",
+                "--config",
+                "--wi",
+                "--wo",
+                "--lod",
+                "--size",
+                "--offset",
+                "-k",
+                "--bake",
+                "--material",
+                "--output",
+            ],
+        ),
+        ("compare", &["--methods", "--images", "--output"]),
+        ("demo", &["--output", "--size"]),
+        ("check-lobes", &["--samples", "--angles", "--seed", "--methods", "--json"]),
+        ("ablate", &["--output"]),
+    ];
+    let out = succeeds(&tmp, &["--help"]);
+    for (name, _) in subcommands {
+        assert!(stdout(&out).contains(name), "top-level help lacks {name}");
+    }
+    for &(name, options) in subcommands {
+        let out = succeeds(&tmp, &[name, "--help"]);
+        let text = stdout(&out);
+        assert!(text.contains("--help"), "{name}: {text}");
+        let sweep = matches!(name, "compare" | "ablate");
+        for opt in options.iter().chain(if sweep { &common[..] } else { &[] }) {
+            assert!(text.contains(opt), "{name} --help does not mention {opt}:\n{text}");
+        }
+    }
+    let out = succeeds(&tmp, &["--version"]);
+    assert!(stdout(&out).starts_with("fiberlod "), "{}", stdout(&out));
+}
