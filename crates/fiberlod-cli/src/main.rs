@@ -134,7 +134,7 @@ pub struct RenderArgs {
     #[arg(long, default_value = "256", value_parser = parse_size)]
     pub size: (u32, u32),
     /// Tiling offset in level-0 texels, x,y.
-    #[arg(long, default_value = "0,0", value_parser = parse_pair)]
+    #[arg(long, default_value = "0,0", value_parser = parse_pair, allow_hyphen_values = true)]
     pub offset: (f32, f32),
     /// Clusters K when baking on the fly.
     #[arg(short, default_value_t = 16, allow_negative_numbers = true)]

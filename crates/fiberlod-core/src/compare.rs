@@ -272,6 +272,36 @@ pub fn summary_markdown(summary: &[SummaryRow]) -> String {
             }
             out += "\n";
         }
+        let find = |m: &str, l: f32| summary.iter().find(|s| s.pattern == p && s.method == m && s.lod == l);
+        let baselines: Vec<&str> = ["naive", "toksvig", "moments", "vmf-paper"]
+            .into_iter()
+            .filter(|b| methods.contains(b) && methods.contains(&"vmf"))
+            .collect();
+        if !baselines.is_empty() {
+            out += &format!("\n### {p}: how many times lower vmf's geometric-mean relative MSE is\n\n| LoD |");
+            for b in &baselines {
+                out += &format!(" {b} / vmf |");
+            }
+            out += "\n|---|";
+            out += &"---|".repeat(baselines.len());
+            out += "\n";
+            for &l in &lods {
+                out += &format!("| {l} |");
+                for b in &baselines {
+                    match (find(b, l), find("vmf", l)) {
+                        // Below 1e-10 both are exact up to f32 rounding; a ratio of noise says nothing.
+                        (Some(x), Some(v)) if x.geomean_rel_mse < 1e-10 && v.geomean_rel_mse < 1e-10 => {
+                            out += " both exact |"
+                        }
+                        (Some(x), Some(v)) => {
+                            out += &format!(" {:.0}× |", x.geomean_rel_mse / v.geomean_rel_mse.max(1e-30))
+                        }
+                        _ => out += " – |",
+                    }
+                }
+                out += "\n";
+            }
+        }
         out += &format!("\n### {p}: mean ꟻLIP (max over configurations)\n\n| LoD |");
         for m in &methods {
             out += &format!(" {m} |");
