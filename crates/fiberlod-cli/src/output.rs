@@ -112,11 +112,12 @@ pub fn write_results(dir: &Path, spec: &CompareSpec, rows: &[Row], title: &str) 
     let _ = writeln!(md, "Command: `{}`  ", command.join(" "));
     let _ = writeln!(
         md,
-        "fiberlod {}, seed {}, image {}², material {:?}.  ",
+        "fiberlod {}, seed {}, image {}², K = {}, material: {}.  ",
         env!("CARGO_PKG_VERSION"),
         spec.seed,
         spec.size,
-        spec.params
+        spec.entries.iter().map(|e| e.k).max().unwrap_or(0),
+        spec.params.describe()
     );
     let _ = writeln!(
         md,

@@ -45,6 +45,30 @@ impl Default for Params {
     }
 }
 
+impl Params {
+    /// A one-line description in degrees, for reports.
+    pub fn describe(&self) -> String {
+        let rgb = |v: Rgb| {
+            if v.x == v.y && v.y == v.z {
+                format!("{:.3}", v.x)
+            } else {
+                format!("({:.3}, {:.3}, {:.3})", v.x, v.y, v.z)
+            }
+        };
+        format!(
+            "β_R {:.1}°, α_R {:.1}°, β_TT {:.1}°, α_TT {:.1}°, γ_TT {:.1}°, A_R {}, A_TT {}, A_D {}",
+            self.beta_r.to_degrees(),
+            self.alpha_r.to_degrees(),
+            self.beta_tt.to_degrees(),
+            self.alpha_tt.to_degrees(),
+            self.gamma_tt.to_degrees(),
+            rgb(self.a_r),
+            rgb(self.a_tt),
+            rgb(self.a_d)
+        )
+    }
+}
+
 /// Named parameter sets: the demo material and Khungurn et al. 2015's fits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]

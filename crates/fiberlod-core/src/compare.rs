@@ -135,6 +135,14 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
     if spec.size == 0 || spec.size > 4096 {
         return Err(crate::Error::param("size", format!("image size {} is outside 1..=4096", spec.size)));
     }
+    let filters: Vec<Box<dyn filter::Filter>> = spec
+        .entries
+        .iter()
+        .map(|e| filter::by_name(&e.filter, spec.params).map_err(|msg| crate::Error::param("filter", msg)))
+        .collect::<Result<_>>()?;
+    for e in &spec.entries {
+        e.bake_options(spec.seed).validate()?;
+    }
     let threads = rayon::current_num_threads() as f64;
     let mut rows = Vec::new();
     for &pattern in &spec.patterns {
@@ -149,11 +157,6 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
                 bakes.push((o, Bake::new(&map, o)?));
             }
         }
-        let filters: Vec<Box<dyn filter::Filter>> = spec
-            .entries
-            .iter()
-            .map(|e| filter::by_name(&e.filter, spec.params).map_err(|msg| crate::Error::param("filter", msg)))
-            .collect::<Result<_>>()?;
         let bake_of = |e: &Entry| &bakes.iter().find(|(o, _)| *o == e.bake_options(spec.seed)).expect("baked above").1;
         for cfg in &configs {
             let (wi, wo) = (cfg.wi(), cfg.wo());
@@ -237,7 +240,6 @@ pub fn summarize(rows: &[Row]) -> Vec<SummaryRow> {
 /// The summary as a Markdown table per pattern: one row per LoD, one column
 /// per method, each `geomean (worst config)`.
 pub fn summary_markdown(summary: &[SummaryRow]) -> String {
-    let mut out = String::new();
     let mut patterns: Vec<&str> = Vec::new();
     let mut methods: Vec<&str> = Vec::new();
     let mut lods: Vec<f32> = Vec::new();
@@ -252,73 +254,63 @@ pub fn summary_markdown(summary: &[SummaryRow]) -> String {
             lods.push(s.lod);
         }
     }
+    let mut out = String::new();
     for p in patterns {
-        out += &format!("\n### {p}: relative MSE, geometric mean over configurations (worst)\n\n| LoD |");
-        for m in &methods {
-            out += &format!(" {m} |");
-        }
-        out += "\n|---|";
-        out += &"---|".repeat(methods.len());
-        out += "\n";
-        for &l in &lods {
-            out += &format!("| {l} |");
-            for m in &methods {
-                match summary.iter().find(|s| s.pattern == p && s.method == *m && s.lod == l) {
-                    Some(s) => {
-                        out += &format!(" {:.2e} ({}: {:.1e}) |", s.geomean_rel_mse, s.worst_config, s.worst_rel_mse)
-                    }
-                    None => out += " – |",
-                }
-            }
-            out += "\n";
-        }
         let find = |m: &str, l: f32| summary.iter().find(|s| s.pattern == p && s.method == m && s.lod == l);
+        out += &lod_table(
+            &format!("{p}: relative MSE, geometric mean over configurations (worst)"),
+            &methods,
+            &lods,
+            |m, l| {
+                find(m, l).map(|s| format!("{:.2e} ({}: {:.1e})", s.geomean_rel_mse, s.worst_config, s.worst_rel_mse))
+            },
+        );
         let baselines: Vec<&str> = ["naive", "toksvig", "moments", "vmf-paper"]
             .into_iter()
             .filter(|b| methods.contains(b) && methods.contains(&"vmf"))
             .collect();
         if !baselines.is_empty() {
-            out += &format!("\n### {p}: how many times lower vmf's geometric-mean relative MSE is\n\n| LoD |");
-            for b in &baselines {
-                out += &format!(" {b} / vmf |");
-            }
-            out += "\n|---|";
-            out += &"---|".repeat(baselines.len());
-            out += "\n";
-            for &l in &lods {
-                out += &format!("| {l} |");
-                for b in &baselines {
-                    match (find(b, l), find("vmf", l)) {
-                        // Below 1e-10 both are exact up to f32 rounding; a ratio of noise says nothing.
-                        (Some(x), Some(v)) if x.geomean_rel_mse < 1e-10 && v.geomean_rel_mse < 1e-10 => {
-                            out += " both exact |"
-                        }
-                        (Some(x), Some(v)) => {
-                            out += &format!(" {:.0}× |", x.geomean_rel_mse / v.geomean_rel_mse.max(1e-30))
-                        }
-                        _ => out += " – |",
-                    }
-                }
-                out += "\n";
-            }
+            let columns: Vec<String> = baselines.iter().map(|b| format!("{b} / vmf")).collect();
+            let columns: Vec<&str> = columns.iter().map(String::as_str).collect();
+            out += &lod_table(
+                &format!("{p}: how many times lower vmf's geometric-mean relative MSE is"),
+                &columns,
+                &lods,
+                |c, l| {
+                    let b = c.trim_end_matches(" / vmf");
+                    let (x, v) = (find(b, l)?.geomean_rel_mse, find("vmf", l)?.geomean_rel_mse);
+                    // Below 1e-10 both are exact up to f32 rounding; a ratio of noise says nothing.
+                    Some(if x < 1e-10 && v < 1e-10 {
+                        "both exact".into()
+                    } else {
+                        format!("{:.0}×", x / v.max(1e-30))
+                    })
+                },
+            );
         }
-        out += &format!("\n### {p}: mean ꟻLIP (max over configurations)\n\n| LoD |");
-        for m in &methods {
-            out += &format!(" {m} |");
+        out += &lod_table(&format!("{p}: mean ꟻLIP (max over configurations)"), &methods, &lods, |m, l| {
+            find(m, l).map(|s| format!("{:.4} ({:.4})", s.mean_flip, s.max_flip))
+        });
+    }
+    out
+}
+
+/// A Markdown table with one row per LoD and one column per name; missing
+/// cells print as "–".
+fn lod_table(title: &str, columns: &[&str], lods: &[f32], cell: impl Fn(&str, f32) -> Option<String>) -> String {
+    let mut out = format!("\n### {title}\n\n| LoD |");
+    for c in columns {
+        out += &format!(" {c} |");
+    }
+    out += "\n|---|";
+    out += &"---|".repeat(columns.len());
+    out += "\n";
+    for &l in lods {
+        out += &format!("| {l} |");
+        for c in columns {
+            out += &format!(" {} |", cell(c, l).unwrap_or_else(|| "–".into()));
         }
-        out += "\n|---|";
-        out += &"---|".repeat(methods.len());
         out += "\n";
-        for &l in &lods {
-            out += &format!("| {l} |");
-            for m in &methods {
-                match summary.iter().find(|s| s.pattern == p && s.method == *m && s.lod == l) {
-                    Some(s) => out += &format!(" {:.4} ({:.4}) |", s.mean_flip, s.max_flip),
-                    None => out += " – |",
-                }
-            }
-            out += "\n";
-        }
     }
     out
 }
@@ -333,4 +325,51 @@ pub fn rows_csv(rows: &[Row]) -> String {
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small sweep: one row per cell and method with finite metrics, and
+    /// the central claim at LoD 3 on knit (the full sweep is `fiberlod demo`).
+    #[test]
+    fn small_sweep_rows_and_central_claim() {
+        let spec = CompareSpec {
+            patterns: vec![Pattern::Knit],
+            configs: vec!["F1".into(), "B1".into()],
+            lods: vec![0.0, 3.0],
+            size: 32,
+            ..CompareSpec::default()
+        };
+        let mut cells = 0;
+        let rows = run(&spec, |c| {
+            cells += 1;
+            assert_eq!(c.methods.len(), 5);
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(cells, 4);
+        assert_eq!(rows.len(), 4 * 5);
+        assert!(rows.iter().all(|r| r.rel_mse.is_finite() && r.flip.is_finite() && r.scene == "plane-ortho"));
+        let s = summarize(&rows);
+        let g = |m: &str, l: f32| s.iter().find(|r| r.method == m && r.lod == l).unwrap().geomean_rel_mse;
+        assert!(g("vmf", 0.0) < 1e-8 && g("vmf-paper", 0.0) < 1e-4);
+        for b in ["toksvig", "moments"] {
+            assert!(g(b, 3.0) > 100.0 * g("vmf", 3.0), "{b}: {} vs vmf {}", g(b, 3.0), g("vmf", 3.0));
+        }
+        let md = summary_markdown(&s);
+        assert!(md.contains("### knit: relative MSE") && md.contains("both exact"));
+    }
+
+    #[test]
+    fn bad_specs_are_refused_before_any_work() {
+        let bad = CompareSpec { configs: vec!["Z9".into()], ..CompareSpec::default() };
+        assert!(run(&bad, |_| Ok(())).unwrap_err().to_string().contains("Z9"));
+        let empty = CompareSpec { entries: vec![], ..CompareSpec::default() };
+        assert!(run(&empty, |_| Ok(())).is_err());
+        let mut typo = CompareSpec { size: 8, lods: vec![1.0], ..CompareSpec::default() };
+        typo.entries[0].filter = "vmf:typo".into();
+        assert!(run(&typo, |_| Ok(())).unwrap_err().to_string().contains("vmf:typo"));
+    }
 }
