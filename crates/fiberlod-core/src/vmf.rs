@@ -250,6 +250,9 @@ mod tests {
         }
     }
 
+    /// The closed form against sphere quadrature. 2e-4 relative is the
+    /// quadrature's own error at the sharpest product here (κ + λ = 300),
+    /// see `pdf_normalises_and_is_stable`.
     #[test]
     fn sg_integral_matches_quadrature() {
         let mu = Vec3::new(0.1, 0.2, 0.97).normalize();
@@ -265,6 +268,9 @@ mod tests {
         assert!(e.is_finite() && (e - 1e5 / 1.1e5).abs() < 1e-5, "{e}");
     }
 
+    /// The 1-D zonal form against sphere quadrature (2e-4, the quadrature's
+    /// error as above) and against the exact SG closed form, where both are
+    /// exact and only the 1-D rule's error (< 1e-5 at 64 panels) remains.
     #[test]
     fn zonal_integral_matches_quadrature_and_sg() {
         let mu = Vec3::new(0.5, -0.1, 0.8).normalize();
