@@ -1,0 +1,9 @@
+//! fiberlod's GPU half (wgpu 30, headless by default). Every WGSL function
+//! has a Rust twin in `fiberlod-core`; the harness runs the WGSL on arrays
+//! of inputs so tests can compare the two.
+
+pub mod context;
+pub mod harness;
+pub mod shader;
+
+pub use context::{Gpu, GpuError};

@@ -1,0 +1,159 @@
+// #import bcsdf
+// #import vmf
+
+// The filters (MATH.md §5–6): GPU twins of `fiberlod_core::filter`. Each
+// takes a footprint's linear statistics as the textures deliver them:
+// `mean = (mean c·t, mean c)`, a symmetric second moment as
+// `m2a = (xx, yy, zz, xy)`, `m2b = (xz, yz)`, and per cluster
+// `cl = (mean c·t·1_j, mean c·1_j)` with its second moment likewise.
+
+fn sym3_quad(m2a: vec4<f32>, m2b: vec2<f32>, g: vec3<f32>) -> f32 {
+    return m2a.x * g.x * g.x + m2a.y * g.y * g.y + m2a.z * g.z * g.z
+        + 2.0 * (m2a.w * g.x * g.y + m2b.x * g.x * g.z + m2b.y * g.y * g.z);
+}
+
+fn sym3_mul(m2a: vec4<f32>, m2b: vec2<f32>, g: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(
+        m2a.x * g.x + m2a.w * g.y + m2b.x * g.z,
+        m2a.w * g.x + m2a.y * g.y + m2b.y * g.z,
+        m2b.x * g.x + m2b.y * g.y + m2a.z * g.z,
+    );
+}
+
+fn unit_perp(w: vec3<f32>, t: vec3<f32>) -> vec3<f32> {
+    let p = w - t * dot(w, t);
+    let l = length(p);
+    if (l > 1e-6) {
+        return p / l;
+    }
+    return vec3<f32>(0.0);
+}
+
+// ∇θh at unit t, in the plane ⊥ t; its length is cos(φ/2).
+fn grad_theta_h(t: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+    return 0.5 * (unit_perp(wi, t) + unit_perp(wo, t));
+}
+
+fn with_betas(p: BcsdfParams, beta_r: f32, beta_tt: f32) -> BcsdfParams {
+    var q = p;
+    q.beta_r = beta_r;
+    q.beta_tt = beta_tt;
+    return q;
+}
+
+fn shade_single(p: BcsdfParams, c: f32, t: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>, beta_r: f32, beta_tt: f32) -> vec3<f32> {
+    let q = with_betas(p, beta_r, beta_tt);
+    let a = fiber_angles(t, wi, wo);
+    return (eval_r(q, a) + eval_tt(q, a) + eval_d(q)) * (c * a.cos_theta_i);
+}
+
+// Normalised mean tangent (xyz) and |t̄| (w); cancelled tangents shade the normal.
+fn mean_tangent(mean: vec4<f32>) -> vec4<f32> {
+    let c = mean.w;
+    let len = length(mean.xyz);
+    if (c <= 0.0 || len <= 1e-9 * c) {
+        return vec4<f32>(0.0, 0.0, 1.0, 0.0);
+    }
+    return vec4<f32>(mean.xyz / len, min(len / c, 1.0));
+}
+
+fn naive_eval(p: BcsdfParams, mean: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+    let t = mean_tangent(mean);
+    return shade_single(p, mean.w, t.xyz, wi, wo, p.beta_r, p.beta_tt);
+}
+
+fn toksvig_eval(p: BcsdfParams, mean: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+    let t = mean_tangent(mean);
+    var v = 1e4;
+    if (t.w > 0.0) {
+        v = (1.0 - t.w) / t.w;
+    }
+    return shade_single(p, mean.w, t.xyz, wi, wo, sqrt(p.beta_r * p.beta_r + v), sqrt(p.beta_tt * p.beta_tt + v));
+}
+
+fn moments_eval(p: BcsdfParams, mean: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+    let c = mean.w;
+    if (c <= 0.0) {
+        return vec3<f32>(0.0);
+    }
+    let t = mean_tangent(mean).xyz;
+    let e = mean.xyz / c;
+    let g = grad_theta_h(t, wi, wo);
+    let eg = dot(e, g);
+    let v = max(sym3_quad(m2a / c, m2b / c, g) - eg * eg, 0.0);
+    return shade_single(p, c, t, wi, wo, sqrt(p.beta_r * p.beta_r + v), sqrt(p.beta_tt * p.beta_tt + v));
+}
+
+// The paper's SG longitudinal term convolved with vMF(μ, κ); see
+// `fiberlod_core::filter::sg_longitudinal` for the choice of v and λ.
+fn sg_longitudinal(beta: f32, alpha: f32, theta_h: f32, grad_len: f32, kappa: f32) -> f32 {
+    let lambda = grad_len * grad_len / (beta * beta);
+    var delta = 0.0;
+    if (grad_len > 1e-6) {
+        delta = clamp((alpha - theta_h) / grad_len, -0.5 * PI, 0.5 * PI);
+    }
+    let s = sin(0.5 * delta);
+    let one_minus_cos = 2.0 * s * s;
+    let x = theta_h - alpha;
+    let denom = max(kappa + lambda, 1e-20);
+    let e = -0.5 * x * x / (beta * beta) + lambda * lambda / denom * one_minus_cos;
+    return INV_SQRT_2PI / beta * kappa / denom * exp(e);
+}
+
+// One cluster of `vmf-paper`, weighted by its coverage.
+fn vmf_paper_cluster(p: BcsdfParams, cl: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+    let w = cl.w;
+    if (w <= 0.0) {
+        return vec3<f32>(0.0);
+    }
+    let lobe = vmf_from_mean(cl.xyz / w);
+    let a = fiber_angles(lobe.mu, wi, wo);
+    let s = a.cos_theta_i / a.cos2_theta_d;
+    let mr = sg_longitudinal(p.beta_r, p.alpha_r, a.theta_h, a.cos_half_phi, lobe.kappa);
+    let mtt = sg_longitudinal(p.beta_tt, p.alpha_tt, a.theta_h, a.cos_half_phi, lobe.kappa);
+    return (p.a_r.xyz * (0.5 * mr * s * n_r(a.cos_half_phi))
+        + p.a_tt.xyz * (0.5 * mtt * s * n_tt(p.gamma_tt, a.phi))
+        + eval_d(p) * a.cos_theta_i) * w;
+}
+
+// See `fiberlod_core::filter::TILT_MAX_SIGMA`.
+const TILT_MAX_SIGMA: f32 = 1.0;
+
+fn exp_map(mu: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
+    let l = length(d);
+    if (l < 1e-9) {
+        return mu;
+    }
+    return normalize(mu * cos(l) + d * (sin(l) / l));
+}
+
+// One cluster of `vmf` (default options): covariance widening along ∇θh,
+// R's slow factors at the lobe-tilted point, TT's and D's at μ.
+fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+    let w = cl.w;
+    if (w <= 0.0) {
+        return vec3<f32>(0.0);
+    }
+    let lobe = vmf_from_mean(cl.xyz / w);
+    let mu = lobe.mu;
+    let a = fiber_angles(mu, wi, wo);
+    let g = grad_theta_h(mu, wi, wo);
+    let v = max(sym3_quad(m2a, m2b, g) / w, 0.0);
+    let vr = p.beta_r * p.beta_r + v;
+    let vtt = p.beta_tt * p.beta_tt + v;
+    let xr = a.theta_h - p.alpha_r;
+    let xtt = a.theta_h - p.alpha_tt;
+    let s = a.cos_theta_i / a.cos2_theta_d;
+    var sg = sym3_mul(m2a, m2b, g) / w;
+    sg = sg - mu * dot(sg, mu);
+    var k = xr / vr;
+    let m = abs(k) * sqrt(v);
+    if (m > TILT_MAX_SIGMA) {
+        k = k * (TILT_MAX_SIGMA / m);
+    }
+    let at = fiber_angles(exp_map(mu, sg * -k), wi, wo);
+    let sr = at.cos_theta_i / at.cos2_theta_d * n_r(at.cos_half_phi);
+    return (p.a_r.xyz * (0.5 * gaussian(sqrt(vr), xr) * sr)
+        + p.a_tt.xyz * (0.5 * gaussian(sqrt(vtt), xtt) * s * n_tt(p.gamma_tt, a.phi))
+        + eval_d(p) * a.cos_theta_i) * w;
+}

@@ -1,0 +1,83 @@
+// #import filter
+
+// Compute entry points that evaluate every WGSL function on arrays of
+// inputs, so tests can compare them with the Rust core.
+
+struct Uniforms {
+    params: BcsdfParams,
+    n: u32,
+    k: u32,
+    _pad0: u32,
+    _pad1: u32,
+};
+
+@group(0) @binding(0) var<uniform> u: Uniforms;
+@group(0) @binding(1) var<storage, read> inputs: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> clusters: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> outputs: array<vec4<f32>>;
+
+// In: (t, c), wi, wo. Out: R, TT, D, S, ρ.
+@compute @workgroup_size(64)
+fn bcsdf_cases(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (i >= u.n) {
+        return;
+    }
+    let t = inputs[3u * i].xyz;
+    let c = inputs[3u * i].w;
+    let wi = inputs[3u * i + 1u].xyz;
+    let wo = inputs[3u * i + 2u].xyz;
+    let a = fiber_angles(t, wi, wo);
+    outputs[5u * i] = vec4<f32>(eval_r(u.params, a), 0.0);
+    outputs[5u * i + 1u] = vec4<f32>(eval_tt(u.params, a), 0.0);
+    outputs[5u * i + 2u] = vec4<f32>(eval_d(u.params), 0.0);
+    outputs[5u * i + 3u] = vec4<f32>(bcsdf_eval(u.params, t, wi, wo), 0.0);
+    outputs[5u * i + 4u] = vec4<f32>(bcsdf_response(u.params, t, c, wi, wo), 0.0);
+}
+
+// In: (t, κ), (μ, r). Out: (pdf, A(κ), κ(r), κ of the mean μ·r).
+@compute @workgroup_size(64)
+fn vmf_cases(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (i >= u.n) {
+        return;
+    }
+    let t = inputs[2u * i].xyz;
+    let kappa = inputs[2u * i].w;
+    let mu = inputs[2u * i + 1u].xyz;
+    let r = inputs[2u * i + 1u].w;
+    outputs[i] = vec4<f32>(
+        vmf_pdf(t, mu, kappa),
+        mean_resultant_length(kappa),
+        kappa_from_r(r),
+        vmf_from_mean(mu * r).kappa,
+    );
+}
+
+// In: wi, wo, mean, m2a, m2b; per cluster (cl, m2a, m2b) in `clusters`.
+// Out: naive, toksvig, moments, vmf-paper, vmf.
+@compute @workgroup_size(64)
+fn filter_cases(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (i >= u.n) {
+        return;
+    }
+    let wi = inputs[5u * i].xyz;
+    let wo = inputs[5u * i + 1u].xyz;
+    let mean = inputs[5u * i + 2u];
+    let m2a = inputs[5u * i + 3u];
+    let m2b = inputs[5u * i + 4u].xy;
+    var paper = vec3<f32>(0.0);
+    var ours = vec3<f32>(0.0);
+    for (var j = 0u; j < u.k; j++) {
+        let base = 3u * (i * u.k + j);
+        let cl = clusters[base];
+        paper += vmf_paper_cluster(u.params, cl, wi, wo);
+        ours += vmf_cluster(u.params, cl, clusters[base + 1u], clusters[base + 2u].xy, wi, wo);
+    }
+    outputs[5u * i] = vec4<f32>(naive_eval(u.params, mean, wi, wo), 0.0);
+    outputs[5u * i + 1u] = vec4<f32>(toksvig_eval(u.params, mean, wi, wo), 0.0);
+    outputs[5u * i + 2u] = vec4<f32>(moments_eval(u.params, mean, m2a, m2b, wi, wo), 0.0);
+    outputs[5u * i + 3u] = vec4<f32>(paper, 0.0);
+    outputs[5u * i + 4u] = vec4<f32>(ours, 0.0);
+}
