@@ -2,8 +2,10 @@
 //! has a Rust twin in `fiberlod-core`; the harness runs the WGSL on arrays
 //! of inputs so tests can compare the two.
 
+pub mod bake_gpu;
 pub mod context;
 pub mod harness;
+pub mod ortho;
 pub mod shader;
 
 pub use context::{Gpu, GpuError};

@@ -13,6 +13,7 @@ pub const MODULES: &[(&str, &str)] = &[
     ("vmf", include_str!("shaders/vmf.wgsl")),
     ("filter", include_str!("shaders/filter.wgsl")),
     ("harness", include_str!("shaders/harness.wgsl")),
+    ("ortho", include_str!("shaders/ortho.wgsl")),
 ];
 
 #[derive(Debug, PartialEq, Eq, thiserror::Error)]

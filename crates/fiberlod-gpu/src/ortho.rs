@@ -1,0 +1,284 @@
+//! The plane-ortho scene rendered on the GPU by a fragment shader, with
+//! hardware trilinear sampling and the LoD from the UV derivatives: the
+//! GPU twin of `fiberlod_core::scene::render`.
+
+use crate::bake_gpu::GpuBake;
+use crate::harness::GpuParams;
+use crate::{shader, Gpu, GpuError};
+use bytemuck::{Pod, Zeroable};
+use fiberlod_core::bcsdf::Params;
+use fiberlod_core::filter::Method;
+use fiberlod_core::raster::Image;
+use fiberlod_core::scene::OrthoView;
+use glam::Vec3;
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct OrthoUniforms {
+    params: GpuParams,
+    wi: [f32; 4],
+    wo: [f32; 4],
+    map_size: f32,
+    pixel_size: f32,
+    offset: [f32; 2],
+    k: u32,
+    has_cov: u32,
+    method: u32,
+    _pad: u32,
+}
+
+const TARGET: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+
+pub struct OrthoRenderer {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+}
+
+impl OrthoRenderer {
+    pub fn new(gpu: &Gpu) -> Result<OrthoRenderer, GpuError> {
+        let dev = &gpu.device;
+        let src =
+            shader::compose("ortho").map_err(|e| GpuError::Shader { name: "ortho".into(), msg: e.to_string() })?;
+        let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("ortho"),
+            source: wgpu::ShaderSource::Wgsl(src.into()),
+        });
+        let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("ortho"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2Array,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let pipeline_layout = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("ortho"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("ortho"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: TARGET,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Shader { name: "ortho".into(), msg: e.to_string() });
+        }
+        let sampler = dev.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("trilinear repeat"),
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        Ok(OrthoRenderer { pipeline, layout, sampler })
+    }
+
+    /// Renders `method` over `bake` (which must have covariance for `vmf`)
+    /// under light `wi` seen from `wo`.
+    pub fn render(
+        &self,
+        gpu: &Gpu,
+        bake: &GpuBake,
+        method: Method,
+        params: &Params,
+        view: &OrthoView,
+        (wi, wo): (Vec3, Vec3),
+    ) -> Result<Image, GpuError> {
+        if method == Method::Vmf && !bake.has_covariance {
+            return Err(GpuError::Shader {
+                name: "ortho".into(),
+                msg: "vmf on the GPU reads per-cluster second moments; bake with covariance".into(),
+            });
+        }
+        let dev = &gpu.device;
+        let (w, h) = (view.width, view.height);
+        let u = OrthoUniforms {
+            params: params.into(),
+            wi: [wi.x, wi.y, wi.z, 0.0],
+            wo: [wo.x, wo.y, wo.z, 0.0],
+            map_size: bake.size as f32,
+            pixel_size: view.pixel_size(),
+            offset: [view.offset.0, view.offset.1],
+            k: bake.k,
+            has_cov: bake.has_covariance as u32,
+            method: Method::ALL.iter().position(|m| *m == method).expect("a method") as u32,
+            _pad: 0,
+        };
+        use wgpu::util::DeviceExt;
+        let ubuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("ortho uniforms"),
+            contents: bytemuck::bytes_of(&u),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("ortho"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: ubuf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&bake.view) },
+                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
+            ],
+        });
+        let target = dev.create_texture(&wgpu::TextureDescriptor {
+            label: Some("ortho target"),
+            size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: TARGET,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let target_view = target.create_view(&Default::default());
+        // Rows of the readback are padded to the copy alignment.
+        let row = (16 * w).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let readback = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("ortho readback"),
+            size: (row * h) as u64,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("ortho") });
+        {
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("ortho"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &target_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        enc.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &target,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &readback,
+                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(h) },
+            },
+            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+        );
+        gpu.queue.submit([enc.finish()]);
+        let (tx, rx) = std::sync::mpsc::channel();
+        readback.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Readback(e.to_string()))?;
+        rx.recv().map_err(|e| GpuError::Readback(e.to_string()))?.map_err(|e| GpuError::Readback(e.to_string()))?;
+        let data = readback.slice(..).get_mapped_range().map_err(|e| GpuError::Readback(e.to_string()))?;
+        let mut img = Image::new(w, h);
+        for y in 0..h as usize {
+            let rowf: &[[f32; 4]] = bytemuck::cast_slice(&data[y * row as usize..y * row as usize + 16 * w as usize]);
+            for (x, p) in rowf.iter().enumerate() {
+                img.data[y * w as usize + x] = Vec3::new(p[0], p[1], p[2]);
+            }
+        }
+        Ok(img)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fiberlod_core::bake::{Bake, BakeOptions};
+    use fiberlod_core::compare::Entry;
+    use fiberlod_core::metrics::rel_mse;
+    use fiberlod_core::scene::{self, CONFIGS};
+    use fiberlod_core::tangent_map::{generate, Pattern, PatternParams};
+
+    /// Every method's GPU image against the CPU core's: relative MSE ≤ 1e-4.
+    /// On lavapipe the two agree to ≤ 5e-10 (run with `--nocapture`), since
+    /// its sampler weights are exact at these texel-aligned footprints and
+    /// the WGSL mirrors the Rust; the bound leaves room for hardware whose
+    /// LoD and filter weights are fixed-point (8 bits on many GPUs moves a
+    /// fractional-LoD footprint by up to 1/512 of the level difference).
+    #[test]
+    fn plane_ortho_images_match_the_cpu() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let r = OrthoRenderer::new(&gpu).unwrap_or_else(|e| panic!("{e}"));
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let p = Params::default();
+        for m in Method::ALL {
+            let e = Entry::method(m, 16);
+            let bake =
+                Bake::new(&map, BakeOptions { k: e.k, mode: e.clusters, covariance: e.covariance, seed: 1 }).unwrap();
+            let gb = GpuBake::new(&gpu, &bake).unwrap();
+            let f = m.filter(p);
+            for cfg in [CONFIGS[0], CONFIGS[4], CONFIGS[7]] {
+                for lod in [0.0, 2.0, 3.5, 5.0] {
+                    let view = OrthoView { width: 48, height: 40, lod, offset: (3.0, 5.0) };
+                    let cpu = scene::render(&bake, f.as_ref(), &view, cfg.wi(), cfg.wo()).unwrap();
+                    let g = r.render(&gpu, &gb, m, &p, &view, (cfg.wi(), cfg.wo())).unwrap();
+                    let e = rel_mse(&g, &cpu).unwrap();
+                    eprintln!("{m} {} LoD {lod}: relative MSE GPU vs CPU {e:.2e}", cfg.id);
+                    assert!(e <= 1e-4, "{m} {} LoD {lod}: {e}", cfg.id);
+                }
+            }
+        }
+    }
+}
