@@ -3,7 +3,8 @@
 
 use crate::output::{self, create_dir, progress, write_file, Sheets};
 use crate::{
-    AblateArgs, BakeArgs, CheckLobesArgs, CompareArgs, DemoArgs, InspectArgs, PatternArgs, RenderArgs, SweepArgs,
+    AblateArgs, BakeArgs, CheckLobesArgs, CompareArgs, DemoArgs, InspectArgs, PatternArgs, RenderArgs, SceneRenderArgs,
+    SweepArgs,
 };
 use fiberlod_core::bake::{file as bakefile, Bake, BakeOptions, ClusterMode};
 use fiberlod_core::compare::{self, CompareSpec, Entry};
@@ -382,5 +383,42 @@ pub fn check_lobes(a: CheckLobesArgs) -> Res {
         write_file(&path, json)?;
         println!("wrote {}", path.display());
     }
+    Ok(())
+}
+
+pub fn render(a: SceneRenderArgs) -> Res {
+    use fiberlod_gpu::{bake_gpu::GpuBake, render::MeshRenderer, scene_file::SceneFile, Gpu};
+    let scene = SceneFile::load(&a.scene)?;
+    let method = match a.method {
+        Some(m) => m,
+        None => {
+            scene.render.method.parse::<Method>().map_err(|e| format!("{}: render.method: {e}", a.scene.display()))?
+        }
+    };
+    let (w, h) = a.size.unwrap_or((scene.render.size[0], scene.render.size[1]));
+    if a.output.extension().is_none_or(|e| !e.eq_ignore_ascii_case("exr")) {
+        return Err(format!("{}: the output must be an .exr file (a .png is written beside it)", a.output.display()));
+    }
+    let map = load_map(&scene.texture.map).map_err(|e| format!("{}: texture.map: {e}", a.scene.display()))?;
+    map.require_pow2_square(Path::new(&scene.texture.map)).map_err(err)?;
+    let e = Entry::method(method, scene.texture.k);
+    let bake = Bake::new(&map, BakeOptions { k: e.k, mode: e.clusters, covariance: e.covariance, seed: 1 })
+        .map_err(|e| format!("{}: texture: {e}", a.scene.display()))?;
+    let gpu = Gpu::new().map_err(|e| e.to_string())?;
+    println!("GPU: {gpu}");
+    let gbake = GpuBake::new(&gpu, &bake).map_err(|e| e.to_string())?;
+    let renderer = MeshRenderer::new(&gpu).map_err(|e| e.to_string())?;
+    let t0 = std::time::Instant::now();
+    let img = renderer.render(&gpu, &scene, &scene.mesh(), &gbake, method, (w, h)).map_err(|e| e.to_string())?;
+    let ms = t0.elapsed().as_secs_f64() * 1e3;
+    img.save_exr(&a.output).map_err(err)?;
+    let png = a.output.with_extension("png");
+    img.save_png(&png, metrics::exposure_for(&img)).map_err(err)?;
+    println!(
+        "{method} on {} at {w}×{h}: wrote {} and {} ({ms:.0} ms including upload and readback)",
+        a.scene.display(),
+        a.output.display(),
+        png.display()
+    );
     Ok(())
 }

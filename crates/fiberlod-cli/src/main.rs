@@ -44,6 +44,23 @@ enum Command {
     CheckLobes(CheckLobesArgs),
     /// Ablation of vmf's parts: cluster placement, widening, covariance, sigma points and K.
     Ablate(AblateArgs),
+    /// Render a scene file (mesh, camera, lights, material, map) on the GPU; writes EXR and PNG.
+    Render(SceneRenderArgs),
+}
+
+#[derive(Args)]
+pub struct SceneRenderArgs {
+    /// Scene file (TOML), e.g. scenes/dress.toml.
+    pub scene: PathBuf,
+    /// Method: naive, toksvig, moments, vmf-paper or vmf [default: the scene's].
+    #[arg(short, long)]
+    pub method: Option<fiberlod_core::filter::Method>,
+    /// Image size WxH [default: the scene's].
+    #[arg(long, value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Output linear EXR; a tonemapped PNG is written beside it.
+    #[arg(short, long, default_value = "render.exr")]
+    pub output: PathBuf,
 }
 
 /// Where a tangent map comes from.
@@ -338,6 +355,7 @@ fn main() -> ExitCode {
         Command::Demo(a) => commands::demo(a),
         Command::CheckLobes(a) => commands::check_lobes(a),
         Command::Ablate(a) => commands::ablate(a),
+        Command::Render(a) => commands::render(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

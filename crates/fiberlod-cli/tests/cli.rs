@@ -493,3 +493,23 @@ fn help_of_every_subcommand() {
     let out = succeeds(&tmp, &["--version"]);
     assert!(stdout(&out).starts_with("fiberlod "), "{}", stdout(&out));
 }
+
+/// `fiberlod render` on a shipped scene: prints the adapter, writes EXR and
+/// PNG; a bad scene names the file and the field (before any GPU work).
+#[test]
+fn render_a_shipped_scene() {
+    let tmp = Tmp::new("render");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/dress.toml");
+    let scene = scene.to_str().unwrap();
+    let args = ["render", scene, "--size", "48x40", "-o", "dress.exr"];
+    let out = tmp.run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stdout(&out).contains("GPU: "), "{}", stdout(&out));
+    assert!(tmp.path("dress.exr").exists() && tmp.path("dress.png").exists());
+    let text = std::fs::read_to_string(scene).unwrap().replace("fov_deg = 35.0", "fov_deg = 0.0");
+    std::fs::write(tmp.path("bad.toml"), text).unwrap();
+    let args = ["render", "bad.toml", "-o", "x.exr"];
+    assert_error(&tmp.run(&args), &args, &["bad.toml", "camera.fov_deg"]);
+    let args = ["render", "missing.toml"];
+    assert_error(&tmp.run(&args), &args, &["missing.toml"]);
+}

@@ -5,7 +5,11 @@
 pub mod bake_gpu;
 pub mod context;
 pub mod harness;
+pub mod mesh;
 pub mod ortho;
+pub mod pass;
+pub mod render;
+pub mod scene_file;
 pub mod shader;
 
 pub use context::{Gpu, GpuError};

@@ -4,7 +4,7 @@
 
 use crate::bake_gpu::GpuBake;
 use crate::harness::GpuParams;
-use crate::{shader, Gpu, GpuError};
+use crate::{pass, Gpu, GpuError};
 use bytemuck::{Pod, Zeroable};
 use fiberlod_core::bcsdf::Params;
 use fiberlod_core::filter::Method;
@@ -27,8 +27,6 @@ struct OrthoUniforms {
     _pad: u32,
 }
 
-const TARGET: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
-
 pub struct OrthoRenderer {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
@@ -38,44 +36,8 @@ pub struct OrthoRenderer {
 impl OrthoRenderer {
     pub fn new(gpu: &Gpu) -> Result<OrthoRenderer, GpuError> {
         let dev = &gpu.device;
-        let src =
-            shader::compose("ortho").map_err(|e| GpuError::Shader { name: "ortho".into(), msg: e.to_string() })?;
-        let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("ortho"),
-            source: wgpu::ShaderSource::Wgsl(src.into()),
-        });
-        let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("ortho"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::D2Array,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 2,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
-            ],
-        });
+        let module = pass::module(gpu, "ortho")?;
+        let layout = pass::stats_layout(gpu, wgpu::ShaderStages::FRAGMENT);
         let pipeline_layout = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("ortho"),
             bind_group_layouts: &[Some(&layout)],
@@ -98,7 +60,7 @@ impl OrthoRenderer {
                 entry_point: Some("fs_main"),
                 compilation_options: Default::default(),
                 targets: &[Some(wgpu::ColorTargetState {
-                    format: TARGET,
+                    format: pass::TARGET,
                     blend: None,
                     write_mask: wgpu::ColorWrites::ALL,
                 })],
@@ -106,19 +68,7 @@ impl OrthoRenderer {
             multiview_mask: None,
             cache: None,
         });
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Shader { name: "ortho".into(), msg: e.to_string() });
-        }
-        let sampler = dev.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("trilinear repeat"),
-            address_mode_u: wgpu::AddressMode::Repeat,
-            address_mode_v: wgpu::AddressMode::Repeat,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
-        Ok(OrthoRenderer { pipeline, layout, sampler })
+        Ok(OrthoRenderer { pipeline, layout, sampler: pass::trilinear_sampler(gpu) })
     }
 
     /// Renders `method` over `bake` (which must have covariance for `vmf`)
@@ -167,28 +117,11 @@ impl OrthoRenderer {
                 wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
             ],
         });
-        let target = dev.create_texture(&wgpu::TextureDescriptor {
-            label: Some("ortho target"),
-            size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: TARGET,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let target = pass::colour_target(gpu, w, h);
         let target_view = target.create_view(&Default::default());
-        // Rows of the readback are padded to the copy alignment.
-        let row = (16 * w).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let readback = dev.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("ortho readback"),
-            size: (row * h) as u64,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
         let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("ortho") });
         {
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+            let mut rp = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("ortho"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
                     view: &target_view,
@@ -204,39 +137,11 @@ impl OrthoRenderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &bind, &[]);
-            pass.draw(0..3, 0..1);
+            rp.set_pipeline(&self.pipeline);
+            rp.set_bind_group(0, &bind, &[]);
+            rp.draw(0..3, 0..1);
         }
-        enc.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &target,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &readback,
-                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(h) },
-            },
-            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
-        );
-        gpu.queue.submit([enc.finish()]);
-        let (tx, rx) = std::sync::mpsc::channel();
-        readback.slice(..).map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Readback(e.to_string()))?;
-        rx.recv().map_err(|e| GpuError::Readback(e.to_string()))?.map_err(|e| GpuError::Readback(e.to_string()))?;
-        let data = readback.slice(..).get_mapped_range().map_err(|e| GpuError::Readback(e.to_string()))?;
-        let mut img = Image::new(w, h);
-        for y in 0..h as usize {
-            let rowf: &[[f32; 4]] = bytemuck::cast_slice(&data[y * row as usize..y * row as usize + 16 * w as usize]);
-            for (x, p) in rowf.iter().enumerate() {
-                img.data[y * w as usize + x] = Vec3::new(p[0], p[1], p[2]);
-            }
-        }
-        Ok(img)
+        pass::finish_and_read(gpu, enc, &target)
     }
 }
 

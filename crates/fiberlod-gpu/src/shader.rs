@@ -14,6 +14,7 @@ pub const MODULES: &[(&str, &str)] = &[
     ("filter", include_str!("shaders/filter.wgsl")),
     ("harness", include_str!("shaders/harness.wgsl")),
     ("ortho", include_str!("shaders/ortho.wgsl")),
+    ("scene", include_str!("shaders/scene.wgsl")),
 ];
 
 #[derive(Debug, PartialEq, Eq, thiserror::Error)]

@@ -1,0 +1,130 @@
+//! Pieces every full-screen or mesh pass shares: the bind group layout
+//! (uniforms, the bake's texture array, its sampler), the trilinear
+//! repeating sampler, shader creation with validation, and HDR readback.
+
+use crate::{shader, Gpu, GpuError};
+use fiberlod_core::raster::Image;
+use glam::Vec3;
+
+/// The HDR colour target.
+pub const TARGET: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+
+/// Composes and compiles shader `name`, turning validation errors into
+/// [`GpuError::Shader`].
+pub fn module(gpu: &Gpu, name: &str) -> Result<wgpu::ShaderModule, GpuError> {
+    let src = shader::compose(name).map_err(|e| GpuError::Shader { name: name.into(), msg: e.to_string() })?;
+    let scope = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(name),
+        source: wgpu::ShaderSource::Wgsl(src.into()),
+    });
+    match pollster::block_on(scope.pop()) {
+        Some(e) => Err(GpuError::Shader { name: name.into(), msg: e.to_string() }),
+        None => Ok(module),
+    }
+}
+
+/// Binding 0: uniforms; 1: the bake's `texture_2d_array`; 2: its sampler.
+pub fn stats_layout(gpu: &Gpu, stages: wgpu::ShaderStages) -> wgpu::BindGroupLayout {
+    gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("stats"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: stages,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                    view_dimension: wgpu::TextureViewDimension::D2Array,
+                    multisampled: false,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 2,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                count: None,
+            },
+        ],
+    })
+}
+
+/// Trilinear filtering with repeat addressing: tiling maps, linear MIPs.
+pub fn trilinear_sampler(gpu: &Gpu) -> wgpu::Sampler {
+    gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("trilinear repeat"),
+        address_mode_u: wgpu::AddressMode::Repeat,
+        address_mode_v: wgpu::AddressMode::Repeat,
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        mipmap_filter: wgpu::MipmapFilterMode::Linear,
+        ..Default::default()
+    })
+}
+
+pub fn colour_target(gpu: &Gpu, w: u32, h: u32) -> wgpu::Texture {
+    gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("hdr target"),
+        size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: TARGET,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    })
+}
+
+/// Submits `enc` after appending a copy of `target` (TARGET format), waits,
+/// and returns the linear image.
+pub fn finish_and_read(gpu: &Gpu, mut enc: wgpu::CommandEncoder, target: &wgpu::Texture) -> Result<Image, GpuError> {
+    let (w, h) = (target.width(), target.height());
+    // Rows of the readback are padded to the copy alignment.
+    let row = (16 * w).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: (row * h) as u64,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    enc.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo {
+            texture: target,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer: &readback,
+            layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(h) },
+        },
+        wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+    );
+    gpu.queue.submit([enc.finish()]);
+    let (tx, rx) = std::sync::mpsc::channel();
+    readback.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
+    gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
+    rx.recv().map_err(|e| fail(&e))?.map_err(|e| fail(&e))?;
+    let data = readback.slice(..).get_mapped_range().map_err(|e| fail(&e))?;
+    let mut img = Image::new(w, h);
+    for y in 0..h as usize {
+        let texels: &[[f32; 4]] = bytemuck::cast_slice(&data[y * row as usize..y * row as usize + 16 * w as usize]);
+        for (x, p) in texels.iter().enumerate() {
+            img.data[y * w as usize + x] = Vec3::new(p[0], p[1], p[2]);
+        }
+    }
+    Ok(img)
+}

@@ -1,0 +1,280 @@
+//! Scene files (TOML): mesh, camera, lights, material, tangent map and
+//! method. Unknown keys are refused, and every error names the file and
+//! the field.
+
+use fiberlod_core::bcsdf::{Params, Preset};
+use glam::Vec3;
+use serde::Deserialize;
+use std::path::Path;
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    pub mesh: MeshSpec,
+    pub camera: Camera,
+    #[serde(rename = "light")]
+    pub lights: Vec<Light>,
+    #[serde(default)]
+    pub material: Material,
+    pub texture: Texture,
+    #[serde(default)]
+    pub render: RenderSpec,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum MeshSpec {
+    /// A `size × size` plane facing +z.
+    Plane { size: f32 },
+    /// A flared skirt (the `dress` scene).
+    Skirt { waist_radius: f32, hem_radius: f32, length: f32, folds: u32 },
+    /// A round cloth over a round table.
+    Tablecloth { table_radius: f32, cloth_radius: f32, folds: u32 },
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Camera {
+    Perspective { eye: [f32; 3], target: [f32; 3], up: [f32; 3], fov_deg: f32 },
+    Orthographic { eye: [f32; 3], target: [f32; 3], up: [f32; 3], height: f32 },
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Light {
+    /// `towards`: the direction towards the light (wi).
+    Directional {
+        towards: [f32; 3],
+        irradiance: f32,
+    },
+    Point {
+        position: [f32; 3],
+        intensity: f32,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    pub preset: Preset,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material { preset: Preset::Demo }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Texture {
+    /// A .png/.exr tangent map or `builtin:knit|plain|twill|satin`.
+    pub map: String,
+    /// Map tiles across the mesh's UV range.
+    pub tiles: f32,
+    #[serde(default = "default_k")]
+    pub k: usize,
+}
+
+fn default_k() -> usize {
+    16
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderSpec {
+    pub method: String,
+    pub size: [u32; 2],
+}
+
+impl Default for RenderSpec {
+    fn default() -> Self {
+        RenderSpec { method: "vmf".into(), size: [960, 540] }
+    }
+}
+
+impl SceneFile {
+    pub fn load(path: &Path) -> Result<SceneFile, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// Parses and checks ranges; errors name the field.
+    pub fn parse(text: &str) -> Result<SceneFile, String> {
+        let s: SceneFile = toml::from_str(text).map_err(|e| e.to_string().trim_end().replace('\n', " "))?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let pos = |name: &str, v: f32| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{name} = {v} must be a positive number"))
+            }
+        };
+        match &self.mesh {
+            MeshSpec::Plane { size } => pos("mesh.size", *size)?,
+            MeshSpec::Skirt { waist_radius, hem_radius, length, .. } => {
+                pos("mesh.waist_radius", *waist_radius)?;
+                pos("mesh.hem_radius", *hem_radius)?;
+                pos("mesh.length", *length)?;
+            }
+            MeshSpec::Tablecloth { table_radius, cloth_radius, .. } => {
+                pos("mesh.table_radius", *table_radius)?;
+                if cloth_radius.is_nan() || *cloth_radius <= *table_radius {
+                    return Err(format!("mesh.cloth_radius = {cloth_radius} must exceed mesh.table_radius"));
+                }
+            }
+        }
+        let (eye, target, up) = self.camera.frame();
+        if (target - eye).length() < 1e-6 || !eye.is_finite() || !target.is_finite() {
+            return Err("camera.eye and camera.target must be distinct finite points".into());
+        }
+        if up.cross(target - eye).length() < 1e-6 {
+            return Err("camera.up must not be parallel to the view direction".into());
+        }
+        match self.camera {
+            Camera::Perspective { fov_deg, .. } if fov_deg.is_nan() || fov_deg <= 0.5 || fov_deg >= 170.0 => {
+                return Err(format!("camera.fov_deg = {fov_deg} is outside (0.5, 170)"))
+            }
+            Camera::Orthographic { height, .. } => pos("camera.height", height)?,
+            _ => {}
+        }
+        if self.lights.is_empty() || self.lights.len() > 4 {
+            return Err(format!("a scene needs 1 to 4 [[light]] tables, found {}", self.lights.len()));
+        }
+        for (i, l) in self.lights.iter().enumerate() {
+            match l {
+                Light::Directional { towards, irradiance } => {
+                    if Vec3::from(*towards).length() < 1e-6 {
+                        return Err(format!("light[{i}].towards must not be zero"));
+                    }
+                    pos(&format!("light[{i}].irradiance"), *irradiance)?;
+                }
+                Light::Point { intensity, .. } => pos(&format!("light[{i}].intensity"), *intensity)?,
+            }
+        }
+        pos("texture.tiles", self.texture.tiles)?;
+        if self.render.size.contains(&0) || self.render.size.iter().any(|&s| s > 8192) {
+            return Err(format!("render.size = {:?} must be within 1..=8192", self.render.size));
+        }
+        Ok(())
+    }
+
+    pub fn params(&self) -> Params {
+        self.material.preset.params()
+    }
+
+    /// The scene's mesh, with the texture's tiling.
+    pub fn mesh(&self) -> crate::mesh::Mesh {
+        use crate::mesh::Mesh;
+        let tiles = self.texture.tiles;
+        match self.mesh {
+            MeshSpec::Plane { size } => Mesh::plane(size, tiles),
+            MeshSpec::Skirt { waist_radius, hem_radius, length, folds } => {
+                Mesh::skirt(waist_radius, hem_radius, length, folds, tiles)
+            }
+            MeshSpec::Tablecloth { table_radius, cloth_radius, folds } => {
+                Mesh::tablecloth(table_radius, cloth_radius, folds, tiles)
+            }
+        }
+    }
+}
+
+impl Camera {
+    pub fn frame(&self) -> (Vec3, Vec3, Vec3) {
+        match *self {
+            Camera::Perspective { eye, target, up, .. } | Camera::Orthographic { eye, target, up, .. } => {
+                (Vec3::from(eye), Vec3::from(target), Vec3::from(up))
+            }
+        }
+    }
+
+    /// The view-projection matrix (wgpu clip space, depth in [0, 1]).
+    pub fn view_proj(&self, aspect: f32) -> glam::Mat4 {
+        let (eye, target, up) = self.frame();
+        let view = glam::Mat4::look_at_rh(eye, target, up);
+        let proj = match *self {
+            Camera::Perspective { fov_deg, .. } => glam::Mat4::perspective_rh(
+                fov_deg.to_radians(),
+                aspect,
+                0.01 * (target - eye).length(),
+                100.0 * (target - eye).length(),
+            ),
+            Camera::Orthographic { height, .. } => {
+                let (h, w) = (0.5 * height, 0.5 * height * aspect);
+                let d = (target - eye).length();
+                glam::Mat4::orthographic_rh(-w, w, -h, h, 0.01 * d, 100.0 * d)
+            }
+        };
+        proj * view
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+[mesh]
+kind = "plane"
+size = 4.0
+[camera]
+kind = "perspective"
+eye = [0.0, -5.0, 2.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, 1.0]
+fov_deg = 40.0
+[[light]]
+kind = "directional"
+towards = [0.2, 0.3, -0.9]
+irradiance = 1.0
+[texture]
+map = "builtin:knit"
+tiles = 16
+"#;
+
+    /// The scene files shipped in `scenes/` parse and validate.
+    #[test]
+    fn shipped_scenes_parse() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+        for name in ["plane-ortho", "plane-persp", "dress", "tablecloth"] {
+            let s = SceneFile::load(&dir.join(format!("{name}.toml"))).unwrap_or_else(|e| panic!("{e}"));
+            assert!(!s.mesh().indices.is_empty());
+        }
+    }
+
+    #[test]
+    fn parses_and_defaults() {
+        let s = SceneFile::parse(GOOD).unwrap();
+        assert_eq!(s.render.method, "vmf");
+        assert_eq!(s.texture.k, 16);
+        assert_eq!(s.material.preset, Preset::Demo);
+    }
+
+    #[test]
+    fn bad_scenes_name_the_field() {
+        let cases = [
+            (GOOD.replace("size = 4.0", "size = -1.0"), "mesh.size"),
+            (GOOD.replace("fov_deg = 40.0", "fov_deg = 400.0"), "camera.fov_deg"),
+            (GOOD.replace("towards = [0.2, 0.3, -0.9]", "towards = [0.0, 0.0, 0.0]"), "light[0].towards"),
+            (GOOD.replace("tiles = 16", "tiles = 0"), "texture.tiles"),
+            (GOOD.replace("kind = \"plane\"", "kind = \"sphere\""), "sphere"),
+            (GOOD.replace("irradiance = 1.0", "irradiance = 1.0\ncolour = 3"), "colour"),
+            (GOOD.replace("up = [0.0, 0.0, 1.0]", "up = [0.0, 1.0, -0.4]"), "camera.up"),
+            (
+                GOOD.replace("[[light]]\nkind = \"directional\"\ntowards = [0.2, 0.3, -0.9]\nirradiance = 1.0\n", ""),
+                "light",
+            ),
+        ];
+        for (text, field) in cases {
+            let e = SceneFile::parse(&text).unwrap_err();
+            assert!(e.contains(field), "expected '{field}' in: {e}");
+            assert!(!e.contains('\n'), "one line: {e}");
+        }
+        let e = SceneFile::load(Path::new("/nonexistent/scene.toml")).unwrap_err();
+        assert!(e.contains("/nonexistent/scene.toml"), "{e}");
+    }
+}
