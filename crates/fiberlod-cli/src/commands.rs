@@ -387,35 +387,54 @@ pub fn check_lobes(a: CheckLobesArgs) -> Res {
 }
 
 pub fn render(a: SceneRenderArgs) -> Res {
-    use fiberlod_gpu::{bake_gpu::GpuBake, render::MeshRenderer, scene_file::SceneFile, Gpu};
+    use fiberlod_gpu::render::{Frame, MeshRenderer};
+    use fiberlod_gpu::{bake_gpu::GpuBake, scene_file::SceneFile, Gpu};
     let scene = SceneFile::load(&a.scene)?;
-    let method = match a.method {
-        Some(m) => m,
-        None => {
-            scene.render.method.parse::<Method>().map_err(|e| format!("{}: render.method: {e}", a.scene.display()))?
-        }
+    let name = a.method.clone().unwrap_or_else(|| scene.render.method.clone());
+    let method = match name.as_str() {
+        "reference" => None,
+        m => Some(m.parse::<Method>().map_err(|e| format!("--method: {e}, or reference"))?),
     };
+    if a.spp == 0 || a.spp > 1 << 16 {
+        return Err(format!("--spp {}: use 1..=65536 samples per pixel", a.spp));
+    }
     let (w, h) = a.size.unwrap_or((scene.render.size[0], scene.render.size[1]));
     if a.output.extension().is_none_or(|e| !e.eq_ignore_ascii_case("exr")) {
         return Err(format!("{}: the output must be an .exr file (a .png is written beside it)", a.output.display()));
     }
     let map = load_map(&scene.texture.map).map_err(|e| format!("{}: texture.map: {e}", a.scene.display()))?;
     map.require_pow2_square(Path::new(&scene.texture.map)).map_err(err)?;
-    let e = Entry::method(method, scene.texture.k);
+    // The reference reads only level 0 of a bake; any bake will do.
+    let e = Entry::method(method.unwrap_or(Method::Vmf), scene.texture.k);
     let bake = Bake::new(&map, BakeOptions { k: e.k, mode: e.clusters, covariance: e.covariance, seed: 1 })
         .map_err(|e| format!("{}: texture: {e}", a.scene.display()))?;
     let gpu = Gpu::new().map_err(|e| e.to_string())?;
     println!("GPU: {gpu}");
     let gbake = GpuBake::new(&gpu, &bake).map_err(|e| e.to_string())?;
-    let renderer = MeshRenderer::new(&gpu).map_err(|e| e.to_string())?;
+    let mesh = scene.mesh();
+    let frame = Frame { scene: &scene, mesh: &mesh, bake: &gbake, size: (w, h) };
     let t0 = std::time::Instant::now();
-    let img = renderer.render(&gpu, &scene, &scene.mesh(), &gbake, method, (w, h)).map_err(|e| e.to_string())?;
+    let img = match method {
+        Some(m) => MeshRenderer::new(&gpu).and_then(|r| r.render(&gpu, &frame, m)).map_err(|e| e.to_string())?,
+        None => {
+            let bar = progress(a.spp as u64, "samples");
+            let r = MeshRenderer::reference(&gpu).map_err(|e| e.to_string())?;
+            let (mean, se) = r
+                .supersample(&gpu, &frame, a.spp, a.seed, |done, _| bar.set_position(done as u64))
+                .map_err(|e| e.to_string())?;
+            bar.finish_and_clear();
+            let se_path = sibling(&a.output, "stderr.exr");
+            se.save_exr(&se_path).map_err(err)?;
+            println!("reference: {} spp, seed {}; per-pixel standard error in {}", a.spp, a.seed, se_path.display());
+            mean
+        }
+    };
     let ms = t0.elapsed().as_secs_f64() * 1e3;
     img.save_exr(&a.output).map_err(err)?;
     let png = a.output.with_extension("png");
     img.save_png(&png, metrics::exposure_for(&img)).map_err(err)?;
     println!(
-        "{method} on {} at {w}×{h}: wrote {} and {} ({ms:.0} ms including upload and readback)",
+        "{name} on {} at {w}×{h}: wrote {} and {} ({ms:.0} ms including upload and readback)",
         a.scene.display(),
         a.output.display(),
         png.display()

@@ -52,9 +52,15 @@ enum Command {
 pub struct SceneRenderArgs {
     /// Scene file (TOML), e.g. scenes/dress.toml.
     pub scene: PathBuf,
-    /// Method: naive, toksvig, moments, vmf-paper or vmf [default: the scene's].
+    /// Method: reference (supersampled), naive, toksvig, moments, vmf-paper or vmf [default: the scene's].
     #[arg(short, long)]
-    pub method: Option<fiberlod_core::filter::Method>,
+    pub method: Option<String>,
+    /// Samples per pixel for the supersampled reference (stratified, jittered).
+    #[arg(long, default_value_t = 1024)]
+    pub spp: u32,
+    /// Seed of the reference's jitter; recorded in its output line.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
     /// Image size WxH [default: the scene's].
     #[arg(long, value_parser = parse_size)]
     pub size: Option<(u32, u32)>,

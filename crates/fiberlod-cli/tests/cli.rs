@@ -506,6 +506,13 @@ fn render_a_shipped_scene() {
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(stdout(&out).contains("GPU: "), "{}", stdout(&out));
     assert!(tmp.path("dress.exr").exists() && tmp.path("dress.png").exists());
+    let args = ["render", scene, "--method", "reference", "--spp", "4", "--size", "24x20", "-o", "ref.exr"];
+    let out = tmp.run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(tmp.path("ref.exr").exists() && tmp.path("ref.stderr.exr").exists() && tmp.path("ref.png").exists());
+    assert!(stdout(&out).contains("4 spp, seed 1"), "{}", stdout(&out));
+    let args = ["render", scene, "--method", "reference", "--spp", "0"];
+    assert_error(&tmp.run(&args), &args, &["--spp 0"]);
     let text = std::fs::read_to_string(scene).unwrap().replace("fov_deg = 35.0", "fov_deg = 0.0");
     std::fs::write(tmp.path("bad.toml"), text).unwrap();
     let args = ["render", "bad.toml", "-o", "x.exr"];

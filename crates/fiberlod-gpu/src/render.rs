@@ -28,10 +28,24 @@ struct SceneUniforms {
     method: u32,
     k: u32,
     _pad: u32,
+    jitter: [f32; 2],
+    _pad2: [f32; 2],
 }
 
 const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
+/// What one image shows: a scene file's camera and lights over `mesh`,
+/// shaded from `bake`, at `size` pixels.
+#[derive(Clone, Copy)]
+pub struct Frame<'a> {
+    pub scene: &'a SceneFile,
+    pub mesh: &'a Mesh,
+    pub bake: &'a GpuBake,
+    pub size: (u32, u32),
+}
+
+/// Draws meshes with one fragment program: `scene` (a filter method) or
+/// `reference` (one supersampling pass).
 pub struct MeshRenderer {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
@@ -39,9 +53,19 @@ pub struct MeshRenderer {
 }
 
 impl MeshRenderer {
+    /// The filtered renderer.
     pub fn new(gpu: &Gpu) -> Result<MeshRenderer, GpuError> {
+        Self::with_shader(gpu, "scene")
+    }
+
+    /// The supersampled reference's pass.
+    pub fn reference(gpu: &Gpu) -> Result<MeshRenderer, GpuError> {
+        Self::with_shader(gpu, "reference")
+    }
+
+    fn with_shader(gpu: &Gpu, shader: &str) -> Result<MeshRenderer, GpuError> {
         let dev = &gpu.device;
-        let module = pass::module(gpu, "scene")?;
+        let module = pass::module(gpu, shader)?;
         let layout = pass::stats_layout(gpu, wgpu::ShaderStages::VERTEX_FRAGMENT);
         let pipeline_layout = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("scene"),
@@ -91,21 +115,74 @@ impl MeshRenderer {
 
     /// Renders `mesh` as `scene` describes, with `method` over `bake`, at
     /// `size` pixels; returns linear radiance.
-    pub fn render(
-        &self,
-        gpu: &Gpu,
-        scene: &SceneFile,
-        mesh: &Mesh,
-        bake: &GpuBake,
-        method: Method,
-        size: (u32, u32),
-    ) -> Result<Image, GpuError> {
-        if method == Method::Vmf && !bake.has_covariance {
+    pub fn render(&self, gpu: &Gpu, frame: &Frame, method: Method) -> Result<Image, GpuError> {
+        if method == Method::Vmf && !frame.bake.has_covariance {
             return Err(GpuError::Shader {
                 name: "scene".into(),
                 msg: "vmf on the GPU reads per-cluster second moments; bake with covariance".into(),
             });
         }
+        let id = Method::ALL.iter().position(|m| *m == method).expect("a method") as u32;
+        self.draw(gpu, frame, id, [0.0; 2])
+    }
+
+    /// The supersampled reference (MATH.md §7): `spp` jittered passes, the
+    /// jitters stratified on a ⌈√spp⌉² grid (one seeded random point per
+    /// stratum, strata taken in a seeded order), accumulated in `f64`.
+    /// Returns the mean and the per-pixel standard error of the mean,
+    /// `√(var / n)` with the sample variance — conservative for stratified
+    /// samples, whose true error is lower. `progress(done, spp)` is called
+    /// after every pass.
+    pub fn supersample(
+        &self,
+        gpu: &Gpu,
+        frame: &Frame,
+        spp: u32,
+        seed: u64,
+        mut progress: impl FnMut(u32, u32),
+    ) -> Result<(Image, Image), GpuError> {
+        let (w, h) = frame.size;
+        let n_px = (w * h) as usize;
+        let (mut sum, mut sq) = (vec![glam::DVec3::ZERO; n_px], vec![glam::DVec3::ZERO; n_px]);
+        let m = (spp as f64).sqrt().ceil().max(1.0) as u32;
+        let mut state = seed ^ 0xF1BE_5EED;
+        let mut next = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 11) as f64) / (1u64 << 53) as f64
+        };
+        // A seeded permutation of the strata, so any spp ≤ m² covers them evenly.
+        let mut strata: Vec<u32> = (0..m * m).collect();
+        for i in (1..strata.len()).rev() {
+            strata.swap(i, (next() * (i + 1) as f64) as usize % (i + 1));
+        }
+        for s in 0..spp {
+            let cell = strata[(s % (m * m)) as usize];
+            let (ox, oy) =
+                (((cell % m) as f64 + next()) / m as f64 - 0.5, ((cell / m) as f64 + next()) / m as f64 - 0.5);
+            // Pixel offsets to clip units (clip y points up).
+            let jitter = [(2.0 * ox / w as f64) as f32, (-2.0 * oy / h as f64) as f32];
+            let img = self.draw(gpu, frame, 0, jitter)?;
+            for ((a, b), p) in sum.iter_mut().zip(sq.iter_mut()).zip(&img.data) {
+                let p = p.as_dvec3();
+                *a += p;
+                *b += p * p;
+            }
+            progress(s + 1, spp);
+        }
+        let n = spp.max(1) as f64;
+        let mut mean = Image::new(w, h);
+        let mut stderr = Image::new(w, h);
+        for i in 0..n_px {
+            let mu = sum[i] / n;
+            let var = ((sq[i] / n - mu * mu) * (n / (n - 1.0).max(1.0))).max(glam::DVec3::ZERO);
+            mean.data[i] = mu.as_vec3();
+            stderr.data[i] = (var / n).map(f64::sqrt).as_vec3();
+        }
+        Ok((mean, stderr))
+    }
+
+    fn draw(&self, gpu: &Gpu, frame: &Frame, method: u32, jitter: [f32; 2]) -> Result<Image, GpuError> {
+        let Frame { scene, mesh, bake, size } = *frame;
         let dev = &gpu.device;
         let (w, h) = size;
         let mut lights = [GpuLight::zeroed(); 4];
@@ -133,9 +210,11 @@ impl MeshRenderer {
             params: (&scene.params()).into(),
             lights,
             n_lights: scene.lights.len() as u32,
-            method: Method::ALL.iter().position(|m| *m == method).expect("a method") as u32,
+            method,
             k: bake.k,
             _pad: 0,
+            jitter,
+            _pad2: [0.0; 2],
         };
         let ubuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("scene uniforms"),
@@ -216,6 +295,37 @@ mod tests {
     use fiberlod_core::scene::{OrthoView, CONFIGS};
     use fiberlod_core::tangent_map::{generate, Pattern, PatternParams};
 
+    /// The supersampled GPU reference against the exact CPU reference on the
+    /// top view of the plane: relative MSE ≤ 1e-3 at 1024 spp (the issue's
+    /// bound), and lower at every step of 16 → 64 → 256 → 1024 spp. The
+    /// per-pixel standard error shrinks with it.
+    #[test]
+    fn supersampled_reference_converges_to_the_exact_one() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let rr = MeshRenderer::reference(&gpu).unwrap();
+        // 2^2.5 texels per pixel: strata never line up with texel edges.
+        let (scene, mesh, px, lod) = top_view_scene(2.5);
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let bake = Bake::new(&map, BakeOptions { k: 4, ..BakeOptions::default() }).unwrap();
+        let gb = GpuBake::new(&gpu, &bake).unwrap();
+        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
+        let cfg = CONFIGS[5];
+        let exact = fiberlod_core::reference::render(&map, &scene.params(), &view, cfg.wi(), cfg.wo());
+        let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+        let mut last = (f64::INFINITY, f32::INFINITY);
+        for spp in [16, 64, 256, 1024] {
+            let (mean, se) = rr.supersample(&gpu, &frame, spp, 7, |_, _| {}).unwrap();
+            let e = rel_mse(&flip_rows(&mean), &exact).unwrap();
+            let se_mean = se.data.iter().map(|v| v.x).sum::<f32>() / se.data.len() as f32;
+            eprintln!("{spp} spp: relative MSE {e:.2e}, mean standard error {se_mean:.2e}");
+            assert!(e < last.0 && se_mean < last.1, "{spp} spp: {e} (before {}), se {se_mean}", last.0);
+            last = (e, se_mean);
+        }
+        assert!(last.0 <= 1e-3, "1024 spp: {}", last.0);
+    }
+
     /// A plane seen straight down by an orthographic camera is the
     /// plane-ortho scene: the mesh path (vertex transform, interpolated TBN,
     /// derivative LoD) must reproduce the full-screen renderer's image, up to
@@ -227,35 +337,47 @@ mod tests {
         let map =
             generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
                 .unwrap();
-        let (px, lod) = (64u32, 2.0f32);
-        let tiles = lod.exp2() * px as f32 / 64.0;
-        let cfg = CONFIGS[5]; // B2: seen from straight above, lit from behind
+        let (scene, mesh, px, lod) = top_view_scene(2.0);
+        let cfg = CONFIGS[5];
         let wi = cfg.wi();
-        let text = format!(
-            "[mesh]\nkind = \"plane\"\nsize = 2.0\n[camera]\nkind = \"orthographic\"\neye = [0.0, 0.0, 3.0]\n\
-             target = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nheight = 2.0\n[[light]]\nkind = \"directional\"\n\
-             towards = [{}, {}, {}]\nirradiance = 1.0\n[texture]\nmap = \"builtin:knit\"\ntiles = {tiles}\n",
-            wi.x, wi.y, wi.z
-        );
-        let scene = SceneFile::parse(&text).unwrap();
-        let mesh = Mesh::plane(2.0, tiles);
         let p = scene.params();
         for m in Method::ALL {
             let e = Entry::method(m, 16);
             let bake =
                 Bake::new(&map, BakeOptions { k: e.k, mode: e.clusters, covariance: e.covariance, seed: 1 }).unwrap();
             let gb = GpuBake::new(&gpu, &bake).unwrap();
-            let img = mr.render(&gpu, &scene, &mesh, &gb, m, (px, px)).unwrap();
+            let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+            let img = mr.render(&gpu, &frame, m).unwrap();
             let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
             let want = or.render(&gpu, &gb, m, &p, &view, (wi, cfg.wo())).unwrap();
-            let mut flipped = img.clone();
-            for y in 0..px as usize {
-                let (a, b) = (y * px as usize, (px as usize - 1 - y) * px as usize);
-                flipped.data[a..a + px as usize].copy_from_slice(&img.data[b..b + px as usize]);
-            }
-            let e = rel_mse(&flipped, &want).unwrap();
+            let e = rel_mse(&flip_rows(&img), &want).unwrap();
             eprintln!("{m}: mesh top view vs plane-ortho, relative MSE {e:.2e}");
             assert!(e < 1e-6, "{m}: {e}");
         }
+    }
+
+    /// Image rows reversed: world +y points up the image, texture v down.
+    fn flip_rows(img: &Image) -> Image {
+        let (w, h) = (img.width as usize, img.height as usize);
+        let mut out = img.clone();
+        for y in 0..h {
+            out.data[y * w..(y + 1) * w].copy_from_slice(&img.data[(h - 1 - y) * w..(h - y) * w]);
+        }
+        out
+    }
+
+    /// A 2×2 plane filling a 64² orthographic top view, lit from behind as
+    /// B2, tiled so that one pixel covers 2^lod texels of a 64² map.
+    fn top_view_scene(lod: f32) -> (SceneFile, Mesh, u32, f32) {
+        let px = 64u32;
+        let tiles = lod.exp2() * px as f32 / 64.0;
+        let wi = CONFIGS[5].wi();
+        let text = format!(
+            "[mesh]\nkind = \"plane\"\nsize = 2.0\n[camera]\nkind = \"orthographic\"\neye = [0.0, 0.0, 3.0]\n\
+             target = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nheight = 2.0\n[[light]]\nkind = \"directional\"\n\
+             towards = [{}, {}, {}]\nirradiance = 1.0\n[texture]\nmap = \"builtin:knit\"\ntiles = {tiles}\n",
+            wi.x, wi.y, wi.z
+        );
+        (SceneFile::parse(&text).unwrap(), Mesh::plane(2.0, tiles), px, lod)
     }
 }

@@ -14,7 +14,9 @@ pub const MODULES: &[(&str, &str)] = &[
     ("filter", include_str!("shaders/filter.wgsl")),
     ("harness", include_str!("shaders/harness.wgsl")),
     ("ortho", include_str!("shaders/ortho.wgsl")),
+    ("mesh_common", include_str!("shaders/mesh_common.wgsl")),
     ("scene", include_str!("shaders/scene.wgsl")),
+    ("reference", include_str!("shaders/reference.wgsl")),
 ];
 
 #[derive(Debug, PartialEq, Eq, thiserror::Error)]

@@ -1,0 +1,80 @@
+// #import bcsdf
+
+// What every mesh pass shares: the scene uniforms and bindings, the vertex
+// stage, lights, and the per-fragment shading frame.
+
+struct Light {
+    // xyz: direction towards the light (w = 0) or its position (w = 1).
+    pos_or_dir: vec4<f32>,
+    // rgb: irradiance (directional) or intensity (point, falls off as 1/d²).
+    radiance: vec4<f32>,
+};
+
+struct SceneUniforms {
+    view_proj: mat4x4<f32>,
+    eye: vec4<f32>,
+    params: BcsdfParams,
+    lights: array<Light, 4>,
+    n_lights: u32,
+    method: u32,
+    k: u32,
+    _pad: u32,
+    // Sub-pixel offset of this pass in clip units (the reference jitters it).
+    jitter: vec2<f32>,
+    _pad2: vec2<f32>,
+};
+
+@group(0) @binding(0) var<uniform> u: SceneUniforms;
+@group(0) @binding(1) var stats: texture_2d_array<f32>;
+@group(0) @binding(2) var samp: sampler;
+
+struct VsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) uv: vec2<f32>,
+    @location(2) t: vec3<f32>,
+    @location(3) b: vec3<f32>,
+    @location(4) n: vec3<f32>,
+};
+
+@vertex
+fn vs_main(
+    @location(0) pos: vec3<f32>,
+    @location(1) uv: vec2<f32>,
+    @location(2) t: vec3<f32>,
+    @location(3) b: vec3<f32>,
+    @location(4) n: vec3<f32>,
+) -> VsOut {
+    var clip = u.view_proj * vec4<f32>(pos, 1.0);
+    clip = vec4<f32>(clip.xy + u.jitter * clip.w, clip.zw);
+    return VsOut(clip, pos, uv, t, b, n);
+}
+
+// wi in world space and the irradiance it brings, for light i at point p.
+fn light_at(i: u32, p: vec3<f32>) -> array<vec4<f32>, 2> {
+    let l = u.lights[i];
+    if (l.pos_or_dir.w == 0.0) {
+        return array<vec4<f32>, 2>(vec4<f32>(normalize(l.pos_or_dir.xyz), 0.0), l.radiance);
+    }
+    let d = l.pos_or_dir.xyz - p;
+    let d2 = max(dot(d, d), 1e-8);
+    return array<vec4<f32>, 2>(vec4<f32>(d / sqrt(d2), 0.0), l.radiance / d2);
+}
+
+// The interpolated frame, re-orthonormalised (B keeps its side), as the
+// rows of the world-to-local matrix.
+fn to_local_frame(in: VsOut) -> mat3x3<f32> {
+    let n = normalize(in.n);
+    let t = normalize(in.t - n * dot(in.t, n));
+    let b = cross(n, t) * select(-1.0, 1.0, dot(cross(n, t), in.b) >= 0.0);
+    return transpose(mat3x3<f32>(t, b, n));
+}
+
+// The direction towards the camera: eye.w = 1 is a perspective eye point,
+// 0 the direction towards an orthographic camera (the same everywhere).
+fn to_eye(p: vec3<f32>) -> vec3<f32> {
+    if (u.eye.w != 0.0) {
+        return normalize(u.eye.xyz - p);
+    }
+    return normalize(u.eye.xyz);
+}
