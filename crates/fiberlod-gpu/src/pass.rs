@@ -2,6 +2,7 @@
 //! (uniforms, the bake's texture array, its sampler), the trilinear
 //! repeating sampler, shader creation with validation, and HDR readback.
 
+use crate::bake_gpu::GpuBake;
 use crate::{shader, Gpu, GpuError};
 use fiberlod_core::raster::Image;
 use glam::Vec3;
@@ -56,6 +57,57 @@ pub fn stats_layout(gpu: &Gpu, stages: wgpu::ShaderStages) -> wgpu::BindGroupLay
                 count: None,
             },
         ],
+    })
+}
+
+/// Uploads `uniforms` and binds them with the bake's texture array and
+/// `sampler`, as [`stats_layout`] describes.
+pub fn bind_stats(
+    gpu: &Gpu,
+    layout: &wgpu::BindGroupLayout,
+    uniforms: &[u8],
+    bake: &GpuBake,
+    sampler: &wgpu::Sampler,
+) -> wgpu::BindGroup {
+    use wgpu::util::DeviceExt;
+    let ubuf = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("uniforms"),
+        contents: uniforms,
+        usage: wgpu::BufferUsages::UNIFORM,
+    });
+    gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("stats"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry { binding: 0, resource: ubuf.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&bake.view) },
+            wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(sampler) },
+        ],
+    })
+}
+
+/// A render pass that clears `target` to black and `depth`, if any, to 1.
+pub fn begin_pass<'e>(
+    enc: &'e mut wgpu::CommandEncoder,
+    target: &wgpu::TextureView,
+    depth: Option<&wgpu::TextureView>,
+) -> wgpu::RenderPass<'e> {
+    enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some("pass"),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: target,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+        })],
+        depth_stencil_attachment: depth.map(|view| wgpu::RenderPassDepthStencilAttachment {
+            view,
+            depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+            stencil_ops: None,
+        }),
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
     })
 }
 
