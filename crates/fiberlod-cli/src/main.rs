@@ -46,6 +46,26 @@ enum Command {
     Ablate(AblateArgs),
     /// Render a scene file (mesh, camera, lights, material, map) on the GPU; writes EXR and PNG.
     Render(SceneRenderArgs),
+    /// GPU frame times of every method on a scene, their ratio to naive, and vmf's equal-error speedup.
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Scene file (TOML), e.g. scenes/plane-persp.toml.
+    pub scene: PathBuf,
+    /// Frame size for the frame times, WxH.
+    #[arg(long, default_value = "1920x1080", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Timed frames per method (after one warm-up frame); the median is reported.
+    #[arg(long, default_value_t = 10)]
+    pub frames: usize,
+    /// Image size for the equal-error comparison (every reference sample is a full pass).
+    #[arg(long, default_value = "480x270", value_parser = parse_size)]
+    pub eq_size: (u32, u32),
+    /// Samples per pixel of the reference that stands in for the truth.
+    #[arg(long, default_value_t = 256)]
+    pub truth_spp: u32,
 }
 
 #[derive(Args)]
@@ -362,6 +382,7 @@ fn main() -> ExitCode {
         Command::CheckLobes(a) => commands::check_lobes(a),
         Command::Ablate(a) => commands::ablate(a),
         Command::Render(a) => commands::render(a),
+        Command::Bench(a) => commands::bench(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

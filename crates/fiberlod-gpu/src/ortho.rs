@@ -107,7 +107,7 @@ impl OrthoRenderer {
         let target_view = target.create_view(&Default::default());
         let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("ortho") });
         {
-            let mut rp = pass::begin_pass(&mut enc, &target_view, None);
+            let mut rp = pass::begin_pass(&mut enc, &target_view, None, None);
             rp.set_pipeline(&self.pipeline);
             rp.set_bind_group(0, &bind, &[]);
             rp.draw(0..3, 0..1);

@@ -86,11 +86,13 @@ pub fn bind_stats(
     })
 }
 
-/// A render pass that clears `target` to black and `depth`, if any, to 1.
+/// A render pass that clears `target` to black and `depth`, if any, to 1,
+/// optionally writing timestamps at its start and end.
 pub fn begin_pass<'e>(
     enc: &'e mut wgpu::CommandEncoder,
     target: &wgpu::TextureView,
     depth: Option<&wgpu::TextureView>,
+    timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>,
 ) -> wgpu::RenderPass<'e> {
     enc.begin_render_pass(&wgpu::RenderPassDescriptor {
         label: Some("pass"),
@@ -105,7 +107,7 @@ pub fn begin_pass<'e>(
             depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
             stencil_ops: None,
         }),
-        timestamp_writes: None,
+        timestamp_writes: timestamps,
         occlusion_query_set: None,
         multiview_mask: None,
     })

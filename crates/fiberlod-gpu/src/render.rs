@@ -182,6 +182,87 @@ impl MeshRenderer {
     }
 
     fn draw(&self, gpu: &Gpu, frame: &Frame, method: u32, jitter: [f32; 2]) -> Result<Image, GpuError> {
+        let p = self.prepare(gpu, frame, method, jitter);
+        let enc = self.encode(gpu, &p, None);
+        pass::finish_and_read(gpu, enc, &p.target)
+    }
+
+    /// Median frame time of `method` over `frames` frames after one warm-up
+    /// frame: GPU timestamps around the render pass where the device has
+    /// them, else the fenced wall-clock time from submit to idle. Buffers
+    /// and targets are made once, outside the timed region.
+    pub fn time_frames(&self, gpu: &Gpu, frame: &Frame, method: Method, frames: usize) -> Result<FrameTimes, GpuError> {
+        let id = Method::ALL.iter().position(|m| *m == method).expect("a method") as u32;
+        let p = self.prepare(gpu, frame, id, [0.0; 2]);
+        let timestamps = gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
+        let mut ms = Vec::with_capacity(frames);
+        for i in 0..=frames {
+            if timestamps {
+                let qs = gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
+                    label: Some("frame"),
+                    ty: wgpu::QueryType::Timestamp,
+                    count: 2,
+                });
+                let resolve = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("timestamps"),
+                    size: 16,
+                    usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                    mapped_at_creation: false,
+                });
+                let read = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("timestamps readback"),
+                    size: 16,
+                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                let mut enc = self.encode(gpu, &p, Some(&qs));
+                enc.resolve_query_set(&qs, 0..2, &resolve, 0);
+                enc.copy_buffer_to_buffer(&resolve, 0, &read, 0, 16);
+                gpu.queue.submit([enc.finish()]);
+                read.slice(..).map_async(wgpu::MapMode::Read, |_| {});
+                gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
+                let data = read.slice(..).get_mapped_range().map_err(|e| fail(&e))?;
+                let t: &[u64] = bytemuck::cast_slice(&data);
+                let ns = t[1].saturating_sub(t[0]) as f64 * gpu.queue.get_timestamp_period() as f64;
+                if i > 0 {
+                    ms.push(ns * 1e-6);
+                }
+            } else {
+                let t0 = std::time::Instant::now();
+                gpu.queue.submit([self.encode(gpu, &p, None).finish()]);
+                gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
+                if i > 0 {
+                    ms.push(t0.elapsed().as_secs_f64() * 1e3);
+                }
+            }
+        }
+        let mut sorted = ms.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median_ms = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
+        let clock = if timestamps { Clock::GpuTimestamps } else { Clock::FencedWallClock };
+        Ok(FrameTimes { clock, median_ms, samples_ms: ms })
+    }
+
+    fn encode(&self, gpu: &Gpu, p: &Prepared, timestamps: Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder {
+        let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("scene") });
+        {
+            let writes = timestamps.map(|query_set| wgpu::RenderPassTimestampWrites {
+                query_set,
+                beginning_of_pass_write_index: Some(0),
+                end_of_pass_write_index: Some(1),
+            });
+            let mut rp = pass::begin_pass(&mut enc, &p.target_view, Some(&p.depth_view), writes);
+            rp.set_pipeline(&self.pipeline);
+            rp.set_bind_group(0, &p.bind, &[]);
+            rp.set_vertex_buffer(0, p.vbuf.slice(..));
+            rp.set_index_buffer(p.ibuf.slice(..), wgpu::IndexFormat::Uint32);
+            rp.draw_indexed(0..p.n_indices, 0, 0..1);
+        }
+        enc
+    }
+
+    fn prepare(&self, gpu: &Gpu, frame: &Frame, method: u32, jitter: [f32; 2]) -> Prepared {
         let Frame { scene, mesh, bake, size } = *frame;
         let dev = &gpu.device;
         let (w, h) = size;
@@ -240,17 +321,42 @@ impl MeshRenderer {
             view_formats: &[],
         });
         let depth_view = depth.create_view(&Default::default());
-        let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("scene") });
-        {
-            let mut rp = pass::begin_pass(&mut enc, &target_view, Some(&depth_view));
-            rp.set_pipeline(&self.pipeline);
-            rp.set_bind_group(0, &bind, &[]);
-            rp.set_vertex_buffer(0, vbuf.slice(..));
-            rp.set_index_buffer(ibuf.slice(..), wgpu::IndexFormat::Uint32);
-            rp.draw_indexed(0..mesh.indices.len() as u32, 0, 0..1);
-        }
-        pass::finish_and_read(gpu, enc, &target)
+        Prepared { bind, vbuf, ibuf, n_indices: mesh.indices.len() as u32, target, target_view, depth_view }
     }
+}
+
+/// Everything one frame binds, made once.
+struct Prepared {
+    bind: wgpu::BindGroup,
+    vbuf: wgpu::Buffer,
+    ibuf: wgpu::Buffer,
+    n_indices: u32,
+    target: wgpu::Texture,
+    target_view: wgpu::TextureView,
+    depth_view: wgpu::TextureView,
+}
+
+/// How a frame time was measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Clock {
+    GpuTimestamps,
+    FencedWallClock,
+}
+
+impl std::fmt::Display for Clock {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Clock::GpuTimestamps => "GPU timestamp queries",
+            Clock::FencedWallClock => "fenced wall-clock (submit to idle; the device has no timestamp queries)",
+        })
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct FrameTimes {
+    pub clock: Clock,
+    pub median_ms: f64,
+    pub samples_ms: Vec<f64>,
 }
 
 #[cfg(test)]
@@ -292,6 +398,25 @@ mod tests {
             last = (e, se_mean);
         }
         assert!(last.0 <= 1e-3, "1024 spp: {}", last.0);
+    }
+
+    /// Frame timing returns one positive, finite time per frame, by GPU
+    /// timestamps when the device has them (lavapipe does).
+    #[test]
+    fn frame_times_are_measured() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let r = MeshRenderer::new(&gpu).unwrap();
+        let (scene, mesh, px, _) = top_view_scene(2.0);
+        let map =
+            generate(Pattern::Plain, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Plain) })
+                .unwrap();
+        let gb = GpuBake::new(&gpu, &Bake::new(&map, BakeOptions { k: 4, ..BakeOptions::default() }).unwrap()).unwrap();
+        let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+        let t = r.time_frames(&gpu, &frame, Method::Vmf, 3).unwrap();
+        assert_eq!(t.samples_ms.len(), 3);
+        assert!(t.samples_ms.iter().all(|&x| x.is_finite() && x > 0.0), "{t:?}");
+        let has_ts = gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        assert_eq!(t.clock == Clock::GpuTimestamps, has_ts);
     }
 
     /// A plane seen straight down by an orthographic camera is the
