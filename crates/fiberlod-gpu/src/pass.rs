@@ -115,13 +115,21 @@ pub fn begin_pass<'e>(
 
 /// Trilinear filtering with repeat addressing: tiling maps, linear MIPs.
 pub fn trilinear_sampler(gpu: &Gpu) -> wgpu::Sampler {
+    sampler(gpu, 1)
+}
+
+/// Trilinear (`anisotropy` = 1) or anisotropic (up to 16 taps along the
+/// footprint's long axis) filtering; both are weighted sums of texels, so
+/// the statistics stay linear.
+pub fn sampler(gpu: &Gpu, anisotropy: u16) -> wgpu::Sampler {
     gpu.device.create_sampler(&wgpu::SamplerDescriptor {
-        label: Some("trilinear repeat"),
+        label: Some("stats sampler"),
         address_mode_u: wgpu::AddressMode::Repeat,
         address_mode_v: wgpu::AddressMode::Repeat,
         mag_filter: wgpu::FilterMode::Linear,
         min_filter: wgpu::FilterMode::Linear,
         mipmap_filter: wgpu::MipmapFilterMode::Linear,
+        anisotropy_clamp: anisotropy.clamp(1, 16),
         ..Default::default()
     })
 }

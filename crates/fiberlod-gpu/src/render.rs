@@ -307,7 +307,9 @@ impl MeshRenderer {
             contents: bytemuck::cast_slice(&mesh.indices),
             usage: wgpu::BufferUsages::INDEX,
         });
-        let bind = pass::bind_stats(gpu, &self.layout, bytemuck::bytes_of(&u), bake, &self.sampler);
+        let aniso = scene.render.anisotropy;
+        let sampler = if aniso > 1 { pass::sampler(gpu, aniso) } else { self.sampler.clone() };
+        let bind = pass::bind_stats(gpu, &self.layout, bytemuck::bytes_of(&u), bake, &sampler);
         let target = pass::colour_target(gpu, w, h);
         let target_view = target.create_view(&Default::default());
         let depth = dev.create_texture(&wgpu::TextureDescriptor {

@@ -85,11 +85,18 @@ fn default_k() -> usize {
 pub struct RenderSpec {
     pub method: String,
     pub size: [u32; 2],
+    /// 1: trilinear; 2..=16: anisotropic filtering with that many taps.
+    #[serde(default = "default_anisotropy")]
+    pub anisotropy: u16,
+}
+
+fn default_anisotropy() -> u16 {
+    1
 }
 
 impl Default for RenderSpec {
     fn default() -> Self {
-        RenderSpec { method: "vmf".into(), size: [960, 540] }
+        RenderSpec { method: "vmf".into(), size: [960, 540], anisotropy: 1 }
     }
 }
 
@@ -157,6 +164,9 @@ impl SceneFile {
             }
         }
         pos("texture.tiles", self.texture.tiles)?;
+        if !(1..=16).contains(&self.render.anisotropy) {
+            return Err(format!("render.anisotropy = {} must be within 1..=16", self.render.anisotropy));
+        }
         if self.render.size.contains(&0) || self.render.size.iter().any(|&s| s > 8192) {
             return Err(format!("render.size = {:?} must be within 1..=8192", self.render.size));
         }
@@ -261,6 +271,7 @@ tiles = 16
             (GOOD.replace("fov_deg = 40.0", "fov_deg = 400.0"), "camera.fov_deg"),
             (GOOD.replace("towards = [0.2, 0.3, -0.9]", "towards = [0.0, 0.0, 0.0]"), "light[0].towards"),
             (GOOD.replace("tiles = 16", "tiles = 0"), "texture.tiles"),
+            (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nanisotropy = 17\n"), "render.anisotropy"),
             (GOOD.replace("kind = \"plane\"", "kind = \"sphere\""), "sphere"),
             (GOOD.replace("irradiance = 1.0", "irradiance = 1.0\ncolour = 3"), "colour"),
             (GOOD.replace("up = [0.0, 0.0, 1.0]", "up = [0.0, 1.0, -0.4]"), "camera.up"),
