@@ -408,10 +408,10 @@ pub fn render(a: SceneRenderArgs) -> Res {
     let e = Entry::method(method.unwrap_or(Method::Vmf), scene.texture.k);
     let bake = Bake::new(&map, BakeOptions { k: e.k, mode: e.clusters, covariance: e.covariance, seed: 1 })
         .map_err(|e| format!("{}: texture: {e}", a.scene.display()))?;
+    let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display()))?;
     let gpu = Gpu::new().map_err(|e| e.to_string())?;
     println!("GPU: {gpu}");
     let gbake = GpuBake::new(&gpu, &bake).map_err(|e| e.to_string())?;
-    let mesh = scene.mesh();
     let frame = Frame { scene: &scene, mesh: &mesh, bake: &gbake, size: (w, h) };
     let t0 = std::time::Instant::now();
     let img = match method {
@@ -451,9 +451,9 @@ pub fn bench(a: BenchArgs) -> Res {
     }
     let map = load_map(&scene.texture.map).map_err(|e| format!("{}: texture.map: {e}", a.scene.display()))?;
     map.require_pow2_square(Path::new(&scene.texture.map)).map_err(err)?;
+    let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display()))?;
     let gpu = Gpu::new().map_err(|e| e.to_string())?;
     println!("GPU: {gpu}");
-    let mesh = scene.mesh();
     let renderer = MeshRenderer::new(&gpu).map_err(|e| e.to_string())?;
     let mut bakes = Vec::new();
     for m in Method::ALL {

@@ -519,4 +519,20 @@ fn render_a_shipped_scene() {
     assert_error(&tmp.run(&args), &args, &["bad.toml", "camera.fov_deg"]);
     let args = ["render", "missing.toml"];
     assert_error(&tmp.run(&args), &args, &["missing.toml"]);
+    // A mesh file, relative to the scene file; a broken one names both files.
+    std::fs::write(
+        tmp.path("quad.obj"),
+        "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n",
+    )
+    .unwrap();
+    let plane =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml")).unwrap();
+    let quad = plane.replace("kind = \"plane\"\nsize = 40.0", "kind = \"file\"\npath = \"quad.obj\"");
+    assert_ne!(quad, plane);
+    std::fs::write(tmp.path("quad.toml"), &quad).unwrap();
+    let args = ["render", "quad.toml", "--size", "32x18", "-o", "quad.exr"];
+    let out = tmp.run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    std::fs::write(tmp.path("quad.obj"), "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n").unwrap();
+    assert_error(&tmp.run(&args), &args, &["quad.toml", "quad.obj", "texture coordinates"]);
 }

@@ -6,6 +6,7 @@ pub mod bake_gpu;
 pub mod context;
 pub mod harness;
 pub mod mesh;
+pub mod mesh_io;
 pub mod ortho;
 pub mod pass;
 pub mod render;

@@ -19,6 +19,9 @@ pub struct SceneFile {
     pub texture: Texture,
     #[serde(default)]
     pub render: RenderSpec,
+    /// The folder mesh paths are relative to (the scene file's).
+    #[serde(skip)]
+    pub base: std::path::PathBuf,
 }
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -30,6 +33,9 @@ pub enum MeshSpec {
     Skirt { waist_radius: f32, hem_radius: f32, length: f32, folds: u32 },
     /// A round cloth over a round table.
     Tablecloth { table_radius: f32, cloth_radius: f32, folds: u32 },
+    /// A `.obj`, `.gltf` or `.glb` file, relative to the scene file; its
+    /// UVs are multiplied by `texture.tiles`.
+    File { path: String },
 }
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -103,7 +109,9 @@ impl Default for RenderSpec {
 impl SceneFile {
     pub fn load(path: &Path) -> Result<SceneFile, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+        let mut s = Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        s.base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Ok(s)
     }
 
     /// Parses and checks ranges; errors name the field.
@@ -128,6 +136,8 @@ impl SceneFile {
                 pos("mesh.hem_radius", *hem_radius)?;
                 pos("mesh.length", *length)?;
             }
+            MeshSpec::File { path } if path.is_empty() => return Err("mesh.path must name a mesh file".into()),
+            MeshSpec::File { .. } => {}
             MeshSpec::Tablecloth { table_radius, cloth_radius, .. } => {
                 pos("mesh.table_radius", *table_radius)?;
                 if cloth_radius.is_nan() || *cloth_radius <= *table_radius {
@@ -178,18 +188,25 @@ impl SceneFile {
     }
 
     /// The scene's mesh, with the texture's tiling.
-    pub fn mesh(&self) -> crate::mesh::Mesh {
+    pub fn mesh(&self) -> Result<crate::mesh::Mesh, String> {
         use crate::mesh::Mesh;
         let tiles = self.texture.tiles;
-        match self.mesh {
-            MeshSpec::Plane { size } => Mesh::plane(size, tiles),
+        Ok(match &self.mesh {
+            MeshSpec::Plane { size } => Mesh::plane(*size, tiles),
             MeshSpec::Skirt { waist_radius, hem_radius, length, folds } => {
-                Mesh::skirt(waist_radius, hem_radius, length, folds, tiles)
+                Mesh::skirt(*waist_radius, *hem_radius, *length, *folds, tiles)
             }
             MeshSpec::Tablecloth { table_radius, cloth_radius, folds } => {
-                Mesh::tablecloth(table_radius, cloth_radius, folds, tiles)
+                Mesh::tablecloth(*table_radius, *cloth_radius, *folds, tiles)
             }
-        }
+            MeshSpec::File { path } => {
+                let mut m = crate::mesh_io::load(&self.base.join(path))?;
+                for v in &mut m.vertices {
+                    v.uv = [v.uv[0] * tiles, v.uv[1] * tiles];
+                }
+                m
+            }
+        })
     }
 }
 
@@ -252,7 +269,7 @@ tiles = 16
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
         for name in ["plane-ortho", "plane-persp", "dress", "tablecloth"] {
             let s = SceneFile::load(&dir.join(format!("{name}.toml"))).unwrap_or_else(|e| panic!("{e}"));
-            assert!(!s.mesh().indices.is_empty());
+            assert!(!s.mesh().unwrap().indices.is_empty());
         }
     }
 

@@ -1,0 +1,321 @@
+//! Importing meshes: Wavefront OBJ and glTF 2.0 (`.gltf`/`.glb`), with UVs.
+//! Files without tangents get MikkTSpace tangents; files without normals get
+//! area-weighted vertex normals. Every error names the file.
+
+use crate::mesh::{frame, Mesh, Vertex};
+use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
+use std::path::Path;
+
+/// Loads `.obj`, `.gltf` or `.glb` (by extension).
+pub fn load(path: &Path) -> Result<Mesh, String> {
+    let name = path.display();
+    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    let raw = match ext.as_str() {
+        "obj" => load_obj(path),
+        "gltf" | "glb" => load_gltf(path),
+        _ => Err(format!("unknown mesh format '.{ext}' (expected .obj, .gltf or .glb)")),
+    }
+    .map_err(|e| format!("{name}: {e}"))?;
+    raw.into_mesh().map_err(|e| format!("{name}: {e}"))
+}
+
+/// Triangles with optional normals and tangents, before frames are built.
+#[derive(Default)]
+struct Raw {
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    uvs: Vec<Vec2>,
+    /// xyz and handedness, as glTF stores them.
+    tangents: Vec<Vec4>,
+    indices: Vec<u32>,
+}
+
+fn load_obj(path: &Path) -> Result<Raw, String> {
+    let opts = tobj::LoadOptions { single_index: true, triangulate: true, ..Default::default() };
+    let (models, _) = tobj::load_obj(path, &opts).map_err(|e| e.to_string())?;
+    let mut raw = Raw::default();
+    let mut all_normals = true;
+    for m in &models {
+        let m = &m.mesh;
+        let n = m.positions.len() / 3;
+        if m.texcoords.len() != 2 * n {
+            return Err("the mesh has no texture coordinates (vt); fiberlod maps tangents through UVs".into());
+        }
+        all_normals &= m.normals.len() == 3 * n;
+        let base = raw.positions.len() as u32;
+        raw.positions.extend(m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
+        raw.normals.extend(m.normals.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
+        // OBJ's v points up; the tangent map's rows (and glTF's v) point down.
+        raw.uvs.extend(m.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], 1.0 - t[1])));
+        raw.indices.extend(m.indices.iter().map(|i| i + base));
+    }
+    if !all_normals {
+        raw.normals.clear();
+    }
+    Ok(raw)
+}
+
+fn load_gltf(path: &Path) -> Result<Raw, String> {
+    let (doc, buffers, _) = gltf::import(path).map_err(|e| e.to_string())?;
+    let mut raw = Raw::default();
+    let mut missing_normals = false;
+    let mut missing_tangents = false;
+    let scene = doc.default_scene().or_else(|| doc.scenes().next()).ok_or("the file has no scene")?;
+    let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
+    while let Some((node, parent)) = stack.pop() {
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        stack.extend(node.children().map(|c| (c, world)));
+        let Some(mesh) = node.mesh() else { continue };
+        let normal_m = Mat3::from_mat4(world).inverse().transpose();
+        for prim in mesh.primitives() {
+            if prim.mode() != gltf::mesh::Mode::Triangles {
+                continue;
+            }
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+            let pos: Vec<Vec3> =
+                reader.read_positions().ok_or("a primitive has no POSITION")?.map(Vec3::from).collect();
+            let uv: Vec<Vec2> = reader
+                .read_tex_coords(0)
+                .ok_or("a primitive has no TEXCOORD_0; fiberlod maps tangents through UVs")?
+                .into_f32()
+                .map(Vec2::from)
+                .collect();
+            let base = raw.positions.len() as u32;
+            raw.positions.extend(pos.iter().map(|p| world.transform_point3(*p)));
+            raw.uvs.extend(uv);
+            match reader.read_normals() {
+                Some(n) => raw.normals.extend(n.map(|n| (normal_m * Vec3::from(n)).normalize_or_zero())),
+                None => missing_normals = true,
+            }
+            match reader.read_tangents() {
+                Some(t) => raw.tangents.extend(t.map(|t| {
+                    let v = Mat3::from_mat4(world) * Vec3::new(t[0], t[1], t[2]);
+                    v.normalize_or_zero().extend(t[3])
+                })),
+                None => missing_tangents = true,
+            }
+            match reader.read_indices() {
+                Some(i) => raw.indices.extend(i.into_u32().map(|i| i + base)),
+                None => raw.indices.extend(base..base + pos.len() as u32),
+            }
+        }
+    }
+    if missing_normals {
+        raw.normals.clear();
+    }
+    if missing_tangents || missing_normals {
+        raw.tangents.clear();
+    }
+    Ok(raw)
+}
+
+/// Area-weighted vertex normals.
+fn vertex_normals(p: &[Vec3], idx: &[u32]) -> Vec<Vec3> {
+    let mut n = vec![Vec3::ZERO; p.len()];
+    for t in idx.chunks_exact(3) {
+        let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+        let f = (p[b] - p[a]).cross(p[c] - p[a]);
+        for i in [a, b, c] {
+            n[i] += f;
+        }
+    }
+    n.into_iter().map(|v| v.normalize_or(Vec3::Z)).collect()
+}
+
+/// Per-vertex `dP/dv` (v down, our convention), summed over the faces from
+/// their UV gradients: it fixes which side B points to, whatever sign
+/// convention the file's or MikkTSpace's tangents follow.
+fn vertex_dpdv(p: &[Vec3], uv: &[Vec2], idx: &[u32]) -> Vec<Vec3> {
+    let mut out = vec![Vec3::ZERO; p.len()];
+    for t in idx.chunks_exact(3) {
+        let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+        let (e1, e2) = (p[b] - p[a], p[c] - p[a]);
+        let (d1, d2) = (uv[b] - uv[a], uv[c] - uv[a]);
+        let det = d1.x * d2.y - d2.x * d1.y;
+        if det.abs() < 1e-20 {
+            continue;
+        }
+        let dpdv = (e2 * d1.x - e1 * d2.x) / det;
+        for i in [a, b, c] {
+            out[i] += dpdv;
+        }
+    }
+    out
+}
+
+struct Mikk<'a> {
+    raw: &'a Raw,
+    out: Vec<Vec4>,
+}
+
+impl bevy_mikktspace::Geometry for Mikk<'_> {
+    fn num_faces(&self) -> usize {
+        self.raw.indices.len() / 3
+    }
+    fn num_vertices_of_face(&self, _: usize) -> usize {
+        3
+    }
+    fn position(&self, f: usize, v: usize) -> [f32; 3] {
+        self.raw.positions[self.raw.indices[3 * f + v] as usize].to_array()
+    }
+    fn normal(&self, f: usize, v: usize) -> [f32; 3] {
+        self.raw.normals[self.raw.indices[3 * f + v] as usize].to_array()
+    }
+    fn tex_coord(&self, f: usize, v: usize) -> [f32; 2] {
+        self.raw.uvs[self.raw.indices[3 * f + v] as usize].to_array()
+    }
+    fn set_tangent(&mut self, t: Option<bevy_mikktspace::TangentSpace>, f: usize, v: usize) {
+        if let Some(t) = t {
+            self.out[self.raw.indices[3 * f + v] as usize] = Vec4::from(t.tangent_encoded());
+        }
+    }
+}
+
+impl Raw {
+    fn into_mesh(mut self) -> Result<Mesh, String> {
+        let n = self.positions.len();
+        if n == 0 || self.indices.is_empty() {
+            return Err("the file holds no triangles".into());
+        }
+        if let Some(&i) = self.indices.iter().find(|&&i| i as usize >= n) {
+            return Err(format!("index {i} is out of range ({n} vertices)"));
+        }
+        if self.positions.iter().chain(&self.normals).any(|p| !p.is_finite()) || self.uvs.iter().any(|t| !t.is_finite())
+        {
+            return Err("non-finite positions, normals or UVs".into());
+        }
+        if self.normals.len() != n {
+            self.normals = vertex_normals(&self.positions, &self.indices);
+        }
+        if self.tangents.len() != n {
+            // MikkTSpace works per face corner; vertices shared by faces get
+            // one consistent tangent because the file already shares them.
+            let mut m = Mikk { raw: &self, out: vec![Vec4::new(1.0, 0.0, 0.0, 1.0); n] };
+            bevy_mikktspace::generate_tangents(&mut m).map_err(|e| format!("MikkTSpace failed: {e:?}"))?;
+            self.tangents = m.out;
+        }
+        let dpdv = vertex_dpdv(&self.positions, &self.uvs, &self.indices);
+        let vertices = (0..n)
+            .map(|i| {
+                let nn = self.normals[i];
+                let t = self.tangents[i].truncate();
+                // T from the tangent, N from the file, B ⊥ both on dP/dv's side.
+                let (tn, _, _) = frame(t - nn * t.dot(nn), nn.cross(t));
+                let nrm = (nn - tn * nn.dot(tn)).normalize_or(nn);
+                let b = nrm.cross(tn);
+                let bn = if b.dot(dpdv[i]) < 0.0 { -b } else { b };
+                Vertex {
+                    position: self.positions[i].to_array(),
+                    uv: self.uvs[i].to_array(),
+                    tangent: tn.to_array(),
+                    bitangent: bn.to_array(),
+                    normal: nrm.to_array(),
+                }
+            })
+            .collect();
+        Ok(Mesh { vertices, indices: self.indices })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> std::path::PathBuf {
+        std::env::temp_dir().join(format!("fiberlod-mesh-{}-{name}", std::process::id()))
+    }
+
+    /// A unit quad in the z = 0 plane whose OBJ v runs along +y: after the
+    /// flip to our v-down convention, MikkTSpace's frame must be T = +x,
+    /// B = dP/dv = −y, and N = +z from the file's normals.
+    #[test]
+    fn obj_quad_gets_mikktspace_frames() {
+        let p = tmp("quad.obj");
+        std::fs::write(
+            &p,
+            "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\nf 1/1/1 2/2/1 3/3/1 4/4/1\n",
+        )
+        .unwrap();
+        let m = load(&p).unwrap();
+        std::fs::remove_file(&p).ok();
+        assert_eq!(m.indices.len(), 6);
+        for v in &m.vertices {
+            let (t, b, n) = (Vec3::from(v.tangent), Vec3::from(v.bitangent), Vec3::from(v.normal));
+            assert!((t - Vec3::X).length() < 1e-4, "T {t}");
+            assert!((n - Vec3::Z).length() < 1e-4, "N {n}");
+            assert!((b + Vec3::Y).length() < 1e-4, "B {b}");
+            assert!(t.dot(b).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn gltf_quad_with_embedded_buffer() {
+        // 4 positions, 4 uvs, 6 u16 indices, little-endian, base64-embedded.
+        let mut bin = Vec::new();
+        for p in [[0f32, 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]] {
+            for c in p {
+                bin.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        for t in [[0f32, 1.], [1., 1.], [1., 0.], [0., 0.]] {
+            for c in t {
+                bin.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        for i in [0u16, 1, 2, 0, 2, 3] {
+            bin.extend_from_slice(&i.to_le_bytes());
+        }
+        let b64 = base64_encode(&bin);
+        let json = format!(
+            r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0,"translation":[5,0,0]}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"TEXCOORD_0":1}},"indices":2}}]}}],
+"buffers":[{{"byteLength":{},"uri":"data:application/octet-stream;base64,{b64}"}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":48}},{{"buffer":0,"byteOffset":48,"byteLength":32}},{{"buffer":0,"byteOffset":80,"byteLength":12}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+{{"bufferView":1,"componentType":5126,"count":4,"type":"VEC2"}},{{"bufferView":2,"componentType":5123,"count":6,"type":"SCALAR"}}]}}"#,
+            bin.len()
+        );
+        let p = tmp("quad.gltf");
+        std::fs::write(&p, json).unwrap();
+        let m = load(&p).unwrap();
+        std::fs::remove_file(&p).ok();
+        assert_eq!(m.indices.len(), 6);
+        // The node's translation is applied; normals come from the faces.
+        assert!((m.vertices[0].position[0] - 5.0).abs() < 1e-6);
+        for v in &m.vertices {
+            assert!((Vec3::from(v.normal) - Vec3::Z).length() < 1e-4);
+            assert!((Vec3::from(v.tangent) - Vec3::X).length() < 1e-4, "{:?}", v.tangent);
+            // v decreases along +y in this file, so dP/dv = −y.
+            assert!((Vec3::from(v.bitangent) + Vec3::Y).length() < 1e-4, "{:?}", v.bitangent);
+        }
+    }
+
+    #[test]
+    fn bad_meshes_name_the_file_and_the_fault() {
+        let p = tmp("nouv.obj");
+        std::fs::write(&p, "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n").unwrap();
+        let e = load(&p).unwrap_err();
+        std::fs::remove_file(&p).ok();
+        assert!(e.contains("nouv.obj") && e.contains("texture coordinates"), "{e}");
+        let e = load(Path::new("/nonexistent/m.obj")).unwrap_err();
+        assert!(e.contains("/nonexistent/m.obj"), "{e}");
+        let e = load(Path::new("m.stl")).unwrap_err();
+        assert!(e.contains("m.stl") && e.contains(".stl"), "{e}");
+    }
+
+    fn base64_encode(data: &[u8]) -> String {
+        const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        let mut out = String::new();
+        for c in data.chunks(3) {
+            let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+            for i in 0..4 {
+                if i <= c.len() {
+                    out.push(T[(n >> (18 - 6 * i) & 63) as usize] as char);
+                } else {
+                    out.push('=');
+                }
+            }
+        }
+        out
+    }
+}
