@@ -35,39 +35,9 @@ pub struct OrthoRenderer {
 
 impl OrthoRenderer {
     pub fn new(gpu: &Gpu) -> Result<OrthoRenderer, GpuError> {
-        let dev = &gpu.device;
         let module = pass::module(gpu, "ortho")?;
         let layout = pass::stats_layout(gpu, wgpu::ShaderStages::FRAGMENT);
-        let pipeline_layout = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("ortho"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let pipeline = dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("ortho"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: pass::TARGET,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let pipeline = pass::hdr_pipeline(gpu, &module, &layout, &[], wgpu::PrimitiveState::default(), None);
         Ok(OrthoRenderer { pipeline, layout, sampler: pass::trilinear_sampler(gpu) })
     }
 
