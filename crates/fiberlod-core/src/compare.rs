@@ -160,10 +160,12 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
         let bake_of = |e: &Entry| &bakes.iter().find(|(o, _)| *o == e.bake_options(spec.seed)).expect("baked above").1;
         for cfg in &configs {
             let (wi, wo) = (cfg.wi(), cfg.wo());
+            // The texel responses depend on the light and view, not the LoD.
+            let sat = reference::responses_sat(&map, &spec.params, wi, wo);
             for &lod in &spec.lods {
                 let view = OrthoView { width: spec.size, height: spec.size, lod, offset: (0.0, 0.0) };
                 bakes[0].1.check_lod(lod)?;
-                let refimg = reference::render(&map, &spec.params, &view, wi, wo);
+                let refimg = reference::render_from(&sat, &view);
                 let exposure = metrics::exposure_for(&refimg);
                 let mut images = Vec::with_capacity(spec.entries.len());
                 for (e, filter) in spec.entries.iter().zip(&filters) {

@@ -37,6 +37,11 @@ pub enum Method {
 impl Method {
     pub const ALL: [Method; 5] = [Method::Naive, Method::Toksvig, Method::Moments, Method::VmfPaper, Method::Vmf];
 
+    /// The position in [`Method::ALL`]: the method id the shaders switch on.
+    pub fn index(self) -> usize {
+        Method::ALL.iter().position(|m| *m == self).expect("every method is in ALL")
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Method::Naive => "naive",

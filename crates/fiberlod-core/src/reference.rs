@@ -67,17 +67,26 @@ pub fn texel_responses(map: &TangentMap, params: &Params, wi: Vec3, wo: Vec3) ->
     map.texels().par_iter().map(|x| response(params, x.t, x.c, wi, wo).as_dvec3()).collect()
 }
 
-/// The exact reference image of the plane-ortho scene. The map must be
-/// square (the bake's requirement).
-pub fn render(map: &TangentMap, params: &Params, view: &OrthoView, wi: Vec3, wo: Vec3) -> Image {
-    let n = map.width() as usize;
-    let sat = PeriodicSat::new(n, &texel_responses(map, params, wi, wo));
+/// The periodic integral of `ρ(·; wi, wo)` over a whole map: build it once
+/// per light/view pair, then [`render_from`] any number of views.
+pub fn responses_sat(map: &TangentMap, params: &Params, wi: Vec3, wo: Vec3) -> PeriodicSat {
+    PeriodicSat::new(map.width() as usize, &texel_responses(map, params, wi, wo))
+}
+
+/// The exact reference image of one view from [`responses_sat`].
+pub fn render_from(sat: &PeriodicSat, view: &OrthoView) -> Image {
     let s = view.pixel_size() as f64;
     let (ox, oy) = (view.offset.0 as f64, view.offset.1 as f64);
     Image::from_fn(view.width, view.height, |x, y| {
         let (x0, y0) = (x as f64 * s + ox, y as f64 * s + oy);
         sat.box_mean(x0, y0, x0 + s, y0 + s).as_vec3()
     })
+}
+
+/// The exact reference image of the plane-ortho scene. The map must be
+/// square (the bake's requirement).
+pub fn render(map: &TangentMap, params: &Params, view: &OrthoView, wi: Vec3, wo: Vec3) -> Image {
+    render_from(&responses_sat(map, params, wi, wo), view)
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 //! Runs the WGSL functions on arrays of inputs (the compute entry points of
 //! `shaders/harness.wgsl`) and reads the results back.
 
-use crate::{shader, Gpu, GpuError};
+use crate::{pass, Gpu, GpuError};
 use bytemuck::{Pod, Zeroable};
 use fiberlod_core::bcsdf::Params;
 use wgpu::util::DeviceExt;
@@ -70,16 +70,7 @@ pub struct Harness {
 
 impl Harness {
     pub fn new(gpu: &Gpu) -> Result<Harness, GpuError> {
-        let src =
-            shader::compose("harness").map_err(|e| GpuError::Shader { name: "harness".into(), msg: e.to_string() })?;
-        let scope = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("harness"),
-            source: wgpu::ShaderSource::Wgsl(src.into()),
-        });
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Shader { name: "harness".into(), msg: e.to_string() });
-        }
+        let module = pass::module(gpu, "harness")?;
         let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,

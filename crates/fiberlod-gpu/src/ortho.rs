@@ -69,7 +69,7 @@ impl OrthoRenderer {
             offset: [view.offset.0, view.offset.1],
             k: bake.k,
             has_cov: bake.has_covariance as u32,
-            method: Method::ALL.iter().position(|m| *m == method).expect("a method") as u32,
+            method: method.index() as u32,
             _pad: 0,
         };
         let bind = pass::bind_stats(gpu, &self.layout, bytemuck::bytes_of(&u), bake, &self.sampler);

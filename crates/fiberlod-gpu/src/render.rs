@@ -95,7 +95,7 @@ impl MeshRenderer {
                 msg: "vmf on the GPU reads per-cluster second moments; bake with covariance".into(),
             });
         }
-        let id = Method::ALL.iter().position(|m| *m == method).expect("a method") as u32;
+        let id = method.index() as u32;
         self.draw(gpu, frame, id, [0.0; 2])
     }
 
@@ -165,7 +165,7 @@ impl MeshRenderer {
     /// them, else the fenced wall-clock time from submit to idle. Buffers
     /// and targets are made once, outside the timed region.
     pub fn time_frames(&self, gpu: &Gpu, frame: &Frame, method: Method, frames: usize) -> Result<FrameTimes, GpuError> {
-        let id = Method::ALL.iter().position(|m| *m == method).expect("a method") as u32;
+        let id = method.index() as u32;
         let p = self.prepare(gpu, frame, id, [0.0; 2]);
         let timestamps = gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
