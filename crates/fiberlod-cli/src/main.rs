@@ -2,7 +2,10 @@
 //! filter, and measure them against the exact reference.
 
 mod commands;
+mod eval;
 mod output;
+mod plot;
+mod report;
 
 use clap::{Args, Parser, Subcommand};
 use fiberlod_core::bake::ClusterMode;
@@ -48,6 +51,70 @@ enum Command {
     Render(SceneRenderArgs),
     /// GPU frame times of every method on a scene, their ratio to naive, and vmf's equal-error speedup.
     Bench(BenchArgs),
+    /// The paper-style evaluation: every scene × lighting × level × method against its reference, with
+    /// tables, images, figure sheets, plots and an HTML report. Resumable.
+    #[command(long_about = EVAL_ABOUT)]
+    Eval(EvalArgs),
+}
+
+const EVAL_ABOUT: &str = "The paper-style evaluation (EVALUATION.md): the scenes plane-ortho, plane-persp, dress and \
+tablecloth × front and back lighting × level × the methods naive, toksvig, moments, vmf-paper and vmf, each cell \
+rendered on the GPU and scored against its reference.
+
+- plane-ortho: the light/view configurations F1–F4 (front) and B1–B4 (back) at exact LoDs (a pixel covers 2^L × 2^L \
+texels), against the exact CPU reference.
+- plane-persp, dress, tablecloth: one directional light from the camera's side (front) or from behind the cloth along \
+the line of sight (back, forward scattering), at camera distances d × the scene file's (plane-persp multiplies its \
+tiling by d instead, the same image on an unbounded plane), against a supersampled GPU reference (--spp, stratified \
+over the pixel box) with its per-pixel standard error.
+
+Writes into -o DIR: params.json, cells/<id>.json and images/<id>.{exr,png} (+ _flip.png ꟻLIP map) per cell, \
+the references, results.json/.csv/.md, sheets/ (rows: level; columns: reference, methods, ꟻLIP maps; zoomed insets), \
+plots/ (relative MSE against level, log scale, SVG and PNG) and index.html (sortable table, sheets, plots, and a \
+slide/flip comparison of any cell with its reference).
+
+A rerun into the same DIR with the same parameters skips every recorded cell; with other parameters it is refused \
+unless --fresh is given. Seeds are fixed (--seed) and written into the outputs.";
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// Reduced sweep for CI: 96x72 images, 64 spp, LoDs 0,2,4,6, configurations F1,F3,B1,B3, distances 1,2,4,
+    /// 3 timed frames (a few minutes on two CPU cores with lavapipe). Options below override it.
+    #[arg(long)]
+    pub quick: bool,
+    /// Output folder.
+    #[arg(short, long, default_value = "fiberlod-out/eval")]
+    pub output: PathBuf,
+    /// Scenes, comma-separated: plane-ortho, plane-persp, dress, tablecloth [default: all].
+    #[arg(long, value_delimiter = ',')]
+    pub scenes: Option<Vec<String>>,
+    /// Methods, comma-separated: naive, toksvig, moments, vmf-paper, vmf [default: all].
+    #[arg(long, value_delimiter = ',')]
+    pub methods: Option<Vec<String>>,
+    /// plane-ortho configurations, comma-separated (F1–F4, B1–B4) [default: all; --quick: F1,F3,B1,B3].
+    #[arg(long, value_delimiter = ',')]
+    pub configs: Option<Vec<String>>,
+    /// plane-ortho LoDs, comma-separated; ranges like 0-7 allowed [default: 0-7; --quick: 0,2,4,6].
+    #[arg(long, value_parser = parse_lods)]
+    pub lods: Option<std::vec::Vec<f32>>,
+    /// Camera distance factors of the other scenes, comma-separated [default: 1,2,4,8; --quick: 1,2,4].
+    #[arg(long, value_delimiter = ',')]
+    pub distances: Option<Vec<f32>>,
+    /// Samples per pixel of the supersampled reference [default: 1024; --quick: 64].
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Image size WxH (or N) for every scene [default: 320x240; --quick: 96x72].
+    #[arg(long, value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Seed of the bakes' k-means and of the references' jitter; recorded in the outputs.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Timed frames per cell after one warm-up; the median is reported [default: 10; --quick: 3].
+    #[arg(long)]
+    pub frames: Option<usize>,
+    /// Discard the records in DIR (cells/, images/, sheets/, plots/, results, index.html) and start over.
+    #[arg(long)]
+    pub fresh: bool,
 }
 
 #[derive(Args)]
@@ -383,6 +450,7 @@ fn main() -> ExitCode {
         Command::Ablate(a) => commands::ablate(a),
         Command::Render(a) => commands::render(a),
         Command::Bench(a) => commands::bench(a),
+        Command::Eval(a) => eval::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

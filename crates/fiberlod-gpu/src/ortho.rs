@@ -4,6 +4,7 @@
 
 use crate::bake_gpu::GpuBake;
 use crate::harness::GpuParams;
+use crate::render::{Clock, FrameTimes};
 use crate::{pass, Gpu, GpuError};
 use bytemuck::{Pod, Zeroable};
 use fiberlod_core::bcsdf::Params;
@@ -58,7 +59,40 @@ impl OrthoRenderer {
                 msg: "vmf on the GPU reads per-cluster second moments; bake with covariance".into(),
             });
         }
-        let dev = &gpu.device;
+        let p = self.prepare(gpu, bake, method, params, view, (wi, wo));
+        let enc = self.encode(gpu, &p, None);
+        pass::finish_and_read(gpu, enc, &p.target)
+    }
+
+    /// Median frame time of `method` over `frames` frames after one warm-up
+    /// frame, measured as [`MeshRenderer::time_frames`](crate::render::MeshRenderer::time_frames)
+    /// measures it: GPU timestamps around the pass where the device has
+    /// them, else fenced wall-clock time. Targets are made once, outside
+    /// the timed region.
+    #[allow(clippy::too_many_arguments)]
+    pub fn time_frames(
+        &self,
+        gpu: &Gpu,
+        bake: &GpuBake,
+        method: Method,
+        params: &Params,
+        view: &OrthoView,
+        dirs: (Vec3, Vec3),
+        frames: usize,
+    ) -> Result<FrameTimes, GpuError> {
+        let p = self.prepare(gpu, bake, method, params, view, dirs);
+        time_passes(gpu, frames, |qs| self.encode(gpu, &p, qs))
+    }
+
+    fn prepare(
+        &self,
+        gpu: &Gpu,
+        bake: &GpuBake,
+        method: Method,
+        params: &Params,
+        view: &OrthoView,
+        (wi, wo): (Vec3, Vec3),
+    ) -> Prepared {
         let (w, h) = (view.width, view.height);
         let u = OrthoUniforms {
             params: params.into(),
@@ -75,15 +109,85 @@ impl OrthoRenderer {
         let bind = pass::bind_stats(gpu, &self.layout, bytemuck::bytes_of(&u), bake, &self.sampler);
         let target = pass::colour_target(gpu, w, h);
         let target_view = target.create_view(&Default::default());
-        let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("ortho") });
+        Prepared { bind, target, target_view }
+    }
+
+    fn encode(&self, gpu: &Gpu, p: &Prepared, timestamps: Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder {
+        let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("ortho") });
         {
-            let mut rp = pass::begin_pass(&mut enc, &target_view, None, None);
+            let writes = timestamps.map(|query_set| wgpu::RenderPassTimestampWrites {
+                query_set,
+                beginning_of_pass_write_index: Some(0),
+                end_of_pass_write_index: Some(1),
+            });
+            let mut rp = pass::begin_pass(&mut enc, &p.target_view, None, writes);
             rp.set_pipeline(&self.pipeline);
-            rp.set_bind_group(0, &bind, &[]);
+            rp.set_bind_group(0, &p.bind, &[]);
             rp.draw(0..3, 0..1);
         }
-        pass::finish_and_read(gpu, enc, &target)
+        enc
     }
+}
+
+/// Everything one frame binds, made once.
+struct Prepared {
+    bind: wgpu::BindGroup,
+    target: wgpu::Texture,
+    target_view: wgpu::TextureView,
+}
+
+/// Times `frames` submissions of `encode(query_set)` after one warm-up: the
+/// pass's own timestamps (query indices 0 and 1) where the device has
+/// timestamp queries, else the fenced wall-clock time from submit to idle.
+pub fn time_passes(
+    gpu: &Gpu,
+    frames: usize,
+    encode: impl Fn(Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder,
+) -> Result<FrameTimes, GpuError> {
+    let timestamps = gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+    let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
+    let mut ms = Vec::with_capacity(frames);
+    for i in 0..=frames {
+        let t = if timestamps {
+            let qs = gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("frame"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2,
+            });
+            let buffer = |label, usage| {
+                gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(label),
+                    size: 16,
+                    usage,
+                    mapped_at_creation: false,
+                })
+            };
+            let resolve = buffer("timestamps", wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC);
+            let read = buffer("timestamps readback", wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST);
+            let mut enc = encode(Some(&qs));
+            enc.resolve_query_set(&qs, 0..2, &resolve, 0);
+            enc.copy_buffer_to_buffer(&resolve, 0, &read, 0, 16);
+            gpu.queue.submit([enc.finish()]);
+            read.slice(..).map_async(wgpu::MapMode::Read, |_| {});
+            gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
+            let data = read.slice(..).get_mapped_range().map_err(|e| fail(&e))?;
+            let t: &[u64] = bytemuck::cast_slice(&data);
+            t[1].saturating_sub(t[0]) as f64 * gpu.queue.get_timestamp_period() as f64 * 1e-6
+        } else {
+            let t0 = std::time::Instant::now();
+            gpu.queue.submit([encode(None).finish()]);
+            gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
+            t0.elapsed().as_secs_f64() * 1e3
+        };
+        if i > 0 {
+            ms.push(t);
+        }
+    }
+    let mut sorted = ms.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median_ms = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
+    let clock = if timestamps { Clock::GpuTimestamps } else { Clock::FencedWallClock };
+    Ok(FrameTimes { clock, median_ms, samples_ms: ms })
 }
 
 #[cfg(test)]
@@ -126,5 +230,24 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Frame timing of the full-screen pass: one positive, finite time per
+    /// frame, by GPU timestamps exactly when the device has them.
+    #[test]
+    fn ortho_frame_times_are_measured() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let r = OrthoRenderer::new(&gpu).unwrap();
+        let map =
+            generate(Pattern::Plain, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Plain) })
+                .unwrap();
+        let gb = GpuBake::new(&gpu, &Bake::new(&map, BakeOptions { k: 4, ..BakeOptions::default() }).unwrap()).unwrap();
+        let view = OrthoView { width: 32, height: 32, lod: 2.0, offset: (0.0, 0.0) };
+        let cfg = CONFIGS[4];
+        let t = r.time_frames(&gpu, &gb, Method::Vmf, &Params::default(), &view, (cfg.wi(), cfg.wo()), 3).unwrap();
+        assert_eq!(t.samples_ms.len(), 3);
+        assert!(t.samples_ms.iter().all(|&x| x.is_finite() && x > 0.0), "{t:?}");
+        let has_ts = gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        assert_eq!(t.clock == Clock::GpuTimestamps, has_ts);
     }
 }
