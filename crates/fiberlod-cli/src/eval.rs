@@ -109,11 +109,11 @@ impl EvalSpec {
         if let Some(d) = distances.iter().find(|d| !(d.is_finite() && **d >= 0.05 && **d <= 64.0)) {
             return Err(format!("--distances: {d} is outside 0.05..=64 (multiples of the scene's camera distance)"));
         }
-        let size = a.size.unwrap_or(if quick { (96, 72) } else { (320, 240) });
+        let size = a.size.unwrap_or(if quick { (128, 96) } else { (320, 240) });
         if size.0 > 4096 || size.1 > 4096 {
             return Err(format!("--size {}x{}: at most 4096 on a side", size.0, size.1));
         }
-        let spp = a.spp.unwrap_or(if quick { 64 } else { 1024 });
+        let spp = a.spp.unwrap_or(if quick { 128 } else { 1024 });
         if spp < 2 || spp > 1 << 16 {
             return Err(format!("--spp {spp}: use 2..=65536 (the standard error needs two samples)"));
         }

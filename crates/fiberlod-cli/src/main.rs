@@ -78,7 +78,7 @@ unless --fresh is given. Seeds are fixed (--seed) and written into the outputs."
 
 #[derive(Args)]
 pub struct EvalArgs {
-    /// Reduced sweep for CI: 96x72 images, 64 spp, LoDs 0,2,4,6, configurations F1,F3,B1,B3, distances 1,2,4,
+    /// Reduced sweep for CI: 128x96 images, 128 spp, LoDs 0,2,4,6, configurations F1,F3,B1,B3, distances 1,2,4,
     /// 3 timed frames (a few minutes on two CPU cores with lavapipe). Options below override it.
     #[arg(long)]
     pub quick: bool,
@@ -100,10 +100,10 @@ pub struct EvalArgs {
     /// Camera distance factors of the other scenes, comma-separated [default: 1,2,4,8; --quick: 1,2,4].
     #[arg(long, value_delimiter = ',')]
     pub distances: Option<Vec<f32>>,
-    /// Samples per pixel of the supersampled reference [default: 1024; --quick: 64].
+    /// Samples per pixel of the supersampled reference [default: 1024; --quick: 128].
     #[arg(long)]
     pub spp: Option<u32>,
-    /// Image size WxH (or N) for every scene [default: 320x240; --quick: 96x72].
+    /// Image size WxH (or N) for every scene [default: 320x240; --quick: 128x96].
     #[arg(long, value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
     /// Seed of the bakes' k-means and of the references' jitter; recorded in the outputs.

@@ -123,9 +123,12 @@ fn summary_markdown(spec: &EvalSpec, groups: &[Group], summary: &[SummaryRow]) -
     let mut out = String::new();
     for (scene, lighting, ortho) in panels(groups) {
         let p = panel(&scene, &lighting);
-        let mut levels: Vec<f32> =
-            groups.iter().filter(|g| g.scene == scene && g.lighting() == lighting).map(|g| g.level).collect();
-        levels.dedup();
+        let mut levels: Vec<f32> = Vec::new();
+        for g in groups.iter().filter(|g| g.scene == scene && g.lighting() == lighting) {
+            if !levels.contains(&g.level) {
+                levels.push(g.level);
+            }
+        }
         let configs: Vec<&str> = {
             let mut c: Vec<&str> = groups
                 .iter()
@@ -311,7 +314,7 @@ fn write_sheets(spec: &EvalSpec, lay: &Layout, groups: &[Group]) -> Result<Vec<(
         let sh = head + rows.len() as u32 * (h + pad) + pad;
         let mut c = Canvas::new(sw, sh, [255; 3]);
         for (j, name) in cols.iter().enumerate() {
-            let scale = if text_width(name, 2) <= w { 2 } else { 1 };
+            let scale = if text_width(name, 2) + 8 <= w { 2 } else { 1 };
             let x = (left + pad + j as u32 * (w + pad) + w / 2) as i32;
             c.text_centred(x, 3, name, scale, [0; 3]);
         }
@@ -477,10 +480,14 @@ fn index_html(
     let spec_json = serde_json::to_string_pretty(spec).map_err(|e| e.to_string())?;
     let mut h = String::new();
     h += "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>fiberlod eval</title>\n";
-    h += "<script>window.__flErrors=[];window.addEventListener('error',function(e){var t=e.target;\
+    h += "<script>window.__flErrors=[];window.__flReady=false;\
+window.addEventListener('error',function(e){var t=e.target;\
 window.__flErrors.push(t&&t.tagName?('failed to load '+t.tagName.toLowerCase()):String(e.message));},true);\
 (function(){var o=console.error;console.error=function(){window.__flErrors.push(Array.prototype.slice.call(arguments).join(' '));\
-o.apply(console,arguments);};})();</script>\n";
+o.apply(console,arguments);};})();\
+window.addEventListener('load',function(){if(!window.__flReady)window.__flErrors.push('the page script did not finish');\
+var s=document.getElementById('fl-status'),n=window.__flErrors.length;s.setAttribute('data-status',n?'errors':'ok');\
+s.textContent=n?('page errors: '+window.__flErrors.join('; ')):'page loaded without errors';});</script>\n";
     h += STYLE;
     h += "</head><body>\n<div id=\"fl-status\" data-status=\"pending\">loading…</div>\n";
     let _ = writeln!(h, "<h1>fiberlod eval</h1>\n<p class=\"meta\">Command: <code>{}</code><br>", esc(command));
@@ -629,10 +636,8 @@ for(const r of document.querySelectorAll('input[name=mode]'))r.addEventListener(
 $('stage').addEventListener('click',()=>{flipped=!flipped;mode();});
 document.addEventListener('keydown',e=>{if(e.key==='f'||e.key==='F'){flipped=!flipped;mode();}});
 table();refresh();
+window.__flReady=true;
 })();
-window.addEventListener('load',function(){const s=document.getElementById('fl-status');
-  const n=window.__flErrors.length;s.setAttribute('data-status',n?'errors':'ok');
-  s.textContent=n?('page errors: '+window.__flErrors.join('; ')):'page loaded without errors';});
 </script>
 "#;
 

@@ -1,0 +1,337 @@
+//! End-to-end tests of `fiberlod eval`: the quick sweep, its resume and
+//! refusal of changed parameters, determinism, bad input, and the HTML
+//! report checked in headless Chromium (Debian package `chromium`).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+/// A fresh folder under the system temp dir, removed on drop.
+struct Tmp(PathBuf);
+
+impl Tmp {
+    fn new(name: &str) -> Self {
+        static COUNTER: AtomicUsize = AtomicUsize::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("fiberlod-eval-{name}-{}-{n}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("create temp dir");
+        Tmp(dir)
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+
+    fn run(&self, args: &[&str]) -> Output {
+        Command::new(env!("CARGO_BIN_EXE_fiberlod"))
+            .args(args)
+            .current_dir(&self.0)
+            .env_remove("RUST_BACKTRACE")
+            .output()
+            .expect("run fiberlod")
+    }
+}
+
+impl Drop for Tmp {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn succeeds(tmp: &Tmp, args: &[&str]) -> Output {
+    let out = tmp.run(args);
+    assert!(out.status.success(), "{args:?} failed:\n{}\n{}", text(&out.stdout), text(&out.stderr));
+    out
+}
+
+/// One `error: ` line naming every needle, no panic, non-zero exit.
+fn fails(tmp: &Tmp, args: &[&str], needles: &[&str]) -> String {
+    let out = tmp.run(args);
+    let err = text(&out.stderr);
+    assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
+    assert!(!out.status.success(), "{args:?} succeeded:\n{}", text(&out.stdout));
+    let line = err.trim_end_matches('\n');
+    assert!(!line.contains('\n') && line.starts_with("error: "), "{args:?}: not one error line:\n{err}");
+    for n in needles {
+        assert!(line.contains(n), "{args:?}: expected '{n}' in: {line}");
+    }
+    line.to_string()
+}
+
+fn results(dir: &Path) -> serde_json::Value {
+    let p = dir.join("results.json");
+    serde_json::from_str(&std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
+}
+
+fn rows(dir: &Path) -> Vec<serde_json::Value> {
+    results(dir)["rows"].as_array().expect("rows").clone()
+}
+
+/// The summary value of `(scene, lighting, level, method)`: the geometric
+/// mean of relative MSE over the matching rows.
+fn geomean(rows: &[serde_json::Value], scene: &str, lighting: &str, level: f64, method: &str) -> f64 {
+    let v: Vec<f64> = rows
+        .iter()
+        .filter(|r| r["scene"] == scene && r["lighting"] == lighting && r["level"] == level && r["method"] == method)
+        .map(|r| r["rel_mse"].as_f64().unwrap().max(1e-30).ln())
+        .collect();
+    assert!(!v.is_empty(), "no rows for {scene} {lighting} {level} {method}");
+    (v.iter().sum::<f64>() / v.len() as f64).exp()
+}
+
+/// Chromium's path, or a failure naming the Debian package.
+fn chromium() -> PathBuf {
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    for dir in std::env::split_paths(&path) {
+        for name in ["chromium", "chromium-browser"] {
+            let p = dir.join(name);
+            if p.is_file() {
+                return p;
+            }
+        }
+    }
+    panic!(
+        "chromium not found on PATH: the HTML report check needs headless Chromium; install the Debian package \
+`chromium` (apt-get install -y chromium; .ci/run installs it when missing)"
+    );
+}
+
+/// Runs headless Chromium on `page` with `args`, killing it after `limit`.
+/// Its output goes to files beside the profile (a dumped DOM of several
+/// megabytes would fill a pipe that is read only at the end).
+fn run_chromium(profile: &Path, page: &Path, args: &[&str], limit: Duration) -> Output {
+    let (so, se) = (profile.with_extension("stdout"), profile.with_extension("stderr"));
+    let file = |p: &Path| std::fs::File::create(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let mut child = Command::new(chromium())
+        .args(["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--virtual-time-budget=10000"])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .args(args)
+        .arg(format!("file://{}", page.display()))
+        .stdout(Stdio::from(file(&so)))
+        .stderr(Stdio::from(file(&se)))
+        .spawn()
+        .expect("start chromium");
+    let t0 = Instant::now();
+    let read = |p: &Path| std::fs::read(p).unwrap_or_default();
+    loop {
+        if let Some(status) = child.try_wait().expect("wait for chromium") {
+            return Output { status, stdout: read(&so), stderr: read(&se) };
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("chromium did not finish within {limit:?}: {}", text(&read(&se)));
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// What the page reported: its status marker from the DOM after load, and
+/// every console line Chromium logged that looks like an error.
+fn page_check(profile: &Path, page: &Path) -> (String, Vec<String>) {
+    let out =
+        run_chromium(profile, page, &["--dump-dom", "--enable-logging=stderr", "--v=0"], Duration::from_secs(120));
+    let dom = text(&out.stdout);
+    let status = dom
+        .split("id=\"fl-status\"")
+        .nth(1)
+        .and_then(|s| s.split("data-status=\"").nth(1))
+        .and_then(|s| s.split('"').next())
+        .unwrap_or("(no status marker in the DOM)")
+        .to_string();
+    let console: Vec<String> = text(&out.stderr)
+        .lines()
+        .filter(|l| l.contains("CONSOLE") && (l.contains("Uncaught") || l.to_lowercase().contains("error")))
+        .map(String::from)
+        .collect();
+    (status, console)
+}
+
+/// Luminance standard deviation and distinct colours of a screenshot.
+fn screenshot_stats(png: &Path) -> (f64, usize) {
+    let img = image::open(png).unwrap_or_else(|e| panic!("{}: {e}", png.display())).into_rgb8();
+    let lum: Vec<f64> =
+        img.pixels().map(|p| 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64).collect();
+    let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+    let var = lum.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lum.len() as f64;
+    let mut colours: Vec<[u8; 3]> = img.pixels().map(|p| p.0).collect();
+    colours.sort();
+    colours.dedup();
+    (var.sqrt(), colours.len())
+}
+
+/// `eval --quick`: every cell recorded with its images; the report's files;
+/// vmf ahead of toksvig and moments on plane-ortho; a rerun recomputes
+/// nothing and changes nothing; changed parameters are refused; and the
+/// HTML page loads in Chromium without errors and draws something.
+#[test]
+fn quick_eval_report_resume_and_browser_check() {
+    let tmp = Tmp::new("quick");
+    let dir = tmp.path("eval");
+    let t0 = Instant::now();
+    let out = succeeds(&tmp, &["eval", "--quick", "-o", "eval"]);
+    eprintln!("fiberlod eval --quick took {:.1} s", t0.elapsed().as_secs_f64());
+    let so = text(&out.stdout);
+    // 4 configurations × 4 LoDs + 3 scenes × 2 lightings × 3 distances, × 5 methods.
+    assert!(so.contains("34 groups × 5 methods = 170 cells, 0 already recorded, 170 to compute"), "{so}");
+    let rs = rows(&dir);
+    assert_eq!(rs.len(), 170);
+    for r in &rs {
+        let id = r["id"].as_str().unwrap();
+        for f in [format!("{id}.exr"), format!("{id}.png"), format!("{id}_flip.png")] {
+            assert!(dir.join("images").join(&f).is_file(), "missing images/{f}");
+        }
+        assert!(r["rel_mse"].as_f64().unwrap().is_finite() && r["mse"].as_f64().unwrap() >= 0.0, "{r}");
+        let flip = r["flip"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&flip), "{r}");
+        assert!(r["frame_ms"].as_f64().unwrap() > 0.0 && !r["device"].as_str().unwrap().is_empty(), "{r}");
+        let mesh = r["scene"] != "plane-ortho";
+        assert_eq!(r["ref_spp"], if mesh { 128 } else { 0 }, "{r}");
+        assert_eq!(r["ref_stderr"].as_f64().unwrap() > 0.0, mesh, "{r}");
+        assert!(r.get("rel_mse_mip").is_none(), "no MIP reference yet: {r}");
+    }
+    let meta = &results(&dir)["meta"];
+    assert_eq!(meta["seed"], 1);
+    assert!(meta["command"].as_str().unwrap().contains("eval --quick"));
+    for f in ["results.csv", "results.md", "index.html", "params.json"] {
+        assert!(dir.join(f).is_file(), "missing {f}");
+    }
+    let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 171);
+    assert!(csv.starts_with("id,scene,lighting,config,level_kind,level,method,mse,rel_mse,flip,frame_ms,device,clock"));
+    let md = std::fs::read_to_string(dir.join("results.md")).unwrap();
+    assert!(md.contains("### dress, back: relative MSE") && md.contains("## Every cell"));
+    for scene in ["plane-ortho", "plane-persp", "dress", "tablecloth"] {
+        for l in ["front", "back"] {
+            for ext in ["svg", "png"] {
+                assert!(dir.join(format!("plots/relmse_{scene}_{l}.{ext}")).is_file(), "plot {scene} {l} {ext}");
+            }
+        }
+    }
+    let sheets = std::fs::read_dir(dir.join("sheets")).unwrap().count();
+    assert_eq!(sheets, 4 + 3 * 2, "one sheet per plane-ortho configuration and per mesh scene × lighting");
+    // The filtering claim on plane-ortho, with margin for the quick sizes.
+    for l in ["front", "back"] {
+        for lod in [2.0, 4.0, 6.0] {
+            let v = geomean(&rs, "plane-ortho", l, lod, "vmf");
+            for b in ["toksvig", "moments"] {
+                let x = geomean(&rs, "plane-ortho", l, lod, b);
+                assert!(x > 10.0 * v, "plane-ortho {l} LoD {lod}: {b} {x:.2e} vs vmf {v:.2e}");
+            }
+        }
+    }
+
+    // Resume: nothing left to compute, the same rows.
+    let t1 = Instant::now();
+    let again = succeeds(&tmp, &["eval", "--quick", "-o", "eval"]);
+    assert!(text(&again.stdout).contains("170 already recorded, 0 to compute"), "{}", text(&again.stdout));
+    assert!(!text(&again.stdout).contains("GPU:"), "a finished run needs no device");
+    assert_eq!(rows(&dir), rs);
+    eprintln!("resumed (nothing to do) in {:.1} s", t1.elapsed().as_secs_f64());
+    // Other parameters into the same folder are refused, naming what changed.
+    fails(&tmp, &["eval", "--quick", "--spp", "32", "-o", "eval"], &["params.json", "spp: 128 → 32", "--fresh"]);
+    assert_eq!(rows(&dir), rs, "a refused run leaves the records alone");
+
+    // The page in Chromium.
+    let page = dir.join("index.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(html.contains("data:image/png;base64,") && html.contains("<svg"), "quick pages embed their images");
+    let (status, console) = page_check(&tmp.path("profile"), &page);
+    assert_eq!(status, "ok", "the page reported errors; console: {console:?}");
+    assert!(console.is_empty(), "console errors: {console:?}");
+    let shot = tmp.path("shot.png");
+    let shot_arg = format!("--screenshot={}", shot.display());
+    run_chromium(&tmp.path("profile"), &page, &[&shot_arg, "--window-size=1280,1600"], Duration::from_secs(120));
+    let (sd, colours) = screenshot_stats(&shot);
+    eprintln!("screenshot: luminance standard deviation {sd:.1}, {colours} colours");
+    assert!(sd > 10.0 && colours > 200, "the screenshot looks blank: sd {sd:.1}, {colours} colours");
+
+    // The check itself can fail: a script error on the page is caught.
+    let broken = dir.join("broken.html");
+    std::fs::write(&broken, html.replacen("table();refresh();", "table();refresh();noSuchFunction();", 1)).unwrap();
+    let (status, _) = page_check(&tmp.path("profile"), &broken);
+    assert_eq!(status, "errors", "a thrown error must be reported");
+}
+
+const TINY: &[&str] = &[
+    "eval",
+    "--scenes",
+    "plane-ortho,dress",
+    "--methods",
+    "naive,vmf",
+    "--configs",
+    "B1",
+    "--lods",
+    "3",
+    "--distances",
+    "2",
+    "--size",
+    "32x24",
+    "--frames",
+    "1",
+];
+
+/// Two runs with the same parameters give the same numbers (frame times
+/// aside); --fresh discards a folder's records and runs the new parameters.
+#[test]
+fn eval_is_deterministic_and_fresh_starts_over() {
+    let tmp = Tmp::new("det");
+    let run = |out: &str, extra: &[&str]| {
+        let mut a: Vec<&str> = TINY.to_vec();
+        a.extend_from_slice(extra);
+        a.extend_from_slice(&["-o", out]);
+        succeeds(&tmp, &a)
+    };
+    run("a", &["--spp", "8"]);
+    run("b", &["--spp", "8"]);
+    let (ra, rb) = (rows(&tmp.path("a")), rows(&tmp.path("b")));
+    assert_eq!(ra.len(), 2 + 2 * 2, "plane-ortho B1 LoD 3 and dress front/back d 2, × 2 methods");
+    for (x, y) in ra.iter().zip(&rb) {
+        for k in ["id", "mse", "rel_mse", "flip", "ref_stderr", "ref_noise_rel_mse"] {
+            assert_eq!(x[k], y[k], "{k} differs between identical runs");
+        }
+    }
+    let out = run("a", &["--fresh", "--spp", "16"]);
+    assert!(text(&out.stdout).contains("0 already recorded"), "{}", text(&out.stdout));
+    let r = rows(&tmp.path("a"));
+    assert!(r.iter().filter(|r| r["scene"] == "dress").all(|r| r["ref_spp"] == 16));
+    let params: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path("a/params.json")).unwrap()).unwrap();
+    assert_eq!(params["spp"], 16);
+}
+
+#[test]
+fn bad_eval_input_is_one_line_naming_the_option() {
+    let tmp = Tmp::new("bad");
+    fails(&tmp, &["eval", "--scenes", "plane-ortho,moon"], &["--scenes", "moon", "dress"]);
+    fails(&tmp, &["eval", "--methods", "vmf,fancy"], &["--methods", "fancy"]);
+    fails(&tmp, &["eval", "--configs", "Z9"], &["--configs", "Z9"]);
+    fails(&tmp, &["eval", "--lods", "9"], &["--lods", "9"]);
+    fails(&tmp, &["eval", "--distances", "0"], &["--distances"]);
+    fails(&tmp, &["eval", "--spp", "1"], &["--spp"]);
+    fails(&tmp, &["eval", "--size", "0x10"], &["--size"]);
+    std::fs::write(tmp.path("file"), "not a folder").unwrap();
+    fails(&tmp, &["eval", "--quick", "-o", "file/out"], &["-o", "file/out"]);
+    fails(&tmp, &["eval", "--quick", "-o", "/proc/fiberlod-eval"], &["-o", "/proc/fiberlod-eval"]);
+    // A damaged parameter record is named, not trusted.
+    std::fs::create_dir_all(tmp.path("damaged")).unwrap();
+    std::fs::write(tmp.path("damaged/params.json"), "{ not json").unwrap();
+    fails(&tmp, &["eval", "--quick", "-o", "damaged"], &["damaged/params.json"]);
+    assert!(!tmp.path("fiberlod-out").exists(), "no output folder for refused runs");
+}
+
+#[test]
+fn eval_help_explains_the_run() {
+    let tmp = Tmp::new("help");
+    let out = succeeds(&tmp, &["eval", "--help"]);
+    let h = text(&out.stdout);
+    for needle in ["--quick", "--fresh", "--scenes", "--methods", "--spp", "--size", "--seed", "index.html", "skips"] {
+        assert!(h.contains(needle), "eval --help lacks '{needle}':\n{h}");
+    }
+}
