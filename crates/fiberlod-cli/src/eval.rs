@@ -114,7 +114,7 @@ impl EvalSpec {
             return Err(format!("--size {}x{}: at most 4096 on a side", size.0, size.1));
         }
         let spp = a.spp.unwrap_or(if quick { 128 } else { 1024 });
-        if spp < 2 || spp > 1 << 16 {
+        if !(2..=1 << 16).contains(&spp) {
             return Err(format!("--spp {spp}: use 2..=65536 (the standard error needs two samples)"));
         }
         let frames = a.frames.unwrap_or(if quick { 3 } else { 10 });
