@@ -551,6 +551,7 @@ th{background:#eee;cursor:pointer;position:sticky;top:0}
 td:nth-child(-n+5){text-align:left}
 tbody tr:hover{background:#fff6d8;cursor:pointer}
 .plots{display:flex;flex-wrap:wrap;gap:8px}
+.plots svg{width:560px;height:auto}
 figure{margin:4px}
 .sheet img{max-width:100%;image-rendering:pixelated}
 #stage{position:relative;display:inline-block;user-select:none}

@@ -278,7 +278,8 @@ const TINY: &[&str] = &[
 ];
 
 /// Two runs with the same parameters give the same numbers (frame times
-/// aside); --fresh discards a folder's records and runs the new parameters.
+/// aside); a lost cell is recomputed alone; --fresh discards a folder's
+/// records and runs the new parameters.
 #[test]
 fn eval_is_deterministic_and_fresh_starts_over() {
     let tmp = Tmp::new("det");
@@ -297,6 +298,20 @@ fn eval_is_deterministic_and_fresh_starts_over() {
             assert_eq!(x[k], y[k], "{k} differs between identical runs");
         }
     }
+    // An interrupted run: one cell's record is gone (its images may be half
+    // written); the rerun recomputes that cell alone, to the same numbers.
+    let lost = ra[3]["id"].as_str().unwrap().to_string();
+    std::fs::remove_file(tmp.path(&format!("a/cells/{lost}.json"))).unwrap();
+    std::fs::write(tmp.path(&format!("a/images/{lost}.png")), "truncated").unwrap();
+    let out = run("a", &["--spp", "8"]);
+    assert!(text(&out.stdout).contains("5 already recorded, 1 to compute"), "{}", text(&out.stdout));
+    let resumed = rows(&tmp.path("a"));
+    for (x, y) in ra.iter().zip(&resumed) {
+        for k in ["id", "mse", "rel_mse", "flip", "ref_stderr"] {
+            assert_eq!(x[k], y[k], "{k} differs after resuming");
+        }
+    }
+    assert!(image::open(tmp.path(&format!("a/images/{lost}.png"))).is_ok(), "the lost cell's image is rewritten");
     let out = run("a", &["--fresh", "--spp", "16"]);
     assert!(text(&out.stdout).contains("0 already recorded"), "{}", text(&out.stdout));
     let r = rows(&tmp.path("a"));
