@@ -10,6 +10,8 @@ pub struct Series {
     pub name: String,
     pub colour: [u8; 3],
     pub points: Vec<(f64, f64)>,
+    /// Drawn dashed and without markers (a reference line such as a noise floor).
+    pub dashed: bool,
 }
 
 pub struct Plot {
@@ -130,16 +132,19 @@ font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%
                 .filter(|p| p.0.is_finite() && valid_y(p.1))
                 .map(|&(x, y)| Self::map(&a, x, y))
                 .collect();
+            let dash = if ser.dashed { " stroke-dasharray=\"6 4\"" } else { "" };
             if pts.len() > 1 {
                 let d: Vec<String> = pts.iter().map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
                 let _ = writeln!(
                     s,
-                    "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"2\" points=\"{}\"/>",
+                    "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"2\"{dash} points=\"{}\"/>",
                     d.join(" ")
                 );
             }
-            for &(x, y) in &pts {
-                let _ = writeln!(s, "{}", marker_svg(i, x, y, &c));
+            if !ser.dashed {
+                for &(x, y) in &pts {
+                    let _ = writeln!(s, "{}", marker_svg(i, x, y, &c));
+                }
             }
             let ly = TOP + 10.0 + 20.0 * i as f64;
             let lx = pr + 14.0;
@@ -186,15 +191,25 @@ font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%
                 .map(|&(x, y)| Self::map(&a, x, y))
                 .collect();
             for w in pts.windows(2) {
-                c.line(w[0].0, w[0].1, w[1].0, w[1].1, 2, ser.colour);
+                if ser.dashed {
+                    c.dashed_line(w[0], w[1], ser.colour);
+                } else {
+                    c.line(w[0].0, w[0].1, w[1].0, w[1].1, 2, ser.colour);
+                }
             }
-            for &(x, y) in &pts {
-                c.marker(i, x as i32, y as i32, ser.colour);
+            if !ser.dashed {
+                for &(x, y) in &pts {
+                    c.marker(i, x as i32, y as i32, ser.colour);
+                }
             }
             let ly = TOP + 10.0 + 20.0 * i as f64;
             let lx = pr + 14.0;
-            c.line(lx, ly, lx + 24.0, ly, 2, ser.colour);
-            c.marker(i, lx as i32 + 12, ly as i32, ser.colour);
+            if ser.dashed {
+                c.dashed_line((lx, ly), (lx + 24.0, ly), ser.colour);
+            } else {
+                c.line(lx, ly, lx + 24.0, ly, 2, ser.colour);
+                c.marker(i, lx as i32 + 12, ly as i32, ser.colour);
+            }
             c.text(lx as i32 + 30, ly as i32 - 5, &ser.name, 2, [0; 3]);
         }
         (c.w, c.h, c.px)
@@ -381,6 +396,17 @@ impl Canvas {
         }
     }
 
+    /// A two-pixel line of 6-pixel dashes and 4-pixel gaps.
+    fn dashed_line(&mut self, (x0, y0): (f64, f64), (x1, y1): (f64, f64), c: [u8; 3]) {
+        let len = ((x1 - x0).powi(2) + (y1 - y0).powi(2)).sqrt();
+        let mut t = 0.0;
+        while t < len {
+            let (a, b) = (t / len, ((t + 6.0) / len).min(1.0));
+            self.line(x0 + a * (x1 - x0), y0 + a * (y1 - y0), x0 + b * (x1 - x0), y0 + b * (y1 - y0), 2, c);
+            t += 10.0;
+        }
+    }
+
     fn marker(&mut self, i: usize, x: i32, y: i32, c: [u8; 3]) {
         for dy in -4i32..=4 {
             for dx in -4i32..=4 {
@@ -447,11 +473,23 @@ mod tests {
             y_label: "relative MSE".into(),
             series: vec![
                 Series {
+                    dashed: false,
                     name: "toksvig".into(),
                     colour: [230, 120, 0],
                     points: vec![(0.0, 1e-2), (1.0, 3e-1), (2.0, 0.0)],
                 },
-                Series { name: "vmf".into(), colour: [200, 0, 0], points: vec![(0.0, 1e-6), (1.0, 2e-5), (2.0, 4e-5)] },
+                Series {
+                    name: "vmf".into(),
+                    colour: [200, 0, 0],
+                    points: vec![(0.0, 1e-6), (1.0, 2e-5), (2.0, 4e-5)],
+                    dashed: false,
+                },
+                Series {
+                    name: "floor".into(),
+                    colour: [90, 90, 90],
+                    points: vec![(0.0, 1e-7), (2.0, 1e-7)],
+                    dashed: true,
+                },
             ],
         }
     }
@@ -462,13 +500,14 @@ mod tests {
     fn svg_axes_and_escaping() {
         let p = plot();
         let a = p.axes();
-        assert_eq!((a.dec0, a.dec1), (-6, 0));
+        assert_eq!((a.dec0, a.dec1), (-7, 0));
         assert_eq!(a.xs, vec![0.0, 1.0, 2.0]);
         let s = p.svg();
         assert!(s.starts_with("<svg") && s.trim_end().ends_with("</svg>"));
         assert!(s.contains("knit &lt;front&gt;") && !s.contains("<front>"));
-        assert_eq!(s.matches("<polyline").count(), 2);
-        assert!(s.contains(">1e-6<") && s.contains(">1e0<"));
+        assert_eq!(s.matches("<polyline").count(), 3);
+        assert_eq!(s.matches("stroke-dasharray").count(), 1);
+        assert!(s.contains(">1e-7<") && s.contains(">1e0<"));
         // A higher value sits higher on the page (smaller y).
         let (_, y_hi) = Plot::map(&a, 1.0, 1e-1);
         let (_, y_lo) = Plot::map(&a, 1.0, 1e-5);

@@ -91,11 +91,11 @@ pub fn write(
     write_file(&dir.join("results.json"), serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?)?;
     write_file(&dir.join("results.csv"), rows_csv(rows))?;
     let summary = summarize(rows);
-    let summary_md = summary_markdown(spec, groups, &summary);
+    let summary_md = summary_markdown(spec, groups, rows, &summary);
     let md = format!("{}{summary_md}{}", md_header(spec, &command, device, &clock), rows_markdown(rows));
     write_file(&dir.join("results.md"), &md)?;
     let sheets = write_sheets(spec, lay, groups)?;
-    let plots = write_plots(spec, dir, groups, &summary)?;
+    let plots = write_plots(spec, dir, groups, rows, &summary)?;
     let html = index_html(spec, lay, &command, device, rows, refs, &sheets, &plots, &summary_md)?;
     write_file(&dir.join("index.html"), html)?;
     Ok(summary_md)
@@ -118,7 +118,7 @@ on an unbounded plane is the same image).\n",
 
 /// Per panel: relative MSE (geometric mean over configurations, worst) by
 /// level and method, how many times lower vmf's is, and the mean ꟻLIP.
-fn summary_markdown(spec: &EvalSpec, groups: &[Group], summary: &[SummaryRow]) -> String {
+fn summary_markdown(spec: &EvalSpec, groups: &[Group], rows: &[Row], summary: &[SummaryRow]) -> String {
     let methods = &spec.methods;
     let mut out = String::new();
     for (scene, lighting, ortho) in panels(groups) {
@@ -162,7 +162,12 @@ fn summary_markdown(spec: &EvalSpec, groups: &[Group], summary: &[SummaryRow]) -
         for b in &baselines {
             let _ = write!(out, " {b} / vmf |");
         }
-        let _ = write!(out, " vmf mean ꟻLIP |\n|---|{}\n", "---|".repeat(methods.len() + baselines.len() + 1));
+        let _ = write!(
+            out,
+            " vmf mean ꟻLIP |{}\n|---|{}\n",
+            if ortho { "" } else { " ref. noise floor |" },
+            "---|".repeat(methods.len() + baselines.len() + 1 + usize::from(!ortho))
+        );
         for &l in &levels {
             let _ = write!(out, "| {} |", level_label(kind, l));
             for m in methods {
@@ -184,10 +189,24 @@ fn summary_markdown(spec: &EvalSpec, groups: &[Group], summary: &[SummaryRow]) -
                 let _ = write!(out, " {r} |");
             }
             let f = find("vmf", l).map_or("–".to_string(), |s| format!("{:.4}", s.mean_flip));
-            let _ = writeln!(out, " {f} |");
+            let _ = write!(out, " {f} |");
+            if !ortho {
+                let g = groups.iter().find(|g| g.scene == scene && g.lighting() == lighting && g.level == l);
+                let n = g.and_then(|g| noise_floor(rows, g)).map_or("–".to_string(), |v| format!("{v:.1e}"));
+                let _ = write!(out, " {n} |");
+            }
+            out.push('\n');
         }
     }
     out
+}
+
+/// The group's reference noise floor (`Row::ref_noise_rel_mse`; one value per group).
+fn noise_floor(rows: &[Row], g: &Group) -> Option<f64> {
+    rows.iter()
+        .find(|r| r.scene == g.scene && r.config == g.config && r.level == g.level)
+        .map(|r| r.ref_noise_rel_mse)
+        .filter(|v| *v > 0.0)
 }
 
 fn rows_markdown(rows: &[Row]) -> String {
@@ -346,6 +365,7 @@ fn write_plots(
     spec: &EvalSpec,
     dir: &Path,
     groups: &[Group],
+    rows: &[Row],
     summary: &[SummaryRow],
 ) -> Result<Vec<(String, String, String)>, String> {
     let pdir = dir.join("plots");
@@ -357,7 +377,7 @@ fn write_plots(
         let mut configs: Vec<&str> = mine.iter().map(|g| g.config.as_str()).collect();
         configs.sort();
         configs.dedup();
-        let series = spec
+        let mut series: Vec<Series> = spec
             .methods
             .iter()
             .map(|m| {
@@ -370,9 +390,13 @@ fn write_plots(
                         points.push((g.x(), s.geomean_rel_mse));
                     }
                 }
-                Series { name: m.clone(), colour: method_colour(m), points }
+                Series { name: m.clone(), colour: method_colour(m), points, dashed: false }
             })
             .collect();
+        if !ortho {
+            let points = mine.iter().filter_map(|g| Some((g.x(), noise_floor(rows, g)?))).collect();
+            series.push(Series { name: "ref. noise".into(), colour: [90, 90, 90], points, dashed: true });
+        }
         let title = if configs.len() > 1 {
             format!("{p}: relative MSE (geometric mean over {})", configs.join(", "))
         } else {
