@@ -595,7 +595,7 @@ level <select id="v-level"></select> method <select id="v-method"></select>
 · zoom <select id="v-zoom"><option>1</option><option selected>2</option><option>3</option><option>4</option></select></p>
 <div class="row"><div><div id="stage"><img id="v-ref" alt="reference"><img id="v-img" alt="method"><div id="v-line"></div>
 <span class="tag" id="tag-l" style="left:4px">method</span><span class="tag" id="tag-r" style="right:4px">reference</span></div>
-<input type="range" id="v-slider" min="0" max="100" value="50" style="width:100%"></div>
+<br><input type="range" id="v-slider" min="0" max="100" value="50"></div>
 <div><img id="v-flip" alt="FLIP error map" style="image-rendering:pixelated"><div>ꟻLIP error map</div><pre id="v-info"></pre></div></div>
 "#;
 
@@ -637,6 +637,7 @@ function draw(cell){
   const z=+$('v-zoom').value;
   $('v-ref').src=REFS[cell.group];$('v-img').src=cell.img;$('v-flip').src=cell.flipimg;
   for(const im of [$('v-ref'),$('v-img'),$('v-flip')]){im.width=cell.width*z;im.height=cell.height*z;}
+  $('v-slider').style.width=(cell.width*z)+'px';
   $('tag-l').textContent=cell.method;
   $('v-info').textContent=['scene '+cell.scene+' · '+cell.config+' · '+cell.level_kind+' '+cell.level,'method '+cell.method,
    'rel. MSE '+fmt('rel_mse',cell.rel_mse),'MSE '+fmt('mse',cell.mse),'mean ꟻLIP '+fmt('flip',cell.flip),
@@ -660,7 +661,8 @@ $('v-slider').addEventListener('input',mode);
 for(const r of document.querySelectorAll('input[name=mode]'))r.addEventListener('change',mode);
 $('stage').addEventListener('click',()=>{flipped=!flipped;mode();});
 document.addEventListener('keydown',e=>{if(e.key==='f'||e.key==='F'){flipped=!flipped;mode();}});
-table();refresh();
+table();
+show(CELLS.find(r=>r.method==='vmf'&&r.lighting==='back'&&r.level>1)||CELLS[0]);
 window.__flReady=true;
 })();
 </script>

@@ -254,7 +254,9 @@ fn quick_eval_report_resume_and_browser_check() {
 
     // The check itself can fail: a script error on the page is caught.
     let broken = dir.join("broken.html");
-    std::fs::write(&broken, html.replacen("table();refresh();", "table();refresh();noSuchFunction();", 1)).unwrap();
+    let bad = html.replacen("\ntable();\n", "\ntable();noSuchFunction();\n", 1);
+    assert_ne!(bad, html, "the page's start-up call moved; update this test");
+    std::fs::write(&broken, bad).unwrap();
     let (status, _) = page_check(&tmp.path("profile"), &broken);
     assert_eq!(status, "errors", "a thrown error must be reported");
 }
