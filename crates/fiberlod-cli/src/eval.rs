@@ -121,6 +121,18 @@ impl EvalSpec {
         if frames == 0 || frames > 1000 {
             return Err(format!("--frames {frames}: use 1..=1000"));
         }
+        let lists: [(&str, Vec<String>); 5] = [
+            ("--scenes", scenes.clone()),
+            ("--methods", methods.clone()),
+            ("--configs", configs.clone()),
+            ("--lods", lods.iter().map(|l| l.to_string()).collect()),
+            ("--distances", distances.iter().map(|d| d.to_string()).collect()),
+        ];
+        for (flag, list) in &lists {
+            if let Some((_, v)) = list.iter().enumerate().find(|(i, v)| list[..*i].contains(v)) {
+                return Err(format!("{flag}: '{v}' is listed twice"));
+            }
+        }
         let empty = [("--scenes", scenes.is_empty()), ("--methods", methods.is_empty())];
         if let Some((flag, _)) = empty.iter().find(|(_, e)| *e) {
             return Err(format!("{flag}: needs at least one entry"));

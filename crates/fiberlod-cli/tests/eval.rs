@@ -332,6 +332,8 @@ fn bad_eval_input_is_one_line_naming_the_option() {
     fails(&tmp, &["eval", "--lods", "9"], &["--lods", "9"]);
     fails(&tmp, &["eval", "--distances", "0"], &["--distances"]);
     fails(&tmp, &["eval", "--spp", "1"], &["--spp"]);
+    fails(&tmp, &["eval", "--methods", "vmf,naive,vmf"], &["--methods", "'vmf' is listed twice"]);
+    fails(&tmp, &["eval", "--lods", "0-3,2"], &["--lods", "'2' is listed twice"]);
     fails(&tmp, &["eval", "--size", "0x10"], &["--size"]);
     std::fs::write(tmp.path("file"), "not a folder").unwrap();
     fails(&tmp, &["eval", "--quick", "-o", "file/out"], &["-o", "file/out"]);
