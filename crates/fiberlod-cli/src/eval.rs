@@ -522,6 +522,9 @@ fn clock_name(c: Clock) -> &'static str {
 /// Runs (or resumes) the evaluation and writes the report.
 pub fn run(a: EvalArgs) -> Result<(), String> {
     let spec = EvalSpec::from_args(&a)?;
+    if !(a.embed_mb.is_finite() && a.embed_mb >= 0.0) {
+        return Err(format!("--embed-mb {}: must be a size in megabytes ≥ 0", a.embed_mb));
+    }
     let lay = Layout { dir: a.output.clone() };
     prepare_folder(&spec, &lay, a.fresh)?;
     let methods = spec.method_list();
@@ -586,7 +589,7 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
         .collect::<Result<_, _>>()?;
     let device = device.or_else(|| rows.first().map(|r| r.device.clone())).unwrap_or_default();
     println!("computed in {:.1} s; writing the report", t0.elapsed().as_secs_f64());
-    let summary = report::write(&spec, &lay, &groups, &rows, &refs, &device)?;
+    let summary = report::write(&spec, &lay, &groups, &rows, &refs, &device, a.embed_mb)?;
     println!("{summary}");
     println!(
         "wrote results.json, results.csv, results.md, sheets/, plots/, index.html and per-cell images to {}",

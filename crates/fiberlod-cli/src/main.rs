@@ -112,6 +112,10 @@ pub struct EvalArgs {
     /// Timed frames per cell after one warm-up; the median is reported [default: 10; --quick: 3].
     #[arg(long)]
     pub frames: Option<usize>,
+    /// index.html embeds the images as data URIs while their files total at most this many MB, else links
+    /// them (a report option: it does not enter params.json, and changing it recomputes nothing).
+    #[arg(long, default_value_t = report::EMBED_MB)]
+    pub embed_mb: f64,
     /// Discard the records in DIR (cells/, images/, sheets/, plots/, results, index.html) and start over.
     #[arg(long)]
     pub fresh: bool,

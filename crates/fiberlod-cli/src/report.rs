@@ -74,6 +74,7 @@ pub fn write(
     rows: &[Row],
     refs: &[RefRecord],
     device: &str,
+    embed_mb: f64,
 ) -> Result<String, String> {
     let dir = &lay.dir;
     let command: Vec<String> = std::env::args().collect();
@@ -96,7 +97,7 @@ pub fn write(
     write_file(&dir.join("results.md"), &md)?;
     let sheets = write_sheets(spec, lay, groups)?;
     let plots = write_plots(spec, dir, groups, rows, &summary)?;
-    let html = index_html(spec, lay, &command, device, rows, refs, &sheets, &plots, &summary_md)?;
+    let html = index_html(spec, lay, &command, device, rows, refs, &sheets, &plots, &summary_md, embed_mb)?;
     write_file(&dir.join("index.html"), html)?;
     Ok(summary_md)
 }
@@ -439,10 +440,11 @@ pub fn base64(bytes: &[u8]) -> String {
     s
 }
 
-/// Images are embedded as data URIs while all of them together stay under
-/// this, so a quick run's page is one portable file; a full run's images
-/// (hundreds of megabytes as base64) are linked as relative files instead.
-pub const EMBED_BUDGET: u64 = 24 << 20;
+/// `--embed-mb`'s default. Images are embedded as data URIs while their
+/// files total at most this many megabytes, so a quick run's page is one
+/// portable file; a full run's images (hundreds of megabytes as base64) are
+/// linked as relative files instead.
+pub const EMBED_MB: f64 = 24.0;
 
 /// A `src` for `rel` (relative to the run's folder): a data URI, or the path.
 fn src(dir: &Path, rel: &str, embed: bool) -> Result<String, String> {
@@ -471,6 +473,7 @@ fn index_html(
     sheets: &[(String, String)],
     plots: &[(String, String, String)],
     summary_md: &str,
+    embed_mb: f64,
 ) -> Result<String, String> {
     let dir = &lay.dir;
     let mut image_paths: Vec<String> = refs.iter().map(|r| format!("images/{}.png", r.id)).collect();
@@ -485,7 +488,7 @@ fn index_html(
         .chain(sheet_paths.iter().copied())
         .map(|p| std::fs::metadata(dir.join(p)).map(|m| m.len()).unwrap_or(0))
         .sum();
-    let embed = total * 4 / 3 <= EMBED_BUDGET;
+    let embed = total as f64 <= embed_mb * 1e6;
     let mut ref_uris = serde_json::Map::new();
     for r in refs {
         let gid = r.id.trim_end_matches("_reference").to_string();
@@ -526,7 +529,11 @@ Images are {} (all images together {:.1} MB).</p>",
         spec.size[1],
         spec.spp,
         esc(device),
-        if embed { "embedded as data URIs, so this page is self-contained" } else { "linked from images/ beside this page (too large to embed)" },
+        if embed {
+            "embedded as data URIs, so this page is self-contained"
+        } else {
+            "linked from images/ and sheets/ beside this page (more than --embed-mb to embed)"
+        },
         total as f64 / 1e6
     );
     let _ = writeln!(h, "<details><summary>Parameters (params.json)</summary><pre>{}</pre></details>", esc(&spec_json));

@@ -280,8 +280,9 @@ const TINY: &[&str] = &[
 ];
 
 /// Two runs with the same parameters give the same numbers (frame times
-/// aside); a lost cell is recomputed alone; --fresh discards a folder's
-/// records and runs the new parameters.
+/// aside); a lost cell is recomputed alone; a page that links its images
+/// loads them; --fresh discards a folder's records and runs the new
+/// parameters.
 #[test]
 fn eval_is_deterministic_and_fresh_starts_over() {
     let tmp = Tmp::new("det");
@@ -314,6 +315,15 @@ fn eval_is_deterministic_and_fresh_starts_over() {
         }
     }
     assert!(image::open(tmp.path(&format!("a/images/{lost}.png"))).is_ok(), "the lost cell's image is rewritten");
+    // A page that links its images instead of embedding them works too.
+    let out = run("a", &["--spp", "8", "--embed-mb", "0"]);
+    assert!(text(&out.stdout).contains("6 already recorded, 0 to compute"), "{}", text(&out.stdout));
+    let page = tmp.path("a/index.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(!html.contains("data:image/png") && html.contains("src=\"sheets/sheet_dress_back.png\""));
+    assert!(html.contains("\"img\":\"images/dress_back_d2_vmf.png\""));
+    let (status, console) = page_check(&tmp.path("profile"), &page);
+    assert_eq!(status, "ok", "linked images must load; console: {console:?}");
     let out = run("a", &["--fresh", "--spp", "16"]);
     assert!(text(&out.stdout).contains("0 already recorded"), "{}", text(&out.stdout));
     let r = rows(&tmp.path("a"));
@@ -332,6 +342,7 @@ fn bad_eval_input_is_one_line_naming_the_option() {
     fails(&tmp, &["eval", "--lods", "9"], &["--lods", "9"]);
     fails(&tmp, &["eval", "--distances", "0"], &["--distances"]);
     fails(&tmp, &["eval", "--spp", "1"], &["--spp"]);
+    fails(&tmp, &["eval", "--quick", "--embed-mb=-1", "-o", "x"], &["--embed-mb"]);
     fails(&tmp, &["eval", "--methods", "vmf,naive,vmf"], &["--methods", "'vmf' is listed twice"]);
     fails(&tmp, &["eval", "--lods", "0-3,2"], &["--lods", "'2' is listed twice"]);
     fails(&tmp, &["eval", "--size", "0x10"], &["--size"]);
