@@ -442,8 +442,8 @@ pub fn base64(bytes: &[u8]) -> String {
 
 /// `--embed-mb`'s default. Images are embedded as data URIs while their
 /// files total at most this many megabytes, so a quick run's page is one
-/// portable file; a full run's images (hundreds of megabytes as base64) are
-/// linked as relative files instead.
+/// portable file; a full run's images, many times larger, are linked as
+/// relative files instead.
 pub const EMBED_MB: f64 = 24.0;
 
 /// A `src` for `rel` (relative to the run's folder): a data URI, or the path.
