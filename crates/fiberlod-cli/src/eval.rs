@@ -588,6 +588,14 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
         })
         .collect::<Result<_, _>>()?;
     let device = device.or_else(|| rows.first().map(|r| r.device.clone())).unwrap_or_default();
+    let all = report::devices(&rows);
+    if all.len() > 1 {
+        eprintln!(
+            "warning: the recorded cells were measured on {} devices ({}); their frame times do not compare",
+            all.len(),
+            all.join("; ")
+        );
+    }
     println!("computed in {:.1} s; writing the report", t0.elapsed().as_secs_f64());
     let summary = report::write(&spec, &lay, &groups, &rows, &refs, &device, a.embed_mb)?;
     println!("{summary}");

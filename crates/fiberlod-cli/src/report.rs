@@ -66,6 +66,18 @@ fn panels(groups: &[Group]) -> Vec<(String, String, bool)> {
     out
 }
 
+/// The distinct devices the rows were measured on, in first-seen order: a
+/// run resumed elsewhere mixes them, and its frame times do not compare.
+pub fn devices(rows: &[Row]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for r in rows {
+        if !out.contains(&r.device) {
+            out.push(r.device.clone());
+        }
+    }
+    out
+}
+
 /// Writes every output; returns the Markdown summary for the terminal.
 pub fn write(
     spec: &EvalSpec,
@@ -85,6 +97,7 @@ pub fn write(
         "command": command,
         "seed": spec.seed,
         "device": device,
+        "devices": devices(rows),
         "clock": clock,
         "spec": spec,
     });
@@ -93,7 +106,13 @@ pub fn write(
     write_file(&dir.join("results.csv"), rows_csv(rows))?;
     let summary = summarize(rows);
     let summary_md = summary_markdown(spec, groups, rows, &summary);
-    let md = format!("{}{summary_md}{}", md_header(spec, &command, device, &clock), rows_markdown(rows));
+    let all = devices(rows);
+    let device_text = if all.len() > 1 {
+        format!("{} devices (a resumed run; frame times do not compare across them): {}", all.len(), all.join("; "))
+    } else {
+        device.to_string()
+    };
+    let md = format!("{}{summary_md}{}", md_header(spec, &command, &device_text, &clock), rows_markdown(rows));
     write_file(&dir.join("results.md"), &md)?;
     let sheets = write_sheets(spec, lay, groups)?;
     let plots = write_plots(spec, dir, groups, rows, &summary)?;
@@ -609,10 +628,12 @@ level <select id="v-level"></select> method <select id="v-method"></select>
 const SCRIPT: &str = r#"<script>
 (function(){
 const $=id=>document.getElementById(id);
+const uniq=a=>a.filter((v,i)=>a.indexOf(v)===i);
 const COLS=[['scene','scene'],['lighting','lighting'],['config','config'],['level','level'],['method','method'],
 ['mse','MSE'],['rel_mse','rel. MSE'],['rel_mse_mip','rel. MSE (MIP ref.)'],['flip','mean ꟻLIP'],['frame_ms','frame ms'],
-['clock','clock'],['ref_spp','ref. spp'],['ref_stderr','ref. stderr'],['ref_noise_rel_mse','ref. noise rel. MSE']]
-.filter(c=>CELLS.some(r=>r[c[0]]!==undefined&&r[c[0]]!==null));
+['clock','clock'],['device','device'],['ref_spp','ref. spp'],['ref_stderr','ref. stderr'],['ref_noise_rel_mse','ref. noise rel. MSE']]
+.filter(c=>CELLS.some(r=>r[c[0]]!==undefined&&r[c[0]]!==null))
+.filter(c=>c[0]!=='device'||uniq(CELLS.map(r=>r.device)).length>1);
 const fmt=(k,v)=>{if(v===undefined||v===null)return'–';if(typeof v!=='number')return String(v);
 if(k==='level'||k==='ref_spp')return String(v);if(k==='flip')return v.toFixed(4);if(k==='frame_ms')return v.toFixed(3);return v.toExponential(2);};
 let sortKey=null,sortDir=1;
@@ -629,7 +650,6 @@ $('cells').addEventListener('click',e=>{
   const tr=e.target.closest('tr[data-id]');if(tr){show(CELLS.find(r=>r.id===tr.dataset.id));$('viewer').scrollIntoView();}
 });
 $('filter').addEventListener('input',table);
-const uniq=a=>a.filter((v,i)=>a.indexOf(v)===i);
 function fill(sel,vals,keep){const old=sel.value;sel.innerHTML=vals.map(v=>'<option>'+v+'</option>').join('');
   if(keep&&vals.map(String).includes(old))sel.value=old;}
 function refresh(){

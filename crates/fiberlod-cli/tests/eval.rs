@@ -324,6 +324,19 @@ fn eval_is_deterministic_and_fresh_starts_over() {
     assert!(html.contains("\"img\":\"images/dress_back_d2_vmf.png\""));
     let (status, console) = page_check(&tmp.path("profile"), &page);
     assert_eq!(status, "ok", "linked images must load; console: {console:?}");
+    // A run resumed on another device says so: frame times do not compare.
+    let cell = tmp.path(&format!("a/cells/{lost}.json"));
+    let mut rec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&cell).unwrap()).unwrap();
+    rec["device"] = "another GPU".into();
+    std::fs::write(&cell, rec.to_string()).unwrap();
+    let out = run("a", &["--spp", "8"]);
+    assert!(
+        text(&out.stderr).contains("warning: the recorded cells were measured on 2 devices"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert!(std::fs::read_to_string(tmp.path("a/results.md")).unwrap().contains("2 devices (a resumed run"));
+    assert_eq!(results(&tmp.path("a"))["meta"]["devices"].as_array().unwrap().len(), 2);
     let out = run("a", &["--fresh", "--spp", "16"]);
     assert!(text(&out.stdout).contains("0 already recorded"), "{}", text(&out.stdout));
     let r = rows(&tmp.path("a"));
