@@ -568,6 +568,18 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
             let mut sat: Option<(String, reference::PeriodicSat)> = None;
             for g in mine {
                 run_group(&spec, &lay, &gpu, &sg, g, &methods, &mut sat, &bar)?;
+                // Without a terminal the bar is hidden: one line per group instead.
+                if bar.is_hidden() {
+                    let (done, len) = (bar.position(), bar.length().unwrap_or(units));
+                    let eta = bar.eta().as_secs();
+                    eprintln!(
+                        "{:>5.1}% {} (eta {}m{:02}s)",
+                        100.0 * done as f64 / len as f64,
+                        g.id(),
+                        eta / 60,
+                        eta % 60
+                    );
+                }
             }
         }
         bar.finish_and_clear();
