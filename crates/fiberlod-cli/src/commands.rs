@@ -3,8 +3,8 @@
 
 use crate::output::{self, create_dir, progress, write_file, Sheets};
 use crate::{
-    AblateArgs, BakeArgs, BenchArgs, CheckLobesArgs, CompareArgs, DemoArgs, InspectArgs, PatternArgs, RenderArgs,
-    SceneRenderArgs, SweepArgs,
+    AblateArgs, BakeArgs, CheckLobesArgs, CompareArgs, DemoArgs, InspectArgs, PatternArgs, RenderArgs, SceneRenderArgs,
+    SweepArgs,
 };
 use fiberlod_core::bake::{file as bakefile, Bake, BakeOptions, ClusterMode};
 use fiberlod_core::compare::{self, CompareSpec, Entry};
@@ -420,12 +420,18 @@ pub fn render(a: SceneRenderArgs) -> Res {
             let bar = progress(a.spp as u64, "samples");
             let r = MeshRenderer::reference(&gpu).map_err(|e| e.to_string())?;
             let (mean, se) = r
-                .supersample(&gpu, &frame, a.spp, a.seed, |done, _| bar.set_position(done as u64))
+                .supersample(&gpu, &frame, a.spp, a.seed, a.kernel, |done, _| bar.set_position(done as u64))
                 .map_err(|e| e.to_string())?;
             bar.finish_and_clear();
             let se_path = sibling(&a.output, "stderr.exr");
             se.save_exr(&se_path).map_err(err)?;
-            println!("reference: {} spp, seed {}; per-pixel standard error in {}", a.spp, a.seed, se_path.display());
+            println!(
+                "reference: {} kernel, {} spp, seed {}; per-pixel standard error in {}",
+                a.kernel,
+                a.spp,
+                a.seed,
+                se_path.display()
+            );
             mean
         }
     };
@@ -439,83 +445,5 @@ pub fn render(a: SceneRenderArgs) -> Res {
         a.output.display(),
         png.display()
     );
-    Ok(())
-}
-
-pub fn bench(a: BenchArgs) -> Res {
-    use fiberlod_gpu::render::{Frame, MeshRenderer};
-    use fiberlod_gpu::{bake_gpu::GpuBake, scene_file::SceneFile, Gpu};
-    let scene = SceneFile::load(&a.scene)?;
-    if a.frames == 0 || a.truth_spp < 4 {
-        return Err("--frames must be at least 1 and --truth-spp at least 4".into());
-    }
-    let map = load_map(&scene.texture.map).map_err(|e| format!("{}: texture.map: {e}", a.scene.display()))?;
-    map.require_pow2_square(Path::new(&scene.texture.map)).map_err(err)?;
-    let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display()))?;
-    let gpu = Gpu::new().map_err(|e| e.to_string())?;
-    println!("GPU: {gpu}");
-    let renderer = MeshRenderer::new(&gpu).map_err(|e| e.to_string())?;
-    let mut bakes = Vec::new();
-    for m in Method::ALL {
-        let e = Entry::method(m, scene.texture.k);
-        let b = Bake::new(&map, BakeOptions { k: e.k, mode: e.clusters, covariance: e.covariance, seed: 1 })
-            .map_err(err)?;
-        bakes.push(GpuBake::new(&gpu, &b).map_err(|e| e.to_string())?);
-    }
-    println!("\n{} at {}×{}, median of {} frames:\n", a.scene.display(), a.size.0, a.size.1, a.frames);
-    println!("| method | frame time | ratio to naive |\n|---|---|---|");
-    let mut times = Vec::new();
-    let mut clock = None;
-    for (m, b) in Method::ALL.iter().zip(&bakes) {
-        let frame = Frame { scene: &scene, mesh: &mesh, bake: b, size: a.size };
-        let t = renderer.time_frames(&gpu, &frame, *m, a.frames).map_err(|e| e.to_string())?;
-        clock = Some(t.clock);
-        times.push(t.median_ms);
-        println!("| {m} | {:.2} ms | {:.2}× |", t.median_ms, t.median_ms / times[0]);
-    }
-    if let Some(c) = clock {
-        println!("\nclock: {c}");
-    }
-    // Equal error: how many reference samples per pixel match vmf's error.
-    let vmf_bake = bakes.last().expect("vmf bake");
-    let frame = Frame { scene: &scene, mesh: &mesh, bake: vmf_bake, size: a.eq_size };
-    let reference = MeshRenderer::reference(&gpu).map_err(|e| e.to_string())?;
-    let bar = progress(a.truth_spp as u64, "truth spp");
-    let (truth, _) = reference
-        .supersample(&gpu, &frame, a.truth_spp, 1, |d, _| bar.set_position(d as u64))
-        .map_err(|e| e.to_string())?;
-    bar.finish_and_clear();
-    let vmf_img = renderer.render(&gpu, &frame, Method::Vmf).map_err(|e| e.to_string())?;
-    let e_vmf = metrics::rel_mse(&vmf_img, &truth).map_err(err)?;
-    let t_vmf = renderer.time_frames(&gpu, &frame, Method::Vmf, a.frames).map_err(|e| e.to_string())?.median_ms;
-    let t_pass = reference.time_frames(&gpu, &frame, Method::Naive, a.frames).map_err(|e| e.to_string())?.median_ms;
-    println!(
-        "\nequal error at {}×{} against a {}-spp reference: vmf relative MSE {e_vmf:.2e}",
-        a.eq_size.0, a.eq_size.1, a.truth_spp
-    );
-    let mut spp = 1;
-    let mut found = None;
-    while spp <= a.truth_spp / 4 {
-        let (img, _) = reference.supersample(&gpu, &frame, spp, 2, |_, _| {}).map_err(|e| e.to_string())?;
-        let e = metrics::rel_mse(&img, &truth).map_err(err)?;
-        println!("  reference {spp:>4} spp: relative MSE {e:.2e}");
-        if e <= e_vmf {
-            found = Some(spp);
-            break;
-        }
-        spp *= 2;
-    }
-    match found {
-        Some(s) => println!(
-            "equal-error speedup: {s} spp × {t_pass:.2} ms per pass / {t_vmf:.2} ms for vmf = {:.1}×",
-            s as f64 * t_pass / t_vmf
-        ),
-        None => println!(
-            "equal-error speedup: more than {} spp × {t_pass:.2} ms / {t_vmf:.2} ms = more than {:.1}× (the reference \
-did not reach vmf's error below a quarter of the truth's spp; raise --truth-spp)",
-            a.truth_spp / 4,
-            (a.truth_spp / 4) as f64 * t_pass / t_vmf
-        ),
-    }
     Ok(())
 }

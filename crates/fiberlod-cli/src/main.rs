@@ -1,6 +1,7 @@
 //! `fiberlod`: bake tangent maps, render the plane-ortho scene with every
 //! filter, and measure them against the exact reference.
 
+mod bench;
 mod commands;
 mod output;
 
@@ -63,9 +64,14 @@ pub struct BenchArgs {
     /// Image size for the equal-error comparison (every reference sample is a full pass).
     #[arg(long, default_value = "480x270", value_parser = parse_size)]
     pub eq_size: (u32, u32),
-    /// Samples per pixel of the reference that stands in for the truth.
-    #[arg(long, default_value_t = 256)]
+    /// Samples per pixel of the reference that stands in for the truth (two independent halves, so that its own
+    /// error is measured and taken off vmf's).
+    #[arg(long, default_value_t = 1024)]
     pub truth_spp: u32,
+    /// Reference kernel for the equal-error comparison: pixel (each pixel's box on screen) or mip (the trilinear
+    /// lookup's kernel, which isolates the filter's error) [default: both].
+    #[arg(long)]
+    pub kernel: Option<fiberlod_gpu::render::Kernel>,
 }
 
 #[derive(Args)]
@@ -81,6 +87,10 @@ pub struct SceneRenderArgs {
     /// Seed of the reference's jitter; recorded in its output line.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The reference's kernel: pixel (each pixel's box on screen, what a camera sees) or mip (the trilinear
+    /// lookup's kernel at each pixel's footprint, what the filters estimate).
+    #[arg(long, default_value = "pixel")]
+    pub kernel: fiberlod_gpu::render::Kernel,
     /// Image size WxH [default: the scene's].
     #[arg(long, value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
@@ -382,7 +392,7 @@ fn main() -> ExitCode {
         Command::CheckLobes(a) => commands::check_lobes(a),
         Command::Ablate(a) => commands::ablate(a),
         Command::Render(a) => commands::render(a),
-        Command::Bench(a) => commands::bench(a),
+        Command::Bench(a) => bench::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

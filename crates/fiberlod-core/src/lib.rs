@@ -8,6 +8,7 @@ pub mod bcsdf;
 pub mod compare;
 pub mod error;
 pub mod filter;
+pub mod footprint;
 pub mod lobes;
 pub mod metrics;
 pub mod raster;

@@ -47,16 +47,21 @@ pub fn mse(test: &Image, reference: &Image) -> Result<f64> {
 /// [`mse`] is returned instead, which is 0 when the test image is black too.
 pub fn rel_mse(test: &Image, reference: &Image) -> Result<f64> {
     let err = mse(test, reference)?;
-    let sum = chunked_sum(&reference.data, &reference.data, |r, _| {
-        let r = r.as_dvec3();
-        r.dot(r)
-    });
-    let ref_sq = sum / (3 * reference.data.len()) as f64;
+    let ref_sq = mean_square(reference);
     if ref_sq == 0.0 {
         Ok(err)
     } else {
         Ok(err / ref_sq)
     }
+}
+
+/// `mean(img²)` over pixels and RGB: [`rel_mse`]'s normaliser.
+pub fn mean_square(img: &Image) -> f64 {
+    let sum = chunked_sum(&img.data, &img.data, |r, _| {
+        let r = r.as_dvec3();
+        r.dot(r)
+    });
+    sum / (3 * img.data.len().max(1)) as f64
 }
 
 /// The exposure of one comparison, taken from its reference: the one that

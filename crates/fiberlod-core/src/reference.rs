@@ -3,6 +3,7 @@
 //! weights for texels the footprint only partly covers.
 
 use crate::bcsdf::{response, Params};
+use crate::footprint::MipPyramid;
 use crate::raster::Image;
 use crate::scene::OrthoView;
 use crate::tangent_map::TangentMap;
@@ -87,6 +88,22 @@ pub fn render_from(sat: &PeriodicSat, view: &OrthoView) -> Image {
 /// square (the bake's requirement).
 pub fn render(map: &TangentMap, params: &Params, view: &OrthoView, wi: Vec3, wo: Vec3) -> Image {
     render_from(&responses_sat(map, params, wi, wo), view)
+}
+
+/// The plane-ortho image of the MIP-kernel reference: each pixel is the
+/// trilinear lookup, at its centre and LoD, of the texel responses' box
+/// pyramid — the effective BCSDF over the footprint the filters' texture
+/// lookups actually weight (see [`crate::footprint`]), where [`render`]
+/// weights the pixel's box. The two agree when every pixel lines up with
+/// one texel of an integer LoD.
+pub fn render_mip(map: &TangentMap, params: &Params, view: &OrthoView, wi: Vec3, wo: Vec3) -> Image {
+    let n = map.width() as usize;
+    let pyramid = MipPyramid::new(n, texel_responses(map, params, wi, wo));
+    let s = view.pixel_size();
+    Image::from_fn(view.width, view.height, |x, y| {
+        let centre = glam::Vec2::new((x as f32 + 0.5) * s + view.offset.0, (y as f32 + 0.5) * s + view.offset.1);
+        pyramid.sample(centre / n as f32, view.lod).as_vec3()
+    })
 }
 
 #[cfg(test)]

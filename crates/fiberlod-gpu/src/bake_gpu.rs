@@ -7,22 +7,35 @@
 //! the mean second moment, `3 + j` cluster j's `(c·t, c)`, and with
 //! covariance `3 + K + 2j`, `4 + K + 2j` cluster j's second moment.
 //!
-//! Storage is `rgba32float`, which keeps the GPU's statistics identical to
-//! the CPU's. `rgba16float` is measured by the test
-//! `f16_storage_loses_accuracy` (`--nocapture` prints it): rounding every
-//! statistic to f16 raises vmf's geometric-mean relative MSE at LoD 0 from
-//! 4e-13 to 8e-8 and leaves LoD 2 and 4 unchanged (9.4e-5, 4.1e-5). That
-//! test rounds in the normal range only; f16 subnormals (below 6e-5, where
-//! small clusters' second moments fall at coarse levels) are not modelled.
-//! Filtering `rgba32float` needs the `FLOAT32_FILTERABLE` feature, which
-//! [`GpuBake::new`] checks by name.
+//! Storage is `rgba16float` by default ([`Storage`]): it halves the
+//! memory and bandwidth, filters on every device, and what it costs is
+//! measured against `rgba32float` (which keeps the GPU's statistics
+//! identical to the CPU's) by the test `f16_storage_cost_is_measured`
+//! (`--nocapture` prints it, per method and LoD). Filtering `rgba32float`
+//! needs the `FLOAT32_FILTERABLE` feature, which [`GpuBake::with_storage`]
+//! checks by name.
+//!
+//! The supersampled references read level 0 of layer 0 with
+//! `textureLoad`, which does not filter; they get their own `rgba32float`
+//! copy of it ([`GpuBake::level0`]), so their tangents are not rounded.
 
 use crate::{Gpu, GpuError};
 use fiberlod_core::bake::Bake;
 
+/// How the statistics are stored on the GPU.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Storage {
+    #[default]
+    F16,
+    F32,
+}
+
 pub struct GpuBake {
     pub texture: wgpu::Texture,
     pub view: wgpu::TextureView,
+    /// Level 0 of layer 0 `(c·t, c)` at full precision, for the references.
+    pub level0: wgpu::TextureView,
+    pub storage: Storage,
     pub k: u32,
     pub has_covariance: bool,
     pub size: u32,
@@ -55,13 +68,46 @@ fn layers(b: &Bake, level: usize) -> Vec<[f32; 4]> {
     out
 }
 
+/// Level 0's `(c·t, c)` as an `rgba32float` texture (not filtered).
+fn level0(gpu: &Gpu, b: &Bake) -> wgpu::TextureView {
+    let l = &b.levels[0];
+    let size = wgpu::Extent3d { width: l.width, height: l.height, depth_or_array_layers: 1 };
+    let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("bake level 0"),
+        size,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba32Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    gpu.queue.write_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture: &texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        bytemuck::cast_slice(&l.mean),
+        wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(16 * l.width), rows_per_image: Some(l.height) },
+        size,
+    );
+    texture.create_view(&Default::default())
+}
+
 pub fn layer_count(b: &Bake) -> u32 {
     3 + b.k() as u32 * if b.has_covariance() { 3 } else { 1 }
 }
 
 impl GpuBake {
+    /// The bake in the default [`Storage`].
     pub fn new(gpu: &Gpu, b: &Bake) -> Result<GpuBake, GpuError> {
-        if !gpu.device.features().contains(wgpu::Features::FLOAT32_FILTERABLE) {
+        Self::with_storage(gpu, b, Storage::default())
+    }
+
+    pub fn with_storage(gpu: &Gpu, b: &Bake, storage: Storage) -> Result<GpuBake, GpuError> {
+        if storage == Storage::F32 && !gpu.device.features().contains(wgpu::Features::FLOAT32_FILTERABLE) {
             return Err(GpuError::Device {
                 adapter: gpu.info.name.clone(),
                 msg: "the device cannot filter rgba32float textures (feature FLOAT32_FILTERABLE)".into(),
@@ -82,12 +128,23 @@ impl GpuBake {
             mip_level_count: b.levels.len() as u32,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba32Float,
+            format: match storage {
+                Storage::F16 => wgpu::TextureFormat::Rgba16Float,
+                Storage::F32 => wgpu::TextureFormat::Rgba32Float,
+            },
             usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
             view_formats: &[],
         });
         for (li, l) in b.levels.iter().enumerate() {
             let data = layers(b, li);
+            let halves: Vec<half::f16>;
+            let (bytes, texel): (&[u8], u32) = match storage {
+                Storage::F32 => (bytemuck::cast_slice(&data), 16),
+                Storage::F16 => {
+                    halves = data.iter().flatten().map(|&x| half::f16::from_f32(x)).collect();
+                    (bytemuck::cast_slice(&halves), 8)
+                }
+            };
             gpu.queue.write_texture(
                 wgpu::TexelCopyTextureInfo {
                     texture: &texture,
@@ -95,10 +152,10 @@ impl GpuBake {
                     origin: wgpu::Origin3d::ZERO,
                     aspect: wgpu::TextureAspect::All,
                 },
-                bytemuck::cast_slice(&data),
+                bytes,
                 wgpu::TexelCopyBufferLayout {
                     offset: 0,
-                    bytes_per_row: Some(16 * l.width),
+                    bytes_per_row: Some(texel * l.width),
                     rows_per_image: Some(l.height),
                 },
                 wgpu::Extent3d { width: l.width, height: l.height, depth_or_array_layers: depth },
@@ -111,6 +168,8 @@ impl GpuBake {
         Ok(GpuBake {
             texture,
             view,
+            level0: level0(gpu, b),
+            storage,
             k: b.k() as u32,
             has_covariance: b.has_covariance(),
             size,
@@ -124,49 +183,48 @@ mod tests {
     use super::*;
     use fiberlod_core::bake::BakeOptions;
     use fiberlod_core::filter::Method;
-    use fiberlod_core::scene::{self, OrthoView, CONFIGS};
+    use fiberlod_core::scene::{OrthoView, CONFIGS};
     use fiberlod_core::tangent_map::{generate, Pattern, PatternParams};
     use fiberlod_core::{metrics, reference};
 
-    /// Rounds to the nearest `f16` mantissa (10 bits); normal range only,
-    /// which every statistic here is in except values below 6e-5.
-    fn to_f16(x: f32) -> f32 {
-        f32::from_bits((x.to_bits() + 0x1000) & !0x1FFF)
-    }
-
-    /// Why the textures are f32: the same bake with every statistic rounded
-    /// to f16, rendered on the CPU, against the exact reference.
+    /// What f16 storage costs: the GPU's plane-ortho images of vmf from
+    /// the same bake stored as rgba16float and as rgba32float, against the
+    /// exact reference, geometric mean over the 8 configurations. f16
+    /// rounds every statistic to 11 significant bits (and small clusters'
+    /// second moments at coarse levels to subnormals), so it may add at
+    /// most 1e-6 at LoD 0, where vmf is otherwise exact, and at most 10 % of
+    /// vmf's own error at coarser LoDs.
     #[test]
-    fn f16_storage_loses_accuracy() {
+    fn f16_storage_cost_is_measured() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let r = crate::ortho::OrthoRenderer::new(&gpu).unwrap();
         let map =
             generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
                 .unwrap();
-        let b32 = Bake::new(&map, BakeOptions::default()).unwrap();
-        let mut b16 = b32.clone();
-        for l in &mut b16.levels {
-            for v in l.mean.iter_mut().chain(l.clusters.iter_mut()) {
-                *v = v.map(to_f16);
-            }
-            for v in l.m2.iter_mut().chain(l.cluster_m2.iter_mut()) {
-                *v = v.map(to_f16);
-            }
-        }
+        let b = Bake::new(&map, BakeOptions::default()).unwrap();
+        let (g16, g32) = (
+            GpuBake::with_storage(&gpu, &b, Storage::F16).unwrap(),
+            GpuBake::with_storage(&gpu, &b, Storage::F32).unwrap(),
+        );
         let p = Default::default();
-        let f = Method::Vmf.filter(p);
-        for lod in [0.0, 2.0, 4.0] {
+        for lod in [0.0, 2.0, 4.0, 6.0] {
             let (mut e32, mut e16) = (0.0f64, 0.0f64);
             for cfg in CONFIGS {
                 let view = OrthoView { width: 32, height: 32, lod, offset: (0.0, 0.0) };
-                let r = reference::render(&map, &p, &view, cfg.wi(), cfg.wo());
-                let i32_ = scene::render(&b32, f.as_ref(), &view, cfg.wi(), cfg.wo()).unwrap();
-                let i16_ = scene::render(&b16, f.as_ref(), &view, cfg.wi(), cfg.wo()).unwrap();
-                e32 += metrics::rel_mse(&i32_, &r).unwrap().max(1e-30).ln() / 8.0;
-                e16 += metrics::rel_mse(&i16_, &r).unwrap().max(1e-30).ln() / 8.0;
+                let exact = reference::render(&map, &p, &view, cfg.wi(), cfg.wo());
+                let err = |g: &GpuBake| {
+                    let img = r.render(&gpu, g, Method::Vmf, &p, &view, (cfg.wi(), cfg.wo())).unwrap();
+                    metrics::rel_mse(&img, &exact).unwrap().max(1e-30).ln() / 8.0
+                };
+                e32 += err(&g32);
+                e16 += err(&g16);
             }
             let (e32, e16) = (e32.exp(), e16.exp());
-            eprintln!("LoD {lod}: vmf geometric-mean relative MSE, f32 storage {e32:.2e}, f16 storage {e16:.2e}");
+            eprintln!("LoD {lod}: vmf geometric-mean relative MSE, rgba32float {e32:.2e}, rgba16float {e16:.2e}");
             if lod == 0.0 {
-                assert!(e16 > 1e3 * e32.max(1e-12), "f16 should visibly lose accuracy at LoD 0: {e16} vs {e32}");
+                assert!(e16 <= 1e-6, "LoD 0: {e16}");
+            } else {
+                assert!(e16 <= 1.1 * e32, "LoD {lod}: {e16} vs {e32}");
             }
         }
     }

@@ -186,7 +186,7 @@ mod tests {
     use fiberlod_core::bcsdf::{self, Angles, Preset};
     use fiberlod_core::filter::{Method, Vmf, VmfOptions};
     use fiberlod_core::tangent_map::{generate, Pattern, PatternParams};
-    use fiberlod_core::vmf;
+    use fiberlod_core::{footprint, vmf};
     use glam::Vec3;
 
     const N: usize = 10_000;
@@ -227,6 +227,49 @@ mod tests {
         }
         eprintln!("{what}: worst relative error {:.2e} at case {}", worst.0, worst.1);
         assert!(worst.0 <= 1e-4, "{what}[{}]: GPU {} vs CPU {}", worst.1, gpu[worst.1], cpu[worst.1]);
+    }
+
+    /// The MIP kernel's texel draw and the LoD rule (`footprint.wgsl`)
+    /// against `fiberlod_core::footprint` on 10⁴ random footprints. The draw
+    /// is integer-valued: it must agree exactly, except where a coordinate
+    /// lands within f32 rounding of a tap or block edge, which at these
+    /// coordinates (|uv·size| < 2¹²) is a fraction ~1e-4 of the cases; the
+    /// bound is 1e-3, and a disagreement may only be a neighbouring texel.
+    /// The LoD agrees to 1e-4 (log2 in f32 errs by ~1e-7).
+    #[test]
+    fn footprint_functions_agree() {
+        let (gpu, h) = gpu();
+        let mut rng = Rng(5);
+        let p = Params::default();
+        let (mut inputs, mut cpu) = (Vec::new(), Vec::new());
+        for _ in 0..N {
+            let size = 1u32 << (rng.f() * 9.0) as u32;
+            let uv = glam::Vec2::new(rng.f() * 8.0 - 4.0, rng.f() * 8.0 - 4.0);
+            let lod = rng.f() * 11.0 - 1.0;
+            let xi = [rng.f(), rng.f(), rng.f()];
+            let mut d = || (rng.f() * 2.0 - 1.0) * 10f32.powf(rng.f() * 5.0 - 2.0);
+            let (dx, dy) = (glam::Vec2::new(d(), d()), glam::Vec2::new(d(), d()));
+            inputs.extend([[uv.x, uv.y, lod, size as f32], [xi[0], xi[1], xi[2], 0.0], [dx.x, dx.y, dy.x, dy.y]]);
+            let (tx, ty) = footprint::mip_kernel_texel(uv, lod, size, xi);
+            cpu.push((tx, ty, footprint::lod_from_derivatives(dx, dy, size), size));
+        }
+        let out = h
+            .run(
+                &gpu,
+                &Job { entry: "footprint_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: N },
+            )
+            .unwrap();
+        let mut differ = 0;
+        for (i, (g, &(tx, ty, lod, size))) in out.iter().zip(&cpu).enumerate() {
+            if (g[0] as u32, g[1] as u32) != (tx, ty) {
+                differ += 1;
+                let near = |a: u32, b: u32| a.abs_diff(b) <= 1 || a.abs_diff(b) == size - 1;
+                assert!(near(g[0] as u32, tx) && near(g[1] as u32, ty), "case {i}: GPU {g:?} vs CPU ({tx}, {ty})");
+            }
+            assert!((g[2] - lod).abs() <= 1e-4, "case {i}: LoD GPU {} vs CPU {lod}", g[2]);
+        }
+        eprintln!("MIP kernel draw: {differ} of {N} cases differ by one texel");
+        assert!(differ as f64 <= 1e-3 * N as f64, "{differ} of {N} draws differ");
     }
 
     #[test]

@@ -35,6 +35,20 @@ pub fn hdr_pipeline(
     primitive: wgpu::PrimitiveState,
     depth_stencil: Option<wgpu::DepthStencilState>,
 ) -> wgpu::RenderPipeline {
+    hdr_pipeline_with(gpu, module, layout, buffers, primitive, depth_stencil, &[])
+}
+
+/// [`hdr_pipeline`] with values for `fs_main`'s pipeline-overridable
+/// constants, which the driver compiles in: branches on them cost nothing.
+pub fn hdr_pipeline_with(
+    gpu: &Gpu,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::BindGroupLayout,
+    buffers: &[Option<wgpu::VertexBufferLayout<'_>>],
+    primitive: wgpu::PrimitiveState,
+    depth_stencil: Option<wgpu::DepthStencilState>,
+    constants: &[(&str, f64)],
+) -> wgpu::RenderPipeline {
     let pipeline_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: None,
         bind_group_layouts: &[Some(layout)],
@@ -55,7 +69,7 @@ pub fn hdr_pipeline(
         fragment: Some(wgpu::FragmentState {
             module,
             entry_point: Some("fs_main"),
-            compilation_options: Default::default(),
+            compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
             targets: &[Some(wgpu::ColorTargetState {
                 format: TARGET,
                 blend: None,
@@ -67,7 +81,8 @@ pub fn hdr_pipeline(
     })
 }
 
-/// Binding 0: uniforms; 1: the bake's `texture_2d_array`; 2: its sampler.
+/// Binding 0: uniforms; 1: the bake's `texture_2d_array`; 2: its sampler;
+/// 3: the bake's unfiltered full-precision level 0 (`GpuBake::level0`).
 pub fn stats_layout(gpu: &Gpu, stages: wgpu::ShaderStages) -> wgpu::BindGroupLayout {
     gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("stats"),
@@ -98,6 +113,16 @@ pub fn stats_layout(gpu: &Gpu, stages: wgpu::ShaderStages) -> wgpu::BindGroupLay
                 ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
                 count: None,
             },
+            wgpu::BindGroupLayoutEntry {
+                binding: 3,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
         ],
     })
 }
@@ -111,12 +136,27 @@ pub fn bind_stats(
     bake: &GpuBake,
     sampler: &wgpu::Sampler,
 ) -> wgpu::BindGroup {
+    bind_stats_with(gpu, layout, &uniform_buffer(gpu, uniforms), bake, sampler)
+}
+
+/// A uniform buffer holding `uniforms`, rewritable with `Queue::write_buffer`.
+pub fn uniform_buffer(gpu: &Gpu, uniforms: &[u8]) -> wgpu::Buffer {
     use wgpu::util::DeviceExt;
-    let ubuf = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+    gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("uniforms"),
         contents: uniforms,
-        usage: wgpu::BufferUsages::UNIFORM,
-    });
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+/// [`bind_stats`] over a uniform buffer the caller keeps.
+pub fn bind_stats_with(
+    gpu: &Gpu,
+    layout: &wgpu::BindGroupLayout,
+    ubuf: &wgpu::Buffer,
+    bake: &GpuBake,
+    sampler: &wgpu::Sampler,
+) -> wgpu::BindGroup {
     gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("stats"),
         layout,
@@ -124,6 +164,7 @@ pub fn bind_stats(
             wgpu::BindGroupEntry { binding: 0, resource: ubuf.as_entire_binding() },
             wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&bake.view) },
             wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(sampler) },
+            wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&bake.level0) },
         ],
     })
 }

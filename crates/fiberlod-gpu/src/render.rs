@@ -27,9 +27,10 @@ struct SceneUniforms {
     n_lights: u32,
     method: u32,
     k: u32,
-    _pad: u32,
+    aniso: u32,
     jitter: [f32; 2],
     _pad2: [f32; 2],
+    xi: [f32; 4],
 }
 
 const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -45,11 +46,17 @@ pub struct Frame<'a> {
 }
 
 /// Draws meshes with one fragment program: `scene` (a filter method) or
-/// `reference` (one supersampling pass).
+/// `reference` (one supersampling pass). Each method (or kernel) and K gets
+/// its own pipeline, made on first use, with them compiled in as
+/// pipeline-overridable constants: as an engine would, so that no method
+/// pays for another's branches (a software rasterizer runs both sides of a
+/// branch under a mask).
 pub struct MeshRenderer {
-    pipeline: wgpu::RenderPipeline,
+    shader: &'static str,
+    module: wgpu::ShaderModule,
     layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
+    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32), wgpu::RenderPipeline>>,
 }
 
 impl MeshRenderer {
@@ -63,27 +70,47 @@ impl MeshRenderer {
         Self::with_shader(gpu, "reference")
     }
 
-    fn with_shader(gpu: &Gpu, shader: &str) -> Result<MeshRenderer, GpuError> {
+    fn with_shader(gpu: &Gpu, shader: &'static str) -> Result<MeshRenderer, GpuError> {
         let module = pass::module(gpu, shader)?;
         let layout = pass::stats_layout(gpu, wgpu::ShaderStages::VERTEX_FRAGMENT);
-        let attributes =
-            wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x2, 2 => Float32x3, 3 => Float32x3, 4 => Float32x3];
-        let buffers = [Some(wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<Vertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &attributes,
-        })];
-        let depth = wgpu::DepthStencilState {
-            format: DEPTH,
-            depth_write_enabled: Some(true),
-            depth_compare: Some(wgpu::CompareFunction::Less),
-            stencil: Default::default(),
-            bias: Default::default(),
-        };
-        // Cloth is seen from both sides; nothing is culled.
-        let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
-        let pipeline = pass::hdr_pipeline(gpu, &module, &layout, &buffers, primitive, Some(depth));
-        Ok(MeshRenderer { pipeline, layout, sampler: pass::trilinear_sampler(gpu) })
+        Ok(MeshRenderer {
+            shader,
+            module,
+            layout,
+            sampler: pass::trilinear_sampler(gpu),
+            pipelines: Default::default(),
+        })
+    }
+
+    /// The pipeline of shader id `id` (a method's index, or a kernel) at `k`
+    /// clusters.
+    fn pipeline(&self, gpu: &Gpu, id: u32, k: u32) -> wgpu::RenderPipeline {
+        let mut cache = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
+        cache
+            .entry((id, k))
+            .or_insert_with(|| {
+                let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x2, 2 => Float32x3, 3 => Float32x3, 4 => Float32x3];
+                let buffers = [Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<Vertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &attributes,
+                })];
+                let depth = wgpu::DepthStencilState {
+                    format: DEPTH,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                };
+                // Cloth is seen from both sides; nothing is culled.
+                let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
+                let scene_constants = [("METHOD", id as f64), ("K", k as f64)];
+                let reference_constants = [("KERNEL", id as f64)];
+                let constants: &[(&str, f64)] =
+                    if self.shader == "reference" { &reference_constants } else { &scene_constants };
+                pass::hdr_pipeline_with(gpu, &self.module, &self.layout, &buffers, primitive, Some(depth), constants)
+            })
+            .clone()
     }
 
     /// Renders `mesh` as `scene` describes, with `method` over `bake`, at
@@ -96,13 +123,16 @@ impl MeshRenderer {
             });
         }
         let id = method.index() as u32;
-        self.draw(gpu, frame, id, [0.0; 2])
+        self.draw(gpu, frame, id)
     }
 
-    /// The supersampled reference (MATH.md §7): `spp` jittered passes, the
-    /// jitters stratified on a ⌈√spp⌉² grid (one seeded random point per
-    /// stratum, strata taken in a seeded order), accumulated in `f64`.
-    /// Returns the mean and the per-pixel standard error of the mean,
+    /// The supersampled reference (MATH.md §7) over `kernel`: `spp`
+    /// passes whose sample points are stratified on a ⌈√spp⌉² grid (one
+    /// seeded random point per stratum, strata taken in a seeded order),
+    /// accumulated in `f64`. [`Kernel::Pixel`] jitters the whole pass
+    /// within the pixel by that point; [`Kernel::Mip`] maps it through the
+    /// trilinear kernel's inverse CDF, with a third seeded number for the
+    /// level. Returns the mean and the per-pixel standard error of the mean,
     /// `√(var / n)` with the sample variance — conservative for stratified
     /// samples, whose true error is lower. `progress(done, spp)` is called
     /// after every pass.
@@ -112,6 +142,7 @@ impl MeshRenderer {
         frame: &Frame,
         spp: u32,
         seed: u64,
+        kernel: Kernel,
         mut progress: impl FnMut(u32, u32),
     ) -> Result<(Image, Image), GpuError> {
         let (w, h) = frame.size;
@@ -128,13 +159,19 @@ impl MeshRenderer {
         for i in (1..strata.len()).rev() {
             strata.swap(i, (next() * (i + 1) as f64) as usize % (i + 1));
         }
+        let mut p = self.prepare(gpu, frame, kernel as u32);
         for s in 0..spp {
             let cell = strata[(s % (m * m)) as usize];
-            let (ox, oy) =
-                (((cell % m) as f64 + next()) / m as f64 - 0.5, ((cell / m) as f64 + next()) / m as f64 - 0.5);
-            // Pixel offsets to clip units (clip y points up).
-            let jitter = [(2.0 * ox / w as f64) as f32, (-2.0 * oy / h as f64) as f32];
-            let img = self.draw(gpu, frame, 0, jitter)?;
+            let (sx, sy) = (((cell % m) as f64 + next()) / m as f64, ((cell / m) as f64 + next()) / m as f64);
+            match kernel {
+                // Pixel offsets to clip units (clip y points up).
+                Kernel::Pixel => {
+                    p.uniforms.jitter = [(2.0 * (sx - 0.5) / w as f64) as f32, (-2.0 * (sy - 0.5) / h as f64) as f32]
+                }
+                Kernel::Mip => p.uniforms.xi = [sx as f32, sy as f32, next() as f32, 0.0],
+            }
+            gpu.queue.write_buffer(&p.ubuf, 0, bytemuck::bytes_of(&p.uniforms));
+            let img = pass::finish_and_read(gpu, self.encode(gpu, &p, None), &p.target)?;
             for ((a, b), p) in sum.iter_mut().zip(sq.iter_mut()).zip(&img.data) {
                 let p = p.as_dvec3();
                 *a += p;
@@ -154,8 +191,8 @@ impl MeshRenderer {
         Ok((mean, stderr))
     }
 
-    fn draw(&self, gpu: &Gpu, frame: &Frame, method: u32, jitter: [f32; 2]) -> Result<Image, GpuError> {
-        let p = self.prepare(gpu, frame, method, jitter);
+    fn draw(&self, gpu: &Gpu, frame: &Frame, method: u32) -> Result<Image, GpuError> {
+        let p = self.prepare(gpu, frame, method);
         let enc = self.encode(gpu, &p, None);
         pass::finish_and_read(gpu, enc, &p.target)
     }
@@ -165,56 +202,95 @@ impl MeshRenderer {
     /// them, else the fenced wall-clock time from submit to idle. Buffers
     /// and targets are made once, outside the timed region.
     pub fn time_frames(&self, gpu: &Gpu, frame: &Frame, method: Method, frames: usize) -> Result<FrameTimes, GpuError> {
-        let id = method.index() as u32;
-        let p = self.prepare(gpu, frame, id, [0.0; 2]);
+        let mut t = self.time_interleaved(gpu, &[(*frame, method.index() as u32)], frames)?;
+        Ok(t.remove(0))
+    }
+
+    /// [`MeshRenderer::time_frames`] of one pass of a [`MeshRenderer::reference`].
+    pub fn time_reference_pass(
+        &self,
+        gpu: &Gpu,
+        frame: &Frame,
+        kernel: Kernel,
+        frames: usize,
+    ) -> Result<FrameTimes, GpuError> {
+        let mut t = self.time_interleaved(gpu, &[(*frame, kernel as u32)], frames)?;
+        Ok(t.remove(0))
+    }
+
+    /// [`MeshRenderer::time_frames`] of several methods (shader ids), one
+    /// frame of each in turn, `frames` rounds after one warm-up round, so
+    /// that a device whose speed drifts (a software one sharing its CPU)
+    /// slows every method alike.
+    pub fn time_methods(
+        &self,
+        gpu: &Gpu,
+        jobs: &[(Frame, Method)],
+        frames: usize,
+    ) -> Result<Vec<FrameTimes>, GpuError> {
+        let jobs: Vec<_> = jobs.iter().map(|(f, m)| (*f, m.index() as u32)).collect();
+        self.time_interleaved(gpu, &jobs, frames)
+    }
+
+    fn time_interleaved(&self, gpu: &Gpu, jobs: &[(Frame, u32)], frames: usize) -> Result<Vec<FrameTimes>, GpuError> {
+        let prepared: Vec<_> = jobs.iter().map(|(f, id)| self.prepare(gpu, f, *id)).collect();
         let timestamps = gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
-        let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
-        let mut ms = Vec::with_capacity(frames);
-        for i in 0..=frames {
-            if timestamps {
-                let qs = gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
-                    label: Some("frame"),
-                    ty: wgpu::QueryType::Timestamp,
-                    count: 2,
-                });
-                let resolve = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("timestamps"),
-                    size: 16,
-                    usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
-                    mapped_at_creation: false,
-                });
-                let read = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("timestamps readback"),
-                    size: 16,
-                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                    mapped_at_creation: false,
-                });
-                let mut enc = self.encode(gpu, &p, Some(&qs));
-                enc.resolve_query_set(&qs, 0..2, &resolve, 0);
-                enc.copy_buffer_to_buffer(&resolve, 0, &read, 0, 16);
-                gpu.queue.submit([enc.finish()]);
-                read.slice(..).map_async(wgpu::MapMode::Read, |_| {});
-                gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
-                let data = read.slice(..).get_mapped_range().map_err(|e| fail(&e))?;
-                let t: &[u64] = bytemuck::cast_slice(&data);
-                let ns = t[1].saturating_sub(t[0]) as f64 * gpu.queue.get_timestamp_period() as f64;
-                if i > 0 {
-                    ms.push(ns * 1e-6);
-                }
-            } else {
-                let t0 = std::time::Instant::now();
-                gpu.queue.submit([self.encode(gpu, &p, None).finish()]);
-                gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
-                if i > 0 {
-                    ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        let mut ms = vec![Vec::with_capacity(frames); jobs.len()];
+        for round in 0..=frames {
+            for (p, out) in prepared.iter().zip(&mut ms) {
+                let t = self.time_one(gpu, p, timestamps)?;
+                if round > 0 {
+                    out.push(t);
                 }
             }
         }
-        let mut sorted = ms.clone();
-        sorted.sort_by(f64::total_cmp);
-        let median_ms = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
         let clock = if timestamps { Clock::GpuTimestamps } else { Clock::FencedWallClock };
-        Ok(FrameTimes { clock, median_ms, samples_ms: ms })
+        Ok(ms
+            .into_iter()
+            .map(|samples_ms| {
+                let mut sorted = samples_ms.clone();
+                sorted.sort_by(f64::total_cmp);
+                let median_ms = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
+                FrameTimes { clock, median_ms, samples_ms }
+            })
+            .collect())
+    }
+
+    /// One frame's time in milliseconds.
+    fn time_one(&self, gpu: &Gpu, p: &Prepared, timestamps: bool) -> Result<f64, GpuError> {
+        let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
+        if !timestamps {
+            let t0 = std::time::Instant::now();
+            gpu.queue.submit([self.encode(gpu, p, None).finish()]);
+            gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
+            return Ok(t0.elapsed().as_secs_f64() * 1e3);
+        }
+        let qs = gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("frame"),
+            ty: wgpu::QueryType::Timestamp,
+            count: 2,
+        });
+        let resolve = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("timestamps"),
+            size: 16,
+            usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let read = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("timestamps readback"),
+            size: 16,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut enc = self.encode(gpu, p, Some(&qs));
+        enc.resolve_query_set(&qs, 0..2, &resolve, 0);
+        enc.copy_buffer_to_buffer(&resolve, 0, &read, 0, 16);
+        gpu.queue.submit([enc.finish()]);
+        read.slice(..).map_async(wgpu::MapMode::Read, |_| {});
+        gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
+        let data = read.slice(..).get_mapped_range().map_err(|e| fail(&e))?;
+        let t: &[u64] = bytemuck::cast_slice(&data);
+        Ok(t[1].saturating_sub(t[0]) as f64 * gpu.queue.get_timestamp_period() as f64 * 1e-6)
     }
 
     fn encode(&self, gpu: &Gpu, p: &Prepared, timestamps: Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder {
@@ -226,7 +302,7 @@ impl MeshRenderer {
                 end_of_pass_write_index: Some(1),
             });
             let mut rp = pass::begin_pass(&mut enc, &p.target_view, Some(&p.depth_view), writes);
-            rp.set_pipeline(&self.pipeline);
+            rp.set_pipeline(&p.pipeline);
             rp.set_bind_group(0, &p.bind, &[]);
             rp.set_vertex_buffer(0, p.vbuf.slice(..));
             rp.set_index_buffer(p.ibuf.slice(..), wgpu::IndexFormat::Uint32);
@@ -235,7 +311,7 @@ impl MeshRenderer {
         enc
     }
 
-    fn prepare(&self, gpu: &Gpu, frame: &Frame, method: u32, jitter: [f32; 2]) -> Prepared {
+    fn prepare(&self, gpu: &Gpu, frame: &Frame, method: u32) -> Prepared {
         let Frame { scene, mesh, bake, size } = *frame;
         let dev = &gpu.device;
         let (w, h) = size;
@@ -266,9 +342,10 @@ impl MeshRenderer {
             n_lights: scene.lights.len() as u32,
             method,
             k: bake.k,
-            _pad: 0,
-            jitter,
+            aniso: scene.render.anisotropy as u32,
+            jitter: [0.0; 2],
             _pad2: [0.0; 2],
+            xi: [0.0; 4],
         };
         let vbuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("vertices"),
@@ -282,7 +359,8 @@ impl MeshRenderer {
         });
         let aniso = scene.render.anisotropy;
         let sampler = if aniso > 1 { pass::sampler(gpu, aniso) } else { self.sampler.clone() };
-        let bind = pass::bind_stats(gpu, &self.layout, bytemuck::bytes_of(&u), bake, &sampler);
+        let ubuf = pass::uniform_buffer(gpu, bytemuck::bytes_of(&u));
+        let bind = pass::bind_stats_with(gpu, &self.layout, &ubuf, bake, &sampler);
         let target = pass::colour_target(gpu, w, h);
         let target_view = target.create_view(&Default::default());
         let depth = dev.create_texture(&wgpu::TextureDescriptor {
@@ -296,12 +374,26 @@ impl MeshRenderer {
             view_formats: &[],
         });
         let depth_view = depth.create_view(&Default::default());
-        Prepared { bind, vbuf, ibuf, n_indices: mesh.indices.len() as u32, target, target_view, depth_view }
+        Prepared {
+            pipeline: self.pipeline(gpu, method, bake.k),
+            uniforms: u,
+            ubuf,
+            bind,
+            vbuf,
+            ibuf,
+            n_indices: mesh.indices.len() as u32,
+            target,
+            target_view,
+            depth_view,
+        }
     }
 }
 
 /// Everything one frame binds, made once.
 struct Prepared {
+    pipeline: wgpu::RenderPipeline,
+    uniforms: SceneUniforms,
+    ubuf: wgpu::Buffer,
     bind: wgpu::BindGroup,
     vbuf: wgpu::Buffer,
     ibuf: wgpu::Buffer,
@@ -309,6 +401,49 @@ struct Prepared {
     target: wgpu::Texture,
     target_view: wgpu::TextureView,
     depth_view: wgpu::TextureView,
+}
+
+/// What the supersampled reference integrates the texel responses over.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kernel {
+    /// The pixel's box on the screen, each sample with its own surface
+    /// point, wi and wo (MATH.md §7): what a camera sees. Every MIP-based
+    /// method also carries the difference between its texture filter's
+    /// kernel and this box.
+    Pixel = 0,
+    /// The trilinear lookup's kernel at the pixel centre's footprint, with
+    /// the centre's wi and wo: the effective BCSDF that the filters
+    /// estimate, so an error against it is the filter's alone
+    /// (`fiberlod_core::footprint`). Isotropic: it matches
+    /// `render.anisotropy = 1`.
+    Mip = 1,
+}
+
+impl Kernel {
+    pub const ALL: [Kernel; 2] = [Kernel::Pixel, Kernel::Mip];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Pixel => "pixel",
+            Kernel::Mip => "mip",
+        }
+    }
+}
+
+impl std::str::FromStr for Kernel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Kernel::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown reference kernel '{s}' (expected pixel or mip)"))
+    }
+}
+
+impl std::fmt::Display for Kernel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// How a frame time was measured.
@@ -365,7 +500,7 @@ mod tests {
         let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
         let mut last = (f64::INFINITY, f32::INFINITY);
         for spp in [16, 64, 256, 1024] {
-            let (mean, se) = rr.supersample(&gpu, &frame, spp, 7, |_, _| {}).unwrap();
+            let (mean, se) = rr.supersample(&gpu, &frame, spp, 7, Kernel::Pixel, |_, _| {}).unwrap();
             let e = rel_mse(&flip_rows(&mean), &exact).unwrap();
             let se_mean = se.data.iter().map(|v| v.x).sum::<f32>() / se.data.len() as f32;
             eprintln!("{spp} spp: relative MSE {e:.2e}, mean standard error {se_mean:.2e}");
@@ -373,6 +508,44 @@ mod tests {
             last = (e, se_mean);
         }
         assert!(last.0 <= 1e-3, "1024 spp: {}", last.0);
+    }
+
+    /// The MIP-kernel reference against its exact CPU twin
+    /// (`reference::render_mip`) on the top view at LoD 2.5, where pixels
+    /// and texels do not line up: relative MSE ≤ 1e-3 at 1024 spp and
+    /// falling with spp, as the pixel kernel's test asks. The filters are
+    /// then judged against it: vmf's error there is its own, two orders
+    /// below its error against the pixel kernel's exact reference (whose
+    /// box the trilinear lookup does not weight like the pixel does).
+    #[test]
+    fn mip_kernel_reference_converges_to_the_exact_one() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let (rr, mr) = (MeshRenderer::reference(&gpu).unwrap(), MeshRenderer::new(&gpu).unwrap());
+        let (scene, mesh, px, lod) = top_view_scene(2.5);
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let bake = Bake::new(&map, BakeOptions::default()).unwrap();
+        let gb = GpuBake::new(&gpu, &bake).unwrap();
+        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
+        let cfg = CONFIGS[5];
+        let p = scene.params();
+        let exact_mip = fiberlod_core::reference::render_mip(&map, &p, &view, cfg.wi(), cfg.wo());
+        let exact_box = fiberlod_core::reference::render(&map, &p, &view, cfg.wi(), cfg.wo());
+        let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+        let mut last = f64::INFINITY;
+        for spp in [16, 64, 256, 1024] {
+            let (mean, _) = rr.supersample(&gpu, &frame, spp, 7, Kernel::Mip, |_, _| {}).unwrap();
+            let e = rel_mse(&flip_rows(&mean), &exact_mip).unwrap();
+            eprintln!("mip kernel, {spp} spp: relative MSE {e:.2e}");
+            assert!(e < last, "{spp} spp: {e} (before {last})");
+            last = e;
+        }
+        assert!(last <= 1e-3, "1024 spp: {last}");
+        let vmf = flip_rows(&mr.render(&gpu, &frame, Method::Vmf).unwrap());
+        let (e_mip, e_box) = (rel_mse(&vmf, &exact_mip).unwrap(), rel_mse(&vmf, &exact_box).unwrap());
+        eprintln!("vmf at LoD 2.5, B2: relative MSE {e_mip:.2e} against the MIP kernel, {e_box:.2e} against the box");
+        assert!(e_mip * 100.0 < e_box, "{e_mip} vs {e_box}");
     }
 
     /// Frame timing returns one positive, finite time per frame, by GPU

@@ -10,6 +10,7 @@ use std::collections::HashMap;
 /// The shader modules, by name.
 pub const MODULES: &[(&str, &str)] = &[
     ("bcsdf", include_str!("shaders/bcsdf.wgsl")),
+    ("footprint", include_str!("shaders/footprint.wgsl")),
     ("vmf", include_str!("shaders/vmf.wgsl")),
     ("filter", include_str!("shaders/filter.wgsl")),
     ("harness", include_str!("shaders/harness.wgsl")),

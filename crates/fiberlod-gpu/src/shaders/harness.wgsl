@@ -1,4 +1,5 @@
 // #import filter
+// #import footprint
 
 // Compute entry points that evaluate every WGSL function on arrays of
 // inputs, so tests can compare them with the Rust core.
@@ -80,4 +81,19 @@ fn filter_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     outputs[5u * i + 2u] = vec4<f32>(moments_eval(u.params, mean, m2a, m2b, wi, wo), 0.0);
     outputs[5u * i + 3u] = vec4<f32>(paper, 0.0);
     outputs[5u * i + 4u] = vec4<f32>(ours, 0.0);
+}
+
+// In: (u, v, lod, size), (xi, 0), (dx, dy) in texels. Out: the drawn
+// level-0 texel (x, y), the LoD of the derivatives, 0.
+@compute @workgroup_size(64)
+fn footprint_cases(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (i >= u.n) {
+        return;
+    }
+    let a = inputs[3u * i];
+    let size = u32(a.w);
+    let t = mip_kernel_texel(a.xy, a.z, size, inputs[3u * i + 1u].xyz);
+    let d = inputs[3u * i + 2u];
+    outputs[i] = vec4<f32>(f32(t.x), f32(t.y), lod_from_derivatives(d.xy, d.zw, size), 0.0);
 }

@@ -1,4 +1,5 @@
 // #import bcsdf
+// #import footprint
 
 // What every mesh pass shares: the scene uniforms and bindings, the vertex
 // stage, lights, and the per-fragment shading frame.
@@ -18,15 +19,21 @@ struct SceneUniforms {
     n_lights: u32,
     method: u32,
     k: u32,
-    _pad: u32,
+    // 1: trilinear at the LoD of `footprint`; 2..=16: the sampler's
+    // anisotropic filtering from the UV derivatives.
+    aniso: u32,
     // Sub-pixel offset of this pass in clip units (the reference jitters it).
     jitter: vec2<f32>,
     _pad2: vec2<f32>,
+    // The MIP-kernel reference's random numbers for this pass.
+    xi: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> u: SceneUniforms;
 @group(0) @binding(1) var stats: texture_2d_array<f32>;
 @group(0) @binding(2) var samp: sampler;
+// Level 0 of layer 0 at full precision, for the references.
+@group(0) @binding(3) var level0: texture_2d<f32>;
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
@@ -77,4 +84,21 @@ fn to_eye(p: vec3<f32>) -> vec3<f32> {
         return normalize(u.eye.xyz - p);
     }
     return normalize(u.eye.xyz);
+}
+
+// Where a fragment's lookups read: its UV, UV derivatives, and the
+// isotropic LoD of those derivatives in texels.
+struct Footprint {
+    uv: vec2<f32>,
+    dx: vec2<f32>,
+    dy: vec2<f32>,
+    lod: f32,
+};
+
+// Takes derivatives: call it in uniform control flow.
+fn footprint(uv: vec2<f32>) -> Footprint {
+    let dx = dpdx(uv);
+    let dy = dpdy(uv);
+    let size = textureDimensions(stats, 0);
+    return Footprint(uv, dx, dy, lod_from_derivatives(dx * vec2<f32>(size), dy * vec2<f32>(size), size.x));
 }

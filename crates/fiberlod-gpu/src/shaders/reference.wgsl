@@ -1,16 +1,30 @@
 // #import mesh_common
 
-// The supersampled reference (MATH.md §7): one jittered pass of the mesh;
-// each fragment is one sample, which takes the nearest level-0 texel and
-// evaluates the full per-texel response with its own wi and wo.
+// The supersampled references (MATH.md §7): one pass of the mesh, each
+// fragment one sample, which takes one level-0 texel and evaluates the
+// full per-texel response.
+// - 0, the pixel kernel: the pass is jittered within the pixel, each
+//   sample has its own surface point, wi and wo, and takes the nearest
+//   texel;
+// - 1, the MIP kernel: the pass is not jittered; the texel is drawn
+//   from the trilinear lookup's kernel at the fragment's footprint by this
+//   pass's `u.xi` (see `fiberlod_core::footprint`).
+// KERNEL selects which.
+
+// 0: the pixel kernel, 1: the MIP kernel; compiled in per pipeline.
+override KERNEL: u32 = 0u;
 
 @fragment
 fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+    let fp = footprint(in.uv);
     let to_local = to_local_frame(in);
     let wo = to_local * to_eye(in.world);
     let size = textureDimensions(stats, 0);
-    let texel = vec2<i32>(floor(fract(in.uv) * vec2<f32>(size)));
-    let m = textureLoad(stats, min(texel, vec2<i32>(size) - 1), 0, 0);
+    var texel = vec2<i32>(floor(fract(in.uv) * vec2<f32>(size)));
+    if (KERNEL == 1u) {
+        texel = vec2<i32>(mip_kernel_texel(in.uv, fp.lod, size.x, u.xi.xyz));
+    }
+    let m = textureLoad(level0, min(texel, vec2<i32>(size) - 1), 0);
     var out = vec3<f32>(0.0);
     if (m.w > 0.0) {
         let t = normalize(m.xyz / m.w);

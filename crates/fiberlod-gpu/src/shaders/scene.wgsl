@@ -3,24 +3,43 @@
 
 // Meshes under directional and point lights: each fragment builds its
 // (T, B, N) frame, moves wi and wo into it, takes its LoD from the UV
-// derivatives (implicit textureSample), and evaluates the chosen filter.
+// derivatives (`footprint`, the rule the MIP-kernel reference shares), and
+// evaluates the chosen filter.
+
+// The method (`Method::index`) and the bake's K, compiled in per pipeline.
+override METHOD: u32 = 4u;
+override K: u32 = 16u;
+
+// One layer of the statistics over the footprint.
+fn stat(f: Footprint, layer: u32) -> vec4<f32> {
+    if (u.aniso > 1u) {
+        return textureSampleGrad(stats, samp, f.uv, layer, f.dx, f.dy);
+    }
+    return textureSampleLevel(stats, samp, f.uv, layer, f.lod);
+}
 
 @fragment
 fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     let to_local = to_local_frame(in);
     let wo = to_local * to_eye(in.world);
-    let mean = textureSample(stats, samp, in.uv, 0);
-    let m2a = textureSample(stats, samp, in.uv, 1);
-    let m2b = textureSample(stats, samp, in.uv, 2).xy;
+    let fp = footprint(in.uv);
     var out = vec3<f32>(0.0);
-    if (u.method <= 2u) {
+    if (METHOD <= 2u) {
+        let mean = stat(fp, 0u);
+        // Only moments reads the second moments.
+        var m2a = vec4<f32>(0.0);
+        var m2b = vec2<f32>(0.0);
+        if (METHOD == 2u) {
+            m2a = stat(fp, 1u);
+            m2b = stat(fp, 2u).xy;
+        }
         for (var i = 0u; i < u.n_lights; i++) {
             let l = light_at(i, in.world);
             let wi = to_local * l[0].xyz;
             var f = vec3<f32>(0.0);
-            if (u.method == 0u) {
+            if (METHOD == 0u) {
                 f = naive_eval(u.params, mean, wi, wo);
-            } else if (u.method == 1u) {
+            } else if (METHOD == 1u) {
                 f = toksvig_eval(u.params, mean, wi, wo);
             } else {
                 f = moments_eval(u.params, mean, m2a, m2b, wi, wo);
@@ -28,16 +47,25 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
             out += f * l[1].rgb;
         }
     } else {
-        for (var j = 0u; j < u.k; j++) {
-            let cl = textureSample(stats, samp, in.uv, 3u + j);
-            // vmf-paper bakes carry no second moments; those layers are unused then.
-            let ca = textureSample(stats, samp, in.uv, min(3u + u.k + 2u * j, textureNumLayers(stats) - 1u));
-            let cb = textureSample(stats, samp, in.uv, min(4u + u.k + 2u * j, textureNumLayers(stats) - 1u)).xy;
+        for (var j = 0u; j < K; j++) {
+            let cl = stat(fp, 3u + j);
+            // A cluster absent from every tap contributes nothing (both
+            // cluster functions return 0 for it): skip its reads too.
+            if (cl.w <= 0.0) {
+                continue;
+            }
+            var ca = vec4<f32>(0.0);
+            var cb = vec2<f32>(0.0);
+            // vmf-paper bakes carry no second moments.
+            if (METHOD == 4u) {
+                ca = stat(fp, 3u + K + 2u * j);
+                cb = stat(fp, 4u + K + 2u * j).xy;
+            }
             for (var i = 0u; i < u.n_lights; i++) {
                 let l = light_at(i, in.world);
                 let wi = to_local * l[0].xyz;
                 var f = vec3<f32>(0.0);
-                if (u.method == 3u) {
+                if (METHOD == 3u) {
                     f = vmf_paper_cluster(u.params, cl, wi, wo);
                 } else {
                     f = vmf_cluster(u.params, cl, ca, cb, wi, wo);

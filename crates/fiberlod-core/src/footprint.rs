@@ -1,0 +1,198 @@
+//! The footprint a MIP-mapped lookup integrates over (MATH.md §3 with the
+//! texture filter's kernel in place of the pixel's box).
+//!
+//! A trilinear lookup at `(uv, lod)` is a weighted sum of level-0 texels:
+//! each of the two levels' four bilinear taps stands for the box average of
+//! the `2^l × 2^l` texels below it. The effective BCSDF of *that* weighted
+//! footprint is what every MIP-based method estimates; the functions here
+//! compute it exactly ([`MipPyramid`]) or draw texels from it
+//! ([`mip_kernel_texel`]) for the GPU's Monte Carlo reference, whose WGSL
+//! twin is `shaders/footprint.wgsl`.
+
+use glam::{DVec3, Vec2};
+
+/// The isotropic LoD rule of the Vulkan and WebGPU specifications: log2 of
+/// the longer texel-space derivative, clamped to the pyramid
+/// `0 ..= log2(size)`. A zero footprint gives LoD 0.
+pub fn lod_from_derivatives(dx: Vec2, dy: Vec2, size: u32) -> f32 {
+    let lod = 0.5 * dx.length_squared().max(dy.length_squared()).log2();
+    clamp_lod(lod, size)
+}
+
+/// `lod` clamped to the pyramid of a `size`² map (NaN counts as 0).
+pub fn clamp_lod(lod: f32, size: u32) -> f32 {
+    let max = (size.max(1) as f32).log2();
+    if lod.is_nan() {
+        0.0
+    } else {
+        lod.clamp(0.0, max)
+    }
+}
+
+/// One axis of [`mip_kernel_texel`]: the level-0 texel index, of a level
+/// whose `size_l` texels each cover `block` level-0 texels, that the
+/// uniform number `xi ∈ [0, 1)` picks by inverting the bilinear tent's CDF
+/// (the tap of weight 1 − f, then the one of weight f), then the texel
+/// within the tap's block uniformly. The map is monotone in `xi`, so
+/// stratified `xi` stay stratified.
+fn kernel_axis(coord: f32, size_l: u32, block: u32, xi: f32) -> u32 {
+    let x = coord * size_l as f32 - 0.5;
+    let x0 = x.floor();
+    let f = x - x0;
+    let (tap, v) = if xi < 1.0 - f { (x0, xi / (1.0 - f)) } else { (x0 + 1.0, (xi - (1.0 - f)) / f) };
+    let tap = (tap as i64).rem_euclid(size_l as i64) as u32;
+    let sub = ((v * block as f32) as u32).min(block - 1);
+    tap * block + sub
+}
+
+/// The level-0 texel `(x, y)` of a `size`² map (a power of two) that
+/// `xi ∈ [0, 1)³` draws from the trilinear kernel at `(uv, lod)` with
+/// repeat addressing: `xi[2]` picks the level (the finer one with weight
+/// 1 − fract(lod)), `xi[0]` and `xi[1]` the texel along u and v. Each texel
+/// is drawn with exactly its weight in the lookup.
+pub fn mip_kernel_texel(uv: Vec2, lod: f32, size: u32, xi: [f32; 3]) -> (u32, u32) {
+    let lod = clamp_lod(lod, size);
+    let mut level = lod.floor();
+    if xi[2] < lod - level {
+        level += 1.0;
+    }
+    let size_l = (size >> level as u32).max(1);
+    let block = size / size_l;
+    (kernel_axis(uv.x, size_l, block, xi[0]), kernel_axis(uv.y, size_l, block, xi[1]))
+}
+
+/// A box-filtered pyramid of per-texel values (`f64`), sampled exactly as a
+/// trilinear, repeating GPU sampler would: the kernel-weighted mean of the
+/// level-0 values that [`mip_kernel_texel`] draws from.
+pub struct MipPyramid {
+    levels: Vec<(usize, Vec<DVec3>)>,
+}
+
+impl MipPyramid {
+    /// `values` row-major over a `size`² map, `size` a power of two.
+    pub fn new(size: usize, values: Vec<DVec3>) -> MipPyramid {
+        assert!(size.is_power_of_two() && values.len() == size * size, "a square power-of-two map");
+        let mut levels = vec![(size, values)];
+        while levels.last().is_some_and(|(n, _)| *n > 1) {
+            let (n, v) = levels.last().expect("non-empty");
+            let m = n / 2;
+            let next = (0..m * m)
+                .map(|i| {
+                    let (x, y) = (2 * (i % m), 2 * (i / m));
+                    0.25 * (v[y * n + x] + v[y * n + x + 1] + v[(y + 1) * n + x] + v[(y + 1) * n + x + 1])
+                })
+                .collect();
+            levels.push((m, next));
+        }
+        MipPyramid { levels }
+    }
+
+    /// The trilinear lookup at `(uv, lod)`.
+    pub fn sample(&self, uv: Vec2, lod: f32) -> DVec3 {
+        let size = self.levels[0].0 as u32;
+        let lod = clamp_lod(lod, size) as f64;
+        let l0 = lod.floor() as usize;
+        let f = lod - l0 as f64;
+        let mut s = self.bilinear(l0, uv) * (1.0 - f);
+        if f > 0.0 {
+            s += self.bilinear(l0 + 1, uv) * f;
+        }
+        s
+    }
+
+    fn bilinear(&self, li: usize, uv: Vec2) -> DVec3 {
+        let (n, v) = &self.levels[li];
+        let n = *n as i64;
+        let (x, y) = (uv.x as f64 * n as f64 - 0.5, uv.y as f64 * n as f64 - 0.5);
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let at = |dx: i64, dy: i64| {
+            let tx = (x0 as i64 + dx).rem_euclid(n);
+            let ty = (y0 as i64 + dy).rem_euclid(n);
+            v[(ty * n + tx) as usize]
+        };
+        (at(0, 0) * (1.0 - fx) + at(1, 0) * fx) * (1.0 - fy) + (at(0, 1) * (1.0 - fx) + at(1, 1) * fx) * fy
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn splitmix(state: &mut u64) -> f32 {
+        *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = *state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    /// The texel a uniform `xi` draws has exactly the kernel's weight: the
+    /// histogram of a regular `n × n` grid of `xi` (which inverts the CDF
+    /// exactly, up to the grid's spacing) equals the pyramid's lookup of
+    /// each texel's indicator. Along one axis a texel of probability p gets
+    /// p·n ± 1 grid points, so in 2-D the error is at most 2/n + 1/n² of
+    /// the level's weight; the bound is 3/n.
+    #[test]
+    fn kernel_samples_have_the_lookups_weights() {
+        let size = 16u32;
+        let n = 512;
+        let mut rng = 3u64;
+        for _ in 0..20 {
+            let uv = Vec2::new(splitmix(&mut rng) * 3.0 - 1.0, splitmix(&mut rng) * 3.0 - 1.0);
+            let lod = splitmix(&mut rng) * 3.0;
+            let f = lod - lod.floor();
+            let mut hist = vec![0.0f64; (size * size) as usize];
+            // xi[2] ≥ f keeps the finer level, xi[2] < f takes the coarser.
+            for (level_xi, level_w) in [(0.5 * (1.0 + f), 1.0 - f), (0.5 * f, f)] {
+                if level_w == 0.0 {
+                    continue;
+                }
+                for j in 0..n {
+                    for i in 0..n {
+                        let xi = [(i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32, level_xi];
+                        let (x, y) = mip_kernel_texel(uv, lod, size, xi);
+                        hist[(y * size + x) as usize] += level_w as f64 / (n * n) as f64;
+                    }
+                }
+            }
+            for t in 0..(size * size) as usize {
+                let mut ind = vec![DVec3::ZERO; (size * size) as usize];
+                ind[t] = DVec3::ONE;
+                let want = MipPyramid::new(size as usize, ind).sample(uv, lod).x;
+                assert!((hist[t] - want).abs() <= 3.0 / n as f64, "uv {uv} lod {lod} texel {t}: {} vs {want}", hist[t]);
+            }
+        }
+    }
+
+    /// Random draws average to the exact lookup: 4·10⁴ draws of values in
+    /// [0, 1) have a standard error below 0.5/√(4·10⁴) = 2.5e-3; the bound
+    /// is four of them.
+    #[test]
+    fn kernel_draws_average_to_the_lookup() {
+        let size = 32usize;
+        let vals: Vec<DVec3> = (0..size * size).map(|i| DVec3::splat(((i * 7919) % 101) as f64 / 101.0)).collect();
+        let pyr = MipPyramid::new(size, vals.clone());
+        let mut rng = 11u64;
+        for (uv, lod) in [(Vec2::new(0.3, 0.71), 2.4), (Vec2::new(-1.2, 5.05), 0.0), (Vec2::new(0.5, 0.5), 9.0)] {
+            let n = 40_000;
+            let mut s = 0.0;
+            for _ in 0..n {
+                let xi = [splitmix(&mut rng), splitmix(&mut rng), splitmix(&mut rng)];
+                let (x, y) = mip_kernel_texel(uv, lod, size as u32, xi);
+                s += vals[y as usize * size + x as usize].x;
+            }
+            let (got, want) = (s / n as f64, pyr.sample(uv, lod).x);
+            assert!((got - want).abs() < 1e-2, "uv {uv} lod {lod}: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn lod_follows_the_longer_derivative_and_is_clamped() {
+        assert_eq!(lod_from_derivatives(Vec2::new(4.0, 0.0), Vec2::new(0.0, 1.0), 256), 2.0);
+        assert_eq!(lod_from_derivatives(Vec2::new(3.0, 4.0), Vec2::new(0.0, 8.0), 256), 3.0);
+        assert_eq!(lod_from_derivatives(Vec2::ZERO, Vec2::ZERO, 256), 0.0);
+        assert_eq!(lod_from_derivatives(Vec2::new(1e6, 0.0), Vec2::ZERO, 256), 8.0);
+        assert_eq!(clamp_lod(f32::NAN, 256), 0.0);
+    }
+}
