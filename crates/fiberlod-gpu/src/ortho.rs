@@ -96,9 +96,10 @@ mod tests {
     use fiberlod_core::tangent_map::{generate, Pattern, PatternParams};
 
     /// Every method's GPU image against the CPU core's: relative MSE ≤ 1e-4.
-    /// On lavapipe the two agree to ≤ 5e-10 (run with `--nocapture`), since
-    /// its sampler weights are exact at these texel-aligned footprints and
-    /// the WGSL mirrors the Rust; the bound leaves room for hardware whose
+    /// On lavapipe the two agree to ≤ 3e-5 (run with `--nocapture`): the
+    /// rounding of the default rgba16float storage, since its sampler
+    /// weights are exact at these texel-aligned footprints and the WGSL
+    /// mirrors the Rust; the bound leaves room for hardware whose
     /// LoD and filter weights are fixed-point (8 bits on many GPUs moves a
     /// fractional-LoD footprint by up to 1/512 of the level difference).
     #[test]
