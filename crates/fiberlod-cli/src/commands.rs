@@ -437,8 +437,13 @@ pub fn render(a: SceneRenderArgs) -> Res {
     };
     let ms = t0.elapsed().as_secs_f64() * 1e3;
     img.save_exr(&a.output).map_err(err)?;
+    // The PNG goes through the GPU's tonemapping pass (the twin of `Image::to_srgb8`).
     let png = a.output.with_extension("png");
-    img.save_png(&png, metrics::exposure_for(&img)).map_err(err)?;
+    let exposure = metrics::exposure_for(&img);
+    let ldr = fiberlod_gpu::tonemap::Tonemapper::new(&gpu)
+        .and_then(|t| t.run(&gpu, &img, exposure))
+        .map_err(|e| e.to_string())?;
+    fiberlod_core::raster::save_rgb8_png(&png, w, h, &ldr).map_err(err)?;
     println!(
         "{name} on {} at {w}×{h}: wrote {} and {} ({ms:.0} ms including upload and readback)",
         a.scene.display(),

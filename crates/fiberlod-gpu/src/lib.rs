@@ -12,5 +12,6 @@ pub mod pass;
 pub mod render;
 pub mod scene_file;
 pub mod shader;
+pub mod tonemap;
 
 pub use context::{Gpu, GpuError};

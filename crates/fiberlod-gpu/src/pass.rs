@@ -232,10 +232,27 @@ pub fn colour_target(gpu: &Gpu, w: u32, h: u32) -> wgpu::Texture {
 
 /// Submits `enc` after appending a copy of `target` (TARGET format), waits,
 /// and returns the linear image.
-pub fn finish_and_read(gpu: &Gpu, mut enc: wgpu::CommandEncoder, target: &wgpu::Texture) -> Result<Image, GpuError> {
+pub fn finish_and_read(gpu: &Gpu, enc: wgpu::CommandEncoder, target: &wgpu::Texture) -> Result<Image, GpuError> {
+    let bytes = finish_and_read_bytes(gpu, enc, target, 16)?;
+    let texels: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
+    let mut img = Image::new(target.width(), target.height());
+    for (o, p) in img.data.iter_mut().zip(texels) {
+        *o = Vec3::new(p[0], p[1], p[2]);
+    }
+    Ok(img)
+}
+
+/// Submits `enc` after appending a copy of `target`, whose texels are
+/// `texel` bytes, waits, and returns its rows unpadded, top row first.
+pub fn finish_and_read_bytes(
+    gpu: &Gpu,
+    mut enc: wgpu::CommandEncoder,
+    target: &wgpu::Texture,
+    texel: u32,
+) -> Result<Vec<u8>, GpuError> {
     let (w, h) = (target.width(), target.height());
     // Rows of the readback are padded to the copy alignment.
-    let row = (16 * w).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let row = (texel * w).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
     let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback"),
         size: (row * h) as u64,
@@ -264,12 +281,9 @@ pub fn finish_and_read(gpu: &Gpu, mut enc: wgpu::CommandEncoder, target: &wgpu::
     gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
     rx.recv().map_err(|e| fail(&e))?.map_err(|e| fail(&e))?;
     let data = readback.slice(..).get_mapped_range().map_err(|e| fail(&e))?;
-    let mut img = Image::new(w, h);
+    let mut out = Vec::with_capacity((texel * w * h) as usize);
     for y in 0..h as usize {
-        let texels: &[[f32; 4]] = bytemuck::cast_slice(&data[y * row as usize..y * row as usize + 16 * w as usize]);
-        for (x, p) in texels.iter().enumerate() {
-            img.data[y * w as usize + x] = Vec3::new(p[0], p[1], p[2]);
-        }
+        out.extend_from_slice(&data[y * row as usize..y * row as usize + (texel * w) as usize]);
     }
-    Ok(img)
+    Ok(out)
 }

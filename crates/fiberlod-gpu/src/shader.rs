@@ -18,6 +18,7 @@ pub const MODULES: &[(&str, &str)] = &[
     ("mesh_common", include_str!("shaders/mesh_common.wgsl")),
     ("scene", include_str!("shaders/scene.wgsl")),
     ("reference", include_str!("shaders/reference.wgsl")),
+    ("tonemap", include_str!("shaders/tonemap.wgsl")),
 ];
 
 #[derive(Debug, PartialEq, Eq, thiserror::Error)]

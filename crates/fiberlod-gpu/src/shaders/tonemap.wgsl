@@ -1,0 +1,45 @@
+// The tonemapping pass: linear HDR to 8-bit sRGB display values, the GPU
+// twin of `fiberlod_core::raster::tonemap` (exposure, clamp to [0, 1],
+// the sRGB OETF; NaN becomes 0). It writes a unorm target, whose
+// conversion rounds to nearest as `quantise8` does.
+
+struct ToneUniforms {
+    exposure: f32,
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
+};
+
+@group(0) @binding(0) var<uniform> tu: ToneUniforms;
+@group(0) @binding(1) var hdr: texture_2d<f32>;
+
+@vertex
+fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    let p = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
+    return vec4<f32>(p * 2.0 - 1.0, 0.0, 1.0);
+}
+
+fn linear_to_srgb(x: f32) -> f32 {
+    if (x <= 0.0031308) {
+        return 12.92 * x;
+    }
+    if (x == 1.0) {
+        return 1.0;
+    }
+    return 1.055 * pow(x, 1.0 / 2.4) - 0.055;
+}
+
+fn tonemap_channel(x: f32) -> f32 {
+    let y = x * tu.exposure;
+    // NaN compares unequal to itself; the CPU twin maps it to 0.
+    if (!(y == y)) {
+        return 0.0;
+    }
+    return linear_to_srgb(clamp(y, 0.0, 1.0));
+}
+
+@fragment
+fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    let v = textureLoad(hdr, vec2<i32>(pos.xy), 0).rgb;
+    return vec4<f32>(tonemap_channel(v.r), tonemap_channel(v.g), tonemap_channel(v.b), 1.0);
+}
