@@ -10,8 +10,6 @@
 
 use crate::output::progress;
 use crate::BenchArgs;
-use fiberlod_core::bake::{Bake, BakeOptions};
-use fiberlod_core::compare::Entry;
 use fiberlod_core::filter::Method;
 use fiberlod_core::metrics;
 use fiberlod_core::raster::Image;
@@ -19,7 +17,6 @@ use fiberlod_gpu::bake_gpu::GpuBake;
 use fiberlod_gpu::render::{Frame, Kernel, MeshRenderer};
 use fiberlod_gpu::scene_file::SceneFile;
 use fiberlod_gpu::Gpu;
-use std::path::Path;
 
 type Res = Result<(), String>;
 
@@ -36,19 +33,14 @@ pub fn run(a: BenchArgs) -> Res {
     if a.frames == 0 || a.truth_spp < 16 {
         return Err("--frames must be at least 1 and --truth-spp at least 16".into());
     }
-    let map = crate::commands::load_map(&scene.texture.map)
-        .map_err(|e| format!("{}: texture.map: {e}", a.scene.display()))?;
-    map.require_pow2_square(Path::new(&scene.texture.map)).map_err(core_err)?;
+    let texture = crate::commands::SceneTexture::load(&a.scene, &scene)?;
     let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display()))?;
     let gpu = Gpu::new().map_err(gpu_err)?;
     println!("GPU: {gpu}");
     let renderer = MeshRenderer::new(&gpu).map_err(gpu_err)?;
     let mut bakes = Vec::new();
     for m in Method::ALL {
-        let e = Entry::method(m, scene.texture.k);
-        let b = Bake::new(&map, BakeOptions { k: e.k, mode: e.clusters, covariance: e.covariance, seed: 1 })
-            .map_err(core_err)?;
-        bakes.push(GpuBake::new(&gpu, &b).map_err(gpu_err)?);
+        bakes.push(GpuBake::new(&gpu, &texture.bake_for(m, scene.texture.k)?).map_err(gpu_err)?);
     }
     println!("\n{} at {}×{}, median of {} frames:\n", a.scene.display(), a.size.0, a.size.1, a.frames);
     println!("| method | frame time | ratio to naive |\n|---|---|---|");

@@ -66,6 +66,48 @@ pub fn load_map(source: &str) -> Result<TangentMap, String> {
     Ok(map)
 }
 
+/// Where a scene's statistics come from: its tangent map, baked for each
+/// method, or its `.flbake` file, which every method shades as baked.
+pub enum SceneTexture {
+    Map(TangentMap),
+    Bake(Box<Bake>),
+}
+
+impl SceneTexture {
+    /// Loads `scene.texture`; errors name the scene file and the field.
+    pub fn load(scene_path: &Path, scene: &fiberlod_gpu::scene_file::SceneFile) -> Result<SceneTexture, String> {
+        let at = |field: &str, e: String| format!("{}: {field}: {e}", scene_path.display());
+        match (&scene.texture.map, &scene.texture.bake) {
+            (_, Some(b)) => {
+                let path = scene.resolve(b);
+                let bake = bakefile::load(&path).map_err(|e| at("texture.bake", e.to_string()))?;
+                Ok(SceneTexture::Bake(Box::new(bake)))
+            }
+            (Some(m), None) => {
+                let source = scene.resolve(m);
+                let source = source.to_string_lossy();
+                let map = load_map(&source).map_err(|e| at("texture.map", e))?;
+                map.require_pow2_square(Path::new(source.as_ref())).map_err(|e| at("texture.map", e.to_string()))?;
+                Ok(SceneTexture::Map(map))
+            }
+            (None, None) => Err(at("texture", "give texture.map or texture.bake".into())),
+        }
+    }
+
+    /// The bake `method` shades: the map baked with the method's options at
+    /// K = `k`, or the file's bake.
+    pub fn bake_for(&self, method: Method, k: usize) -> Result<Bake, String> {
+        match self {
+            SceneTexture::Bake(b) => Ok((**b).clone()),
+            SceneTexture::Map(map) => {
+                let e = Entry::method(method, k);
+                Bake::new(map, BakeOptions { k: e.k, mode: e.clusters, covariance: e.covariance, seed: 1 })
+                    .map_err(|e| format!("texture: {e}"))
+            }
+        }
+    }
+}
+
 pub fn pattern(a: PatternArgs) -> Res {
     let mut p = PatternParams::default_for(a.pattern);
     p.resolution = a.resolution;
@@ -402,12 +444,8 @@ pub fn render(a: SceneRenderArgs) -> Res {
     if a.output.extension().is_none_or(|e| !e.eq_ignore_ascii_case("exr")) {
         return Err(format!("{}: the output must be an .exr file (a .png is written beside it)", a.output.display()));
     }
-    let map = load_map(&scene.texture.map).map_err(|e| format!("{}: texture.map: {e}", a.scene.display()))?;
-    map.require_pow2_square(Path::new(&scene.texture.map)).map_err(err)?;
     // The reference reads only level 0 of a bake; any bake will do.
-    let e = Entry::method(method.unwrap_or(Method::Vmf), scene.texture.k);
-    let bake = Bake::new(&map, BakeOptions { k: e.k, mode: e.clusters, covariance: e.covariance, seed: 1 })
-        .map_err(|e| format!("{}: texture: {e}", a.scene.display()))?;
+    let bake = SceneTexture::load(&a.scene, &scene)?.bake_for(method.unwrap_or(Method::Vmf), scene.texture.k)?;
     let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display()))?;
     let gpu = Gpu::new().map_err(|e| e.to_string())?;
     println!("GPU: {gpu}");

@@ -536,3 +536,32 @@ fn render_a_shipped_scene() {
     std::fs::write(tmp.path("quad.obj"), "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n").unwrap();
     assert_error(&tmp.run(&args), &args, &["quad.toml", "quad.obj", "texture coordinates"]);
 }
+
+/// A scene may name a `.flbake` (relative to itself) instead of a map, and
+/// replace material parameters; errors name the scene and the field.
+#[test]
+fn render_a_scene_from_a_bake_file_with_material_overrides() {
+    let tmp = Tmp::new("render-bake");
+    let out = tmp.run(&["bake", "builtin:plain", "-k", "4", "-o", "plain.flbake"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let plane =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml")).unwrap();
+    let baked = plane
+        .replace("map = \"builtin:knit\"", "bake = \"plain.flbake\"")
+        .replace("preset = \"demo\"", "preset = \"demo\"\nbeta_r_deg = 8.0\na_d = [0.1, 0.05, 0.02]");
+    assert_ne!(baked, plane);
+    std::fs::write(tmp.path("baked.toml"), &baked).unwrap();
+    let args = ["render", "baked.toml", "--size", "32x18", "-o", "baked.exr"];
+    let out = tmp.run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(tmp.path("baked.exr").exists() && tmp.path("baked.png").exists());
+    std::fs::write(tmp.path("gone.toml"), baked.replace("plain.flbake", "gone.flbake")).unwrap();
+    let args = ["render", "gone.toml", "-o", "x.exr"];
+    assert_error(&tmp.run(&args), &args, &["gone.toml", "texture.bake", "gone.flbake"]);
+    std::fs::write(tmp.path("both.toml"), baked.replace("bake = ", "map = \"builtin:knit\"\nbake = ")).unwrap();
+    let args = ["render", "both.toml", "-o", "x.exr"];
+    assert_error(&tmp.run(&args), &args, &["both.toml", "texture.map", "texture.bake"]);
+    std::fs::write(tmp.path("cold.toml"), baked.replace("beta_r_deg = 8.0", "beta_r_deg = 0.0")).unwrap();
+    let args = ["render", "cold.toml", "-o", "x.exr"];
+    assert_error(&tmp.run(&args), &args, &["cold.toml", "material.beta_r_deg"]);
+}

@@ -70,9 +70,10 @@ impl Params {
 }
 
 /// Named parameter sets: the demo material and Khungurn et al. 2015's fits.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Preset {
+    #[default]
     Demo,
     Silk,
     Cotton,

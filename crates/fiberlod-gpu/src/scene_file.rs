@@ -59,23 +59,102 @@ pub enum Light {
     },
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+/// A preset, optionally with some of its parameters replaced (angles in
+/// degrees, albedos as one grey value or RGB).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Material {
+    #[serde(default)]
     pub preset: Preset,
+    pub beta_r_deg: Option<f32>,
+    pub alpha_r_deg: Option<f32>,
+    pub beta_tt_deg: Option<f32>,
+    pub alpha_tt_deg: Option<f32>,
+    pub gamma_tt_deg: Option<f32>,
+    pub a_r: Option<Albedo>,
+    pub a_tt: Option<Albedo>,
+    pub a_d: Option<Albedo>,
 }
 
-impl Default for Material {
-    fn default() -> Self {
-        Material { preset: Preset::Demo }
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum Albedo {
+    Grey(f32),
+    Rgb([f32; 3]),
+}
+
+impl Albedo {
+    fn rgb(self) -> Vec3 {
+        match self {
+            Albedo::Grey(g) => Vec3::splat(g),
+            Albedo::Rgb(c) => Vec3::from(c),
+        }
+    }
+}
+
+impl Material {
+    pub fn params(&self) -> Params {
+        let mut p = self.preset.params();
+        let rad = |d: Option<f32>, v: &mut f32| {
+            if let Some(d) = d {
+                *v = d.to_radians();
+            }
+        };
+        rad(self.beta_r_deg, &mut p.beta_r);
+        rad(self.alpha_r_deg, &mut p.alpha_r);
+        rad(self.beta_tt_deg, &mut p.beta_tt);
+        rad(self.alpha_tt_deg, &mut p.alpha_tt);
+        rad(self.gamma_tt_deg, &mut p.gamma_tt);
+        for (a, v) in [(self.a_r, &mut p.a_r), (self.a_tt, &mut p.a_tt), (self.a_d, &mut p.a_d)] {
+            if let Some(a) = a {
+                *v = a.rgb();
+            }
+        }
+        p
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        for (name, v) in [
+            ("material.beta_r_deg", self.beta_r_deg),
+            ("material.beta_tt_deg", self.beta_tt_deg),
+            ("material.gamma_tt_deg", self.gamma_tt_deg),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && (0.5..=90.0).contains(&v)) {
+                    return Err(format!("{name} = {v} must be within 0.5..=90 degrees"));
+                }
+            }
+        }
+        for (name, v) in [("material.alpha_r_deg", self.alpha_r_deg), ("material.alpha_tt_deg", self.alpha_tt_deg)] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v.abs() <= 30.0) {
+                    return Err(format!("{name} = {v} must be within -30..=30 degrees"));
+                }
+            }
+        }
+        for (name, a) in [("material.a_r", self.a_r), ("material.a_tt", self.a_tt), ("material.a_d", self.a_d)] {
+            if let Some(a) = a {
+                let c = a.rgb();
+                if !(c.is_finite() && c.min_element() >= 0.0) {
+                    return Err(format!("{name} = {c} must be finite and non-negative"));
+                }
+            }
+        }
+        Ok(())
     }
 }
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Texture {
-    /// A .png/.exr tangent map or `builtin:knit|plain|twill|satin`.
-    pub map: String,
+    /// A .png/.exr tangent map or `builtin:knit|plain|twill|satin`, baked
+    /// for each method when the scene loads.
+    #[serde(default)]
+    pub map: Option<String>,
+    /// Or a `.flbake` file from `fiberlod bake` (relative to the scene
+    /// file), which every method then shades as it was baked.
+    #[serde(default)]
+    pub bake: Option<String>,
     /// Map tiles across the mesh's UV range.
     pub tiles: f32,
     #[serde(default = "default_k")]
@@ -173,6 +252,12 @@ impl SceneFile {
                 Light::Point { intensity, .. } => pos(&format!("light[{i}].intensity"), *intensity)?,
             }
         }
+        self.material.validate()?;
+        match (&self.texture.map, &self.texture.bake) {
+            (Some(_), Some(_)) => return Err("texture: give either texture.map or texture.bake, not both".into()),
+            (None, None) => return Err("texture: give texture.map (a tangent map) or texture.bake (a .flbake)".into()),
+            _ => {}
+        }
         pos("texture.tiles", self.texture.tiles)?;
         if !(1..=16).contains(&self.render.anisotropy) {
             return Err(format!("render.anisotropy = {} must be within 1..=16", self.render.anisotropy));
@@ -184,7 +269,16 @@ impl SceneFile {
     }
 
     pub fn params(&self) -> Params {
-        self.material.preset.params()
+        self.material.params()
+    }
+
+    /// A path in the scene file, relative to the file's folder; `builtin:`
+    /// names pass through.
+    pub fn resolve(&self, path: &str) -> std::path::PathBuf {
+        if path.starts_with("builtin:") {
+            return path.into();
+        }
+        self.base.join(path)
     }
 
     /// The scene's mesh, with the texture's tiling.
@@ -279,6 +373,12 @@ tiles = 16
         assert_eq!(s.render.method, "vmf");
         assert_eq!(s.texture.k, 16);
         assert_eq!(s.material.preset, Preset::Demo);
+        assert_eq!(s.params(), Preset::Demo.params());
+        let s =
+            SceneFile::parse(&format!("{GOOD}[material]\npreset = \"silk\"\nbeta_r_deg = 4.0\na_d = 0.2\n")).unwrap();
+        let p = s.params();
+        assert_eq!((p.beta_r, p.a_d), (4f32.to_radians(), Vec3::splat(0.2)));
+        assert_eq!(p.beta_tt, Preset::Silk.params().beta_tt);
     }
 
     #[test]
@@ -288,6 +388,10 @@ tiles = 16
             (GOOD.replace("fov_deg = 40.0", "fov_deg = 400.0"), "camera.fov_deg"),
             (GOOD.replace("towards = [0.2, 0.3, -0.9]", "towards = [0.0, 0.0, 0.0]"), "light[0].towards"),
             (GOOD.replace("tiles = 16", "tiles = 0"), "texture.tiles"),
+            (GOOD.replace("map = \"builtin:knit\"\n", ""), "texture.map"),
+            (format!("{GOOD}[material]\nalpha_r_deg = 45.0\n"), "material.alpha_r_deg"),
+            (format!("{GOOD}[material]\na_tt = [0.5, -0.1, 0.5]\n"), "material.a_tt"),
+            (format!("{GOOD}[material]\nbeta_tt = 10.0\n"), "beta_tt"),
             (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nanisotropy = 17\n"), "render.anisotropy"),
             (GOOD.replace("kind = \"plane\"", "kind = \"sphere\""), "sphere"),
             (GOOD.replace("irradiance = 1.0", "irradiance = 1.0\ncolour = 3"), "colour"),
