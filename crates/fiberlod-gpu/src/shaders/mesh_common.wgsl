@@ -17,11 +17,12 @@ struct SceneUniforms {
     params: BcsdfParams,
     lights: array<Light, 4>,
     n_lights: u32,
-    method: u32,
-    k: u32,
     // 1: trilinear at the LoD of `footprint`; 2..=16: the sampler's
-    // anisotropic filtering from the UV derivatives.
+    // anisotropic filtering from the UV derivatives. (The method and K are
+    // pipeline constants, `scene.wgsl`.)
     aniso: u32,
+    _pad0: u32,
+    _pad1: u32,
     // Sub-pixel offset of this pass in clip units (the reference jitters it).
     jitter: vec2<f32>,
     _pad2: vec2<f32>,
