@@ -40,9 +40,16 @@ pub fn run(a: BenchArgs) -> Res {
     let renderer = MeshRenderer::new(&gpu).map_err(gpu_err)?;
     let mut bakes = Vec::new();
     for m in Method::ALL {
-        bakes.push(GpuBake::new(&gpu, &texture.bake_for(m, scene.texture.k)?).map_err(gpu_err)?);
+        bakes.push(GpuBake::with_storage(&gpu, &texture.bake_for(m, scene.texture.k)?, a.storage).map_err(gpu_err)?);
     }
-    println!("\n{} at {}×{}, median of {} frames:\n", a.scene.display(), a.size.0, a.size.1, a.frames);
+    println!(
+        "\n{} at {}×{}, {} storage, median of {} frames:\n",
+        a.scene.display(),
+        a.size.0,
+        a.size.1,
+        a.storage,
+        a.frames
+    );
     println!("| method | frame time | ratio to naive |\n|---|---|---|");
     let jobs: Vec<_> = Method::ALL
         .iter()

@@ -72,6 +72,9 @@ pub struct BenchArgs {
     /// lookup's kernel, which isolates the filter's error) [default: both].
     #[arg(long)]
     pub kernel: Option<fiberlod_gpu::render::Kernel>,
+    /// Texture storage of the bakes: f16 (rgba16float) or f32 (rgba32float, needs FLOAT32_FILTERABLE).
+    #[arg(long, default_value = "f16")]
+    pub storage: fiberlod_gpu::bake_gpu::Storage,
 }
 
 #[derive(Args)]

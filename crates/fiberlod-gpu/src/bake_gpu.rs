@@ -30,6 +30,26 @@ pub enum Storage {
     F32,
 }
 
+impl std::str::FromStr for Storage {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "f16" => Ok(Storage::F16),
+            "f32" => Ok(Storage::F32),
+            _ => Err(format!("unknown storage '{s}' (expected f16 or f32)")),
+        }
+    }
+}
+
+impl std::fmt::Display for Storage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Storage::F16 => "rgba16float",
+            Storage::F32 => "rgba32float",
+        })
+    }
+}
+
 pub struct GpuBake {
     pub texture: wgpu::Texture,
     pub view: wgpu::TextureView,
