@@ -5,7 +5,9 @@
 //!
 //! Layers: 0 `(mean c·t, mean c)`, 1 `(xx, yy, zz, xy)` and 2 `(xz, yz)` of
 //! the mean second moment, `3 + j` cluster j's `(c·t, c)`, and with
-//! covariance `3 + K + 2j`, `4 + K + 2j` cluster j's second moment.
+//! covariance `3 + K + j` cluster j's `(xx, yy, zz, xy)` and `3 + 2K + j/2`
+//! its `(xz, yz)` (`.xy` for even j, `.zw` for odd): two clusters share a
+//! layer, so vmf reads 2.5 layers per cluster, not 3.
 //!
 //! Storage is `rgba16float` by default ([`Storage`]): it halves the
 //! memory and bandwidth, filters on every device, and what it costs is
@@ -79,9 +81,13 @@ fn layers(b: &Bake, level: usize) -> Vec<[f32; 4]> {
                 let m = l.cluster_m2[i * k + j];
                 [m[0], m[1], m[2], m[3]]
             }));
+        }
+        // Clusters 2p and 2p + 1 share one layer for (xz, yz).
+        for pair in 0..k.div_ceil(2) {
             out.extend((0..n).map(|i| {
-                let m = l.cluster_m2[i * k + j];
-                [m[4], m[5], 0.0, 0.0]
+                let a = l.cluster_m2[i * k + 2 * pair];
+                let b = if 2 * pair + 1 < k { l.cluster_m2[i * k + 2 * pair + 1] } else { [0.0; 6] };
+                [a[4], a[5], b[4], b[5]]
             }));
         }
     }
@@ -117,7 +123,8 @@ fn level0(gpu: &Gpu, b: &Bake) -> wgpu::TextureView {
 }
 
 pub fn layer_count(b: &Bake) -> u32 {
-    3 + b.k() as u32 * if b.has_covariance() { 3 } else { 1 }
+    let k = b.k() as u32;
+    3 + if b.has_covariance() { 2 * k + k.div_ceil(2) } else { k }
 }
 
 impl GpuBake {

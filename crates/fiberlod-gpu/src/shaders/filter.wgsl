@@ -7,6 +7,15 @@
 // `m2a = (xx, yy, zz, xy)`, `m2b = (xz, yz)`, and per cluster
 // `cl = (mean c·t·1_j, mean c·1_j)` with its second moment likewise.
 
+// Cluster j's (xz, yz) from the layer it shares with its pair (see
+// `bake_gpu.rs`): .xy for even j, .zw for odd.
+fn pair_half(v: vec4<f32>, j: u32) -> vec2<f32> {
+    if ((j & 1u) == 0u) {
+        return v.xy;
+    }
+    return v.zw;
+}
+
 fn sym3_quad(m2a: vec4<f32>, m2b: vec2<f32>, g: vec3<f32>) -> f32 {
     return m2a.x * g.x * g.x + m2a.y * g.y * g.y + m2a.z * g.z * g.z
         + 2.0 * (m2a.w * g.x * g.y + m2b.x * g.x * g.z + m2b.y * g.y * g.z);

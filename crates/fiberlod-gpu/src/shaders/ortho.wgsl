@@ -53,8 +53,8 @@ fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
             if (u.method == 3u) {
                 out += vmf_paper_cluster(u.params, cl, wi, wo);
             } else {
-                let ca = textureSample(stats, samp, uv, 3u + u.k + 2u * j);
-                let cb = textureSample(stats, samp, uv, 4u + u.k + 2u * j).xy;
+                let ca = textureSample(stats, samp, uv, 3u + u.k + j);
+                let cb = pair_half(textureSample(stats, samp, uv, 3u + 2u * u.k + j / 2u), j);
                 out += vmf_cluster(u.params, cl, ca, cb, wi, wo);
             }
         }

@@ -58,8 +58,8 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
             var cb = vec2<f32>(0.0);
             // vmf-paper bakes carry no second moments.
             if (METHOD == 4u) {
-                ca = stat(fp, 3u + K + 2u * j);
-                cb = stat(fp, 4u + K + 2u * j).xy;
+                ca = stat(fp, 3u + K + j);
+                cb = pair_half(stat(fp, 3u + 2u * K + j / 2u), j);
             }
             for (var i = 0u; i < u.n_lights; i++) {
                 let l = light_at(i, in.world);
