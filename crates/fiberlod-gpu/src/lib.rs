@@ -2,6 +2,7 @@
 //! has a Rust twin in `fiberlod-core`; the harness runs the WGSL on arrays
 //! of inputs so tests can compare the two.
 
+pub mod accumulate;
 pub mod bake_gpu;
 pub mod context;
 pub mod harness;

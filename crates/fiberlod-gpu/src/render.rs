@@ -1,5 +1,6 @@
 //! Meshes under the scene file's camera and lights, shaded with any method.
 
+use crate::accumulate::Accumulation;
 use crate::bake_gpu::GpuBake;
 use crate::harness::GpuParams;
 use crate::mesh::{Mesh, Vertex};
@@ -128,7 +129,8 @@ impl MeshRenderer {
     /// The supersampled reference (MATH.md §7) over `kernel`: `spp`
     /// passes whose sample points are stratified on a ⌈√spp⌉² grid (one
     /// seeded random point per stratum, strata taken in a seeded order),
-    /// accumulated in `f64`. [`Kernel::Pixel`] jitters the whole pass
+    /// accumulated on the GPU in `f32` by Welford's update
+    /// ([`Accumulation`]). [`Kernel::Pixel`] jitters the whole pass
     /// within the pixel by that point; [`Kernel::Mip`] maps it through the
     /// trilinear kernel's inverse CDF, with a third seeded number for the
     /// level. Returns the mean and the per-pixel standard error of the mean,
@@ -145,8 +147,6 @@ impl MeshRenderer {
         mut progress: impl FnMut(u32, u32),
     ) -> Result<(Image, Image), GpuError> {
         let (w, h) = frame.size;
-        let n_px = (w * h) as usize;
-        let (mut sum, mut sq) = (vec![glam::DVec3::ZERO; n_px], vec![glam::DVec3::ZERO; n_px]);
         let m = (spp as f64).sqrt().ceil().max(1.0) as u32;
         let mut state = seed ^ 0xF1BE_5EED;
         let mut next = move || {
@@ -159,6 +159,8 @@ impl MeshRenderer {
             strata.swap(i, (next() * (i + 1) as f64) as usize % (i + 1));
         }
         let mut p = self.prepare(gpu, frame, kernel as u32);
+        let acc = Accumulation::new(gpu, &p.target)?;
+        let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
         for s in 0..spp {
             let cell = strata[(s % (m * m)) as usize];
             let (sx, sy) = (((cell % m) as f64 + next()) / m as f64, ((cell / m) as f64 + next()) / m as f64);
@@ -170,24 +172,16 @@ impl MeshRenderer {
                 Kernel::Mip => p.uniforms.xi = [sx as f32, sy as f32, next() as f32, 0.0],
             }
             gpu.queue.write_buffer(&p.ubuf, 0, bytemuck::bytes_of(&p.uniforms));
-            let img = pass::finish_and_read(gpu, self.encode(gpu, &p, None), &p.target)?;
-            for ((a, b), p) in sum.iter_mut().zip(sq.iter_mut()).zip(&img.data) {
-                let p = p.as_dvec3();
-                *a += p;
-                *b += p * p;
+            let mut enc = self.encode(gpu, &p, None);
+            acc.add(gpu, &mut enc, s + 1);
+            gpu.queue.submit([enc.finish()]);
+            // Wait now and then, so progress means finished passes.
+            if s % 16 == 15 || s + 1 == spp {
+                gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
             }
             progress(s + 1, spp);
         }
-        let n = spp.max(1) as f64;
-        let mut mean = Image::new(w, h);
-        let mut stderr = Image::new(w, h);
-        for i in 0..n_px {
-            let mu = sum[i] / n;
-            let var = ((sq[i] / n - mu * mu) * (n / (n - 1.0).max(1.0))).max(glam::DVec3::ZERO);
-            mean.data[i] = mu.as_vec3();
-            stderr.data[i] = (var / n).map(f64::sqrt).as_vec3();
-        }
-        Ok((mean, stderr))
+        acc.read(gpu, spp)
     }
 
     fn draw(&self, gpu: &Gpu, frame: &Frame, method: u32) -> Result<Image, GpuError> {

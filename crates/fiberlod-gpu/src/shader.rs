@@ -19,6 +19,7 @@ pub const MODULES: &[(&str, &str)] = &[
     ("scene", include_str!("shaders/scene.wgsl")),
     ("reference", include_str!("shaders/reference.wgsl")),
     ("tonemap", include_str!("shaders/tonemap.wgsl")),
+    ("accumulate", include_str!("shaders/accumulate.wgsl")),
 ];
 
 #[derive(Debug, PartialEq, Eq, thiserror::Error)]
