@@ -70,13 +70,30 @@ fn fiber_angles(t: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> Angles {
     let ci = min(length(cross(wi, t)), 1.0);
     let co = min(length(cross(wo, t)), 1.0);
     let theta_h = 0.5 * fiber_atan2(si * co + ci * so, ci * co - si * so);
+    let cs = cos_terms(si, so, ci, co, wi, wo);
+    return Angles(si, ci, theta_h, cs.x, fiber_acos(cs.y), cs.z);
+}
+
+// (cos²θd, cos φ, cos(φ/2)) from the sines and cosines of θi and θo.
+fn cos_terms(si: f32, so: f32, ci: f32, co: f32, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
     let cos2d = max(0.5 * (1.0 + co * ci + so * si), COS2_THETA_D_MIN);
     let den = ci * co;
     var cos_phi = 1.0;
     if (den > 1e-6) {
         cos_phi = clamp((dot(wi, wo) - si * so) / den, -1.0, 1.0);
     }
-    return Angles(si, ci, theta_h, cos2d, fiber_acos(cos_phi), sqrt(max(0.5 * (1.0 + cos_phi), 0.0)));
+    return vec3<f32>(cos2d, cos_phi, sqrt(max(0.5 * (1.0 + cos_phi), 0.0)));
+}
+
+// What R's slow factors need at t, without fiber_angles' θh and φ:
+// (cos θi, cos²θd, cos(φ/2)), the same values fiber_angles returns.
+fn fiber_cosines(t: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+    let si = clamp(dot(wi, t), -1.0, 1.0);
+    let so = clamp(dot(wo, t), -1.0, 1.0);
+    let ci = min(length(cross(wi, t)), 1.0);
+    let co = min(length(cross(wo, t)), 1.0);
+    let cs = cos_terms(si, so, ci, co, wi, wo);
+    return vec3<f32>(ci, cs.x, cs.z);
 }
 
 fn gaussian(beta: f32, x: f32) -> f32 {

@@ -160,8 +160,8 @@ fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi
     if (m > TILT_MAX_SIGMA) {
         k = k * (TILT_MAX_SIGMA / m);
     }
-    let at = fiber_angles(exp_map(mu, sg * -k), wi, wo);
-    let sr = at.cos_theta_i / at.cos2_theta_d * n_r(at.cos_half_phi);
+    let at = fiber_cosines(exp_map(mu, sg * -k), wi, wo);
+    let sr = at.x / at.y * n_r(at.z);
     return (p.a_r.xyz * (0.5 * gaussian(sqrt(vr), xr) * sr)
         + p.a_tt.xyz * (0.5 * gaussian(sqrt(vtt), xtt) * s * n_tt(p.gamma_tt, a.phi))
         + eval_d(p) * a.cos_theta_i) * w;

@@ -47,6 +47,14 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
             out += f * l[1].rgb;
         }
     } else {
+        // Each light's wi and irradiance, once for all clusters.
+        var wis: array<vec3<f32>, 4>;
+        var irr: array<vec3<f32>, 4>;
+        for (var i = 0u; i < u.n_lights; i++) {
+            let l = light_at(i, in.world);
+            wis[i] = to_local * l[0].xyz;
+            irr[i] = l[1].rgb;
+        }
         for (var j = 0u; j < K; j++) {
             let cl = stat(fp, 3u + j);
             // A cluster absent from every tap contributes nothing (both
@@ -62,15 +70,13 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
                 cb = pair_half(stat(fp, 3u + 2u * K + j / 2u), j);
             }
             for (var i = 0u; i < u.n_lights; i++) {
-                let l = light_at(i, in.world);
-                let wi = to_local * l[0].xyz;
                 var f = vec3<f32>(0.0);
                 if (METHOD == 3u) {
-                    f = vmf_paper_cluster(u.params, cl, wi, wo);
+                    f = vmf_paper_cluster(u.params, cl, wis[i], wo);
                 } else {
-                    f = vmf_cluster(u.params, cl, ca, cb, wi, wo);
+                    f = vmf_cluster(u.params, cl, ca, cb, wis[i], wo);
                 }
-                out += f * l[1].rgb;
+                out += f * irr[i];
             }
         }
     }
