@@ -18,7 +18,7 @@ use fiberlod_core::reference;
 use fiberlod_core::scene::{self, OrthoView};
 use fiberlod_gpu::bake_gpu::GpuBake;
 use fiberlod_gpu::ortho::OrthoRenderer;
-use fiberlod_gpu::render::{Clock, Frame, FrameTimes, MeshRenderer};
+use fiberlod_gpu::render::{Clock, Frame, FrameTimes, Kernel, MeshRenderer};
 use fiberlod_gpu::scene_file::{Camera, Light, SceneFile};
 use fiberlod_gpu::Gpu;
 use glam::Vec3;
@@ -442,7 +442,7 @@ fn supersampled_reference(
     seed: u64,
     progress: impl FnMut(u32, u32),
 ) -> Result<(Image, Image), String> {
-    renderer.supersample(gpu, frame, spp, seed, progress).map_err(|e| e.to_string())
+    renderer.supersample(gpu, frame, spp, seed, Kernel::Pixel, progress).map_err(|e| e.to_string())
 }
 
 /// Mean standard error over the covered pixels' channels, and Σ se² / Σ ref².
@@ -491,7 +491,13 @@ struct SceneGpu {
 fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], seed: u64) -> Result<SceneGpu, String> {
     let text = SCENES.iter().find(|s| s.0 == id).expect("validated scene").1;
     let scene = SceneFile::parse(text).map_err(|e| format!("scenes/{id}.toml: {e}"))?;
-    let map = load_map(&scene.texture.map).map_err(|e| format!("scenes/{id}.toml: texture.map: {e}"))?;
+    // eval bakes every method itself, with the bake options it is defined on.
+    let source = scene
+        .texture
+        .map
+        .as_deref()
+        .ok_or_else(|| format!("scenes/{id}.toml: eval needs texture.map, not a prebaked texture.bake"))?;
+    let map = load_map(source).map_err(|e| format!("scenes/{id}.toml: texture.map: {e}"))?;
     let mut cpu_bakes: Vec<(BakeOptions, Bake)> = Vec::new();
     let mut bakes = Vec::new();
     for &m in methods {

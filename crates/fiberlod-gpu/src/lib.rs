@@ -2,6 +2,7 @@
 //! has a Rust twin in `fiberlod-core`; the harness runs the WGSL on arrays
 //! of inputs so tests can compare the two.
 
+pub mod accumulate;
 pub mod bake_gpu;
 pub mod context;
 pub mod harness;
@@ -12,5 +13,6 @@ pub mod pass;
 pub mod render;
 pub mod scene_file;
 pub mod shader;
+pub mod tonemap;
 
 pub use context::{Gpu, GpuError};

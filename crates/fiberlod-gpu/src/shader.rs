@@ -10,6 +10,7 @@ use std::collections::HashMap;
 /// The shader modules, by name.
 pub const MODULES: &[(&str, &str)] = &[
     ("bcsdf", include_str!("shaders/bcsdf.wgsl")),
+    ("footprint", include_str!("shaders/footprint.wgsl")),
     ("vmf", include_str!("shaders/vmf.wgsl")),
     ("filter", include_str!("shaders/filter.wgsl")),
     ("harness", include_str!("shaders/harness.wgsl")),
@@ -17,6 +18,8 @@ pub const MODULES: &[(&str, &str)] = &[
     ("mesh_common", include_str!("shaders/mesh_common.wgsl")),
     ("scene", include_str!("shaders/scene.wgsl")),
     ("reference", include_str!("shaders/reference.wgsl")),
+    ("tonemap", include_str!("shaders/tonemap.wgsl")),
+    ("accumulate", include_str!("shaders/accumulate.wgsl")),
 ];
 
 #[derive(Debug, PartialEq, Eq, thiserror::Error)]
