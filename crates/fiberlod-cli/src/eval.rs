@@ -34,9 +34,11 @@ pub const SCENES: [(&str, &str); 4] = [
     ("tablecloth", include_str!("../../../scenes/tablecloth.toml")),
 ];
 
-/// The supersampling kernel of the mesh scenes' reference: the jittered
-/// pixel box of [`MeshRenderer::supersample`].
-pub const REFERENCE_KERNEL: &str = "pixel";
+/// The supersampling kernels of the mesh scenes' references: the jittered
+/// pixel box (what a camera sees; `rel_mse`), and the trilinear MIP lookup's
+/// own kernel over level-0 texels (what the filters estimate; `rel_mse_mip`),
+/// which takes the footprint approximation out of the error.
+pub const REFERENCE_KERNELS: [Kernel; 2] = [Kernel::Pixel, Kernel::Mip];
 
 /// Everything that determines a run's numbers. It is written to
 /// `params.json`; a rerun into the same folder must match it exactly.
@@ -59,7 +61,7 @@ pub struct EvalSpec {
     /// Timed frames per cell (after one warm-up frame); the median is kept.
     pub frames: usize,
     pub ppd: f32,
-    pub reference_kernel: String,
+    pub reference_kernels: Vec<String>,
     /// `scene:FNV-1a 64 of its TOML`, so an edited scene file is noticed.
     pub scene_digests: Vec<String>,
     pub version: String,
@@ -154,7 +156,7 @@ impl EvalSpec {
             seed: a.seed,
             frames,
             ppd: metrics::DEFAULT_PPD,
-            reference_kernel: REFERENCE_KERNEL.into(),
+            reference_kernels: REFERENCE_KERNELS.iter().map(|k| k.name().to_string()).collect(),
             scene_digests,
             version: env!("CARGO_PKG_VERSION").into(),
         })
@@ -323,6 +325,9 @@ impl Layout {
     pub fn ref_json(&self, g: &Group) -> PathBuf {
         self.cells().join(format!("{}_reference.json", g.id()))
     }
+    pub fn ref_mip_json(&self, g: &Group) -> PathBuf {
+        self.cells().join(format!("{}_reference_mip.json", g.id()))
+    }
     pub fn image(&self, stem: &str, ext: &str) -> PathBuf {
         self.images().join(format!("{stem}.{ext}"))
     }
@@ -440,9 +445,10 @@ fn supersampled_reference(
     frame: &Frame,
     spp: u32,
     seed: u64,
+    kernel: Kernel,
     progress: impl FnMut(u32, u32),
 ) -> Result<(Image, Image), String> {
-    renderer.supersample(gpu, frame, spp, seed, Kernel::Pixel, progress).map_err(|e| e.to_string())
+    renderer.supersample(gpu, frame, spp, seed, kernel, progress).map_err(|e| e.to_string())
 }
 
 /// Mean standard error over the covered pixels' channels, and Σ se² / Σ ref².
@@ -536,8 +542,11 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
     let methods = spec.method_list();
     let groups = spec.groups();
     let passes_per_cell = 16u64;
-    let ref_units = |g: &Group| if g.is_ortho() { passes_per_cell } else { spec.spp as u64 };
-    let todo_ref = |g: &Group| read_json::<RefRecord>(&lay.ref_json(g)).is_none();
+    let ref_units = |g: &Group| if g.is_ortho() { passes_per_cell } else { 2 * spec.spp as u64 };
+    let todo_ref = |g: &Group| {
+        read_json::<RefRecord>(&lay.ref_json(g)).is_none()
+            || (!g.is_ortho() && read_json::<RefRecord>(&lay.ref_mip_json(g)).is_none())
+    };
     let todo_cell = |g: &Group, m: Method| read_json::<Row>(&lay.cell_json(&g.cell_id(m.name()))).is_none();
     let total_cells = groups.len() * methods.len();
     let todo: usize = groups.iter().map(|g| methods.iter().filter(|&&m| todo_cell(g, m)).count()).sum();
@@ -680,7 +689,7 @@ fn run_group(
                 let (_, rr) = sg.mesh.as_ref().expect("mesh scene");
                 let f = frame(&sg.bakes[0].1).expect("mesh scene");
                 let seed = reference_seed(spec.seed, &gid);
-                let (img, se) = supersampled_reference(rr, gpu, &f, spec.spp, seed, |_, _| bar.inc(1))?;
+                let (img, se) = supersampled_reference(rr, gpu, &f, spec.spp, seed, Kernel::Pixel, |_, _| bar.inc(1))?;
                 (img, se, "supersampled", spec.spp, seed)
             };
             let exposure = metrics::exposure_for(&img);
@@ -696,7 +705,7 @@ fn run_group(
                 kind: kind.into(),
                 spp,
                 seed,
-                kernel: if kind == "exact" { "exact box".into() } else { REFERENCE_KERNEL.into() },
+                kernel: if kind == "exact" { "exact box".into() } else { Kernel::Pixel.name().into() },
                 exposure,
                 stderr_mean,
                 noise_rel_mse,
@@ -705,6 +714,37 @@ fn run_group(
             };
             write_atomic(&lay.ref_json(g), &serde_json::to_string_pretty(&rec).map_err(|e| e.to_string())?)?;
             (img, rec)
+        }
+    };
+    // The mesh scenes' MIP-kernel reference, recorded the same way.
+    let mip_stem = format!("{gid}_reference_mip");
+    let mip = match (&sg.mesh, read_json::<RefRecord>(&lay.ref_mip_json(g))) {
+        (None, _) => None,
+        (Some(_), Some(_)) => Some(Image::load_exr(&lay.image(&mip_stem, "exr")).map_err(e)?),
+        (Some((_, rr)), None) => {
+            let t0 = std::time::Instant::now();
+            let f = frame(&sg.bakes[0].1).expect("mesh scene");
+            let seed = reference_seed(spec.seed, &mip_stem);
+            let (img, se) = supersampled_reference(rr, gpu, &f, spec.spp, seed, Kernel::Mip, |_, _| bar.inc(1))?;
+            let mask = covered(&img, &img);
+            let (stderr_mean, noise_rel_mse) = stderr_stats(&img, &se, &mask);
+            img.save_exr(&lay.image(&mip_stem, "exr")).map_err(e)?;
+            img.save_png(&lay.image(&mip_stem, "png"), rec.exposure).map_err(e)?;
+            se.save_exr(&lay.image(&format!("{mip_stem}_stderr"), "exr")).map_err(e)?;
+            let r = RefRecord {
+                id: mip_stem.clone(),
+                kind: "supersampled".into(),
+                spp: spec.spp,
+                seed,
+                kernel: Kernel::Mip.name().into(),
+                exposure: rec.exposure,
+                stderr_mean,
+                noise_rel_mse,
+                coverage: mask.iter().filter(|&&m| m).count() as f64 / mask.len().max(1) as f64,
+                seconds: t0.elapsed().as_secs_f64(),
+            };
+            write_atomic(&lay.ref_mip_json(g), &serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?)?;
+            Some(img)
         }
     };
     for &m in methods {
@@ -749,7 +789,10 @@ fn run_group(
             ref_spp: rec.spp,
             ref_stderr: rec.stderr_mean,
             ref_noise_rel_mse: rec.noise_rel_mse,
-            rel_mse_mip: None,
+            rel_mse_mip: match &mip {
+                Some(r) => Some(metrics::rel_mse(&img, r).map_err(e)?),
+                None => None,
+            },
         };
         write_atomic(&lay.cell_json(&cid), &serde_json::to_string_pretty(&row).map_err(|e| e.to_string())?)?;
         bar.inc(16);

@@ -105,7 +105,21 @@ pub fn write(
     write_file(&dir.join("results.json"), serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?)?;
     write_file(&dir.join("results.csv"), rows_csv(rows))?;
     let summary = summarize(rows);
-    let summary_md = summary_markdown(spec, groups, rows, &summary);
+    let mut summary_md = summary_markdown(spec, groups, rows, &summary, "", true);
+    // The same against the MIP-kernel reference, where the rows have it.
+    let mip_rows: Vec<Row> = rows.iter().filter_map(|r| Some(Row { rel_mse: r.rel_mse_mip?, ..r.clone() })).collect();
+    if !mip_rows.is_empty() {
+        let mip_groups: Vec<Group> =
+            groups.iter().filter(|g| mip_rows.iter().any(|r| r.scene == g.scene)).cloned().collect();
+        summary_md += &summary_markdown(
+            spec,
+            &mip_groups,
+            &mip_rows,
+            &summarize(&mip_rows),
+            " against the MIP-kernel reference (the filter's error alone)",
+            false,
+        );
+    }
     let all = devices(rows);
     let device_text = if all.len() > 1 {
         format!("{} devices (a resumed run; frame times do not compare across them): {}", all.len(), all.join("; "))
@@ -138,7 +152,16 @@ on an unbounded plane is the same image).\n",
 
 /// Per panel: relative MSE (geometric mean over configurations, worst) by
 /// level and method, how many times lower vmf's is, and the mean ꟻLIP.
-fn summary_markdown(spec: &EvalSpec, groups: &[Group], rows: &[Row], summary: &[SummaryRow]) -> String {
+fn summary_markdown(
+    spec: &EvalSpec,
+    groups: &[Group],
+    rows: &[Row],
+    summary: &[SummaryRow],
+    label: &str,
+    // The primary table (against the pixel reference) also shows vmf's mean
+    // ꟻLIP and the reference's noise floor, which belong to that reference.
+    with_noise: bool,
+) -> String {
     let methods = &spec.methods;
     let mut out = String::new();
     for (scene, lighting, ortho) in panels(groups) {
@@ -162,9 +185,10 @@ fn summary_markdown(spec: &EvalSpec, groups: &[Group], rows: &[Row], summary: &[
         };
         let find = |m: &str, l: f32| summary.iter().find(|s| s.pattern == p && s.method == m && s.lod == l);
         let kind = if ortho { "lod" } else { "distance" };
+        let noise = with_noise && !ortho;
         let _ = writeln!(
             out,
-            "\n### {p}: relative MSE{}\n",
+            "\n### {p}: relative MSE{label}{}\n",
             if configs.len() > 1 {
                 format!(", geometric mean over {} (worst)", configs.join(", "))
             } else {
@@ -184,9 +208,10 @@ fn summary_markdown(spec: &EvalSpec, groups: &[Group], rows: &[Row], summary: &[
         }
         let _ = write!(
             out,
-            " vmf mean ꟻLIP |{}\n|---|{}\n",
-            if ortho { "" } else { " ref. noise floor |" },
-            "---|".repeat(methods.len() + baselines.len() + 1 + usize::from(!ortho))
+            "{}{}\n|---|{}\n",
+            if with_noise { " vmf mean ꟻLIP |" } else { "" },
+            if noise { " ref. noise floor |" } else { "" },
+            "---|".repeat(methods.len() + baselines.len() + usize::from(with_noise) + usize::from(noise))
         );
         for &l in &levels {
             let _ = write!(out, "| {} |", level_label(kind, l));
@@ -208,9 +233,11 @@ fn summary_markdown(spec: &EvalSpec, groups: &[Group], rows: &[Row], summary: &[
                 };
                 let _ = write!(out, " {r} |");
             }
-            let f = find("vmf", l).map_or("–".to_string(), |s| format!("{:.4}", s.mean_flip));
-            let _ = write!(out, " {f} |");
-            if !ortho {
+            if with_noise {
+                let f = find("vmf", l).map_or("–".to_string(), |s| format!("{:.4}", s.mean_flip));
+                let _ = write!(out, " {f} |");
+            }
+            if noise {
                 let g = groups.iter().find(|g| g.scene == scene && g.lighting() == lighting && g.level == l);
                 let n = g.and_then(|g| noise_floor(rows, g)).map_or("–".to_string(), |v| format!("{v:.1e}"));
                 let _ = write!(out, " {n} |");

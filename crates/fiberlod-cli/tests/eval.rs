@@ -195,7 +195,8 @@ fn quick_eval_report_resume_and_browser_check() {
         let mesh = r["scene"] != "plane-ortho";
         assert_eq!(r["ref_spp"], if mesh { 128 } else { 0 }, "{r}");
         assert_eq!(r["ref_stderr"].as_f64().unwrap() > 0.0, mesh, "{r}");
-        assert!(r.get("rel_mse_mip").is_none(), "no MIP reference yet: {r}");
+        // The mesh scenes also score against the MIP-kernel reference.
+        assert_eq!(r["rel_mse_mip"].as_f64().is_some_and(f64::is_finite), mesh, "{r}");
     }
     let meta = &results(&dir)["meta"];
     assert_eq!(meta["seed"], 1);
@@ -205,9 +206,10 @@ fn quick_eval_report_resume_and_browser_check() {
     }
     let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
     assert_eq!(csv.lines().count(), 171);
-    assert!(csv.starts_with("id,scene,lighting,config,level_kind,level,method,mse,rel_mse,flip,frame_ms,device,clock"));
+    assert!(csv.starts_with("id,scene,lighting,config,level_kind,level,method,mse,rel_mse,rel_mse_mip,flip,frame_ms"));
     let md = std::fs::read_to_string(dir.join("results.md")).unwrap();
     assert!(md.contains("### dress, back: relative MSE") && md.contains("## Every cell"));
+    assert!(md.contains("### dress, back: relative MSE against the MIP-kernel reference"));
     for scene in ["plane-ortho", "plane-persp", "dress", "tablecloth"] {
         for l in ["front", "back"] {
             for ext in ["svg", "png"] {
