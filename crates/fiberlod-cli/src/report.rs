@@ -227,7 +227,9 @@ fn summary_markdown(
             }
             for b in &baselines {
                 let r = match (find(b, l), find("vmf", l)) {
-                    (Some(x), Some(v)) if x.geomean_rel_mse < 1e-10 && v.geomean_rel_mse < 1e-10 => "both exact".into(),
+                    // Below 1e-6 both sit at the f16 texture storage's rounding
+                    // (LoD 0 is exact up to it); a ratio of rounding says nothing.
+                    (Some(x), Some(v)) if x.geomean_rel_mse < 1e-6 && v.geomean_rel_mse < 1e-6 => "both < 1e-6".into(),
                     (Some(x), Some(v)) => format!("{:.1}×", x.geomean_rel_mse / v.geomean_rel_mse.max(1e-30)),
                     _ => "–".into(),
                 };
