@@ -2,81 +2,11 @@
 //! `error: ` line that names the file, field or texel and what is wrong, and
 //! never panic; a few fast commands must produce what they promise.
 
+mod common;
+
+use common::{assert_error, fails, stderr, stdout, succeeds, Tmp};
 use image::{ImageBuffer, Luma, Rgba};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-/// A fresh folder under the system temp dir, removed on drop.
-struct Tmp(PathBuf);
-
-impl Tmp {
-    fn new(name: &str) -> Self {
-        static COUNTER: AtomicUsize = AtomicUsize::new(0);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let dir = std::env::temp_dir().join(format!("fiberlod-cli-{name}-{}-{n}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("create temp dir");
-        Tmp(dir)
-    }
-
-    fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-
-    /// Runs `fiberlod args…` inside this folder.
-    fn run(&self, args: &[&str]) -> Output {
-        Command::new(env!("CARGO_BIN_EXE_fiberlod"))
-            .args(args)
-            .current_dir(&self.0)
-            .env_remove("RUST_BACKTRACE")
-            .output()
-            .expect("run fiberlod")
-    }
-}
-
-impl Drop for Tmp {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn stdout(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-/// Asserts a failure with exactly one `error: ` line on stderr that contains
-/// every one of `needles`; returns that line.
-fn assert_error(out: &Output, args: &[&str], needles: &[&str]) -> String {
-    let err = stderr(out);
-    assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
-    assert!(!out.status.success(), "{args:?} succeeded; stderr:\n{err}");
-    let line = err.strip_suffix('\n').unwrap_or(&err);
-    assert!(!line.contains('\n'), "{args:?}: stderr is not one line:\n{err}");
-    assert!(line.starts_with("error: "), "{args:?}: stderr does not start with 'error: ': {line}");
-    for n in needles {
-        assert!(line.contains(n), "{args:?}: expected {n:?} in: {line}");
-    }
-    line.to_string()
-}
-
-/// Runs a command that must fail; see [`assert_error`].
-fn fails(tmp: &Tmp, args: &[&str], needles: &[&str]) -> String {
-    assert_error(&tmp.run(args), args, needles)
-}
-
-/// Runs a command that must succeed, without panicking; returns stdout.
-fn succeeds(tmp: &Tmp, args: &[&str]) -> Output {
-    let out = tmp.run(args);
-    let err = stderr(&out);
-    assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
-    assert!(out.status.success(), "{args:?} failed:\n{err}");
-    out
-}
+use std::path::Path;
 
 // ---------------------------------------------------------------------------
 // Writing test maps.

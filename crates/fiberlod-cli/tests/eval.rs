@@ -2,66 +2,15 @@
 //! refusal of changed parameters, determinism, bad input, and the HTML
 //! report checked in headless Chromium (Debian package `chromium`).
 
+mod common;
+
+use common::{fails, succeeds, Tmp};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
-
-/// A fresh folder under the system temp dir, removed on drop.
-struct Tmp(PathBuf);
-
-impl Tmp {
-    fn new(name: &str) -> Self {
-        static COUNTER: AtomicUsize = AtomicUsize::new(0);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let dir = std::env::temp_dir().join(format!("fiberlod-eval-{name}-{}-{n}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("create temp dir");
-        Tmp(dir)
-    }
-
-    fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-
-    fn run(&self, args: &[&str]) -> Output {
-        Command::new(env!("CARGO_BIN_EXE_fiberlod"))
-            .args(args)
-            .current_dir(&self.0)
-            .env_remove("RUST_BACKTRACE")
-            .output()
-            .expect("run fiberlod")
-    }
-}
-
-impl Drop for Tmp {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
-}
-
-fn succeeds(tmp: &Tmp, args: &[&str]) -> Output {
-    let out = tmp.run(args);
-    assert!(out.status.success(), "{args:?} failed:\n{}\n{}", text(&out.stdout), text(&out.stderr));
-    out
-}
-
-/// One `error: ` line naming every needle, no panic, non-zero exit.
-fn fails(tmp: &Tmp, args: &[&str], needles: &[&str]) -> String {
-    let out = tmp.run(args);
-    let err = text(&out.stderr);
-    assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
-    assert!(!out.status.success(), "{args:?} succeeded:\n{}", text(&out.stdout));
-    let line = err.trim_end_matches('\n');
-    assert!(!line.contains('\n') && line.starts_with("error: "), "{args:?}: not one error line:\n{err}");
-    for n in needles {
-        assert!(line.contains(n), "{args:?}: expected '{n}' in: {line}");
-    }
-    line.to_string()
 }
 
 fn results(dir: &Path) -> serde_json::Value {

@@ -4,7 +4,7 @@
 
 use crate::bake_gpu::GpuBake;
 use crate::harness::GpuParams;
-use crate::render::{Clock, FrameTimes};
+use crate::timing::{self, Clock, FrameTimes};
 use crate::{pass, Gpu, GpuError};
 use bytemuck::{Pod, Zeroable};
 use fiberlod_core::bcsdf::Params;
@@ -136,58 +136,22 @@ struct Prepared {
     target_view: wgpu::TextureView,
 }
 
-/// Times `frames` submissions of `encode(query_set)` after one warm-up: the
-/// pass's own timestamps (query indices 0 and 1) where the device has
-/// timestamp queries, else the fenced wall-clock time from submit to idle.
+/// Times `frames` submissions of `encode(query_set)` after one warm-up
+/// (see [`timing::time_once`]).
 pub fn time_passes(
     gpu: &Gpu,
     frames: usize,
     encode: impl Fn(Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder,
 ) -> Result<FrameTimes, GpuError> {
-    let timestamps = gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
-    let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
+    let clock = Clock::of(gpu);
     let mut ms = Vec::with_capacity(frames);
     for i in 0..=frames {
-        let t = if timestamps {
-            let qs = gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
-                label: Some("frame"),
-                ty: wgpu::QueryType::Timestamp,
-                count: 2,
-            });
-            let buffer = |label, usage| {
-                gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some(label),
-                    size: 16,
-                    usage,
-                    mapped_at_creation: false,
-                })
-            };
-            let resolve = buffer("timestamps", wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC);
-            let read = buffer("timestamps readback", wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST);
-            let mut enc = encode(Some(&qs));
-            enc.resolve_query_set(&qs, 0..2, &resolve, 0);
-            enc.copy_buffer_to_buffer(&resolve, 0, &read, 0, 16);
-            gpu.queue.submit([enc.finish()]);
-            read.slice(..).map_async(wgpu::MapMode::Read, |_| {});
-            gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
-            let data = read.slice(..).get_mapped_range().map_err(|e| fail(&e))?;
-            let t: &[u64] = bytemuck::cast_slice(&data);
-            t[1].saturating_sub(t[0]) as f64 * gpu.queue.get_timestamp_period() as f64 * 1e-6
-        } else {
-            let t0 = std::time::Instant::now();
-            gpu.queue.submit([encode(None).finish()]);
-            gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
-            t0.elapsed().as_secs_f64() * 1e3
-        };
+        let t = timing::time_once(gpu, clock, &encode)?;
         if i > 0 {
             ms.push(t);
         }
     }
-    let mut sorted = ms.clone();
-    sorted.sort_by(f64::total_cmp);
-    let median_ms = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
-    let clock = if timestamps { Clock::GpuTimestamps } else { Clock::FencedWallClock };
-    Ok(FrameTimes { clock, median_ms, samples_ms: ms })
+    Ok(FrameTimes::new(clock, ms))
 }
 
 #[cfg(test)]

@@ -5,6 +5,8 @@ use crate::bake_gpu::GpuBake;
 use crate::harness::GpuParams;
 use crate::mesh::{Mesh, Vertex};
 use crate::scene_file::{Camera, Light, SceneFile};
+pub use crate::timing::FrameTimes;
+use crate::timing::{self, Clock};
 use crate::{pass, Gpu, GpuError};
 use bytemuck::{Pod, Zeroable};
 use fiberlod_core::filter::Method;
@@ -227,63 +229,17 @@ impl MeshRenderer {
 
     fn time_interleaved(&self, gpu: &Gpu, jobs: &[(Frame, u32)], frames: usize) -> Result<Vec<FrameTimes>, GpuError> {
         let prepared: Vec<_> = jobs.iter().map(|(f, id)| self.prepare(gpu, f, *id)).collect();
-        let timestamps = gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let clock = Clock::of(gpu);
         let mut ms = vec![Vec::with_capacity(frames); jobs.len()];
         for round in 0..=frames {
             for (p, out) in prepared.iter().zip(&mut ms) {
-                let t = self.time_one(gpu, p, timestamps)?;
+                let t = timing::time_once(gpu, clock, |qs| self.encode(gpu, p, qs))?;
                 if round > 0 {
                     out.push(t);
                 }
             }
         }
-        let clock = if timestamps { Clock::GpuTimestamps } else { Clock::FencedWallClock };
-        Ok(ms
-            .into_iter()
-            .map(|samples_ms| {
-                let mut sorted = samples_ms.clone();
-                sorted.sort_by(f64::total_cmp);
-                let median_ms = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
-                FrameTimes { clock, median_ms, samples_ms }
-            })
-            .collect())
-    }
-
-    /// One frame's time in milliseconds.
-    fn time_one(&self, gpu: &Gpu, p: &Prepared, timestamps: bool) -> Result<f64, GpuError> {
-        let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
-        if !timestamps {
-            let t0 = std::time::Instant::now();
-            gpu.queue.submit([self.encode(gpu, p, None).finish()]);
-            gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
-            return Ok(t0.elapsed().as_secs_f64() * 1e3);
-        }
-        let qs = gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
-            label: Some("frame"),
-            ty: wgpu::QueryType::Timestamp,
-            count: 2,
-        });
-        let resolve = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("timestamps"),
-            size: 16,
-            usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
-            mapped_at_creation: false,
-        });
-        let read = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("timestamps readback"),
-            size: 16,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let mut enc = self.encode(gpu, p, Some(&qs));
-        enc.resolve_query_set(&qs, 0..2, &resolve, 0);
-        enc.copy_buffer_to_buffer(&resolve, 0, &read, 0, 16);
-        gpu.queue.submit([enc.finish()]);
-        read.slice(..).map_async(wgpu::MapMode::Read, |_| {});
-        gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
-        let data = read.slice(..).get_mapped_range().map_err(|e| fail(&e))?;
-        let t: &[u64] = bytemuck::cast_slice(&data);
-        Ok(t[1].saturating_sub(t[0]) as f64 * gpu.queue.get_timestamp_period() as f64 * 1e-6)
+        Ok(ms.into_iter().map(|samples| FrameTimes::new(clock, samples)).collect())
     }
 
     fn encode(&self, gpu: &Gpu, p: &Prepared, timestamps: Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder {
@@ -436,29 +392,6 @@ impl std::fmt::Display for Kernel {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
     }
-}
-
-/// How a frame time was measured.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Clock {
-    GpuTimestamps,
-    FencedWallClock,
-}
-
-impl std::fmt::Display for Clock {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Clock::GpuTimestamps => "GPU timestamp queries",
-            Clock::FencedWallClock => "fenced wall-clock (submit to idle; the device has no timestamp queries)",
-        })
-    }
-}
-
-#[derive(Clone, Debug)]
-pub struct FrameTimes {
-    pub clock: Clock,
-    pub median_ms: f64,
-    pub samples_ms: Vec<f64>,
 }
 
 #[cfg(test)]

@@ -1,0 +1,87 @@
+//! Frame timing shared by the renderers: GPU timestamp queries around one
+//! pass where the device has them, else the fenced wall-clock time from
+//! submit to idle.
+
+use crate::{Gpu, GpuError};
+
+/// How a frame time was measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Clock {
+    GpuTimestamps,
+    FencedWallClock,
+}
+
+impl Clock {
+    pub fn of(gpu: &Gpu) -> Clock {
+        if gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY) {
+            Clock::GpuTimestamps
+        } else {
+            Clock::FencedWallClock
+        }
+    }
+}
+
+impl std::fmt::Display for Clock {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Clock::GpuTimestamps => "GPU timestamp queries",
+            Clock::FencedWallClock => "fenced wall-clock (submit to idle; the device has no timestamp queries)",
+        })
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct FrameTimes {
+    pub clock: Clock,
+    pub median_ms: f64,
+    pub samples_ms: Vec<f64>,
+}
+
+impl FrameTimes {
+    pub fn new(clock: Clock, samples_ms: Vec<f64>) -> FrameTimes {
+        let mut sorted = samples_ms.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median_ms = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
+        FrameTimes { clock, median_ms, samples_ms }
+    }
+}
+
+/// One frame's time in milliseconds: `encode(query_set)` must write the
+/// pass's timestamps at query indices 0 and 1 when given a query set.
+pub fn time_once(
+    gpu: &Gpu,
+    clock: Clock,
+    encode: impl Fn(Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder,
+) -> Result<f64, GpuError> {
+    let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
+    if clock == Clock::FencedWallClock {
+        let t0 = std::time::Instant::now();
+        gpu.queue.submit([encode(None).finish()]);
+        gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
+        return Ok(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    let qs = gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
+        label: Some("frame"),
+        ty: wgpu::QueryType::Timestamp,
+        count: 2,
+    });
+    let buffer = |label, usage| {
+        gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: 16,
+            usage,
+            mapped_at_creation: false,
+        })
+    };
+    let resolve = buffer("timestamps", wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC);
+    let read = buffer("timestamps readback", wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST);
+    let mut enc = encode(Some(&qs));
+    enc.resolve_query_set(&qs, 0..2, &resolve, 0);
+    enc.copy_buffer_to_buffer(&resolve, 0, &read, 0, 16);
+    gpu.queue.submit([enc.finish()]);
+    read.slice(..).map_async(wgpu::MapMode::Read, |_| {});
+    gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
+    let data = read.slice(..).get_mapped_range().map_err(|e| fail(&e))?;
+    let t: &[u64] = bytemuck::cast_slice(&data);
+    Ok(t[1].saturating_sub(t[0]) as f64 * gpu.queue.get_timestamp_period() as f64 * 1e-6)
+}
