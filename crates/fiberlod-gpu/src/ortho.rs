@@ -38,7 +38,7 @@ impl OrthoRenderer {
     pub fn new(gpu: &Gpu) -> Result<OrthoRenderer, GpuError> {
         let module = pass::module(gpu, "ortho")?;
         let layout = pass::stats_layout(gpu, wgpu::ShaderStages::FRAGMENT);
-        let pipeline = pass::hdr_pipeline(gpu, &module, &layout, &[], wgpu::PrimitiveState::default(), None);
+        let pipeline = pass::hdr_pipeline(gpu, &module, &layout, &[], wgpu::PrimitiveState::default(), None, &[]);
         Ok(OrthoRenderer { pipeline, layout, sampler: pass::trilinear_sampler(gpu) })
     }
 

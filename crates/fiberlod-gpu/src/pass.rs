@@ -26,21 +26,10 @@ pub fn module(gpu: &Gpu, name: &str) -> Result<wgpu::ShaderModule, GpuError> {
 }
 
 /// A pipeline with one bind group (`layout`), `vs_main` and `fs_main` from
-/// `module`, writing the HDR [`TARGET`].
+/// `module`, writing the HDR [`TARGET`], with values for `fs_main`'s
+/// pipeline-overridable `constants`, which the driver compiles in: branches
+/// on them cost nothing.
 pub fn hdr_pipeline(
-    gpu: &Gpu,
-    module: &wgpu::ShaderModule,
-    layout: &wgpu::BindGroupLayout,
-    buffers: &[Option<wgpu::VertexBufferLayout<'_>>],
-    primitive: wgpu::PrimitiveState,
-    depth_stencil: Option<wgpu::DepthStencilState>,
-) -> wgpu::RenderPipeline {
-    hdr_pipeline_with(gpu, module, layout, buffers, primitive, depth_stencil, &[])
-}
-
-/// [`hdr_pipeline`] with values for `fs_main`'s pipeline-overridable
-/// constants, which the driver compiles in: branches on them cost nothing.
-pub fn hdr_pipeline_with(
     gpu: &Gpu,
     module: &wgpu::ShaderModule,
     layout: &wgpu::BindGroupLayout,
