@@ -119,7 +119,8 @@ impl Ctx<'_> {
         let rel = |x: &Image, y: &Image| metrics::mse(x, y).map(|e| e / norm).map_err(core_err);
         let e_truth = rel(&t1, &t2)? / 4.0;
         println!(
-            "\n{} kernel reference at {}×{}, {} spp (its own relative MSE {e_truth:.2e}):\n",
+            "\n{} kernel reference at {}×{}, {} spp (its own relative MSE {e_truth:.2e}; seeds: the truth's halves 1 \
+and 2, an n-spp pair 100 + n and 200 + n):\n",
             kernel, a.eq_size.0, a.eq_size.1, a.truth_spp
         );
         println!("| method | relative MSE | less the reference's own |\n|---|---|---|");
