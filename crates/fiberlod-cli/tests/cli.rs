@@ -495,3 +495,38 @@ fn render_a_scene_from_a_bake_file_with_material_overrides() {
     let args = ["render", "cold.toml", "-o", "x.exr"];
     assert_error(&tmp.run(&args), &args, &["cold.toml", "material.beta_r_deg"]);
 }
+
+/// `fiberlod bench` at toy sizes: the timing table, both parts of the equal
+/// error for the chosen kernel, and its input checks.
+#[test]
+fn bench_reports_ratios_and_equal_error() {
+    let tmp = Tmp::new("bench");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml");
+    let scene = scene.to_str().unwrap();
+    let args = [
+        "bench",
+        scene,
+        "--size",
+        "32x18",
+        "--frames",
+        "1",
+        "--eq-size",
+        "32x18",
+        "--truth-spp",
+        "16",
+        "--kernel",
+        "mip",
+    ];
+    let out = succeeds(&tmp, &args);
+    let text = stdout(&out);
+    for want in ["| vmf |", "ratio to naive", "mip kernel reference", "seeds:", "equal-error speedup (mip)"] {
+        assert!(text.contains(want), "expected {want:?} in:\n{text}");
+    }
+    assert!(!text.contains("pixel kernel reference"), "{text}");
+    let args = ["bench", scene, "--truth-spp", "4"];
+    assert_error(&tmp.run(&args), &args, &["--truth-spp"]);
+    let args = ["bench", scene, "--kernel", "box"];
+    assert_error(&tmp.run(&args), &args, &["box", "pixel or mip"]);
+    let args = ["bench", scene, "--storage", "f8"];
+    assert_error(&tmp.run(&args), &args, &["f8", "f16 or f32"]);
+}
