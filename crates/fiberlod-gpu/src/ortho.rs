@@ -22,24 +22,35 @@ struct OrthoUniforms {
     map_size: f32,
     pixel_size: f32,
     offset: [f32; 2],
-    k: u32,
-    has_cov: u32,
-    method: u32,
-    _pad: u32,
+    _pad: [u32; 4],
 }
 
+/// One pipeline per method and K, made on first use, with them compiled in
+/// (as `MeshRenderer` does), so that frame times are each method's own.
 pub struct OrthoRenderer {
-    pipeline: wgpu::RenderPipeline,
+    module: wgpu::ShaderModule,
     layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
+    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32), wgpu::RenderPipeline>>,
 }
 
 impl OrthoRenderer {
     pub fn new(gpu: &Gpu) -> Result<OrthoRenderer, GpuError> {
         let module = pass::module(gpu, "ortho")?;
         let layout = pass::stats_layout(gpu, wgpu::ShaderStages::FRAGMENT);
-        let pipeline = pass::hdr_pipeline(gpu, &module, &layout, &[], wgpu::PrimitiveState::default(), None, &[]);
-        Ok(OrthoRenderer { pipeline, layout, sampler: pass::trilinear_sampler(gpu) })
+        Ok(OrthoRenderer { module, layout, sampler: pass::trilinear_sampler(gpu), pipelines: Default::default() })
+    }
+
+    fn pipeline(&self, gpu: &Gpu, method: Method, k: u32) -> wgpu::RenderPipeline {
+        let id = method.index() as u32;
+        let mut cache = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
+        cache
+            .entry((id, k))
+            .or_insert_with(|| {
+                let constants = [("METHOD", id as f64), ("K", k as f64)];
+                pass::hdr_pipeline(gpu, &self.module, &self.layout, &[], Default::default(), None, &constants)
+            })
+            .clone()
     }
 
     /// Renders `method` over `bake` (which must have covariance for `vmf`)
@@ -101,15 +112,12 @@ impl OrthoRenderer {
             map_size: bake.size as f32,
             pixel_size: view.pixel_size(),
             offset: [view.offset.0, view.offset.1],
-            k: bake.k,
-            has_cov: bake.has_covariance as u32,
-            method: method.index() as u32,
-            _pad: 0,
+            _pad: [0; 4],
         };
         let bind = pass::bind_stats(gpu, &self.layout, bytemuck::bytes_of(&u), bake, &self.sampler);
         let target = pass::colour_target(gpu, w, h);
         let target_view = target.create_view(&Default::default());
-        Prepared { bind, target, target_view }
+        Prepared { pipeline: self.pipeline(gpu, method, bake.k), bind, target, target_view }
     }
 
     fn encode(&self, gpu: &Gpu, p: &Prepared, timestamps: Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder {
@@ -121,7 +129,7 @@ impl OrthoRenderer {
                 end_of_pass_write_index: Some(1),
             });
             let mut rp = pass::begin_pass(&mut enc, &p.target_view, None, writes);
-            rp.set_pipeline(&self.pipeline);
+            rp.set_pipeline(&p.pipeline);
             rp.set_bind_group(0, &p.bind, &[]);
             rp.draw(0..3, 0..1);
         }
@@ -131,6 +139,7 @@ impl OrthoRenderer {
 
 /// Everything one frame binds, made once.
 struct Prepared {
+    pipeline: wgpu::RenderPipeline,
     bind: wgpu::BindGroup,
     target: wgpu::Texture,
     target_view: wgpu::TextureView,

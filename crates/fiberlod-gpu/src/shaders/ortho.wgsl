@@ -13,11 +13,13 @@ struct OrthoUniforms {
     pixel_size: f32,
     offset_x: f32,
     offset_y: f32,
-    k: u32,
-    has_cov: u32,
-    method: u32,
-    _pad: u32,
+    _pad: vec4<u32>,
 };
+
+// The method (`Method::index`) and the bake's K, compiled in per pipeline
+// (see `scene.wgsl`).
+override METHOD: u32 = 4u;
+override K: u32 = 16u;
 
 @group(0) @binding(0) var<uniform> u: OrthoUniforms;
 @group(0) @binding(1) var stats: texture_2d_array<f32>;
@@ -41,20 +43,20 @@ fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let m2a = textureSample(stats, samp, uv, 1);
     let m2b = textureSample(stats, samp, uv, 2).xy;
     var out = vec3<f32>(0.0);
-    if (u.method == 0u) {
+    if (METHOD == 0u) {
         out = naive_eval(u.params, mean, wi, wo);
-    } else if (u.method == 1u) {
+    } else if (METHOD == 1u) {
         out = toksvig_eval(u.params, mean, wi, wo);
-    } else if (u.method == 2u) {
+    } else if (METHOD == 2u) {
         out = moments_eval(u.params, mean, m2a, m2b, wi, wo);
     } else {
-        for (var j = 0u; j < u.k; j++) {
+        for (var j = 0u; j < K; j++) {
             let cl = textureSample(stats, samp, uv, 3u + j);
-            if (u.method == 3u) {
+            if (METHOD == 3u) {
                 out += vmf_paper_cluster(u.params, cl, wi, wo);
             } else {
-                let ca = textureSample(stats, samp, uv, 3u + u.k + j);
-                let cb = pair_half(textureSample(stats, samp, uv, 3u + 2u * u.k + j / 2u), j);
+                let ca = textureSample(stats, samp, uv, 3u + K + j);
+                let cb = pair_half(textureSample(stats, samp, uv, 3u + 2u * K + j / 2u), j);
                 out += vmf_cluster(u.params, cl, ca, cb, wi, wo);
             }
         }
