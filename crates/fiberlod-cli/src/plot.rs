@@ -63,6 +63,11 @@ impl Plot {
         Axes { x0, x1, dec0, dec1, xs }
     }
 
+    /// A series' plottable points (finite x, positive finite y) in pixels.
+    fn screen_points(a: &Axes, ser: &Series) -> Vec<(f64, f64)> {
+        ser.points.iter().filter(|p| p.0.is_finite() && valid_y(p.1)).map(|&(x, y)| Self::map(a, x, y)).collect()
+    }
+
     fn map(a: &Axes, x: f64, y: f64) -> (f64, f64) {
         let pw = W as f64 - LEFT - RIGHT;
         let ph = H as f64 - TOP - BOTTOM;
@@ -126,12 +131,7 @@ font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%
         );
         for (i, ser) in self.series.iter().enumerate() {
             let c = format!("#{:02x}{:02x}{:02x}", ser.colour[0], ser.colour[1], ser.colour[2]);
-            let pts: Vec<(f64, f64)> = ser
-                .points
-                .iter()
-                .filter(|p| p.0.is_finite() && valid_y(p.1))
-                .map(|&(x, y)| Self::map(&a, x, y))
-                .collect();
+            let pts = Self::screen_points(&a, ser);
             let dash = if ser.dashed { " stroke-dasharray=\"6 4\"" } else { "" };
             if pts.len() > 1 {
                 let d: Vec<String> = pts.iter().map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
@@ -184,12 +184,7 @@ font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%
         c.text_centred(((LEFT + pr) / 2.0) as i32, H as i32 - 20, &self.x_label, 2, [0; 3]);
         c.text_vertical(8, ((TOP + pb) / 2.0) as i32, &self.y_label, 2, [0; 3]);
         for (i, ser) in self.series.iter().enumerate() {
-            let pts: Vec<(f64, f64)> = ser
-                .points
-                .iter()
-                .filter(|p| p.0.is_finite() && valid_y(p.1))
-                .map(|&(x, y)| Self::map(&a, x, y))
-                .collect();
+            let pts = Self::screen_points(&a, ser);
             for w in pts.windows(2) {
                 if ser.dashed {
                     c.dashed_line(w[0], w[1], ser.colour);
