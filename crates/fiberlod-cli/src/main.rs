@@ -242,7 +242,7 @@ pub struct InspectArgs {
 pub struct RenderArgs {
     #[command(flatten)]
     pub source: MapSource,
-    /// Method: reference, naive, toksvig, moments, vmf-paper, vmf (or vmf:none, vmf:iso, vmf:sigma).
+    /// Method: reference, naive, toksvig, moments, vmf-paper, vmf (or vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu).
     #[arg(short, long, default_value = "vmf")]
     pub method: String,
     /// A standard light/view configuration: F1–F4 (front) or B1–B4 (back).
@@ -338,7 +338,7 @@ pub struct CheckLobesArgs {
     /// Seed of the angle sweep.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Filters to check, comma-separated (vmf-paper, vmf, vmf:none, vmf:iso, vmf:sigma).
+    /// Filters to check, comma-separated (vmf-paper, vmf, or a variant: vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu).
     #[arg(long, value_delimiter = ',', default_value = "vmf-paper,vmf")]
     pub methods: Vec<String>,
     /// Also write every case as JSON here.

@@ -82,10 +82,13 @@ impl std::str::FromStr for Method {
 
 /// A filter by name: a [`Method`] id, or one of `vmf`'s ablation variants:
 /// `vmf:none` (no widening, no tilt), `vmf:iso` (isotropic vMF spread),
-/// `vmf:sigma` (sigma points), `vmf:no-tilt` and `vmf:tilt-tt` (tilt R and TT).
+/// `vmf:sigma` (sigma points), `vmf:no-tilt`, `vmf:tilt-tt` (tilt R and TT)
+/// and `vmf:tt-mu` (TT and D at μ instead of at three nodes). Only `vmf`
+/// itself and `vmf:tt-mu` evaluate TT at nodes or not; the others hold TT
+/// at μ (or tilt it), as the ablation's earlier rows did.
 pub fn by_name(name: &str, params: Params) -> Result<Box<dyn Filter>, String> {
     let vmf = |spread, sigma_points, widen, tilt| -> Box<dyn Filter> {
-        Box::new(Vmf { params, options: VmfOptions { spread, sigma_points, widen, tilt } })
+        Box::new(Vmf { params, options: VmfOptions { spread, sigma_points, widen, tilt, tt_nodes: false } })
     };
     Ok(match name {
         "vmf:none" => vmf(Spread::Covariance, false, false, Tilt::None),
@@ -93,9 +96,12 @@ pub fn by_name(name: &str, params: Params) -> Result<Box<dyn Filter>, String> {
         "vmf:sigma" => vmf(Spread::Covariance, true, true, Tilt::None),
         "vmf:no-tilt" => vmf(Spread::Covariance, false, true, Tilt::None),
         "vmf:tilt-tt" => vmf(Spread::Covariance, false, true, Tilt::RAndTT),
+        "vmf:tt-mu" => vmf(Spread::Covariance, false, true, Tilt::R),
         _ => name
             .parse::<Method>()
-            .map_err(|e| format!("{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt"))?
+            .map_err(|e| {
+                format!("{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu")
+            })?
             .filter(params),
     })
 }
@@ -292,6 +298,10 @@ pub struct VmfOptions {
     /// Which lobes evaluate their slow factors where the lobe's weight sits
     /// in the cluster (see `tilted`) rather than at μ.
     pub tilt: Tilt,
+    /// Average TT and D over three nodes along the cluster's major axis
+    /// (see [`tt_d_at_nodes`]) instead of evaluating them at μ (needs
+    /// covariance; takes precedence over tilting TT).
+    pub tt_nodes: bool,
 }
 
 /// See [`VmfOptions::tilt`]. Tilting TT as well was measured to hurt: at
@@ -307,7 +317,7 @@ pub enum Tilt {
 
 impl Default for VmfOptions {
     fn default() -> Self {
-        VmfOptions { spread: Spread::Covariance, sigma_points: false, widen: true, tilt: Tilt::R }
+        VmfOptions { spread: Spread::Covariance, sigma_points: false, widen: true, tilt: Tilt::R, tt_nodes: true }
     }
 }
 
@@ -406,7 +416,14 @@ impl Vmf {
                         stt = slow_factors(p, &Angles::new(tilted(g.mu, sg, xtt / vtt, var), wi, wo)).1;
                     }
                 }
-                [0.5 * gaussian(vr.sqrt(), xr) * sr, 0.5 * gaussian(vtt.sqrt(), xtt) * stt, ci]
+                let r = 0.5 * gaussian(vr.sqrt(), xr) * sr;
+                match s.cluster_m2.get(j) {
+                    Some(m2) if self.options.tt_nodes && self.options.widen => {
+                        let (tt, d) = tt_d_at_nodes(p, m2, &g, wi, wo);
+                        [r, tt, d]
+                    }
+                    _ => [r, 0.5 * gaussian(vtt.sqrt(), xtt) * stt, ci],
+                }
             };
             sum += (p.a_r * lobe[0] + p.a_tt * lobe[1] + d * lobe[2]) * g.weight;
         }
@@ -414,25 +431,49 @@ impl Vmf {
     }
 }
 
+/// The principal axes of a cluster's tangent-plane covariance `M₂/W`
+/// (valid ⊥ μ): `(u1, λ1, u2, λ2)` with `λ1 ≥ λ2 ≥ 0`, `u1 ⊥ u2 ⊥ μ`. The
+/// eigenvector comes from the better-conditioned row of `A − λ1 I`, so no
+/// angle is needed (the lanes and the WGSL twin do the same).
+pub fn principal_axes(m2: &[f32; 6], w: f32, mu: Vec3) -> (Vec3, f32, Vec3, f32) {
+    let (e1, e2) = vmf::basis(mu);
+    let (a, b, c) = (sym3_quad(m2, e1) / w, sym3_quad(m2, e2) / w, sym3_mul(m2, e2).dot(e1) / w);
+    let (mid, half) = (0.5 * (a + b), 0.5 * (a - b));
+    let disc = (half * half + c * c).sqrt();
+    let (x, y) = if half >= 0.0 { (half + disc, c) } else { (c, disc - half) };
+    let n = (x * x + y * y).sqrt();
+    let (x, y) = if n > 1e-30 { (x / n, y / n) } else { (1.0, 0.0) };
+    (e1 * x + e2 * y, (mid + disc).max(0.0), e2 * x - e1 * y, (mid - disc).max(0.0))
+}
+
+/// TT and D of one cluster (MATH.md §5, TT [ours]) by the three-node
+/// Gauss–Hermite rule along the cluster's major axis `u1`: nodes μ and
+/// `μ ⊕ ±√(3λ1) u1` (weights 2/3, 1/6, 1/6; exact for quintics along the
+/// axis), each evaluating the whole TT integrand — Gaussian, `N_TT`,
+/// `cos θi / cos²θd` — with the Gaussian widened only by the minor axis's
+/// θh variance `λ2 (∇θh·u2)²`. TT's slow factors are not slow in forward
+/// scattering: `cos θi / cos²θd` tends to `1/cos θi`, sharply peaked where
+/// tangents approach `wi`, and `N_TT(φ)` turns fast there, so their value
+/// at μ misses the cluster's mean (B3, B4). The nodes step at most 90°.
+fn tt_d_at_nodes(p: &Params, m2: &[f32; 6], g: &ClusterGeom, wi: Vec3, wo: Vec3) -> (f32, f32) {
+    let (u1, l1, u2, l2) = principal_axes(m2, g.weight, g.mu);
+    let vtt = p.beta_tt * p.beta_tt + l2 * g.grad.dot(u2).powi(2);
+    let step = u1 * (3.0 * l1).sqrt().min(PI / 2.0);
+    let (mut tt, mut d) = (0.0, 0.0);
+    for (t, wt) in [(g.mu, 2.0 / 3.0), (exp_map(g.mu, step), 1.0 / 6.0), (exp_map(g.mu, -step), 1.0 / 6.0)] {
+        let a = Angles::new(t, wi, wo);
+        tt += wt * gaussian(vtt.sqrt(), a.theta_h - p.alpha_tt) * slow_factors(p, &a).1;
+        d += wt * a.cos_theta_i;
+    }
+    (0.5 * tt, d)
+}
+
 /// Unscented transform over the cluster's tangent-plane covariance: sigma
 /// points `μ ± √(3λ_k) e_k` (weights 1/6) and μ (weight 1/3), mapped onto the
 /// sphere. θh's mean and variance over them set the widened Gaussian; the slow
 /// factors are averaged over them.
 fn sigma_point_lobes(p: &Params, m2: &[f32; 6], g: &ClusterGeom, wi: Vec3, wo: Vec3) -> [f32; 3] {
-    let (e1, e2) = vmf::basis(g.mu);
-    let w = g.weight;
-    let (a, b, c) = (sym3_quad(m2, e1) / w, sym3_quad(m2, e2) / w, {
-        // e1ᵀ M e2 from the polarisation identity.
-        let plus = sym3_quad(m2, e1 + e2) / w;
-        0.5 * (plus - sym3_quad(m2, e1) / w - sym3_quad(m2, e2) / w)
-    });
-    // Eigen-decomposition of the 2×2 [[a, c], [c, b]].
-    let (tr, det) = (a + b, a * b - c * c);
-    let disc = (0.25 * tr * tr - det).max(0.0).sqrt();
-    let (l1, l2) = ((0.5 * tr + disc).max(0.0), (0.5 * tr - disc).max(0.0));
-    let ang = 0.5 * (2.0 * c).atan2(a - b);
-    let (sa, ca) = ang.sin_cos();
-    let (u1, u2) = (e1 * ca + e2 * sa, e2 * ca - e1 * sa);
+    let (u1, l1, u2, l2) = principal_axes(m2, g.weight, g.mu);
     let pts = [
         (g.mu, 1.0 / 3.0),
         (exp_map(g.mu, u1 * (3.0 * l1).sqrt()), 1.0 / 6.0),
@@ -566,7 +607,13 @@ mod tests {
             }
             let sp = Vmf {
                 params: p,
-                options: VmfOptions { spread: Spread::Covariance, sigma_points: true, widen: true, tilt: Tilt::None },
+                options: VmfOptions {
+                    spread: Spread::Covariance,
+                    sigma_points: true,
+                    widen: true,
+                    tilt: Tilt::None,
+                    tt_nodes: false,
+                },
             };
             let v = sp.eval(&s, wi, wo);
             assert!(v.is_finite() && v.min_element() >= 0.0, "sigma points: {v}");

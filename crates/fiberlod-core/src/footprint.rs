@@ -11,11 +11,18 @@
 
 use glam::{DVec3, Vec2};
 
-/// The isotropic LoD rule of the Vulkan and WebGPU specifications: log2 of
-/// the longer texel-space derivative, clamped to the pyramid
-/// `0 ..= log2(size)`. A zero footprint gives LoD 0.
+/// The isotropic LoD whose trilinear kernel has the pixel box's variance
+/// (MATH.md §3: the filters estimate `f_eff` over the pixel's box). The box
+/// spanned by the texel-space derivatives `dx`, `dy` has covariance
+/// `(dx dxᵀ + dy dyᵀ)/12`; a lookup at texel size `h = 2^lod` weights texels
+/// by a box of `h` convolved with the bilinear tent of `h`, variance `h²/4`
+/// per axis. Equal traces give `h² = (|dx|² + |dy|²)/6`. The Vulkan/WebGPU
+/// rule `h = max(|dx|, |dy|)` is √3 wider on a square footprint, and blurs
+/// away what the pixel resolves (`fiberlod eval` measured every method's
+/// error against the pixel-box reference 1.5–3.5× larger with it). Clamped
+/// to the pyramid `0 ..= log2(size)`; a zero footprint gives LoD 0.
 pub fn lod_from_derivatives(dx: Vec2, dy: Vec2, size: u32) -> f32 {
-    let lod = 0.5 * dx.length_squared().max(dy.length_squared()).log2();
+    let lod = 0.5 * ((dx.length_squared() + dy.length_squared()) / 6.0).log2();
     clamp_lod(lod, size)
 }
 
@@ -188,11 +195,39 @@ mod tests {
     }
 
     #[test]
-    fn lod_follows_the_longer_derivative_and_is_clamped() {
-        assert_eq!(lod_from_derivatives(Vec2::new(4.0, 0.0), Vec2::new(0.0, 1.0), 256), 2.0);
-        assert_eq!(lod_from_derivatives(Vec2::new(3.0, 4.0), Vec2::new(0.0, 8.0), 256), 3.0);
+    fn lod_matches_the_box_variance_and_is_clamped() {
+        let s3 = 3f32.sqrt();
+        assert!((lod_from_derivatives(Vec2::new(4.0 * s3, 0.0), Vec2::new(0.0, 4.0 * s3), 256) - 2.0).abs() < 1e-6);
+        // A 6 × 0 footprint: (36 + 0)/6 = 6 = h².
+        assert!((lod_from_derivatives(Vec2::new(6.0, 0.0), Vec2::ZERO, 256) - 0.5 * 6f32.log2()).abs() < 1e-6);
         assert_eq!(lod_from_derivatives(Vec2::ZERO, Vec2::ZERO, 256), 0.0);
         assert_eq!(lod_from_derivatives(Vec2::new(1e6, 0.0), Vec2::ZERO, 256), 8.0);
         assert_eq!(clamp_lod(f32::NAN, 256), 0.0);
+    }
+
+    /// The kernel drawn at the chosen LoD has the box's variance: a square
+    /// pixel of `8√3` texels (box variance 16 per axis) gives LoD 3, whose
+    /// kernel, averaged over random sub-texel positions, has variance
+    /// `8²/12 + 8²/6 = 16`. 2·10⁵ draws estimate a variance to ~0.3 %
+    /// (relative standard error √(2/n)·(kurtosis term ≈ 1)); 2 % allows for it.
+    #[test]
+    fn kernel_at_the_chosen_lod_has_the_box_variance() {
+        let side = 8.0 * 3f32.sqrt();
+        let lod = lod_from_derivatives(Vec2::new(side, 0.0), Vec2::new(0.0, side), 256);
+        assert!((lod - 3.0).abs() < 1e-5, "{lod}");
+        let mut r = 7u64;
+        let n = 200_000;
+        let mut sq = 0.0f64;
+        for _ in 0..n {
+            let uv = Vec2::new(splitmix(&mut r), splitmix(&mut r));
+            let xi = [splitmix(&mut r), splitmix(&mut r), splitmix(&mut r)];
+            let (tx, _) = mip_kernel_texel(uv, lod, 256, xi);
+            let mut d = tx as f64 + 0.5 - uv.x as f64 * 256.0;
+            d -= 256.0 * (d / 256.0).round();
+            sq += d * d;
+        }
+        let var = sq / n as f64;
+        // Level-0 texel centres add the 1/12 of a texel's own box.
+        assert!((var - (16.0 + 1.0 / 12.0)).abs() < 0.02 * 16.0, "variance {var}");
     }
 }

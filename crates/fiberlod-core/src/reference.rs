@@ -95,14 +95,15 @@ pub fn render(map: &TangentMap, params: &Params, view: &OrthoView, wi: Vec3, wo:
 /// pyramid — the effective BCSDF over the footprint the filters' texture
 /// lookups actually weight (see [`crate::footprint`]), where [`render`]
 /// weights the pixel's box. The two agree when every pixel lines up with
-/// one texel of an integer LoD.
-pub fn render_mip(map: &TangentMap, params: &Params, view: &OrthoView, wi: Vec3, wo: Vec3) -> Image {
+/// one texel of an integer LoD. The lookups are at `lod` (a mesh renderer's
+/// LoD rule need not give the view's own).
+pub fn render_mip(map: &TangentMap, params: &Params, view: &OrthoView, lod: f32, wi: Vec3, wo: Vec3) -> Image {
     let n = map.width() as usize;
     let pyramid = MipPyramid::new(n, texel_responses(map, params, wi, wo));
     let s = view.pixel_size();
     Image::from_fn(view.width, view.height, |x, y| {
         let centre = glam::Vec2::new((x as f32 + 0.5) * s + view.offset.0, (y as f32 + 0.5) * s + view.offset.1);
-        pyramid.sample(centre / n as f32, view.lod).as_vec3()
+        pyramid.sample(centre / n as f32, lod).as_vec3()
     })
 }
 

@@ -84,7 +84,21 @@ impl OrthoView {
 /// Renders the plane with a filter: every pixel samples the bake's
 /// statistics at its footprint's centre and LoD (trilinear, as a GPU would).
 pub fn render(bake: &Bake, filter: &dyn Filter, view: &OrthoView, wi: Vec3, wo: Vec3) -> Result<Image> {
-    bake.check_lod(view.lod)?;
+    render_at_lod(bake, filter, view, view.lod, wi, wo)
+}
+
+/// [`render`] with the lookups at `lod` instead of the view's own: what a
+/// mesh renderer does whose LoD rule is not `log2` of the pixel size
+/// (`footprint::lod_from_derivatives`).
+pub fn render_at_lod(
+    bake: &Bake,
+    filter: &dyn Filter,
+    view: &OrthoView,
+    lod: f32,
+    wi: Vec3,
+    wo: Vec3,
+) -> Result<Image> {
+    bake.check_lod(lod)?;
     let n = bake.levels[0].width;
     let (w, h) = (view.width, view.height);
     let mut img = Image::new(w, h);
@@ -92,7 +106,7 @@ pub fn render(bake: &Bake, filter: &dyn Filter, view: &OrthoView, wi: Vec3, wo: 
     img.data.par_chunks_mut(w as usize).enumerate().for_each_init(Stats::default, |stats, (y, row)| {
         for (x, px) in row.iter_mut().enumerate() {
             let (u, v) = view.uv(x as u32, y as u32, n);
-            bake.sample(u, v, view.lod, channels, stats);
+            bake.sample(u, v, lod, channels, stats);
             *px = filter.eval(stats, wi, wo);
         }
     });

@@ -397,7 +397,7 @@ impl std::fmt::Display for Kernel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ortho::OrthoRenderer;
+    use crate::bake_gpu::Storage;
     use fiberlod_core::bake::{Bake, BakeOptions};
     use fiberlod_core::compare::Entry;
     use fiberlod_core::metrics::rel_mse;
@@ -436,7 +436,7 @@ mod tests {
     }
 
     /// The MIP-kernel reference against its exact CPU twin
-    /// (`reference::render_mip`) on the top view at LoD 2.5, where pixels
+    /// (`reference::render_mip`) on the top view with pixels of 2^2.5 texels, where pixels
     /// and texels do not line up: relative MSE ≤ 1e-3 at 1024 spp and
     /// falling with spp, as the pixel kernel's test asks. The filters are
     /// then judged against it: vmf's error there is its own, two orders
@@ -455,7 +455,7 @@ mod tests {
         let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
         let cfg = CONFIGS[5];
         let p = scene.params();
-        let exact_mip = fiberlod_core::reference::render_mip(&map, &p, &view, cfg.wi(), cfg.wo());
+        let exact_mip = fiberlod_core::reference::render_mip(&map, &p, &view, mesh_lod(&view, 64), cfg.wi(), cfg.wo());
         let exact_box = fiberlod_core::reference::render(&map, &p, &view, cfg.wi(), cfg.wo());
         let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
         let mut last = f64::INFINITY;
@@ -494,12 +494,14 @@ mod tests {
 
     /// A plane seen straight down by an orthographic camera is the
     /// plane-ortho scene: the mesh path (vertex transform, interpolated TBN,
-    /// derivative LoD) must reproduce the full-screen renderer's image, up to
-    /// the vertical flip between world +y and image rows.
+    /// derivative LoD) must reproduce the CPU filters on the same pixel grid
+    /// at the CPU twin's LoD of the pixel's footprint, up to the vertical
+    /// flip between world +y and image rows. f32 storage, so the only
+    /// difference is the shaders' arithmetic: relative MSE ≤ 1e-6.
     #[test]
-    fn top_view_of_the_plane_is_the_ortho_scene() {
+    fn top_view_of_the_plane_matches_the_cpu_filters() {
         let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-        let (mr, or) = (MeshRenderer::new(&gpu).unwrap(), OrthoRenderer::new(&gpu).unwrap());
+        let mr = MeshRenderer::new(&gpu).unwrap();
         let map =
             generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
                 .unwrap();
@@ -507,19 +509,28 @@ mod tests {
         let cfg = CONFIGS[5];
         let wi = cfg.wi();
         let p = scene.params();
+        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
         for m in Method::ALL {
             let e = Entry::method(m, 16);
             let bake =
                 Bake::new(&map, BakeOptions { k: e.k, mode: e.clusters, covariance: e.covariance, seed: 1 }).unwrap();
-            let gb = GpuBake::new(&gpu, &bake).unwrap();
+            let gb = GpuBake::with_storage(&gpu, &bake, Storage::F32).unwrap();
             let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
             let img = mr.render(&gpu, &frame, m).unwrap();
-            let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
-            let want = or.render(&gpu, &gb, m, &p, &view, (wi, cfg.wo())).unwrap();
+            let want =
+                fiberlod_core::scene::render_at_lod(&bake, &*m.filter(p), &view, mesh_lod(&view, 64), wi, cfg.wo())
+                    .unwrap();
             let e = rel_mse(&flip_rows(&img), &want).unwrap();
-            eprintln!("{m}: mesh top view vs plane-ortho, relative MSE {e:.2e}");
+            eprintln!("{m}: mesh top view vs the CPU filter, relative MSE {e:.2e}");
             assert!(e < 1e-6, "{m}: {e}");
         }
+    }
+
+    /// The LoD the mesh path derives for `view`'s square pixels on a
+    /// `size`² map (the CPU twin of the shader's rule).
+    fn mesh_lod(view: &OrthoView, size: u32) -> f32 {
+        let s = view.pixel_size();
+        fiberlod_core::footprint::lod_from_derivatives(glam::Vec2::new(s, 0.0), glam::Vec2::new(0.0, s), size)
     }
 
     /// Image rows reversed: world +y points up the image, texture v down.

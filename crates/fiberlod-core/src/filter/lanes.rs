@@ -86,9 +86,57 @@ fn gauss(inv_beta2_half: f32, norm: f32, x: f32) -> f32 {
     norm * exp_neg(-x * x * inv_beta2_half)
 }
 
+/// `exp_map(μ, d)` for `|d| ≤ π/2`: `cos|d|` and `sin|d|/|d|` by their
+/// Taylor series, then renormalised.
+#[inline(always)]
+fn exp_map_taylor(m: (f32, f32, f32), d: (f32, f32, f32)) -> (f32, f32, f32) {
+    let d2 = d.0 * d.0 + d.1 * d.1 + d.2 * d.2;
+    let cosd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (1.0 / 40320.0))));
+    let sincd = 1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0 - d2 * (1.0 / 362880.0))));
+    let (tx, ty, tz) = (m.0 * cosd + d.0 * sincd, m.1 * cosd + d.1 * sincd, m.2 * cosd + d.2 * sincd);
+    let inv = 1.0 / (tx * tx + ty * ty + tz * tz).sqrt();
+    (tx * inv, ty * inv, tz * inv)
+}
+
+/// The fiber angles of unit `t` that the lobes need:
+/// `(sin θi, sin θo, cos θi, cos θo, cos²θd, cos φ)`.
+#[inline(always)]
+fn cosines(wi: Vec3, wo: Vec3, wiwo: f32, t: (f32, f32, f32)) -> [f32; 6] {
+    let (tx, ty, tz) = t;
+    let si = (wi.x * tx + wi.y * ty + wi.z * tz).clamp(-1.0, 1.0);
+    let so = (wo.x * tx + wo.y * ty + wo.z * tz).clamp(-1.0, 1.0);
+    // cos θ = |w × t| (well conditioned when w ∥ ±t).
+    let (ax, ay, az) = (wi.y * tz - wi.z * ty, wi.z * tx - wi.x * tz, wi.x * ty - wi.y * tx);
+    let (bx, by, bz) = (wo.y * tz - wo.z * ty, wo.z * tx - wo.x * tz, wo.x * ty - wo.y * tx);
+    let ci = (ax * ax + ay * ay + az * az).sqrt().min(1.0);
+    let co = (bx * bx + by * by + bz * bz).sqrt().min(1.0);
+    let cos2d = (0.5 * (1.0 + co * ci + so * si)).max(COS2_THETA_D_MIN);
+    let den = ci * co;
+    let cos_phi = if den > 1e-6 { ((wiwo - si * so) / den).clamp(-1.0, 1.0) } else { 1.0 };
+    [si, so, ci, co, cos2d, cos_phi]
+}
+
+/// TT's integrand at one node without `A_TT/2`: `g(√vtt; θh − α) · N_TT(φ) ·
+/// cos θi / cos²θd`, and `cos θi` for D.
+#[inline(always)]
+fn tt_at(p: &Params, c: &[f32; 6], vtt: f32, inv_g2h: f32, ntt_norm: f32) -> (f32, f32) {
+    const INV_SQRT_2PI: f32 = 0.398_942_3;
+    let [si, so, ci, co, cos2d, cos_phi] = *c;
+    let theta_h = 0.5 * atan2(si * co + ci * so, ci * co - si * so);
+    let sin_phi = ((1.0 - cos_phi) * (1.0 + cos_phi)).max(0.0).sqrt();
+    let xt = PI - atan2(sin_phi, cos_phi);
+    let ntt = ntt_norm
+        * (exp_neg(-xt * xt * inv_g2h)
+            + exp_neg(-(xt - 2.0 * PI) * (xt - 2.0 * PI) * inv_g2h)
+            + exp_neg(-(xt + 2.0 * PI) * (xt + 2.0 * PI) * inv_g2h));
+    let mtt = gauss(0.5 / vtt, INV_SQRT_2PI / vtt.sqrt(), theta_h - p.alpha_tt);
+    (mtt * ntt * ci / cos2d, ci)
+}
+
 /// Evaluates every occupied cluster of `s` (which must carry per-cluster
 /// second moments) with covariance widening, R's slow factors at its tilted
-/// point and TT's and D's at μ: [`super::VmfOptions::default`].
+/// point, and TT and D at three nodes along the cluster's major axis:
+/// [`super::VmfOptions::default`].
 pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
     const INV_SQRT_2PI: f32 = 0.398_942_3;
     // Indices of the occupied clusters; lanes past the end get W = 0.
@@ -124,30 +172,24 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
             let len2 = x * x + y * y + z * z;
             let inv_len = if len2 > 1e-24 { 1.0 / len2.sqrt() } else { 0.0 };
             let (mx, my, mz) = if inv_len > 0.0 { (x * inv_len, y * inv_len, z * inv_len) } else { (0.0, 0.0, 1.0) };
-            let si = (wi.x * mx + wi.y * my + wi.z * mz).clamp(-1.0, 1.0);
-            let so = (wo.x * mx + wo.y * my + wo.z * mz).clamp(-1.0, 1.0);
-            // cos θ = |w × μ| (well conditioned when w ∥ ±μ).
-            let (cix, ciy, ciz) = (wi.y * mz - wi.z * my, wi.z * mx - wi.x * mz, wi.x * my - wi.y * mx);
-            let (cox, coy, coz) = (wo.y * mz - wo.z * my, wo.z * mx - wo.x * mz, wo.x * my - wo.y * mx);
-            let ci = (cix * cix + ciy * ciy + ciz * ciz).sqrt().min(1.0);
-            let co = (cox * cox + coy * coy + coz * coz).sqrt().min(1.0);
+            let c0 = cosines(wi, wo, wiwo, (mx, my, mz));
+            let [si, so, ci, co, _, _] = c0;
             let theta_h = 0.5 * atan2(si * co + ci * so, ci * co - si * so);
-            let cos2d = (0.5 * (1.0 + co * ci + so * si)).max(COS2_THETA_D_MIN);
-            let den = ci * co;
-            let cos_phi = if den > 1e-6 { ((wiwo - si * so) / den).clamp(-1.0, 1.0) } else { 1.0 };
-            let sin_phi = ((1.0 - cos_phi) * (1.0 + cos_phi)).max(0.0).sqrt();
-            let phi = atan2(sin_phi, cos_phi);
             // ∇θh = ((wi − μ si)/ci + (wo − μ so)/co) / 2.
             let (ii, io) = (if ci > 1e-6 { 0.5 / ci } else { 0.0 }, if co > 1e-6 { 0.5 / co } else { 0.0 });
             let gx = (wi.x - mx * si) * ii + (wo.x - mx * so) * io;
             let gy = (wi.y - my * si) * ii + (wo.y - my * so) * io;
             let gz = (wi.z - mz * si) * ii + (wo.z - mz * so) * io;
-            let var = (m[0][l] * gx * gx
-                + m[1][l] * gy * gy
-                + m[2][l] * gz * gz
-                + 2.0 * (m[3][l] * gx * gy + m[4][l] * gx * gz + m[5][l] * gy * gz))
-                .max(0.0);
-            let (vr, vtt) = (br2 + var, btt2 + var);
+            let quad = |ux: f32, uy: f32, uz: f32, vx: f32, vy: f32, vz: f32| {
+                m[0][l] * ux * vx
+                    + m[1][l] * uy * vy
+                    + m[2][l] * uz * vz
+                    + m[3][l] * (ux * vy + uy * vx)
+                    + m[4][l] * (ux * vz + uz * vx)
+                    + m[5][l] * (uy * vz + uz * vy)
+            };
+            let var = quad(gx, gy, gz, gx, gy, gz).max(0.0);
+            let vr = br2 + var;
             let xr = theta_h - p.alpha_r;
             // R's slow factors at the tilted point μ ⊕ (−Σg·k), k = x/v capped
             // at one cluster σ (see `super::tilted`).
@@ -161,35 +203,39 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
             let kr = xr / vr;
             let mahal = kr.abs() * var.sqrt();
             let kr = if mahal > super::TILT_MAX_SIGMA { kr * (super::TILT_MAX_SIGMA / mahal) } else { kr };
-            let (dx, dy, dz) = (-sgx * kr, -sgy * kr, -sgz * kr);
-            let d2 = dx * dx + dy * dy + dz * dz;
-            // cos|d| and sin|d|/|d| by their Taylor series (|d| ≤ ~1 rad).
-            let cosd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (1.0 / 40320.0))));
-            let sincd = 1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0 - d2 * (1.0 / 362880.0))));
-            let (tx, ty, tz) = (mx * cosd + dx * sincd, my * cosd + dy * sincd, mz * cosd + dz * sincd);
-            let tinv = 1.0 / (tx * tx + ty * ty + tz * tz).sqrt();
-            let (tx, ty, tz) = (tx * tinv, ty * tinv, tz * tinv);
-            let sit = wi.x * tx + wi.y * ty + wi.z * tz;
-            let sot = wo.x * tx + wo.y * ty + wo.z * tz;
-            let (ax, ay, az) = (wi.y * tz - wi.z * ty, wi.z * tx - wi.x * tz, wi.x * ty - wi.y * tx);
-            let (bx, by, bz) = (wo.y * tz - wo.z * ty, wo.z * tx - wo.x * tz, wo.x * ty - wo.y * tx);
-            let cit = (ax * ax + ay * ay + az * az).sqrt().min(1.0);
-            let cot = (bx * bx + by * by + bz * bz).sqrt().min(1.0);
-            let cos2dt = (0.5 * (1.0 + cot * cit + sot * sit)).max(COS2_THETA_D_MIN);
-            let dent = cit * cot;
-            let cos_phit = if dent > 1e-6 { ((wiwo - sit * sot) / dent).clamp(-1.0, 1.0) } else { 1.0 };
-            let slow_r = cit / cos2dt * 0.25 * (0.5 * (1.0 + cos_phit)).max(0.0).sqrt();
+            let ct = cosines(wi, wo, wiwo, exp_map_taylor((mx, my, mz), (-sgx * kr, -sgy * kr, -sgz * kr)));
+            let slow_r = ct[2] / ct[4] * 0.25 * (0.5 * (1.0 + ct[5])).max(0.0).sqrt();
             let mr = gauss(0.5 / vr, INV_SQRT_2PI / vr.sqrt(), xr);
-            let mtt = gauss(0.5 / vtt, INV_SQRT_2PI / vtt.sqrt(), theta_h - p.alpha_tt);
-            let xt = PI - phi;
-            let ntt = ntt_norm
-                * (exp_neg(-xt * xt * inv_g2h)
-                    + exp_neg(-(xt - 2.0 * PI) * (xt - 2.0 * PI) * inv_g2h)
-                    + exp_neg(-(xt + 2.0 * PI) * (xt + 2.0 * PI) * inv_g2h));
-            let slow = ci / cos2d;
+            // TT and D at three nodes along the major axis (`super::tt_d_at_nodes`):
+            // the tangent-plane covariance in Duff et al.'s basis of μ.
+            let sgn = 1f32.copysign(mz);
+            let ba = -1.0 / (sgn + mz);
+            let bb = mx * my * ba;
+            let (e1x, e1y, e1z) = (1.0 + sgn * mx * mx * ba, sgn * bb, -sgn * mx);
+            let (e2x, e2y, e2z) = (bb, sgn + my * my * ba, -my);
+            let qa = quad(e1x, e1y, e1z, e1x, e1y, e1z);
+            let qb = quad(e2x, e2y, e2z, e2x, e2y, e2z);
+            let qc = quad(e1x, e1y, e1z, e2x, e2y, e2z);
+            let (mid, half) = (0.5 * (qa + qb), 0.5 * (qa - qb));
+            let disc = (half * half + qc * qc).sqrt();
+            let (ex, ey) = if half >= 0.0 { (half + disc, qc) } else { (qc, disc - half) };
+            let en = (ex * ex + ey * ey).sqrt();
+            let (ex, ey) = if en > 1e-30 { (ex / en, ey / en) } else { (1.0, 0.0) };
+            let (l1, l2) = ((mid + disc).max(0.0), (mid - disc).max(0.0));
+            let (u2x, u2y, u2z) = (e2x * ex - e1x * ey, e2y * ex - e1y * ey, e2z * ex - e1z * ey);
+            let g2 = gx * u2x + gy * u2y + gz * u2z;
+            let vtt = btt2 + l2 * g2 * g2;
+            let step = (3.0 * l1).sqrt().min(FRAC_PI_2);
+            let (dx, dy, dz) =
+                ((e1x * ex + e2x * ey) * step, (e1y * ex + e2y * ey) * step, (e1z * ex + e2z * ey) * step);
+            let cp = cosines(wi, wo, wiwo, exp_map_taylor((mx, my, mz), (dx, dy, dz)));
+            let cm = cosines(wi, wo, wiwo, exp_map_taylor((mx, my, mz), (-dx, -dy, -dz)));
+            let (t0, d0) = tt_at(p, &c0, vtt, inv_g2h, ntt_norm);
+            let (tp, dp) = tt_at(p, &cp, vtt, inv_g2h, ntt_norm);
+            let (tm, dm) = tt_at(p, &cm, vtt, inv_g2h, ntt_norm);
             lr[l] = w[l] * 0.5 * mr * slow_r;
-            ltt[l] = w[l] * 0.5 * mtt * slow * ntt;
-            ld[l] = w[l] * ci;
+            ltt[l] = w[l] * 0.5 * ((2.0 / 3.0) * t0 + (1.0 / 6.0) * (tp + tm));
+            ld[l] = w[l] * ((2.0 / 3.0) * d0 + (1.0 / 6.0) * (dp + dm));
         }
         sum_r += lr.iter().sum::<f32>();
         sum_tt += ltt.iter().sum::<f32>();

@@ -136,8 +136,43 @@ fn exp_map(mu: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
     return normalize(mu * cos(l) + d * (sin(l) / l));
 }
 
+// The principal axes of a cluster's tangent-plane covariance m2/w (valid
+// ⊥ mu), in Duff et al.'s basis of mu: `filter::principal_axes`.
+struct Axes {
+    u1: vec3<f32>,
+    l1: f32,
+    u2: vec3<f32>,
+    l2: f32,
+};
+
+fn principal_axes(m2a: vec4<f32>, m2b: vec2<f32>, w: f32, mu: vec3<f32>) -> Axes {
+    let sgn = select(-1.0, 1.0, mu.z >= 0.0);
+    let ba = -1.0 / (sgn + mu.z);
+    let bb = mu.x * mu.y * ba;
+    let e1 = vec3<f32>(1.0 + sgn * mu.x * mu.x * ba, sgn * bb, -sgn * mu.x);
+    let e2 = vec3<f32>(bb, sgn + mu.y * mu.y * ba, -mu.y);
+    let a = sym3_quad(m2a, m2b, e1) / w;
+    let b = sym3_quad(m2a, m2b, e2) / w;
+    let c = dot(sym3_mul(m2a, m2b, e2), e1) / w;
+    let mid = 0.5 * (a + b);
+    let half = 0.5 * (a - b);
+    let disc = sqrt(half * half + c * c);
+    var e = select(vec2<f32>(c, disc - half), vec2<f32>(half + disc, c), half >= 0.0);
+    let n = length(e);
+    e = select(vec2<f32>(1.0, 0.0), e / n, n > 1e-30);
+    return Axes(e1 * e.x + e2 * e.y, max(mid + disc, 0.0), e2 * e.x - e1 * e.y, max(mid - disc, 0.0));
+}
+
+// TT's integrand at one node, without A_TT/2, and cos θi for D.
+fn tt_at(p: BcsdfParams, t: vec3<f32>, vtt: f32, wi: vec3<f32>, wo: vec3<f32>) -> vec2<f32> {
+    let a = fiber_angles(t, wi, wo);
+    let f = gaussian(sqrt(vtt), a.theta_h - p.alpha_tt) * a.cos_theta_i / a.cos2_theta_d * n_tt(p.gamma_tt, a.phi);
+    return vec2<f32>(f, a.cos_theta_i);
+}
+
 // One cluster of `vmf` (default options): covariance widening along ∇θh,
-// R's slow factors at the lobe-tilted point, TT's and D's at μ.
+// R's slow factors at the lobe-tilted point, TT and D by the three-node
+// Gauss–Hermite rule along the major axis (`filter::tt_d_at_nodes`).
 fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
     let w = cl.w;
     if (w <= 0.0) {
@@ -149,10 +184,7 @@ fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi
     let g = grad_theta_h(mu, wi, wo);
     let v = max(sym3_quad(m2a, m2b, g) / w, 0.0);
     let vr = p.beta_r * p.beta_r + v;
-    let vtt = p.beta_tt * p.beta_tt + v;
     let xr = a.theta_h - p.alpha_r;
-    let xtt = a.theta_h - p.alpha_tt;
-    let s = a.cos_theta_i / a.cos2_theta_d;
     var sg = sym3_mul(m2a, m2b, g) / w;
     sg = sg - mu * dot(sg, mu);
     var k = xr / vr;
@@ -162,7 +194,11 @@ fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi
     }
     let at = fiber_cosines(exp_map(mu, sg * -k), wi, wo);
     let sr = at.x / at.y * n_r(at.z);
-    return (p.a_r.xyz * (0.5 * gaussian(sqrt(vr), xr) * sr)
-        + p.a_tt.xyz * (0.5 * gaussian(sqrt(vtt), xtt) * s * n_tt(p.gamma_tt, a.phi))
-        + eval_d(p) * a.cos_theta_i) * w;
+    let ax = principal_axes(m2a, m2b, w, mu);
+    let g2 = dot(g, ax.u2);
+    let vtt = p.beta_tt * p.beta_tt + ax.l2 * g2 * g2;
+    let step = ax.u1 * min(sqrt(3.0 * ax.l1), 0.5 * PI);
+    let n0 = vec2<f32>(gaussian(sqrt(vtt), a.theta_h - p.alpha_tt) * a.cos_theta_i / a.cos2_theta_d * n_tt(p.gamma_tt, a.phi), a.cos_theta_i);
+    let nodes = (2.0 / 3.0) * n0 + (1.0 / 6.0) * (tt_at(p, exp_map(mu, step), vtt, wi, wo) + tt_at(p, exp_map(mu, -step), vtt, wi, wo));
+    return (p.a_r.xyz * (0.5 * gaussian(sqrt(vr), xr) * sr) + p.a_tt.xyz * (0.5 * nodes.x) + eval_d(p) * nodes.y) * w;
 }

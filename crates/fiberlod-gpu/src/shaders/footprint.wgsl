@@ -1,7 +1,6 @@
 // The footprint a MIP-mapped lookup integrates over: the GPU twin of
 // `fiberlod_core::footprint`, operation for operation.
 
-// log2 of the longer texel-space derivative, clamped to 0 ..= log2(size).
 fn clamp_lod(lod: f32, size: u32) -> f32 {
     let top = log2(f32(max(size, 1u)));
     if (lod != lod) {
@@ -10,8 +9,10 @@ fn clamp_lod(lod: f32, size: u32) -> f32 {
     return clamp(lod, 0.0, top);
 }
 
+// The LoD whose trilinear kernel has the pixel box's variance,
+// h² = (|dx|² + |dy|²)/6 in texels, clamped to 0 ..= log2(size).
 fn lod_from_derivatives(dx: vec2<f32>, dy: vec2<f32>, size: u32) -> f32 {
-    return clamp_lod(0.5 * log2(max(dot(dx, dx), dot(dy, dy))), size);
+    return clamp_lod(0.5 * log2((dot(dx, dx) + dot(dy, dy)) / 6.0), size);
 }
 
 // One axis: invert the bilinear tent's CDF, then pick the texel within the

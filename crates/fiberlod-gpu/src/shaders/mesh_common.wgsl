@@ -87,8 +87,10 @@ fn to_eye(p: vec3<f32>) -> vec3<f32> {
     return normalize(u.eye.xyz);
 }
 
-// Where a fragment's lookups read: its UV, UV derivatives, and the
-// isotropic LoD of those derivatives in texels.
+// Where a fragment's lookups read: its UV, its UV derivatives scaled by
+// 1/√3 (for anisotropic lookups, so that the sampler's kernel has the pixel
+// box's variance, as `lod_from_derivatives` does for isotropic ones), and
+// the isotropic LoD.
 struct Footprint {
     uv: vec2<f32>,
     dx: vec2<f32>,
@@ -101,5 +103,7 @@ fn footprint(uv: vec2<f32>) -> Footprint {
     let dx = dpdx(uv);
     let dy = dpdy(uv);
     let size = textureDimensions(stats, 0);
-    return Footprint(uv, dx, dy, lod_from_derivatives(dx * vec2<f32>(size), dy * vec2<f32>(size), size.x));
+    let inv_sqrt3 = 0.5773503;
+    let lod = lod_from_derivatives(dx * vec2<f32>(size), dy * vec2<f32>(size), size.x);
+    return Footprint(uv, dx * inv_sqrt3, dy * inv_sqrt3, lod);
 }
