@@ -454,11 +454,12 @@ pub fn principal_axes(m2: &[f32; 6], w: f32, mu: Vec3) -> (Vec3, f32, Vec3, f32)
 /// θh variance `λ2 (∇θh·u2)²`. TT's slow factors are not slow in forward
 /// scattering: `cos θi / cos²θd` tends to `1/cos θi`, sharply peaked where
 /// tangents approach `wi`, and `N_TT(φ)` turns fast there, so their value
-/// at μ misses the cluster's mean (B3, B4). The nodes step at most 90°.
+/// at μ misses the cluster's mean (B3, B4). The nodes step at most 90°, and
+/// by `λ1` less [`NODE_VAR_FLOOR`].
 fn tt_d_at_nodes(p: &Params, m2: &[f32; 6], g: &ClusterGeom, wi: Vec3, wo: Vec3) -> (f32, f32) {
     let (u1, l1, u2, l2) = principal_axes(m2, g.weight, g.mu);
     let vtt = p.beta_tt * p.beta_tt + l2 * g.grad.dot(u2).powi(2);
-    let step = u1 * (3.0 * l1).sqrt().min(PI / 2.0);
+    let step = u1 * (3.0 * (l1 - NODE_VAR_FLOOR).max(0.0)).sqrt().min(PI / 2.0);
     let (mut tt, mut d) = (0.0, 0.0);
     for (t, wt) in [(g.mu, 2.0 / 3.0), (exp_map(g.mu, step), 1.0 / 6.0), (exp_map(g.mu, -step), 1.0 / 6.0)] {
         let a = Angles::new(t, wi, wo);
@@ -467,6 +468,15 @@ fn tt_d_at_nodes(p: &Params, m2: &[f32; 6], g: &ClusterGeom, wi: Vec3, wo: Vec3)
     }
     (0.5 * tt, d)
 }
+
+/// The major-axis variance (rad²) subtracted before TT's nodes are placed.
+/// The GPU stores second moments in f16 by default, whose rounding (half an
+/// ulp, 2⁻¹² of each channel) fakes tangent-plane variances of this size in
+/// a one-texel cluster: ±1.6° nodes, enough to move B3's sharp TT peak
+/// (`fiberlod eval --scenes plane-ortho --configs B3 --lods 0`: 8e-5 without
+/// the floor, 7e-7 with it). A larger floor gives back part of the nodes'
+/// gain at LoD 1, where real clusters are that tight.
+pub const NODE_VAR_FLOOR: f32 = 2.5e-4;
 
 /// Unscented transform over the cluster's tangent-plane covariance: sigma
 /// points `μ ± √(3λ_k) e_k` (weights 1/6) and μ (weight 1/3), mapped onto the

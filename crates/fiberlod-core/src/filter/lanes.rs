@@ -225,7 +225,7 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
             let (u2x, u2y, u2z) = (e2x * ex - e1x * ey, e2y * ex - e1y * ey, e2z * ex - e1z * ey);
             let g2 = gx * u2x + gy * u2y + gz * u2z;
             let vtt = btt2 + l2 * g2 * g2;
-            let step = (3.0 * l1).sqrt().min(FRAC_PI_2);
+            let step = (3.0 * (l1 - super::NODE_VAR_FLOOR).max(0.0)).sqrt().min(FRAC_PI_2);
             let (dx, dy, dz) =
                 ((e1x * ex + e2x * ey) * step, (e1y * ex + e2y * ey) * step, (e1z * ex + e2z * ey) * step);
             let cp = cosines(wi, wo, wiwo, exp_map_taylor((mx, my, mz), (dx, dy, dz)));

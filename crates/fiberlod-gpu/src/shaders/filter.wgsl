@@ -128,6 +128,9 @@ fn vmf_paper_cluster(p: BcsdfParams, cl: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>
 // See `fiberlod_core::filter::TILT_MAX_SIGMA`.
 const TILT_MAX_SIGMA: f32 = 1.0;
 
+// See `fiberlod_core::filter::NODE_VAR_FLOOR`.
+const NODE_VAR_FLOOR: f32 = 2.5e-4;
+
 fn exp_map(mu: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
     let l = length(d);
     if (l < 1e-9) {
@@ -197,7 +200,7 @@ fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi
     let ax = principal_axes(m2a, m2b, w, mu);
     let g2 = dot(g, ax.u2);
     let vtt = p.beta_tt * p.beta_tt + ax.l2 * g2 * g2;
-    let step = ax.u1 * min(sqrt(3.0 * ax.l1), 0.5 * PI);
+    let step = ax.u1 * min(sqrt(3.0 * max(ax.l1 - NODE_VAR_FLOOR, 0.0)), 0.5 * PI);
     let n0 = vec2<f32>(gaussian(sqrt(vtt), a.theta_h - p.alpha_tt) * a.cos_theta_i / a.cos2_theta_d * n_tt(p.gamma_tt, a.phi), a.cos_theta_i);
     let nodes = (2.0 / 3.0) * n0 + (1.0 / 6.0) * (tt_at(p, exp_map(mu, step), vtt, wi, wo) + tt_at(p, exp_map(mu, -step), vtt, wi, wo));
     return (p.a_r.xyz * (0.5 * gaussian(sqrt(vr), xr) * sr) + p.a_tt.xyz * (0.5 * nodes.x) + eval_d(p) * nodes.y) * w;
