@@ -3,12 +3,13 @@
 
 use crate::output::{self, create_dir, progress, write_file, Sheets};
 use crate::{
-    AblateArgs, BakeArgs, CheckLobesArgs, CompareArgs, DemoArgs, InspectArgs, PatternArgs, RenderArgs, SceneRenderArgs,
-    SweepArgs,
+    AblateArgs, BakeArgs, CheckLobesArgs, CompareArgs, DemoArgs, DiffArgs, InspectArgs, PatternArgs, RenderArgs,
+    SceneRenderArgs, SweepArgs,
 };
 use fiberlod_core::bake::{file as bakefile, Bake, BakeOptions, ClusterMode};
 use fiberlod_core::compare::{self, CompareSpec, Entry};
 use fiberlod_core::filter::{self, Method};
+use fiberlod_core::raster::Image;
 use fiberlod_core::scene::{self, OrthoView};
 use fiberlod_core::tangent_map::{generate, Pattern, PatternParams, TangentMap};
 use fiberlod_core::{lobes, metrics, reference};
@@ -164,6 +165,42 @@ pub fn bake(a: BakeArgs) -> Res {
         if b.has_covariance() { "yes" } else { "no" },
         a.output.display()
     );
+    Ok(())
+}
+
+/// `fiberlod diff`: the metrics of MATH.md §8 between two linear EXRs, the
+/// exposure for ꟻLIP taken from the reference as everywhere else. ꟻLIP is
+/// over the whole image (`eval` averages the mesh scenes' over the cloth).
+pub fn diff(a: DiffArgs) -> Res {
+    if !(a.ppd.is_finite() && a.ppd > 0.0) {
+        return Err(format!("--ppd {}: must be a positive number of pixels per degree", a.ppd));
+    }
+    let test = Image::load_exr(&a.test).map_err(err)?;
+    let refimg = Image::load_exr(&a.reference).map_err(err)?;
+    if (test.width, test.height) != (refimg.width, refimg.height) {
+        return Err(format!(
+            "{} is {}×{} but the reference {} is {}×{}",
+            a.test.display(),
+            test.width,
+            test.height,
+            a.reference.display(),
+            refimg.width,
+            refimg.height
+        ));
+    }
+    let mse = metrics::mse(&test, &refimg).map_err(err)?;
+    let rel = metrics::rel_mse(&test, &refimg).map_err(err)?;
+    let exposure = metrics::exposure_for(&refimg);
+    let flip = metrics::flip(&test, &refimg, exposure, a.ppd).map_err(err)?;
+    println!("test         {} ({}×{})", a.test.display(), test.width, test.height);
+    println!("reference    {}", a.reference.display());
+    println!("MSE          {mse:.4e}");
+    println!("relative MSE {rel:.4e}  (MSE / mean(reference²))");
+    println!("mean ꟻLIP    {:.4}  (LDR ꟻLIP at {} ppd, exposure {exposure:.3} from the reference)", flip.mean, a.ppd);
+    if let Some(map) = &a.map {
+        flip.save_error_map_png(map).map_err(err)?;
+        println!("wrote the ꟻLIP error map to {}", map.display());
+    }
     Ok(())
 }
 

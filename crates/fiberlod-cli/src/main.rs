@@ -48,6 +48,8 @@ enum Command {
     CheckLobes(CheckLobesArgs),
     /// Ablation of vmf's parts: cluster placement, widening, covariance, sigma points and K.
     Ablate(AblateArgs),
+    /// Score one linear EXR against another: MSE, relative MSE and mean ꟻLIP, optionally the ꟻLIP map.
+    Diff(DiffArgs),
     /// Render a scene file (mesh, camera, lights, material, map) on the GPU; writes EXR and PNG.
     Render(SceneRenderArgs),
     /// GPU frame times of every method on a scene, their ratio to naive, and vmf's equal-error speedup.
@@ -230,6 +232,20 @@ pub struct BakeArgs {
     /// Output bake file (.flbake).
     #[arg(short, long)]
     pub output: PathBuf,
+}
+
+#[derive(Args)]
+pub struct DiffArgs {
+    /// The image to score (linear EXR), e.g. a cell of `fiberlod eval`.
+    pub test: PathBuf,
+    /// The reference (linear EXR) of the same size.
+    pub reference: PathBuf,
+    /// Also write the ꟻLIP error map (magma PNG) here.
+    #[arg(long)]
+    pub map: Option<PathBuf>,
+    /// ꟻLIP's viewing condition in pixels per degree.
+    #[arg(long, default_value_t = 67.0)]
+    pub ppd: f32,
 }
 
 #[derive(Args)]
@@ -465,6 +481,7 @@ fn main() -> ExitCode {
         Command::Demo(a) => commands::demo(a),
         Command::CheckLobes(a) => commands::check_lobes(a),
         Command::Ablate(a) => commands::ablate(a),
+        Command::Diff(a) => commands::diff(a),
         Command::Render(a) => commands::render(a),
         Command::Bench(a) => bench::run(a),
         Command::Eval(a) => eval::run(a),

@@ -337,6 +337,28 @@ fn render_ortho_writes_exr_and_png() {
 }
 
 #[test]
+fn diff_scores_two_renders_and_names_mismatched_files() {
+    let tmp = Tmp::new("diff");
+    for (m, out) in [("vmf", "a.exr"), ("naive", "b.exr")] {
+        succeeds(&tmp, &["render-ortho", "builtin:knit", "--method", m, "--lod", "3", "--size", "32", "-o", out]);
+    }
+    let same = stdout(&succeeds(&tmp, &["diff", "a.exr", "a.exr"]));
+    assert!(same.contains("relative MSE 0.0000e0"), "{same}");
+    let out = stdout(&succeeds(&tmp, &["diff", "b.exr", "a.exr", "--map", "m.png"]));
+    let rel: f64 = out
+        .lines()
+        .find_map(|l| l.strip_prefix("relative MSE "))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no relative MSE in {out}"));
+    assert!(rel > 1e-4 && rel.is_finite(), "{out}");
+    assert_eq!(image::open(tmp.path("m.png")).unwrap().width(), 32);
+    succeeds(&tmp, &["render-ortho", "builtin:knit", "--lod", "3", "--size", "16", "-o", "c.exr"]);
+    fails(&tmp, &["diff", "c.exr", "a.exr"], &["c.exr", "16×16", "a.exr", "32×32"]);
+    fails(&tmp, &["diff", "missing.exr", "a.exr"], &["missing.exr"]);
+}
+
+#[test]
 fn compare_writes_results_json() {
     let tmp = Tmp::new("compare");
     succeeds(&tmp, &["compare", "--patterns", "knit", "--configs", "B1", "--lods", "2", "--size", "32", "-o", "out"]);
@@ -385,6 +407,7 @@ fn help_of_every_subcommand() {
         ),
         ("bake", &["<MAP>", "-k", "--clusters", "--no-covariance", "--seed", "--output"]),
         ("inspect", &["<FILE>"]),
+        ("diff", &["<TEST>", "<REFERENCE>", "--map", "--ppd"]),
         (
             "render-ortho",
             &[
