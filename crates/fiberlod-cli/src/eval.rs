@@ -61,11 +61,19 @@ pub struct EvalSpec {
     pub seed: u64,
     /// Timed frames per cell (after one warm-up frame); the median is kept.
     pub frames: usize,
+    /// Footprint taps per pixel on the perspective scenes (`render.taps`:
+    /// 1 or 4), for every method and the `mip` reference alike.
+    #[serde(default = "one")]
+    pub taps: u32,
     pub ppd: f32,
     pub reference_kernels: Vec<String>,
     /// `scene:FNV-1a 64 of its TOML`, so an edited scene file is noticed.
     pub scene_digests: Vec<String>,
     pub version: String,
+}
+
+fn one() -> u32 {
+    1
 }
 
 /// Rejects what cannot run, naming the option.
@@ -120,6 +128,9 @@ impl EvalSpec {
         if !(2..=1 << 16).contains(&spp) {
             return Err(format!("--spp {spp}: use 2..=65536 (the standard error needs two samples)"));
         }
+        if ![1, 4].contains(&a.taps) {
+            return Err(format!("--taps {}: use 1 or 4", a.taps));
+        }
         let frames = a.frames.unwrap_or(if quick { 3 } else { 10 });
         if frames == 0 || frames > 1000 {
             return Err(format!("--frames {frames}: use 1..=1000"));
@@ -156,6 +167,7 @@ impl EvalSpec {
             spp,
             seed: a.seed,
             frames,
+            taps: a.taps,
             ppd: metrics::DEFAULT_PPD,
             reference_kernels: REFERENCE_KERNELS.iter().map(|k| k.name().to_string()).collect(),
             scene_digests,
@@ -495,9 +507,10 @@ struct SceneGpu {
     mesh: Option<(MeshRenderer, MeshRenderer)>,
 }
 
-fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], seed: u64) -> Result<SceneGpu, String> {
+fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], seed: u64, taps: u32) -> Result<SceneGpu, String> {
     let text = SCENES.iter().find(|s| s.0 == id).expect("validated scene").1;
-    let scene = SceneFile::parse(text).map_err(|e| format!("scenes/{id}.toml: {e}"))?;
+    let mut scene = SceneFile::parse(text).map_err(|e| format!("scenes/{id}.toml: {e}"))?;
+    scene.render.taps = taps;
     // eval bakes every method itself, with the bake options it is defined on.
     let source = scene
         .texture
@@ -579,7 +592,7 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
                 continue;
             }
             bar.set_message(format!("{scene_id}: bake"));
-            let sg = scene_gpu(&gpu, scene_id, &methods, spec.seed)?;
+            let sg = scene_gpu(&gpu, scene_id, &methods, spec.seed, spec.taps)?;
             // plane-ortho's texel responses depend on the configuration only.
             let mut sat: Option<(String, reference::PeriodicSat)> = None;
             for g in mine {

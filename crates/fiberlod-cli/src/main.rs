@@ -115,6 +115,10 @@ pub struct EvalArgs {
     /// Timed frames per cell after one warm-up; the median is reported [default: 10; --quick: 3].
     #[arg(long)]
     pub frames: Option<usize>,
+    /// Footprint taps per pixel on the perspective scenes, 1 or 4 (render.taps: the pixel's 2×2 quarters,
+    /// each filtered one LoD finer, for every method and the mip reference; four times the cost).
+    #[arg(long, default_value_t = 1)]
+    pub taps: u32,
     /// index.html embeds the images as data URIs while their files total at most this many MB, else links
     /// them (a report option: it does not enter params.json, and changing it recomputes nothing).
     #[arg(long, default_value_t = report::EMBED_MB)]

@@ -311,6 +311,7 @@ fn bad_eval_input_is_one_line_naming_the_option() {
     fails(&tmp, &["eval", "--methods", "vmf,naive,vmf"], &["--methods", "'vmf' is listed twice"]);
     fails(&tmp, &["eval", "--lods", "0-3,2"], &["--lods", "'2' is listed twice"]);
     fails(&tmp, &["eval", "--size", "0x10"], &["--size"]);
+    fails(&tmp, &["eval", "--taps", "3"], &["--taps 3", "1 or 4"]);
     std::fs::write(tmp.path("file"), "not a folder").unwrap();
     fails(&tmp, &["eval", "--quick", "-o", "file/out"], &["-o", "file/out"]);
     fails(&tmp, &["eval", "--quick", "-o", "/proc/fiberlod-eval"], &["-o", "/proc/fiberlod-eval"]);

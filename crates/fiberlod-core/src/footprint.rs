@@ -26,6 +26,21 @@ pub fn lod_from_derivatives(dx: Vec2, dy: Vec2, size: u32) -> f32 {
     clamp_lod(lod, size)
 }
 
+/// Tap `s` of `n` (1 or 4) over a pixel whose UV derivatives are `dx`, `dy`
+/// (MATH.md §3: the filters estimate `f_eff` over the pixel's box): `n = 1`
+/// is the pixel itself; `n = 4` splits it into its 2×2 quarters, each looked
+/// up at its centre with half the derivatives, one LoD finer. The mean of
+/// four such lookups weights the box more evenly than one lookup's smooth
+/// kernel does. Returns `(uv, lod)`; the WGSL twin is `footprint_tap`.
+pub fn tap(uv: Vec2, dx: Vec2, dy: Vec2, lod: f32, s: u32, n: u32) -> (Vec2, f32) {
+    if n <= 1 {
+        return (uv, lod);
+    }
+    let ox = if s & 1 == 1 { 0.25 } else { -0.25 };
+    let oy = if s & 2 == 2 { 0.25 } else { -0.25 };
+    (uv + dx * ox + dy * oy, (lod - 1.0).max(0.0))
+}
+
 /// `lod` clamped to the pyramid of a `size`² map (NaN counts as 0).
 pub fn clamp_lod(lod: f32, size: u32) -> f32 {
     let max = (size.max(1) as f32).log2();

@@ -272,6 +272,34 @@ mod tests {
         assert!(differ as f64 <= 1e-3 * N as f64, "{differ} of {N} draws differ");
     }
 
+    /// The footprint taps: the same UV and LoD on both sides to f32
+    /// rounding (1e-5 of the UV's magnitude; the LoD exactly).
+    #[test]
+    fn footprint_taps_agree() {
+        let (gpu, h) = gpu();
+        let mut rng = Rng(9);
+        let p = Params::default();
+        let (mut inputs, mut cpu) = (Vec::new(), Vec::new());
+        for _ in 0..N {
+            let uv = glam::Vec2::new(rng.f() * 8.0 - 4.0, rng.f() * 8.0 - 4.0);
+            let mut d = || (rng.f() * 2.0 - 1.0) * 10f32.powf(rng.f() * 4.0 - 4.0);
+            let (dx, dy) = (glam::Vec2::new(d(), d()), glam::Vec2::new(d(), d()));
+            let lod = rng.f() * 10.0;
+            let n = if rng.f() < 0.25 { 1 } else { 4 };
+            let s = (rng.f() * 4.0) as u32 % 4;
+            inputs.extend([[uv.x, uv.y, lod, (s + 8 * n) as f32], [dx.x, dx.y, dy.x, dy.y]]);
+            cpu.push(footprint::tap(uv, dx, dy, lod, s, n));
+        }
+        let job =
+            Job { entry: "footprint_tap_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: N };
+        let out = h.run(&gpu, &job).unwrap();
+        for (i, (g, (uv, lod))) in out.iter().zip(&cpu).enumerate() {
+            let tol = 1e-5 * uv.abs().max_element().max(1.0);
+            assert!((g[0] - uv.x).abs() <= tol && (g[1] - uv.y).abs() <= tol, "case {i}: GPU {g:?} vs CPU {uv}");
+            assert_eq!(g[2], *lod, "case {i}: LoD");
+        }
+    }
+
     #[test]
     fn bcsdf_lobes_agree() {
         let (gpu, h) = gpu();

@@ -29,7 +29,8 @@ struct SceneUniforms {
     lights: [GpuLight; 4],
     n_lights: u32,
     aniso: u32,
-    _pad: [u32; 2],
+    taps: u32,
+    _pad: u32,
     jitter: [f32; 2],
     _pad2: [f32; 2],
     xi: [f32; 4],
@@ -171,7 +172,11 @@ impl MeshRenderer {
                 Kernel::Pixel => {
                     p.uniforms.jitter = [(2.0 * (sx - 0.5) / w as f64) as f32, (-2.0 * (sy - 0.5) / h as f64) as f32]
                 }
-                Kernel::Mip => p.uniforms.xi = [sx as f32, sy as f32, next() as f32, 0.0],
+                // xi.w picks the footprint tap, in turn over the passes.
+                Kernel::Mip => {
+                    let taps = frame.scene.render.taps;
+                    p.uniforms.xi = [sx as f32, sy as f32, next() as f32, ((s % taps) as f32 + 0.5) / taps as f32]
+                }
             }
             gpu.queue.write_buffer(&p.ubuf, 0, bytemuck::bytes_of(&p.uniforms));
             let mut enc = self.encode(gpu, &p, None);
@@ -290,7 +295,8 @@ impl MeshRenderer {
             lights,
             n_lights: scene.lights.len() as u32,
             aniso: scene.render.anisotropy as u32,
-            _pad: [0; 2],
+            taps: scene.render.taps,
+            _pad: 0,
             jitter: [0.0; 2],
             _pad2: [0.0; 2],
             xi: [0.0; 4],
@@ -524,6 +530,49 @@ mod tests {
             eprintln!("{m}: mesh top view vs the CPU filter, relative MSE {e:.2e}");
             assert!(e < 1e-6, "{m}: {e}");
         }
+    }
+
+    /// With `render.taps = 4` each pixel is the mean of four lookups, one per
+    /// quarter of the pixel, one LoD finer (`footprint::tap`): the mesh
+    /// path must match the CPU filter doing the same, to 1e-6 as above.
+    #[test]
+    fn four_footprint_taps_match_the_cpu_taps() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let mr = MeshRenderer::new(&gpu).unwrap();
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let (one_tap, mesh, px, lod) = top_view_scene(2.5);
+        let mut four = one_tap.clone();
+        four.render.taps = 4;
+        let cfg = CONFIGS[5];
+        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
+        let bake = Bake::new(&map, BakeOptions::default()).unwrap();
+        let gb = GpuBake::with_storage(&gpu, &bake, Storage::F32).unwrap();
+        let render = |scene: &SceneFile| {
+            let frame = Frame { scene, mesh: &mesh, bake: &gb, size: (px, px) };
+            flip_rows(&mr.render(&gpu, &frame, Method::Vmf).unwrap())
+        };
+        let (img, img1) = (render(&four), render(&one_tap));
+        let filter = Method::Vmf.filter(four.params());
+        let d = view.pixel_size() / 64.0;
+        let (dx, dy) = (glam::Vec2::new(d, 0.0), glam::Vec2::new(0.0, d));
+        let lod0 = mesh_lod(&view, 64);
+        let want = Image::from_fn(px, px, |x, y| {
+            let (u, v) = view.uv(x, y, 64);
+            let mut st = fiberlod_core::bake::Stats::default();
+            let mut sum = glam::Vec3::ZERO;
+            for s in 0..4 {
+                let (uv, l) = fiberlod_core::footprint::tap(glam::Vec2::new(u, v), dx, dy, lod0, s, 4);
+                bake.sample(uv.x, uv.y, l, filter.channels(), &mut st);
+                sum += filter.eval(&st, cfg.wi(), cfg.wo());
+            }
+            sum / 4.0
+        });
+        let (e, e1) = (rel_mse(&img, &want).unwrap(), rel_mse(&img1, &want).unwrap());
+        eprintln!("vmf, 4 taps: mesh vs the CPU taps, relative MSE {e:.2e} (one tap against them: {e1:.2e})");
+        assert!(e < 1e-6, "{e}");
+        assert!(e1 > 1e-4, "one tap should differ from four: {e1}");
     }
 
     /// The LoD the mesh path derives for `view`'s square pixels on a

@@ -173,6 +173,15 @@ pub struct RenderSpec {
     /// 1: trilinear; 2..=16: anisotropic filtering with that many taps.
     #[serde(default = "default_anisotropy")]
     pub anisotropy: u16,
+    /// Footprint taps per pixel: 1, or 4 (the pixel's 2×2 quarters, each
+    /// filtered one LoD finer; four times the cost, closer to the pixel's
+    /// box). See `fiberlod_core::footprint::tap`.
+    #[serde(default = "default_taps")]
+    pub taps: u32,
+}
+
+fn default_taps() -> u32 {
+    1
 }
 
 fn default_anisotropy() -> u16 {
@@ -181,7 +190,7 @@ fn default_anisotropy() -> u16 {
 
 impl Default for RenderSpec {
     fn default() -> Self {
-        RenderSpec { method: "vmf".into(), size: [960, 540], anisotropy: 1 }
+        RenderSpec { method: "vmf".into(), size: [960, 540], anisotropy: 1, taps: 1 }
     }
 }
 
@@ -261,6 +270,9 @@ impl SceneFile {
         pos("texture.tiles", self.texture.tiles)?;
         if !(1..=16).contains(&self.render.anisotropy) {
             return Err(format!("render.anisotropy = {} must be within 1..=16", self.render.anisotropy));
+        }
+        if ![1, 4].contains(&self.render.taps) {
+            return Err(format!("render.taps = {} must be 1 or 4", self.render.taps));
         }
         if self.render.size.contains(&0) || self.render.size.iter().any(|&s| s > 8192) {
             return Err(format!("render.size = {:?} must be within 1..=8192", self.render.size));
@@ -393,6 +405,7 @@ tiles = 16
             (format!("{GOOD}[material]\na_tt = [0.5, -0.1, 0.5]\n"), "material.a_tt"),
             (format!("{GOOD}[material]\nbeta_tt = 10.0\n"), "beta_tt"),
             (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nanisotropy = 17\n"), "render.anisotropy"),
+            (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\ntaps = 2\n"), "render.taps"),
             (GOOD.replace("kind = \"plane\"", "kind = \"sphere\""), "sphere"),
             (GOOD.replace("irradiance = 1.0", "irradiance = 1.0\ncolour = 3"), "colour"),
             (GOOD.replace("up = [0.0, 0.0, 1.0]", "up = [0.0, 1.0, -0.4]"), "camera.up"),

@@ -15,6 +15,18 @@ fn lod_from_derivatives(dx: vec2<f32>, dy: vec2<f32>, size: u32) -> f32 {
     return clamp_lod(0.5 * log2((dot(dx, dx) + dot(dy, dy)) / 6.0), size);
 }
 
+// Tap s of n (1 or 4) over a pixel whose UV derivatives are dx, dy: n = 1
+// is the pixel itself; n = 4 its 2×2 quarters, each looked up at its centre
+// one LoD finer. Returns (uv, lod). `footprint::tap` is the twin.
+fn footprint_tap(uv: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, lod: f32, s: u32, n: u32) -> vec3<f32> {
+    if (n <= 1u) {
+        return vec3<f32>(uv, lod);
+    }
+    let ox = select(-0.25, 0.25, (s & 1u) == 1u);
+    let oy = select(-0.25, 0.25, (s & 2u) == 2u);
+    return vec3<f32>(uv + ox * dx + oy * dy, max(lod - 1.0, 0.0));
+}
+
 // One axis: invert the bilinear tent's CDF, then pick the texel within the
 // chosen tap's block of `block` level-0 texels.
 fn kernel_axis(coord: f32, size_l: u32, block: u32, xi: f32) -> u32 {

@@ -83,6 +83,19 @@ fn filter_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     outputs[5u * i + 4u] = vec4<f32>(ours, 0.0);
 }
 
+// In: (u, v, lod, s + 8n), (dx, dy). Out: the tap's (u, v, lod), 0.
+@compute @workgroup_size(64)
+fn footprint_tap_cases(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (i >= u.n) {
+        return;
+    }
+    let a = inputs[2u * i];
+    let d = inputs[2u * i + 1u];
+    let code = u32(a.w);
+    outputs[i] = vec4<f32>(footprint_tap(a.xy, d.xy, d.zw, a.z, code % 8u, code / 8u), 0.0);
+}
+
 // In: (u, v, lod, size), (xi, 0), (dx, dy) in texels. Out: the drawn
 // level-0 texel (x, y), the LoD of the derivatives, 0.
 @compute @workgroup_size(64)

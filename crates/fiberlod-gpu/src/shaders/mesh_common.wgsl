@@ -21,7 +21,8 @@ struct SceneUniforms {
     // anisotropic filtering from the UV derivatives. (The method and K are
     // pipeline constants, `scene.wgsl`.)
     aniso: u32,
-    _pad0: u32,
+    // Footprint taps per pixel, 1 or 4 (`footprint_tap`).
+    taps: u32,
     _pad1: u32,
     // Sub-pixel offset of this pass in clip units (the reference jitters it).
     jitter: vec2<f32>,
@@ -87,10 +88,8 @@ fn to_eye(p: vec3<f32>) -> vec3<f32> {
     return normalize(u.eye.xyz);
 }
 
-// Where a fragment's lookups read: its UV, its UV derivatives scaled by
-// 1/√3 (for anisotropic lookups, so that the sampler's kernel has the pixel
-// box's variance, as `lod_from_derivatives` does for isotropic ones), and
-// the isotropic LoD.
+// Where a fragment's lookups read: its UV, its UV derivatives, and the
+// isotropic LoD of those derivatives.
 struct Footprint {
     uv: vec2<f32>,
     dx: vec2<f32>,
@@ -103,7 +102,14 @@ fn footprint(uv: vec2<f32>) -> Footprint {
     let dx = dpdx(uv);
     let dy = dpdy(uv);
     let size = textureDimensions(stats, 0);
-    let inv_sqrt3 = 0.5773503;
     let lod = lod_from_derivatives(dx * vec2<f32>(size), dy * vec2<f32>(size), size.x);
-    return Footprint(uv, dx * inv_sqrt3, dy * inv_sqrt3, lod);
+    return Footprint(uv, dx, dy, lod);
+}
+
+// Tap s of u.taps over the fragment's footprint: a quarter pixel has half
+// the derivatives.
+fn tap(f: Footprint, s: u32) -> Footprint {
+    let t = footprint_tap(f.uv, f.dx, f.dy, f.lod, s, u.taps);
+    let k = select(1.0, 0.5, u.taps > 1u);
+    return Footprint(t.xy, f.dx * k, f.dy * k, t.z);
 }

@@ -7,8 +7,9 @@
 //   sample has its own surface point, wi and wo, and takes the nearest
 //   texel;
 // - 1, the MIP kernel: the pass is not jittered; the texel is drawn
-//   from the trilinear lookup's kernel at the fragment's footprint by this
-//   pass's `u.xi` (see `fiberlod_core::footprint`).
+//   from the trilinear lookup's kernel at the fragment's footprint (at its
+//   tap `u.xi.w · u.taps` when the filters take several) by this pass's
+//   `u.xi` (see `fiberlod_core::footprint`).
 // KERNEL selects which.
 
 // 0: the pixel kernel, 1: the MIP kernel; compiled in per pipeline.
@@ -16,13 +17,13 @@ override KERNEL: u32 = 0u;
 
 @fragment
 fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
-    let fp = footprint(in.uv);
+    let fp = tap(footprint(in.uv), min(u32(u.xi.w * f32(u.taps)), u.taps - 1u));
     let to_local = to_local_frame(in);
     let wo = to_local * to_eye(in.world);
     let size = textureDimensions(stats, 0);
     var texel = vec2<i32>(floor(fract(in.uv) * vec2<f32>(size)));
     if (KERNEL == 1u) {
-        texel = vec2<i32>(mip_kernel_texel(in.uv, fp.lod, size.x, u.xi.xyz));
+        texel = vec2<i32>(mip_kernel_texel(fp.uv, fp.lod, size.x, u.xi.xyz));
     }
     let m = textureLoad(level0, min(texel, vec2<i32>(size) - 1), 0);
     var out = vec3<f32>(0.0);

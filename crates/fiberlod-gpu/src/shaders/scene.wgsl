@@ -10,10 +10,13 @@
 override METHOD: u32 = 4u;
 override K: u32 = 16u;
 
-// One layer of the statistics over the footprint.
+// One layer of the statistics over the footprint. Anisotropic lookups take
+// the derivatives scaled by 1/√3, so that the sampler's kernel has the pixel
+// box's variance, as `lod_from_derivatives` does for isotropic ones.
 fn stat(f: Footprint, layer: u32) -> vec4<f32> {
     if (u.aniso > 1u) {
-        return textureSampleGrad(stats, samp, f.uv, layer, f.dx, f.dy);
+        let k = 0.57735027;
+        return textureSampleGrad(stats, samp, f.uv, layer, f.dx * k, f.dy * k);
     }
     return textureSampleLevel(stats, samp, f.uv, layer, f.lod);
 }
@@ -23,6 +26,15 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     let to_local = to_local_frame(in);
     let wo = to_local * to_eye(in.world);
     let fp = footprint(in.uv);
+    var out = vec3<f32>(0.0);
+    for (var s = 0u; s < u.taps; s++) {
+        out += shade(tap(fp, s), in, to_local, wo);
+    }
+    return vec4<f32>(out / f32(u.taps), 1.0);
+}
+
+// The filter over one footprint (tap), under every light.
+fn shade(fp: Footprint, in: VsOut, to_local: mat3x3<f32>, wo: vec3<f32>) -> vec3<f32> {
     var out = vec3<f32>(0.0);
     if (METHOD <= 2u) {
         let mean = stat(fp, 0u);
@@ -80,5 +92,5 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
             }
         }
     }
-    return vec4<f32>(out, 1.0);
+    return out;
 }
