@@ -83,9 +83,9 @@ impl std::str::FromStr for Method {
 /// A filter by name: a [`Method`] id, or one of `vmf`'s ablation variants:
 /// `vmf:none` (no widening, no tilt), `vmf:iso` (isotropic vMF spread),
 /// `vmf:sigma` (sigma points), `vmf:no-tilt`, `vmf:tilt-tt` (tilt R and TT)
-/// and `vmf:tt-mu` (TT and D at μ instead of at three nodes). Only `vmf`
-/// itself and `vmf:tt-mu` evaluate TT at nodes or not; the others hold TT
-/// at μ (or tilt it), as the ablation's earlier rows did.
+/// and `vmf:tt-mu` (TT and D at μ instead of at three nodes). None of the
+/// variants takes TT at nodes: they are vmf's earlier stages, as the
+/// ablation lists them.
 pub fn by_name(name: &str, params: Params) -> Result<Box<dyn Filter>, String> {
     let vmf = |spread, sigma_points, widen, tilt| -> Box<dyn Filter> {
         Box::new(Vmf { params, options: VmfOptions { spread, sigma_points, widen, tilt, tt_nodes: false } })
@@ -633,6 +633,35 @@ mod tests {
     /// The vectorised default path is the scalar path, to f32 rounding: 1e-4
     /// of the pixel, the worst case being a cluster with `wi` within 1° of ±μ,
     /// where `cos θi` and `∇θh` are ill-conditioned in either form.
+    /// The axes solve the 2×2 eigenproblem of the tangent-plane covariance:
+    /// orthonormal, ⊥ μ, and `u1ᵀ Σ u1 = λ1`, `u2ᵀ Σ u2 = λ2`, `u1ᵀ Σ u2 = 0`
+    /// (f32 arithmetic on O(1) entries: 1e-5).
+    #[test]
+    fn principal_axes_diagonalise_the_tangent_plane_covariance() {
+        let mut u = rng(11);
+        for _ in 0..1000 {
+            let mu = dir(&mut u);
+            let (e1, e2) = vmf::basis(mu);
+            let w = 0.5 + u();
+            // A random tangent-plane covariance (plus a μ μᵀ part it must ignore) times w.
+            let (a, b) = (e1 * (0.1 + u()) + e2 * (u() - 0.5), e2 * (0.1 * u()));
+            let mut m = [0.0f32; 6];
+            for v in [a, b, mu] {
+                let o = crate::bake::sym3_outer(v, w);
+                for (x, y) in m.iter_mut().zip(o) {
+                    *x += y;
+                }
+            }
+            let (u1, l1, u2, l2) = principal_axes(&m, w, mu);
+            let q = |x: Vec3, y: Vec3| sym3_mul(&m, y).dot(x) / w;
+            assert!((u1.length() - 1.0).abs() < 1e-5 && (u2.length() - 1.0).abs() < 1e-5);
+            assert!(u1.dot(mu).abs() < 1e-5 && u2.dot(mu).abs() < 1e-5 && u1.dot(u2).abs() < 1e-5);
+            assert!(l1 >= l2 && l2 >= 0.0, "{l1} {l2}");
+            assert!((q(u1, u1) - l1).abs() < 1e-5 && (q(u2, u2) - l2).abs() < 1e-5, "{l1} {l2}");
+            assert!(q(u1, u2).abs() < 1e-5, "{}", q(u1, u2));
+        }
+    }
+
     #[test]
     fn vectorised_vmf_matches_scalar_vmf() {
         let map =
