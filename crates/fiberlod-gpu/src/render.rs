@@ -29,8 +29,7 @@ struct SceneUniforms {
     lights: [GpuLight; 4],
     n_lights: u32,
     aniso: u32,
-    taps: u32,
-    _pad: u32,
+    _pad: [u32; 2],
     jitter: [f32; 2],
     _pad2: [f32; 2],
     xi: [f32; 4],
@@ -49,8 +48,9 @@ pub struct Frame<'a> {
 }
 
 /// Draws meshes with one fragment program: `scene` (a filter method) or
-/// `reference` (one supersampling pass). Each method (or kernel) and K gets
-/// its own pipeline, made on first use, with them compiled in as
+/// `reference` (one supersampling pass). Each method (or kernel), K and
+/// number of footprint taps gets its own pipeline, made on first use, with
+/// them compiled in as
 /// pipeline-overridable constants: as an engine would, so that no method
 /// pays for another's branches (a software rasterizer runs both sides of a
 /// branch under a mask).
@@ -59,7 +59,7 @@ pub struct MeshRenderer {
     module: wgpu::ShaderModule,
     layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
-    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32), wgpu::RenderPipeline>>,
+    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32, u32), wgpu::RenderPipeline>>,
 }
 
 impl MeshRenderer {
@@ -86,11 +86,11 @@ impl MeshRenderer {
     }
 
     /// The pipeline of shader id `id` (a method's index, or a kernel) at `k`
-    /// clusters.
-    fn pipeline(&self, gpu: &Gpu, id: u32, k: u32) -> wgpu::RenderPipeline {
+    /// clusters and `taps` footprint taps.
+    fn pipeline(&self, gpu: &Gpu, id: u32, k: u32, taps: u32) -> wgpu::RenderPipeline {
         let mut cache = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
         cache
-            .entry((id, k))
+            .entry((id, k, taps))
             .or_insert_with(|| {
                 let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x2, 2 => Float32x3, 3 => Float32x3, 4 => Float32x3];
                 let buffers = [Some(wgpu::VertexBufferLayout {
@@ -107,8 +107,8 @@ impl MeshRenderer {
                 };
                 // Cloth is seen from both sides; nothing is culled.
                 let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
-                let scene_constants = [("METHOD", id as f64), ("K", k as f64)];
-                let reference_constants = [("KERNEL", id as f64)];
+                let scene_constants = [("METHOD", id as f64), ("K", k as f64), ("TAPS", taps as f64)];
+                let reference_constants = [("KERNEL", id as f64), ("TAPS", taps as f64)];
                 let constants: &[(&str, f64)] =
                     if self.shader == "reference" { &reference_constants } else { &scene_constants };
                 pass::hdr_pipeline(gpu, &self.module, &self.layout, &buffers, primitive, Some(depth), constants)
@@ -295,8 +295,7 @@ impl MeshRenderer {
             lights,
             n_lights: scene.lights.len() as u32,
             aniso: scene.render.anisotropy as u32,
-            taps: scene.render.taps,
-            _pad: 0,
+            _pad: [0; 2],
             jitter: [0.0; 2],
             _pad2: [0.0; 2],
             xi: [0.0; 4],
@@ -329,7 +328,7 @@ impl MeshRenderer {
         });
         let depth_view = depth.create_view(&Default::default());
         Prepared {
-            pipeline: self.pipeline(gpu, method, bake.k),
+            pipeline: self.pipeline(gpu, method, bake.k, scene.render.taps),
             uniforms: u,
             ubuf,
             bind,

@@ -21,8 +21,7 @@ struct SceneUniforms {
     // anisotropic filtering from the UV derivatives. (The method and K are
     // pipeline constants, `scene.wgsl`.)
     aniso: u32,
-    // Footprint taps per pixel, 1 or 4 (`footprint_tap`).
-    taps: u32,
+    _pad0: u32,
     _pad1: u32,
     // Sub-pixel offset of this pass in clip units (the reference jitters it).
     jitter: vec2<f32>,
@@ -30,6 +29,10 @@ struct SceneUniforms {
     // The MIP-kernel reference's random numbers for this pass.
     xi: vec4<f32>,
 };
+
+// Footprint taps per pixel, 1 or 4 (`footprint_tap`); compiled in per
+// pipeline, so one tap costs no loop.
+override TAPS: u32 = 1u;
 
 @group(0) @binding(0) var<uniform> u: SceneUniforms;
 @group(0) @binding(1) var stats: texture_2d_array<f32>;
@@ -106,10 +109,10 @@ fn footprint(uv: vec2<f32>) -> Footprint {
     return Footprint(uv, dx, dy, lod);
 }
 
-// Tap s of u.taps over the fragment's footprint: a quarter pixel has half
+// Tap s of TAPS over the fragment's footprint: a quarter pixel has half
 // the derivatives.
 fn tap(f: Footprint, s: u32) -> Footprint {
-    let t = footprint_tap(f.uv, f.dx, f.dy, f.lod, s, u.taps);
-    let k = select(1.0, 0.5, u.taps > 1u);
+    let t = footprint_tap(f.uv, f.dx, f.dy, f.lod, s, TAPS);
+    let k = select(1.0, 0.5, TAPS > 1u);
     return Footprint(t.xy, f.dx * k, f.dy * k, t.z);
 }

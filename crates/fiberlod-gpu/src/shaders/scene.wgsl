@@ -27,10 +27,10 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     let wo = to_local * to_eye(in.world);
     let fp = footprint(in.uv);
     var out = vec3<f32>(0.0);
-    for (var s = 0u; s < u.taps; s++) {
+    for (var s = 0u; s < TAPS; s++) {
         out += shade(tap(fp, s), in, to_local, wo);
     }
-    return vec4<f32>(out / f32(u.taps), 1.0);
+    return vec4<f32>(out / f32(TAPS), 1.0);
 }
 
 // The filter over one footprint (tap), under every light.
