@@ -460,13 +460,11 @@ fn tt_d_at_nodes(p: &Params, m2: &[f32; 6], g: &ClusterGeom, wi: Vec3, wo: Vec3)
     let (u1, l1, u2, l2) = principal_axes(m2, g.weight, g.mu);
     let vtt = p.beta_tt * p.beta_tt + l2 * g.grad.dot(u2).powi(2);
     let step = u1 * (3.0 * (l1 - NODE_VAR_FLOOR).max(0.0)).sqrt().min(PI / 2.0);
-    let (mut tt, mut d) = (0.0, 0.0);
-    for (t, wt) in [(g.mu, 2.0 / 3.0), (exp_map(g.mu, step), 1.0 / 6.0), (exp_map(g.mu, -step), 1.0 / 6.0)] {
-        let a = Angles::new(t, wi, wo);
-        tt += wt * gaussian(vtt.sqrt(), a.theta_h - p.alpha_tt) * slow_factors(p, &a).1;
-        d += wt * a.cos_theta_i;
-    }
-    (0.5 * tt, d)
+    let node = |a: &Angles| (gaussian(vtt.sqrt(), a.theta_h - p.alpha_tt) * slow_factors(p, a).1, a.cos_theta_i);
+    let (t0, d0) = node(&g.a);
+    let (tp, dp) = node(&Angles::new(exp_map(g.mu, step), wi, wo));
+    let (tm, dm) = node(&Angles::new(exp_map(g.mu, -step), wi, wo));
+    (0.5 * ((2.0 / 3.0) * t0 + (1.0 / 6.0) * (tp + tm)), (2.0 / 3.0) * d0 + (1.0 / 6.0) * (dp + dm))
 }
 
 /// The major-axis variance (rad²) subtracted before TT's nodes are placed.

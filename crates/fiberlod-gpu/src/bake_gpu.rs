@@ -23,6 +23,7 @@
 
 use crate::{Gpu, GpuError};
 use fiberlod_core::bake::Bake;
+use fiberlod_core::filter::Method;
 
 /// How the statistics are stored on the GPU.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -128,6 +129,19 @@ pub fn layer_count(b: &Bake) -> u32 {
 }
 
 impl GpuBake {
+    /// Refuses what `shader` cannot draw from this bake: vmf on the GPU reads
+    /// per-cluster second moments. Every renderer entry point (render and
+    /// timing alike) checks here.
+    pub fn check_method(&self, method: Method, shader: &str) -> Result<(), GpuError> {
+        if method == Method::Vmf && !self.has_covariance {
+            return Err(GpuError::Shader {
+                name: shader.into(),
+                msg: "vmf on the GPU reads per-cluster second moments; bake with covariance".into(),
+            });
+        }
+        Ok(())
+    }
+
     /// The bake in the default [`Storage`].
     pub fn new(gpu: &Gpu, b: &Bake) -> Result<GpuBake, GpuError> {
         Self::with_storage(gpu, b, Storage::default())

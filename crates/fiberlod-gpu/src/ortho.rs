@@ -4,7 +4,7 @@
 
 use crate::bake_gpu::GpuBake;
 use crate::harness::GpuParams;
-use crate::timing::{self, Clock, FrameTimes};
+use crate::timing::{self, FrameTimes};
 use crate::{pass, Gpu, GpuError};
 use bytemuck::{Pod, Zeroable};
 use fiberlod_core::bcsdf::Params;
@@ -64,13 +64,7 @@ impl OrthoRenderer {
         view: &OrthoView,
         (wi, wo): (Vec3, Vec3),
     ) -> Result<Image, GpuError> {
-        if method == Method::Vmf && !bake.has_covariance {
-            return Err(GpuError::Shader {
-                name: "ortho".into(),
-                msg: "vmf on the GPU reads per-cluster second moments; bake with covariance".into(),
-            });
-        }
-        let p = self.prepare(gpu, bake, method, params, view, (wi, wo));
+        let p = self.prepare(gpu, bake, method, params, view, (wi, wo))?;
         let enc = self.encode(gpu, &p, None);
         pass::finish_and_read(gpu, enc, &p.target)
     }
@@ -91,8 +85,9 @@ impl OrthoRenderer {
         dirs: (Vec3, Vec3),
         frames: usize,
     ) -> Result<FrameTimes, GpuError> {
-        let p = self.prepare(gpu, bake, method, params, view, dirs);
-        time_passes(gpu, frames, |qs| self.encode(gpu, &p, qs))
+        let p = self.prepare(gpu, bake, method, params, view, dirs)?;
+        let mut t = timing::time_interleaved(gpu, 1, frames, |_, qs| self.encode(gpu, &p, qs))?;
+        Ok(t.remove(0))
     }
 
     fn prepare(
@@ -103,7 +98,8 @@ impl OrthoRenderer {
         params: &Params,
         view: &OrthoView,
         (wi, wo): (Vec3, Vec3),
-    ) -> Prepared {
+    ) -> Result<Prepared, GpuError> {
+        bake.check_method(method, "ortho")?;
         let (w, h) = (view.width, view.height);
         let u = OrthoUniforms {
             params: params.into(),
@@ -117,18 +113,13 @@ impl OrthoRenderer {
         let bind = pass::bind_stats(gpu, &self.layout, bytemuck::bytes_of(&u), bake, &self.sampler);
         let target = pass::colour_target(gpu, w, h);
         let target_view = target.create_view(&Default::default());
-        Prepared { pipeline: self.pipeline(gpu, method, bake.k), bind, target, target_view }
+        Ok(Prepared { pipeline: self.pipeline(gpu, method, bake.k), bind, target, target_view })
     }
 
     fn encode(&self, gpu: &Gpu, p: &Prepared, timestamps: Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder {
         let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("ortho") });
         {
-            let writes = timestamps.map(|query_set| wgpu::RenderPassTimestampWrites {
-                query_set,
-                beginning_of_pass_write_index: Some(0),
-                end_of_pass_write_index: Some(1),
-            });
-            let mut rp = pass::begin_pass(&mut enc, &p.target_view, None, writes);
+            let mut rp = pass::begin_pass(&mut enc, &p.target_view, None, timing::pass_writes(timestamps));
             rp.set_pipeline(&p.pipeline);
             rp.set_bind_group(0, &p.bind, &[]);
             rp.draw(0..3, 0..1);
@@ -143,24 +134,6 @@ struct Prepared {
     bind: wgpu::BindGroup,
     target: wgpu::Texture,
     target_view: wgpu::TextureView,
-}
-
-/// Times `frames` submissions of `encode(query_set)` after one warm-up
-/// (see [`timing::time_once`]).
-pub fn time_passes(
-    gpu: &Gpu,
-    frames: usize,
-    encode: impl Fn(Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder,
-) -> Result<FrameTimes, GpuError> {
-    let clock = Clock::of(gpu);
-    let mut ms = Vec::with_capacity(frames);
-    for i in 0..=frames {
-        let t = timing::time_once(gpu, clock, &encode)?;
-        if i > 0 {
-            ms.push(t);
-        }
-    }
-    Ok(FrameTimes::new(clock, ms))
 }
 
 #[cfg(test)]
@@ -222,6 +195,6 @@ mod tests {
         assert_eq!(t.samples_ms.len(), 3);
         assert!(t.samples_ms.iter().all(|&x| x.is_finite() && x > 0.0), "{t:?}");
         let has_ts = gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
-        assert_eq!(t.clock == Clock::GpuTimestamps, has_ts);
+        assert_eq!(t.clock == crate::timing::Clock::GpuTimestamps, has_ts);
     }
 }

@@ -5,8 +5,8 @@ use crate::bake_gpu::GpuBake;
 use crate::harness::GpuParams;
 use crate::mesh::{Mesh, Vertex};
 use crate::scene_file::{Camera, Light, SceneFile};
+use crate::timing;
 pub use crate::timing::FrameTimes;
-use crate::timing::{self, Clock};
 use crate::{pass, Gpu, GpuError};
 use bytemuck::{Pod, Zeroable};
 use fiberlod_core::filter::Method;
@@ -36,6 +36,12 @@ struct SceneUniforms {
 }
 
 const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// The scene shader's id of `method`, once the frame's bake can feed it.
+fn method_id(frame: &Frame, method: Method) -> Result<u32, GpuError> {
+    frame.bake.check_method(method, "scene")?;
+    Ok(method.index() as u32)
+}
 
 /// What one image shows: a scene file's camera and lights over `mesh`,
 /// shaded from `bake`, at `size` pixels.
@@ -119,14 +125,7 @@ impl MeshRenderer {
     /// Renders `mesh` as `scene` describes, with `method` over `bake`, at
     /// `size` pixels; returns linear radiance.
     pub fn render(&self, gpu: &Gpu, frame: &Frame, method: Method) -> Result<Image, GpuError> {
-        if method == Method::Vmf && !frame.bake.has_covariance {
-            return Err(GpuError::Shader {
-                name: "scene".into(),
-                msg: "vmf on the GPU reads per-cluster second moments; bake with covariance".into(),
-            });
-        }
-        let id = method.index() as u32;
-        self.draw(gpu, frame, id)
+        self.draw(gpu, frame, method_id(frame, method)?)
     }
 
     /// The supersampled reference (MATH.md §7) over `kernel`: `spp`
@@ -202,7 +201,7 @@ impl MeshRenderer {
     /// them, else the fenced wall-clock time from submit to idle. Buffers
     /// and targets are made once, outside the timed region.
     pub fn time_frames(&self, gpu: &Gpu, frame: &Frame, method: Method, frames: usize) -> Result<FrameTimes, GpuError> {
-        let mut t = self.time_interleaved(gpu, &[(*frame, method.index() as u32)], frames)?;
+        let mut t = self.time_interleaved(gpu, &[(*frame, method_id(frame, method)?)], frames)?;
         Ok(t.remove(0))
     }
 
@@ -228,34 +227,20 @@ impl MeshRenderer {
         jobs: &[(Frame, Method)],
         frames: usize,
     ) -> Result<Vec<FrameTimes>, GpuError> {
-        let jobs: Vec<_> = jobs.iter().map(|(f, m)| (*f, m.index() as u32)).collect();
+        let jobs = jobs.iter().map(|(f, m)| Ok((*f, method_id(f, *m)?))).collect::<Result<Vec<_>, GpuError>>()?;
         self.time_interleaved(gpu, &jobs, frames)
     }
 
     fn time_interleaved(&self, gpu: &Gpu, jobs: &[(Frame, u32)], frames: usize) -> Result<Vec<FrameTimes>, GpuError> {
         let prepared: Vec<_> = jobs.iter().map(|(f, id)| self.prepare(gpu, f, *id)).collect();
-        let clock = Clock::of(gpu);
-        let mut ms = vec![Vec::with_capacity(frames); jobs.len()];
-        for round in 0..=frames {
-            for (p, out) in prepared.iter().zip(&mut ms) {
-                let t = timing::time_once(gpu, clock, |qs| self.encode(gpu, p, qs))?;
-                if round > 0 {
-                    out.push(t);
-                }
-            }
-        }
-        Ok(ms.into_iter().map(|samples| FrameTimes::new(clock, samples)).collect())
+        timing::time_interleaved(gpu, prepared.len(), frames, |i, qs| self.encode(gpu, &prepared[i], qs))
     }
 
     fn encode(&self, gpu: &Gpu, p: &Prepared, timestamps: Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder {
         let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("scene") });
         {
-            let writes = timestamps.map(|query_set| wgpu::RenderPassTimestampWrites {
-                query_set,
-                beginning_of_pass_write_index: Some(0),
-                end_of_pass_write_index: Some(1),
-            });
-            let mut rp = pass::begin_pass(&mut enc, &p.target_view, Some(&p.depth_view), writes);
+            let mut rp =
+                pass::begin_pass(&mut enc, &p.target_view, Some(&p.depth_view), timing::pass_writes(timestamps));
             rp.set_pipeline(&p.pipeline);
             rp.set_bind_group(0, &p.bind, &[]);
             rp.set_vertex_buffer(0, p.vbuf.slice(..));
@@ -478,6 +463,35 @@ mod tests {
         assert!(e_mip * 100.0 < e_box, "{e_mip} vs {e_box}");
     }
 
+    /// vmf without per-cluster second moments is refused with the reason,
+    /// by drawing and timing alike, on both renderers.
+    #[test]
+    fn vmf_needs_a_covariance_bake_everywhere() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let (mr, or) = (MeshRenderer::new(&gpu).unwrap(), crate::ortho::OrthoRenderer::new(&gpu).unwrap());
+        let (scene, mesh, px, lod) = top_view_scene(2.0);
+        let map =
+            generate(Pattern::Plain, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Plain) })
+                .unwrap();
+        let bake = Bake::new(&map, BakeOptions { k: 4, covariance: false, ..BakeOptions::default() }).unwrap();
+        let gb = GpuBake::new(&gpu, &bake).unwrap();
+        let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
+        let dirs = (CONFIGS[0].wi(), CONFIGS[0].wo());
+        let p = scene.params();
+        let errors = [
+            mr.render(&gpu, &frame, Method::Vmf).err().map(|e| e.to_string()),
+            mr.time_frames(&gpu, &frame, Method::Vmf, 1).err().map(|e| e.to_string()),
+            mr.time_methods(&gpu, &[(frame, Method::Naive), (frame, Method::Vmf)], 1).err().map(|e| e.to_string()),
+            or.render(&gpu, &gb, Method::Vmf, &p, &view, dirs).err().map(|e| e.to_string()),
+            or.time_frames(&gpu, &gb, Method::Vmf, &p, &view, dirs, 1).err().map(|e| e.to_string()),
+        ];
+        for (i, e) in errors.iter().enumerate() {
+            assert!(e.as_deref().is_some_and(|m| m.contains("second moments")), "call {i}: {e:?}");
+        }
+        assert!(mr.render(&gpu, &frame, Method::VmfPaper).is_ok());
+    }
+
     /// Frame timing returns one positive, finite time per frame, by GPU
     /// timestamps when the device has them (lavapipe does).
     #[test]
@@ -494,7 +508,7 @@ mod tests {
         assert_eq!(t.samples_ms.len(), 3);
         assert!(t.samples_ms.iter().all(|&x| x.is_finite() && x > 0.0), "{t:?}");
         let has_ts = gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
-        assert_eq!(t.clock == Clock::GpuTimestamps, has_ts);
+        assert_eq!(t.clock == crate::timing::Clock::GpuTimestamps, has_ts);
     }
 
     /// A plane seen straight down by an orthographic camera is the

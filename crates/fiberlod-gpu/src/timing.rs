@@ -46,6 +46,39 @@ impl FrameTimes {
     }
 }
 
+/// `n` passes timed in turn, one frame of each per round, `frames` rounds
+/// after one warm-up round, so that a device whose speed drifts (a software
+/// one sharing its CPU) slows every pass alike. `encode(i, query_set)`
+/// encodes pass `i` as [`time_once`] asks.
+pub fn time_interleaved(
+    gpu: &Gpu,
+    n: usize,
+    frames: usize,
+    encode: impl Fn(usize, Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder,
+) -> Result<Vec<FrameTimes>, GpuError> {
+    let clock = Clock::of(gpu);
+    let mut ms = vec![Vec::with_capacity(frames); n];
+    for round in 0..=frames {
+        for (i, out) in ms.iter_mut().enumerate() {
+            let t = time_once(gpu, clock, |qs| encode(i, qs))?;
+            if round > 0 {
+                out.push(t);
+            }
+        }
+    }
+    Ok(ms.into_iter().map(|samples| FrameTimes::new(clock, samples)).collect())
+}
+
+/// The timestamp writes [`time_once`] expects of a render pass: the
+/// beginning at query 0, the end at query 1.
+pub fn pass_writes(query_set: Option<&wgpu::QuerySet>) -> Option<wgpu::RenderPassTimestampWrites<'_>> {
+    query_set.map(|query_set| wgpu::RenderPassTimestampWrites {
+        query_set,
+        beginning_of_pass_write_index: Some(0),
+        end_of_pass_write_index: Some(1),
+    })
+}
+
 /// One frame's time in milliseconds: `encode(query_set)` must write the
 /// pass's timestamps at query indices 0 and 1 when given a query set.
 pub fn time_once(

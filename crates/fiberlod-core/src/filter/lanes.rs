@@ -116,13 +116,20 @@ fn cosines(wi: Vec3, wo: Vec3, wiwo: f32, t: (f32, f32, f32)) -> [f32; 6] {
     [si, so, ci, co, cos2d, cos_phi]
 }
 
-/// TT's integrand at one node without `A_TT/2`: `g(√vtt; θh − α) · N_TT(φ) ·
-/// cos θi / cos²θd`, and `cos θi` for D.
+/// `θh = (θi + θo)/2` from [`cosines`]' values.
 #[inline(always)]
-fn tt_at(p: &Params, c: &[f32; 6], vtt: f32, inv_g2h: f32, ntt_norm: f32) -> (f32, f32) {
+fn theta_h(c: &[f32; 6]) -> f32 {
+    let [si, so, ci, co, _, _] = *c;
+    0.5 * atan2(si * co + ci * so, ci * co - si * so)
+}
+
+/// TT's integrand at one node (its [`cosines`] and [`theta_h`]) without
+/// `A_TT/2`: `g(√vtt; θh − α) · N_TT(φ) · cos θi / cos²θd`, and `cos θi`
+/// for D.
+#[inline(always)]
+fn tt_at(p: &Params, c: &[f32; 6], theta_h: f32, vtt: f32, inv_g2h: f32, ntt_norm: f32) -> (f32, f32) {
     const INV_SQRT_2PI: f32 = 0.398_942_3;
-    let [si, so, ci, co, cos2d, cos_phi] = *c;
-    let theta_h = 0.5 * atan2(si * co + ci * so, ci * co - si * so);
+    let [_, _, ci, _, cos2d, cos_phi] = *c;
     let sin_phi = ((1.0 - cos_phi) * (1.0 + cos_phi)).max(0.0).sqrt();
     let xt = PI - atan2(sin_phi, cos_phi);
     let ntt = ntt_norm
@@ -174,7 +181,7 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
             let (mx, my, mz) = if inv_len > 0.0 { (x * inv_len, y * inv_len, z * inv_len) } else { (0.0, 0.0, 1.0) };
             let c0 = cosines(wi, wo, wiwo, (mx, my, mz));
             let [si, so, ci, co, _, _] = c0;
-            let theta_h = 0.5 * atan2(si * co + ci * so, ci * co - si * so);
+            let th0 = theta_h(&c0);
             // ∇θh = ((wi − μ si)/ci + (wo − μ so)/co) / 2.
             let (ii, io) = (if ci > 1e-6 { 0.5 / ci } else { 0.0 }, if co > 1e-6 { 0.5 / co } else { 0.0 });
             let gx = (wi.x - mx * si) * ii + (wo.x - mx * so) * io;
@@ -190,7 +197,7 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
             };
             let var = quad(gx, gy, gz, gx, gy, gz).max(0.0);
             let vr = br2 + var;
-            let xr = theta_h - p.alpha_r;
+            let xr = th0 - p.alpha_r;
             // R's slow factors at the tilted point μ ⊕ (−Σg·k), k = x/v capped
             // at one cluster σ (see `super::tilted`).
             let (sgx, sgy, sgz) = (
@@ -230,9 +237,9 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
                 ((e1x * ex + e2x * ey) * step, (e1y * ex + e2y * ey) * step, (e1z * ex + e2z * ey) * step);
             let cp = cosines(wi, wo, wiwo, exp_map_taylor((mx, my, mz), (dx, dy, dz)));
             let cm = cosines(wi, wo, wiwo, exp_map_taylor((mx, my, mz), (-dx, -dy, -dz)));
-            let (t0, d0) = tt_at(p, &c0, vtt, inv_g2h, ntt_norm);
-            let (tp, dp) = tt_at(p, &cp, vtt, inv_g2h, ntt_norm);
-            let (tm, dm) = tt_at(p, &cm, vtt, inv_g2h, ntt_norm);
+            let (t0, d0) = tt_at(p, &c0, th0, vtt, inv_g2h, ntt_norm);
+            let (tp, dp) = tt_at(p, &cp, theta_h(&cp), vtt, inv_g2h, ntt_norm);
+            let (tm, dm) = tt_at(p, &cm, theta_h(&cm), vtt, inv_g2h, ntt_norm);
             lr[l] = w[l] * 0.5 * mr * slow_r;
             ltt[l] = w[l] * 0.5 * ((2.0 / 3.0) * t0 + (1.0 / 6.0) * (tp + tm));
             ld[l] = w[l] * ((2.0 / 3.0) * d0 + (1.0 / 6.0) * (dp + dm));

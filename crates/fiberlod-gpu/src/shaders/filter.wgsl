@@ -166,9 +166,9 @@ fn principal_axes(m2a: vec4<f32>, m2b: vec2<f32>, w: f32, mu: vec3<f32>) -> Axes
     return Axes(e1 * e.x + e2 * e.y, max(mid + disc, 0.0), e2 * e.x - e1 * e.y, max(mid - disc, 0.0));
 }
 
-// TT's integrand at one node, without A_TT/2, and cos θi for D.
-fn tt_at(p: BcsdfParams, t: vec3<f32>, vtt: f32, wi: vec3<f32>, wo: vec3<f32>) -> vec2<f32> {
-    let a = fiber_angles(t, wi, wo);
+// TT's integrand at one node (its angles), without A_TT/2, and cos θi
+// for D.
+fn tt_at(p: BcsdfParams, a: Angles, vtt: f32) -> vec2<f32> {
     let f = gaussian(sqrt(vtt), a.theta_h - p.alpha_tt) * a.cos_theta_i / a.cos2_theta_d * n_tt(p.gamma_tt, a.phi);
     return vec2<f32>(f, a.cos_theta_i);
 }
@@ -201,7 +201,8 @@ fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi
     let g2 = dot(g, ax.u2);
     let vtt = p.beta_tt * p.beta_tt + ax.l2 * g2 * g2;
     let step = ax.u1 * min(sqrt(3.0 * max(ax.l1 - NODE_VAR_FLOOR, 0.0)), 0.5 * PI);
-    let n0 = vec2<f32>(gaussian(sqrt(vtt), a.theta_h - p.alpha_tt) * a.cos_theta_i / a.cos2_theta_d * n_tt(p.gamma_tt, a.phi), a.cos_theta_i);
-    let nodes = (2.0 / 3.0) * n0 + (1.0 / 6.0) * (tt_at(p, exp_map(mu, step), vtt, wi, wo) + tt_at(p, exp_map(mu, -step), vtt, wi, wo));
+    let plus = tt_at(p, fiber_angles(exp_map(mu, step), wi, wo), vtt);
+    let minus = tt_at(p, fiber_angles(exp_map(mu, -step), wi, wo), vtt);
+    let nodes = (2.0 / 3.0) * tt_at(p, a, vtt) + (1.0 / 6.0) * (plus + minus);
     return (p.a_r.xyz * (0.5 * gaussian(sqrt(vr), xr) * sr) + p.a_tt.xyz * (0.5 * nodes.x) + eval_d(p) * nodes.y) * w;
 }
