@@ -170,7 +170,8 @@ pub fn bake(a: BakeArgs) -> Res {
 
 /// `fiberlod diff`: the metrics of MATH.md §8 between two linear EXRs, the
 /// exposure for ꟻLIP taken from the reference as everywhere else. ꟻLIP is
-/// over the whole image (`eval` averages the mesh scenes' over the cloth).
+/// given over the whole image and over the lit pixels (what `eval` reports
+/// for the mesh scenes, whose cloth covers only part of the frame).
 pub fn diff(a: DiffArgs) -> Res {
     if !(a.ppd.is_finite() && a.ppd > 0.0) {
         return Err(format!("--ppd {}: must be a positive number of pixels per degree", a.ppd));
@@ -197,6 +198,13 @@ pub fn diff(a: DiffArgs) -> Res {
     println!("MSE          {mse:.4e}");
     println!("relative MSE {rel:.4e}  (MSE / mean(reference²))");
     println!("mean ꟻLIP    {:.4}  (LDR ꟻLIP at {} ppd, exposure {exposure:.3} from the reference)", flip.mean, a.ppd);
+    let lit = metrics::covered(&test, &refimg);
+    let share = lit.iter().filter(|&&k| k).count() as f64 / lit.len() as f64;
+    println!(
+        "  lit pixels {:.4}  (over the {:.1} % of pixels where either image has light)",
+        flip.mean_over(&lit),
+        100.0 * share
+    );
     if let Some(map) = &a.map {
         flip.save_error_map_png(map).map_err(err)?;
         println!("wrote the ꟻLIP error map to {}", map.display());

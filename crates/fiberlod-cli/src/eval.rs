@@ -295,6 +295,47 @@ pub struct Row {
     /// Relative MSE against the MIP-kernel reference, where one was made.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rel_mse_mip: Option<f64>,
+    /// The mean ꟻLIP an exact method would score from the reference's noise
+    /// alone (`metrics::noise_flip_floor`); supersampled references only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ref_flip_floor: Option<f32>,
+    /// The MIP-kernel reference scored against the pixel reference: what a
+    /// filter exact over the MIP footprint would score (relative MSE, and
+    /// mean ꟻLIP over the cloth). Mesh scenes only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub footprint_rel_mse: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub footprint_flip: Option<f32>,
+}
+
+/// What no method can get below against a supersampled reference: its
+/// noise, and the MIP footprint's difference from the pixel box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Floors {
+    flip_noise: f32,
+    footprint_rel_mse: f64,
+    footprint_flip: f32,
+}
+
+impl Floors {
+    fn of(
+        spec: &EvalSpec,
+        lay: &Layout,
+        gid: &str,
+        reference: &Image,
+        exposure: f32,
+        mip: &Image,
+    ) -> Result<Floors, String> {
+        let e = |e: fiberlod_core::Error| e.to_string();
+        let se = Image::load_exr(&lay.image(&format!("{gid}_reference_stderr"), "exr")).map_err(e)?;
+        let seed = reference_seed(spec.seed, &format!("{gid}_noise"));
+        let footprint = metrics::flip(mip, reference, exposure, spec.ppd).map_err(e)?;
+        Ok(Floors {
+            flip_noise: metrics::noise_flip_floor(reference, &se, exposure, spec.ppd, seed).map_err(e)?,
+            footprint_rel_mse: metrics::rel_mse(mip, reference).map_err(e)?,
+            footprint_flip: footprint.mean_over(&metrics::covered(mip, reference)),
+        })
+    }
 }
 
 /// A group's reference: `cells/<group>_reference.json` beside its images.
@@ -477,25 +518,6 @@ fn stderr_stats(reference: &Image, se: &Image, mask: &[bool]) -> (f64, f64) {
         }
     }
     (if n > 0 { sum / n as f64 } else { 0.0 }, if r2 > 0.0 { se2 / r2 } else { 0.0 })
-}
-
-/// Pixels where either image has light: the cloth, not the black background.
-fn covered(a: &Image, b: &Image) -> Vec<bool> {
-    a.data.iter().zip(&b.data).map(|(x, y)| x.max_element() > 0.0 || y.max_element() > 0.0).collect()
-}
-
-fn masked_mean(values: &[f32], mask: Option<&[bool]>) -> f32 {
-    let (s, n) = match mask {
-        Some(m) => {
-            values.iter().zip(m).filter(|(_, &k)| k).fold((0.0f64, 0usize), |(s, n), (&v, _)| (s + v as f64, n + 1))
-        }
-        None => (values.iter().map(|&v| v as f64).sum(), values.len()),
-    };
-    if n == 0 {
-        0.0
-    } else {
-        (s / n as f64) as f32
-    }
 }
 
 /// The GPU state of one scene: renderers and one bake per method.
@@ -707,7 +729,7 @@ fn run_group(
                 (img, se, "supersampled", spec.spp, seed)
             };
             let exposure = metrics::exposure_for(&img);
-            let mask = covered(&img, &img);
+            let mask = metrics::covered(&img, &img);
             let (stderr_mean, noise_rel_mse) = stderr_stats(&img, &se, &mask);
             img.save_exr(&lay.image(&ref_stem, "exr")).map_err(e)?;
             img.save_png(&lay.image(&ref_stem, "png"), exposure).map_err(e)?;
@@ -740,7 +762,7 @@ fn run_group(
             let f = frame(&sg.bakes[0].1).expect("mesh scene");
             let seed = reference_seed(spec.seed, &mip_stem);
             let (img, se) = supersampled_reference(rr, gpu, &f, spec.spp, seed, Kernel::Mip, |_, _| bar.inc(1))?;
-            let mask = covered(&img, &img);
+            let mask = metrics::covered(&img, &img);
             let (stderr_mean, noise_rel_mse) = stderr_stats(&img, &se, &mask);
             img.save_exr(&lay.image(&mip_stem, "exr")).map_err(e)?;
             img.save_png(&lay.image(&mip_stem, "png"), rec.exposure).map_err(e)?;
@@ -761,11 +783,13 @@ fn run_group(
             Some(img)
         }
     };
-    for &m in methods {
+    let todo = |m: &Method| read_json::<Row>(&lay.cell_json(&g.cell_id(m.name()))).is_none();
+    let floors = match &mip {
+        Some(mip) if methods.iter().any(todo) => Some(Floors::of(spec, lay, &gid, &refimg, rec.exposure, mip)?),
+        _ => None,
+    };
+    for &m in methods.iter().filter(|m| todo(m)) {
         let cid = g.cell_id(m.name());
-        if read_json::<Row>(&lay.cell_json(&cid)).is_some() {
-            continue;
-        }
         let bake = &sg.bakes.iter().find(|(b, _)| *b == m).expect("one bake per method").1;
         let (img, times): (Image, FrameTimes) = match (&sg.ortho, &sg.mesh) {
             (Some(or), _) => (
@@ -779,7 +803,7 @@ fn run_group(
             (None, None) => unreachable!("every scene has a renderer"),
         };
         let flip = metrics::flip(&img, &refimg, rec.exposure, spec.ppd).map_err(e)?;
-        let mask = (!g.is_ortho()).then(|| covered(&img, &refimg));
+
         img.save_exr(&lay.image(&cid, "exr")).map_err(e)?;
         img.save_png(&lay.image(&cid, "png"), rec.exposure).map_err(e)?;
         flip.save_error_map_png(&lay.image(&format!("{cid}_flip"), "png")).map_err(e)?;
@@ -793,7 +817,8 @@ fn run_group(
             method: m.name().into(),
             mse: metrics::mse(&img, &refimg).map_err(e)?,
             rel_mse: metrics::rel_mse(&img, &refimg).map_err(e)?,
-            flip: masked_mean(&flip.error_map, mask.as_deref()),
+            // Over the cloth on the mesh scenes; the plane fills the frame.
+            flip: if g.is_ortho() { flip.mean } else { flip.mean_over(&metrics::covered(&img, &refimg)) },
             frame_ms: times.median_ms,
             device: gpu.to_string(),
             clock: clock_name(times.clock).into(),
@@ -807,6 +832,9 @@ fn run_group(
                 Some(r) => Some(metrics::rel_mse(&img, r).map_err(e)?),
                 None => None,
             },
+            ref_flip_floor: floors.map(|f| f.flip_noise),
+            footprint_rel_mse: floors.map(|f| f.footprint_rel_mse),
+            footprint_flip: floors.map(|f| f.footprint_flip),
         };
         write_atomic(&lay.cell_json(&cid), &serde_json::to_string_pretty(&row).map_err(|e| e.to_string())?)?;
         bar.inc(16);
@@ -873,16 +901,14 @@ mod tests {
     }
 
     #[test]
-    fn stderr_stats_and_masked_mean() {
+    fn stderr_stats_over_the_covered_pixels() {
         let mut r = Image::new(2, 1);
         r.data[0] = Vec3::splat(2.0);
         let mut se = Image::new(2, 1);
         se.data[0] = Vec3::splat(0.2);
-        let mask = covered(&r, &r);
+        let mask = metrics::covered(&r, &r);
         assert_eq!(mask, vec![true, false]);
         let (m, noise) = stderr_stats(&r, &se, &mask);
         assert!((m - 0.2).abs() < 1e-6 && (noise - 0.01).abs() < 1e-6, "{m} {noise}");
-        assert_eq!(masked_mean(&[0.5, 0.1], Some(&mask)), 0.5);
-        assert!((masked_mean(&[0.5, 0.1], None) - 0.3).abs() < 1e-6);
     }
 }

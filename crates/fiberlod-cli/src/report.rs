@@ -141,7 +141,11 @@ fn md_header(spec: &EvalSpec, command: &str, device: &str, clock: &str) -> Strin
 clock: {clock} (median of {} frames after one warm-up), footprint taps per pixel on the perspective scenes: {}.\n\nReferences: plane-ortho is scored against the exact \
 reference (every texel of each pixel's box); the other scenes against a {}-spp supersampled GPU reference \
 (stratified jitter over the pixel box, nearest level-0 texel), whose mean per-pixel standard error and noise floor \
-(Σ stderr² / Σ ref², the relative MSE an exact method would score) are given per row. Relative MSE is \
+(Σ stderr² / Σ ref², the relative MSE an exact method would score) are given per row, with its ꟻLIP floor \
+(the mean ꟻLIP an exact method would score: the reference against itself plus Gaussian noise of its standard \
+error; a mean ꟻLIP below it cannot be judged at this sample count) and the MIP footprint floor (a second, \
+MIP-kernel reference, exact over the footprint a one-lookup filter reads, scored against the pixel reference: \
+what a perfect filter of that footprint would score). Relative MSE is \
 MSE / mean(ref²). Mean ꟻLIP is LDR ꟻLIP at {} pixels per degree with one exposure per reference; on the mesh \
 scenes it is averaged over the pixels the cloth covers. plane-ortho levels are exact LoDs; the other scenes' \
 levels are camera-distance factors d (each doubling adds about one LoD; plane-persp scales its tiling by d, which \
@@ -210,8 +214,8 @@ fn summary_markdown(
             out,
             "{}{}\n|---|{}\n",
             if with_noise { " vmf mean ꟻLIP |" } else { "" },
-            if noise { " ref. noise floor |" } else { "" },
-            "---|".repeat(methods.len() + baselines.len() + usize::from(with_noise) + usize::from(noise))
+            if noise { " ref. noise floor | ref. ꟻLIP floor | MIP footprint: rel. MSE, ꟻLIP |" } else { "" },
+            "---|".repeat(methods.len() + baselines.len() + usize::from(with_noise) + 3 * usize::from(noise))
         );
         for &l in &levels {
             let _ = write!(out, "| {} |", level_label(kind, l));
@@ -241,8 +245,14 @@ fn summary_markdown(
             }
             if noise {
                 let g = groups.iter().find(|g| g.scene == scene && g.lighting() == lighting && g.level == l);
+                let r = g.and_then(|g| group_row(rows, g));
                 let n = g.and_then(|g| noise_floor(rows, g)).map_or("–".to_string(), |v| format!("{v:.1e}"));
-                let _ = write!(out, " {n} |");
+                let f = r.and_then(|r| r.ref_flip_floor).map_or("–".to_string(), |v| format!("{v:.4}"));
+                let fp = match r.and_then(|r| r.footprint_rel_mse.zip(r.footprint_flip)) {
+                    Some((m, f)) => format!("{m:.2e}, {f:.4}"),
+                    None => "–".to_string(),
+                };
+                let _ = write!(out, " {n} | {f} | {fp} |");
             }
             out.push('\n');
         }
@@ -250,12 +260,15 @@ fn summary_markdown(
     out
 }
 
-/// The group's reference noise floor (`Row::ref_noise_rel_mse`; one value per group).
+/// One row of the group, for what every row of it shares (the reference's
+/// noise and the footprint floors).
+fn group_row<'a>(rows: &'a [Row], g: &Group) -> Option<&'a Row> {
+    rows.iter().find(|r| r.scene == g.scene && r.config == g.config && r.level == g.level)
+}
+
+/// The group's reference noise floor (`Row::ref_noise_rel_mse`), if it has one.
 fn noise_floor(rows: &[Row], g: &Group) -> Option<f64> {
-    rows.iter()
-        .find(|r| r.scene == g.scene && r.config == g.config && r.level == g.level)
-        .map(|r| r.ref_noise_rel_mse)
-        .filter(|v| *v > 0.0)
+    group_row(rows, g).map(|r| r.ref_noise_rel_mse).filter(|v| *v > 0.0)
 }
 
 fn rows_markdown(rows: &[Row]) -> String {
@@ -264,8 +277,12 @@ fn rows_markdown(rows: &[Row]) -> String {
     if mip {
         out += " rel. MSE (MIP ref.) |";
     }
-    out += " mean ꟻLIP | frame ms | device | clock | ref. spp | ref. stderr | ref. noise rel. MSE |\n|";
-    out += &"---|".repeat(if mip { 15 } else { 14 });
+    out += " mean ꟻLIP | frame ms | device | clock | ref. spp | ref. stderr | ref. noise rel. MSE |";
+    if mip {
+        out += " ref. ꟻLIP floor | MIP footprint rel. MSE | MIP footprint ꟻLIP |";
+    }
+    out += "\n|";
+    out += &"---|".repeat(if mip { 18 } else { 14 });
     out += "\n";
     for r in rows {
         let _ = write!(
@@ -283,11 +300,21 @@ fn rows_markdown(rows: &[Row]) -> String {
             let _ = write!(out, " {} |", r.rel_mse_mip.map_or("–".into(), |v| format!("{v:.3e}")));
         }
         let spp = if r.ref_spp == 0 { "exact".to_string() } else { r.ref_spp.to_string() };
-        let _ = writeln!(
+        let _ = write!(
             out,
             " {:.4} | {:.3} | {} | {} | {spp} | {:.2e} | {:.2e} |",
             r.flip, r.frame_ms, r.device, r.clock, r.ref_stderr, r.ref_noise_rel_mse
         );
+        if mip {
+            let _ = write!(
+                out,
+                " {} | {} | {} |",
+                r.ref_flip_floor.map_or("–".into(), |v| format!("{v:.4}")),
+                r.footprint_rel_mse.map_or("–".into(), |v| format!("{v:.3e}")),
+                r.footprint_flip.map_or("–".into(), |v| format!("{v:.4}"))
+            );
+        }
+        out.push('\n');
     }
     out
 }
@@ -299,7 +326,8 @@ pub fn rows_csv(rows: &[Row]) -> String {
     if mip {
         out += "rel_mse_mip,";
     }
-    out += "flip,frame_ms,device,clock,width,height,reference,ref_spp,ref_stderr,ref_noise_rel_mse\n";
+    out += "flip,frame_ms,device,clock,width,height,reference,ref_spp,ref_stderr,ref_noise_rel_mse";
+    out += if mip { ",ref_flip_floor,footprint_rel_mse,footprint_flip\n" } else { "\n" };
     let q = |s: &str| format!("\"{}\"", s.replace('"', "\"\""));
     for r in rows {
         let _ = write!(
@@ -310,7 +338,7 @@ pub fn rows_csv(rows: &[Row]) -> String {
         if mip {
             let _ = write!(out, "{},", r.rel_mse_mip.map_or(String::new(), |v| format!("{v:e}")));
         }
-        let _ = writeln!(
+        let _ = write!(
             out,
             "{},{},{},{},{},{},{},{},{:e},{:e}",
             r.flip,
@@ -324,6 +352,16 @@ pub fn rows_csv(rows: &[Row]) -> String {
             r.ref_stderr,
             r.ref_noise_rel_mse
         );
+        if mip {
+            let _ = write!(
+                out,
+                ",{},{},{}",
+                r.ref_flip_floor.map_or(String::new(), |v| v.to_string()),
+                r.footprint_rel_mse.map_or(String::new(), |v| format!("{v:e}")),
+                r.footprint_flip.map_or(String::new(), |v| v.to_string())
+            );
+        }
+        out.push('\n');
     }
     out
 }
@@ -445,6 +483,8 @@ fn write_plots(
         if !ortho {
             let points = mine.iter().filter_map(|g| Some((g.x(), noise_floor(rows, g)?))).collect();
             series.push(Series { name: "ref. noise".into(), colour: [90, 90, 90], points, dashed: true });
+            let points = mine.iter().filter_map(|g| Some((g.x(), group_row(rows, g)?.footprint_rel_mse?))).collect();
+            series.push(Series { name: "MIP footprint".into(), colour: [170, 120, 40], points, dashed: true });
         }
         let title = if configs.len() > 1 {
             format!("{p}: relative MSE (geometric mean over {})", configs.join(", "))
@@ -660,11 +700,12 @@ const $=id=>document.getElementById(id);
 const uniq=a=>a.filter((v,i)=>a.indexOf(v)===i);
 const COLS=[['scene','scene'],['lighting','lighting'],['config','config'],['level','level'],['method','method'],
 ['mse','MSE'],['rel_mse','rel. MSE'],['rel_mse_mip','rel. MSE (MIP ref.)'],['flip','mean ꟻLIP'],['frame_ms','frame ms'],
-['clock','clock'],['device','device'],['ref_spp','ref. spp'],['ref_stderr','ref. stderr'],['ref_noise_rel_mse','ref. noise rel. MSE']]
+['clock','clock'],['device','device'],['ref_spp','ref. spp'],['ref_stderr','ref. stderr'],['ref_noise_rel_mse','ref. noise rel. MSE'],
+['ref_flip_floor','ref. ꟻLIP floor'],['footprint_rel_mse','MIP footprint rel. MSE'],['footprint_flip','MIP footprint ꟻLIP']]
 .filter(c=>CELLS.some(r=>r[c[0]]!==undefined&&r[c[0]]!==null))
 .filter(c=>c[0]!=='device'||uniq(CELLS.map(r=>r.device)).length>1);
 const fmt=(k,v)=>{if(v===undefined||v===null)return'–';if(typeof v!=='number')return String(v);
-if(k==='level'||k==='ref_spp')return String(v);if(k==='flip')return v.toFixed(4);if(k==='frame_ms')return v.toFixed(3);return v.toExponential(2);};
+if(k==='level'||k==='ref_spp')return String(v);if(k==='flip'||k==='ref_flip_floor'||k==='footprint_flip')return v.toFixed(4);if(k==='frame_ms')return v.toFixed(3);return v.toExponential(2);};
 let sortKey=null,sortDir=1;
 function table(){
   const head=$('cells').tHead,body=$('cells').tBodies[0];

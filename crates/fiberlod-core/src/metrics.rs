@@ -149,6 +149,28 @@ impl FlipResult {
         }
         save_rgb8_png(path, self.width, self.height, &self.error_map_rgb8())
     }
+
+    /// The mean error over the pixels where `mask` is set (0 when none is):
+    /// with [`covered`], over the cloth rather than the whole frame.
+    pub fn mean_over(&self, mask: &[bool]) -> f32 {
+        let (s, n) = self
+            .error_map
+            .iter()
+            .zip(mask)
+            .filter(|(_, &k)| k)
+            .fold((0.0f64, 0usize), |(s, n), (&v, _)| (s + f64::from(v), n + 1));
+        if n == 0 {
+            0.0
+        } else {
+            (s / n as f64) as f32
+        }
+    }
+}
+
+/// The pixels where either image has light: on a mesh scene, the cloth
+/// rather than its black background.
+pub fn covered(a: &Image, b: &Image) -> Vec<bool> {
+    a.data.iter().zip(&b.data).map(|(x, y)| x.max_element() > 0.0 || y.max_element() > 0.0).collect()
 }
 
 /// ꟻLIP (LDR) of `test` against `reference`.
@@ -180,6 +202,39 @@ pub fn flip(test: &Image, reference: &Image, exposure: f32, ppd: f32) -> Result<
     let error_map = nv_flip::flip(ref_img, test_img, ppd).to_vec();
     let mean = (error_map.iter().map(|&e| f64::from(e)).sum::<f64>() / error_map.len() as f64) as f32;
     Ok(FlipResult { mean, error_map, width, height })
+}
+
+/// The ꟻLIP that a method exact up to the reference's noise would score:
+/// `reference + stderr·z` (z ~ N(0, 1) per pixel and channel, drawn from
+/// `seed`, floored at 0) against `reference`, averaged over [`covered`]
+/// pixels. Its difference from the reference has the spread an exact
+/// image's has from a Monte Carlo reference with that standard error, so a
+/// ꟻLIP below this floor cannot be told from zero at this sample count.
+///
+/// [`Error::Param`] as [`flip`], or if `stderr` is not the reference's size.
+pub fn noise_flip_floor(reference: &Image, stderr: &Image, exposure: f32, ppd: f32, seed: u64) -> Result<f32> {
+    check_pair(stderr, reference)?;
+    let mut state = seed;
+    let mut noisy = reference.clone();
+    for (p, se) in noisy.data.iter_mut().zip(&stderr.data) {
+        let z = glam::Vec3::new(normal(&mut state), normal(&mut state), normal(&mut state));
+        *p = (*p + *se * z).max(glam::Vec3::ZERO);
+    }
+    let f = flip(&noisy, reference, exposure, ppd)?;
+    Ok(f.mean_over(&covered(&noisy, reference)))
+}
+
+/// A standard normal deviate (Box–Muller on two splitmix64 uniforms).
+fn normal(state: &mut u64) -> f32 {
+    let mut uniform = || {
+        *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = *state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        (((z ^ (z >> 31)) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    let (u1, u2) = (uniform(), uniform());
+    ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
 }
 
 /// Both images well formed, non-empty and of one size.
@@ -370,6 +425,46 @@ mod tests {
         let r = flip(&a, &a, exposure_for(&a), DEFAULT_PPD).expect("flip");
         assert!(r.mean < 1e-6, "{}", r.mean);
         assert!(r.error_map.iter().all(|&e| e.abs() < 1e-6));
+    }
+
+    #[test]
+    fn flip_mean_over_the_covered_pixels() {
+        let mut r = Image::new(3, 1);
+        r.data[0] = Vec3::splat(2.0);
+        let mut t = Image::new(3, 1);
+        t.data[1] = Vec3::new(0.0, 0.5, 0.0);
+        let mask = covered(&t, &r);
+        assert_eq!(mask, vec![true, true, false]);
+        let f = FlipResult { mean: 0.3, error_map: vec![0.5, 0.3, 0.1], width: 3, height: 1 };
+        assert!((f.mean_over(&mask) - 0.4).abs() < 1e-6);
+        assert_eq!(f.mean_over(&[false; 3]), 0.0);
+    }
+
+    /// The floor is 0 without noise, grows with the standard error, and
+    /// repeats for one seed. Its draws are standard normal: mean within
+    /// 4σ/√n = 0.009 of 0 and variance within 0.03 of 1 over 2·10⁵ draws
+    /// (the variance of a sample variance is 2/n, so 0.03 is 10σ).
+    #[test]
+    fn noise_flip_floor_grows_with_the_standard_error() {
+        let r = scene(64, 48);
+        let ex = exposure_for(&r);
+        let zero = Image::new(64, 48);
+        assert_eq!(noise_flip_floor(&r, &zero, ex, DEFAULT_PPD, 1).expect("floor"), 0.0);
+        let se = |k: f32| {
+            let mut s = r.clone();
+            s.data.iter_mut().for_each(|p| *p *= k);
+            s
+        };
+        let small = noise_flip_floor(&r, &se(0.02), ex, DEFAULT_PPD, 1).expect("floor");
+        let large = noise_flip_floor(&r, &se(0.2), ex, DEFAULT_PPD, 1).expect("floor");
+        assert!(0.0 < small && small < large, "{small} {large}");
+        assert_eq!(large, noise_flip_floor(&r, &se(0.2), ex, DEFAULT_PPD, 1).expect("floor"));
+        assert!(noise_flip_floor(&r, &Image::new(8, 8), ex, DEFAULT_PPD, 1).is_err());
+        let mut state = 7;
+        let z: Vec<f64> = (0..200_000).map(|_| f64::from(normal(&mut state))).collect();
+        let mean = z.iter().sum::<f64>() / z.len() as f64;
+        let var = z.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / z.len() as f64;
+        assert!(mean.abs() < 0.009 && (var - 1.0).abs() < 0.03, "{mean} {var}");
     }
 
     #[test]
