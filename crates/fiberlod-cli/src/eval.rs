@@ -65,6 +65,11 @@ pub struct EvalSpec {
     /// 1 or 4), for every method and the `mip` reference alike.
     #[serde(default = "one")]
     pub taps: u32,
+    /// Geometry samples per pixel on the mesh scenes (`render.msaa`: 1 or
+    /// 4), for every method and the `mip` reference alike; the pixel
+    /// reference jitters instead.
+    #[serde(default = "one")]
+    pub msaa: u32,
     pub ppd: f32,
     pub reference_kernels: Vec<String>,
     /// `scene:FNV-1a 64 of its TOML`, so an edited scene file is noticed.
@@ -131,6 +136,9 @@ impl EvalSpec {
         if ![1, 4].contains(&a.taps) {
             return Err(format!("--taps {}: use 1 or 4", a.taps));
         }
+        if ![1, 4].contains(&a.msaa) {
+            return Err(format!("--msaa {}: use 1 or 4", a.msaa));
+        }
         let frames = a.frames.unwrap_or(if quick { 3 } else { 10 });
         if frames == 0 || frames > 1000 {
             return Err(format!("--frames {frames}: use 1..=1000"));
@@ -168,6 +176,7 @@ impl EvalSpec {
             seed: a.seed,
             frames,
             taps: a.taps,
+            msaa: a.msaa,
             ppd: metrics::DEFAULT_PPD,
             reference_kernels: REFERENCE_KERNELS.iter().map(|k| k.name().to_string()).collect(),
             scene_digests,
@@ -529,10 +538,12 @@ struct SceneGpu {
     mesh: Option<(MeshRenderer, MeshRenderer)>,
 }
 
-fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], seed: u64, taps: u32) -> Result<SceneGpu, String> {
+fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result<SceneGpu, String> {
+    let seed = spec.seed;
     let text = SCENES.iter().find(|s| s.0 == id).expect("validated scene").1;
     let mut scene = SceneFile::parse(text).map_err(|e| format!("scenes/{id}.toml: {e}"))?;
-    scene.render.taps = taps;
+    scene.render.taps = spec.taps;
+    scene.render.msaa = spec.msaa;
     // eval bakes every method itself, with the bake options it is defined on.
     let source = scene
         .texture
@@ -614,7 +625,7 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
                 continue;
             }
             bar.set_message(format!("{scene_id}: bake"));
-            let sg = scene_gpu(&gpu, scene_id, &methods, spec.seed, spec.taps)?;
+            let sg = scene_gpu(&gpu, scene_id, &methods, &spec)?;
             // plane-ortho's texel responses depend on the configuration only.
             let mut sat: Option<(String, reference::PeriodicSat)> = None;
             for g in mine {

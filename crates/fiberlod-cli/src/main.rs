@@ -119,6 +119,10 @@ pub struct EvalArgs {
     /// each filtered one LoD finer, for every method and the mip reference; four times the cost).
     #[arg(long, default_value_t = 1)]
     pub taps: u32,
+    /// Geometry samples per pixel on the mesh scenes, 1 or 4 (render.msaa: 4× MSAA for every method and the
+    /// mip reference, so silhouettes cover their share of the pixel as in the jittered pixel reference).
+    #[arg(long, default_value_t = 4)]
+    pub msaa: u32,
     /// index.html embeds the images as data URIs while their files total at most this many MB, else links
     /// them (a report option: it does not enter params.json, and changing it recomputes nothing).
     #[arg(long, default_value_t = report::EMBED_MB)]

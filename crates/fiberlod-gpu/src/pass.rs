@@ -10,6 +10,11 @@ use glam::Vec3;
 /// The HDR colour target.
 pub const TARGET: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 
+/// The HDR colour target of multisampled passes: WebGPU guarantees 4×
+/// multisampling and resolve for it, not for [`TARGET`]. Its 11-bit
+/// mantissa rounds by at most 2⁻¹¹ relative, far below any filter's error.
+pub const MSAA_TARGET: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
 /// Composes and compiles shader `name`, turning validation errors into
 /// [`GpuError::Shader`].
 pub fn module(gpu: &Gpu, name: &str) -> Result<wgpu::ShaderModule, GpuError> {
@@ -38,6 +43,22 @@ pub fn hdr_pipeline(
     depth_stencil: Option<wgpu::DepthStencilState>,
     constants: &[(&str, f64)],
 ) -> wgpu::RenderPipeline {
+    hdr_pipeline_msaa(gpu, module, layout, buffers, primitive, depth_stencil, constants, 1)
+}
+
+/// [`hdr_pipeline`] at `samples` per pixel: 1 writes [`TARGET`], 4 writes
+/// [`MSAA_TARGET`].
+#[allow(clippy::too_many_arguments)]
+pub fn hdr_pipeline_msaa(
+    gpu: &Gpu,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::BindGroupLayout,
+    buffers: &[Option<wgpu::VertexBufferLayout<'_>>],
+    primitive: wgpu::PrimitiveState,
+    depth_stencil: Option<wgpu::DepthStencilState>,
+    constants: &[(&str, f64)],
+    samples: u32,
+) -> wgpu::RenderPipeline {
     let pipeline_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: None,
         bind_group_layouts: &[Some(layout)],
@@ -54,13 +75,13 @@ pub fn hdr_pipeline(
         },
         primitive,
         depth_stencil,
-        multisample: wgpu::MultisampleState::default(),
+        multisample: wgpu::MultisampleState { count: samples, ..Default::default() },
         fragment: Some(wgpu::FragmentState {
             module,
             entry_point: Some("fs_main"),
             compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
             targets: &[Some(wgpu::ColorTargetState {
-                format: TARGET,
+                format: if samples > 1 { MSAA_TARGET } else { TARGET },
                 blend: None,
                 write_mask: wgpu::ColorWrites::ALL,
             })],
@@ -173,12 +194,24 @@ pub fn begin_pass<'e>(
     depth: Option<&wgpu::TextureView>,
     timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>,
 ) -> wgpu::RenderPass<'e> {
+    begin_pass_resolving(enc, target, None, depth, timestamps)
+}
+
+/// [`begin_pass`] into a multisampled `target`, averaged into `resolve`
+/// (when given) as the pass ends, inside its timestamps.
+pub fn begin_pass_resolving<'e>(
+    enc: &'e mut wgpu::CommandEncoder,
+    target: &wgpu::TextureView,
+    resolve: Option<&wgpu::TextureView>,
+    depth: Option<&wgpu::TextureView>,
+    timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>,
+) -> wgpu::RenderPass<'e> {
     enc.begin_render_pass(&wgpu::RenderPassDescriptor {
         label: Some("pass"),
         color_attachments: &[Some(wgpu::RenderPassColorAttachment {
             view: target,
             depth_slice: None,
-            resolve_target: None,
+            resolve_target: resolve,
             ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
         })],
         depth_stencil_attachment: depth.map(|view| wgpu::RenderPassDepthStencilAttachment {
@@ -214,13 +247,19 @@ pub fn sampler(gpu: &Gpu, anisotropy: u16) -> wgpu::Sampler {
 }
 
 pub fn colour_target(gpu: &Gpu, w: u32, h: u32) -> wgpu::Texture {
+    colour_target_of(gpu, w, h, TARGET)
+}
+
+/// A [`colour_target`] of `format` ([`TARGET`] or [`MSAA_TARGET`], the
+/// resolve target of a multisampled pass).
+pub fn colour_target_of(gpu: &Gpu, w: u32, h: u32, format: wgpu::TextureFormat) -> wgpu::Texture {
     gpu.device.create_texture(&wgpu::TextureDescriptor {
         label: Some("hdr target"),
         size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
-        format: TARGET,
+        format,
         // Sampled by the reference's accumulation pass.
         usage: wgpu::TextureUsages::RENDER_ATTACHMENT
             | wgpu::TextureUsages::COPY_SRC
@@ -229,14 +268,22 @@ pub fn colour_target(gpu: &Gpu, w: u32, h: u32) -> wgpu::Texture {
     })
 }
 
-/// Submits `enc` after appending a copy of `target` (TARGET format), waits,
-/// and returns the linear image.
+/// Submits `enc` after appending a copy of `target` ([`TARGET`] or
+/// [`MSAA_TARGET`] format), waits, and returns the linear image.
 pub fn finish_and_read(gpu: &Gpu, enc: wgpu::CommandEncoder, target: &wgpu::Texture) -> Result<Image, GpuError> {
-    let bytes = finish_and_read_bytes(gpu, enc, target, 16)?;
-    let texels: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
     let mut img = Image::new(target.width(), target.height());
-    for (o, p) in img.data.iter_mut().zip(texels) {
-        *o = Vec3::new(p[0], p[1], p[2]);
+    if target.format() == MSAA_TARGET {
+        let bytes = finish_and_read_bytes(gpu, enc, target, 8)?;
+        let texels: Vec<[half::f16; 4]> = bytemuck::pod_collect_to_vec(&bytes);
+        for (o, p) in img.data.iter_mut().zip(texels) {
+            *o = Vec3::new(p[0].to_f32(), p[1].to_f32(), p[2].to_f32());
+        }
+    } else {
+        let bytes = finish_and_read_bytes(gpu, enc, target, 16)?;
+        let texels: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
+        for (o, p) in img.data.iter_mut().zip(texels) {
+            *o = Vec3::new(p[0], p[1], p[2]);
+        }
     }
     Ok(img)
 }

@@ -65,7 +65,7 @@ pub struct MeshRenderer {
     module: wgpu::ShaderModule,
     layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
-    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32, u32), wgpu::RenderPipeline>>,
+    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32, u32, u32), wgpu::RenderPipeline>>,
 }
 
 impl MeshRenderer {
@@ -92,11 +92,11 @@ impl MeshRenderer {
     }
 
     /// The pipeline of shader id `id` (a method's index, or a kernel) at `k`
-    /// clusters and `taps` footprint taps.
-    fn pipeline(&self, gpu: &Gpu, id: u32, k: u32, taps: u32) -> wgpu::RenderPipeline {
+    /// clusters, `taps` footprint taps and `samples` per pixel.
+    fn pipeline(&self, gpu: &Gpu, id: u32, k: u32, taps: u32, samples: u32) -> wgpu::RenderPipeline {
         let mut cache = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
         cache
-            .entry((id, k, taps))
+            .entry((id, k, taps, samples))
             .or_insert_with(|| {
                 let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x2, 2 => Float32x3, 3 => Float32x3, 4 => Float32x3];
                 let buffers = [Some(wgpu::VertexBufferLayout {
@@ -117,7 +117,7 @@ impl MeshRenderer {
                 let reference_constants = [("KERNEL", id as f64), ("TAPS", taps as f64)];
                 let constants: &[(&str, f64)] =
                     if self.shader == "reference" { &reference_constants } else { &scene_constants };
-                pass::hdr_pipeline(gpu, &self.module, &self.layout, &buffers, primitive, Some(depth), constants)
+                pass::hdr_pipeline_msaa(gpu, &self.module, &self.layout, &buffers, primitive, Some(depth), constants, samples)
             })
             .clone()
     }
@@ -239,8 +239,17 @@ impl MeshRenderer {
     fn encode(&self, gpu: &Gpu, p: &Prepared, timestamps: Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder {
         let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("scene") });
         {
-            let mut rp =
-                pass::begin_pass(&mut enc, &p.target_view, Some(&p.depth_view), timing::pass_writes(timestamps));
+            let (view, resolve) = match &p.msaa_view {
+                Some(m) => (m, Some(&p.target_view)),
+                None => (&p.target_view, None),
+            };
+            let mut rp = pass::begin_pass_resolving(
+                &mut enc,
+                view,
+                resolve,
+                Some(&p.depth_view),
+                timing::pass_writes(timestamps),
+            );
             rp.set_pipeline(&p.pipeline);
             rp.set_bind_group(0, &p.bind, &[]);
             rp.set_vertex_buffer(0, p.vbuf.slice(..));
@@ -299,13 +308,31 @@ impl MeshRenderer {
         let sampler = if aniso > 1 { pass::sampler(gpu, aniso) } else { self.sampler.clone() };
         let ubuf = pass::uniform_buffer(gpu, bytemuck::bytes_of(&u));
         let bind = pass::bind_stats_with(gpu, &self.layout, &ubuf, bake, &sampler);
-        let target = pass::colour_target(gpu, w, h);
+        // The pixel reference jitters whole passes, which averages coverage
+        // over the box already; every other pass takes the scene's samples.
+        let samples = if self.shader == "reference" && method == Kernel::Pixel as u32 { 1 } else { scene.render.msaa };
+        let extent = wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 };
+        let format = if samples > 1 { pass::MSAA_TARGET } else { pass::TARGET };
+        let target = pass::colour_target_of(gpu, w, h, format);
         let target_view = target.create_view(&Default::default());
+        let msaa_view = (samples > 1).then(|| {
+            dev.create_texture(&wgpu::TextureDescriptor {
+                label: Some("msaa target"),
+                size: extent,
+                mip_level_count: 1,
+                sample_count: samples,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                view_formats: &[],
+            })
+            .create_view(&Default::default())
+        });
         let depth = dev.create_texture(&wgpu::TextureDescriptor {
             label: Some("depth"),
-            size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            size: extent,
             mip_level_count: 1,
-            sample_count: 1,
+            sample_count: samples,
             dimension: wgpu::TextureDimension::D2,
             format: DEPTH,
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
@@ -313,7 +340,7 @@ impl MeshRenderer {
         });
         let depth_view = depth.create_view(&Default::default());
         Prepared {
-            pipeline: self.pipeline(gpu, method, bake.k, scene.render.taps),
+            pipeline: self.pipeline(gpu, method, bake.k, scene.render.taps, samples),
             uniforms: u,
             ubuf,
             bind,
@@ -322,6 +349,7 @@ impl MeshRenderer {
             n_indices: mesh.indices.len() as u32,
             target,
             target_view,
+            msaa_view,
             depth_view,
         }
     }
@@ -338,6 +366,9 @@ struct Prepared {
     n_indices: u32,
     target: wgpu::Texture,
     target_view: wgpu::TextureView,
+    /// The multisampled target that resolves into `target`, when
+    /// `render.msaa` > 1.
+    msaa_view: Option<wgpu::TextureView>,
     depth_view: wgpu::TextureView,
 }
 
@@ -586,6 +617,57 @@ mod tests {
         eprintln!("vmf, 4 taps: mesh vs the CPU taps, relative MSE {e:.2e} (one tap against them: {e1:.2e})");
         assert!(e < 1e-6, "{e}");
         assert!(e1 > 1e-4, "one tap should differ from four: {e1}");
+    }
+
+    /// `render.msaa = 4`: a plane narrower than the view, shaded alike
+    /// everywhere (one tangent), resolves to its value times the share of
+    /// the standard 4× sample positions (Vulkan's and D3D's) each pixel's
+    /// square puts on the plane: the CPU twin of the rasteriser's coverage.
+    /// The bound, 2e-3 of the value, is f16 rounding (2⁻¹¹ relative) with
+    /// room; one sample per pixel gives all or nothing.
+    #[test]
+    fn msaa_resolves_the_covered_share_of_each_pixel() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let mr = MeshRenderer::new(&gpu).unwrap();
+        let (mut scene, _, px, _) = top_view_scene(2.0);
+        // The view spans [-1, 1]²; the plane's edges cut pixels at 0.2 of their width.
+        let half = 0.65;
+        let mesh = Mesh::plane(2.0 * half, 1.0);
+        let map = fiberlod_core::tangent_map::TangentMap::new(
+            4,
+            4,
+            vec![fiberlod_core::tangent_map::Texel { t: glam::Vec3::X, c: 1.0 }; 16],
+        )
+        .unwrap();
+        let bake = Bake::new(&map, BakeOptions::default()).unwrap();
+        let gb = GpuBake::new(&gpu, &bake).unwrap();
+        let mut render = |msaa: u32| {
+            scene.render.msaa = msaa;
+            mr.render(&gpu, &Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) }, Method::Naive).unwrap()
+        };
+        let (one, four) = (render(1), render(4));
+        let value = one.data[(px / 2 * px + px / 2) as usize];
+        assert!(value.min_element() > 0.0, "{value}");
+        const SAMPLES: [(f32, f32); 4] = [(0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875)];
+        let pixel = 2.0 / px as f32;
+        let (mut fractional, mut worst) = (0, 0.0f32);
+        for y in 0..px {
+            for x in 0..px {
+                let inside = |(sx, sy): (f32, f32)| {
+                    let (wx, wy) = (-1.0 + (x as f32 + sx) * pixel, 1.0 - (y as f32 + sy) * pixel);
+                    wx.abs() < half && wy.abs() < half
+                };
+                let cover = SAMPLES.into_iter().filter(|&s| inside(s)).count() as f32 / 4.0;
+                let i = (y * px + x) as usize;
+                worst = worst.max(((four.data[i] - value * cover).abs() / value).max_element());
+                fractional += usize::from(cover > 0.0 && cover < 1.0);
+                let o = one.data[i];
+                assert!(o == glam::Vec3::ZERO || ((o - value).abs() / value).max_element() < 1e-5, "({x}, {y}): {o}");
+            }
+        }
+        eprintln!("4× MSAA against the covered share: worst relative error {worst:.1e} ({fractional} edge pixels)");
+        assert!(fractional >= 4 * 40, "{fractional} edge pixels");
+        assert!(worst < 2e-3, "{worst}");
     }
 
     /// The LoD the mesh path derives for `view`'s square pixels on a

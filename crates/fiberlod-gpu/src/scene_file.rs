@@ -178,8 +178,14 @@ pub struct RenderSpec {
     /// box). See `fiberlod_core::footprint::tap`.
     #[serde(default = "default_taps")]
     pub taps: u32,
+    /// Geometry samples per pixel: 1, or 4 (4× MSAA: edges and triangles
+    /// cover their share of the pixel's box; each covered triangle is still
+    /// shaded once per pixel, with the pixel's footprint).
+    #[serde(default = "default_taps")]
+    pub msaa: u32,
 }
 
+/// Also `render.msaa`'s default.
 fn default_taps() -> u32 {
     1
 }
@@ -190,7 +196,7 @@ fn default_anisotropy() -> u16 {
 
 impl Default for RenderSpec {
     fn default() -> Self {
-        RenderSpec { method: "vmf".into(), size: [960, 540], anisotropy: 1, taps: 1 }
+        RenderSpec { method: "vmf".into(), size: [960, 540], anisotropy: 1, taps: 1, msaa: 1 }
     }
 }
 
@@ -273,6 +279,9 @@ impl SceneFile {
         }
         if ![1, 4].contains(&self.render.taps) {
             return Err(format!("render.taps = {} must be 1 or 4", self.render.taps));
+        }
+        if ![1, 4].contains(&self.render.msaa) {
+            return Err(format!("render.msaa = {} must be 1 or 4", self.render.msaa));
         }
         if self.render.size.contains(&0) || self.render.size.iter().any(|&s| s > 8192) {
             return Err(format!("render.size = {:?} must be within 1..=8192", self.render.size));
@@ -406,6 +415,7 @@ tiles = 16
             (format!("{GOOD}[material]\nbeta_tt = 10.0\n"), "beta_tt"),
             (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nanisotropy = 17\n"), "render.anisotropy"),
             (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\ntaps = 2\n"), "render.taps"),
+            (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nmsaa = 8\n"), "render.msaa"),
             (GOOD.replace("kind = \"plane\"", "kind = \"sphere\""), "sphere"),
             (GOOD.replace("irradiance = 1.0", "irradiance = 1.0\ncolour = 3"), "colour"),
             (GOOD.replace("up = [0.0, 0.0, 1.0]", "up = [0.0, 1.0, -0.4]"), "camera.up"),
