@@ -476,7 +476,13 @@ pub fn check_lobes(a: CheckLobesArgs) -> Res {
 pub fn render(a: SceneRenderArgs) -> Res {
     use fiberlod_gpu::render::{Frame, MeshRenderer};
     use fiberlod_gpu::{bake_gpu::GpuBake, scene_file::SceneFile, Gpu};
-    let scene = SceneFile::load(&a.scene)?;
+    let mut scene = SceneFile::load(&a.scene)?;
+    if let Some(m) = a.msaa {
+        if ![1, 4].contains(&m) {
+            return Err(format!("--msaa {m}: use 1 or 4"));
+        }
+        scene.render.msaa = m;
+    }
     let name = a.method.clone().unwrap_or_else(|| scene.render.method.clone());
     let method = match name.as_str() {
         "reference" => None,

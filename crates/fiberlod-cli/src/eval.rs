@@ -633,13 +633,12 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
                 // Without a terminal the bar is hidden: one line per group instead.
                 if bar.is_hidden() {
                     let (done, len) = (bar.position(), bar.length().unwrap_or(units));
-                    let eta = bar.eta().as_secs();
+                    let eta = crate::output::eta_at_average_rate(bar.elapsed(), done, len);
                     eprintln!(
-                        "{:>5.1}% {} (eta {}m{:02}s)",
+                        "{:>5.1}% {} (eta {})",
                         100.0 * done as f64 / len as f64,
                         g.id(),
-                        eta / 60,
-                        eta % 60
+                        crate::output::eta_text(eta)
                     );
                 }
             }

@@ -178,6 +178,10 @@ pub struct SceneRenderArgs {
     /// Image size WxH [default: the scene's].
     #[arg(long, value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
+    /// Geometry samples per pixel, 1 or 4 (4× MSAA; the pixel reference jitters instead) [default: the scene's
+    /// render.msaa].
+    #[arg(long)]
+    pub msaa: Option<u32>,
     /// Output linear EXR; a tonemapped PNG is written beside it.
     #[arg(short, long, default_value = "render.exr")]
     pub output: PathBuf,

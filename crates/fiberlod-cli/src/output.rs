@@ -18,10 +18,30 @@ pub fn progress(len: u64, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);
     bar.set_style(
         ProgressStyle::with_template("{msg:>10} [{elapsed_precise}] {wide_bar} {pos}/{len} (eta {eta})")
-            .expect("valid template"),
+            .expect("valid template")
+            .with_key("eta", |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = w.write_str(&eta_text(eta_at_average_rate(s.elapsed(), s.pos(), s.len().unwrap_or(0))));
+            }),
     );
     bar.set_message(what.to_string());
     bar
+}
+
+/// The time left at the run's average rate so far, `elapsed · left / done`;
+/// `None` before the first step. Steadier than a recent-rate estimate when
+/// steps differ in cost (a sweep's reference passes against its timed
+/// cells), which swings by hours between them.
+pub fn eta_at_average_rate(elapsed: std::time::Duration, done: u64, len: u64) -> Option<std::time::Duration> {
+    (done > 0).then(|| elapsed.mul_f64(len.saturating_sub(done) as f64 / done as f64))
+}
+
+/// `12m05s`, `1h02m`, or `?` when unknown.
+pub fn eta_text(eta: Option<std::time::Duration>) -> String {
+    match eta.map(|d| d.as_secs()) {
+        Some(s) if s >= 3600 => format!("{}h{:02}m", s / 3600, s / 60 % 60),
+        Some(s) => format!("{}m{:02}s", s / 60, s % 60),
+        None => "?".into(),
+    }
 }
 
 /// Sheet cells are cropped to this many pixels from the top-left corner.
@@ -136,4 +156,22 @@ in the same order. Each cell is the top-left {SHEET_CELL}×{SHEET_CELL} pixels."
     );
     write_file(&dir.join("summary.md"), &md)?;
     Ok(md)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn eta_follows_the_average_rate() {
+        let e = |secs, done, len| eta_at_average_rate(Duration::from_secs(secs), done, len);
+        assert_eq!(e(60, 1, 4), Some(Duration::from_secs(180)));
+        assert_eq!(e(60, 4, 4), Some(Duration::ZERO));
+        assert_eq!(e(60, 0, 4), None);
+        assert_eq!(e(60, 5, 4), Some(Duration::ZERO));
+        assert_eq!(eta_text(e(60, 1, 4)), "3m00s");
+        assert_eq!(eta_text(Some(Duration::from_secs(3725))), "1h02m");
+        assert_eq!(eta_text(None), "?");
+    }
 }

@@ -464,6 +464,12 @@ fn render_a_shipped_scene() {
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(tmp.path("ref.exr").exists() && tmp.path("ref.stderr.exr").exists() && tmp.path("ref.png").exists());
     assert!(stdout(&out).contains("4 spp, seed 1"), "{}", stdout(&out));
+    let args = ["render", scene, "--size", "48x40", "--msaa", "4", "-o", "dress4.exr"];
+    let out = tmp.run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(tmp.path("dress4.exr").exists());
+    let args = ["render", scene, "--msaa", "2"];
+    assert_error(&tmp.run(&args), &args, &["--msaa 2"]);
     let args = ["render", scene, "--method", "reference", "--spp", "0"];
     assert_error(&tmp.run(&args), &args, &["--spp 0"]);
     let text = std::fs::read_to_string(scene).unwrap().replace("fov_deg = 35.0", "fov_deg = 0.0");

@@ -146,7 +146,14 @@ fn quick_eval_report_resume_and_browser_check() {
         assert_eq!(r["ref_stderr"].as_f64().unwrap() > 0.0, mesh, "{r}");
         // The mesh scenes also score against the MIP-kernel reference.
         assert_eq!(r["rel_mse_mip"].as_f64().is_some_and(f64::is_finite), mesh, "{r}");
+        // And carry the group's floors: ꟻLIP of the reference's noise, and
+        // the MIP footprint (the mip reference against the pixel one).
+        for k in ["ref_flip_floor", "footprint_flip"] {
+            assert_eq!(r[k].as_f64().is_some_and(|v| (0.0..=1.0).contains(&v)), mesh, "{k}: {r}");
+        }
+        assert_eq!(r["footprint_rel_mse"].as_f64().is_some_and(|v| v.is_finite() && v > 0.0), mesh, "{r}");
     }
+    assert_eq!(results(&dir)["meta"]["spec"]["msaa"], 4, "eval's default on the mesh scenes");
     let meta = &results(&dir)["meta"];
     assert_eq!(meta["seed"], 1);
     assert!(meta["command"].as_str().unwrap().contains("eval --quick"));
@@ -156,6 +163,7 @@ fn quick_eval_report_resume_and_browser_check() {
     let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
     assert_eq!(csv.lines().count(), 171);
     assert!(csv.starts_with("id,scene,lighting,config,level_kind,level,method,mse,rel_mse,rel_mse_mip,flip,frame_ms"));
+    assert!(csv.lines().next().unwrap().ends_with(",ref_flip_floor,footprint_rel_mse,footprint_flip"));
     let md = std::fs::read_to_string(dir.join("results.md")).unwrap();
     assert!(md.contains("### dress, back: relative MSE") && md.contains("## Every cell"));
     assert!(md.contains("### dress, back: relative MSE against the MIP-kernel reference"));

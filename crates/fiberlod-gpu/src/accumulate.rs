@@ -26,7 +26,7 @@ pub struct Accumulation {
 
 impl Accumulation {
     /// Zeroed statistics for the samples that passes render into `target`
-    /// (a [`pass::colour_target`]).
+    /// (a [`pass::colour_target`], or the resolve target of a multisampled pass).
     pub fn new(gpu: &Gpu, target: &wgpu::Texture) -> Result<Accumulation, GpuError> {
         let dev = &gpu.device;
         let module = pass::module(gpu, "accumulate")?;
