@@ -257,7 +257,9 @@ fn eval_is_deterministic_and_fresh_starts_over() {
     let (ra, rb) = (rows(&tmp.path("a")), rows(&tmp.path("b")));
     assert_eq!(ra.len(), 2 + 2 * 2, "plane-ortho B1 LoD 3 and dress front/back d 2, × 2 methods");
     for (x, y) in ra.iter().zip(&rb) {
-        for k in ["id", "mse", "rel_mse", "flip", "ref_stderr", "ref_noise_rel_mse"] {
+        for k in
+            ["id", "mse", "rel_mse", "flip", "ref_stderr", "ref_noise_rel_mse", "ref_flip_floor", "footprint_rel_mse"]
+        {
             assert_eq!(x[k], y[k], "{k} differs between identical runs");
         }
     }
@@ -320,6 +322,7 @@ fn bad_eval_input_is_one_line_naming_the_option() {
     fails(&tmp, &["eval", "--lods", "0-3,2"], &["--lods", "'2' is listed twice"]);
     fails(&tmp, &["eval", "--size", "0x10"], &["--size"]);
     fails(&tmp, &["eval", "--taps", "3"], &["--taps 3", "1 or 4"]);
+    fails(&tmp, &["eval", "--msaa", "8"], &["--msaa 8", "1 or 4"]);
     std::fs::write(tmp.path("file"), "not a folder").unwrap();
     fails(&tmp, &["eval", "--quick", "-o", "file/out"], &["-o", "file/out"]);
     fails(&tmp, &["eval", "--quick", "-o", "/proc/fiberlod-eval"], &["-o", "/proc/fiberlod-eval"]);
