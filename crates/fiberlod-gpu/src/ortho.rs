@@ -48,7 +48,7 @@ impl OrthoRenderer {
             .entry((id, k))
             .or_insert_with(|| {
                 let constants = [("METHOD", id as f64), ("K", k as f64)];
-                pass::hdr_pipeline(gpu, &self.module, &self.layout, &[], Default::default(), None, &constants)
+                pass::hdr_pipeline(gpu, &self.module, &self.layout, &[], Default::default(), None, &constants, 1)
             })
             .clone()
     }

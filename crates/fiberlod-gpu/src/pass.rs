@@ -31,25 +31,11 @@ pub fn module(gpu: &Gpu, name: &str) -> Result<wgpu::ShaderModule, GpuError> {
 }
 
 /// A pipeline with one bind group (`layout`), `vs_main` and `fs_main` from
-/// `module`, writing the HDR [`TARGET`], with values for `fs_main`'s
-/// pipeline-overridable `constants`, which the driver compiles in: branches
-/// on them cost nothing.
-pub fn hdr_pipeline(
-    gpu: &Gpu,
-    module: &wgpu::ShaderModule,
-    layout: &wgpu::BindGroupLayout,
-    buffers: &[Option<wgpu::VertexBufferLayout<'_>>],
-    primitive: wgpu::PrimitiveState,
-    depth_stencil: Option<wgpu::DepthStencilState>,
-    constants: &[(&str, f64)],
-) -> wgpu::RenderPipeline {
-    hdr_pipeline_msaa(gpu, module, layout, buffers, primitive, depth_stencil, constants, 1)
-}
-
-/// [`hdr_pipeline`] at `samples` per pixel: 1 writes [`TARGET`], 4 writes
-/// [`MSAA_TARGET`].
+/// `module`, writing the HDR [`TARGET`] (or, at 4 `samples` per pixel,
+/// [`MSAA_TARGET`]), with values for `fs_main`'s pipeline-overridable
+/// `constants`, which the driver compiles in: branches on them cost nothing.
 #[allow(clippy::too_many_arguments)]
-pub fn hdr_pipeline_msaa(
+pub fn hdr_pipeline(
     gpu: &Gpu,
     module: &wgpu::ShaderModule,
     layout: &wgpu::BindGroupLayout,

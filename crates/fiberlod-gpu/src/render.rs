@@ -117,7 +117,7 @@ impl MeshRenderer {
                 let reference_constants = [("KERNEL", id as f64), ("TAPS", taps as f64)];
                 let constants: &[(&str, f64)] =
                     if self.shader == "reference" { &reference_constants } else { &scene_constants };
-                pass::hdr_pipeline_msaa(gpu, &self.module, &self.layout, &buffers, primitive, Some(depth), constants, samples)
+                pass::hdr_pipeline(gpu, &self.module, &self.layout, &buffers, primitive, Some(depth), constants, samples)
             })
             .clone()
     }
