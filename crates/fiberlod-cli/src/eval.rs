@@ -75,6 +75,11 @@ pub struct EvalSpec {
     /// `scene:FNV-1a 64 of its TOML`, so an edited scene file is noticed.
     pub scene_digests: Vec<String>,
     pub version: String,
+    /// FNV-1a 64 of the sources that compute the cells (the core, the GPU
+    /// crate and its shaders, `eval.rs`; `build.rs`), so that a folder
+    /// begun by other code is not resumed with this one.
+    #[serde(default)]
+    pub code_digest: String,
 }
 
 fn one() -> u32 {
@@ -181,6 +186,7 @@ impl EvalSpec {
             reference_kernels: REFERENCE_KERNELS.iter().map(|k| k.name().to_string()).collect(),
             scene_digests,
             version: env!("CARGO_PKG_VERSION").into(),
+            code_digest: env!("FIBERLOD_CELLS_DIGEST").into(),
         })
     }
 
@@ -458,7 +464,8 @@ pub fn spec_diff(old: &serde_json::Value, new: &serde_json::Value) -> Vec<String
         .filter(|k| o.get(*k) != n.get(*k))
         .map(|k| {
             let show = |v: Option<&serde_json::Value>| v.map_or("(none)".to_string(), |v| v.to_string());
-            format!("{k}: {} → {}", show(o.get(k)), show(n.get(k)))
+            let why = if k == "code_digest" { " (other code computed its cells)" } else { "" };
+            format!("{k}: {} → {}{why}", show(o.get(k)), show(n.get(k)))
         })
         .collect()
 }

@@ -197,6 +197,13 @@ fn quick_eval_report_resume_and_browser_check() {
     // Other parameters into the same folder are refused, naming what changed.
     fails(&tmp, &["eval", "--quick", "--spp", "32", "-o", "eval"], &["params.json", "spp: 128 → 32", "--fresh"]);
     assert_eq!(rows(&dir), rs, "a refused run leaves the records alone");
+    // So is a folder that other code began (its params.json's digest differs).
+    let params = std::fs::read_to_string(dir.join("params.json")).unwrap();
+    let digest = results(&dir)["meta"]["spec"]["code_digest"].as_str().unwrap().to_string();
+    assert_eq!(digest.len(), 16, "{digest}");
+    std::fs::write(dir.join("params.json"), params.replace(&digest, "0123456789abcdef")).unwrap();
+    fails(&tmp, &["eval", "--quick", "-o", "eval"], &["code_digest", "other code", "--fresh"]);
+    std::fs::write(dir.join("params.json"), params).unwrap();
 
     // The page in Chromium.
     let page = dir.join("index.html");
