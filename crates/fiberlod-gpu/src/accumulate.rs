@@ -25,11 +25,25 @@ pub struct Accumulation {
 }
 
 impl Accumulation {
-    /// Zeroed statistics for the samples that passes render into `target`
-    /// (a [`pass::colour_target`], or the resolve target of a multisampled pass).
-    pub fn new(gpu: &Gpu, target: &wgpu::Texture) -> Result<Accumulation, GpuError> {
-        let dev = &gpu.device;
+    /// The compute pipeline every [`Accumulation`] runs: compile it once and
+    /// pass it to [`Accumulation::new`] for each reference.
+    pub fn pipeline(gpu: &Gpu) -> Result<wgpu::ComputePipeline, GpuError> {
         let module = pass::module(gpu, "accumulate")?;
+        Ok(gpu.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("accumulate"),
+            layout: None,
+            module: &module,
+            entry_point: Some("accumulate"),
+            compilation_options: Default::default(),
+            cache: None,
+        }))
+    }
+
+    /// Zeroed statistics for the samples that passes render into `target`
+    /// (a [`pass::colour_target`], or the resolve target of a multisampled
+    /// pass), run by `pipeline` ([`Accumulation::pipeline`]).
+    pub fn new(gpu: &Gpu, pipeline: &wgpu::ComputePipeline, target: &wgpu::Texture) -> Accumulation {
+        let dev = &gpu.device;
         let (w, h) = (target.width(), target.height());
         let storage = |label| {
             dev.create_buffer(&wgpu::BufferDescriptor {
@@ -41,14 +55,7 @@ impl Accumulation {
         };
         let (mean, m2) = (storage("running mean"), storage("running squared deviations"));
         let ubuf = pass::uniform_buffer(gpu, bytemuck::bytes_of(&AccUniforms { n: 1.0, width: w, height: h, _pad: 0 }));
-        let pipeline = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("accumulate"),
-            layout: None,
-            module: &module,
-            entry_point: Some("accumulate"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        let pipeline = pipeline.clone();
         let view = target.create_view(&Default::default());
         let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("accumulate"),
@@ -60,7 +67,7 @@ impl Accumulation {
                 wgpu::BindGroupEntry { binding: 3, resource: m2.as_entire_binding() },
             ],
         });
-        Ok(Accumulation { pipeline, bind, ubuf, mean, m2, size: (w, h) })
+        Accumulation { pipeline, bind, ubuf, mean, m2, size: (w, h) }
     }
 
     /// Adds the target's current contents as sample `n` (1-based) once

@@ -66,6 +66,8 @@ pub struct MeshRenderer {
     layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
     pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32, u32, u32), wgpu::RenderPipeline>>,
+    /// The references' accumulation pass, compiled on first use.
+    accumulate: std::sync::OnceLock<wgpu::ComputePipeline>,
 }
 
 impl MeshRenderer {
@@ -88,6 +90,7 @@ impl MeshRenderer {
             layout,
             sampler: pass::trilinear_sampler(gpu),
             pipelines: Default::default(),
+            accumulate: Default::default(),
         })
     }
 
@@ -161,7 +164,10 @@ impl MeshRenderer {
             strata.swap(i, (next() * (i + 1) as f64) as usize % (i + 1));
         }
         let mut p = self.prepare(gpu, frame, kernel as u32);
-        let acc = Accumulation::new(gpu, &p.target)?;
+        if self.accumulate.get().is_none() {
+            let _ = self.accumulate.set(Accumulation::pipeline(gpu)?);
+        }
+        let acc = Accumulation::new(gpu, self.accumulate.get().expect("set above"), &p.target);
         let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
         for s in 0..spp {
             let cell = strata[(s % (m * m)) as usize];
