@@ -478,7 +478,7 @@ pub fn render(a: SceneRenderArgs) -> Res {
     use fiberlod_gpu::{bake_gpu::GpuBake, scene_file::SceneFile, Gpu};
     let mut scene = SceneFile::load(&a.scene)?;
     if let Some(m) = a.msaa {
-        if ![1, 4].contains(&m) {
+        if !fiberlod_gpu::scene_file::RenderSpec::MSAA.contains(&m) {
             return Err(format!("--msaa {m}: use 1 or 4"));
         }
         scene.render.msaa = m;

@@ -19,7 +19,7 @@ use fiberlod_core::scene::{self, OrthoView};
 use fiberlod_gpu::bake_gpu::GpuBake;
 use fiberlod_gpu::ortho::OrthoRenderer;
 use fiberlod_gpu::render::{Frame, Kernel, MeshRenderer};
-use fiberlod_gpu::scene_file::{Camera, Light, SceneFile};
+use fiberlod_gpu::scene_file::{Camera, Light, RenderSpec, SceneFile};
 use fiberlod_gpu::timing::{Clock, FrameTimes};
 use fiberlod_gpu::Gpu;
 use glam::Vec3;
@@ -138,10 +138,10 @@ impl EvalSpec {
         if !(2..=1 << 16).contains(&spp) {
             return Err(format!("--spp {spp}: use 2..=65536 (the standard error needs two samples)"));
         }
-        if ![1, 4].contains(&a.taps) {
+        if !RenderSpec::TAPS.contains(&a.taps) {
             return Err(format!("--taps {}: use 1 or 4", a.taps));
         }
-        if ![1, 4].contains(&a.msaa) {
+        if !RenderSpec::MSAA.contains(&a.msaa) {
             return Err(format!("--msaa {}: use 1 or 4", a.msaa));
         }
         let frames = a.frames.unwrap_or(if quick { 3 } else { 10 });

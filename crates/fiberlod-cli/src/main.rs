@@ -256,7 +256,7 @@ pub struct DiffArgs {
     #[arg(long)]
     pub map: Option<PathBuf>,
     /// ꟻLIP's viewing condition in pixels per degree.
-    #[arg(long, default_value_t = 67.0)]
+    #[arg(long, default_value_t = fiberlod_core::metrics::DEFAULT_PPD)]
     pub ppd: f32,
 }
 

@@ -150,7 +150,9 @@ pub fn nearest(dirs: &[Vec3], t: Vec3) -> usize {
     best.0
 }
 
-fn splitmix(state: &mut u64) -> u64 {
+/// splitmix64: the next 64 random bits of `state`, the project's seeded
+/// generator (k-means seeding, the metrics' noise).
+pub(crate) fn splitmix(state: &mut u64) -> u64 {
     *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
     let mut z = *state;
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);

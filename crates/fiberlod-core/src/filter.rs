@@ -628,9 +628,6 @@ mod tests {
         }
     }
 
-    /// The vectorised default path is the scalar path, to f32 rounding: 1e-4
-    /// of the pixel, the worst case being a cluster with `wi` within 1° of ±μ,
-    /// where `cos θi` and `∇θh` are ill-conditioned in either form.
     /// The axes solve the 2×2 eigenproblem of the tangent-plane covariance:
     /// orthonormal, ⊥ μ, and `u1ᵀ Σ u1 = λ1`, `u2ᵀ Σ u2 = λ2`, `u1ᵀ Σ u2 = 0`
     /// (f32 arithmetic on O(1) entries: 1e-5).
@@ -660,6 +657,9 @@ mod tests {
         }
     }
 
+    /// The vectorised default path is the scalar path, to f32 rounding: 1e-4
+    /// of the pixel, the worst case being a cluster with `wi` within 1° of ±μ,
+    /// where `cos θi` and `∇θh` are ill-conditioned in either form.
     #[test]
     fn vectorised_vmf_matches_scalar_vmf() {
         let map =

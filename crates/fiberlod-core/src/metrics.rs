@@ -226,13 +226,7 @@ pub fn noise_flip_floor(reference: &Image, stderr: &Image, exposure: f32, ppd: f
 
 /// A standard normal deviate (Box–Muller on two splitmix64 uniforms).
 fn normal(state: &mut u64) -> f32 {
-    let mut uniform = || {
-        *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = *state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        (((z ^ (z >> 31)) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    };
+    let mut uniform = || ((crate::bake::splitmix(state) >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
     let (u1, u2) = (uniform(), uniform());
     ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
 }

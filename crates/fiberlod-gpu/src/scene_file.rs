@@ -194,6 +194,13 @@ fn default_anisotropy() -> u16 {
     1
 }
 
+impl RenderSpec {
+    /// The values `taps` may take.
+    pub const TAPS: [u32; 2] = [1, 4];
+    /// The values `msaa` may take (4 is the sample count WebGPU guarantees).
+    pub const MSAA: [u32; 2] = [1, 4];
+}
+
 impl Default for RenderSpec {
     fn default() -> Self {
         RenderSpec { method: "vmf".into(), size: [960, 540], anisotropy: 1, taps: 1, msaa: 1 }
@@ -277,10 +284,10 @@ impl SceneFile {
         if !(1..=16).contains(&self.render.anisotropy) {
             return Err(format!("render.anisotropy = {} must be within 1..=16", self.render.anisotropy));
         }
-        if ![1, 4].contains(&self.render.taps) {
+        if !RenderSpec::TAPS.contains(&self.render.taps) {
             return Err(format!("render.taps = {} must be 1 or 4", self.render.taps));
         }
-        if ![1, 4].contains(&self.render.msaa) {
+        if !RenderSpec::MSAA.contains(&self.render.msaa) {
             return Err(format!("render.msaa = {} must be 1 or 4", self.render.msaa));
         }
         if self.render.size.contains(&0) || self.render.size.iter().any(|&s| s > 8192) {
