@@ -108,9 +108,6 @@ impl Ctx<'_> {
     fn equal_error(&self, bakes: &[GpuBake], kernel: Kernel) -> Res {
         let a = self.a;
         let vmf_bake = bakes.last().expect("one bake per method");
-        if kernel == Kernel::Mip && self.scene.render.anisotropy > 1 {
-            println!("\nnote: the mip kernel is the isotropic trilinear one; this scene samples anisotropically");
-        }
         let half = a.truth_spp / 2;
         let t1 = self.supersample(vmf_bake, half, 1, kernel, true)?;
         let t2 = self.supersample(vmf_bake, half, 2, kernel, true)?;

@@ -65,6 +65,11 @@ pub struct EvalSpec {
     /// 1 or 4), for every method and the `mip` reference alike.
     #[serde(default = "one")]
     pub taps: u32,
+    /// Anisotropic filtering on the perspective scenes (`render.anisotropy`:
+    /// 1, or up to that many lookups along each pixel's footprint), for
+    /// every method and the `mip` reference alike.
+    #[serde(default = "one")]
+    pub anisotropy: u32,
     /// Geometry samples per pixel on the mesh scenes (`render.msaa`: 1 or
     /// 4), for every method and the `mip` reference alike; the pixel
     /// reference jitters instead.
@@ -141,6 +146,15 @@ impl EvalSpec {
         if !RenderSpec::TAPS.contains(&a.taps) {
             return Err(format!("--taps {}: use 1 or 4", a.taps));
         }
+        if !(1..=16).contains(&a.anisotropy) {
+            return Err(format!("--anisotropy {}: use 1..=16 (lookups along the footprint)", a.anisotropy));
+        }
+        if a.taps > 1 && a.anisotropy > 1 {
+            return Err(format!(
+                "--taps {} and --anisotropy {} are alternative footprints: set one of them (--anisotropy 1 for taps)",
+                a.taps, a.anisotropy
+            ));
+        }
         if !RenderSpec::MSAA.contains(&a.msaa) {
             return Err(format!("--msaa {}: use 1 or 4", a.msaa));
         }
@@ -181,6 +195,7 @@ impl EvalSpec {
             seed: a.seed,
             frames,
             taps: a.taps,
+            anisotropy: a.anisotropy,
             msaa: a.msaa,
             ppd: metrics::DEFAULT_PPD,
             reference_kernels: REFERENCE_KERNELS.iter().map(|k| k.name().to_string()).collect(),
@@ -550,6 +565,7 @@ fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result
     let text = SCENES.iter().find(|s| s.0 == id).expect("validated scene").1;
     let mut scene = SceneFile::parse(text).map_err(|e| format!("scenes/{id}.toml: {e}"))?;
     scene.render.taps = spec.taps;
+    scene.render.anisotropy = spec.anisotropy as u16;
     scene.render.msaa = spec.msaa;
     // eval bakes every method itself, with the bake options it is defined on.
     let source = scene

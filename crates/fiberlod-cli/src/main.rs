@@ -119,6 +119,10 @@ pub struct EvalArgs {
     /// each filtered one LoD finer, for every method and the mip reference; four times the cost).
     #[arg(long, default_value_t = 1)]
     pub taps: u32,
+    /// Anisotropic filtering on the perspective scenes: up to N lookups along each pixel's footprint, as many as
+    /// its length over its width (render.anisotropy), for every method and the mip reference; 1 turns it off.
+    #[arg(long, default_value_t = 1)]
+    pub anisotropy: u32,
     /// Geometry samples per pixel on the mesh scenes, 1 or 4 (render.msaa: 4× MSAA for every method and the
     /// mip reference, so silhouettes cover their share of the pixel as in the jittered pixel reference).
     #[arg(long, default_value_t = 4)]

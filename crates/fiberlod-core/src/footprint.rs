@@ -41,6 +41,65 @@ pub fn tap(uv: Vec2, dx: Vec2, dy: Vec2, lod: f32, s: u32, n: u32) -> (Vec2, f32
     (uv + dx * ox + dy * oy, (lod - 1.0).max(0.0))
 }
 
+/// The principal axes of a pixel's footprint whose UV derivatives are
+/// `dx`, `dy` (MATH.md §3): the eigenvalues `(λ₁, λ₂)`, λ₁ ≥ λ₂, of
+/// `dx dxᵀ + dy dyᵀ` (twelve times the box's covariance) and the unit
+/// eigenvector of λ₁. λ₂ is taken as `det / λ₁`, the Gram determinant
+/// `(dx × dy)²` over λ₁, which keeps its precision where the footprint is
+/// long and thin (the difference `mean − d` cancels there). A round or
+/// empty footprint has the axis `(1, 0)`.
+pub fn footprint_axes(dx: Vec2, dy: Vec2) -> (f32, f32, Vec2) {
+    let a = dx.x * dx.x + dy.x * dy.x;
+    let b = dx.x * dx.y + dy.x * dy.y;
+    let c = dx.y * dx.y + dy.y * dy.y;
+    let half = 0.5 * (a - c);
+    let l1 = 0.5 * (a + c) + (half * half + b * b).sqrt();
+    let cross = dx.x * dy.y - dx.y * dy.x;
+    let l2 = if l1 > 0.0 { (cross * cross / l1).min(l1) } else { 0.0 };
+    let v = if a >= c { Vec2::new(l1 - c, b) } else { Vec2::new(b, l1 - a) };
+    let len = v.length();
+    let axis = if len > 0.0 && len.is_finite() { v / len } else { Vec2::X };
+    (l1, l2, axis)
+}
+
+/// How many of at most `max` lookups [`aniso_tap`] spreads along the
+/// footprint's major axis: its length over its width, `√(λ₁/λ₂)`,
+/// rounded to the nearest integer (so each lookup's own box is within
+/// ⅔–2× as long as it is wide, and a footprint up to 1.5 times as long as
+/// it is wide keeps one lookup), clamped to `1 ..= max`. A needle, with
+/// λ₂ = 0, takes `max`; an empty footprint or NaN derivatives take 1. The
+/// WGSL twin is `aniso_taps`.
+pub fn aniso_taps(dx: Vec2, dy: Vec2, max: u32) -> u32 {
+    let (l1, l2, _) = footprint_axes(dx, dy);
+    let max = max.max(1);
+    if l1.is_nan() || l1 <= 0.0 {
+        return 1;
+    }
+    let ratio = ((l1 / l2).sqrt() + 0.5).floor();
+    if ratio.is_nan() || ratio >= max as f32 {
+        max
+    } else {
+        (ratio as u32).max(1)
+    }
+}
+
+/// Lookup `s` of `n` along the major axis of the footprint whose UV
+/// derivatives on a `size`² map are `dx`, `dy` (MATH.md §3, the GPU's
+/// anisotropic filtering done in the shader, so that the `mip` reference
+/// can share it): the axis's box of length `√λ₁` is cut into `n` equal
+/// pieces, and each is looked up at its centre at the isotropic LoD of its
+/// own box, `h² = (λ₁/n² + λ₂)/6` texels² as in
+/// [`lod_from_derivatives`]. `n = 1` is the pixel's one lookup. Returns
+/// `(uv, lod)`; the WGSL twin is `aniso_tap`.
+pub fn aniso_tap(uv: Vec2, dx: Vec2, dy: Vec2, size: u32, s: u32, n: u32) -> (Vec2, f32) {
+    let scale = size as f32;
+    let (l1, l2, axis) = footprint_axes(dx * scale, dy * scale);
+    let n = n.max(1) as f32;
+    let offset = ((s as f32 + 0.5) / n - 0.5) * l1.sqrt() / scale;
+    let lod = 0.5 * ((l1 / (n * n) + l2) / 6.0).log2();
+    (uv + axis * offset, clamp_lod(lod, size))
+}
+
 /// `lod` clamped to the pyramid of a `size`² map (NaN counts as 0).
 pub fn clamp_lod(lod: f32, size: u32) -> f32 {
     let max = (size.max(1) as f32).log2();
@@ -241,5 +300,60 @@ mod tests {
         let var = sq / n as f64;
         // Level-0 texel centres add the 1/12 of a texel's own box.
         assert!((var - (16.0 + 1.0 / 12.0)).abs() < 0.02 * 16.0, "variance {var}");
+    }
+
+    /// One anisotropic tap is the pixel's own lookup; a round footprint,
+    /// an empty one, or NaN derivatives take one.
+    #[test]
+    fn one_anisotropic_tap_is_the_isotropic_lookup() {
+        let mut r = 5u64;
+        for _ in 0..200 {
+            let mut d = || (splitmix(&mut r) * 2.0 - 1.0) * 0.01;
+            let (dx, dy) = (Vec2::new(d(), d()), Vec2::new(d(), d()));
+            let uv = Vec2::new(0.3, -0.7);
+            let (at, lod) = aniso_tap(uv, dx, dy, 256, 0, 1);
+            assert_eq!(at, uv);
+            let want = lod_from_derivatives(dx * 256.0, dy * 256.0, 256);
+            assert!((lod - want).abs() < 1e-4, "{lod} vs {want}");
+        }
+        let round = Vec2::new(0.6, 0.8) * 0.01;
+        assert_eq!(aniso_taps(round, round.perp(), 16), 1);
+        assert_eq!(aniso_taps(Vec2::ZERO, Vec2::ZERO, 16), 1);
+        assert_eq!(aniso_taps(Vec2::NAN, Vec2::X, 16), 1);
+        assert_eq!(aniso_taps(Vec2::X, Vec2::X * 2.0, 16), 16, "a line footprint takes every tap");
+    }
+
+    /// A footprint `n` times as long as it is wide, at any angle, takes `n`
+    /// lookups (clamped to the maximum) spaced evenly along its long side,
+    /// centred on the pixel; and together they have the box's covariance:
+    /// along the axis, their spread plus each kernel's `h²/4` is the box's
+    /// `λ₁/12`, and across it `h²/4` is `λ₂/12`. Only rounding separates
+    /// them (1e-3 relative).
+    #[test]
+    fn anisotropic_taps_have_the_boxs_covariance() {
+        for (ratio, angle) in [(3.0f32, 0.0f32), (6.0, 0.7), (11.0, 2.2), (16.0, -1.3)] {
+            let (axis, across) = (Vec2::from_angle(angle), Vec2::from_angle(angle).perp());
+            // Six texels wide: LoD 1.8, above the clamp at 0.
+            let width = 6.0 / 256.0;
+            // A sheared box: dx along the axis, dy across it and a little along.
+            let (dx, dy) = (axis * ratio * width, across * width);
+            let n = aniso_taps(dx, dy, 16);
+            assert_eq!(n, ratio as u32, "ratio {ratio}");
+            assert_eq!(aniso_taps(dx, dy, 4), 4.min(n));
+            let uv = Vec2::new(0.25, 0.5);
+            let taps: Vec<(Vec2, f32)> = (0..n).map(|s| aniso_tap(uv, dx, dy, 256, s, n)).collect();
+            let mean = taps.iter().map(|t| t.0).sum::<Vec2>() / n as f32;
+            assert!((mean - uv).length() < 1e-6, "{mean}");
+            let h2 = 4f32.powf(taps[0].1);
+            assert!(taps.iter().all(|t| t.1 == taps[0].1));
+            let (l1, l2) = ((ratio * width * 256.0).powi(2), (width * 256.0).powi(2));
+            let spread = taps.iter().map(|t| ((t.0 - uv) * 256.0).dot(axis).powi(2)).sum::<f32>() / n as f32;
+            let off_axis = taps.iter().map(|t| ((t.0 - uv) * 256.0).dot(across).abs()).fold(0.0, f32::max);
+            assert!(off_axis < 1e-3, "{off_axis}");
+            assert!(((spread + h2 / 4.0) / (l1 / 12.0) - 1.0).abs() < 1e-3, "ratio {ratio}: along");
+            assert!(((h2 / 4.0) / (l2 / 12.0) - 1.0).abs() < 1e-3, "ratio {ratio}: across");
+            let gaps: Vec<f32> = taps.windows(2).map(|w| (w[1].0 - w[0].0).length()).collect();
+            assert!(gaps.iter().all(|g| (g - ratio * width / n as f32).abs() < 1e-6), "{gaps:?}");
+        }
     }
 }

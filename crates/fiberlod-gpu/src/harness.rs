@@ -300,6 +300,54 @@ mod tests {
         }
     }
 
+    /// The anisotropic lookups: the same count on both sides, and the same
+    /// UV and LoD to f32 rounding (1e-5 of the UV's magnitude, 1e-4 of a
+    /// level). The derivatives' components span four decades each, so the
+    /// footprints run from round to needle-thin; a tenth are degenerate
+    /// (dy = 0 or parallel to dx), which takes every tap allowed.
+    #[test]
+    fn anisotropic_taps_agree() {
+        let (gpu, h) = gpu();
+        let mut rng = Rng(21);
+        let p = Params::default();
+        let (mut inputs, mut cpu) = (Vec::new(), Vec::new());
+        let mut counts = [0usize; 17];
+        for i in 0..N {
+            let uv = glam::Vec2::new(rng.f() * 8.0 - 4.0, rng.f() * 8.0 - 4.0);
+            let mut d = || (rng.f() * 2.0 - 1.0) * 10f32.powf(rng.f() * 4.0 - 5.0);
+            let dx = glam::Vec2::new(d(), d());
+            let dy = match i % 20 {
+                0 => glam::Vec2::ZERO,
+                1 => dx * -0.5,
+                _ => glam::Vec2::new(d(), d()),
+            };
+            let size = 1u32 << (4 + (rng.f() * 6.0) as u32);
+            let max = 2 + (rng.f() * 15.0) as u32 % 15;
+            let s = (rng.f() * 16.0) as u32 % 16;
+            inputs.extend([[uv.x, uv.y, size as f32, (s + 32 * max) as f32], [dx.x, dx.y, dy.x, dy.y]]);
+            let n = footprint::aniso_taps(dx, dy, max);
+            counts[n as usize] += 1;
+            let (uv, lod) = footprint::aniso_tap(uv, dx, dy, size, s % n, n);
+            cpu.push((uv, lod, n));
+        }
+        let job = Job { entry: "aniso_tap_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: N };
+        let out = h.run(&gpu, &job).unwrap();
+        let mut count_differs = 0;
+        for (i, (g, (uv, lod, n))) in out.iter().zip(&cpu).enumerate() {
+            // A ratio within rounding of an integer may round either way.
+            if g[3] != *n as f32 {
+                count_differs += 1;
+                continue;
+            }
+            let tol = 1e-5 * uv.abs().max_element().max(1.0);
+            assert!((g[0] - uv.x).abs() <= tol && (g[1] - uv.y).abs() <= tol, "case {i}: GPU {g:?} vs CPU {uv}");
+            assert!((g[2] - lod).abs() <= 1e-4, "case {i}: LoD {} vs {lod}", g[2]);
+        }
+        eprintln!("anisotropic taps: counts {counts:?}; {count_differs} of {N} counts differ");
+        assert!(count_differs as f64 <= 1e-3 * N as f64, "{count_differs} counts differ");
+        assert!(counts[1] > N / 50 && counts[2..16].iter().filter(|&&c| c > 0).count() >= 10, "{counts:?}");
+    }
+
     #[test]
     fn bcsdf_lobes_agree() {
         let (gpu, h) = gpu();

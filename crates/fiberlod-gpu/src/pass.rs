@@ -212,14 +212,9 @@ pub fn begin_pass_resolving<'e>(
 }
 
 /// Trilinear filtering with repeat addressing: tiling maps, linear MIPs.
+/// (Anisotropic filtering is the shader's, `footprint.wgsl`, so that the
+/// `mip` reference can take the same lookups.)
 pub fn trilinear_sampler(gpu: &Gpu) -> wgpu::Sampler {
-    sampler(gpu, 1)
-}
-
-/// Trilinear (`anisotropy` = 1) or anisotropic (up to 16 taps along the
-/// footprint's long axis) filtering; both are weighted sums of texels, so
-/// the statistics stay linear.
-pub fn sampler(gpu: &Gpu, anisotropy: u16) -> wgpu::Sampler {
     gpu.device.create_sampler(&wgpu::SamplerDescriptor {
         label: Some("stats sampler"),
         address_mode_u: wgpu::AddressMode::Repeat,
@@ -227,7 +222,6 @@ pub fn sampler(gpu: &Gpu, anisotropy: u16) -> wgpu::Sampler {
         mag_filter: wgpu::FilterMode::Linear,
         min_filter: wgpu::FilterMode::Linear,
         mipmap_filter: wgpu::MipmapFilterMode::Linear,
-        anisotropy_clamp: anisotropy.clamp(1, 16),
         ..Default::default()
     })
 }

@@ -4,7 +4,7 @@ use crate::accumulate::Accumulation;
 use crate::bake_gpu::GpuBake;
 use crate::harness::GpuParams;
 use crate::mesh::{Mesh, Vertex};
-use crate::scene_file::{Camera, Light, SceneFile};
+use crate::scene_file::{Camera, Light, RenderSpec, SceneFile};
 use crate::timing;
 pub use crate::timing::FrameTimes;
 use crate::{pass, Gpu, GpuError};
@@ -28,8 +28,7 @@ struct SceneUniforms {
     params: GpuParams,
     lights: [GpuLight; 4],
     n_lights: u32,
-    aniso: u32,
-    _pad: [u32; 2],
+    _pad: [u32; 3],
     jitter: [f32; 2],
     _pad2: [f32; 2],
     xi: [f32; 4],
@@ -41,6 +40,21 @@ const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 fn method_id(frame: &Frame, method: Method) -> Result<u32, GpuError> {
     frame.bake.check_method(method, "scene")?;
     Ok(method.index() as u32)
+}
+
+/// The footprint lookups a pipeline compiles in (`mesh_common.wgsl`'s
+/// TAPS and ANISO): `taps` fixed ones (1, or 4 quarters), or, with `aniso`
+/// above 1, up to `aniso` along each pixel's major axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct Taps {
+    taps: u32,
+    aniso: u32,
+}
+
+impl Taps {
+    fn of(r: &RenderSpec) -> Taps {
+        Taps { taps: r.taps, aniso: r.anisotropy as u32 }
+    }
 }
 
 /// What one image shows: a scene file's camera and lights over `mesh`,
@@ -65,7 +79,7 @@ pub struct MeshRenderer {
     module: wgpu::ShaderModule,
     layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
-    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32, u32, u32), wgpu::RenderPipeline>>,
+    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32, Taps, u32), wgpu::RenderPipeline>>,
     /// The references' accumulation pass, compiled on first use.
     accumulate: std::sync::OnceLock<wgpu::ComputePipeline>,
 }
@@ -96,7 +110,7 @@ impl MeshRenderer {
 
     /// The pipeline of shader id `id` (a method's index, or a kernel) at `k`
     /// clusters, `taps` footprint taps and `samples` per pixel.
-    fn pipeline(&self, gpu: &Gpu, id: u32, k: u32, taps: u32, samples: u32) -> wgpu::RenderPipeline {
+    fn pipeline(&self, gpu: &Gpu, id: u32, k: u32, taps: Taps, samples: u32) -> wgpu::RenderPipeline {
         let mut cache = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
         cache
             .entry((id, k, taps, samples))
@@ -116,8 +130,9 @@ impl MeshRenderer {
                 };
                 // Cloth is seen from both sides; nothing is culled.
                 let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
-                let scene_constants = [("METHOD", id as f64), ("K", k as f64), ("TAPS", taps as f64)];
-                let reference_constants = [("KERNEL", id as f64), ("TAPS", taps as f64)];
+                let (t, a) = (("TAPS", taps.taps as f64), ("ANISO", taps.aniso as f64));
+                let scene_constants = [("METHOD", id as f64), ("K", k as f64), t, a];
+                let reference_constants = [("KERNEL", id as f64), t, a];
                 let constants: &[(&str, f64)] =
                     if self.shader == "reference" { &reference_constants } else { &scene_constants };
                 pass::hdr_pipeline(gpu, &self.module, &self.layout, &buffers, primitive, Some(depth), constants, samples)
@@ -177,10 +192,16 @@ impl MeshRenderer {
                 Kernel::Pixel => {
                     p.uniforms.jitter = [(2.0 * (sx - 0.5) / w as f64) as f32, (-2.0 * (sy - 0.5) / h as f64) as f32]
                 }
-                // xi.w picks the footprint tap, in turn over the passes.
+                // xi.w picks the footprint tap: in turn over the passes for a
+                // fixed count, at random where each pixel takes its own.
                 Kernel::Mip => {
                     let taps = frame.scene.render.taps;
-                    p.uniforms.xi = [sx as f32, sy as f32, next() as f32, ((s % taps) as f32 + 0.5) / taps as f32]
+                    let w = if frame.scene.render.anisotropy > 1 {
+                        next()
+                    } else {
+                        ((s % taps) as f64 + 0.5) / taps as f64
+                    };
+                    p.uniforms.xi = [sx as f32, sy as f32, next() as f32, w as f32]
                 }
             }
             gpu.queue.write_buffer(&p.ubuf, 0, bytemuck::bytes_of(&p.uniforms));
@@ -294,8 +315,7 @@ impl MeshRenderer {
             params: (&scene.params()).into(),
             lights,
             n_lights: scene.lights.len() as u32,
-            aniso: scene.render.anisotropy as u32,
-            _pad: [0; 2],
+            _pad: [0; 3],
             jitter: [0.0; 2],
             _pad2: [0.0; 2],
             xi: [0.0; 4],
@@ -310,10 +330,8 @@ impl MeshRenderer {
             contents: bytemuck::cast_slice(&mesh.indices),
             usage: wgpu::BufferUsages::INDEX,
         });
-        let aniso = scene.render.anisotropy;
-        let sampler = if aniso > 1 { pass::sampler(gpu, aniso) } else { self.sampler.clone() };
         let ubuf = pass::uniform_buffer(gpu, bytemuck::bytes_of(&u));
-        let bind = pass::bind_stats_with(gpu, &self.layout, &ubuf, bake, &sampler);
+        let bind = pass::bind_stats_with(gpu, &self.layout, &ubuf, bake, &self.sampler);
         // The pixel reference jitters whole passes, which averages coverage
         // over the box already; every other pass takes the scene's samples.
         let samples = if self.shader == "reference" && method == Kernel::Pixel as u32 { 1 } else { scene.render.msaa };
@@ -346,7 +364,7 @@ impl MeshRenderer {
         });
         let depth_view = depth.create_view(&Default::default());
         Prepared {
-            pipeline: self.pipeline(gpu, method, bake.k, scene.render.taps, samples),
+            pipeline: self.pipeline(gpu, method, bake.k, Taps::of(&scene.render), samples),
             uniforms: u,
             ubuf,
             bind,
@@ -389,8 +407,8 @@ pub enum Kernel {
     /// The trilinear lookup's kernel at the pixel centre's footprint, with
     /// the centre's wi and wo: the effective BCSDF that the filters
     /// estimate, so an error against it is the filter's alone
-    /// (`fiberlod_core::footprint`). Isotropic: it matches
-    /// `render.anisotropy = 1`.
+    /// (`fiberlod_core::footprint`), over the same taps as the scene's
+    /// (`render.taps`, `render.anisotropy`).
     Mip = 1,
 }
 
@@ -623,6 +641,80 @@ mod tests {
         eprintln!("vmf, 4 taps: mesh vs the CPU taps, relative MSE {e:.2e} (one tap against them: {e1:.2e})");
         assert!(e < 1e-6, "{e}");
         assert!(e1 > 1e-4, "one tap should differ from four: {e1}");
+    }
+
+    /// `render.anisotropy = 8` on a top view whose texture is stretched 5×
+    /// along v, so every pixel's footprint is 5 times as long as it is wide:
+    /// each pixel is the mean of `footprint::aniso_tap`'s five lookups. The
+    /// mesh path matches the CPU filter doing the same, to 1e-6 as above;
+    /// and the `mip` reference over the same lookups, at 1024 spp, matches
+    /// the exact mean of their trilinear lookups of the texel responses to
+    /// 3e-4: its noise is about 4e-5 there, and one lookup instead of five
+    /// differs from them by 2.6e-3.
+    #[test]
+    fn anisotropic_lookups_match_the_cpu_ones() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let (mr, rr) = (MeshRenderer::new(&gpu).unwrap(), MeshRenderer::reference(&gpu).unwrap());
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        const STRETCH: f32 = 5.0;
+        let (one_tap, mut mesh, px, lod) = top_view_scene(1.5);
+        for v in &mut mesh.vertices {
+            v.uv[1] *= STRETCH;
+        }
+        let mut aniso = one_tap.clone();
+        aniso.render.anisotropy = 8;
+        let cfg = CONFIGS[5];
+        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
+        let bake = Bake::new(&map, BakeOptions::default()).unwrap();
+        let gb = GpuBake::with_storage(&gpu, &bake, Storage::F32).unwrap();
+        let d = view.pixel_size() / 64.0;
+        let (dx, dy) = (glam::Vec2::new(d, 0.0), glam::Vec2::new(0.0, d * STRETCH));
+        let n = fiberlod_core::footprint::aniso_taps(dx, dy, 8);
+        assert_eq!(n, STRETCH as u32);
+        // Pixel (x, y)'s lookups, before the row flip.
+        let lookups = |x: u32, y: u32| {
+            let s = view.pixel_size() / 64.0;
+            let uv = glam::Vec2::new((x as f32 + 0.5) * s, (y as f32 + 0.5) * s * STRETCH);
+            (0..n).map(move |t| fiberlod_core::footprint::aniso_tap(uv, dx, dy, 64, t, n))
+        };
+        let filter = Method::Vmf.filter(aniso.params());
+        let want = Image::from_fn(px, px, |x, y| {
+            let mut st = fiberlod_core::bake::Stats::default();
+            let sum: glam::Vec3 = lookups(x, y)
+                .map(|(uv, l)| {
+                    bake.sample(uv.x, uv.y, l, filter.channels(), &mut st);
+                    filter.eval(&st, cfg.wi(), cfg.wo())
+                })
+                .sum();
+            sum / n as f32
+        });
+        let render = |scene: &SceneFile| {
+            let frame = Frame { scene, mesh: &mesh, bake: &gb, size: (px, px) };
+            flip_rows(&mr.render(&gpu, &frame, Method::Vmf).unwrap())
+        };
+        let (img, img1) = (render(&aniso), render(&one_tap));
+        let (e, e1) = (rel_mse(&img, &want).unwrap(), rel_mse(&img1, &want).unwrap());
+        eprintln!(
+            "vmf, anisotropy 8: mesh vs the CPU lookups, relative MSE {e:.2e} (one lookup against them: {e1:.2e})"
+        );
+        assert!(e < 1e-6, "{e}");
+        assert!(e1 > 1e-4, "one lookup should differ from five: {e1}");
+
+        let p = aniso.params();
+        let pyramid = fiberlod_core::footprint::MipPyramid::new(
+            64,
+            fiberlod_core::reference::texel_responses(&map, &p, cfg.wi(), cfg.wo()),
+        );
+        let exact = Image::from_fn(px, px, |x, y| {
+            (lookups(x, y).map(|(uv, l)| pyramid.sample(uv, l)).sum::<glam::DVec3>() / n as f64).as_vec3()
+        });
+        let frame = Frame { scene: &aniso, mesh: &mesh, bake: &gb, size: (px, px) };
+        let (mean, _) = rr.supersample(&gpu, &frame, 1024, 7, Kernel::Mip, |_, _| {}).unwrap();
+        let e = rel_mse(&flip_rows(&mean), &exact).unwrap();
+        eprintln!("mip kernel over the five lookups, 1024 spp: relative MSE {e:.2e}");
+        assert!(e <= 3e-4, "{e}");
     }
 
     /// `render.msaa = 4`: a plane narrower than the view, shaded alike

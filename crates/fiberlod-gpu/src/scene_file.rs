@@ -170,7 +170,10 @@ fn default_k() -> usize {
 pub struct RenderSpec {
     pub method: String,
     pub size: [u32; 2],
-    /// 1: trilinear; 2..=16: anisotropic filtering with that many taps.
+    /// 1: one trilinear lookup per tap; 2..=16: anisotropic filtering, up
+    /// to that many lookups along each pixel's footprint (as many as its
+    /// length over its width), done in the shader so that the `mip`
+    /// reference takes the same ones. See `fiberlod_core::footprint::aniso_tap`.
     #[serde(default = "default_anisotropy")]
     pub anisotropy: u16,
     /// Footprint taps per pixel: 1, or 4 (the pixel's 2×2 quarters, each
@@ -286,6 +289,12 @@ impl SceneFile {
         }
         if !RenderSpec::TAPS.contains(&self.render.taps) {
             return Err(format!("render.taps = {} must be 1 or 4", self.render.taps));
+        }
+        if self.render.taps > 1 && self.render.anisotropy > 1 {
+            return Err(format!(
+                "render.taps = {} and render.anisotropy = {} are alternative footprints: set one of them",
+                self.render.taps, self.render.anisotropy
+            ));
         }
         if !RenderSpec::MSAA.contains(&self.render.msaa) {
             return Err(format!("render.msaa = {} must be 1 or 4", self.render.msaa));
@@ -422,6 +431,10 @@ tiles = 16
             (format!("{GOOD}[material]\nbeta_tt = 10.0\n"), "beta_tt"),
             (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nanisotropy = 17\n"), "render.anisotropy"),
             (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\ntaps = 2\n"), "render.taps"),
+            (
+                format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\ntaps = 4\nanisotropy = 8\n"),
+                "alternative footprints",
+            ),
             (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nmsaa = 8\n"), "render.msaa"),
             (GOOD.replace("kind = \"plane\"", "kind = \"sphere\""), "sphere"),
             (GOOD.replace("irradiance = 1.0", "irradiance = 1.0\ncolour = 3"), "colour"),

@@ -27,6 +27,60 @@ fn footprint_tap(uv: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, lod: f32, s: u32, 
     return vec3<f32>(uv + ox * dx + oy * dy, max(lod - 1.0, 0.0));
 }
 
+// The footprint's principal axes: (λ₁, λ₂, axis of λ₁) of dx dxᵀ + dy dyᵀ,
+// λ₂ as the Gram determinant over λ₁. `footprint::footprint_axes` is the twin.
+fn footprint_axes(dx: vec2<f32>, dy: vec2<f32>) -> vec4<f32> {
+    let a = dx.x * dx.x + dy.x * dy.x;
+    let b = dx.x * dx.y + dy.x * dy.y;
+    let c = dx.y * dx.y + dy.y * dy.y;
+    let half = 0.5 * (a - c);
+    let l1 = 0.5 * (a + c) + sqrt(half * half + b * b);
+    let cr = dx.x * dy.y - dx.y * dy.x;
+    var l2 = 0.0;
+    if (l1 > 0.0) {
+        l2 = min(cr * cr / l1, l1);
+    }
+    var v = vec2<f32>(b, l1 - a);
+    if (a >= c) {
+        v = vec2<f32>(l1 - c, b);
+    }
+    let len = length(v);
+    var axis = vec2<f32>(1.0, 0.0);
+    // len == len rejects NaN; the bound rejects infinity.
+    if (len > 0.0 && len == len && len < 3.0e38) {
+        axis = v / len;
+    }
+    return vec4<f32>(l1, l2, axis);
+}
+
+// Lookups along the major axis, at most max: √(λ₁/λ₂) rounded to the
+// nearest integer, clamped to 1..=max. `footprint::aniso_taps` is the twin.
+fn aniso_taps(dx: vec2<f32>, dy: vec2<f32>, max_taps: u32) -> u32 {
+    let ax = footprint_axes(dx, dy);
+    let m = max(max_taps, 1u);
+    if (!(ax.x > 0.0)) {
+        return 1u;
+    }
+    let ratio = floor(sqrt(ax.x / ax.y) + 0.5);
+    if (ratio != ratio || ratio >= f32(m)) {
+        return m;
+    }
+    return max(u32(ratio), 1u);
+}
+
+// Lookup s of n along the major axis of a size² map's footprint (UV
+// derivatives dx, dy): the centre of the s-th of n equal pieces, at the
+// isotropic LoD of its box. Returns (uv, lod). `footprint::aniso_tap` is
+// the twin.
+fn aniso_tap(uv: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, size: u32, s: u32, n: u32) -> vec3<f32> {
+    let scale = f32(size);
+    let ax = footprint_axes(dx * scale, dy * scale);
+    let nf = f32(max(n, 1u));
+    let offset = ((f32(s) + 0.5) / nf - 0.5) * sqrt(ax.x) / scale;
+    let lod = 0.5 * log2((ax.x / (nf * nf) + ax.y) / 6.0);
+    return vec3<f32>(uv + ax.zw * offset, clamp_lod(lod, size));
+}
+
 // One axis: invert the bilinear tent's CDF, then pick the texel within the
 // chosen tap's block of `block` level-0 texels.
 fn kernel_axis(coord: f32, size_l: u32, block: u32, xi: f32) -> u32 {

@@ -17,10 +17,7 @@ struct SceneUniforms {
     params: BcsdfParams,
     lights: array<Light, 4>,
     n_lights: u32,
-    // 1: trilinear at the LoD of `footprint`; 2..=16: the sampler's
-    // anisotropic filtering from the UV derivatives. (The method and K are
-    // pipeline constants, `scene.wgsl`.)
-    aniso: u32,
+    _pad_a: u32,
     _pad0: u32,
     _pad1: u32,
     // Sub-pixel offset of this pass in clip units (the reference jitters it).
@@ -33,6 +30,9 @@ struct SceneUniforms {
 // Footprint taps per pixel, 1 or 4 (`footprint_tap`); compiled in per
 // pipeline, so one tap costs no loop.
 override TAPS: u32 = 1u;
+// Anisotropic filtering: at most this many lookups along the footprint's
+// major axis (`aniso_tap`) when above 1, instead of TAPS.
+override ANISO: u32 = 1u;
 
 @group(0) @binding(0) var<uniform> u: SceneUniforms;
 @group(0) @binding(1) var stats: texture_2d_array<f32>;
@@ -109,10 +109,23 @@ fn footprint(uv: vec2<f32>) -> Footprint {
     return Footprint(uv, dx, dy, lod);
 }
 
-// Tap s of TAPS over the fragment's footprint: a quarter pixel has half
-// the derivatives.
-fn tap(f: Footprint, s: u32) -> Footprint {
-    let t = footprint_tap(f.uv, f.dx, f.dy, f.lod, s, TAPS);
-    let k = select(1.0, 0.5, TAPS > 1u);
-    return Footprint(t.xy, f.dx * k, f.dy * k, t.z);
+// How many lookups the fragment's footprint takes: TAPS, or as many as
+// its anisotropy asks for, up to ANISO.
+fn tap_count(f: Footprint) -> u32 {
+    if (ANISO > 1u) {
+        let size = textureDimensions(stats, 0);
+        return aniso_taps(f.dx * vec2<f32>(size), f.dy * vec2<f32>(size), ANISO);
+    }
+    return TAPS;
+}
+
+// Tap s of n (`tap_count`) over the fragment's footprint. Only uv and lod
+// are read after this; the derivatives stay the pixel's.
+fn tap(f: Footprint, s: u32, n: u32) -> Footprint {
+    if (ANISO > 1u) {
+        let t = aniso_tap(f.uv, f.dx, f.dy, textureDimensions(stats, 0).x, s, n);
+        return Footprint(t.xy, f.dx, f.dy, t.z);
+    }
+    let t = footprint_tap(f.uv, f.dx, f.dy, f.lod, s, n);
+    return Footprint(t.xy, f.dx, f.dy, t.z);
 }

@@ -8,7 +8,7 @@
 //   texel;
 // - 1, the MIP kernel: the pass is not jittered; the texel is drawn
 //   from the trilinear lookup's kernel at the fragment's footprint (at its
-//   tap `u.xi.w · TAPS` when the filters take several) by this pass's
+//   tap `u.xi.w · n` when the filters take n) by this pass's
 //   `u.xi` (see `fiberlod_core::footprint`).
 // KERNEL selects which.
 
@@ -17,7 +17,9 @@ override KERNEL: u32 = 0u;
 
 @fragment
 fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
-    let fp = tap(footprint(in.uv), min(u32(u.xi.w * f32(TAPS)), TAPS - 1u));
+    let whole = footprint(in.uv);
+    let n = tap_count(whole);
+    let fp = tap(whole, min(u32(u.xi.w * f32(n)), n - 1u), n);
     let to_local = to_local_frame(in);
     let wo = to_local * to_eye(in.world);
     let size = textureDimensions(stats, 0);

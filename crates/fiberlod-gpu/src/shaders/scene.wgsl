@@ -10,14 +10,8 @@
 override METHOD: u32 = 4u;
 override K: u32 = 16u;
 
-// One layer of the statistics over the footprint. Anisotropic lookups take
-// the derivatives scaled by 1/√3, so that the sampler's kernel has the pixel
-// box's variance, as `lod_from_derivatives` does for isotropic ones.
+// One layer of the statistics over the footprint (tap).
 fn stat(f: Footprint, layer: u32) -> vec4<f32> {
-    if (u.aniso > 1u) {
-        let k = 0.57735027;
-        return textureSampleGrad(stats, samp, f.uv, layer, f.dx * k, f.dy * k);
-    }
     return textureSampleLevel(stats, samp, f.uv, layer, f.lod);
 }
 
@@ -26,11 +20,12 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     let to_local = to_local_frame(in);
     let wo = to_local * to_eye(in.world);
     let fp = footprint(in.uv);
+    let n = tap_count(fp);
     var out = vec3<f32>(0.0);
-    for (var s = 0u; s < TAPS; s++) {
-        out += shade(tap(fp, s), in, to_local, wo);
+    for (var s = 0u; s < n; s++) {
+        out += shade(tap(fp, s, n), in, to_local, wo);
     }
-    return vec4<f32>(out / f32(TAPS), 1.0);
+    return vec4<f32>(out / f32(n), 1.0);
 }
 
 // The filter over one footprint (tap), under every light.
