@@ -483,6 +483,19 @@ pub fn render(a: SceneRenderArgs) -> Res {
         }
         scene.render.msaa = m;
     }
+    if let Some(n) = a.anisotropy {
+        if !(1..=16).contains(&n) {
+            return Err(format!("--anisotropy {n}: use 1..=16 (lookups along the footprint)"));
+        }
+        if n > 1 && scene.render.taps > 1 {
+            return Err(format!(
+                "--anisotropy {n}: {} sets render.taps = {}, an alternative footprint; use one of them",
+                a.scene.display(),
+                scene.render.taps
+            ));
+        }
+        scene.render.anisotropy = n;
+    }
     let name = a.method.clone().unwrap_or_else(|| scene.render.method.clone());
     let method = match name.as_str() {
         "reference" => None,

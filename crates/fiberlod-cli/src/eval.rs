@@ -87,6 +87,10 @@ pub struct EvalSpec {
     pub code_digest: String,
 }
 
+/// `--anisotropy`'s default: the most lookups along a footprint that
+/// engines expose (and `render.anisotropy` allows).
+pub const DEFAULT_ANISOTROPY: u32 = 16;
+
 fn one() -> u32 {
     1
 }
@@ -146,13 +150,14 @@ impl EvalSpec {
         if !RenderSpec::TAPS.contains(&a.taps) {
             return Err(format!("--taps {}: use 1 or 4", a.taps));
         }
-        if !(1..=16).contains(&a.anisotropy) {
-            return Err(format!("--anisotropy {}: use 1..=16 (lookups along the footprint)", a.anisotropy));
+        let anisotropy = a.anisotropy.unwrap_or(if a.taps > 1 { 1 } else { DEFAULT_ANISOTROPY });
+        if !(1..=16).contains(&anisotropy) {
+            return Err(format!("--anisotropy {anisotropy}: use 1..=16 (lookups along the footprint)"));
         }
-        if a.taps > 1 && a.anisotropy > 1 {
+        if a.taps > 1 && anisotropy > 1 {
             return Err(format!(
-                "--taps {} and --anisotropy {} are alternative footprints: set one of them (--anisotropy 1 for taps)",
-                a.taps, a.anisotropy
+                "--taps {} and --anisotropy {anisotropy} are alternative footprints: set one of them",
+                a.taps
             ));
         }
         if !RenderSpec::MSAA.contains(&a.msaa) {
@@ -195,7 +200,7 @@ impl EvalSpec {
             seed: a.seed,
             frames,
             taps: a.taps,
-            anisotropy: a.anisotropy,
+            anisotropy,
             msaa: a.msaa,
             ppd: metrics::DEFAULT_PPD,
             reference_kernels: REFERENCE_KERNELS.iter().map(|k| k.name().to_string()).collect(),

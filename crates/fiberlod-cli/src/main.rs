@@ -120,9 +120,10 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = 1)]
     pub taps: u32,
     /// Anisotropic filtering on the perspective scenes: up to N lookups along each pixel's footprint, as many as
-    /// its length over its width (render.anisotropy), for every method and the mip reference; 1 turns it off.
-    #[arg(long, default_value_t = 1)]
-    pub anisotropy: u32,
+    /// its length over its width (render.anisotropy), for every method and the mip reference; 1 turns it off
+    /// [default: 16; with --taps 4, 1].
+    #[arg(long)]
+    pub anisotropy: Option<u32>,
     /// Geometry samples per pixel on the mesh scenes, 1 or 4 (render.msaa: 4× MSAA for every method and the
     /// mip reference, so silhouettes cover their share of the pixel as in the jittered pixel reference).
     #[arg(long, default_value_t = 4)]
@@ -186,6 +187,10 @@ pub struct SceneRenderArgs {
     /// render.msaa].
     #[arg(long)]
     pub msaa: Option<u32>,
+    /// Anisotropic filtering: up to N lookups along each pixel's footprint, 1..=16 (1: off; the mip reference
+    /// takes the same lookups) [default: the scene's render.anisotropy].
+    #[arg(long)]
+    pub anisotropy: Option<u16>,
     /// Output linear EXR; a tonemapped PNG is written beside it.
     #[arg(short, long, default_value = "render.exr")]
     pub output: PathBuf,

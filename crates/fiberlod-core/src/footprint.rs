@@ -83,20 +83,29 @@ pub fn aniso_taps(dx: Vec2, dy: Vec2, max: u32) -> u32 {
     }
 }
 
+/// How much coarser than the variance-matched LoD [`aniso_tap`] looks up:
+/// the offset at which the lookups' kernels come closest, in L², to the
+/// pixel's box, when that box is cut into near-square pieces. A trilinear
+/// kernel is a quadratic B-spline of texel size `h`; against a square box
+/// its L² optimum is 0.17 LoD above the variance match, and for a row of
+/// 2–16 of them 0.21–0.25 (`the_lod_bias_is_near_the_l2_optimum`
+/// recomputes these). The isotropic rule keeps no offset: one lookup over a
+/// long footprint is already too wide across it.
+pub const ANISO_LOD_BIAS: f32 = 0.2;
+
 /// Lookup `s` of `n` along the major axis of the footprint whose UV
 /// derivatives on a `size`² map are `dx`, `dy` (MATH.md §3, the GPU's
 /// anisotropic filtering done in the shader, so that the `mip` reference
 /// can share it): the axis's box of length `√λ₁` is cut into `n` equal
-/// pieces, and each is looked up at its centre at the isotropic LoD of its
-/// own box, `h² = (λ₁/n² + λ₂)/6` texels² as in
-/// [`lod_from_derivatives`]. `n = 1` is the pixel's one lookup. Returns
-/// `(uv, lod)`; the WGSL twin is `aniso_tap`.
+/// pieces, and each is looked up at its centre at the LoD of its own box,
+/// `h² = (λ₁/n² + λ₂)/6` texels² as in [`lod_from_derivatives`], plus
+/// [`ANISO_LOD_BIAS`]. Returns `(uv, lod)`; the WGSL twin is `aniso_tap`.
 pub fn aniso_tap(uv: Vec2, dx: Vec2, dy: Vec2, size: u32, s: u32, n: u32) -> (Vec2, f32) {
     let scale = size as f32;
     let (l1, l2, axis) = footprint_axes(dx * scale, dy * scale);
     let n = n.max(1) as f32;
     let offset = ((s as f32 + 0.5) / n - 0.5) * l1.sqrt() / scale;
-    let lod = 0.5 * ((l1 / (n * n) + l2) / 6.0).log2();
+    let lod = 0.5 * ((l1 / (n * n) + l2) / 6.0).log2() + ANISO_LOD_BIAS;
     (uv + axis * offset, clamp_lod(lod, size))
 }
 
@@ -302,18 +311,20 @@ mod tests {
         assert!((var - (16.0 + 1.0 / 12.0)).abs() < 0.02 * 16.0, "variance {var}");
     }
 
-    /// One anisotropic tap is the pixel's own lookup; a round footprint,
-    /// an empty one, or NaN derivatives take one.
+    /// One anisotropic tap is the pixel's own lookup, ANISO_LOD_BIAS
+    /// coarser; a round footprint, an empty one, or NaN derivatives take one.
     #[test]
     fn one_anisotropic_tap_is_the_isotropic_lookup() {
         let mut r = 5u64;
         for _ in 0..200 {
-            let mut d = || (splitmix(&mut r) * 2.0 - 1.0) * 0.01;
+            let mut d = || (splitmix(&mut r) * 2.0 - 1.0) * 0.05;
             let (dx, dy) = (Vec2::new(d(), d()), Vec2::new(d(), d()));
             let uv = Vec2::new(0.3, -0.7);
             let (at, lod) = aniso_tap(uv, dx, dy, 256, 0, 1);
             assert_eq!(at, uv);
-            let want = lod_from_derivatives(dx * 256.0, dy * 256.0, 256);
+            let (tx, ty) = (dx * 256.0, dy * 256.0);
+            let want =
+                clamp_lod(0.5 * ((tx.length_squared() + ty.length_squared()) / 6.0).log2() + ANISO_LOD_BIAS, 256);
             assert!((lod - want).abs() < 1e-4, "{lod} vs {want}");
         }
         let round = Vec2::new(0.6, 0.8) * 0.01;
@@ -325,10 +336,10 @@ mod tests {
 
     /// A footprint `n` times as long as it is wide, at any angle, takes `n`
     /// lookups (clamped to the maximum) spaced evenly along its long side,
-    /// centred on the pixel; and together they have the box's covariance:
-    /// along the axis, their spread plus each kernel's `h²/4` is the box's
-    /// `λ₁/12`, and across it `h²/4` is `λ₂/12`. Only rounding separates
-    /// them (1e-3 relative).
+    /// centred on the pixel; and, without ANISO_LOD_BIAS, together they
+    /// have the box's covariance: along the axis, their spread plus each
+    /// kernel's `h²/4` is the box's `λ₁/12`, and across it `h²/4` is
+    /// `λ₂/12`. Only rounding separates them (1e-3 relative).
     #[test]
     fn anisotropic_taps_have_the_boxs_covariance() {
         for (ratio, angle) in [(3.0f32, 0.0f32), (6.0, 0.7), (11.0, 2.2), (16.0, -1.3)] {
@@ -344,7 +355,7 @@ mod tests {
             let taps: Vec<(Vec2, f32)> = (0..n).map(|s| aniso_tap(uv, dx, dy, 256, s, n)).collect();
             let mean = taps.iter().map(|t| t.0).sum::<Vec2>() / n as f32;
             assert!((mean - uv).length() < 1e-6, "{mean}");
-            let h2 = 4f32.powf(taps[0].1);
+            let h2 = 4f32.powf(taps[0].1 - ANISO_LOD_BIAS);
             assert!(taps.iter().all(|t| t.1 == taps[0].1));
             let (l1, l2) = ((ratio * width * 256.0).powi(2), (width * 256.0).powi(2));
             let spread = taps.iter().map(|t| ((t.0 - uv) * 256.0).dot(axis).powi(2)).sum::<f32>() / n as f32;
@@ -354,6 +365,67 @@ mod tests {
             assert!(((h2 / 4.0) / (l2 / 12.0) - 1.0).abs() < 1e-3, "ratio {ratio}: across");
             let gaps: Vec<f32> = taps.windows(2).map(|w| (w[1].0 - w[0].0).length()).collect();
             assert!(gaps.iter().all(|g| (g - ratio * width / n as f32).abs() < 1e-6), "{gaps:?}");
+        }
+    }
+
+    /// The L² distance between a row of `n` lookups' kernels and the box
+    /// they cover, over its minimum: each lookup's kernel is the quadratic
+    /// B-spline of texel size `h` (a box of `h` convolved with the bilinear
+    /// tent), separable, `n` of them spaced `1` apart along a box of
+    /// `n × 1` texels. Returns the best `log2(h / h_var)`, `h_var` the
+    /// variance-matched size `1/√3`, by a scan of 0.005 LoD steps; the
+    /// integrals are Riemann sums over 4·10⁴ points per axis.
+    fn l2_optimal_lod_offset(n: usize) -> f64 {
+        fn bspline(x: f64, h: f64) -> f64 {
+            let t = x.abs() / h;
+            let y = if t < 0.5 {
+                0.75 - t * t
+            } else if t < 1.5 {
+                0.5 * (1.5 - t) * (1.5 - t)
+            } else {
+                0.0
+            };
+            y / h
+        }
+        let len = n as f64;
+        let (lo, hi, m) = (-len / 2.0 - 2.0, len / 2.0 + 2.0, 40_000);
+        let dx = (hi - lo) / m as f64;
+        let xs: Vec<f64> = (0..m).map(|i| lo + (i as f64 + 0.5) * dx).collect();
+        let h_var = 1.0 / 3f64.sqrt();
+        let distance = |h: f64| {
+            // Along: the row's mean kernel against a box of n; across: one
+            // kernel against a box of 1. ‖K − B‖² of the separable product.
+            let row = |x: f64| (0..n).map(|i| bspline(x - (i as f64 + 0.5 - len / 2.0), h)).sum::<f64>() / len;
+            let (mut rr, mut rb, mut kk, mut kb) = (0.0, 0.0, 0.0, 0.0);
+            for &x in &xs {
+                let (r, k) = (row(x), bspline(x, h));
+                rr += r * r * dx;
+                kk += k * k * dx;
+                if x.abs() < len / 2.0 {
+                    rb += r / len * dx;
+                }
+                if x.abs() < 0.5 {
+                    kb += k * dx;
+                }
+            }
+            rr * kk - 2.0 * rb * kb + 1.0 / len
+        };
+        (0..=120)
+            .map(|i| -0.1 + 0.005 * i as f64)
+            .min_by(|a, b| distance(h_var * a.exp2()).total_cmp(&distance(h_var * b.exp2())))
+            .expect("a non-empty scan")
+    }
+
+    /// ANISO_LOD_BIAS is within 0.06 LoD of the L² optimum for one lookup
+    /// (0.17) and for rows of 2, 4 and 8 (0.21–0.25): between them, so that
+    /// one constant serves every count the footprint's shape gives.
+    #[test]
+    fn the_lod_bias_is_near_the_l2_optimum() {
+        for n in [1, 2, 4, 8] {
+            let best = l2_optimal_lod_offset(n);
+            eprintln!("{n} lookups: L² optimum {best:+.3} LoD from the variance match");
+            assert!((best - ANISO_LOD_BIAS as f64).abs() <= 0.06, "{n}: {best}");
+            assert!(best > 0.1, "{n}: the optimum is coarser than the variance match: {best}");
         }
     }
 }

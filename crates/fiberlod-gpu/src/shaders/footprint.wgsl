@@ -68,16 +68,19 @@ fn aniso_taps(dx: vec2<f32>, dy: vec2<f32>, max_taps: u32) -> u32 {
     return max(u32(ratio), 1u);
 }
 
+// `footprint::ANISO_LOD_BIAS`: the L²-closest kernel to a near-square box.
+const ANISO_LOD_BIAS: f32 = 0.2;
+
 // Lookup s of n along the major axis of a size² map's footprint (UV
 // derivatives dx, dy): the centre of the s-th of n equal pieces, at the
-// isotropic LoD of its box. Returns (uv, lod). `footprint::aniso_tap` is
-// the twin.
+// isotropic LoD of its box plus ANISO_LOD_BIAS. Returns (uv, lod).
+// `footprint::aniso_tap` is the twin.
 fn aniso_tap(uv: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, size: u32, s: u32, n: u32) -> vec3<f32> {
     let scale = f32(size);
     let ax = footprint_axes(dx * scale, dy * scale);
     let nf = f32(max(n, 1u));
     let offset = ((f32(s) + 0.5) / nf - 0.5) * sqrt(ax.x) / scale;
-    let lod = 0.5 * log2((ax.x / (nf * nf) + ax.y) / 6.0);
+    let lod = 0.5 * log2((ax.x / (nf * nf) + ax.y) / 6.0) + ANISO_LOD_BIAS;
     return vec3<f32>(uv + ax.zw * offset, clamp_lod(lod, size));
 }
 
