@@ -470,6 +470,16 @@ fn render_a_shipped_scene() {
     assert!(tmp.path("dress4.exr").exists());
     let args = ["render", scene, "--msaa", "2"];
     assert_error(&tmp.run(&args), &args, &["--msaa 2"]);
+    let args = ["render", scene, "--size", "48x40", "--anisotropy", "16", "-o", "dress-aniso.exr"];
+    let out = tmp.run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(tmp.path("dress-aniso.exr").exists());
+    let args = ["render", scene, "--anisotropy", "17"];
+    assert_error(&tmp.run(&args), &args, &["--anisotropy 17", "1..=16"]);
+    let text = std::fs::read_to_string(scene).unwrap().replace("[render]\n", "[render]\ntaps = 4\n");
+    std::fs::write(tmp.path("taps4.toml"), text).unwrap();
+    let args = ["render", "taps4.toml", "--anisotropy", "8"];
+    assert_error(&tmp.run(&args), &args, &["--anisotropy 8", "taps4.toml", "render.taps = 4"]);
     let args = ["render", scene, "--method", "reference", "--spp", "0"];
     assert_error(&tmp.run(&args), &args, &["--spp 0"]);
     let text = std::fs::read_to_string(scene).unwrap().replace("fov_deg = 35.0", "fov_deg = 0.0");

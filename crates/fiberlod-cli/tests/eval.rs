@@ -154,6 +154,7 @@ fn quick_eval_report_resume_and_browser_check() {
         assert_eq!(r["footprint_rel_mse"].as_f64().is_some_and(|v| v.is_finite() && v > 0.0), mesh, "{r}");
     }
     assert_eq!(results(&dir)["meta"]["spec"]["msaa"], 4, "eval's default on the mesh scenes");
+    assert_eq!(results(&dir)["meta"]["spec"]["anisotropy"], 16, "eval's default on the perspective scenes");
     let meta = &results(&dir)["meta"];
     assert_eq!(meta["seed"], 1);
     assert!(meta["command"].as_str().unwrap().contains("eval --quick"));

@@ -170,7 +170,7 @@ fn default_k() -> usize {
 pub struct RenderSpec {
     pub method: String,
     pub size: [u32; 2],
-    /// 1: one trilinear lookup per tap; 2..=16: anisotropic filtering, up
+    /// 1: one trilinear lookup (or `taps` of them); 2..=16: anisotropic filtering, up
     /// to that many lookups along each pixel's footprint (as many as its
     /// length over its width), done in the shader so that the `mip`
     /// reference takes the same ones. See `fiberlod_core::footprint::aniso_tap`.
