@@ -70,6 +70,10 @@ pub struct EvalSpec {
     /// every method and the `mip` reference alike.
     #[serde(default = "one")]
     pub anisotropy: u32,
+    /// Clusters per texel of every vMF bake (`texture.k`), when it
+    /// overrides the scene files'.
+    #[serde(default)]
+    pub k: Option<usize>,
     /// Geometry samples per pixel on the mesh scenes (`render.msaa`: 1 or
     /// 4), for every method and the `mip` reference alike; the pixel
     /// reference jitters instead.
@@ -163,6 +167,9 @@ impl EvalSpec {
         if !RenderSpec::MSAA.contains(&a.msaa) {
             return Err(format!("--msaa {}: use 1 or 4", a.msaa));
         }
+        if let Some(k) = a.k.filter(|k| !(1..=fiberlod_core::bake::K_MAX).contains(k)) {
+            return Err(format!("--k {k}: use 1..={} clusters per texel", fiberlod_core::bake::K_MAX));
+        }
         let frames = a.frames.unwrap_or(if quick { 3 } else { 10 });
         if frames == 0 || frames > 1000 {
             return Err(format!("--frames {frames}: use 1..=1000"));
@@ -201,6 +208,7 @@ impl EvalSpec {
             frames,
             taps: a.taps,
             anisotropy,
+            k: a.k,
             msaa: a.msaa,
             ppd: metrics::DEFAULT_PPD,
             reference_kernels: REFERENCE_KERNELS.iter().map(|k| k.name().to_string()).collect(),
@@ -571,6 +579,9 @@ fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result
     let mut scene = SceneFile::parse(text).map_err(|e| format!("scenes/{id}.toml: {e}"))?;
     scene.render.taps = spec.taps;
     scene.render.anisotropy = spec.anisotropy as u16;
+    if let Some(k) = spec.k {
+        scene.texture.k = k;
+    }
     scene.render.msaa = spec.msaa;
     // eval bakes every method itself, with the bake options it is defined on.
     let source = scene

@@ -124,6 +124,10 @@ pub struct EvalArgs {
     /// [default: 16; with --taps 4, 1].
     #[arg(long)]
     pub anisotropy: Option<u32>,
+    /// Clusters per texel K of every vMF bake, 1..=64 [default: each scene file's texture.k: 16, the silk
+    /// tablecloth 32].
+    #[arg(long)]
+    pub k: Option<usize>,
     /// Geometry samples per pixel on the mesh scenes, 1 or 4 (render.msaa: 4× MSAA for every method and the
     /// mip reference, so silhouettes cover their share of the pixel as in the jittered pixel reference).
     #[arg(long, default_value_t = 4)]

@@ -64,9 +64,9 @@ pub fn footprint_axes(dx: Vec2, dy: Vec2) -> (f32, f32, Vec2) {
 
 /// How many of at most `max` lookups [`aniso_tap`] spreads along the
 /// footprint's major axis: its length over its width, `√(λ₁/λ₂)`,
-/// rounded to the nearest integer (so each lookup's own box is within
-/// ⅔–2× as long as it is wide, and a footprint up to 1.5 times as long as
-/// it is wide keeps one lookup), clamped to `1 ..= max`. A needle, with
+/// rounded to the nearest integer (so below the cap each lookup's own piece
+/// is 0.75–1.5 times as long as it is wide, and a footprint up to 1.5 times
+/// as long as it is wide keeps one lookup), clamped to `1 ..= max`. A needle, with
 /// λ₂ = 0, takes `max`; an empty footprint or NaN derivatives take 1. The
 /// WGSL twin is `aniso_taps`.
 pub fn aniso_taps(dx: Vec2, dy: Vec2, max: u32) -> u32 {
@@ -346,7 +346,7 @@ mod tests {
             let (axis, across) = (Vec2::from_angle(angle), Vec2::from_angle(angle).perp());
             // Six texels wide: LoD 1.8, above the clamp at 0.
             let width = 6.0 / 256.0;
-            // A sheared box: dx along the axis, dy across it and a little along.
+            // dx along the axis, dy across it.
             let (dx, dy) = (axis * ratio * width, across * width);
             let n = aniso_taps(dx, dy, 16);
             assert_eq!(n, ratio as u32, "ratio {ratio}");
