@@ -88,7 +88,7 @@ pub fn aniso_taps(dx: Vec2, dy: Vec2, max: u32) -> u32 {
 /// pixel's box, when that box is cut into near-square pieces. A trilinear
 /// kernel is a quadratic B-spline of texel size `h`; against a square box
 /// its L² optimum is 0.17 LoD above the variance match, and for a row of
-/// 2–16 of them 0.21–0.25 (`the_lod_bias_is_near_the_l2_optimum`
+/// 2–8 of them 0.21–0.25 (`the_lod_bias_is_near_the_l2_optimum`
 /// recomputes these). The isotropic rule keeps no offset: one lookup over a
 /// long footprint is already too wide across it.
 pub const ANISO_LOD_BIAS: f32 = 0.2;
