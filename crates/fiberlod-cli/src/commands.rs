@@ -475,17 +475,17 @@ pub fn check_lobes(a: CheckLobesArgs) -> Res {
 
 pub fn render(a: SceneRenderArgs) -> Res {
     use fiberlod_gpu::render::{Frame, MeshRenderer};
-    use fiberlod_gpu::{bake_gpu::GpuBake, scene_file::SceneFile, Gpu};
+    use fiberlod_gpu::{bake_gpu::GpuBake, scene_file::RenderSpec, scene_file::SceneFile, Gpu};
     let mut scene = SceneFile::load(&a.scene)?;
     if let Some(m) = a.msaa {
-        if !fiberlod_gpu::scene_file::RenderSpec::MSAA.contains(&m) {
+        if !RenderSpec::MSAA.contains(&m) {
             return Err(format!("--msaa {m}: use 1 or 4"));
         }
         scene.render.msaa = m;
     }
     if let Some(n) = a.anisotropy {
-        if !(1..=16).contains(&n) {
-            return Err(format!("--anisotropy {n}: use 1..=16 (lookups along the footprint)"));
+        if !RenderSpec::ANISOTROPY.contains(&n) {
+            return Err(format!("--anisotropy {n}: use {:?} (lookups along the footprint)", RenderSpec::ANISOTROPY));
         }
         if n > 1 && scene.render.taps > 1 {
             return Err(format!(

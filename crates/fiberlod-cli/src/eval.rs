@@ -68,8 +68,8 @@ pub struct EvalSpec {
     /// Anisotropic filtering on the perspective scenes (`render.anisotropy`:
     /// 1, or up to that many lookups along each pixel's footprint), for
     /// every method and the `mip` reference alike.
-    #[serde(default = "one")]
-    pub anisotropy: u32,
+    #[serde(default = "anisotropy_off")]
+    pub anisotropy: u16,
     /// Clusters per texel of every vMF bake (`texture.k`), when it
     /// overrides the scene files'.
     #[serde(default)]
@@ -92,10 +92,15 @@ pub struct EvalSpec {
 }
 
 /// `--anisotropy`'s default: the most lookups along a footprint that
-/// engines expose (and `render.anisotropy` allows).
-pub const DEFAULT_ANISOTROPY: u32 = 16;
+/// `render.anisotropy` allows.
+pub const DEFAULT_ANISOTROPY: u16 = *RenderSpec::ANISOTROPY.end();
 
 fn one() -> u32 {
+    1
+}
+
+/// What a `params.json` from before `anisotropy` was recorded ran with.
+fn anisotropy_off() -> u16 {
     1
 }
 
@@ -155,8 +160,11 @@ impl EvalSpec {
             return Err(format!("--taps {}: use 1 or 4", a.taps));
         }
         let anisotropy = a.anisotropy.unwrap_or(if a.taps > 1 { 1 } else { DEFAULT_ANISOTROPY });
-        if !(1..=16).contains(&anisotropy) {
-            return Err(format!("--anisotropy {anisotropy}: use 1..=16 (lookups along the footprint)"));
+        if !RenderSpec::ANISOTROPY.contains(&anisotropy) {
+            return Err(format!(
+                "--anisotropy {anisotropy}: use {:?} (lookups along the footprint)",
+                RenderSpec::ANISOTROPY
+            ));
         }
         if a.taps > 1 && anisotropy > 1 {
             return Err(format!(
@@ -578,7 +586,7 @@ fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result
     let text = SCENES.iter().find(|s| s.0 == id).expect("validated scene").1;
     let mut scene = SceneFile::parse(text).map_err(|e| format!("scenes/{id}.toml: {e}"))?;
     scene.render.taps = spec.taps;
-    scene.render.anisotropy = spec.anisotropy as u16;
+    scene.render.anisotropy = spec.anisotropy;
     if let Some(k) = spec.k {
         scene.texture.k = k;
     }

@@ -123,7 +123,7 @@ pub struct EvalArgs {
     /// its length over its width (render.anisotropy), for every method and the mip reference; 1 turns it off
     /// [default: 16; with --taps 4, 1].
     #[arg(long)]
-    pub anisotropy: Option<u32>,
+    pub anisotropy: Option<u16>,
     /// Clusters per texel K of every vMF bake, 1..=64 [default: each scene file's texture.k: 16, the silk
     /// tablecloth 32].
     #[arg(long)]

@@ -136,7 +136,7 @@ pub fn write(
 }
 
 /// `--anisotropy` in words.
-fn aniso_text(n: u32) -> String {
+fn aniso_text(n: u16) -> String {
     if n > 1 {
         format!("up to {n} lookups along each pixel's footprint")
     } else {

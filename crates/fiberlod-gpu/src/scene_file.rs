@@ -202,6 +202,9 @@ impl RenderSpec {
     pub const TAPS: [u32; 2] = [1, 4];
     /// The values `msaa` may take (4 is the sample count WebGPU guarantees).
     pub const MSAA: [u32; 2] = [1, 4];
+    /// The values `anisotropy` may take: 1 (off) up to the 16 lookups along
+    /// a footprint that engines expose.
+    pub const ANISOTROPY: std::ops::RangeInclusive<u16> = 1..=16;
 }
 
 impl Default for RenderSpec {
@@ -284,8 +287,12 @@ impl SceneFile {
             _ => {}
         }
         pos("texture.tiles", self.texture.tiles)?;
-        if !(1..=16).contains(&self.render.anisotropy) {
-            return Err(format!("render.anisotropy = {} must be within 1..=16", self.render.anisotropy));
+        if !RenderSpec::ANISOTROPY.contains(&self.render.anisotropy) {
+            return Err(format!(
+                "render.anisotropy = {} must be within {:?}",
+                self.render.anisotropy,
+                RenderSpec::ANISOTROPY
+            ));
         }
         if !RenderSpec::TAPS.contains(&self.render.taps) {
             return Err(format!("render.taps = {} must be 1 or 4", self.render.taps));
