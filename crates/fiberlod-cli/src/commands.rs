@@ -487,14 +487,13 @@ pub fn render(a: SceneRenderArgs) -> Res {
         if !RenderSpec::ANISOTROPY.contains(&n) {
             return Err(format!("--anisotropy {n}: use {:?} (lookups along the footprint)", RenderSpec::ANISOTROPY));
         }
-        if n > 1 && scene.render.taps > 1 {
-            return Err(format!(
-                "--anisotropy {n}: {} sets render.taps = {}, an alternative footprint; use one of them",
-                a.scene.display(),
-                scene.render.taps
-            ));
-        }
         scene.render.anisotropy = n;
+    }
+    if let Some(t) = a.taps {
+        if !RenderSpec::TAPS.contains(&t) {
+            return Err(format!("--taps {t}: use 1 or 4"));
+        }
+        scene.render.taps = t;
     }
     let name = a.method.clone().unwrap_or_else(|| scene.render.method.clone());
     let method = match name.as_str() {

@@ -61,13 +61,15 @@ pub struct EvalSpec {
     pub seed: u64,
     /// Timed frames per cell (after one warm-up frame); the median is kept.
     pub frames: usize,
-    /// Footprint taps per pixel on the perspective scenes (`render.taps`:
-    /// 1 or 4), for every method and the `mip` reference alike.
+    /// Footprint taps per pixel, or per anisotropic piece, on the
+    /// perspective scenes (`render.taps`: 1 or 4), for every method and the
+    /// `mip` reference alike.
     #[serde(default = "one")]
     pub taps: u32,
     /// Anisotropic filtering on the perspective scenes (`render.anisotropy`:
-    /// 1, or up to that many lookups along each pixel's footprint), for
-    /// every method and the `mip` reference alike.
+    /// 1, or up to that many pieces along each pixel's footprint, each
+    /// taking `taps` lookups), for every method and the `mip` reference
+    /// alike.
     #[serde(default = "anisotropy_off")]
     pub anisotropy: u16,
     /// Clusters per texel of every vMF bake (`texture.k`), when it
@@ -159,17 +161,11 @@ impl EvalSpec {
         if !RenderSpec::TAPS.contains(&a.taps) {
             return Err(format!("--taps {}: use 1 or 4", a.taps));
         }
-        let anisotropy = a.anisotropy.unwrap_or(if a.taps > 1 { 1 } else { DEFAULT_ANISOTROPY });
+        let anisotropy = a.anisotropy.unwrap_or(DEFAULT_ANISOTROPY);
         if !RenderSpec::ANISOTROPY.contains(&anisotropy) {
             return Err(format!(
                 "--anisotropy {anisotropy}: use {:?} (lookups along the footprint)",
                 RenderSpec::ANISOTROPY
-            ));
-        }
-        if a.taps > 1 && anisotropy > 1 {
-            return Err(format!(
-                "--taps {} and --anisotropy {anisotropy} are alternative footprints: set one of them",
-                a.taps
             ));
         }
         if !RenderSpec::MSAA.contains(&a.msaa) {

@@ -115,13 +115,14 @@ pub struct EvalArgs {
     /// Timed frames per cell after one warm-up; the median is reported [default: 10; --quick: 3].
     #[arg(long)]
     pub frames: Option<usize>,
-    /// Footprint taps per pixel on the perspective scenes, 1 or 4 (render.taps: the pixel's 2×2 quarters,
-    /// each filtered one LoD finer, for every method and the mip reference; four times the cost).
+    /// Footprint taps per pixel, or per anisotropic piece, on the perspective scenes, 1 or 4 (render.taps: 2×2
+    /// quarters, each filtered at its own finer LoD, for every method and the mip reference; four times the
+    /// cost).
     #[arg(long, default_value_t = 1)]
     pub taps: u32,
-    /// Anisotropic filtering on the perspective scenes: up to N lookups along each pixel's footprint, as many as
-    /// its length over its width (render.anisotropy), for every method and the mip reference; 1 turns it off
-    /// [default: 16; with --taps 4, 1].
+    /// Anisotropic filtering on the perspective scenes: up to N pieces along each pixel's footprint, as many as
+    /// its length over its width, each taking --taps lookups (render.anisotropy), for every method and the mip
+    /// reference; 1 turns it off [default: 16].
     #[arg(long)]
     pub anisotropy: Option<u16>,
     /// Clusters per texel K of every vMF bake, 1..=64 [default: each scene file's texture.k: 16, the silk
@@ -191,10 +192,14 @@ pub struct SceneRenderArgs {
     /// render.msaa].
     #[arg(long)]
     pub msaa: Option<u32>,
-    /// Anisotropic filtering: up to N lookups along each pixel's footprint, 1..=16 (1: off; the mip reference
-    /// takes the same lookups) [default: the scene's render.anisotropy].
+    /// Anisotropic filtering: up to N pieces along each pixel's footprint, 1..=16, each taking render.taps
+    /// lookups (1: off; the mip reference takes the same lookups) [default: the scene's render.anisotropy].
     #[arg(long)]
     pub anisotropy: Option<u16>,
+    /// Footprint taps per pixel, or per anisotropic piece: 1, or 4 (2×2 quarters, each filtered at its own
+    /// finer LoD; four times the cost) [default: the scene's render.taps].
+    #[arg(long)]
+    pub taps: Option<u32>,
     /// Output linear EXR; a tonemapped PNG is written beside it.
     #[arg(short, long, default_value = "render.exr")]
     pub output: PathBuf,

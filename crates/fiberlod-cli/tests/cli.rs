@@ -478,8 +478,10 @@ fn render_a_shipped_scene() {
     assert_error(&tmp.run(&args), &args, &["--anisotropy 17", "1..=16"]);
     let text = std::fs::read_to_string(scene).unwrap().replace("[render]\n", "[render]\ntaps = 4\n");
     std::fs::write(tmp.path("taps4.toml"), text).unwrap();
-    let args = ["render", "taps4.toml", "--anisotropy", "8"];
-    assert_error(&tmp.run(&args), &args, &["--anisotropy 8", "taps4.toml", "render.taps = 4"]);
+    let args = ["render", "taps4.toml", "--size", "48x40", "--anisotropy", "8", "-o", "dress-taps4-aniso.exr"];
+    let out = tmp.run(&args);
+    assert!(out.status.success(), "taps and anisotropy compose: {}", stderr(&out));
+    assert!(tmp.path("dress-taps4-aniso.exr").exists());
     let args = ["render", scene, "--method", "reference", "--spp", "0"];
     assert_error(&tmp.run(&args), &args, &["--spp 0"]);
     let text = std::fs::read_to_string(scene).unwrap().replace("fov_deg = 35.0", "fov_deg = 0.0");

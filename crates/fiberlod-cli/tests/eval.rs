@@ -332,7 +332,6 @@ fn bad_eval_input_is_one_line_naming_the_option() {
     fails(&tmp, &["eval", "--taps", "3"], &["--taps 3", "1 or 4"]);
     fails(&tmp, &["eval", "--anisotropy", "17"], &["--anisotropy 17", "1..=16"]);
     fails(&tmp, &["eval", "--k", "0"], &["--k 0", "1..=64"]);
-    fails(&tmp, &["eval", "--taps", "4", "--anisotropy", "8"], &["--taps 4", "--anisotropy 8", "alternative"]);
     fails(&tmp, &["eval", "--msaa", "8"], &["--msaa 8", "1 or 4"]);
     std::fs::write(tmp.path("file"), "not a folder").unwrap();
     fails(&tmp, &["eval", "--quick", "-o", "file/out"], &["-o", "file/out"]);

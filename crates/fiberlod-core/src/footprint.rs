@@ -93,20 +93,38 @@ pub fn aniso_taps(dx: Vec2, dy: Vec2, max: u32) -> u32 {
 /// long footprint is already too wide across it.
 pub const ANISO_LOD_BIAS: f32 = 0.2;
 
-/// Lookup `s` of `n` along the major axis of the footprint whose UV
-/// derivatives on a `size`² map are `dx`, `dy` (MATH.md §3, the GPU's
-/// anisotropic filtering done in the shader, so that the `mip` reference
-/// can share it): the axis's box of length `√λ₁` is cut into `n` equal
-/// pieces, and each is looked up at its centre at the LoD of its own box,
-/// `h² = (λ₁/n² + λ₂)/6` texels² as in [`lod_from_derivatives`], plus
-/// [`ANISO_LOD_BIAS`]. Returns `(uv, lod)`; the WGSL twin is `aniso_tap`.
-pub fn aniso_tap(uv: Vec2, dx: Vec2, dy: Vec2, size: u32, s: u32, n: u32) -> (Vec2, f32) {
+/// [`ANISO_LOD_BIAS`] for the 2 × 2 sub-boxes per piece of
+/// `render.taps = 4`: a grid two lookups wide has its L² optimum further
+/// from the variance match, 0.26–0.32 LoD for rows of 1–8 pieces.
+pub const GRID_LOD_BIAS: f32 = 0.28;
+
+/// Lookup `s` of `n·m²` over the footprint whose UV derivatives on a
+/// `size`² map are `dx`, `dy` (MATH.md §3, the GPU's anisotropic filtering
+/// done in the shader, so that the `mip` reference can share it): the major
+/// axis's box of length `√λ₁` is cut into `n` equal pieces
+/// ([`aniso_taps`]), and each piece into `m × m` (`m` = 1, or 2 with
+/// `render.taps = 4`) equal sub-boxes along the two axes. Each is looked up
+/// at its centre at the LoD of its own box,
+/// `h² = (λ₁/(n·m)² + λ₂/m²)/6` texels² as in [`lod_from_derivatives`],
+/// plus [`ANISO_LOD_BIAS`] (`m = 1`) or [`GRID_LOD_BIAS`] (`m = 2`). Lookup `s` is piece `s / m²`, and within it
+/// sub-box `j = s mod m²` at `(j mod m, j / m)` along and across the major
+/// axis. Finer pieces weight the box more evenly, as [`tap`] does for the
+/// isotropic rule. Returns `(uv, lod)`; the WGSL twin is `aniso_tap`.
+pub fn aniso_tap(uv: Vec2, dx: Vec2, dy: Vec2, size: u32, s: u32, n: u32, m: u32) -> (Vec2, f32) {
     let scale = size as f32;
     let (l1, l2, axis) = footprint_axes(dx * scale, dy * scale);
-    let n = n.max(1) as f32;
-    let offset = ((s as f32 + 0.5) / n - 0.5) * l1.sqrt() / scale;
-    let lod = 0.5 * ((l1 / (n * n) + l2) / 6.0).log2() + ANISO_LOD_BIAS;
-    (uv + axis * offset, clamp_lod(lod, size))
+    let m = m.max(1);
+    let (piece, j) = (s / (m * m), s % (m * m));
+    let along = (n.max(1) * m) as f32;
+    let offset = (((piece * m + j % m) as f32 + 0.5) / along - 0.5) * l1.sqrt() / scale;
+    let mut at = uv + axis * offset;
+    if m > 1 {
+        let across = (((j / m) as f32 + 0.5) / m as f32 - 0.5) * l2.sqrt() / scale;
+        at += axis.perp() * across;
+    }
+    let bias = if m > 1 { GRID_LOD_BIAS } else { ANISO_LOD_BIAS };
+    let lod = 0.5 * ((l1 / (along * along) + l2 / (m * m) as f32) / 6.0).log2() + bias;
+    (at, clamp_lod(lod, size))
 }
 
 /// `lod` clamped to the pyramid of a `size`² map (NaN counts as 0).
@@ -320,7 +338,7 @@ mod tests {
             let mut d = || (splitmix(&mut r) * 2.0 - 1.0) * 0.05;
             let (dx, dy) = (Vec2::new(d(), d()), Vec2::new(d(), d()));
             let uv = Vec2::new(0.3, -0.7);
-            let (at, lod) = aniso_tap(uv, dx, dy, 256, 0, 1);
+            let (at, lod) = aniso_tap(uv, dx, dy, 256, 0, 1, 1);
             assert_eq!(at, uv);
             let (tx, ty) = (dx * 256.0, dy * 256.0);
             let want =
@@ -352,7 +370,7 @@ mod tests {
             assert_eq!(n, ratio as u32, "ratio {ratio}");
             assert_eq!(aniso_taps(dx, dy, 4), 4.min(n));
             let uv = Vec2::new(0.25, 0.5);
-            let taps: Vec<(Vec2, f32)> = (0..n).map(|s| aniso_tap(uv, dx, dy, 256, s, n)).collect();
+            let taps: Vec<(Vec2, f32)> = (0..n).map(|s| aniso_tap(uv, dx, dy, 256, s, n, 1)).collect();
             let mean = taps.iter().map(|t| t.0).sum::<Vec2>() / n as f32;
             assert!((mean - uv).length() < 1e-6, "{mean}");
             let h2 = 4f32.powf(taps[0].1 - ANISO_LOD_BIAS);
@@ -368,14 +386,40 @@ mod tests {
         }
     }
 
-    /// The L² distance between a row of `n` lookups' kernels and the box
-    /// they cover, over its minimum: each lookup's kernel is the quadratic
-    /// B-spline of texel size `h` (a box of `h` convolved with the bilinear
-    /// tent), separable, `n` of them spaced `1` apart along a box of
-    /// `n × 1` texels. Returns the best `log2(h / h_var)`, `h_var` the
-    /// variance-matched size `1/√3`, by a scan of 0.005 LoD steps; the
+    /// With `render.taps = 4` each piece is cut into 2 × 2 sub-boxes: the
+    /// `4n` lookups are centred on the pixel, and, without GRID_LOD_BIAS,
+    /// have the box's covariance along and across the axis (their spread
+    /// plus each kernel's `h²/4`), to rounding (1e-3 relative).
+    #[test]
+    fn sub_boxes_have_the_boxs_covariance() {
+        for (ratio, angle) in [(1.0f32, 0.3f32), (3.0, 0.0), (6.0, 0.7), (16.0, -1.3)] {
+            let (axis, across) = (Vec2::from_angle(angle), Vec2::from_angle(angle).perp());
+            // Twelve texels wide: each sub-box's LoD stays above the clamp.
+            let width = 12.0 / 256.0;
+            let (dx, dy) = (axis * ratio * width, across * width);
+            let n = aniso_taps(dx, dy, 16);
+            let uv = Vec2::new(0.25, 0.5);
+            let taps: Vec<(Vec2, f32)> = (0..4 * n).map(|s| aniso_tap(uv, dx, dy, 256, s, n, 2)).collect();
+            let mean = taps.iter().map(|t| t.0).sum::<Vec2>() / taps.len() as f32;
+            assert!((mean - uv).length() < 1e-6, "{mean}");
+            assert!(taps.iter().all(|t| t.1 == taps[0].1));
+            let h2 = 4f32.powf(taps[0].1 - GRID_LOD_BIAS);
+            let (l1, l2) = ((ratio * width * 256.0).powi(2), (width * 256.0).powi(2));
+            let spread =
+                |d: Vec2| taps.iter().map(|t| ((t.0 - uv) * 256.0).dot(d).powi(2)).sum::<f32>() / taps.len() as f32;
+            assert!(((spread(axis) + h2 / 4.0) / (l1 / 12.0) - 1.0).abs() < 1e-3, "ratio {ratio}: along");
+            assert!(((spread(across) + h2 / 4.0) / (l2 / 12.0) - 1.0).abs() < 1e-3, "ratio {ratio}: across");
+        }
+    }
+
+    /// The L² distance between a grid of `along × across` lookups' kernels
+    /// and the box they cover, over its minimum: each lookup's kernel is
+    /// the quadratic B-spline of texel size `h` (a box of `h` convolved with
+    /// the bilinear tent), separable, spaced `1` apart over a box of
+    /// `along × across` texels. Returns the best `log2(h / h_var)`, `h_var`
+    /// the variance-matched size `1/√3`, by a scan of 0.005 LoD steps; the
     /// integrals are Riemann sums over 4·10⁴ points per axis.
-    fn l2_optimal_lod_offset(n: usize) -> f64 {
+    fn l2_optimal_lod_offset(along: usize, across: usize) -> f64 {
         fn bspline(x: f64, h: f64) -> f64 {
             let t = x.abs() / h;
             let y = if t < 0.5 {
@@ -387,29 +431,29 @@ mod tests {
             };
             y / h
         }
-        let len = n as f64;
-        let (lo, hi, m) = (-len / 2.0 - 2.0, len / 2.0 + 2.0, 40_000);
-        let dx = (hi - lo) / m as f64;
-        let xs: Vec<f64> = (0..m).map(|i| lo + (i as f64 + 0.5) * dx).collect();
-        let h_var = 1.0 / 3f64.sqrt();
-        let distance = |h: f64| {
-            // Along: the row's mean kernel against a box of n; across: one
-            // kernel against a box of 1. ‖K − B‖² of the separable product.
-            let row = |x: f64| (0..n).map(|i| bspline(x - (i as f64 + 0.5 - len / 2.0), h)).sum::<f64>() / len;
-            let (mut rr, mut rb, mut kk, mut kb) = (0.0, 0.0, 0.0, 0.0);
-            for &x in &xs {
-                let (r, k) = (row(x), bspline(x, h));
+        // One axis: ‖R‖² and ⟨R, B⟩ of a row of n kernels R against the
+        // box B of length n (‖B‖² = 1/n).
+        let axis = |n: usize, h: f64| {
+            let len = n as f64;
+            let (lo, hi, m) = (-len / 2.0 - 2.0, len / 2.0 + 2.0, 40_000);
+            let dx = (hi - lo) / m as f64;
+            let (mut rr, mut rb) = (0.0, 0.0);
+            for i in 0..m {
+                let x = lo + (i as f64 + 0.5) * dx;
+                let r = (0..n).map(|k| bspline(x - (k as f64 + 0.5 - len / 2.0), h)).sum::<f64>() / len;
                 rr += r * r * dx;
-                kk += k * k * dx;
                 if x.abs() < len / 2.0 {
                     rb += r / len * dx;
                 }
-                if x.abs() < 0.5 {
-                    kb += k * dx;
-                }
             }
-            rr * kk - 2.0 * rb * kb + 1.0 / len
+            (rr, rb, 1.0 / len)
         };
+        // ‖K − B‖² of the separable products.
+        let distance = |h: f64| {
+            let ((ra, ba, bba), (rc, bc, bbc)) = (axis(along, h), axis(across, h));
+            ra * rc - 2.0 * ba * bc + bba * bbc
+        };
+        let h_var = 1.0 / 3f64.sqrt();
         (0..=120)
             .map(|i| -0.1 + 0.005 * i as f64)
             .min_by(|a, b| distance(h_var * a.exp2()).total_cmp(&distance(h_var * b.exp2())))
@@ -417,15 +461,20 @@ mod tests {
     }
 
     /// ANISO_LOD_BIAS is within 0.06 LoD of the L² optimum for one lookup
-    /// (0.17) and for rows of 2, 4 and 8 (0.21–0.25): between them, so that
-    /// one constant serves every count the footprint's shape gives.
+    /// (0.17) and for rows of 2, 4 and 8 (0.21–0.25), and GRID_LOD_BIAS is
+    /// within 0.04 of it for the 2 × 2 grids per piece of
+    /// `render.taps = 4` (rows of 1, 2, 4 and 8 pieces, two across:
+    /// 0.26–0.32): so that one constant serves every count the footprint's
+    /// shape gives.
     #[test]
     fn the_lod_bias_is_near_the_l2_optimum() {
-        for n in [1, 2, 4, 8] {
-            let best = l2_optimal_lod_offset(n);
-            eprintln!("{n} lookups: L² optimum {best:+.3} LoD from the variance match");
-            assert!((best - ANISO_LOD_BIAS as f64).abs() <= 0.06, "{n}: {best}");
-            assert!(best > 0.1, "{n}: the optimum is coarser than the variance match: {best}");
+        let rows = [(1, 1), (2, 1), (4, 1), (8, 1)].map(|(a, c)| (a, c, ANISO_LOD_BIAS, 0.06));
+        let grids = [(2, 2), (4, 2), (8, 2), (16, 2)].map(|(a, c)| (a, c, GRID_LOD_BIAS, 0.04));
+        for (along, across, bias, tol) in rows.into_iter().chain(grids) {
+            let best = l2_optimal_lod_offset(along, across);
+            eprintln!("{along} × {across} lookups: L² optimum {best:+.3} LoD from the variance match");
+            assert!((best - bias as f64).abs() <= tol, "{along} × {across}: {best}");
+            assert!(best > 0.1, "{along} × {across}: the optimum is coarser than the variance match: {best}");
         }
     }
 }

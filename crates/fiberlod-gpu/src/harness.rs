@@ -300,9 +300,9 @@ mod tests {
         }
     }
 
-    /// The anisotropic lookups: the same count on both sides, and the same
-    /// UV and LoD to f32 rounding (1e-5 of the UV's magnitude, 1e-4 of a
-    /// level). The derivatives' components span four decades each, so the
+    /// The anisotropic lookups, one or 2 × 2 per piece: the same count on
+    /// both sides, and the same UV and LoD to f32 rounding (1e-5 of the
+    /// UV's magnitude, 1e-4 of a level). The derivatives' components span four decades each, so the
     /// footprints run from round to needle-thin; a tenth are degenerate
     /// (dy = 0 or parallel to dx), which takes every tap allowed.
     #[test]
@@ -323,11 +323,13 @@ mod tests {
             };
             let size = 1u32 << (4 + (rng.f() * 6.0) as u32);
             let max = 2 + (rng.f() * 15.0) as u32 % 15;
-            let s = (rng.f() * 16.0) as u32 % 16;
-            inputs.extend([[uv.x, uv.y, size as f32, (s + 32 * max) as f32], [dx.x, dx.y, dy.x, dy.y]]);
+            let m = 1 + i as u32 % 2;
+            let s = (rng.f() * 64.0) as u32 % 64;
+            inputs
+                .extend([[uv.x, uv.y, size as f32, (s + 64 * (max + 32 * (m - 1))) as f32], [dx.x, dx.y, dy.x, dy.y]]);
             let n = footprint::aniso_taps(dx, dy, max);
             counts[n as usize] += 1;
-            let (uv, lod) = footprint::aniso_tap(uv, dx, dy, size, s % n, n);
+            let (uv, lod) = footprint::aniso_tap(uv, dx, dy, size, s % (n * m * m), n, m);
             cpu.push((uv, lod, n));
         }
         let job = Job { entry: "aniso_tap_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: N };

@@ -645,10 +645,11 @@ mod tests {
 
     /// `render.anisotropy = 8` on a top view whose texture is stretched 5×
     /// along v, so every pixel's footprint is 5 times as long as it is wide:
-    /// each pixel is the mean of `footprint::aniso_tap`'s five lookups. The
-    /// mesh path matches the CPU filter doing the same, to 1e-6 as above;
-    /// and the `mip` reference over the same lookups, at 1024 spp, matches
-    /// the exact mean of their trilinear lookups of the texel responses to
+    /// each pixel is the mean of `footprint::aniso_tap`'s five lookups, or
+    /// with `render.taps = 4` of its twenty (2 × 2 per piece). The mesh path
+    /// matches the CPU filter doing the same, to 1e-6 as above; and the
+    /// `mip` reference over the same lookups, at 1024 spp, matches the
+    /// exact mean of their trilinear lookups of the texel responses to
     /// 3e-4: its noise is about 4e-5 there, and one lookup instead of five
     /// differs from them by 2.6e-3.
     #[test]
@@ -663,8 +664,6 @@ mod tests {
         for v in &mut mesh.vertices {
             v.uv[1] *= STRETCH;
         }
-        let mut aniso = one_tap.clone();
-        aniso.render.anisotropy = 8;
         let cfg = CONFIGS[5];
         let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
         let bake = Bake::new(&map, BakeOptions::default()).unwrap();
@@ -673,48 +672,56 @@ mod tests {
         let (dx, dy) = (glam::Vec2::new(d, 0.0), glam::Vec2::new(0.0, d * STRETCH));
         let n = fiberlod_core::footprint::aniso_taps(dx, dy, 8);
         assert_eq!(n, STRETCH as u32);
-        // Pixel (x, y)'s lookups, before the row flip.
-        let lookups = |x: u32, y: u32| {
-            let s = view.pixel_size() / 64.0;
-            let uv = glam::Vec2::new((x as f32 + 0.5) * s, (y as f32 + 0.5) * s * STRETCH);
-            (0..n).map(move |t| fiberlod_core::footprint::aniso_tap(uv, dx, dy, 64, t, n))
-        };
-        let filter = Method::Vmf.filter(aniso.params());
-        let want = Image::from_fn(px, px, |x, y| {
-            let mut st = fiberlod_core::bake::Stats::default();
-            let sum: glam::Vec3 = lookups(x, y)
-                .map(|(uv, l)| {
-                    bake.sample(uv.x, uv.y, l, filter.channels(), &mut st);
-                    filter.eval(&st, cfg.wi(), cfg.wo())
-                })
-                .sum();
-            sum / n as f32
-        });
         let render = |scene: &SceneFile| {
             let frame = Frame { scene, mesh: &mesh, bake: &gb, size: (px, px) };
             flip_rows(&mr.render(&gpu, &frame, Method::Vmf).unwrap())
         };
-        let (img, img1) = (render(&aniso), render(&one_tap));
-        let (e, e1) = (rel_mse(&img, &want).unwrap(), rel_mse(&img1, &want).unwrap());
-        eprintln!(
-            "vmf, anisotropy 8: mesh vs the CPU lookups, relative MSE {e:.2e} (one lookup against them: {e1:.2e})"
-        );
-        assert!(e < 1e-6, "{e}");
-        assert!(e1 > 1e-4, "one lookup should differ from five: {e1}");
+        let img1 = render(&one_tap);
+        for m in [1, 2] {
+            let mut aniso = one_tap.clone();
+            aniso.render.anisotropy = 8;
+            aniso.render.taps = m * m;
+            let count = n * m * m;
+            // Pixel (x, y)'s lookups, before the row flip.
+            let lookups = |x: u32, y: u32| {
+                let s = view.pixel_size() / 64.0;
+                let uv = glam::Vec2::new((x as f32 + 0.5) * s, (y as f32 + 0.5) * s * STRETCH);
+                (0..count).map(move |t| fiberlod_core::footprint::aniso_tap(uv, dx, dy, 64, t, n, m))
+            };
+            let filter = Method::Vmf.filter(aniso.params());
+            let want = Image::from_fn(px, px, |x, y| {
+                let mut st = fiberlod_core::bake::Stats::default();
+                let sum: glam::Vec3 = lookups(x, y)
+                    .map(|(uv, l)| {
+                        bake.sample(uv.x, uv.y, l, filter.channels(), &mut st);
+                        filter.eval(&st, cfg.wi(), cfg.wo())
+                    })
+                    .sum();
+                sum / count as f32
+            });
+            let img = render(&aniso);
+            let (e, e1) = (rel_mse(&img, &want).unwrap(), rel_mse(&img1, &want).unwrap());
+            eprintln!(
+                "vmf, anisotropy 8, taps {}: mesh vs the CPU lookups, relative MSE {e:.2e} (one lookup against them: {e1:.2e})",
+                m * m
+            );
+            assert!(e < 1e-6, "taps {}: {e}", m * m);
+            assert!(e1 > 1e-4, "one lookup should differ from {count}: {e1}");
 
-        let p = aniso.params();
-        let pyramid = fiberlod_core::footprint::MipPyramid::new(
-            64,
-            fiberlod_core::reference::texel_responses(&map, &p, cfg.wi(), cfg.wo()),
-        );
-        let exact = Image::from_fn(px, px, |x, y| {
-            (lookups(x, y).map(|(uv, l)| pyramid.sample(uv, l)).sum::<glam::DVec3>() / n as f64).as_vec3()
-        });
-        let frame = Frame { scene: &aniso, mesh: &mesh, bake: &gb, size: (px, px) };
-        let (mean, _) = rr.supersample(&gpu, &frame, 1024, 7, Kernel::Mip, |_, _| {}).unwrap();
-        let e = rel_mse(&flip_rows(&mean), &exact).unwrap();
-        eprintln!("mip kernel over the five lookups, 1024 spp: relative MSE {e:.2e}");
-        assert!(e <= 3e-4, "{e}");
+            let p = aniso.params();
+            let pyramid = fiberlod_core::footprint::MipPyramid::new(
+                64,
+                fiberlod_core::reference::texel_responses(&map, &p, cfg.wi(), cfg.wo()),
+            );
+            let exact = Image::from_fn(px, px, |x, y| {
+                (lookups(x, y).map(|(uv, l)| pyramid.sample(uv, l)).sum::<glam::DVec3>() / count as f64).as_vec3()
+            });
+            let frame = Frame { scene: &aniso, mesh: &mesh, bake: &gb, size: (px, px) };
+            let (mean, _) = rr.supersample(&gpu, &frame, 1024, 7, Kernel::Mip, |_, _| {}).unwrap();
+            let e = rel_mse(&flip_rows(&mean), &exact).unwrap();
+            eprintln!("mip kernel over the {count} lookups, 1024 spp: relative MSE {e:.2e}");
+            assert!(e <= 3e-4, "taps {}: {e}", m * m);
+        }
     }
 
     /// `render.msaa = 4`: a plane narrower than the view, shaded alike

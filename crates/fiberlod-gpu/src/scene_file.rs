@@ -170,15 +170,17 @@ fn default_k() -> usize {
 pub struct RenderSpec {
     pub method: String,
     pub size: [u32; 2],
-    /// 1: one trilinear lookup (or `taps` of them); 2..=16: anisotropic filtering, up
-    /// to that many lookups along each pixel's footprint (as many as its
-    /// length over its width), done in the shader so that the `mip`
-    /// reference takes the same ones. See `fiberlod_core::footprint::aniso_tap`.
+    /// 1: one trilinear lookup (or `taps` of them); 2..=16: anisotropic
+    /// filtering, up to that many pieces along each pixel's footprint (as
+    /// many as its length over its width), each taking `taps` lookups, done
+    /// in the shader so that the `mip` reference takes the same ones. See
+    /// `fiberlod_core::footprint::aniso_tap`.
     #[serde(default = "default_anisotropy")]
     pub anisotropy: u16,
-    /// Footprint taps per pixel: 1, or 4 (the pixel's 2×2 quarters, each
-    /// filtered one LoD finer; four times the cost, closer to the pixel's
-    /// box). See `fiberlod_core::footprint::tap`.
+    /// Footprint taps per pixel, or per anisotropic piece: 1, or 4 (its 2×2
+    /// quarters, each filtered at its own finer LoD; four times the cost,
+    /// closer to the pixel's box). See `fiberlod_core::footprint::tap` and
+    /// `aniso_tap`.
     #[serde(default = "default_taps")]
     pub taps: u32,
     /// Geometry samples per pixel: 1, or 4 (4× MSAA: edges and triangles
@@ -296,12 +298,6 @@ impl SceneFile {
         }
         if !RenderSpec::TAPS.contains(&self.render.taps) {
             return Err(format!("render.taps = {} must be 1 or 4", self.render.taps));
-        }
-        if self.render.taps > 1 && self.render.anisotropy > 1 {
-            return Err(format!(
-                "render.taps = {} and render.anisotropy = {} are alternative footprints: set one of them",
-                self.render.taps, self.render.anisotropy
-            ));
         }
         if !RenderSpec::MSAA.contains(&self.render.msaa) {
             return Err(format!("render.msaa = {} must be 1 or 4", self.render.msaa));
@@ -423,6 +419,11 @@ tiles = 16
         let p = s.params();
         assert_eq!((p.beta_r, p.a_d), (4f32.to_radians(), Vec3::splat(0.2)));
         assert_eq!(p.beta_tt, Preset::Silk.params().beta_tt);
+        // Taps and anisotropy compose: 2 × 2 lookups per piece.
+        let s =
+            SceneFile::parse(&format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\ntaps = 4\nanisotropy = 8\n"))
+                .unwrap();
+        assert_eq!((s.render.taps, s.render.anisotropy), (4, 8));
     }
 
     #[test]
@@ -438,10 +439,6 @@ tiles = 16
             (format!("{GOOD}[material]\nbeta_tt = 10.0\n"), "beta_tt"),
             (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nanisotropy = 17\n"), "render.anisotropy"),
             (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\ntaps = 2\n"), "render.taps"),
-            (
-                format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\ntaps = 4\nanisotropy = 8\n"),
-                "alternative footprints",
-            ),
             (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nmsaa = 8\n"), "render.msaa"),
             (GOOD.replace("kind = \"plane\"", "kind = \"sphere\""), "sphere"),
             (GOOD.replace("irradiance = 1.0", "irradiance = 1.0\ncolour = 3"), "colour"),

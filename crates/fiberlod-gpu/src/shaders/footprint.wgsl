@@ -70,18 +70,31 @@ fn aniso_taps(dx: vec2<f32>, dy: vec2<f32>, max_taps: u32) -> u32 {
 
 // `footprint::ANISO_LOD_BIAS`: the L²-closest kernel to a near-square box.
 const ANISO_LOD_BIAS: f32 = 0.2;
+// `footprint::GRID_LOD_BIAS`: the same for 2 × 2 sub-boxes per piece.
+const GRID_LOD_BIAS: f32 = 0.28;
 
-// Lookup s of n along the major axis of a size² map's footprint (UV
-// derivatives dx, dy): the centre of the s-th of n equal pieces, at the
-// isotropic LoD of its box plus ANISO_LOD_BIAS. Returns (uv, lod).
-// `footprint::aniso_tap` is the twin.
-fn aniso_tap(uv: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, size: u32, s: u32, n: u32) -> vec3<f32> {
+// Lookup s of n·m² over a size² map's footprint (UV derivatives dx, dy):
+// the major axis cut into n pieces, each into m × m sub-boxes (piece
+// s / m², sub-box s mod m² at (j mod m, j / m) along and across the axis),
+// each at the isotropic LoD of its box plus the bias for m. Returns
+// (uv, lod). `footprint::aniso_tap` is the twin.
+fn aniso_tap(uv: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, size: u32, s: u32, n: u32, m_in: u32) -> vec3<f32> {
     let scale = f32(size);
     let ax = footprint_axes(dx * scale, dy * scale);
-    let nf = f32(max(n, 1u));
-    let offset = ((f32(s) + 0.5) / nf - 0.5) * sqrt(ax.x) / scale;
-    let lod = 0.5 * log2((ax.x / (nf * nf) + ax.y) / 6.0) + ANISO_LOD_BIAS;
-    return vec3<f32>(uv + ax.zw * offset, clamp_lod(lod, size));
+    let m = max(m_in, 1u);
+    let piece = s / (m * m);
+    let j = s % (m * m);
+    let along = f32(max(n, 1u) * m);
+    let offset = ((f32(piece * m + j % m) + 0.5) / along - 0.5) * sqrt(ax.x) / scale;
+    var at = uv + ax.zw * offset;
+    var bias = ANISO_LOD_BIAS;
+    if (m > 1u) {
+        let across = ((f32(j / m) + 0.5) / f32(m) - 0.5) * sqrt(ax.y) / scale;
+        at += vec2<f32>(-ax.w, ax.z) * across;
+        bias = GRID_LOD_BIAS;
+    }
+    let lod = 0.5 * log2((ax.x / (along * along) + ax.y / f32(m * m)) / 6.0) + bias;
+    return vec3<f32>(at, clamp_lod(lod, size));
 }
 
 // One axis: invert the bilinear tent's CDF, then pick the texel within the

@@ -96,8 +96,9 @@ fn footprint_tap_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     outputs[i] = vec4<f32>(footprint_tap(a.xy, d.xy, d.zw, a.z, code % 8u, code / 8u), 0.0);
 }
 
-// In: (u, v, size, s + 32·max), (dx, dy) in UV. Out: tap s mod n of the
-// n = aniso_taps(dx, dy, max) lookups along the footprint, (u, v, lod, n).
+// In: (u, v, size, s + 64·(max + 32·(m − 1))), (dx, dy) in UV. Out: lookup
+// s mod n·m² of the n = aniso_taps(dx, dy, max) pieces' m × m sub-boxes,
+// (u, v, lod, n).
 @compute @workgroup_size(64)
 fn aniso_tap_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -107,8 +108,10 @@ fn aniso_tap_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     let a = inputs[2u * i];
     let d = inputs[2u * i + 1u];
     let code = u32(a.w);
-    let n = aniso_taps(d.xy, d.zw, code / 32u);
-    outputs[i] = vec4<f32>(aniso_tap(a.xy, d.xy, d.zw, u32(a.z), (code % 32u) % n, n), f32(n));
+    let rest = code / 64u;
+    let m = rest / 32u + 1u;
+    let n = aniso_taps(d.xy, d.zw, rest % 32u);
+    outputs[i] = vec4<f32>(aniso_tap(a.xy, d.xy, d.zw, u32(a.z), (code % 64u) % (n * m * m), n, m), f32(n));
 }
 
 // In: (u, v, lod, size), (xi, 0), (dx, dy) in texels. Out: the drawn

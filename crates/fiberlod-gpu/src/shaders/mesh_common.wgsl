@@ -27,11 +27,12 @@ struct SceneUniforms {
     xi: vec4<f32>,
 };
 
-// Footprint taps per pixel, 1 or 4 (`footprint_tap`); compiled in per
+// Footprint taps per pixel or per anisotropic piece, 1 or 4 (the 2×2
+// quarters: `footprint_tap`, or `aniso_tap`'s sub-boxes); compiled in per
 // pipeline, so one tap costs no loop.
 override TAPS: u32 = 1u;
-// Anisotropic filtering: at most this many lookups along the footprint's
-// major axis (`aniso_tap`) when above 1, instead of TAPS.
+// Anisotropic filtering: at most this many pieces along the footprint's
+// major axis (`aniso_tap`), each taking TAPS lookups, when above 1.
 override ANISO: u32 = 1u;
 
 @group(0) @binding(0) var<uniform> u: SceneUniforms;
@@ -109,21 +110,27 @@ fn footprint(uv: vec2<f32>) -> Footprint {
     return Footprint(uv, dx, dy, lod);
 }
 
-// How many lookups the fragment's footprint takes: TAPS, or as many as
-// its anisotropy asks for, up to ANISO.
+// How many lookups the fragment's footprint takes: TAPS, or TAPS for each
+// of as many pieces as its anisotropy asks for, up to ANISO.
 fn tap_count(f: Footprint) -> u32 {
     if (ANISO > 1u) {
         let size = textureDimensions(stats, 0);
-        return aniso_taps(f.dx * vec2<f32>(size), f.dy * vec2<f32>(size), ANISO);
+        return aniso_taps(f.dx * vec2<f32>(size), f.dy * vec2<f32>(size), ANISO) * TAPS;
     }
     return TAPS;
+}
+
+// The sub-boxes per side of each anisotropic piece.
+fn piece_side() -> u32 {
+    return select(1u, 2u, TAPS == 4u);
 }
 
 // Tap s of n (`tap_count`) over the fragment's footprint. Only uv and lod
 // are read after this; the derivatives stay the pixel's.
 fn tap(f: Footprint, s: u32, n: u32) -> Footprint {
     if (ANISO > 1u) {
-        let t = aniso_tap(f.uv, f.dx, f.dy, textureDimensions(stats, 0).x, s, n);
+        let m = piece_side();
+        let t = aniso_tap(f.uv, f.dx, f.dy, textureDimensions(stats, 0).x, s, n / (m * m), m);
         return Footprint(t.xy, f.dx, f.dy, t.z);
     }
     let t = footprint_tap(f.uv, f.dx, f.dy, f.lod, s, n);
