@@ -482,6 +482,8 @@ fn render_a_shipped_scene() {
     let out = tmp.run(&args);
     assert!(out.status.success(), "taps and anisotropy compose: {}", stderr(&out));
     assert!(tmp.path("dress-taps4-aniso.exr").exists());
+    let args = ["render", scene, "--taps", "3"];
+    assert_error(&tmp.run(&args), &args, &["--taps 3", "1 or 4"]);
     let args = ["render", scene, "--method", "reference", "--spp", "0"];
     assert_error(&tmp.run(&args), &args, &["--spp 0"]);
     let text = std::fs::read_to_string(scene).unwrap().replace("fov_deg = 35.0", "fov_deg = 0.0");
