@@ -40,7 +40,7 @@ pub fn run(a: BenchArgs) -> Res {
     let renderer = MeshRenderer::new(&gpu).map_err(gpu_err)?;
     let mut bakes = Vec::new();
     for m in Method::ALL {
-        bakes.push(GpuBake::with_storage(&gpu, &texture.bake_for(m, scene.texture.k)?, a.storage).map_err(gpu_err)?);
+        bakes.push(GpuBake::with_storage(&gpu, &*texture.bake_for(m, scene.texture.k)?, a.storage).map_err(gpu_err)?);
     }
     println!(
         "\n{} at {}×{}, {} storage, median of {} frames:\n",

@@ -96,13 +96,14 @@ impl SceneTexture {
     }
 
     /// The bake `method` shades: the map baked with the method's options at
-    /// K = `k`, or the file's bake.
-    pub fn bake_for(&self, method: Method, k: usize) -> Result<Bake, String> {
+    /// K = `k`, or the file's bake (borrowed, not copied).
+    pub fn bake_for(&self, method: Method, k: usize) -> Result<std::borrow::Cow<'_, Bake>, String> {
         match self {
-            SceneTexture::Bake(b) => Ok((**b).clone()),
+            SceneTexture::Bake(b) => Ok(std::borrow::Cow::Borrowed(b)),
             SceneTexture::Map(map) => {
                 let e = Entry::method(method, k);
                 Bake::new(map, BakeOptions { k: e.k, mode: e.clusters, covariance: e.covariance, seed: 1 })
+                    .map(std::borrow::Cow::Owned)
                     .map_err(|e| format!("texture: {e}"))
             }
         }
@@ -508,7 +509,8 @@ pub fn render(a: SceneRenderArgs) -> Res {
         return Err(format!("{}: the output must be an .exr file (a .png is written beside it)", a.output.display()));
     }
     // The reference reads only level 0 of a bake; any bake will do.
-    let bake = SceneTexture::load(&a.scene, &scene)?.bake_for(method.unwrap_or(Method::Vmf), scene.texture.k)?;
+    let texture = SceneTexture::load(&a.scene, &scene)?;
+    let bake = texture.bake_for(method.unwrap_or(Method::Vmf), scene.texture.k)?;
     let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display()))?;
     let gpu = Gpu::new().map_err(|e| e.to_string())?;
     println!("GPU: {gpu}");
