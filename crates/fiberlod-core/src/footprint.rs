@@ -106,9 +106,9 @@ pub const GRID_LOD_BIAS: f32 = 0.28;
 /// `render.taps = 4`) equal sub-boxes along the two axes. Each is looked up
 /// at its centre at the LoD of its own box,
 /// `h² = (λ₁/(n·m)² + λ₂/m²)/6` texels² as in [`lod_from_derivatives`],
-/// plus [`ANISO_LOD_BIAS`] (`m = 1`) or [`GRID_LOD_BIAS`] (`m = 2`). Lookup `s` is piece `s / m²`, and within it
-/// sub-box `j = s mod m²` at `(j mod m, j / m)` along and across the major
-/// axis. Finer pieces weight the box more evenly, as [`tap`] does for the
+/// plus [`ANISO_LOD_BIAS`] (`m = 1`) or [`GRID_LOD_BIAS`] (`m = 2`).
+/// Lookup `s` is piece `s / m²`, and within it sub-box `j = s mod m²` at
+/// `(j mod m, j / m)` along and across the major axis. Finer pieces weight the box more evenly, as [`tap`] does for the
 /// isotropic rule. Returns `(uv, lod)`; the WGSL twin is `aniso_tap`.
 pub fn aniso_tap(uv: Vec2, dx: Vec2, dy: Vec2, size: u32, s: u32, n: u32, m: u32) -> (Vec2, f32) {
     let scale = size as f32;
@@ -389,7 +389,9 @@ mod tests {
     /// With `render.taps = 4` each piece is cut into 2 × 2 sub-boxes: the
     /// `4n` lookups are centred on the pixel, and, without GRID_LOD_BIAS,
     /// have the box's covariance along and across the axis (their spread
-    /// plus each kernel's `h²/4`), to rounding (1e-3 relative).
+    /// plus each kernel's `h²/4`), to rounding (1e-3 relative). The
+    /// footprints are whole multiples of their width, so the sub-boxes are
+    /// square, as in the row test above.
     #[test]
     fn sub_boxes_have_the_boxs_covariance() {
         for (ratio, angle) in [(1.0f32, 0.3f32), (3.0, 0.0), (6.0, 0.7), (16.0, -1.3)] {
