@@ -70,7 +70,13 @@ pub fn footprint_axes(dx: Vec2, dy: Vec2) -> (f32, f32, Vec2) {
 /// λ₂ = 0, takes `max`; an empty footprint or NaN derivatives take 1. The
 /// WGSL twin is `aniso_taps`.
 pub fn aniso_taps(dx: Vec2, dy: Vec2, max: u32) -> u32 {
-    let (l1, l2, _) = footprint_axes(dx, dy);
+    aniso_count(footprint_axes(dx, dy), max)
+}
+
+/// [`aniso_taps`] of a footprint whose [`footprint_axes`] are known. The
+/// WGSL twin is `aniso_count`.
+pub fn aniso_count(axes: (f32, f32, Vec2), max: u32) -> u32 {
+    let (l1, l2, _) = axes;
     let max = max.max(1);
     if l1.is_nan() || l1 <= 0.0 {
         return 1;
@@ -112,7 +118,15 @@ pub const GRID_LOD_BIAS: f32 = 0.28;
 /// isotropic rule. Returns `(uv, lod)`; the WGSL twin is `aniso_tap`.
 pub fn aniso_tap(uv: Vec2, dx: Vec2, dy: Vec2, size: u32, s: u32, n: u32, m: u32) -> (Vec2, f32) {
     let scale = size as f32;
-    let (l1, l2, axis) = footprint_axes(dx * scale, dy * scale);
+    aniso_lookup(uv, footprint_axes(dx * scale, dy * scale), size, s, n, m)
+}
+
+/// [`aniso_tap`] of a footprint whose [`footprint_axes`] in texels (of the
+/// derivatives times `size`) are known, so that a pixel computes them once
+/// for all its lookups. The WGSL twin is `aniso_lookup`.
+pub fn aniso_lookup(uv: Vec2, axes: (f32, f32, Vec2), size: u32, s: u32, n: u32, m: u32) -> (Vec2, f32) {
+    let scale = size as f32;
+    let (l1, l2, axis) = axes;
     let m = m.max(1);
     let (piece, j) = (s / (m * m), s % (m * m));
     let along = (n.max(1) * m) as f32;

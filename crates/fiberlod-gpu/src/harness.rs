@@ -302,9 +302,10 @@ mod tests {
 
     /// The anisotropic lookups, one or 2 × 2 per piece: the same count on
     /// both sides, and the same UV and LoD to f32 rounding (1e-5 of the
-    /// UV's magnitude, 1e-4 of a level). The derivatives' components span four decades each, so the
-    /// footprints run from round to needle-thin; a tenth are degenerate
-    /// (dy = 0 or parallel to dx), which takes every tap allowed.
+    /// UV's magnitude, 1e-4 of a level). The derivatives' components span
+    /// four decades each, so the footprints run from round to needle-thin;
+    /// a tenth are degenerate (dy = 0 or parallel to dx), which takes every
+    /// tap allowed.
     #[test]
     fn anisotropic_taps_agree() {
         let (gpu, h) = gpu();

@@ -56,7 +56,12 @@ fn footprint_axes(dx: vec2<f32>, dy: vec2<f32>) -> vec4<f32> {
 // Lookups along the major axis, at most max: √(λ₁/λ₂) rounded to the
 // nearest integer, clamped to 1..=max. `footprint::aniso_taps` is the twin.
 fn aniso_taps(dx: vec2<f32>, dy: vec2<f32>, max_taps: u32) -> u32 {
-    let ax = footprint_axes(dx, dy);
+    return aniso_count(footprint_axes(dx, dy), max_taps);
+}
+
+// `aniso_taps` of a footprint whose axes (`footprint_axes`) are known.
+// `footprint::aniso_count` is the twin.
+fn aniso_count(ax: vec4<f32>, max_taps: u32) -> u32 {
     let m = max(max_taps, 1u);
     if (!(ax.x > 0.0)) {
         return 1u;
@@ -78,9 +83,16 @@ const GRID_LOD_BIAS: f32 = 0.28;
 // s / m², sub-box s mod m² at (j mod m, j / m) along and across the axis),
 // each at the isotropic LoD of its box plus the bias for m. Returns
 // (uv, lod). `footprint::aniso_tap` is the twin.
-fn aniso_tap(uv: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, size: u32, s: u32, n: u32, m_in: u32) -> vec3<f32> {
+fn aniso_tap(uv: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, size: u32, s: u32, n: u32, m: u32) -> vec3<f32> {
     let scale = f32(size);
-    let ax = footprint_axes(dx * scale, dy * scale);
+    return aniso_lookup(uv, footprint_axes(dx * scale, dy * scale), size, s, n, m);
+}
+
+// `aniso_tap` of a footprint whose axes in texels (`footprint_axes` of the
+// derivatives times size) are known, so a pixel computes them once for all
+// its lookups. `footprint::aniso_lookup` is the twin.
+fn aniso_lookup(uv: vec2<f32>, ax: vec4<f32>, size: u32, s: u32, n: u32, m_in: u32) -> vec3<f32> {
+    let scale = f32(size);
     let m = max(m_in, 1u);
     let piece = s / (m * m);
     let j = s % (m * m);

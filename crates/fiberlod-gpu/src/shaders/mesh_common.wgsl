@@ -92,13 +92,15 @@ fn to_eye(p: vec3<f32>) -> vec3<f32> {
     return normalize(u.eye.xyz);
 }
 
-// Where a fragment's lookups read: its UV, its UV derivatives, and the
-// isotropic LoD of those derivatives.
+// Where a fragment's lookups read: its UV, its UV derivatives, the
+// isotropic LoD of those derivatives, and with anisotropy their axes in
+// texels (`footprint_axes`), once for all the fragment's lookups.
 struct Footprint {
     uv: vec2<f32>,
     dx: vec2<f32>,
     dy: vec2<f32>,
     lod: f32,
+    axes: vec4<f32>,
 };
 
 // Takes derivatives: call it in uniform control flow.
@@ -107,15 +109,19 @@ fn footprint(uv: vec2<f32>) -> Footprint {
     let dy = dpdy(uv);
     let size = textureDimensions(stats, 0);
     let lod = lod_from_derivatives(dx * vec2<f32>(size), dy * vec2<f32>(size), size.x);
-    return Footprint(uv, dx, dy, lod);
+    var axes = vec4<f32>(0.0);
+    if (ANISO > 1u) {
+        let scale = f32(size.x);
+        axes = footprint_axes(dx * scale, dy * scale);
+    }
+    return Footprint(uv, dx, dy, lod, axes);
 }
 
 // How many lookups the fragment's footprint takes: TAPS, or TAPS for each
 // of as many pieces as its anisotropy asks for, up to ANISO.
 fn tap_count(f: Footprint) -> u32 {
     if (ANISO > 1u) {
-        let size = textureDimensions(stats, 0);
-        return aniso_taps(f.dx * vec2<f32>(size), f.dy * vec2<f32>(size), ANISO) * TAPS;
+        return aniso_count(f.axes, ANISO) * TAPS;
     }
     return TAPS;
 }
@@ -130,9 +136,9 @@ fn piece_side() -> u32 {
 fn tap(f: Footprint, s: u32, n: u32) -> Footprint {
     if (ANISO > 1u) {
         let m = piece_side();
-        let t = aniso_tap(f.uv, f.dx, f.dy, textureDimensions(stats, 0).x, s, n / (m * m), m);
-        return Footprint(t.xy, f.dx, f.dy, t.z);
+        let t = aniso_lookup(f.uv, f.axes, textureDimensions(stats, 0).x, s, n / (m * m), m);
+        return Footprint(t.xy, f.dx, f.dy, t.z, f.axes);
     }
     let t = footprint_tap(f.uv, f.dx, f.dy, f.lod, s, n);
-    return Footprint(t.xy, f.dx, f.dy, t.z);
+    return Footprint(t.xy, f.dx, f.dy, t.z, f.axes);
 }
