@@ -474,27 +474,38 @@ pub fn check_lobes(a: CheckLobesArgs) -> Res {
     Ok(())
 }
 
+/// `value` of the option `flag` if it is one of `allowed`, else the error
+/// that names both ("--taps 3: use 1 or 4").
+pub(crate) fn one_of(flag: &str, value: u32, allowed: &[u32]) -> Result<u32, String> {
+    if allowed.contains(&value) {
+        return Ok(value);
+    }
+    let names: Vec<String> = allowed.iter().map(u32::to_string).collect();
+    Err(format!("{flag} {value}: use {}", names.join(" or ")))
+}
+
+/// `--anisotropy n` if `render.anisotropy` allows it, else the error.
+pub(crate) fn anisotropy_flag(n: u16) -> Result<u16, String> {
+    use fiberlod_gpu::scene_file::RenderSpec;
+    if RenderSpec::ANISOTROPY.contains(&n) {
+        Ok(n)
+    } else {
+        Err(format!("--anisotropy {n}: use {:?} (lookups along the footprint)", RenderSpec::ANISOTROPY))
+    }
+}
+
 pub fn render(a: SceneRenderArgs) -> Res {
     use fiberlod_gpu::render::{Frame, MeshRenderer};
     use fiberlod_gpu::{bake_gpu::GpuBake, scene_file::RenderSpec, scene_file::SceneFile, Gpu};
     let mut scene = SceneFile::load(&a.scene)?;
     if let Some(m) = a.msaa {
-        if !RenderSpec::MSAA.contains(&m) {
-            return Err(format!("--msaa {m}: use 1 or 4"));
-        }
-        scene.render.msaa = m;
+        scene.render.msaa = one_of("--msaa", m, &RenderSpec::MSAA)?;
     }
     if let Some(n) = a.anisotropy {
-        if !RenderSpec::ANISOTROPY.contains(&n) {
-            return Err(format!("--anisotropy {n}: use {:?} (lookups along the footprint)", RenderSpec::ANISOTROPY));
-        }
-        scene.render.anisotropy = n;
+        scene.render.anisotropy = anisotropy_flag(n)?;
     }
     if let Some(t) = a.taps {
-        if !RenderSpec::TAPS.contains(&t) {
-            return Err(format!("--taps {t}: use 1 or 4"));
-        }
-        scene.render.taps = t;
+        scene.render.taps = one_of("--taps", t, &RenderSpec::TAPS)?;
     }
     let name = a.method.clone().unwrap_or_else(|| scene.render.method.clone());
     let method = match name.as_str() {

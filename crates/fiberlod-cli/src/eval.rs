@@ -5,7 +5,7 @@
 //! (`cells/<id>.json` + `images/<id>.*`) so an interrupted run resumes;
 //! `report` turns the records into tables, sheets, plots and `index.html`.
 
-use crate::commands::load_map;
+use crate::commands::{anisotropy_flag, load_map, one_of};
 use crate::output::{create_dir, progress, write_file};
 use crate::report;
 use crate::EvalArgs;
@@ -158,19 +158,9 @@ impl EvalSpec {
         if !(2..=1 << 16).contains(&spp) {
             return Err(format!("--spp {spp}: use 2..=65536 (the standard error needs two samples)"));
         }
-        if !RenderSpec::TAPS.contains(&a.taps) {
-            return Err(format!("--taps {}: use 1 or 4", a.taps));
-        }
-        let anisotropy = a.anisotropy.unwrap_or(DEFAULT_ANISOTROPY);
-        if !RenderSpec::ANISOTROPY.contains(&anisotropy) {
-            return Err(format!(
-                "--anisotropy {anisotropy}: use {:?} (lookups along the footprint)",
-                RenderSpec::ANISOTROPY
-            ));
-        }
-        if !RenderSpec::MSAA.contains(&a.msaa) {
-            return Err(format!("--msaa {}: use 1 or 4", a.msaa));
-        }
+        let taps = one_of("--taps", a.taps, &RenderSpec::TAPS)?;
+        let anisotropy = anisotropy_flag(a.anisotropy.unwrap_or(DEFAULT_ANISOTROPY))?;
+        let msaa = one_of("--msaa", a.msaa, &RenderSpec::MSAA)?;
         if let Some(k) = a.k.filter(|k| !(1..=fiberlod_core::bake::K_MAX).contains(k)) {
             return Err(format!("--k {k}: use 1..={} clusters per texel", fiberlod_core::bake::K_MAX));
         }
@@ -210,10 +200,10 @@ impl EvalSpec {
             spp,
             seed: a.seed,
             frames,
-            taps: a.taps,
+            taps,
             anisotropy,
             k: a.k,
-            msaa: a.msaa,
+            msaa,
             ppd: metrics::DEFAULT_PPD,
             reference_kernels: REFERENCE_KERNELS.iter().map(|k| k.name().to_string()).collect(),
             scene_digests,
