@@ -475,13 +475,17 @@ pub fn check_lobes(a: CheckLobesArgs) -> Res {
 }
 
 /// `value` of the option `flag` if it is one of `allowed`, else the error
-/// that names both ("--taps 3: use 1 or 4").
+/// that names both ("--taps 3: use 1 or 4", "--ssaa 5: use 1, 2, 3 or 4").
 pub(crate) fn one_of(flag: &str, value: u32, allowed: &[u32]) -> Result<u32, String> {
     if allowed.contains(&value) {
         return Ok(value);
     }
     let names: Vec<String> = allowed.iter().map(u32::to_string).collect();
-    Err(format!("{flag} {value}: use {}", names.join(" or ")))
+    let list = match names.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+        _ => names.join(""),
+    };
+    Err(format!("{flag} {value}: use {list}"))
 }
 
 /// `--anisotropy n` if `render.anisotropy` allows it, else the error.
@@ -507,6 +511,9 @@ pub fn render(a: SceneRenderArgs) -> Res {
     if let Some(t) = a.taps {
         scene.render.taps = one_of("--taps", t, &RenderSpec::TAPS)?;
     }
+    if let Some(s) = a.ssaa {
+        scene.render.ssaa = one_of("--ssaa", s, &RenderSpec::SSAA)?;
+    }
     let name = a.method.clone().unwrap_or_else(|| scene.render.method.clone());
     let method = match name.as_str() {
         "reference" => None,
@@ -516,6 +523,9 @@ pub fn render(a: SceneRenderArgs) -> Res {
         return Err(format!("--spp {}: use 1..=65536 samples per pixel", a.spp));
     }
     let (w, h) = a.size.unwrap_or((scene.render.size[0], scene.render.size[1]));
+    // The pixel reference jitters over the box instead of drawing finer.
+    let ssaa = if method.is_none() && a.kernel == fiberlod_gpu::render::Kernel::Pixel { 1 } else { scene.render.ssaa };
+    RenderSpec::check_size((w, h), ssaa).map_err(|e| format!("--{e}"))?;
     if a.output.extension().is_none_or(|e| !e.eq_ignore_ascii_case("exr")) {
         return Err(format!("{}: the output must be an .exr file (a .png is written beside it)", a.output.display()));
     }

@@ -81,6 +81,11 @@ pub struct EvalSpec {
     /// reference jitters instead.
     #[serde(default = "one")]
     pub msaa: u32,
+    /// Shading points per pixel along each axis on the perspective scenes
+    /// (`render.ssaa`: 1 to 4), for every method and the `mip` reference
+    /// alike; the pixel reference jitters instead.
+    #[serde(default = "one")]
+    pub ssaa: u32,
     pub ppd: f32,
     pub reference_kernels: Vec<String>,
     /// `scene:FNV-1a 64 of its TOML`, so an edited scene file is noticed.
@@ -161,6 +166,8 @@ impl EvalSpec {
         let taps = one_of("--taps", a.taps, &RenderSpec::TAPS)?;
         let anisotropy = anisotropy_flag(a.anisotropy.unwrap_or(DEFAULT_ANISOTROPY))?;
         let msaa = one_of("--msaa", a.msaa, &RenderSpec::MSAA)?;
+        let ssaa = one_of("--ssaa", a.ssaa, &RenderSpec::SSAA)?;
+        RenderSpec::check_size(size, ssaa).map_err(|e| format!("--{e}"))?;
         if let Some(k) = a.k.filter(|k| !(1..=fiberlod_core::bake::K_MAX).contains(k)) {
             return Err(format!("--k {k}: use 1..={} clusters per texel", fiberlod_core::bake::K_MAX));
         }
@@ -204,6 +211,7 @@ impl EvalSpec {
             anisotropy,
             k: a.k,
             msaa,
+            ssaa,
             ppd: metrics::DEFAULT_PPD,
             reference_kernels: REFERENCE_KERNELS.iter().map(|k| k.name().to_string()).collect(),
             scene_digests,
@@ -577,6 +585,7 @@ fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result
         scene.texture.k = k;
     }
     scene.render.msaa = spec.msaa;
+    scene.render.ssaa = spec.ssaa;
     // eval bakes every method itself, with the bake options it is defined on.
     let source = scene
         .texture

@@ -133,6 +133,11 @@ pub struct EvalArgs {
     /// mip reference, so silhouettes cover their share of the pixel as in the jittered pixel reference).
     #[arg(long, default_value_t = 4)]
     pub msaa: u32,
+    /// Shading points per pixel along each axis on the perspective scenes, 1..=4 (render.ssaa: each frame is drawn
+    /// at N times its size and box-averaged, so a pixel spanning a fold is shaded at N² points, each with its own
+    /// footprint, for every method and the mip reference; N² times the cost).
+    #[arg(long, default_value_t = 1)]
+    pub ssaa: u32,
     /// index.html embeds the images as data URIs while their files total at most this many MB, else links
     /// them (a report option: it does not enter params.json, and changing it recomputes nothing).
     #[arg(long, default_value_t = report::EMBED_MB)]
@@ -192,6 +197,10 @@ pub struct SceneRenderArgs {
     /// render.msaa].
     #[arg(long)]
     pub msaa: Option<u32>,
+    /// Shading points per pixel along each axis, 1..=4 (the frame is drawn at N times its size and box-averaged;
+    /// N² times the cost; the pixel reference jitters instead) [default: the scene's render.ssaa].
+    #[arg(long)]
+    pub ssaa: Option<u32>,
     /// Anisotropic filtering: up to N pieces along each pixel's footprint, 1..=16, each taking render.taps
     /// lookups (1: off; the mip reference takes the same lookups) [default: the scene's render.anisotropy].
     #[arg(long)]

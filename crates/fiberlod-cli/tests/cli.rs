@@ -484,6 +484,14 @@ fn render_a_shipped_scene() {
     assert!(tmp.path("dress-taps4-aniso.exr").exists());
     let args = ["render", scene, "--taps", "3"];
     assert_error(&tmp.run(&args), &args, &["--taps 3", "1 or 4"]);
+    let args = ["render", scene, "--size", "24x20", "--ssaa", "2", "-o", "dress-ssaa.exr"];
+    let out = tmp.run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(tmp.path("dress-ssaa.exr").exists());
+    let args = ["render", scene, "--ssaa", "0"];
+    assert_error(&tmp.run(&args), &args, &["--ssaa 0", "1, 2, 3 or 4"]);
+    let args = ["render", scene, "--size", "3000x20", "--ssaa", "3"];
+    assert_error(&tmp.run(&args), &args, &["--size 3000x20 × ssaa 3"]);
     let args = ["render", scene, "--method", "reference", "--spp", "0"];
     assert_error(&tmp.run(&args), &args, &["--spp 0"]);
     let text = std::fs::read_to_string(scene).unwrap().replace("fov_deg = 35.0", "fov_deg = 0.0");

@@ -333,6 +333,8 @@ fn bad_eval_input_is_one_line_naming_the_option() {
     fails(&tmp, &["eval", "--anisotropy", "17"], &["--anisotropy 17", "1..=16"]);
     fails(&tmp, &["eval", "--k", "0"], &["--k 0", "1..=64"]);
     fails(&tmp, &["eval", "--msaa", "8"], &["--msaa 8", "1 or 4"]);
+    fails(&tmp, &["eval", "--ssaa", "5"], &["--ssaa 5", "1, 2, 3 or 4"]);
+    fails(&tmp, &["eval", "--size", "2500x100", "--ssaa", "4"], &["--size 2500x100 × ssaa 4", "8192"]);
     std::fs::write(tmp.path("file"), "not a folder").unwrap();
     fails(&tmp, &["eval", "--quick", "-o", "file/out"], &["-o", "file/out"]);
     fails(&tmp, &["eval", "--quick", "-o", "/proc/fiberlod-eval"], &["-o", "/proc/fiberlod-eval"]);

@@ -85,6 +85,31 @@ impl Image {
         y as usize * self.width as usize + x as usize
     }
 
+    /// The `factor`× smaller image whose pixel `(x, y)` is the mean of the
+    /// `factor × factor` block of pixels it covers: supersampling's box
+    /// resolve, the CPU twin of `fiberlod-gpu`'s `ssaa.wgsl`, summing in
+    /// the same order (rows, then columns, in `f32`). The size must divide.
+    pub fn downsample(&self, factor: u32) -> Result<Image> {
+        self.check_layout("image")?;
+        if factor == 0 || !self.width.is_multiple_of(factor) || !self.height.is_multiple_of(factor) {
+            return Err(Error::param(
+                "factor",
+                format!("{factor} must be positive and divide the {}x{} image", self.width, self.height),
+            ));
+        }
+        let (w, f) = (self.width as usize, factor as usize);
+        Ok(Image::from_fn(self.width / factor, self.height / factor, |x, y| {
+            let mut sum = Vec3::ZERO;
+            for j in 0..f {
+                let row = (y as usize * f + j) * w + x as usize * f;
+                for v in &self.data[row..row + f] {
+                    sum += *v;
+                }
+            }
+            sum / (f * f) as f32
+        }))
+    }
+
     /// Mean over all pixels, accumulated in `f64`; zero for an empty image.
     pub fn mean(&self) -> Vec3 {
         if self.data.is_empty() {
@@ -325,6 +350,20 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("fiberlod-raster-{name}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("create temp dir");
         dir
+    }
+
+    #[test]
+    fn downsample_averages_blocks() {
+        let img = gradient(6, 4);
+        let d = img.downsample(2).unwrap();
+        assert_eq!((d.width, d.height), (3, 2));
+        let want = (img.get(4, 2) + img.get(5, 2) + img.get(4, 3) + img.get(5, 3)) / 4.0;
+        assert_eq!(d.get(2, 1), want);
+        assert_eq!(img.downsample(1).unwrap(), img);
+        for bad in [0, 4] {
+            let e = img.downsample(bad).unwrap_err().to_string();
+            assert!(e.contains("factor") && e.contains("6x4"), "{e}");
+        }
     }
 
     fn gradient(w: u32, h: u32) -> Image {

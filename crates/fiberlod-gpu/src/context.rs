@@ -15,6 +15,9 @@ install the software Vulkan driver lavapipe: `apt-get install mesa-vulkan-driver
     Shader { name: String, msg: String },
     #[error("GPU readback failed: {0}")]
     Readback(String),
+    /// A frame the device cannot draw, e.g. too large.
+    #[error("cannot draw this frame: {0}")]
+    Frame(String),
 }
 
 /// A device and its queue, with what the adapter says about itself.

@@ -13,6 +13,7 @@ pub mod pass;
 pub mod render;
 pub mod scene_file;
 pub mod shader;
+pub mod ssaa;
 pub mod timing;
 pub mod tonemap;
 

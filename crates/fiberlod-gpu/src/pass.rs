@@ -233,6 +233,18 @@ pub fn colour_target(gpu: &Gpu, w: u32, h: u32) -> wgpu::Texture {
 /// A [`colour_target`] of `format` ([`TARGET`] or [`MSAA_TARGET`], the
 /// resolve target of a multisampled pass).
 pub fn colour_target_of(gpu: &Gpu, w: u32, h: u32, format: wgpu::TextureFormat) -> wgpu::Texture {
+    colour_target_with(gpu, w, h, format, wgpu::TextureUsages::empty())
+}
+
+/// A [`colour_target_of`] with `extra` usages as well (a compute pass's
+/// storage target).
+pub fn colour_target_with(
+    gpu: &Gpu,
+    w: u32,
+    h: u32,
+    format: wgpu::TextureFormat,
+    extra: wgpu::TextureUsages,
+) -> wgpu::Texture {
     gpu.device.create_texture(&wgpu::TextureDescriptor {
         label: Some("hdr target"),
         size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
@@ -243,7 +255,8 @@ pub fn colour_target_of(gpu: &Gpu, w: u32, h: u32, format: wgpu::TextureFormat) 
         // Sampled by the reference's accumulation pass.
         usage: wgpu::TextureUsages::RENDER_ATTACHMENT
             | wgpu::TextureUsages::COPY_SRC
-            | wgpu::TextureUsages::TEXTURE_BINDING,
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | extra,
         view_formats: &[],
     })
 }

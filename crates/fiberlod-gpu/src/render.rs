@@ -5,6 +5,7 @@ use crate::bake_gpu::GpuBake;
 use crate::harness::GpuParams;
 use crate::mesh::{Mesh, Vertex};
 use crate::scene_file::{Camera, Light, RenderSpec, SceneFile};
+use crate::ssaa::Resolve;
 use crate::timing;
 pub use crate::timing::FrameTimes;
 use crate::{pass, Gpu, GpuError};
@@ -58,7 +59,8 @@ impl Taps {
 }
 
 /// What one image shows: a scene file's camera and lights over `mesh`,
-/// shaded from `bake`, at `size` pixels.
+/// shaded from `bake`, at `size` pixels (drawn at `render.ssaa` times that
+/// and resolved, except by the pixel reference, which jitters instead).
 #[derive(Clone, Copy)]
 pub struct Frame<'a> {
     pub scene: &'a SceneFile,
@@ -82,6 +84,8 @@ pub struct MeshRenderer {
     pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32, Taps, u32), wgpu::RenderPipeline>>,
     /// The references' accumulation pass, compiled on first use.
     accumulate: std::sync::OnceLock<wgpu::ComputePipeline>,
+    /// `render.ssaa`'s resolve pass, compiled on first use.
+    resolve: std::sync::OnceLock<wgpu::ComputePipeline>,
 }
 
 impl MeshRenderer {
@@ -105,6 +109,7 @@ impl MeshRenderer {
             sampler: pass::trilinear_sampler(gpu),
             pipelines: Default::default(),
             accumulate: Default::default(),
+            resolve: Default::default(),
         })
     }
 
@@ -178,11 +183,8 @@ impl MeshRenderer {
         for i in (1..strata.len()).rev() {
             strata.swap(i, (next() * (i + 1) as f64) as usize % (i + 1));
         }
-        let mut p = self.prepare(gpu, frame, kernel as u32);
-        if self.accumulate.get().is_none() {
-            let _ = self.accumulate.set(Accumulation::pipeline(gpu)?);
-        }
-        let acc = Accumulation::new(gpu, self.accumulate.get().expect("set above"), &p.target);
+        let mut p = self.prepare(gpu, frame, kernel as u32)?;
+        let acc = Accumulation::new(gpu, once(&self.accumulate, || Accumulation::pipeline(gpu))?, p.frame());
         let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
         for s in 0..spp {
             let cell = strata[(s % (m * m)) as usize];
@@ -218,9 +220,9 @@ impl MeshRenderer {
     }
 
     fn draw(&self, gpu: &Gpu, frame: &Frame, method: u32) -> Result<Image, GpuError> {
-        let p = self.prepare(gpu, frame, method);
+        let p = self.prepare(gpu, frame, method)?;
         let enc = self.encode(gpu, &p, None);
-        pass::finish_and_read(gpu, enc, &p.target)
+        pass::finish_and_read(gpu, enc, p.frame())
     }
 
     /// Median frame time of `method` over `frames` frames after one warm-up
@@ -259,37 +261,46 @@ impl MeshRenderer {
     }
 
     fn time_interleaved(&self, gpu: &Gpu, jobs: &[(Frame, u32)], frames: usize) -> Result<Vec<FrameTimes>, GpuError> {
-        let prepared: Vec<_> = jobs.iter().map(|(f, id)| self.prepare(gpu, f, *id)).collect();
+        let prepared = jobs.iter().map(|(f, id)| self.prepare(gpu, f, *id)).collect::<Result<Vec<_>, _>>()?;
         timing::time_interleaved(gpu, prepared.len(), frames, |i, qs| self.encode(gpu, &prepared[i], qs))
     }
 
+    /// The frame's commands: the draw, and `render.ssaa`'s resolve if any,
+    /// with `timestamps` at the start of the one and the end of the other.
     fn encode(&self, gpu: &Gpu, p: &Prepared, timestamps: Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder {
         let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("scene") });
+        let (draw_writes, resolve_writes) = match p.resolve {
+            Some(_) => timing::split_writes(timestamps),
+            None => (timing::pass_writes(timestamps), None),
+        };
         {
             let (view, resolve) = match &p.msaa_view {
                 Some(m) => (m, Some(&p.target_view)),
                 None => (&p.target_view, None),
             };
-            let mut rp = pass::begin_pass_resolving(
-                &mut enc,
-                view,
-                resolve,
-                Some(&p.depth_view),
-                timing::pass_writes(timestamps),
-            );
+            let mut rp = pass::begin_pass_resolving(&mut enc, view, resolve, Some(&p.depth_view), draw_writes);
             rp.set_pipeline(&p.pipeline);
             rp.set_bind_group(0, &p.bind, &[]);
             rp.set_vertex_buffer(0, p.vbuf.slice(..));
             rp.set_index_buffer(p.ibuf.slice(..), wgpu::IndexFormat::Uint32);
             rp.draw_indexed(0..p.n_indices, 0, 0..1);
         }
+        if let Some(r) = &p.resolve {
+            r.encode(&mut enc, resolve_writes);
+        }
         enc
     }
 
-    fn prepare(&self, gpu: &Gpu, frame: &Frame, method: u32) -> Prepared {
+    fn prepare(&self, gpu: &Gpu, frame: &Frame, method: u32) -> Result<Prepared, GpuError> {
         let Frame { scene, mesh, bake, size } = *frame;
         let dev = &gpu.device;
-        let (w, h) = size;
+        // The pixel reference jitters whole passes, which averages coverage
+        // and shading over the box already; every other pass takes the
+        // scene's samples and shading points.
+        let pixel_reference = self.shader == "reference" && method == Kernel::Pixel as u32;
+        let (samples, ssaa) = if pixel_reference { (1, 1) } else { (scene.render.msaa, scene.render.ssaa) };
+        RenderSpec::check_size(size, ssaa).map_err(GpuError::Frame)?;
+        let (w, h) = (size.0 * ssaa, size.1 * ssaa);
         let mut lights = [GpuLight::zeroed(); 4];
         for (g, l) in lights.iter_mut().zip(&scene.lights) {
             *g = match *l {
@@ -332,9 +343,6 @@ impl MeshRenderer {
         });
         let ubuf = pass::uniform_buffer(gpu, bytemuck::bytes_of(&u));
         let bind = pass::bind_stats_with(gpu, &self.layout, &ubuf, bake, &self.sampler);
-        // The pixel reference jitters whole passes, which averages coverage
-        // over the box already; every other pass takes the scene's samples.
-        let samples = if self.shader == "reference" && method == Kernel::Pixel as u32 { 1 } else { scene.render.msaa };
         let extent = wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 };
         let format = if samples > 1 { pass::MSAA_TARGET } else { pass::TARGET };
         let target = pass::colour_target_of(gpu, w, h, format);
@@ -363,7 +371,11 @@ impl MeshRenderer {
             view_formats: &[],
         });
         let depth_view = depth.create_view(&Default::default());
-        Prepared {
+        let resolve = match ssaa {
+            1 => None,
+            s => Some(Resolve::new(gpu, once(&self.resolve, || Resolve::pipeline(gpu))?, &target, s)),
+        };
+        Ok(Prepared {
             pipeline: self.pipeline(gpu, method, bake.k, Taps::of(&scene.render), samples),
             uniforms: u,
             ubuf,
@@ -375,8 +387,20 @@ impl MeshRenderer {
             target_view,
             msaa_view,
             depth_view,
-        }
+            resolve,
+        })
     }
+}
+
+/// The pipeline in `cell`, compiled by `make` on first use.
+fn once(
+    cell: &std::sync::OnceLock<wgpu::ComputePipeline>,
+    make: impl FnOnce() -> Result<wgpu::ComputePipeline, GpuError>,
+) -> Result<&wgpu::ComputePipeline, GpuError> {
+    if cell.get().is_none() {
+        let _ = cell.set(make()?);
+    }
+    Ok(cell.get().expect("set above"))
 }
 
 /// Everything one frame binds, made once.
@@ -394,6 +418,15 @@ struct Prepared {
     /// `render.msaa` > 1.
     msaa_view: Option<wgpu::TextureView>,
     depth_view: wgpu::TextureView,
+    /// `render.ssaa` > 1: the resolve of `target` into the frame.
+    resolve: Option<Resolve>,
+}
+
+impl Prepared {
+    /// The finished frame: `target`, or its resolve.
+    fn frame(&self) -> &wgpu::Texture {
+        self.resolve.as_ref().map_or(&self.target, Resolve::frame)
+    }
 }
 
 /// What the supersampled reference integrates the texel responses over.
@@ -773,6 +806,53 @@ mod tests {
         eprintln!("4× MSAA against the covered share: worst relative error {worst:.1e} ({fractional} edge pixels)");
         assert!(fractional >= 4 * 40, "{fractional} edge pixels");
         assert!(worst < 2e-3, "{worst}");
+    }
+
+    /// `render.ssaa = 2`: a frame is the 2 × 2 box average of the same view
+    /// drawn at twice the size, with 4× MSAA, across a plane's edges; the
+    /// `mip` reference alike (the mean of resolves is the resolve of means);
+    /// the pixel reference ignores it, since its jitter covers the box.
+    /// The GPU and CPU resolves sum the same f16 values in the same order,
+    /// so 1e-6 relative is f32 rounding, and 1e-5 for the accumulated mip
+    /// reference, whose mean is updated 64 times.
+    #[test]
+    fn ssaa_is_the_box_average_of_the_finer_frame() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let (mr, rr) = (MeshRenderer::new(&gpu).unwrap(), MeshRenderer::reference(&gpu).unwrap());
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let (mut fine, _, px, _) = top_view_scene(2.0);
+        fine.render.msaa = 4;
+        let mesh = Mesh::plane(1.3, 4.0);
+        let mut coarse = fine.clone();
+        coarse.render.ssaa = 2;
+        let gb = GpuBake::new(&gpu, &Bake::new(&map, BakeOptions::default()).unwrap()).unwrap();
+        let frame = |scene, size| Frame { scene, mesh: &mesh, bake: &gb, size };
+        let (small, big) = ((px / 2, px / 2), (px, px));
+        let close = |a: &Image, b: &Image, tol: f32, what: &str| {
+            assert_eq!((a.width, a.height), (b.width, b.height), "{what}");
+            let worst = a
+                .data
+                .iter()
+                .zip(&b.data)
+                .map(|(x, y)| ((*x - *y).abs() / y.abs().max(glam::Vec3::splat(1e-3))).max_element())
+                .fold(0.0f32, f32::max);
+            eprintln!("{what}: worst relative difference {worst:.1e}");
+            assert!(worst <= tol, "{what}: {worst}");
+        };
+        let want = mr.render(&gpu, &frame(&fine, big), Method::Vmf).unwrap().downsample(2).unwrap();
+        let got = mr.render(&gpu, &frame(&coarse, small), Method::Vmf).unwrap();
+        assert!(got.data.iter().any(|v| v.min_element() > 0.0) && got.data.contains(&glam::Vec3::ZERO));
+        close(&got, &want, 1e-6, "ssaa 2 against the finer frame's resolve");
+        let mip = |scene, size| rr.supersample(&gpu, &frame(scene, size), 64, 3, Kernel::Mip, |_, _| {}).unwrap().0;
+        close(&mip(&coarse, small), &mip(&fine, big).downsample(2).unwrap(), 1e-5, "mip reference");
+        let pixel = |scene| rr.supersample(&gpu, &frame(scene, small), 16, 3, Kernel::Pixel, |_, _| {}).unwrap().0;
+        assert_eq!(pixel(&coarse), pixel(&fine), "the pixel reference jitters; ssaa must not change it");
+        let mut huge = coarse.clone();
+        huge.render.ssaa = 4;
+        let e = mr.render(&gpu, &frame(&huge, (4096, 8)), Method::Vmf).unwrap_err().to_string();
+        assert!(e.contains("4096x8 × ssaa 4"), "{e}");
     }
 
     /// The LoD the mesh path derives for `view`'s square pixels on a

@@ -188,9 +188,16 @@ pub struct RenderSpec {
     /// shaded once per pixel, with the pixel's footprint).
     #[serde(default = "default_taps")]
     pub msaa: u32,
+    /// Shading points per pixel along each axis: 1 to 4. The frame is drawn
+    /// at `ssaa` times its size and box-averaged (`crate::ssaa`), so each
+    /// of a pixel's `ssaa²` points is shaded at its own surface point, with
+    /// a footprint `1/ssaa` as wide: what a pixel spanning a fold needs,
+    /// which no filter of one footprint can give. `ssaa²` times the cost.
+    #[serde(default = "default_taps")]
+    pub ssaa: u32,
 }
 
-/// Also `render.msaa`'s default.
+/// Also `render.msaa`'s and `render.ssaa`'s default.
 fn default_taps() -> u32 {
     1
 }
@@ -207,11 +214,26 @@ impl RenderSpec {
     /// The values `anisotropy` may take: 1 (off) up to the 16 lookups along
     /// a footprint that engines expose.
     pub const ANISOTROPY: std::ops::RangeInclusive<u16> = 1..=16;
+    /// The values `ssaa` may take.
+    pub const SSAA: [u32; 4] = [1, 2, 3, 4];
+    /// The largest side, in pixels, of a drawn frame (`size × ssaa`): the
+    /// texture size every WebGPU device allows.
+    pub const MAX_SIDE: u32 = 8192;
+
+    /// Why `size` pixels at `ssaa` points per axis cannot be drawn, if so.
+    pub fn check_size(size: (u32, u32), ssaa: u32) -> Result<(), String> {
+        let (w, h) = size;
+        if w == 0 || h == 0 || w.max(h).saturating_mul(ssaa) > Self::MAX_SIDE {
+            let by = if ssaa > 1 { format!(" × ssaa {ssaa}") } else { String::new() };
+            return Err(format!("size {w}x{h}{by} must be within 1..={} pixels a side", Self::MAX_SIDE));
+        }
+        Ok(())
+    }
 }
 
 impl Default for RenderSpec {
     fn default() -> Self {
-        RenderSpec { method: "vmf".into(), size: [960, 540], anisotropy: 1, taps: 1, msaa: 1 }
+        RenderSpec { method: "vmf".into(), size: [960, 540], anisotropy: 1, taps: 1, msaa: 1, ssaa: 1 }
     }
 }
 
@@ -302,9 +324,11 @@ impl SceneFile {
         if !RenderSpec::MSAA.contains(&self.render.msaa) {
             return Err(format!("render.msaa = {} must be 1 or 4", self.render.msaa));
         }
-        if self.render.size.contains(&0) || self.render.size.iter().any(|&s| s > 8192) {
-            return Err(format!("render.size = {:?} must be within 1..=8192", self.render.size));
+        if !RenderSpec::SSAA.contains(&self.render.ssaa) {
+            return Err(format!("render.ssaa = {} must be 1, 2, 3 or 4", self.render.ssaa));
         }
+        let [w, h] = self.render.size;
+        RenderSpec::check_size((w, h), self.render.ssaa).map_err(|e| format!("render.{e}"))?;
         Ok(())
     }
 
@@ -423,7 +447,9 @@ tiles = 16
         let s =
             SceneFile::parse(&format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\ntaps = 4\nanisotropy = 8\n"))
                 .unwrap();
-        assert_eq!((s.render.taps, s.render.anisotropy), (4, 8));
+        assert_eq!((s.render.taps, s.render.anisotropy, s.render.ssaa), (4, 8, 1));
+        let s = SceneFile::parse(&format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nssaa = 3\n")).unwrap();
+        assert_eq!(s.render.ssaa, 3);
     }
 
     #[test]
@@ -440,6 +466,9 @@ tiles = 16
             (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nanisotropy = 17\n"), "render.anisotropy"),
             (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\ntaps = 2\n"), "render.taps"),
             (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nmsaa = 8\n"), "render.msaa"),
+            (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nssaa = 5\n"), "render.ssaa"),
+            (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [4096, 8]\nssaa = 3\n"), "render.size 4096x8 × ssaa 3"),
+            (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [0, 8]\n"), "render.size"),
             (GOOD.replace("kind = \"plane\"", "kind = \"sphere\""), "sphere"),
             (GOOD.replace("irradiance = 1.0", "irradiance = 1.0\ncolour = 3"), "colour"),
             (GOOD.replace("up = [0.0, 0.0, 1.0]", "up = [0.0, 1.0, -0.4]"), "camera.up"),

@@ -20,6 +20,7 @@ pub const MODULES: &[(&str, &str)] = &[
     ("reference", include_str!("shaders/reference.wgsl")),
     ("tonemap", include_str!("shaders/tonemap.wgsl")),
     ("accumulate", include_str!("shaders/accumulate.wgsl")),
+    ("ssaa", include_str!("shaders/ssaa.wgsl")),
 ];
 
 #[derive(Debug, PartialEq, Eq, thiserror::Error)]

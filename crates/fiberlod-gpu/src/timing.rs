@@ -79,6 +79,26 @@ pub fn pass_writes(query_set: Option<&wgpu::QuerySet>) -> Option<wgpu::RenderPas
     })
 }
 
+/// [`pass_writes`] for a frame of two passes, a draw and then a compute
+/// pass: the beginning of the one at query 0, the end of the other at 1.
+pub fn split_writes(
+    query_set: Option<&wgpu::QuerySet>,
+) -> (Option<wgpu::RenderPassTimestampWrites<'_>>, Option<wgpu::ComputePassTimestampWrites<'_>>) {
+    let Some(query_set) = query_set else { return (None, None) };
+    (
+        Some(wgpu::RenderPassTimestampWrites {
+            query_set,
+            beginning_of_pass_write_index: Some(0),
+            end_of_pass_write_index: None,
+        }),
+        Some(wgpu::ComputePassTimestampWrites {
+            query_set,
+            beginning_of_pass_write_index: None,
+            end_of_pass_write_index: Some(1),
+        }),
+    )
+}
+
 /// One frame's time in milliseconds: `encode(query_set)` must write the
 /// pass's timestamps at query indices 0 and 1 when given a query set.
 pub fn time_once(
