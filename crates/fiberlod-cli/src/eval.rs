@@ -166,12 +166,12 @@ impl EvalSpec {
         let taps = one_of("--taps", a.taps, &RenderSpec::TAPS)?;
         let anisotropy = anisotropy_flag(a.anisotropy.unwrap_or(DEFAULT_ANISOTROPY))?;
         let msaa = one_of("--msaa", a.msaa, &RenderSpec::MSAA)?;
-        let ssaa = one_of("--ssaa", a.ssaa, &RenderSpec::SSAA)?;
+        let ssaa = one_of("--ssaa", a.ssaa.unwrap_or(if quick { 2 } else { 4 }), &RenderSpec::SSAA)?;
         RenderSpec::check_size(size, ssaa).map_err(|e| format!("--{e}"))?;
         if let Some(k) = a.k.filter(|k| !(1..=fiberlod_core::bake::K_MAX).contains(k)) {
             return Err(format!("--k {k}: use 1..={} clusters per texel", fiberlod_core::bake::K_MAX));
         }
-        let frames = a.frames.unwrap_or(if quick { 3 } else { 10 });
+        let frames = a.frames;
         if frames == 0 || frames > 1000 {
             return Err(format!("--frames {frames}: use 1..=1000"));
         }

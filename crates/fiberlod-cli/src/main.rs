@@ -82,7 +82,8 @@ unless --fresh is given. Seeds are fixed (--seed) and written into the outputs."
 #[derive(Args)]
 pub struct EvalArgs {
     /// Reduced sweep for CI: 128x96 images, 128 spp, LoDs 0,2,4,6, configurations F1,F3,B1,B3, distances 1,2,4,
-    /// 3 timed frames: 170 cells, under a minute on two CPU cores with lavapipe. Options below override it.
+    /// 2×2 shading points per pixel: 170 cells, a few minutes on two CPU cores with lavapipe. Options below
+    /// override it.
     #[arg(long)]
     pub quick: bool,
     /// Output folder.
@@ -112,9 +113,10 @@ pub struct EvalArgs {
     /// Seed of the bakes' k-means and of the references' jitter; recorded in the outputs.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Timed frames per cell after one warm-up; the median is reported [default: 10; --quick: 3].
-    #[arg(long)]
-    pub frames: Option<usize>,
+    /// Timed frames per cell after one warm-up; the median is reported (`fiberlod bench` times the scene files
+    /// over more frames).
+    #[arg(long, default_value_t = 3)]
+    pub frames: usize,
     /// Footprint taps per pixel, or per anisotropic piece, on the perspective scenes, 1 or 4 (render.taps: 2×2
     /// quarters, each filtered at its own finer LoD, for every method and the mip reference; four times the
     /// cost).
@@ -135,9 +137,9 @@ pub struct EvalArgs {
     pub msaa: u32,
     /// Shading points per pixel along each axis on the perspective scenes, 1..=4 (render.ssaa: each frame is drawn
     /// at N times its size and box-averaged, so a pixel spanning a fold is shaded at N² points, each with its own
-    /// footprint, for every method and the mip reference; N² times the cost).
-    #[arg(long, default_value_t = 1)]
-    pub ssaa: u32,
+    /// footprint, for every method and the mip reference; N² times the cost) [default: 4; --quick: 2].
+    #[arg(long)]
+    pub ssaa: Option<u32>,
     /// index.html embeds the images as data URIs while their files total at most this many MB, else links
     /// them (a report option: it does not enter params.json, and changing it recomputes nothing).
     #[arg(long, default_value_t = report::EMBED_MB)]

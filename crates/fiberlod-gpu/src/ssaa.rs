@@ -95,9 +95,9 @@ mod tests {
             ((state >> 40) as f32) / (1u64 << 24) as f32
         };
         for (factor, w, h) in [(2, 13, 9), (3, 7, 11), (4, 10, 5)] {
-            let fine = Image::from_fn(w * factor, h * factor, |_, _| Vec3::ZERO);
-            let fine =
-                Image { data: fine.data.iter().map(|_| Vec3::new(next(), next(), next()) * 20.0).collect(), ..fine };
+            let (fw, fh) = (w * factor, h * factor);
+            let data = (0..fw * fh).map(|_| Vec3::new(next(), next(), next()) * 20.0).collect();
+            let fine = Image { width: fw, height: fh, data };
             let tex = upload(&gpu, &fine);
             let r = Resolve::new(&gpu, &pipeline, &tex, factor);
             let mut enc = gpu.device.create_command_encoder(&Default::default());
