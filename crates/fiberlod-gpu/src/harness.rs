@@ -198,12 +198,8 @@ mod tests {
         (gpu, h)
     }
 
-    struct Rng(u64);
+    use crate::TestRng as Rng;
     impl Rng {
-        fn f(&mut self) -> f32 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((self.0 >> 40) as f32) / (1u64 << 24) as f32
-        }
         fn dir(&mut self) -> Vec3 {
             vmf::sample(Vec3::Z, 0.0, self.f(), self.f())
         }

@@ -18,3 +18,16 @@ pub mod timing;
 pub mod tonemap;
 
 pub use context::{Gpu, GpuError};
+
+/// The tests' seeded generator: an LCG (Knuth's MMIX constants) whose top
+/// 24 bits give uniform `f32`s in [0, 1).
+#[cfg(test)]
+pub(crate) struct TestRng(pub u64);
+
+#[cfg(test)]
+impl TestRng {
+    pub fn f(&mut self) -> f32 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((self.0 >> 40) as f32) / (1u64 << 24) as f32
+    }
+}

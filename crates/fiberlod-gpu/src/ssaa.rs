@@ -89,11 +89,8 @@ mod tests {
     fn resolve_matches_the_cpu_box_average() {
         let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
         let pipeline = Resolve::pipeline(&gpu).unwrap();
-        let mut state = 0x5EED_u64;
-        let mut next = move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((state >> 40) as f32) / (1u64 << 24) as f32
-        };
+        let mut rng = crate::TestRng(0x5EED);
+        let mut next = move || rng.f();
         for (factor, w, h) in [(2, 13, 9), (3, 7, 11), (4, 10, 5)] {
             let (fw, fh) = (w * factor, h * factor);
             let data = (0..fw * fh).map(|_| Vec3::new(next(), next(), next()) * 20.0).collect();

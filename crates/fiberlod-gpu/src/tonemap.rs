@@ -132,11 +132,8 @@ mod tests {
         let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
         let t = Tonemapper::new(&gpu).unwrap();
         let (w, h) = (97u32, 61u32);
-        let mut state = 9u64;
-        let mut next = move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::TestRng(9);
+        let mut next = move || rng.f();
         let img = Image::from_fn(w, h, |_, _| Vec3::ZERO);
         let mut img = img;
         for (i, v) in img.data.iter_mut().enumerate() {
