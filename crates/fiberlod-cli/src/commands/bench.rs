@@ -1,0 +1,46 @@
+//! `fiberlod bench`: GPU frame times of every method on a scene, their ratio
+//! to naive, and vmf's equal-error speedup (run by `fiberlod_eval::bench`).
+
+use super::common::{parse_size, OrMsg};
+use anyhow::Result;
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Scene file (TOML), e.g. scenes/plane-persp.toml.
+    pub scene: PathBuf,
+    /// Frame size for the frame times, WxH.
+    #[arg(long, default_value = "1920x1080", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Timed frames per method (after one warm-up frame); the median is reported.
+    #[arg(long, default_value_t = 10)]
+    pub frames: usize,
+    /// Image size for the equal-error comparison (every reference sample is a full pass).
+    #[arg(long, default_value = "480x270", value_parser = parse_size)]
+    pub eq_size: (u32, u32),
+    /// Samples per pixel of the reference that stands in for the truth (two independent halves, so that its own
+    /// error is measured and taken off vmf's).
+    #[arg(long, default_value_t = 1024)]
+    pub truth_spp: u32,
+    /// Reference kernel for the equal-error comparison: pixel (each pixel's box on screen) or mip (the trilinear
+    /// lookup's kernel, which isolates the filter's error) [default: both].
+    #[arg(long)]
+    pub kernel: Option<fiberlod_wgpu::passes::mesh::Kernel>,
+    /// Texture storage of the bakes: f16 (rgba16float) or f32 (rgba32float, needs FLOAT32_FILTERABLE).
+    #[arg(long, default_value = "f16")]
+    pub storage: fiberlod_wgpu::bake_texture::Storage,
+}
+
+pub fn run(a: BenchArgs) -> Result<()> {
+    fiberlod_eval::bench::run(fiberlod_eval::bench::BenchArgs {
+        scene: a.scene,
+        size: a.size,
+        frames: a.frames,
+        eq_size: a.eq_size,
+        truth_spp: a.truth_spp,
+        kernel: a.kernel,
+        storage: a.storage,
+    })
+    .msg()
+}

@@ -1,0 +1,62 @@
+//! `fiberlod check-lobes`: the per-cluster integral F(μ, κ) of vmf and vmf-paper against brute-force quadrature.
+
+use super::common::OrMsg;
+use anyhow::{bail, Result};
+use clap::Args;
+use fiberlod::filter;
+use fiberlod_eval::lobes;
+use fiberlod_eval::output::{progress, write_file};
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct CheckLobesArgs {
+    /// Quasi-Monte Carlo samples per brute-force integral.
+    #[arg(long, default_value_t = 1 << 17)]
+    pub samples: usize,
+    /// Random (μ, wi, wo) triples per (κ, β) pair; a quarter are grazing.
+    #[arg(long, default_value_t = 48)]
+    pub angles: usize,
+    /// Seed of the angle sweep.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Filters to check, comma-separated (vmf-paper, vmf, or a variant: vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu).
+    #[arg(long, value_delimiter = ',', default_value = "vmf-paper,vmf")]
+    pub methods: Vec<String>,
+    /// Also write every case as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+pub fn run(a: CheckLobesArgs) -> Result<()> {
+    for m in &a.methods {
+        filter::by_name(m, Default::default()).map_err(|e| format!("--methods: {e}")).msg()?;
+    }
+    if a.samples < 1024 {
+        bail!("--samples {}: use at least 1024 for a meaningful brute force", a.samples);
+    }
+    let spec = lobes::LobeSpec {
+        samples: a.samples,
+        angles: a.angles.max(1),
+        seed: a.seed,
+        methods: a.methods,
+        ..Default::default()
+    };
+    let total = spec.kappas.len() * spec.betas_deg.len() * spec.angles;
+    let bar = progress(total as u64, "cases");
+    let cases = lobes::run(&spec, |done, _| bar.set_position(done as u64)).msg()?;
+    bar.finish_and_clear();
+    println!(
+        "Relative error of F(μ, κ) = ∫ vMF ρ against {}-point quasi-Monte Carlo; κ ∈ {:?}, β_R ∈ {:?}° (β_TT = 1.5 β_R), \
+{} angle triples each (a quarter grazing), seed {}.\n",
+        spec.samples, spec.kappas, spec.betas_deg, spec.angles, spec.seed
+    );
+    println!("{}", lobes::report(&spec, &cases));
+    if let Some(path) = a.json {
+        let json = serde_json::to_string_pretty(&serde_json::json!({ "spec": spec, "cases": cases }))
+            .map_err(|e| e.to_string())
+            .msg()?;
+        write_file(&path, json).msg()?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,146 @@
+//! What the commands share: argument parsers, the one-line form of clap's
+//! errors, option names for library errors, and output paths.
+
+use anyhow::anyhow;
+use clap::Args;
+use std::path::{Path, PathBuf};
+
+/// `Result<T, String>` from the evaluation and scene crates, as `anyhow`.
+pub trait OrMsg<T> {
+    /// The error message as an [`anyhow::Error`].
+    fn msg(self) -> anyhow::Result<T>;
+}
+
+impl<T> OrMsg<T> for Result<T, String> {
+    fn msg(self) -> anyhow::Result<T> {
+        self.map_err(anyhow::Error::msg)
+    }
+}
+
+/// Where a tangent map comes from.
+#[derive(Args, Clone)]
+pub struct MapSource {
+    /// Tangent map: a .png/.exr file, or `builtin:knit|plain|twill|satin` for a default procedural map.
+    #[arg(value_name = "MAP")]
+    pub map: String,
+}
+
+/// A library error, with a parameter error named by the command-line
+/// option that sets it (`flags` maps library names to options), e.g.
+/// `k: K = 0 …` becomes `-k: K = 0 …`.
+pub fn err_opt(flags: &'static [(&'static str, &'static str)]) -> impl Fn(fiberlod::Error) -> anyhow::Error {
+    move |e| match e {
+        fiberlod::Error::Param { name, msg } => match flags.iter().find(|(n, _)| *n == name) {
+            Some((_, flag)) => anyhow!("{flag}: {msg}"),
+            None => anyhow!("{name}: {msg}"),
+        },
+        other => other.into(),
+    }
+}
+
+/// `-k` names the cluster count.
+pub const K_FLAG: &[(&str, &str)] = &[("k", "-k")];
+/// The options of `fiberlod pattern`.
+pub const PATTERN_FLAGS: &[(&str, &str)] = &[
+    ("resolution", "--resolution"),
+    ("repeats", "--repeats"),
+    ("yarn_width", "--yarn-width"),
+    ("ply_twist_deg", "--twist"),
+    ("dip_deg", "--dip"),
+];
+/// The options of the sweeps.
+pub const SWEEP_FLAGS: &[(&str, &str)] = &[("config", "--configs"), ("size", "--size"), ("k", "-k")];
+
+/// `dir/stem.<ext>` beside `path`.
+pub fn sibling(path: &Path, ext: &str) -> PathBuf {
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    path.with_file_name(format!("{stem}.{ext}"))
+}
+
+pub fn parse_pair(s: &str) -> Result<(f32, f32), String> {
+    let (a, b) = s.split_once(',').ok_or_else(|| format!("expected two numbers 'a,b', got '{s}'"))?;
+    let num = |x: &str| x.trim().parse::<f32>().map_err(|_| format!("'{x}' is not a number"));
+    let (a, b) = (num(a)?, num(b)?);
+    if !a.is_finite() || !b.is_finite() {
+        return Err(format!("'{s}' is not finite"));
+    }
+    Ok((a, b))
+}
+
+pub fn parse_angles(s: &str) -> Result<(f32, f32), String> {
+    let (t, p) = parse_pair(s)?;
+    if !(0.0..=180.0).contains(&t) {
+        return Err(format!("θ = {t}° is outside 0..=180"));
+    }
+    Ok((t, p))
+}
+
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once(['x', 'X']).unwrap_or((s, s));
+    let num = |x: &str| match x.trim().parse::<u32>() {
+        Ok(v) if (1..=16384).contains(&v) => Ok(v),
+        _ => Err(format!("'{x}' is not a size in 1..=16384")),
+    };
+    Ok((num(w)?, num(h)?))
+}
+
+pub fn parse_lods(s: &str) -> Result<Vec<f32>, String> {
+    let mut out = Vec::new();
+    for part in s.split(',') {
+        let part = part.trim();
+        if let Some((a, b)) = part.split_once('-').filter(|(a, _)| !a.is_empty()) {
+            let (a, b) = (
+                a.parse::<u32>().map_err(|_| format!("bad LoD range '{part}'"))?,
+                b.parse::<u32>().map_err(|_| format!("bad LoD range '{part}'"))?,
+            );
+            if a > b {
+                return Err(format!("empty LoD range '{part}'"));
+            }
+            out.extend((a..=b).map(|l| l as f32));
+        } else {
+            let l = part.parse::<f32>().map_err(|_| format!("'{part}' is not a LoD"))?;
+            if l.is_nan() || l < 0.0 {
+                return Err(format!("LoD {l} is below 0"));
+            }
+            out.push(l);
+        }
+    }
+    Ok(out)
+}
+
+/// A clap usage error as one line: the message, its indented list items
+/// (joined with commas) and tips (after semicolons), without the usage
+/// synopsis and the "For more information" footer.
+pub fn one_line(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let mut out = String::new();
+    let mut in_list = false;
+    for line in text.lines() {
+        let l = line.trim();
+        if l.is_empty() {
+            in_list = false;
+            continue;
+        }
+        if l.starts_with("Usage:") || l.starts_with("For more information") {
+            break;
+        }
+        if out.is_empty() {
+            out.push_str(l);
+        } else if out.ends_with(':') {
+            out.push(' ');
+            out.push_str(l);
+            in_list = true;
+        } else if in_list {
+            out.push_str(", ");
+            out.push_str(l);
+        } else {
+            out.push_str("; ");
+            out.push_str(l);
+        }
+    }
+    if out.starts_with("error: ") {
+        out
+    } else {
+        format!("error: {out}")
+    }
+}

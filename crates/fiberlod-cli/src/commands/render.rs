@@ -1,0 +1,134 @@
+//! `fiberlod render`: a scene file (mesh, camera, lights, material, map) rendered on the GPU.
+
+use super::common::{parse_size, sibling, OrMsg};
+use anyhow::{bail, Result};
+use clap::Args;
+use fiberlod::Method;
+use fiberlod_eval::metrics;
+use fiberlod_eval::output::progress;
+use fiberlod_scene::scene_file::{anisotropy_flag, one_of, RenderSpec, SceneFile};
+use fiberlod_scene::texture::SceneTexture;
+use fiberlod_wgpu::bake_texture::GpuBake;
+use fiberlod_wgpu::passes::mesh::{Frame, Kernel, MeshRenderer};
+use fiberlod_wgpu::Gpu;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct SceneRenderArgs {
+    /// Scene file (TOML), e.g. scenes/dress.toml.
+    pub scene: PathBuf,
+    /// Method: reference (supersampled), naive, toksvig, moments, vmf-paper or vmf [default: the scene's].
+    #[arg(short, long)]
+    pub method: Option<String>,
+    /// Samples per pixel for the supersampled reference (stratified, jittered).
+    #[arg(long, default_value_t = 1024)]
+    pub spp: u32,
+    /// Seed of the reference's jitter; recorded in its output line.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The reference's kernel: pixel (each pixel's box on screen, what a camera sees) or mip (the trilinear
+    /// lookup's kernel at each pixel's footprint, what the filters estimate).
+    #[arg(long, default_value = "pixel")]
+    pub kernel: fiberlod_wgpu::passes::mesh::Kernel,
+    /// Image size WxH [default: the scene's].
+    #[arg(long, value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Geometry samples per pixel, 1 or 4 (4× MSAA; the pixel reference jitters instead) [default: the scene's
+    /// render.msaa].
+    #[arg(long)]
+    pub msaa: Option<u32>,
+    /// Shading points per pixel along each axis, 1..=4 (the frame is drawn at N times its size and box-averaged;
+    /// N² times the cost; the pixel reference jitters instead) [default: the scene's render.ssaa].
+    #[arg(long)]
+    pub ssaa: Option<u32>,
+    /// Anisotropic filtering: up to N pieces along each pixel's footprint, 1..=16, each taking render.taps
+    /// lookups (1: off; the mip reference takes the same lookups) [default: the scene's render.anisotropy].
+    #[arg(long)]
+    pub anisotropy: Option<u16>,
+    /// Footprint taps per pixel, or per anisotropic piece: 1, or 4 (2×2 quarters, each filtered at its own
+    /// finer LoD; four times the cost) [default: the scene's render.taps].
+    #[arg(long)]
+    pub taps: Option<u32>,
+    /// Output linear EXR; a tonemapped PNG is written beside it.
+    #[arg(short, long, default_value = "render.exr")]
+    pub output: PathBuf,
+}
+
+pub fn run(a: SceneRenderArgs) -> Result<()> {
+    let mut scene = SceneFile::load(&a.scene).msg()?;
+    if let Some(m) = a.msaa {
+        scene.render.msaa = one_of("--msaa", m, &RenderSpec::MSAA).msg()?;
+    }
+    if let Some(n) = a.anisotropy {
+        scene.render.anisotropy = anisotropy_flag(n).msg()?;
+    }
+    if let Some(t) = a.taps {
+        scene.render.taps = one_of("--taps", t, &RenderSpec::TAPS).msg()?;
+    }
+    if let Some(s) = a.ssaa {
+        scene.render.ssaa = one_of("--ssaa", s, &RenderSpec::SSAA).msg()?;
+    }
+    let name = a.method.clone().unwrap_or_else(|| scene.render.method.clone());
+    let method = match name.as_str() {
+        "reference" => None,
+        m => Some(m.parse::<Method>().map_err(|e| format!("--method: {e}, or reference")).msg()?),
+    };
+    if a.spp == 0 || a.spp > 1 << 16 {
+        bail!("--spp {}: use 1..=65536 samples per pixel", a.spp);
+    }
+    let (w, h) = a.size.unwrap_or((scene.render.size[0], scene.render.size[1]));
+    // The pixel reference jitters over the box instead of drawing finer.
+    let ssaa = if method.is_none() && a.kernel == Kernel::Pixel { 1 } else { scene.render.ssaa };
+    RenderSpec::check_size((w, h), ssaa).map_err(|e| format!("--{e}")).msg()?;
+    if a.output.extension().is_none_or(|e| !e.eq_ignore_ascii_case("exr")) {
+        bail!("{}: the output must be an .exr file (a .png is written beside it)", a.output.display());
+    }
+    // The reference reads only level 0 of a bake; any bake will do.
+    let texture = SceneTexture::load(&a.scene, &scene).msg()?;
+    let bake = texture.bake_for(method.unwrap_or(Method::Vmf), scene.texture.k).msg()?;
+    let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display())).msg()?;
+    let gpu = Gpu::new().map_err(|e| e.to_string()).msg()?;
+    println!("GPU: {gpu}");
+    let gbake = GpuBake::new(&gpu, &bake).map_err(|e| e.to_string()).msg()?;
+    let frame = Frame { scene: &scene, mesh: &mesh, bake: &gbake, size: (w, h) };
+    let t0 = std::time::Instant::now();
+    let img = match method {
+        Some(m) => MeshRenderer::new(&gpu).and_then(|r| r.render(&gpu, &frame, m)).map_err(|e| e.to_string()).msg()?,
+        None => {
+            let bar = progress(a.spp as u64, "samples");
+            let r = MeshRenderer::reference(&gpu).map_err(|e| e.to_string()).msg()?;
+            let (mean, se) = r
+                .supersample(&gpu, &frame, a.spp, a.seed, a.kernel, |done, _| bar.set_position(done as u64))
+                .map_err(|e| e.to_string())
+                .msg()?;
+            bar.finish_and_clear();
+            let se_path = sibling(&a.output, "stderr.exr");
+            se.save_exr(&se_path)?;
+            println!(
+                "reference: {} kernel, {} spp, seed {}; per-pixel standard error in {}",
+                a.kernel,
+                a.spp,
+                a.seed,
+                se_path.display()
+            );
+            mean
+        }
+    };
+    let ms = t0.elapsed().as_secs_f64() * 1e3;
+    img.save_exr(&a.output)?;
+    // The PNG goes through the GPU's tonemapping pass (the twin of `Image::to_srgb8`).
+    let png = a.output.with_extension("png");
+    let exposure = metrics::exposure_for(&img);
+    let ldr = fiberlod_wgpu::passes::tonemap::Tonemapper::new(&gpu)
+        .and_then(|t| t.run(&gpu, &img, exposure))
+        .map_err(|e| e.to_string())
+        .msg()?;
+    fiberlod::image::save_rgb8_png(&png, w, h, &ldr)?;
+    println!(
+        "{name} on {} at {w}×{h}: wrote {} and {} ({ms:.0} ms including upload and readback)",
+        a.scene.display(),
+        a.output.display(),
+        png.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,119 @@
+//! `fiberlod render-ortho`: the plane-ortho scene with one method, scored against the exact reference.
+
+use super::common::OrMsg;
+use super::common::{err_opt, parse_angles, parse_pair, parse_size, MapSource, K_FLAG};
+use anyhow::{bail, Result};
+use clap::Args;
+use fiberlod::bake::{file as bakefile, Bake, BakeOptions};
+use fiberlod::filter::{self, Method};
+use fiberlod::ortho::{self, OrthoView};
+use fiberlod::{reference, Preset};
+use fiberlod_eval::metrics;
+use fiberlod_scene::texture::load_map;
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub source: MapSource,
+    /// Method: reference, naive, toksvig, moments, vmf-paper, vmf (or vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu).
+    #[arg(short, long, default_value = "vmf")]
+    pub method: String,
+    /// A standard light/view configuration: F1–F4 (front) or B1–B4 (back).
+    #[arg(long, default_value = "B1", conflicts_with_all = ["wi", "wo"])]
+    pub config: String,
+    /// Light direction as θ,φ in degrees (θ from the normal; > 90 lights from behind). Needs --wo.
+    #[arg(long, value_parser = parse_angles, requires = "wo")]
+    pub wi: Option<(f32, f32)>,
+    /// View direction as θ,φ in degrees. Needs --wi.
+    #[arg(long, value_parser = parse_angles, requires = "wi")]
+    pub wo: Option<(f32, f32)>,
+    /// Level of detail: each pixel covers 2^LOD × 2^LOD texels (fractional allowed).
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    pub lod: f32,
+    /// Image size in pixels, WxH or N.
+    #[arg(long, default_value = "256", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Tiling offset in level-0 texels, x,y.
+    #[arg(long, default_value = "0,0", value_parser = parse_pair, allow_hyphen_values = true)]
+    pub offset: (f32, f32),
+    /// Clusters K when baking on the fly.
+    #[arg(short, default_value_t = 16, allow_negative_numbers = true)]
+    pub k: usize,
+    /// Use this bake instead of baking MAP on the fly (its clusters must suit the method).
+    #[arg(long)]
+    pub bake: Option<PathBuf>,
+    /// Material preset: demo, silk, cotton, polyester, fleece, gabardine.
+    #[arg(long, default_value = "demo")]
+    pub material: Preset,
+    /// Output linear EXR; a tonemapped PNG is written beside it.
+    #[arg(short, long, default_value = "render.exr")]
+    pub output: PathBuf,
+}
+
+pub fn run(a: RenderArgs) -> Result<()> {
+    if a.output.extension().is_none_or(|e| !e.eq_ignore_ascii_case("exr")) {
+        bail!("{}: the output must be an .exr file (a .png is written beside it)", a.output.display());
+    }
+    let map = load_map(&a.source.map).msg()?;
+    map.require_pow2_square(Path::new(&a.source.map))?;
+    let (wi, wo, label) = match (a.wi, a.wo) {
+        (Some(i), Some(o)) => {
+            (fiberlod::bsdf::dir_from_deg(i.0, i.1), fiberlod::bsdf::dir_from_deg(o.0, o.1), "explicit".into())
+        }
+        _ => {
+            let c = ortho::config(&a.config).map_err(err_opt(&[("config", "--config")]))?;
+            (c.wi(), c.wo(), c.id.to_string())
+        }
+    };
+    let view = OrthoView { width: a.size.0, height: a.size.1, lod: a.lod, offset: a.offset };
+    let max_lod = map.width().trailing_zeros() as f32;
+    if a.lod.is_nan() || a.lod < 0.0 || a.lod > max_lod {
+        bail!("--lod {}: outside this map's pyramid range 0..={max_lod}", a.lod);
+    }
+    let params = a.material.params();
+    // The method, and the bake it samples, are checked before the (slower)
+    // reference render.
+    let filtered = if a.method == "reference" {
+        None
+    } else {
+        let f = filter::by_name(&a.method, params).map_err(|e| format!("--method: {e}")).msg()?;
+        let bake = match &a.bake {
+            Some(path) => {
+                let b = bakefile::load(path)?;
+                if b.levels[0].width != map.width() {
+                    bail!("{}: bake is {}² but the map is {}²", path.display(), b.levels[0].width, map.width());
+                }
+                b
+            }
+            None => {
+                let opts = a
+                    .method
+                    .parse::<Method>()
+                    .map_or(BakeOptions { k: a.k, ..BakeOptions::default() }, |m| m.bake_options(a.k, 1));
+                Bake::new(&map, opts).map_err(err_opt(K_FLAG))?
+            }
+        };
+        Some((f, bake))
+    };
+    let refimg = reference::render(&map, &params, &view, wi, wo);
+    let exposure = metrics::exposure_for(&refimg);
+    let img = match filtered {
+        None => refimg.clone(),
+        Some((f, bake)) => ortho::render(&bake, f.as_ref(), &view, wi, wo)?,
+    };
+    img.save_exr(&a.output)?;
+    let png = a.output.with_extension("png");
+    img.save_png(&png, exposure)?;
+    let rel = metrics::rel_mse(&img, &refimg)?;
+    let flip = metrics::flip(&img, &refimg, exposure, metrics::DEFAULT_PPD)?;
+    println!(
+        "{} at LoD {} ({label}): wrote {} and {}; against the exact reference: relative MSE {rel:.3e}, mean ꟻLIP {:.4}",
+        a.method,
+        a.lod,
+        a.output.display(),
+        png.display(),
+        flip.mean
+    );
+    Ok(())
+}

@@ -1,0 +1,19 @@
+//! fiberlod's evaluation: everything that scores the filters rather than
+//! computes them.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`metrics`] | ꟻLIP (NVIDIA's), with the library's MSE and relative MSE |
+//! | [`sweep`] | the plane-ortho sweep of `compare`, `demo` and `ablate` |
+//! | [`lobes`] | the per-cluster integral F(μ, κ) against brute force (`check-lobes`) |
+//! | [`bench`] | GPU frame times and equal error (`bench`) |
+//! | [`eval`] | the paper-style study (`eval`): records, run, report |
+//! | [`plot`], [`output`] | SVG/PNG plots; result files, sheets and progress bars |
+
+pub mod bench;
+pub mod eval;
+pub mod lobes;
+pub mod metrics;
+pub mod output;
+pub mod plot;
+pub mod sweep;

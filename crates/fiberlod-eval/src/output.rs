@@ -1,0 +1,177 @@
+//! Writing a sweep's results: JSON, CSV, Markdown and contact sheets.
+
+use crate::sweep::{self, CellImages, CompareSpec, Row};
+use fiberlod::image::{save_rgb8_png, tile_rgb8};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+pub fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), String> {
+    std::fs::write(path, contents).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+pub fn create_dir(path: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(path).map_err(|e| format!("{}: cannot create folder: {e}", path.display()))
+}
+
+pub fn progress(len: u64, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:>10} [{elapsed_precise}] {wide_bar} {pos}/{len} (eta {eta})")
+            .expect("valid template")
+            .with_key("eta", |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = w.write_str(&eta_text(eta_at_average_rate(s.elapsed(), s.pos(), s.len().unwrap_or(0))));
+            }),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
+
+/// The time left at the run's average rate so far, `elapsed · left / done`;
+/// `None` before the first step. Steadier than a recent-rate estimate when
+/// steps differ in cost (a sweep's reference passes against its timed
+/// cells), which swings by hours between them.
+pub fn eta_at_average_rate(elapsed: std::time::Duration, done: u64, len: u64) -> Option<std::time::Duration> {
+    (done > 0).then(|| elapsed.mul_f64(len.saturating_sub(done) as f64 / done as f64))
+}
+
+/// `12m05s`, `1h02m`, or `?` when unknown.
+pub fn eta_text(eta: Option<std::time::Duration>) -> String {
+    match eta.map(|d| d.as_secs()) {
+        Some(s) if s >= 3600 => format!("{}h{:02}m", s / 3600, s / 60 % 60),
+        Some(s) => format!("{}m{:02}s", s / 60, s % 60),
+        None => "?".into(),
+    }
+}
+
+/// Sheet cells are cropped to this many pixels from the top-left corner.
+const SHEET_CELL: u32 = 128;
+
+fn crop_rgb8(w: u32, h: u32, data: &[u8], size: u32) -> Rgb8 {
+    let (cw, ch) = (w.min(size), h.min(size));
+    let mut out = Vec::with_capacity((cw * ch * 3) as usize);
+    for y in 0..ch {
+        let row = (y * w * 3) as usize;
+        out.extend_from_slice(&data[row..row + (cw * 3) as usize]);
+    }
+    (cw, ch, out)
+}
+
+/// Collects, per (pattern, configuration), one sheet row per LoD:
+/// the reference, each method, then each method's ꟻLIP map.
+/// An RGB8 image: width, height, bytes.
+type Rgb8 = (u32, u32, Vec<u8>);
+
+#[derive(Default)]
+pub struct Sheets {
+    rows: Vec<(String, Vec<Rgb8>)>,
+}
+
+impl Sheets {
+    pub fn add(&mut self, cell: &CellImages, images_dir: Option<&Path>) -> Result<(), String> {
+        let key = format!("{}_{}", cell.pattern, cell.config.id);
+        let r = cell.reference;
+        let mut tiles = vec![crop_rgb8(r.width, r.height, &r.to_srgb8(cell.exposure), SHEET_CELL)];
+        for (_, img, _) in cell.methods {
+            tiles.push(crop_rgb8(img.width, img.height, &img.to_srgb8(cell.exposure), SHEET_CELL));
+        }
+        for (_, _, flip) in cell.methods {
+            let rgb = flip.error_map_rgb8();
+            tiles.push(crop_rgb8(flip.width, flip.height, &rgb, SHEET_CELL));
+        }
+        if let Some(dir) = images_dir {
+            let stem = format!("{key}_lod{}", cell.lod);
+            let e = |e: fiberlod::Error| e.to_string();
+            r.save_exr(&dir.join(format!("{stem}_reference.exr"))).map_err(e)?;
+            r.save_png(&dir.join(format!("{stem}_reference.png")), cell.exposure).map_err(e)?;
+            for (name, img, flip) in cell.methods {
+                let name = name.replace([':', ' ', '=', ',', '+'], "_");
+                img.save_exr(&dir.join(format!("{stem}_{name}.exr"))).map_err(e)?;
+                img.save_png(&dir.join(format!("{stem}_{name}.png")), cell.exposure).map_err(e)?;
+                flip.save_error_map_png(&dir.join(format!("{stem}_{name}_flip.png"))).map_err(e)?;
+            }
+        }
+        match self.rows.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, v)) => v.extend(tiles),
+            None => self.rows.push((key, tiles)),
+        }
+        Ok(())
+    }
+
+    /// Writes `sheet_<pattern>_<config>.png` files; returns their paths.
+    pub fn write(&self, dir: &Path, columns: u32) -> Result<Vec<PathBuf>, String> {
+        let mut paths = Vec::new();
+        for (key, tiles) in &self.rows {
+            let (w, h, rgb) = tile_rgb8(tiles, columns, 2).map_err(|e| e.to_string())?;
+            let path = dir.join(format!("sheet_{key}.png"));
+            save_rgb8_png(&path, w, h, &rgb).map_err(|e| e.to_string())?;
+            paths.push(path);
+        }
+        Ok(paths)
+    }
+}
+
+/// Writes results.json (an array of rows), results.csv, summary.md and
+/// meta.json (the spec, seed, version and command line).
+pub fn write_results(dir: &Path, spec: &CompareSpec, rows: &[Row], title: &str) -> Result<String, String> {
+    let json = serde_json::to_string_pretty(rows).map_err(|e| e.to_string())?;
+    write_file(&dir.join("results.json"), json)?;
+    write_file(&dir.join("results.csv"), sweep::rows_csv(rows))?;
+    let command: Vec<String> = std::env::args().collect();
+    let meta = serde_json::json!({
+        "fiberlod_version": env!("CARGO_PKG_VERSION"),
+        "command": command.join(" "),
+        "seed": spec.seed,
+        "spec": spec,
+        "threads": rayon::current_num_threads(),
+    });
+    write_file(&dir.join("meta.json"), serde_json::to_string_pretty(&meta).map_err(|e| e.to_string())?)?;
+    let summary = sweep::summarize(rows);
+    let mut md = String::new();
+    let _ = writeln!(md, "# {title}\n");
+    let _ = writeln!(md, "Command: `{}`  ", command.join(" "));
+    let _ = writeln!(
+        md,
+        "fiberlod {}, seed {}, image {}², K = {}, material: {}.  ",
+        env!("CARGO_PKG_VERSION"),
+        spec.seed,
+        spec.size,
+        spec.entries.iter().map(|e| e.k).max().unwrap_or(0),
+        spec.params.describe()
+    );
+    let _ = writeln!(
+        md,
+        "Relative MSE is MSE / mean(ref²) against the exact plane-ortho reference; the geometric mean is over the \
+configurations {}. ꟻLIP is LDR ꟻLIP at {} pixels per degree, one exposure per cell taken from the reference.",
+        spec.configs.join(", "),
+        spec.ppd
+    );
+    md += &sweep::summary_markdown(&summary);
+    let cols: Vec<&str> = spec.entries.iter().map(|e| e.name.as_str()).collect();
+    let _ = writeln!(
+        md,
+        "\nSheets (`sheet_<pattern>_<config>.png`): one row per LoD; columns: reference, {}, then the ꟻLIP map of each \
+in the same order. Each cell is the top-left {SHEET_CELL}×{SHEET_CELL} pixels.",
+        cols.join(", ")
+    );
+    write_file(&dir.join("summary.md"), &md)?;
+    Ok(md)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn eta_follows_the_average_rate() {
+        let e = |secs, done, len| eta_at_average_rate(Duration::from_secs(secs), done, len);
+        assert_eq!(e(60, 1, 4), Some(Duration::from_secs(180)));
+        assert_eq!(e(60, 4, 4), Some(Duration::ZERO));
+        assert_eq!(e(60, 0, 4), None);
+        assert_eq!(e(60, 5, 4), Some(Duration::ZERO));
+        assert_eq!(eta_text(e(60, 1, 4)), "3m00s");
+        assert_eq!(eta_text(Some(Duration::from_secs(3725))), "1h02m");
+        assert_eq!(eta_text(None), "?");
+    }
+}

@@ -1,0 +1,511 @@
+//! Scene files (TOML): mesh, camera, lights, material, tangent map and
+//! method. Unknown keys are refused, and every error names the file and
+//! the field.
+
+use fiberlod::bsdf::{Params, Preset};
+use glam::Vec3;
+use serde::Deserialize;
+use std::path::Path;
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    pub mesh: MeshSpec,
+    pub camera: Camera,
+    #[serde(rename = "light")]
+    pub lights: Vec<Light>,
+    #[serde(default)]
+    pub material: Material,
+    pub texture: Texture,
+    #[serde(default)]
+    pub render: RenderSpec,
+    /// The folder mesh paths are relative to (the scene file's).
+    #[serde(skip)]
+    pub base: std::path::PathBuf,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum MeshSpec {
+    /// A `size × size` plane facing +z.
+    Plane { size: f32 },
+    /// A flared skirt (the `dress` scene).
+    Skirt { waist_radius: f32, hem_radius: f32, length: f32, folds: u32 },
+    /// A round cloth over a round table.
+    Tablecloth { table_radius: f32, cloth_radius: f32, folds: u32 },
+    /// A `.obj`, `.gltf` or `.glb` file, relative to the scene file; its
+    /// UVs are multiplied by `texture.tiles`.
+    File { path: String },
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Camera {
+    Perspective { eye: [f32; 3], target: [f32; 3], up: [f32; 3], fov_deg: f32 },
+    Orthographic { eye: [f32; 3], target: [f32; 3], up: [f32; 3], height: f32 },
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Light {
+    /// `towards`: the direction towards the light (wi).
+    Directional {
+        towards: [f32; 3],
+        irradiance: f32,
+    },
+    Point {
+        position: [f32; 3],
+        intensity: f32,
+    },
+}
+
+/// A preset, optionally with some of its parameters replaced (angles in
+/// degrees, albedos as one grey value or RGB).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    #[serde(default)]
+    pub preset: Preset,
+    pub beta_r_deg: Option<f32>,
+    pub alpha_r_deg: Option<f32>,
+    pub beta_tt_deg: Option<f32>,
+    pub alpha_tt_deg: Option<f32>,
+    pub gamma_tt_deg: Option<f32>,
+    pub a_r: Option<Albedo>,
+    pub a_tt: Option<Albedo>,
+    pub a_d: Option<Albedo>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum Albedo {
+    Grey(f32),
+    Rgb([f32; 3]),
+}
+
+impl Albedo {
+    fn rgb(self) -> Vec3 {
+        match self {
+            Albedo::Grey(g) => Vec3::splat(g),
+            Albedo::Rgb(c) => Vec3::from(c),
+        }
+    }
+}
+
+impl Material {
+    pub fn params(&self) -> Params {
+        let mut p = self.preset.params();
+        let rad = |d: Option<f32>, v: &mut f32| {
+            if let Some(d) = d {
+                *v = d.to_radians();
+            }
+        };
+        rad(self.beta_r_deg, &mut p.beta_r);
+        rad(self.alpha_r_deg, &mut p.alpha_r);
+        rad(self.beta_tt_deg, &mut p.beta_tt);
+        rad(self.alpha_tt_deg, &mut p.alpha_tt);
+        rad(self.gamma_tt_deg, &mut p.gamma_tt);
+        for (a, v) in [(self.a_r, &mut p.a_r), (self.a_tt, &mut p.a_tt), (self.a_d, &mut p.a_d)] {
+            if let Some(a) = a {
+                *v = a.rgb();
+            }
+        }
+        p
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        for (name, v) in [
+            ("material.beta_r_deg", self.beta_r_deg),
+            ("material.beta_tt_deg", self.beta_tt_deg),
+            ("material.gamma_tt_deg", self.gamma_tt_deg),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && (0.5..=90.0).contains(&v)) {
+                    return Err(format!("{name} = {v} must be within 0.5..=90 degrees"));
+                }
+            }
+        }
+        for (name, v) in [("material.alpha_r_deg", self.alpha_r_deg), ("material.alpha_tt_deg", self.alpha_tt_deg)] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v.abs() <= 30.0) {
+                    return Err(format!("{name} = {v} must be within -30..=30 degrees"));
+                }
+            }
+        }
+        for (name, a) in [("material.a_r", self.a_r), ("material.a_tt", self.a_tt), ("material.a_d", self.a_d)] {
+            if let Some(a) = a {
+                let c = a.rgb();
+                if !(c.is_finite() && c.min_element() >= 0.0) {
+                    return Err(format!("{name} = {c} must be finite and non-negative"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Texture {
+    /// A .png/.exr tangent map or `builtin:knit|plain|twill|satin`, baked
+    /// for each method when the scene loads.
+    #[serde(default)]
+    pub map: Option<String>,
+    /// Or a `.flbake` file from `fiberlod bake` (relative to the scene
+    /// file), which every method then shades as it was baked.
+    #[serde(default)]
+    pub bake: Option<String>,
+    /// Map tiles across the mesh's UV range.
+    pub tiles: f32,
+    #[serde(default = "default_k")]
+    pub k: usize,
+}
+
+fn default_k() -> usize {
+    16
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderSpec {
+    pub method: String,
+    pub size: [u32; 2],
+    /// 1: one trilinear lookup (or `taps` of them); 2..=16: anisotropic
+    /// filtering, up to that many pieces along each pixel's footprint (as
+    /// many as its length over its width), each taking `taps` lookups, done
+    /// in the shader so that the `mip` reference takes the same ones. See
+    /// `fiberlod::footprint::aniso_tap`.
+    #[serde(default = "default_anisotropy")]
+    pub anisotropy: u16,
+    /// Footprint taps per pixel, or per anisotropic piece: 1, or 4 (its 2×2
+    /// quarters, each filtered at its own finer LoD; four times the cost,
+    /// closer to the pixel's box). See `fiberlod::footprint::tap` and
+    /// `aniso_tap`.
+    #[serde(default = "default_taps")]
+    pub taps: u32,
+    /// Geometry samples per pixel: 1, or 4 (4× MSAA: edges and triangles
+    /// cover their share of the pixel's box; each covered triangle is still
+    /// shaded once per pixel, with the pixel's footprint).
+    #[serde(default = "default_taps")]
+    pub msaa: u32,
+    /// Shading points per pixel along each axis: 1 to 4. The frame is drawn
+    /// at `ssaa` times its size and box-averaged (`crate::ssaa`), so each
+    /// of a pixel's `ssaa²` points is shaded at its own surface point, with
+    /// a footprint `1/ssaa` as wide: what a pixel spanning a fold needs,
+    /// which no filter of one footprint can give. `ssaa²` times the cost.
+    #[serde(default = "default_taps")]
+    pub ssaa: u32,
+}
+
+/// Also `render.msaa`'s and `render.ssaa`'s default.
+fn default_taps() -> u32 {
+    1
+}
+
+fn default_anisotropy() -> u16 {
+    1
+}
+
+impl RenderSpec {
+    /// The values `taps` may take.
+    pub const TAPS: [u32; 2] = [1, 4];
+    /// The values `msaa` may take (4 is the sample count WebGPU guarantees).
+    pub const MSAA: [u32; 2] = [1, 4];
+    /// The values `anisotropy` may take: 1 (off) up to the 16 lookups along
+    /// a footprint that engines expose.
+    pub const ANISOTROPY: std::ops::RangeInclusive<u16> = 1..=16;
+    /// The values `ssaa` may take.
+    pub const SSAA: [u32; 4] = [1, 2, 3, 4];
+    /// The largest side, in pixels, of a drawn frame (`size × ssaa`): the
+    /// texture size every WebGPU device allows.
+    pub const MAX_SIDE: u32 = 8192;
+
+    /// Why `size` pixels at `ssaa` points per axis cannot be drawn, if so.
+    pub fn check_size(size: (u32, u32), ssaa: u32) -> Result<(), String> {
+        let (w, h) = size;
+        if w == 0 || h == 0 || w.max(h).saturating_mul(ssaa) > Self::MAX_SIDE {
+            let by = if ssaa > 1 { format!(" × ssaa {ssaa}") } else { String::new() };
+            return Err(format!("size {w}x{h}{by} must be within 1..={} pixels a side", Self::MAX_SIDE));
+        }
+        Ok(())
+    }
+}
+
+impl Default for RenderSpec {
+    fn default() -> Self {
+        RenderSpec { method: "vmf".into(), size: [960, 540], anisotropy: 1, taps: 1, msaa: 1, ssaa: 1 }
+    }
+}
+
+impl SceneFile {
+    pub fn load(path: &Path) -> Result<SceneFile, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut s = Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        s.base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Ok(s)
+    }
+
+    /// Parses and checks ranges; errors name the field.
+    pub fn parse(text: &str) -> Result<SceneFile, String> {
+        let s: SceneFile = toml::from_str(text).map_err(|e| e.to_string().trim_end().replace('\n', " "))?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let pos = |name: &str, v: f32| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{name} = {v} must be a positive number"))
+            }
+        };
+        match &self.mesh {
+            MeshSpec::Plane { size } => pos("mesh.size", *size)?,
+            MeshSpec::Skirt { waist_radius, hem_radius, length, .. } => {
+                pos("mesh.waist_radius", *waist_radius)?;
+                pos("mesh.hem_radius", *hem_radius)?;
+                pos("mesh.length", *length)?;
+            }
+            MeshSpec::File { path } if path.is_empty() => return Err("mesh.path must name a mesh file".into()),
+            MeshSpec::File { .. } => {}
+            MeshSpec::Tablecloth { table_radius, cloth_radius, .. } => {
+                pos("mesh.table_radius", *table_radius)?;
+                if cloth_radius.is_nan() || *cloth_radius <= *table_radius {
+                    return Err(format!("mesh.cloth_radius = {cloth_radius} must exceed mesh.table_radius"));
+                }
+            }
+        }
+        let (eye, target, up) = self.camera.frame();
+        if (target - eye).length() < 1e-6 || !eye.is_finite() || !target.is_finite() {
+            return Err("camera.eye and camera.target must be distinct finite points".into());
+        }
+        if up.cross(target - eye).length() < 1e-6 {
+            return Err("camera.up must not be parallel to the view direction".into());
+        }
+        match self.camera {
+            Camera::Perspective { fov_deg, .. } if fov_deg.is_nan() || fov_deg <= 0.5 || fov_deg >= 170.0 => {
+                return Err(format!("camera.fov_deg = {fov_deg} is outside (0.5, 170)"))
+            }
+            Camera::Orthographic { height, .. } => pos("camera.height", height)?,
+            _ => {}
+        }
+        if self.lights.is_empty() || self.lights.len() > 4 {
+            return Err(format!("a scene needs 1 to 4 [[light]] tables, found {}", self.lights.len()));
+        }
+        for (i, l) in self.lights.iter().enumerate() {
+            match l {
+                Light::Directional { towards, irradiance } => {
+                    if Vec3::from(*towards).length() < 1e-6 {
+                        return Err(format!("light[{i}].towards must not be zero"));
+                    }
+                    pos(&format!("light[{i}].irradiance"), *irradiance)?;
+                }
+                Light::Point { intensity, .. } => pos(&format!("light[{i}].intensity"), *intensity)?,
+            }
+        }
+        self.material.validate()?;
+        match (&self.texture.map, &self.texture.bake) {
+            (Some(_), Some(_)) => return Err("texture: give either texture.map or texture.bake, not both".into()),
+            (None, None) => return Err("texture: give texture.map (a tangent map) or texture.bake (a .flbake)".into()),
+            _ => {}
+        }
+        pos("texture.tiles", self.texture.tiles)?;
+        if !RenderSpec::ANISOTROPY.contains(&self.render.anisotropy) {
+            return Err(format!(
+                "render.anisotropy = {} must be within {:?}",
+                self.render.anisotropy,
+                RenderSpec::ANISOTROPY
+            ));
+        }
+        if !RenderSpec::TAPS.contains(&self.render.taps) {
+            return Err(format!("render.taps = {} must be 1 or 4", self.render.taps));
+        }
+        if !RenderSpec::MSAA.contains(&self.render.msaa) {
+            return Err(format!("render.msaa = {} must be 1 or 4", self.render.msaa));
+        }
+        if !RenderSpec::SSAA.contains(&self.render.ssaa) {
+            return Err(format!("render.ssaa = {} must be 1, 2, 3 or 4", self.render.ssaa));
+        }
+        let [w, h] = self.render.size;
+        RenderSpec::check_size((w, h), self.render.ssaa).map_err(|e| format!("render.{e}"))?;
+        Ok(())
+    }
+
+    pub fn params(&self) -> Params {
+        self.material.params()
+    }
+
+    /// A path in the scene file, relative to the file's folder; `builtin:`
+    /// names pass through.
+    pub fn resolve(&self, path: &str) -> std::path::PathBuf {
+        if path.starts_with("builtin:") {
+            return path.into();
+        }
+        self.base.join(path)
+    }
+
+    /// The scene's mesh, with the texture's tiling.
+    pub fn mesh(&self) -> Result<crate::mesh::Mesh, String> {
+        use crate::mesh::Mesh;
+        let tiles = self.texture.tiles;
+        Ok(match &self.mesh {
+            MeshSpec::Plane { size } => Mesh::plane(*size, tiles),
+            MeshSpec::Skirt { waist_radius, hem_radius, length, folds } => {
+                Mesh::skirt(*waist_radius, *hem_radius, *length, *folds, tiles)
+            }
+            MeshSpec::Tablecloth { table_radius, cloth_radius, folds } => {
+                Mesh::tablecloth(*table_radius, *cloth_radius, *folds, tiles)
+            }
+            MeshSpec::File { path } => {
+                let mut m = crate::mesh_io::load(&self.base.join(path))?;
+                for v in &mut m.vertices {
+                    v.uv = [v.uv[0] * tiles, v.uv[1] * tiles];
+                }
+                m
+            }
+        })
+    }
+}
+
+impl Camera {
+    pub fn frame(&self) -> (Vec3, Vec3, Vec3) {
+        match *self {
+            Camera::Perspective { eye, target, up, .. } | Camera::Orthographic { eye, target, up, .. } => {
+                (Vec3::from(eye), Vec3::from(target), Vec3::from(up))
+            }
+        }
+    }
+
+    /// The view-projection matrix (wgpu clip space, depth in [0, 1]).
+    pub fn view_proj(&self, aspect: f32) -> glam::Mat4 {
+        let (eye, target, up) = self.frame();
+        let view = glam::Mat4::look_at_rh(eye, target, up);
+        let proj = match *self {
+            Camera::Perspective { fov_deg, .. } => glam::Mat4::perspective_rh(
+                fov_deg.to_radians(),
+                aspect,
+                0.01 * (target - eye).length(),
+                100.0 * (target - eye).length(),
+            ),
+            Camera::Orthographic { height, .. } => {
+                let (h, w) = (0.5 * height, 0.5 * height * aspect);
+                let d = (target - eye).length();
+                glam::Mat4::orthographic_rh(-w, w, -h, h, 0.01 * d, 100.0 * d)
+            }
+        };
+        proj * view
+    }
+}
+
+/// `value` of the option `flag` if it is one of `allowed`, else the error
+/// that names both ("--taps 3: use 1 or 4", "--ssaa 5: use 1, 2, 3 or 4").
+pub fn one_of(flag: &str, value: u32, allowed: &[u32]) -> Result<u32, String> {
+    if allowed.contains(&value) {
+        return Ok(value);
+    }
+    let names: Vec<String> = allowed.iter().map(u32::to_string).collect();
+    let list = match names.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+        _ => names.join(""),
+    };
+    Err(format!("{flag} {value}: use {list}"))
+}
+
+/// `--anisotropy n` if `render.anisotropy` allows it, else the error.
+pub fn anisotropy_flag(n: u16) -> Result<u16, String> {
+    if RenderSpec::ANISOTROPY.contains(&n) {
+        Ok(n)
+    } else {
+        Err(format!("--anisotropy {n}: use {:?} (lookups along the footprint)", RenderSpec::ANISOTROPY))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+[mesh]
+kind = "plane"
+size = 4.0
+[camera]
+kind = "perspective"
+eye = [0.0, -5.0, 2.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, 1.0]
+fov_deg = 40.0
+[[light]]
+kind = "directional"
+towards = [0.2, 0.3, -0.9]
+irradiance = 1.0
+[texture]
+map = "builtin:knit"
+tiles = 16
+"#;
+
+    /// The scene files shipped in `scenes/` parse and validate.
+    #[test]
+    fn shipped_scenes_parse() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+        for name in ["plane-ortho", "plane-persp", "dress", "tablecloth"] {
+            let s = SceneFile::load(&dir.join(format!("{name}.toml"))).unwrap_or_else(|e| panic!("{e}"));
+            assert!(!s.mesh().unwrap().indices.is_empty());
+        }
+    }
+
+    #[test]
+    fn parses_and_defaults() {
+        let s = SceneFile::parse(GOOD).unwrap();
+        assert_eq!(s.render.method, "vmf");
+        assert_eq!(s.texture.k, 16);
+        assert_eq!(s.material.preset, Preset::Demo);
+        assert_eq!(s.params(), Preset::Demo.params());
+        let s =
+            SceneFile::parse(&format!("{GOOD}[material]\npreset = \"silk\"\nbeta_r_deg = 4.0\na_d = 0.2\n")).unwrap();
+        let p = s.params();
+        assert_eq!((p.beta_r, p.a_d), (4f32.to_radians(), Vec3::splat(0.2)));
+        assert_eq!(p.beta_tt, Preset::Silk.params().beta_tt);
+        // Taps and anisotropy compose: 2 × 2 lookups per piece.
+        let s =
+            SceneFile::parse(&format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\ntaps = 4\nanisotropy = 8\n"))
+                .unwrap();
+        assert_eq!((s.render.taps, s.render.anisotropy, s.render.ssaa), (4, 8, 1));
+        let s = SceneFile::parse(&format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nssaa = 3\n")).unwrap();
+        assert_eq!(s.render.ssaa, 3);
+    }
+
+    #[test]
+    fn bad_scenes_name_the_field() {
+        let cases = [
+            (GOOD.replace("size = 4.0", "size = -1.0"), "mesh.size"),
+            (GOOD.replace("fov_deg = 40.0", "fov_deg = 400.0"), "camera.fov_deg"),
+            (GOOD.replace("towards = [0.2, 0.3, -0.9]", "towards = [0.0, 0.0, 0.0]"), "light[0].towards"),
+            (GOOD.replace("tiles = 16", "tiles = 0"), "texture.tiles"),
+            (GOOD.replace("map = \"builtin:knit\"\n", ""), "texture.map"),
+            (format!("{GOOD}[material]\nalpha_r_deg = 45.0\n"), "material.alpha_r_deg"),
+            (format!("{GOOD}[material]\na_tt = [0.5, -0.1, 0.5]\n"), "material.a_tt"),
+            (format!("{GOOD}[material]\nbeta_tt = 10.0\n"), "beta_tt"),
+            (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nanisotropy = 17\n"), "render.anisotropy"),
+            (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\ntaps = 2\n"), "render.taps"),
+            (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nmsaa = 8\n"), "render.msaa"),
+            (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nssaa = 5\n"), "render.ssaa"),
+            (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [4096, 8]\nssaa = 3\n"), "render.size 4096x8 × ssaa 3"),
+            (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [0, 8]\n"), "render.size"),
+            (GOOD.replace("kind = \"plane\"", "kind = \"sphere\""), "sphere"),
+            (GOOD.replace("irradiance = 1.0", "irradiance = 1.0\ncolour = 3"), "colour"),
+            (GOOD.replace("up = [0.0, 0.0, 1.0]", "up = [0.0, 1.0, -0.4]"), "camera.up"),
+            (
+                GOOD.replace("[[light]]\nkind = \"directional\"\ntowards = [0.2, 0.3, -0.9]\nirradiance = 1.0\n", ""),
+                "light",
+            ),
+        ];
+        for (text, field) in cases {
+            let e = SceneFile::parse(&text).unwrap_err();
+            assert!(e.contains(field), "expected '{field}' in: {e}");
+            assert!(!e.contains('\n'), "one line: {e}");
+        }
+        let e = SceneFile::load(Path::new("/nonexistent/scene.toml")).unwrap_err();
+        assert!(e.contains("/nonexistent/scene.toml"), "{e}");
+    }
+}

@@ -1,0 +1,272 @@
+//! A bake on the GPU: every statistic of every MIP level in one
+//! `texture_2d_array` with full mips, sampled trilinearly with repeat
+//! addressing, so hardware filtering is the same linear filter as
+//! `fiberlod::bake::Bake::sample`.
+//!
+//! Layers: 0 `(mean c·t, mean c)`, 1 `(xx, yy, zz, xy)` and 2 `(xz, yz)` of
+//! the mean second moment, `3 + j` cluster j's `(c·t, c)`, and with
+//! covariance `3 + K + j` cluster j's `(xx, yy, zz, xy)` and `3 + 2K + j/2`
+//! its `(xz, yz)` (`.xy` for even j, `.zw` for odd): two clusters share a
+//! layer, so vmf reads 2.5 layers per cluster, not 3.
+//!
+//! Storage is `rgba16float` by default ([`Storage`]): it halves the
+//! memory and bandwidth, filters on every device, and what it costs is
+//! measured against `rgba32float` (which keeps the GPU's statistics
+//! identical to the CPU's) by the test `f16_storage_cost_is_measured`
+//! (`--nocapture` prints it, per method and LoD). Filtering `rgba32float`
+//! needs the `FLOAT32_FILTERABLE` feature, which [`GpuBake::with_storage`]
+//! checks by name.
+//!
+//! The supersampled references read level 0 of layer 0 with
+//! `textureLoad`, which does not filter; they get their own `rgba32float`
+//! copy of it ([`GpuBake::level0`]), so their tangents are not rounded.
+
+use crate::{Gpu, GpuError};
+use fiberlod::bake::Bake;
+use fiberlod::filter::Method;
+
+/// How the statistics are stored on the GPU.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Storage {
+    #[default]
+    F16,
+    F32,
+}
+
+impl std::str::FromStr for Storage {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "f16" => Ok(Storage::F16),
+            "f32" => Ok(Storage::F32),
+            _ => Err(format!("unknown storage '{s}' (expected f16 or f32)")),
+        }
+    }
+}
+
+impl std::fmt::Display for Storage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Storage::F16 => "rgba16float",
+            Storage::F32 => "rgba32float",
+        })
+    }
+}
+
+pub struct GpuBake {
+    pub texture: wgpu::Texture,
+    pub view: wgpu::TextureView,
+    /// Level 0 of layer 0 `(c·t, c)` at full precision, for the references.
+    pub level0: wgpu::TextureView,
+    pub storage: Storage,
+    pub k: u32,
+    pub has_covariance: bool,
+    pub size: u32,
+    pub levels: u32,
+}
+
+/// The array layers of one level, layer-major, as RGBA32F texels.
+fn layers(b: &Bake, level: usize) -> Vec<[f32; 4]> {
+    let l = &b.levels[level];
+    let (n, k) = ((l.width * l.height) as usize, b.k());
+    let mut out = Vec::with_capacity(n * layer_count(b) as usize);
+    out.extend_from_slice(&l.mean);
+    out.extend(l.m2.iter().map(|m| [m[0], m[1], m[2], m[3]]));
+    out.extend(l.m2.iter().map(|m| [m[4], m[5], 0.0, 0.0]));
+    for j in 0..k {
+        out.extend((0..n).map(|i| l.clusters[i * k + j]));
+    }
+    if b.has_covariance() {
+        for j in 0..k {
+            out.extend((0..n).map(|i| {
+                let m = l.cluster_m2[i * k + j];
+                [m[0], m[1], m[2], m[3]]
+            }));
+        }
+        // Clusters 2p and 2p + 1 share one layer for (xz, yz).
+        for pair in 0..k.div_ceil(2) {
+            out.extend((0..n).map(|i| {
+                let a = l.cluster_m2[i * k + 2 * pair];
+                let b = if 2 * pair + 1 < k { l.cluster_m2[i * k + 2 * pair + 1] } else { [0.0; 6] };
+                [a[4], a[5], b[4], b[5]]
+            }));
+        }
+    }
+    out
+}
+
+/// Level 0's `(c·t, c)` as an `rgba32float` texture (not filtered).
+fn level0(gpu: &Gpu, b: &Bake) -> wgpu::TextureView {
+    let l = &b.levels[0];
+    let size = wgpu::Extent3d { width: l.width, height: l.height, depth_or_array_layers: 1 };
+    let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("bake level 0"),
+        size,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba32Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    gpu.queue.write_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture: &texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        bytemuck::cast_slice(&l.mean),
+        wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(16 * l.width), rows_per_image: Some(l.height) },
+        size,
+    );
+    texture.create_view(&Default::default())
+}
+
+pub fn layer_count(b: &Bake) -> u32 {
+    let k = b.k() as u32;
+    3 + if b.has_covariance() { 2 * k + k.div_ceil(2) } else { k }
+}
+
+impl GpuBake {
+    /// Refuses what `shader` cannot draw from this bake: vmf on the GPU reads
+    /// per-cluster second moments. Every renderer entry point (render and
+    /// timing alike) checks here.
+    pub fn check_method(&self, method: Method, shader: &str) -> Result<(), GpuError> {
+        if method == Method::Vmf && !self.has_covariance {
+            return Err(GpuError::Shader {
+                name: shader.into(),
+                msg: "vmf on the GPU reads per-cluster second moments; bake with covariance".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The bake in the default [`Storage`].
+    pub fn new(gpu: &Gpu, b: &Bake) -> Result<GpuBake, GpuError> {
+        Self::with_storage(gpu, b, Storage::default())
+    }
+
+    pub fn with_storage(gpu: &Gpu, b: &Bake, storage: Storage) -> Result<GpuBake, GpuError> {
+        if storage == Storage::F32 && !gpu.device.features().contains(wgpu::Features::FLOAT32_FILTERABLE) {
+            return Err(GpuError::Device {
+                adapter: gpu.info.name.clone(),
+                msg: "the device cannot filter rgba32float textures (feature FLOAT32_FILTERABLE)".into(),
+            });
+        }
+        let size = b.levels[0].width;
+        let depth = layer_count(b);
+        let max_layers = gpu.device.limits().max_texture_array_layers;
+        if depth > max_layers {
+            return Err(GpuError::Device {
+                adapter: gpu.info.name.clone(),
+                msg: format!("a K = {} bake needs {depth} texture layers; the device allows {max_layers}", b.k()),
+            });
+        }
+        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("bake"),
+            size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: depth },
+            mip_level_count: b.levels.len() as u32,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: match storage {
+                Storage::F16 => wgpu::TextureFormat::Rgba16Float,
+                Storage::F32 => wgpu::TextureFormat::Rgba32Float,
+            },
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        for (li, l) in b.levels.iter().enumerate() {
+            let data = layers(b, li);
+            let halves: Vec<half::f16>;
+            let (bytes, texel): (&[u8], u32) = match storage {
+                Storage::F32 => (bytemuck::cast_slice(&data), 16),
+                Storage::F16 => {
+                    halves = data.iter().flatten().map(|&x| half::f16::from_f32(x)).collect();
+                    (bytemuck::cast_slice(&halves), 8)
+                }
+            };
+            gpu.queue.write_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &texture,
+                    mip_level: li as u32,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                bytes,
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(texel * l.width),
+                    rows_per_image: Some(l.height),
+                },
+                wgpu::Extent3d { width: l.width, height: l.height, depth_or_array_layers: depth },
+            );
+        }
+        let view = texture.create_view(&wgpu::TextureViewDescriptor {
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        });
+        Ok(GpuBake {
+            texture,
+            view,
+            level0: level0(gpu, b),
+            storage,
+            k: b.k() as u32,
+            has_covariance: b.has_covariance(),
+            size,
+            levels: b.levels.len() as u32,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fiberlod::bake::BakeOptions;
+    use fiberlod::filter::Method;
+    use fiberlod::ortho::{OrthoView, CONFIGS};
+    use fiberlod::texture::{generate, Pattern, PatternParams};
+    use fiberlod::{metrics, reference};
+
+    /// What f16 storage costs: the GPU's plane-ortho images of vmf from
+    /// the same bake stored as rgba16float and as rgba32float, against the
+    /// exact reference, geometric mean over the 8 configurations. f16
+    /// rounds every statistic to 11 significant bits (and small clusters'
+    /// second moments at coarse levels to subnormals), so it may add at
+    /// most 1e-6 at LoD 0, where vmf is otherwise exact, and at most 10 % of
+    /// vmf's own error at coarser LoDs.
+    #[test]
+    fn f16_storage_cost_is_measured() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let r = crate::passes::ortho::OrthoRenderer::new(&gpu).unwrap();
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let b = Bake::new(&map, BakeOptions::default()).unwrap();
+        let (g16, g32) = (
+            GpuBake::with_storage(&gpu, &b, Storage::F16).unwrap(),
+            GpuBake::with_storage(&gpu, &b, Storage::F32).unwrap(),
+        );
+        let p = Default::default();
+        for lod in [0.0, 2.0, 4.0, 6.0] {
+            let (mut e32, mut e16) = (0.0f64, 0.0f64);
+            for cfg in CONFIGS {
+                let view = OrthoView { width: 32, height: 32, lod, offset: (0.0, 0.0) };
+                let exact = reference::render(&map, &p, &view, cfg.wi(), cfg.wo());
+                let err = |g: &GpuBake| {
+                    let img = r.render(&gpu, g, Method::Vmf, &p, &view, (cfg.wi(), cfg.wo())).unwrap();
+                    metrics::rel_mse(&img, &exact).unwrap().max(1e-30).ln() / 8.0
+                };
+                e32 += err(&g32);
+                e16 += err(&g16);
+            }
+            let (e32, e16) = (e32.exp(), e16.exp());
+            eprintln!("LoD {lod}: vmf geometric-mean relative MSE, rgba32float {e32:.2e}, rgba16float {e16:.2e}");
+            if lod == 0.0 {
+                assert!(e16 <= 1e-6, "LoD 0: {e16}");
+            } else {
+                assert!(e16 <= 1.1 * e32, "LoD {lod}: {e16} vs {e32}");
+            }
+        }
+    }
+}

@@ -1,0 +1,459 @@
+//! Runs the WGSL functions on arrays of inputs (the compute entry points of
+//! `shaders/harness.wgsl`) and reads the results back.
+
+use crate::uniforms::GpuParams;
+use crate::{pass, Gpu, GpuError};
+use bytemuck::{Pod, Zeroable};
+use fiberlod::bsdf::Params;
+use wgpu::util::DeviceExt;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct Uniforms {
+    params: GpuParams,
+    n: u32,
+    k: u32,
+    _pad: [u32; 2],
+}
+
+/// One dispatch of a harness entry point over `n` cases.
+#[derive(Clone, Copy)]
+pub struct Job<'a> {
+    pub entry: &'a str,
+    pub params: &'a Params,
+    pub n: usize,
+    /// Clusters per case (`filter_cases` only).
+    pub k: usize,
+    pub inputs: &'a [[f32; 4]],
+    pub clusters: &'a [[f32; 4]],
+    pub n_out: usize,
+}
+
+/// The harness shader, compiled once per device, and its one layout (every
+/// entry point sees all four bindings, used or not).
+pub struct Harness {
+    module: wgpu::ShaderModule,
+    layout: wgpu::BindGroupLayout,
+    pipeline_layout: wgpu::PipelineLayout,
+}
+
+impl Harness {
+    pub fn new(gpu: &Gpu) -> Result<Harness, GpuError> {
+        let module = pass::module(gpu, "harness")?;
+        let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
+            count: None,
+        };
+        let storage = |read_only| wgpu::BufferBindingType::Storage { read_only };
+        let layout = gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("harness"),
+            entries: &[
+                entry(0, wgpu::BufferBindingType::Uniform),
+                entry(1, storage(true)),
+                entry(2, storage(true)),
+                entry(3, storage(false)),
+            ],
+        });
+        let pipeline_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("harness"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        Ok(Harness { module, layout, pipeline_layout })
+    }
+
+    /// Runs one [`Job`]; returns its `n_out` vec4s.
+    pub fn run(&self, gpu: &Gpu, job: &Job) -> Result<Vec<[f32; 4]>, GpuError> {
+        let Job { entry, params, n, k, inputs, clusters, n_out } = *job;
+        let dev = &gpu.device;
+        let u = Uniforms { params: params.into(), n: n as u32, k: k as u32, _pad: [0; 2] };
+        let storage = |label: &str, data: &[[f32; 4]]| {
+            // Bindings may not be empty.
+            let fallback = [[0.0f32; 4]];
+            let data = if data.is_empty() { &fallback[..] } else { data };
+            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytemuck::cast_slice(data),
+                usage: wgpu::BufferUsages::STORAGE,
+            })
+        };
+        let ubuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("uniforms"),
+            contents: bytemuck::bytes_of(&u),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let ibuf = storage("inputs", inputs);
+        let cbuf = storage("clusters", clusters);
+        let size = (n_out.max(1) * 16) as u64;
+        let obuf = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("outputs"),
+            size,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let readback = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let pipeline = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(entry),
+            layout: Some(&self.pipeline_layout),
+            module: &self.module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(entry),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: ubuf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: ibuf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: cbuf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: obuf.as_entire_binding() },
+            ],
+        });
+        let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(entry) });
+        {
+            let mut pass =
+                enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(entry), timestamp_writes: None });
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.dispatch_workgroups((n as u32).div_ceil(64).max(1), 1, 1);
+        }
+        enc.copy_buffer_to_buffer(&obuf, 0, &readback, 0, size);
+        gpu.queue.submit([enc.finish()]);
+        let (tx, rx) = std::sync::mpsc::channel();
+        readback.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Readback(e.to_string()))?;
+        rx.recv().map_err(|e| GpuError::Readback(e.to_string()))?.map_err(|e| GpuError::Readback(e.to_string()))?;
+        let view = readback.slice(..).get_mapped_range().map_err(|e| GpuError::Readback(e.to_string()))?;
+        let out: Vec<[f32; 4]> = bytemuck::cast_slice(&view[..n_out * 16]).to_vec();
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! GPU/CPU agreement on ≥ 10⁴ random inputs per function.
+    //!
+    //! Tolerance: 1e-4 of the value. Both sides run in `f32`; they differ in
+    //! the order of operations and in the transcendental functions (the GPU's
+    //! `exp`, `atan2`, `acos` against the CPU's, a few ulps each). A lobe's
+    //! exponent `x²/2β²` magnifies a relative error ε in `x` into `2·(x²/2β²)·ε`,
+    //! which stays below 1e-5 for every value above the floor. The floor:
+    //! values below 1e-6 of the largest case are compared absolutely, since
+    //! a relative error of e⁻³⁰ says nothing.
+    use super::*;
+    use fiberlod::bake::{Bake, BakeOptions, Channels, Stats};
+    use fiberlod::bsdf::{self, Angles, Preset};
+    use fiberlod::filter::{Method, Vmf, VmfOptions};
+    use fiberlod::texture::{generate, Pattern, PatternParams};
+    use fiberlod::{footprint, vmf};
+    use glam::Vec3;
+
+    const N: usize = 10_000;
+
+    fn gpu() -> (Gpu, Harness) {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        eprintln!("GPU: {gpu}");
+        let h = Harness::new(&gpu).unwrap_or_else(|e| panic!("{e}"));
+        (gpu, h)
+    }
+
+    use fiberlod::rng::SplitMix64 as Rng;
+
+    fn v4(v: Vec3, w: f32) -> [f32; 4] {
+        [v.x, v.y, v.z, w]
+    }
+
+    /// Asserts every GPU value matches its CPU twin (see the module doc).
+    fn assert_close(what: &str, gpu: &[f32], cpu: &[f32]) {
+        let scale = cpu.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        let floor = 1e-6 * scale;
+        let mut worst = (0.0f32, 0);
+        for (i, (g, c)) in gpu.iter().zip(cpu).enumerate() {
+            assert!(g.is_finite(), "{what}[{i}]: GPU value {g} is not finite");
+            let e = (g - c).abs() / c.abs().max(floor);
+            if e > worst.0 {
+                worst = (e, i);
+            }
+        }
+        eprintln!("{what}: worst relative error {:.2e} at case {}", worst.0, worst.1);
+        assert!(worst.0 <= 1e-4, "{what}[{}]: GPU {} vs CPU {}", worst.1, gpu[worst.1], cpu[worst.1]);
+    }
+
+    /// The MIP kernel's texel draw and the LoD rule (`footprint.wgsl`)
+    /// against `fiberlod::footprint` on 10⁴ random footprints. The draw
+    /// is integer-valued: it must agree exactly, except where a coordinate
+    /// lands within f32 rounding of a tap or block edge, which at these
+    /// coordinates (|uv·size| < 2¹²) is a fraction ~1e-4 of the cases; the
+    /// bound is 1e-3, and a disagreement may only be a neighbouring texel.
+    /// The LoD agrees to 1e-4 (log2 in f32 errs by ~1e-7).
+    #[test]
+    fn footprint_functions_agree() {
+        let (gpu, h) = gpu();
+        let mut rng = Rng::new(5);
+        let p = Params::default();
+        let (mut inputs, mut cpu) = (Vec::new(), Vec::new());
+        for _ in 0..N {
+            let size = 1u32 << (rng.next_f32() * 9.0) as u32;
+            let uv = glam::Vec2::new(rng.next_f32() * 8.0 - 4.0, rng.next_f32() * 8.0 - 4.0);
+            let lod = rng.next_f32() * 11.0 - 1.0;
+            let xi = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+            let mut d = || (rng.next_f32() * 2.0 - 1.0) * 10f32.powf(rng.next_f32() * 5.0 - 2.0);
+            let (dx, dy) = (glam::Vec2::new(d(), d()), glam::Vec2::new(d(), d()));
+            inputs.extend([[uv.x, uv.y, lod, size as f32], [xi[0], xi[1], xi[2], 0.0], [dx.x, dx.y, dy.x, dy.y]]);
+            let (tx, ty) = footprint::mip_kernel_texel(uv, lod, size, xi);
+            cpu.push((tx, ty, footprint::lod_from_derivatives(dx, dy, size), size));
+        }
+        let out = h
+            .run(
+                &gpu,
+                &Job { entry: "footprint_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: N },
+            )
+            .unwrap();
+        let mut differ = 0;
+        for (i, (g, &(tx, ty, lod, size))) in out.iter().zip(&cpu).enumerate() {
+            if (g[0] as u32, g[1] as u32) != (tx, ty) {
+                differ += 1;
+                let near = |a: u32, b: u32| a.abs_diff(b) <= 1 || a.abs_diff(b) == size - 1;
+                assert!(near(g[0] as u32, tx) && near(g[1] as u32, ty), "case {i}: GPU {g:?} vs CPU ({tx}, {ty})");
+            }
+            assert!((g[2] - lod).abs() <= 1e-4, "case {i}: LoD GPU {} vs CPU {lod}", g[2]);
+        }
+        eprintln!("MIP kernel draw: {differ} of {N} cases differ by one texel");
+        assert!(differ as f64 <= 1e-3 * N as f64, "{differ} of {N} draws differ");
+    }
+
+    /// The footprint taps: the same UV and LoD on both sides to f32
+    /// rounding (1e-5 of the UV's magnitude; the LoD exactly).
+    #[test]
+    fn footprint_taps_agree() {
+        let (gpu, h) = gpu();
+        let mut rng = Rng::new(9);
+        let p = Params::default();
+        let (mut inputs, mut cpu) = (Vec::new(), Vec::new());
+        for _ in 0..N {
+            let uv = glam::Vec2::new(rng.next_f32() * 8.0 - 4.0, rng.next_f32() * 8.0 - 4.0);
+            let mut d = || (rng.next_f32() * 2.0 - 1.0) * 10f32.powf(rng.next_f32() * 4.0 - 4.0);
+            let (dx, dy) = (glam::Vec2::new(d(), d()), glam::Vec2::new(d(), d()));
+            let lod = rng.next_f32() * 10.0;
+            let n = if rng.next_f32() < 0.25 { 1 } else { 4 };
+            let s = (rng.next_f32() * 4.0) as u32 % 4;
+            inputs.extend([[uv.x, uv.y, lod, (s + 8 * n) as f32], [dx.x, dx.y, dy.x, dy.y]]);
+            cpu.push(footprint::tap(uv, dx, dy, lod, s, n));
+        }
+        let job =
+            Job { entry: "footprint_tap_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: N };
+        let out = h.run(&gpu, &job).unwrap();
+        for (i, (g, (uv, lod))) in out.iter().zip(&cpu).enumerate() {
+            let tol = 1e-5 * uv.abs().max_element().max(1.0);
+            assert!((g[0] - uv.x).abs() <= tol && (g[1] - uv.y).abs() <= tol, "case {i}: GPU {g:?} vs CPU {uv}");
+            assert_eq!(g[2], *lod, "case {i}: LoD");
+        }
+    }
+
+    /// The anisotropic lookups, one or 2 × 2 per piece: the same count on
+    /// both sides, and the same UV and LoD to f32 rounding (1e-5 of the
+    /// UV's magnitude, 1e-4 of a level). The derivatives' components span
+    /// four decades each, so the footprints run from round to needle-thin;
+    /// a tenth are degenerate (dy = 0 or parallel to dx), which takes every
+    /// tap allowed.
+    #[test]
+    fn anisotropic_taps_agree() {
+        let (gpu, h) = gpu();
+        let mut rng = Rng::new(21);
+        let p = Params::default();
+        let (mut inputs, mut cpu) = (Vec::new(), Vec::new());
+        let mut counts = [0usize; 17];
+        for i in 0..N {
+            let uv = glam::Vec2::new(rng.next_f32() * 8.0 - 4.0, rng.next_f32() * 8.0 - 4.0);
+            let mut d = || (rng.next_f32() * 2.0 - 1.0) * 10f32.powf(rng.next_f32() * 4.0 - 5.0);
+            let dx = glam::Vec2::new(d(), d());
+            let dy = match i % 20 {
+                0 => glam::Vec2::ZERO,
+                1 => dx * -0.5,
+                _ => glam::Vec2::new(d(), d()),
+            };
+            let size = 1u32 << (4 + (rng.next_f32() * 6.0) as u32);
+            let max = 2 + (rng.next_f32() * 15.0) as u32 % 15;
+            let m = 1 + i as u32 % 2;
+            let s = (rng.next_f32() * 64.0) as u32 % 64;
+            inputs
+                .extend([[uv.x, uv.y, size as f32, (s + 64 * (max + 32 * (m - 1))) as f32], [dx.x, dx.y, dy.x, dy.y]]);
+            let n = footprint::aniso_taps(dx, dy, max);
+            counts[n as usize] += 1;
+            let (uv, lod) = footprint::aniso_tap(uv, dx, dy, size, s % (n * m * m), n, m);
+            cpu.push((uv, lod, n));
+        }
+        let job = Job { entry: "aniso_tap_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: N };
+        let out = h.run(&gpu, &job).unwrap();
+        let mut count_differs = 0;
+        for (i, (g, (uv, lod, n))) in out.iter().zip(&cpu).enumerate() {
+            // A ratio within rounding of an integer may round either way.
+            if g[3] != *n as f32 {
+                count_differs += 1;
+                continue;
+            }
+            let tol = 1e-5 * uv.abs().max_element().max(1.0);
+            assert!((g[0] - uv.x).abs() <= tol && (g[1] - uv.y).abs() <= tol, "case {i}: GPU {g:?} vs CPU {uv}");
+            assert!((g[2] - lod).abs() <= 1e-4, "case {i}: LoD {} vs {lod}", g[2]);
+        }
+        eprintln!("anisotropic taps: counts {counts:?}; {count_differs} of {N} counts differ");
+        assert!(count_differs as f64 <= 1e-3 * N as f64, "{count_differs} counts differ");
+        assert!(counts[1] > N / 50 && counts[2..16].iter().filter(|&&c| c > 0).count() >= 10, "{counts:?}");
+    }
+
+    #[test]
+    fn bcsdf_lobes_agree() {
+        let (gpu, h) = gpu();
+        let mut rng = Rng::new(1);
+        for preset in [Preset::Demo, Preset::Silk, Preset::Cotton] {
+            let p = preset.params();
+            let mut inputs = Vec::new();
+            let mut cases = Vec::new();
+            for i in 0..N {
+                let (t, wi, mut wo) = (rng.unit_vector(), rng.unit_vector(), rng.unit_vector());
+                if i % 10 == 0 {
+                    wo = -wi; // forward scattering
+                }
+                let c = rng.next_f32();
+                inputs.extend([v4(t, c), v4(wi, 0.0), v4(wo, 0.0)]);
+                cases.push((t, c, wi, wo));
+            }
+            let out = h
+                .run(
+                    &gpu,
+                    &Job { entry: "bcsdf_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: 5 * N },
+                )
+                .unwrap();
+            let names = ["R", "TT", "D", "S", "response"];
+            for (slot, name) in names.iter().enumerate() {
+                let (mut g, mut c) = (Vec::new(), Vec::new());
+                for (i, &(t, cov, wi, wo)) in cases.iter().enumerate() {
+                    let a = Angles::new(t, wi, wo);
+                    let cpu = match slot {
+                        0 => bsdf::eval_r(&p, &a),
+                        1 => bsdf::eval_tt(&p, &a),
+                        2 => bsdf::eval_d(&p),
+                        3 => bsdf::eval(&p, t, wi, wo),
+                        _ => bsdf::response(&p, t, cov, wi, wo),
+                    };
+                    g.extend_from_slice(&out[5 * i + slot][..3]);
+                    c.extend_from_slice(&cpu.to_array());
+                }
+                assert_close(&format!("{preset:?} {name}"), &g, &c);
+            }
+        }
+    }
+
+    #[test]
+    fn vmf_helpers_agree() {
+        let (gpu, h) = gpu();
+        let mut rng = Rng::new(2);
+        let mut inputs = Vec::new();
+        let mut cases = Vec::new();
+        for i in 0..N {
+            let kappa = if i % 7 == 0 { 1e-3 * rng.next_f32() } else { 10f32.powf(-2.0 + 6.0 * rng.next_f32()) };
+            let r = if i % 11 == 0 { 1.0 - 1e-6 * rng.next_f32() } else { rng.next_f32() };
+            let mu = rng.unit_vector();
+            let t = vmf::sample(mu, kappa.min(300.0), rng.next_f32(), rng.next_f32());
+            inputs.extend([v4(t, kappa), v4(mu, r)]);
+            cases.push((t, kappa, mu, r));
+        }
+        let out = h
+            .run(
+                &gpu,
+                &Job {
+                    entry: "vmf_cases",
+                    params: &Params::default(),
+                    n: N,
+                    k: 0,
+                    inputs: &inputs,
+                    clusters: &[],
+                    n_out: N,
+                },
+            )
+            .unwrap();
+        let col = |j: usize| out.iter().map(|o| o[j]).collect::<Vec<f32>>();
+        let pdf: Vec<f32> = cases.iter().map(|&(t, k, mu, _)| vmf::pdf(t, mu, k)).collect();
+        let a: Vec<f32> = cases.iter().map(|&(_, k, _, _)| vmf::mean_resultant_length(k)).collect();
+        let kr: Vec<f32> = cases.iter().map(|&(_, _, _, r)| vmf::kappa_from_r(r)).collect();
+        let km: Vec<f32> = cases.iter().map(|&(_, _, mu, r)| vmf::from_mean(mu * r).1).collect();
+        assert_close("vmf pdf", &col(0), &pdf);
+        assert_close("A(κ)", &col(1), &a);
+        assert_close("κ(r)", &col(2), &kr);
+        // from_mean goes through |μ·r|, whose f32 rounding near r = 1 moves κ
+        // by up to 1e-7/(1−r)²·… ; compare it only where 1 − r ≥ 1e-3.
+        let keep: Vec<usize> = (0..N).filter(|&i| cases[i].3 < 0.999).collect();
+        let pick = |v: &[f32]| keep.iter().map(|&i| v[i]).collect::<Vec<f32>>();
+        assert_close("κ of a mean vector", &pick(&col(3)), &pick(&km));
+    }
+
+    /// Every filter's per-pixel evaluation from statistics sampled from real
+    /// bakes, at random positions, LoDs and directions.
+    #[test]
+    fn filters_agree() {
+        let (gpu, h) = gpu();
+        let mut rng = Rng::new(3);
+        let p = Params::default();
+        let k = 16;
+        for pattern in [Pattern::Knit, Pattern::Twill] {
+            let map =
+                generate(pattern, &PatternParams { resolution: 64, ..PatternParams::default_for(pattern) }).unwrap();
+            let bake = Bake::new(&map, BakeOptions { k, ..BakeOptions::default() }).unwrap();
+            let mut inputs = Vec::new();
+            let mut clusters = Vec::new();
+            let mut cases = Vec::new();
+            let mut s = Stats::default();
+            for _ in 0..N {
+                bake.sample(rng.next_f32(), rng.next_f32(), rng.next_f32() * bake.max_lod(), Channels::ALL, &mut s);
+                let (wi, wo) = (rng.unit_vector(), rng.unit_vector());
+                inputs.extend([
+                    v4(wi, 0.0),
+                    v4(wo, 0.0),
+                    s.mean,
+                    [s.m2[0], s.m2[1], s.m2[2], s.m2[3]],
+                    [s.m2[4], s.m2[5], 0.0, 0.0],
+                ]);
+                for (cl, m) in s.clusters.iter().zip(&s.cluster_m2) {
+                    clusters.extend([*cl, [m[0], m[1], m[2], m[3]], [m[4], m[5], 0.0, 0.0]]);
+                }
+                cases.push((s.clone(), wi, wo));
+            }
+            let out = h
+                .run(
+                    &gpu,
+                    &Job {
+                        entry: "filter_cases",
+                        params: &p,
+                        n: N,
+                        k,
+                        inputs: &inputs,
+                        clusters: &clusters,
+                        n_out: 5 * N,
+                    },
+                )
+                .unwrap();
+            let scalar_vmf = Vmf { params: p, options: VmfOptions::default() };
+            for (slot, m) in Method::ALL.iter().enumerate() {
+                let f = m.filter(p);
+                let (mut g, mut c) = (Vec::new(), Vec::new());
+                for (i, (s, wi, wo)) in cases.iter().enumerate() {
+                    // vmf's CPU twin of this WGSL is the readable scalar path.
+                    let cpu = if *m == Method::Vmf { scalar_vmf.eval_scalar(s, *wi, *wo) } else { f.eval(s, *wi, *wo) };
+                    g.extend_from_slice(&out[5 * i + slot][..3]);
+                    c.extend_from_slice(&cpu.to_array());
+                }
+                assert_close(&format!("{pattern} {m}"), &g, &c);
+            }
+        }
+    }
+}

@@ -1,0 +1,879 @@
+//! Meshes under the scene file's camera and lights, shaded with any method.
+
+use crate::bake_texture::GpuBake;
+use crate::passes::accumulate::Accumulation;
+use crate::passes::ssaa::Resolve;
+use crate::timing;
+pub use crate::timing::FrameTimes;
+use crate::uniforms::GpuParams;
+use crate::{pass, Gpu, GpuError};
+use bytemuck::{Pod, Zeroable};
+use fiberlod::filter::Method;
+use fiberlod::image::Image;
+use fiberlod_scene::mesh::{Mesh, Vertex};
+use fiberlod_scene::scene_file::{Camera, Light, RenderSpec, SceneFile};
+use wgpu::util::DeviceExt;
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct GpuLight {
+    pos_or_dir: [f32; 4],
+    radiance: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct SceneUniforms {
+    view_proj: [[f32; 4]; 4],
+    eye: [f32; 4],
+    params: GpuParams,
+    lights: [GpuLight; 4],
+    n_lights: u32,
+    _pad: [u32; 3],
+    jitter: [f32; 2],
+    _pad2: [f32; 2],
+    xi: [f32; 4],
+}
+
+const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// The scene shader's id of `method`, once the frame's bake can feed it.
+fn method_id(frame: &Frame, method: Method) -> Result<u32, GpuError> {
+    frame.bake.check_method(method, "scene")?;
+    Ok(method.index() as u32)
+}
+
+/// The footprint lookups a pipeline compiles in (`mesh_common.wgsl`'s
+/// TAPS and ANISO): `taps` fixed ones (1, or 4 quarters), or, with `aniso`
+/// above 1, up to `aniso` along each pixel's major axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct Taps {
+    taps: u32,
+    aniso: u32,
+}
+
+impl Taps {
+    fn of(r: &RenderSpec) -> Taps {
+        Taps { taps: r.taps, aniso: r.anisotropy as u32 }
+    }
+}
+
+/// What one image shows: a scene file's camera and lights over `mesh`,
+/// shaded from `bake`, at `size` pixels (drawn at `render.ssaa` times that
+/// and resolved, except by the pixel reference, which jitters instead).
+#[derive(Clone, Copy)]
+pub struct Frame<'a> {
+    pub scene: &'a SceneFile,
+    pub mesh: &'a Mesh,
+    pub bake: &'a GpuBake,
+    pub size: (u32, u32),
+}
+
+/// Draws meshes with one fragment program: `scene` (a filter method) or
+/// `reference` (one supersampling pass). Each method (or kernel), K and
+/// number of footprint taps gets its own pipeline, made on first use, with
+/// them compiled in as
+/// pipeline-overridable constants: as an engine would, so that no method
+/// pays for another's branches (a software rasterizer runs both sides of a
+/// branch under a mask).
+pub struct MeshRenderer {
+    shader: &'static str,
+    module: wgpu::ShaderModule,
+    layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32, Taps, u32), wgpu::RenderPipeline>>,
+    /// The references' accumulation pass, compiled on first use.
+    accumulate: std::sync::OnceLock<wgpu::ComputePipeline>,
+    /// `render.ssaa`'s resolve pass, compiled on first use.
+    resolve: std::sync::OnceLock<wgpu::ComputePipeline>,
+}
+
+impl MeshRenderer {
+    /// The filtered renderer.
+    pub fn new(gpu: &Gpu) -> Result<MeshRenderer, GpuError> {
+        Self::with_shader(gpu, "scene")
+    }
+
+    /// The supersampled reference's pass.
+    pub fn reference(gpu: &Gpu) -> Result<MeshRenderer, GpuError> {
+        Self::with_shader(gpu, "reference")
+    }
+
+    fn with_shader(gpu: &Gpu, shader: &'static str) -> Result<MeshRenderer, GpuError> {
+        let module = pass::module(gpu, shader)?;
+        let layout = pass::stats_layout(gpu, wgpu::ShaderStages::VERTEX_FRAGMENT);
+        Ok(MeshRenderer {
+            shader,
+            module,
+            layout,
+            sampler: pass::trilinear_sampler(gpu),
+            pipelines: Default::default(),
+            accumulate: Default::default(),
+            resolve: Default::default(),
+        })
+    }
+
+    /// The pipeline of shader id `id` (a method's index, or a kernel) at `k`
+    /// clusters, `taps` footprint taps and `samples` per pixel.
+    fn pipeline(&self, gpu: &Gpu, id: u32, k: u32, taps: Taps, samples: u32) -> wgpu::RenderPipeline {
+        let mut cache = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
+        cache
+            .entry((id, k, taps, samples))
+            .or_insert_with(|| {
+                let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x2, 2 => Float32x3, 3 => Float32x3, 4 => Float32x3];
+                let buffers = [Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<Vertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &attributes,
+                })];
+                let depth = wgpu::DepthStencilState {
+                    format: DEPTH,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                };
+                // Cloth is seen from both sides; nothing is culled.
+                let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
+                let (t, a) = (("TAPS", taps.taps as f64), ("ANISO", taps.aniso as f64));
+                let scene_constants = [("METHOD", id as f64), ("K", k as f64), t, a];
+                let reference_constants = [("KERNEL", id as f64), t, a];
+                let constants: &[(&str, f64)] =
+                    if self.shader == "reference" { &reference_constants } else { &scene_constants };
+                pass::hdr_pipeline(gpu, &self.module, &self.layout, &buffers, primitive, Some(depth), constants, samples)
+            })
+            .clone()
+    }
+
+    /// Renders `mesh` as `scene` describes, with `method` over `bake`, at
+    /// `size` pixels; returns linear radiance.
+    pub fn render(&self, gpu: &Gpu, frame: &Frame, method: Method) -> Result<Image, GpuError> {
+        self.draw(gpu, frame, method_id(frame, method)?)
+    }
+
+    /// The supersampled reference (MATH.md §7) over `kernel`: `spp`
+    /// passes whose sample points are stratified on a ⌈√spp⌉² grid (one
+    /// seeded random point per stratum, strata taken in a seeded order),
+    /// accumulated on the GPU in `f32` by Welford's update
+    /// ([`Accumulation`]). [`Kernel::Pixel`] jitters the whole pass
+    /// within the pixel by that point; [`Kernel::Mip`] maps it through the
+    /// trilinear kernel's inverse CDF, with a third seeded number for the
+    /// level. Returns the mean and the per-pixel standard error of the mean,
+    /// `√(var / n)` with the sample variance — conservative for stratified
+    /// samples, whose true error is lower. `progress(done, spp)` is called
+    /// after every pass.
+    pub fn supersample(
+        &self,
+        gpu: &Gpu,
+        frame: &Frame,
+        spp: u32,
+        seed: u64,
+        kernel: Kernel,
+        mut progress: impl FnMut(u32, u32),
+    ) -> Result<(Image, Image), GpuError> {
+        let (w, h) = frame.size;
+        let m = (spp as f64).sqrt().ceil().max(1.0) as u32;
+        let mut rng = fiberlod::rng::SplitMix64::new(seed ^ 0xF1BE_5EED);
+        let mut next = move || rng.next_f64();
+        // A seeded permutation of the strata, so any spp ≤ m² covers them evenly.
+        let mut strata: Vec<u32> = (0..m * m).collect();
+        for i in (1..strata.len()).rev() {
+            strata.swap(i, (next() * (i + 1) as f64) as usize % (i + 1));
+        }
+        let mut p = self.prepare(gpu, frame, kernel as u32)?;
+        let acc = Accumulation::new(gpu, once(&self.accumulate, || Accumulation::pipeline(gpu))?, p.frame());
+        let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
+        for s in 0..spp {
+            let cell = strata[(s % (m * m)) as usize];
+            let (sx, sy) = (((cell % m) as f64 + next()) / m as f64, ((cell / m) as f64 + next()) / m as f64);
+            match kernel {
+                // Pixel offsets to clip units (clip y points up).
+                Kernel::Pixel => {
+                    p.uniforms.jitter = [(2.0 * (sx - 0.5) / w as f64) as f32, (-2.0 * (sy - 0.5) / h as f64) as f32]
+                }
+                // xi.w picks the footprint tap: in turn over the passes for a
+                // fixed count, at random where each pixel takes its own.
+                Kernel::Mip => {
+                    let taps = frame.scene.render.taps;
+                    let w = if frame.scene.render.anisotropy > 1 {
+                        next()
+                    } else {
+                        ((s % taps) as f64 + 0.5) / taps as f64
+                    };
+                    p.uniforms.xi = [sx as f32, sy as f32, next() as f32, w as f32]
+                }
+            }
+            gpu.queue.write_buffer(&p.ubuf, 0, bytemuck::bytes_of(&p.uniforms));
+            let mut enc = self.encode(gpu, &p, None);
+            acc.add(gpu, &mut enc, s + 1);
+            gpu.queue.submit([enc.finish()]);
+            // Wait now and then, so progress means finished passes.
+            if s % 16 == 15 || s + 1 == spp {
+                gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
+            }
+            progress(s + 1, spp);
+        }
+        acc.read(gpu, spp)
+    }
+
+    fn draw(&self, gpu: &Gpu, frame: &Frame, method: u32) -> Result<Image, GpuError> {
+        let p = self.prepare(gpu, frame, method)?;
+        let enc = self.encode(gpu, &p, None);
+        pass::finish_and_read(gpu, enc, p.frame())
+    }
+
+    /// Median frame time of `method` over `frames` frames after one warm-up
+    /// frame: GPU timestamps around the render pass where the device has
+    /// them, else the fenced wall-clock time from submit to idle. Buffers
+    /// and targets are made once, outside the timed region.
+    pub fn time_frames(&self, gpu: &Gpu, frame: &Frame, method: Method, frames: usize) -> Result<FrameTimes, GpuError> {
+        let mut t = self.time_interleaved(gpu, &[(*frame, method_id(frame, method)?)], frames)?;
+        Ok(t.remove(0))
+    }
+
+    /// [`MeshRenderer::time_frames`] of one pass of a [`MeshRenderer::reference`].
+    pub fn time_reference_pass(
+        &self,
+        gpu: &Gpu,
+        frame: &Frame,
+        kernel: Kernel,
+        frames: usize,
+    ) -> Result<FrameTimes, GpuError> {
+        let mut t = self.time_interleaved(gpu, &[(*frame, kernel as u32)], frames)?;
+        Ok(t.remove(0))
+    }
+
+    /// [`MeshRenderer::time_frames`] of several methods (shader ids), one
+    /// frame of each in turn, `frames` rounds after one warm-up round, so
+    /// that a device whose speed drifts (a software one sharing its CPU)
+    /// slows every method alike.
+    pub fn time_methods(
+        &self,
+        gpu: &Gpu,
+        jobs: &[(Frame, Method)],
+        frames: usize,
+    ) -> Result<Vec<FrameTimes>, GpuError> {
+        let jobs = jobs.iter().map(|(f, m)| Ok((*f, method_id(f, *m)?))).collect::<Result<Vec<_>, GpuError>>()?;
+        self.time_interleaved(gpu, &jobs, frames)
+    }
+
+    fn time_interleaved(&self, gpu: &Gpu, jobs: &[(Frame, u32)], frames: usize) -> Result<Vec<FrameTimes>, GpuError> {
+        let prepared = jobs.iter().map(|(f, id)| self.prepare(gpu, f, *id)).collect::<Result<Vec<_>, _>>()?;
+        timing::time_interleaved(gpu, prepared.len(), frames, |i, qs| self.encode(gpu, &prepared[i], qs))
+    }
+
+    /// The frame's commands: the draw, and `render.ssaa`'s resolve if any,
+    /// with `timestamps` at the start of the one and the end of the other.
+    fn encode(&self, gpu: &Gpu, p: &Prepared, timestamps: Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder {
+        let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("scene") });
+        let (draw_writes, resolve_writes) = match p.resolve {
+            Some(_) => timing::split_writes(timestamps),
+            None => (timing::pass_writes(timestamps), None),
+        };
+        {
+            let (view, resolve) = match &p.msaa_view {
+                Some(m) => (m, Some(&p.target_view)),
+                None => (&p.target_view, None),
+            };
+            let mut rp = pass::begin_pass_resolving(&mut enc, view, resolve, Some(&p.depth_view), draw_writes);
+            rp.set_pipeline(&p.pipeline);
+            rp.set_bind_group(0, &p.bind, &[]);
+            rp.set_vertex_buffer(0, p.vbuf.slice(..));
+            rp.set_index_buffer(p.ibuf.slice(..), wgpu::IndexFormat::Uint32);
+            rp.draw_indexed(0..p.n_indices, 0, 0..1);
+        }
+        if let Some(r) = &p.resolve {
+            r.encode(&mut enc, resolve_writes);
+        }
+        enc
+    }
+
+    fn prepare(&self, gpu: &Gpu, frame: &Frame, method: u32) -> Result<Prepared, GpuError> {
+        let Frame { scene, mesh, bake, size } = *frame;
+        let dev = &gpu.device;
+        // The pixel reference jitters whole passes, which averages coverage
+        // and shading over the box already; every other pass takes the
+        // scene's samples and shading points.
+        let pixel_reference = self.shader == "reference" && method == Kernel::Pixel as u32;
+        let (samples, ssaa) = if pixel_reference { (1, 1) } else { (scene.render.msaa, scene.render.ssaa) };
+        RenderSpec::check_size(size, ssaa).map_err(GpuError::Frame)?;
+        let (w, h) = (size.0 * ssaa, size.1 * ssaa);
+        let mut lights = [GpuLight::zeroed(); 4];
+        for (g, l) in lights.iter_mut().zip(&scene.lights) {
+            *g = match *l {
+                Light::Directional { towards, irradiance } => {
+                    GpuLight { pos_or_dir: [towards[0], towards[1], towards[2], 0.0], radiance: [irradiance; 4] }
+                }
+                Light::Point { position, intensity } => {
+                    GpuLight { pos_or_dir: [position[0], position[1], position[2], 1.0], radiance: [intensity; 4] }
+                }
+            };
+        }
+        let (eye, target, _) = scene.camera.frame();
+        let eye = match scene.camera {
+            Camera::Perspective { .. } => [eye.x, eye.y, eye.z, 1.0],
+            Camera::Orthographic { .. } => {
+                let d = (eye - target).normalize();
+                [d.x, d.y, d.z, 0.0]
+            }
+        };
+        let u = SceneUniforms {
+            view_proj: scene.camera.view_proj(w as f32 / h as f32).to_cols_array_2d(),
+            eye,
+            params: (&scene.params()).into(),
+            lights,
+            n_lights: scene.lights.len() as u32,
+            _pad: [0; 3],
+            jitter: [0.0; 2],
+            _pad2: [0.0; 2],
+            xi: [0.0; 4],
+        };
+        let vbuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("vertices"),
+            contents: bytemuck::cast_slice(&mesh.vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let ibuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("indices"),
+            contents: bytemuck::cast_slice(&mesh.indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
+        let ubuf = pass::uniform_buffer(gpu, bytemuck::bytes_of(&u));
+        let bind = pass::bind_stats_with(gpu, &self.layout, &ubuf, bake, &self.sampler);
+        let extent = wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 };
+        let format = if samples > 1 { pass::MSAA_TARGET } else { pass::TARGET };
+        let target = pass::colour_target_of(gpu, w, h, format);
+        let target_view = target.create_view(&Default::default());
+        let msaa_view = (samples > 1).then(|| {
+            dev.create_texture(&wgpu::TextureDescriptor {
+                label: Some("msaa target"),
+                size: extent,
+                mip_level_count: 1,
+                sample_count: samples,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                view_formats: &[],
+            })
+            .create_view(&Default::default())
+        });
+        let depth = dev.create_texture(&wgpu::TextureDescriptor {
+            label: Some("depth"),
+            size: extent,
+            mip_level_count: 1,
+            sample_count: samples,
+            dimension: wgpu::TextureDimension::D2,
+            format: DEPTH,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        });
+        let depth_view = depth.create_view(&Default::default());
+        let resolve = match ssaa {
+            1 => None,
+            s => Some(Resolve::new(gpu, once(&self.resolve, || Resolve::pipeline(gpu))?, &target, s)),
+        };
+        Ok(Prepared {
+            pipeline: self.pipeline(gpu, method, bake.k, Taps::of(&scene.render), samples),
+            uniforms: u,
+            ubuf,
+            bind,
+            vbuf,
+            ibuf,
+            n_indices: mesh.indices.len() as u32,
+            target,
+            target_view,
+            msaa_view,
+            depth_view,
+            resolve,
+        })
+    }
+}
+
+/// The pipeline in `cell`, compiled by `make` on first use.
+fn once(
+    cell: &std::sync::OnceLock<wgpu::ComputePipeline>,
+    make: impl FnOnce() -> Result<wgpu::ComputePipeline, GpuError>,
+) -> Result<&wgpu::ComputePipeline, GpuError> {
+    if cell.get().is_none() {
+        let _ = cell.set(make()?);
+    }
+    Ok(cell.get().expect("set above"))
+}
+
+/// Everything one frame binds, made once.
+struct Prepared {
+    pipeline: wgpu::RenderPipeline,
+    uniforms: SceneUniforms,
+    ubuf: wgpu::Buffer,
+    bind: wgpu::BindGroup,
+    vbuf: wgpu::Buffer,
+    ibuf: wgpu::Buffer,
+    n_indices: u32,
+    target: wgpu::Texture,
+    target_view: wgpu::TextureView,
+    /// The multisampled target that resolves into `target`, when
+    /// `render.msaa` > 1.
+    msaa_view: Option<wgpu::TextureView>,
+    depth_view: wgpu::TextureView,
+    /// `render.ssaa` > 1: the resolve of `target` into the frame.
+    resolve: Option<Resolve>,
+}
+
+impl Prepared {
+    /// The finished frame: `target`, or its resolve.
+    fn frame(&self) -> &wgpu::Texture {
+        self.resolve.as_ref().map_or(&self.target, Resolve::frame)
+    }
+}
+
+/// What the supersampled reference integrates the texel responses over.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kernel {
+    /// The pixel's box on the screen, each sample with its own surface
+    /// point, wi and wo (MATH.md §7): what a camera sees. Every MIP-based
+    /// method also carries the difference between its texture filter's
+    /// kernel and this box.
+    Pixel = 0,
+    /// The trilinear lookup's kernel at the pixel centre's footprint, with
+    /// the centre's wi and wo: the effective BCSDF that the filters
+    /// estimate, so an error against it is the filter's alone
+    /// (`fiberlod::footprint`), over the same taps as the scene's
+    /// (`render.taps`, `render.anisotropy`).
+    Mip = 1,
+}
+
+impl Kernel {
+    pub const ALL: [Kernel; 2] = [Kernel::Pixel, Kernel::Mip];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Pixel => "pixel",
+            Kernel::Mip => "mip",
+        }
+    }
+}
+
+impl std::str::FromStr for Kernel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Kernel::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown reference kernel '{s}' (expected pixel or mip)"))
+    }
+}
+
+impl std::fmt::Display for Kernel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bake_texture::Storage;
+    use fiberlod::bake::{Bake, BakeOptions};
+    use fiberlod::metrics::rel_mse;
+    use fiberlod::ortho::{OrthoView, CONFIGS};
+    use fiberlod::texture::{generate, Pattern, PatternParams};
+
+    /// The supersampled GPU reference against the exact CPU reference on the
+    /// top view of the plane: relative MSE ≤ 1e-3 at 1024 spp (the issue's
+    /// bound), and lower at every step of 16 → 64 → 256 → 1024 spp. The
+    /// per-pixel standard error shrinks with it.
+    #[test]
+    fn supersampled_reference_converges_to_the_exact_one() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let rr = MeshRenderer::reference(&gpu).unwrap();
+        // 2^2.5 texels per pixel: strata never line up with texel edges.
+        let (scene, mesh, px, lod) = top_view_scene(2.5);
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let bake = Bake::new(&map, BakeOptions { k: 4, ..BakeOptions::default() }).unwrap();
+        let gb = GpuBake::new(&gpu, &bake).unwrap();
+        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
+        let cfg = CONFIGS[5];
+        let exact = fiberlod::reference::render(&map, &scene.params(), &view, cfg.wi(), cfg.wo());
+        let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+        let mut last = (f64::INFINITY, f32::INFINITY);
+        for spp in [16, 64, 256, 1024] {
+            let (mean, se) = rr.supersample(&gpu, &frame, spp, 7, Kernel::Pixel, |_, _| {}).unwrap();
+            let e = rel_mse(&flip_rows(&mean), &exact).unwrap();
+            let se_mean = se.data.iter().map(|v| v.x).sum::<f32>() / se.data.len() as f32;
+            eprintln!("{spp} spp: relative MSE {e:.2e}, mean standard error {se_mean:.2e}");
+            assert!(e < last.0 && se_mean < last.1, "{spp} spp: {e} (before {}), se {se_mean}", last.0);
+            last = (e, se_mean);
+        }
+        assert!(last.0 <= 1e-3, "1024 spp: {}", last.0);
+    }
+
+    /// The MIP-kernel reference against its exact CPU twin
+    /// (`reference::render_mip`) on the top view with pixels of 2^2.5 texels, where pixels
+    /// and texels do not line up: relative MSE ≤ 1e-3 at 1024 spp and
+    /// falling with spp, as the pixel kernel's test asks. The filters are
+    /// then judged against it: vmf's error there is its own, two orders
+    /// below its error against the pixel kernel's exact reference (whose
+    /// box the trilinear lookup does not weight like the pixel does).
+    #[test]
+    fn mip_kernel_reference_converges_to_the_exact_one() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let (rr, mr) = (MeshRenderer::reference(&gpu).unwrap(), MeshRenderer::new(&gpu).unwrap());
+        let (scene, mesh, px, lod) = top_view_scene(2.5);
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let bake = Bake::new(&map, BakeOptions::default()).unwrap();
+        let gb = GpuBake::new(&gpu, &bake).unwrap();
+        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
+        let cfg = CONFIGS[5];
+        let p = scene.params();
+        let exact_mip = fiberlod::reference::render_mip(&map, &p, &view, mesh_lod(&view, 64), cfg.wi(), cfg.wo());
+        let exact_box = fiberlod::reference::render(&map, &p, &view, cfg.wi(), cfg.wo());
+        let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+        let mut last = f64::INFINITY;
+        for spp in [16, 64, 256, 1024] {
+            let (mean, _) = rr.supersample(&gpu, &frame, spp, 7, Kernel::Mip, |_, _| {}).unwrap();
+            let e = rel_mse(&flip_rows(&mean), &exact_mip).unwrap();
+            eprintln!("mip kernel, {spp} spp: relative MSE {e:.2e}");
+            assert!(e < last, "{spp} spp: {e} (before {last})");
+            last = e;
+        }
+        assert!(last <= 1e-3, "1024 spp: {last}");
+        let vmf = flip_rows(&mr.render(&gpu, &frame, Method::Vmf).unwrap());
+        let (e_mip, e_box) = (rel_mse(&vmf, &exact_mip).unwrap(), rel_mse(&vmf, &exact_box).unwrap());
+        eprintln!("vmf at LoD 2.5, B2: relative MSE {e_mip:.2e} against the MIP kernel, {e_box:.2e} against the box");
+        assert!(e_mip * 100.0 < e_box, "{e_mip} vs {e_box}");
+    }
+
+    /// vmf without per-cluster second moments is refused with the reason,
+    /// by drawing and timing alike, on both renderers.
+    #[test]
+    fn vmf_needs_a_covariance_bake_everywhere() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let (mr, or) = (MeshRenderer::new(&gpu).unwrap(), crate::passes::ortho::OrthoRenderer::new(&gpu).unwrap());
+        let (scene, mesh, px, lod) = top_view_scene(2.0);
+        let map =
+            generate(Pattern::Plain, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Plain) })
+                .unwrap();
+        let bake = Bake::new(&map, BakeOptions { k: 4, covariance: false, ..BakeOptions::default() }).unwrap();
+        let gb = GpuBake::new(&gpu, &bake).unwrap();
+        let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
+        let dirs = (CONFIGS[0].wi(), CONFIGS[0].wo());
+        let p = scene.params();
+        let errors = [
+            mr.render(&gpu, &frame, Method::Vmf).err().map(|e| e.to_string()),
+            mr.time_frames(&gpu, &frame, Method::Vmf, 1).err().map(|e| e.to_string()),
+            mr.time_methods(&gpu, &[(frame, Method::Naive), (frame, Method::Vmf)], 1).err().map(|e| e.to_string()),
+            or.render(&gpu, &gb, Method::Vmf, &p, &view, dirs).err().map(|e| e.to_string()),
+            or.time_frames(&gpu, &gb, Method::Vmf, &p, &view, dirs, 1).err().map(|e| e.to_string()),
+        ];
+        for (i, e) in errors.iter().enumerate() {
+            assert!(e.as_deref().is_some_and(|m| m.contains("second moments")), "call {i}: {e:?}");
+        }
+        assert!(mr.render(&gpu, &frame, Method::VmfPaper).is_ok());
+    }
+
+    /// Frame timing returns one positive, finite time per frame, by GPU
+    /// timestamps when the device has them (lavapipe does).
+    #[test]
+    fn frame_times_are_measured() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let r = MeshRenderer::new(&gpu).unwrap();
+        let (scene, mesh, px, _) = top_view_scene(2.0);
+        let map =
+            generate(Pattern::Plain, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Plain) })
+                .unwrap();
+        let gb = GpuBake::new(&gpu, &Bake::new(&map, BakeOptions { k: 4, ..BakeOptions::default() }).unwrap()).unwrap();
+        let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+        let t = r.time_frames(&gpu, &frame, Method::Vmf, 3).unwrap();
+        assert_eq!(t.samples_ms.len(), 3);
+        assert!(t.samples_ms.iter().all(|&x| x.is_finite() && x > 0.0), "{t:?}");
+        let has_ts = gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        assert_eq!(t.clock == crate::timing::Clock::GpuTimestamps, has_ts);
+    }
+
+    /// A plane seen straight down by an orthographic camera is the
+    /// plane-ortho scene: the mesh path (vertex transform, interpolated TBN,
+    /// derivative LoD) must reproduce the CPU filters on the same pixel grid
+    /// at the CPU twin's LoD of the pixel's footprint, up to the vertical
+    /// flip between world +y and image rows. f32 storage, so the only
+    /// difference is the shaders' arithmetic: relative MSE ≤ 1e-6.
+    #[test]
+    fn top_view_of_the_plane_matches_the_cpu_filters() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let mr = MeshRenderer::new(&gpu).unwrap();
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let (scene, mesh, px, lod) = top_view_scene(2.0);
+        let cfg = CONFIGS[5];
+        let wi = cfg.wi();
+        let p = scene.params();
+        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
+        for m in Method::ALL {
+            let bake = Bake::new(&map, m.bake_options(16, 1)).unwrap();
+            let gb = GpuBake::with_storage(&gpu, &bake, Storage::F32).unwrap();
+            let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+            let img = mr.render(&gpu, &frame, m).unwrap();
+            let want =
+                fiberlod::ortho::render_at_lod(&bake, &*m.filter(p), &view, mesh_lod(&view, 64), wi, cfg.wo()).unwrap();
+            let e = rel_mse(&flip_rows(&img), &want).unwrap();
+            eprintln!("{m}: mesh top view vs the CPU filter, relative MSE {e:.2e}");
+            assert!(e < 1e-6, "{m}: {e}");
+        }
+    }
+
+    /// With `render.taps = 4` each pixel is the mean of four lookups, one per
+    /// quarter of the pixel, one LoD finer (`footprint::tap`): the mesh
+    /// path must match the CPU filter doing the same, to 1e-6 as above.
+    #[test]
+    fn four_footprint_taps_match_the_cpu_taps() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let mr = MeshRenderer::new(&gpu).unwrap();
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let (one_tap, mesh, px, lod) = top_view_scene(2.5);
+        let mut four = one_tap.clone();
+        four.render.taps = 4;
+        let cfg = CONFIGS[5];
+        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
+        let bake = Bake::new(&map, BakeOptions::default()).unwrap();
+        let gb = GpuBake::with_storage(&gpu, &bake, Storage::F32).unwrap();
+        let render = |scene: &SceneFile| {
+            let frame = Frame { scene, mesh: &mesh, bake: &gb, size: (px, px) };
+            flip_rows(&mr.render(&gpu, &frame, Method::Vmf).unwrap())
+        };
+        let (img, img1) = (render(&four), render(&one_tap));
+        let filter = Method::Vmf.filter(four.params());
+        let d = view.pixel_size() / 64.0;
+        let (dx, dy) = (glam::Vec2::new(d, 0.0), glam::Vec2::new(0.0, d));
+        let lod0 = mesh_lod(&view, 64);
+        let want = Image::from_fn(px, px, |x, y| {
+            let (u, v) = view.uv(x, y, 64);
+            let mut st = fiberlod::bake::Stats::default();
+            let mut sum = glam::Vec3::ZERO;
+            for s in 0..4 {
+                let (uv, l) = fiberlod::footprint::tap(glam::Vec2::new(u, v), dx, dy, lod0, s, 4);
+                bake.sample(uv.x, uv.y, l, filter.channels(), &mut st);
+                sum += filter.eval(&st, cfg.wi(), cfg.wo());
+            }
+            sum / 4.0
+        });
+        let (e, e1) = (rel_mse(&img, &want).unwrap(), rel_mse(&img1, &want).unwrap());
+        eprintln!("vmf, 4 taps: mesh vs the CPU taps, relative MSE {e:.2e} (one tap against them: {e1:.2e})");
+        assert!(e < 1e-6, "{e}");
+        assert!(e1 > 1e-4, "one tap should differ from four: {e1}");
+    }
+
+    /// `render.anisotropy = 8` on a top view whose texture is stretched 5×
+    /// along v, so every pixel's footprint is 5 times as long as it is wide:
+    /// each pixel is the mean of `footprint::aniso_tap`'s five lookups, or
+    /// with `render.taps = 4` of its twenty (2 × 2 per piece). The mesh path
+    /// matches the CPU filter doing the same, to 1e-6 as above; and the
+    /// `mip` reference over the same lookups, at 1024 spp, matches the
+    /// exact mean of their trilinear lookups of the texel responses to
+    /// 3e-4: its noise is about 4e-5 there, and one lookup instead of five
+    /// differs from them by 2.6e-3.
+    #[test]
+    fn anisotropic_lookups_match_the_cpu_ones() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let (mr, rr) = (MeshRenderer::new(&gpu).unwrap(), MeshRenderer::reference(&gpu).unwrap());
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        const STRETCH: f32 = 5.0;
+        let (one_tap, mut mesh, px, lod) = top_view_scene(1.5);
+        for v in &mut mesh.vertices {
+            v.uv[1] *= STRETCH;
+        }
+        let cfg = CONFIGS[5];
+        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
+        let bake = Bake::new(&map, BakeOptions::default()).unwrap();
+        let gb = GpuBake::with_storage(&gpu, &bake, Storage::F32).unwrap();
+        let d = view.pixel_size() / 64.0;
+        let (dx, dy) = (glam::Vec2::new(d, 0.0), glam::Vec2::new(0.0, d * STRETCH));
+        let n = fiberlod::footprint::aniso_taps(dx, dy, 8);
+        assert_eq!(n, STRETCH as u32);
+        let render = |scene: &SceneFile| {
+            let frame = Frame { scene, mesh: &mesh, bake: &gb, size: (px, px) };
+            flip_rows(&mr.render(&gpu, &frame, Method::Vmf).unwrap())
+        };
+        let img1 = render(&one_tap);
+        for m in [1, 2] {
+            let mut aniso = one_tap.clone();
+            aniso.render.anisotropy = 8;
+            aniso.render.taps = m * m;
+            let count = n * m * m;
+            // Pixel (x, y)'s lookups, before the row flip.
+            let lookups = |x: u32, y: u32| {
+                let s = view.pixel_size() / 64.0;
+                let uv = glam::Vec2::new((x as f32 + 0.5) * s, (y as f32 + 0.5) * s * STRETCH);
+                (0..count).map(move |t| fiberlod::footprint::aniso_tap(uv, dx, dy, 64, t, n, m))
+            };
+            let filter = Method::Vmf.filter(aniso.params());
+            let want = Image::from_fn(px, px, |x, y| {
+                let mut st = fiberlod::bake::Stats::default();
+                let sum: glam::Vec3 = lookups(x, y)
+                    .map(|(uv, l)| {
+                        bake.sample(uv.x, uv.y, l, filter.channels(), &mut st);
+                        filter.eval(&st, cfg.wi(), cfg.wo())
+                    })
+                    .sum();
+                sum / count as f32
+            });
+            let img = render(&aniso);
+            let (e, e1) = (rel_mse(&img, &want).unwrap(), rel_mse(&img1, &want).unwrap());
+            eprintln!(
+                "vmf, anisotropy 8, taps {}: mesh vs the CPU lookups, relative MSE {e:.2e} (one lookup against them: {e1:.2e})",
+                m * m
+            );
+            assert!(e < 1e-6, "taps {}: {e}", m * m);
+            assert!(e1 > 1e-4, "one lookup should differ from {count}: {e1}");
+
+            let p = aniso.params();
+            let pyramid = fiberlod::footprint::MipPyramid::new(
+                64,
+                fiberlod::reference::texel_responses(&map, &p, cfg.wi(), cfg.wo()),
+            );
+            let exact = Image::from_fn(px, px, |x, y| {
+                (lookups(x, y).map(|(uv, l)| pyramid.sample(uv, l)).sum::<glam::DVec3>() / count as f64).as_vec3()
+            });
+            let frame = Frame { scene: &aniso, mesh: &mesh, bake: &gb, size: (px, px) };
+            let (mean, _) = rr.supersample(&gpu, &frame, 1024, 7, Kernel::Mip, |_, _| {}).unwrap();
+            let e = rel_mse(&flip_rows(&mean), &exact).unwrap();
+            eprintln!("mip kernel over the {count} lookups, 1024 spp: relative MSE {e:.2e}");
+            assert!(e <= 3e-4, "taps {}: {e}", m * m);
+        }
+    }
+
+    /// `render.msaa = 4`: a plane narrower than the view, shaded alike
+    /// everywhere (one tangent), resolves to its value times the share of
+    /// the standard 4× sample positions (Vulkan's and D3D's) each pixel's
+    /// square puts on the plane: the CPU twin of the rasteriser's coverage.
+    /// The bound, 2e-3 of the value, is f16 rounding (2⁻¹¹ relative) with
+    /// room; one sample per pixel gives all or nothing.
+    #[test]
+    fn msaa_resolves_the_covered_share_of_each_pixel() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let mr = MeshRenderer::new(&gpu).unwrap();
+        let (mut scene, _, px, _) = top_view_scene(2.0);
+        // The view spans [-1, 1]²; the plane's edges cut pixels at 0.2 of their width.
+        let half = 0.65;
+        let mesh = Mesh::plane(2.0 * half, 1.0);
+        let map =
+            fiberlod::texture::TangentMap::new(4, 4, vec![fiberlod::texture::Texel { t: glam::Vec3::X, c: 1.0 }; 16])
+                .unwrap();
+        let bake = Bake::new(&map, BakeOptions::default()).unwrap();
+        let gb = GpuBake::new(&gpu, &bake).unwrap();
+        let mut render = |msaa: u32| {
+            scene.render.msaa = msaa;
+            mr.render(&gpu, &Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) }, Method::Naive).unwrap()
+        };
+        let (one, four) = (render(1), render(4));
+        let value = one.data[(px / 2 * px + px / 2) as usize];
+        assert!(value.min_element() > 0.0, "{value}");
+        const SAMPLES: [(f32, f32); 4] = [(0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875)];
+        let pixel = 2.0 / px as f32;
+        let (mut fractional, mut worst) = (0, 0.0f32);
+        for y in 0..px {
+            for x in 0..px {
+                let inside = |(sx, sy): (f32, f32)| {
+                    let (wx, wy) = (-1.0 + (x as f32 + sx) * pixel, 1.0 - (y as f32 + sy) * pixel);
+                    wx.abs() < half && wy.abs() < half
+                };
+                let cover = SAMPLES.into_iter().filter(|&s| inside(s)).count() as f32 / 4.0;
+                let i = (y * px + x) as usize;
+                worst = worst.max(((four.data[i] - value * cover).abs() / value).max_element());
+                fractional += usize::from(cover > 0.0 && cover < 1.0);
+                let o = one.data[i];
+                assert!(o == glam::Vec3::ZERO || ((o - value).abs() / value).max_element() < 1e-5, "({x}, {y}): {o}");
+            }
+        }
+        eprintln!("4× MSAA against the covered share: worst relative error {worst:.1e} ({fractional} edge pixels)");
+        assert!(fractional >= 4 * 40, "{fractional} edge pixels");
+        assert!(worst < 2e-3, "{worst}");
+    }
+
+    /// `render.ssaa = 2`: a frame is the 2 × 2 box average of the same view
+    /// drawn at twice the size, with 4× MSAA, across a plane's edges; the
+    /// `mip` reference alike (the mean of resolves is the resolve of means);
+    /// the pixel reference ignores it, since its jitter covers the box.
+    /// The GPU and CPU resolves sum the same f16 values in the same order,
+    /// so 1e-6 relative is f32 rounding, and 1e-5 for the accumulated mip
+    /// reference, whose mean is updated 64 times.
+    #[test]
+    fn ssaa_is_the_box_average_of_the_finer_frame() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let (mr, rr) = (MeshRenderer::new(&gpu).unwrap(), MeshRenderer::reference(&gpu).unwrap());
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let (mut fine, _, px, _) = top_view_scene(2.0);
+        fine.render.msaa = 4;
+        let mesh = Mesh::plane(1.3, 4.0);
+        let mut coarse = fine.clone();
+        coarse.render.ssaa = 2;
+        let gb = GpuBake::new(&gpu, &Bake::new(&map, BakeOptions::default()).unwrap()).unwrap();
+        let frame = |scene, size| Frame { scene, mesh: &mesh, bake: &gb, size };
+        let (small, big) = ((px / 2, px / 2), (px, px));
+        let close = |a: &Image, b: &Image, tol: f32, what: &str| {
+            assert_eq!((a.width, a.height), (b.width, b.height), "{what}");
+            let worst = a
+                .data
+                .iter()
+                .zip(&b.data)
+                .map(|(x, y)| ((*x - *y).abs() / y.abs().max(glam::Vec3::splat(1e-3))).max_element())
+                .fold(0.0f32, f32::max);
+            eprintln!("{what}: worst relative difference {worst:.1e}");
+            assert!(worst <= tol, "{what}: {worst}");
+        };
+        let want = mr.render(&gpu, &frame(&fine, big), Method::Vmf).unwrap().downsample(2).unwrap();
+        let got = mr.render(&gpu, &frame(&coarse, small), Method::Vmf).unwrap();
+        assert!(got.data.iter().any(|v| v.min_element() > 0.0) && got.data.contains(&glam::Vec3::ZERO));
+        close(&got, &want, 1e-6, "ssaa 2 against the finer frame's resolve");
+        let mip = |scene, size| rr.supersample(&gpu, &frame(scene, size), 64, 3, Kernel::Mip, |_, _| {}).unwrap().0;
+        close(&mip(&coarse, small), &mip(&fine, big).downsample(2).unwrap(), 1e-5, "mip reference");
+        let pixel = |scene| rr.supersample(&gpu, &frame(scene, small), 16, 3, Kernel::Pixel, |_, _| {}).unwrap().0;
+        assert_eq!(pixel(&coarse), pixel(&fine), "the pixel reference jitters; ssaa must not change it");
+        let mut huge = coarse.clone();
+        huge.render.ssaa = 4;
+        let e = mr.render(&gpu, &frame(&huge, (4096, 8)), Method::Vmf).unwrap_err().to_string();
+        assert!(e.contains("4096x8 × ssaa 4"), "{e}");
+    }
+
+    /// The LoD the mesh path derives for `view`'s square pixels on a
+    /// `size`² map (the CPU twin of the shader's rule).
+    fn mesh_lod(view: &OrthoView, size: u32) -> f32 {
+        let s = view.pixel_size();
+        fiberlod::footprint::lod_from_derivatives(glam::Vec2::new(s, 0.0), glam::Vec2::new(0.0, s), size)
+    }
+
+    /// Image rows reversed: world +y points up the image, texture v down.
+    fn flip_rows(img: &Image) -> Image {
+        let (w, h) = (img.width as usize, img.height as usize);
+        let mut out = img.clone();
+        for y in 0..h {
+            out.data[y * w..(y + 1) * w].copy_from_slice(&img.data[(h - 1 - y) * w..(h - y) * w]);
+        }
+        out
+    }
+
+    /// A 2×2 plane filling a 64² orthographic top view, lit from behind as
+    /// B2, tiled so that one pixel covers 2^lod texels of a 64² map.
+    fn top_view_scene(lod: f32) -> (SceneFile, Mesh, u32, f32) {
+        let px = 64u32;
+        let tiles = lod.exp2() * px as f32 / 64.0;
+        let wi = CONFIGS[5].wi();
+        let text = format!(
+            "[mesh]\nkind = \"plane\"\nsize = 2.0\n[camera]\nkind = \"orthographic\"\neye = [0.0, 0.0, 3.0]\n\
+             target = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nheight = 2.0\n[[light]]\nkind = \"directional\"\n\
+             towards = [{}, {}, {}]\nirradiance = 1.0\n[texture]\nmap = \"builtin:knit\"\ntiles = {tiles}\n",
+            wi.x, wi.y, wi.z
+        );
+        (SceneFile::parse(&text).unwrap(), Mesh::plane(2.0, tiles), px, lod)
+    }
+}

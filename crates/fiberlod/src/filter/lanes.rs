@@ -1,0 +1,285 @@
+//! `vmf`'s default evaluation, eight clusters at a time.
+//!
+//! The same arithmetic as [`super::Vmf`]'s scalar path, laid out as
+//! structure-of-arrays lanes so the compiler vectorises the cluster loop:
+//! the per-pixel work (`wi`, `wo`, `wi·wo`, the lobe constants) is shared,
+//! and each lane runs branch-free polynomial `exp2` and `atan` (fitted here
+//! by least squares on Chebyshev nodes: relative error 2e-9 and absolute
+//! error 4e-8 rad on their reduced ranges, far below `f32` shading noise).
+
+use crate::bake::Stats;
+use crate::bsdf::{Params, Rgb, COS2_THETA_D_MIN};
+use glam::Vec3;
+use std::f32::consts::{FRAC_PI_2, PI};
+
+pub const LANES: usize = 8;
+type L = [f32; LANES];
+
+#[inline(always)]
+fn exp2_poly(f: f32) -> f32 {
+    #[allow(clippy::excessive_precision)] // the fitted values, as printed by the fit
+    const C: [f32; 7] = [
+        1.000_000_001,
+        0.693_147_205_6,
+        0.240_226_466_1,
+        0.055_503_289_98,
+        0.009_618_519_534,
+        0.001_339_986_036,
+        0.000_153_375_768_3,
+    ];
+    C[0] + f * (C[1] + f * (C[2] + f * (C[3] + f * (C[4] + f * (C[5] + f * C[6])))))
+}
+
+/// `e^x` for `x ≤ 0` (all the lobes need), flushing to 0 below −87.
+/// Cody–Waite reduction `x = n ln2 + r` with a two-part `ln2`, so the
+/// error does not grow with `|x|`.
+#[inline(always)]
+pub fn exp_neg(x: f32) -> f32 {
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    // Round to nearest by the 1.5·2²³ trick: `f32::round` is a libm call
+    // without SSE4.1, which would stop the loop from vectorising.
+    const MAGIC: f32 = 12_582_912.0;
+    let xc = x.max(-87.5);
+    let n = (xc * std::f32::consts::LOG2_E + MAGIC) - MAGIC;
+    let r = (xc - n * LN2_HI) - n * LN2_LO;
+    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    let v = exp2_poly(r * std::f32::consts::LOG2_E) * scale;
+    if x < -87.0 {
+        0.0
+    } else {
+        v
+    }
+}
+
+/// `atan2(y, x)` in `(−π, π]`; `atan2(0, 0) = 0`.
+#[inline(always)]
+pub fn atan2(y: f32, x: f32) -> f32 {
+    #[allow(clippy::excessive_precision)] // the fitted values, as printed by the fit
+    const C: [f32; 8] = [
+        0.999_999_436_8,
+        -0.333_301_066_8,
+        0.199_485_089_9,
+        -0.139_158_022_6,
+        0.096_562_564_7,
+        -0.056_063_176_73,
+        0.021_946_611_03,
+        -0.004_073_309_464,
+    ];
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = (ax.min(ay), ax.max(ay));
+    let a = if hi > 0.0 { lo / hi } else { 0.0 };
+    let s = a * a;
+    let p = C[0] + s * (C[1] + s * (C[2] + s * (C[3] + s * (C[4] + s * (C[5] + s * (C[6] + s * C[7]))))));
+    let mut r = a * p;
+    r = if ay > ax { FRAC_PI_2 - r } else { r };
+    r = if x < 0.0 { PI - r } else { r };
+    if y < 0.0 {
+        -r
+    } else {
+        r
+    }
+}
+
+#[inline(always)]
+fn gauss(inv_beta2_half: f32, norm: f32, x: f32) -> f32 {
+    norm * exp_neg(-x * x * inv_beta2_half)
+}
+
+/// `exp_map(μ, d)` for `|d| ≤ π/2`: `cos|d|` and `sin|d|/|d|` by their
+/// Taylor series, then renormalised.
+#[inline(always)]
+fn exp_map_taylor(m: (f32, f32, f32), d: (f32, f32, f32)) -> (f32, f32, f32) {
+    let d2 = d.0 * d.0 + d.1 * d.1 + d.2 * d.2;
+    let cosd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (1.0 / 40320.0))));
+    let sincd = 1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0 - d2 * (1.0 / 362880.0))));
+    let (tx, ty, tz) = (m.0 * cosd + d.0 * sincd, m.1 * cosd + d.1 * sincd, m.2 * cosd + d.2 * sincd);
+    let inv = 1.0 / (tx * tx + ty * ty + tz * tz).sqrt();
+    (tx * inv, ty * inv, tz * inv)
+}
+
+/// The fiber angles of unit `t` that the lobes need:
+/// `(sin θi, sin θo, cos θi, cos θo, cos²θd, cos φ)`.
+#[inline(always)]
+fn cosines(wi: Vec3, wo: Vec3, wiwo: f32, t: (f32, f32, f32)) -> [f32; 6] {
+    let (tx, ty, tz) = t;
+    let si = (wi.x * tx + wi.y * ty + wi.z * tz).clamp(-1.0, 1.0);
+    let so = (wo.x * tx + wo.y * ty + wo.z * tz).clamp(-1.0, 1.0);
+    // cos θ = |w × t| (well conditioned when w ∥ ±t).
+    let (ax, ay, az) = (wi.y * tz - wi.z * ty, wi.z * tx - wi.x * tz, wi.x * ty - wi.y * tx);
+    let (bx, by, bz) = (wo.y * tz - wo.z * ty, wo.z * tx - wo.x * tz, wo.x * ty - wo.y * tx);
+    let ci = (ax * ax + ay * ay + az * az).sqrt().min(1.0);
+    let co = (bx * bx + by * by + bz * bz).sqrt().min(1.0);
+    let cos2d = (0.5 * (1.0 + co * ci + so * si)).max(COS2_THETA_D_MIN);
+    let den = ci * co;
+    let cos_phi = if den > 1e-6 { ((wiwo - si * so) / den).clamp(-1.0, 1.0) } else { 1.0 };
+    [si, so, ci, co, cos2d, cos_phi]
+}
+
+/// `θh = (θi + θo)/2` from [`cosines`]' values.
+#[inline(always)]
+fn theta_h(c: &[f32; 6]) -> f32 {
+    let [si, so, ci, co, _, _] = *c;
+    0.5 * atan2(si * co + ci * so, ci * co - si * so)
+}
+
+/// TT's integrand at one node (its [`cosines`] and [`theta_h`]) without
+/// `A_TT/2`: `g(√vtt; θh − α) · N_TT(φ) · cos θi / cos²θd`, and `cos θi`
+/// for D.
+#[inline(always)]
+fn tt_at(p: &Params, c: &[f32; 6], theta_h: f32, vtt: f32, inv_g2h: f32, ntt_norm: f32) -> (f32, f32) {
+    const INV_SQRT_2PI: f32 = 0.398_942_3;
+    let [_, _, ci, _, cos2d, cos_phi] = *c;
+    let sin_phi = ((1.0 - cos_phi) * (1.0 + cos_phi)).max(0.0).sqrt();
+    let xt = PI - atan2(sin_phi, cos_phi);
+    let ntt = ntt_norm
+        * (exp_neg(-xt * xt * inv_g2h)
+            + exp_neg(-(xt - 2.0 * PI) * (xt - 2.0 * PI) * inv_g2h)
+            + exp_neg(-(xt + 2.0 * PI) * (xt + 2.0 * PI) * inv_g2h));
+    let mtt = gauss(0.5 / vtt, INV_SQRT_2PI / vtt.sqrt(), theta_h - p.alpha_tt);
+    (mtt * ntt * ci / cos2d, ci)
+}
+
+/// Evaluates every occupied cluster of `s` (which must carry per-cluster
+/// second moments) with covariance widening, R's slow factors at its tilted
+/// point, and TT and D at three nodes along the cluster's major axis:
+/// [`super::VmfOptions::default`].
+pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
+    const INV_SQRT_2PI: f32 = 0.398_942_3;
+    // Indices of the occupied clusters; lanes past the end get W = 0.
+    let mut idx = [0u8; 64];
+    let mut n = 0;
+    for (j, cl) in s.clusters.iter().enumerate().take(64) {
+        if cl[3] > 0.0 {
+            idx[n] = j as u8;
+            n += 1;
+        }
+    }
+    let wiwo = wi.dot(wo);
+    let (br2, btt2) = (p.beta_r * p.beta_r, p.beta_tt * p.beta_tt);
+    let inv_g2h = 0.5 / (p.gamma_tt * p.gamma_tt);
+    let ntt_norm = INV_SQRT_2PI / p.gamma_tt;
+    let (mut sum_r, mut sum_tt, mut sum_d) = (0.0f32, 0.0f32, 0.0f32);
+    for chunk in idx[..n].chunks(LANES) {
+        // Gather r̄ = c·t/W and M₂/W of this chunk into lane arrays.
+        let (mut rx, mut ry, mut rz, mut w): (L, L, L, L) = ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        let mut m = [[0.0f32; LANES]; 6];
+        for (l, &j) in chunk.iter().enumerate() {
+            let cl = s.clusters[j as usize];
+            let inv = 1.0 / cl[3];
+            (rx[l], ry[l], rz[l], w[l]) = (cl[0] * inv, cl[1] * inv, cl[2] * inv, cl[3]);
+            let cm = &s.cluster_m2[j as usize];
+            for c in 0..6 {
+                m[c][l] = cm[c] * inv;
+            }
+        }
+        let (mut lr, mut ltt, mut ld): (L, L, L) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        for l in 0..LANES {
+            let (x, y, z) = (rx[l], ry[l], rz[l]);
+            let len2 = x * x + y * y + z * z;
+            let inv_len = if len2 > 1e-24 { 1.0 / len2.sqrt() } else { 0.0 };
+            let (mx, my, mz) = if inv_len > 0.0 { (x * inv_len, y * inv_len, z * inv_len) } else { (0.0, 0.0, 1.0) };
+            let c0 = cosines(wi, wo, wiwo, (mx, my, mz));
+            let [si, so, ci, co, _, _] = c0;
+            let th0 = theta_h(&c0);
+            // ∇θh = ((wi − μ si)/ci + (wo − μ so)/co) / 2.
+            let (ii, io) = (if ci > 1e-6 { 0.5 / ci } else { 0.0 }, if co > 1e-6 { 0.5 / co } else { 0.0 });
+            let gx = (wi.x - mx * si) * ii + (wo.x - mx * so) * io;
+            let gy = (wi.y - my * si) * ii + (wo.y - my * so) * io;
+            let gz = (wi.z - mz * si) * ii + (wo.z - mz * so) * io;
+            let quad = |ux: f32, uy: f32, uz: f32, vx: f32, vy: f32, vz: f32| {
+                m[0][l] * ux * vx
+                    + m[1][l] * uy * vy
+                    + m[2][l] * uz * vz
+                    + m[3][l] * (ux * vy + uy * vx)
+                    + m[4][l] * (ux * vz + uz * vx)
+                    + m[5][l] * (uy * vz + uz * vy)
+            };
+            let var = quad(gx, gy, gz, gx, gy, gz).max(0.0);
+            let vr = br2 + var;
+            let xr = th0 - p.alpha_r;
+            // R's slow factors at the tilted point μ ⊕ (−Σg·k), k = x/v capped
+            // at one cluster σ (see `super::tilted`).
+            let (sgx, sgy, sgz) = (
+                m[0][l] * gx + m[3][l] * gy + m[4][l] * gz,
+                m[3][l] * gx + m[1][l] * gy + m[5][l] * gz,
+                m[4][l] * gx + m[5][l] * gy + m[2][l] * gz,
+            );
+            let along = sgx * mx + sgy * my + sgz * mz;
+            let (sgx, sgy, sgz) = (sgx - mx * along, sgy - my * along, sgz - mz * along);
+            let kr = xr / vr;
+            let mahal = kr.abs() * var.sqrt();
+            let kr = if mahal > super::TILT_MAX_SIGMA { kr * (super::TILT_MAX_SIGMA / mahal) } else { kr };
+            let ct = cosines(wi, wo, wiwo, exp_map_taylor((mx, my, mz), (-sgx * kr, -sgy * kr, -sgz * kr)));
+            let slow_r = ct[2] / ct[4] * 0.25 * (0.5 * (1.0 + ct[5])).max(0.0).sqrt();
+            let mr = gauss(0.5 / vr, INV_SQRT_2PI / vr.sqrt(), xr);
+            // TT and D at three nodes along the major axis (`super::tt_d_at_nodes`):
+            // the tangent-plane covariance in Duff et al.'s basis of μ.
+            let sgn = 1f32.copysign(mz);
+            let ba = -1.0 / (sgn + mz);
+            let bb = mx * my * ba;
+            let (e1x, e1y, e1z) = (1.0 + sgn * mx * mx * ba, sgn * bb, -sgn * mx);
+            let (e2x, e2y, e2z) = (bb, sgn + my * my * ba, -my);
+            let qa = quad(e1x, e1y, e1z, e1x, e1y, e1z);
+            let qb = quad(e2x, e2y, e2z, e2x, e2y, e2z);
+            let qc = quad(e1x, e1y, e1z, e2x, e2y, e2z);
+            let (mid, half) = (0.5 * (qa + qb), 0.5 * (qa - qb));
+            let disc = (half * half + qc * qc).sqrt();
+            let (ex, ey) = if half >= 0.0 { (half + disc, qc) } else { (qc, disc - half) };
+            let en = (ex * ex + ey * ey).sqrt();
+            let (ex, ey) = if en > 1e-30 { (ex / en, ey / en) } else { (1.0, 0.0) };
+            let (l1, l2) = ((mid + disc).max(0.0), (mid - disc).max(0.0));
+            let (u2x, u2y, u2z) = (e2x * ex - e1x * ey, e2y * ex - e1y * ey, e2z * ex - e1z * ey);
+            let g2 = gx * u2x + gy * u2y + gz * u2z;
+            let vtt = btt2 + l2 * g2 * g2;
+            let step = (3.0 * (l1 - super::NODE_VAR_FLOOR).max(0.0)).sqrt().min(FRAC_PI_2);
+            let (dx, dy, dz) =
+                ((e1x * ex + e2x * ey) * step, (e1y * ex + e2y * ey) * step, (e1z * ex + e2z * ey) * step);
+            let cp = cosines(wi, wo, wiwo, exp_map_taylor((mx, my, mz), (dx, dy, dz)));
+            let cm = cosines(wi, wo, wiwo, exp_map_taylor((mx, my, mz), (-dx, -dy, -dz)));
+            let (t0, d0) = tt_at(p, &c0, th0, vtt, inv_g2h, ntt_norm);
+            let (tp, dp) = tt_at(p, &cp, theta_h(&cp), vtt, inv_g2h, ntt_norm);
+            let (tm, dm) = tt_at(p, &cm, theta_h(&cm), vtt, inv_g2h, ntt_norm);
+            lr[l] = w[l] * 0.5 * mr * slow_r;
+            ltt[l] = w[l] * 0.5 * ((2.0 / 3.0) * t0 + (1.0 / 6.0) * (tp + tm));
+            ld[l] = w[l] * ((2.0 / 3.0) * d0 + (1.0 / 6.0) * (dp + dm));
+        }
+        sum_r += lr.iter().sum::<f32>();
+        sum_tt += ltt.iter().sum::<f32>();
+        sum_d += ld.iter().sum::<f32>();
+    }
+    p.a_r * sum_r + p.a_tt * sum_tt + crate::bsdf::eval_d(p) * sum_d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_functions_match_std() {
+        let mut worst_exp = 0.0f32;
+        for i in 0..200_000 {
+            let x = -90.0 * i as f32 / 200_000.0;
+            let (a, b) = (exp_neg(x), x.exp());
+            if b > 1e-30 {
+                worst_exp = worst_exp.max((a / b - 1.0).abs());
+            }
+        }
+        // f32 rounding of the argument reduction dominates: a few ulps.
+        assert!(worst_exp < 1e-6, "exp: {worst_exp}");
+        assert_eq!(exp_neg(-100.0), 0.0);
+        let mut worst_atan = 0.0f32;
+        for i in 0..2000 {
+            for j in 0..50 {
+                let a = 2.0 * PI * i as f32 / 2000.0;
+                let r = 0.01 + j as f32;
+                let (y, x) = (r * a.sin(), r * a.cos());
+                let d = (atan2(y, x) - y.atan2(x)).abs();
+                worst_atan = worst_atan.max(d.min(2.0 * PI - d));
+            }
+        }
+        assert!(worst_atan < 5e-7, "atan2: {worst_atan}");
+        assert_eq!(atan2(0.0, 0.0), 0.0);
+        assert!((atan2(0.0, -1.0) - PI).abs() < 1e-6);
+    }
+}
