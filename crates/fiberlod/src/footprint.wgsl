@@ -1,5 +1,5 @@
 // The footprint a MIP-mapped lookup integrates over: the GPU twin of
-// `fiberlod_core::footprint`, operation for operation.
+// `fiberlod::footprint`, operation for operation.
 
 fn clamp_lod(lod: f32, size: u32) -> f32 {
     let top = log2(f32(max(size, 1u)));

@@ -87,7 +87,7 @@ impl Image {
 
     /// The `factor`× smaller image whose pixel `(x, y)` is the mean of the
     /// `factor × factor` block of pixels it covers: supersampling's box
-    /// resolve, the CPU twin of `fiberlod-gpu`'s `ssaa.wgsl`, summing in
+    /// resolve, the CPU twin of `fiberlod-wgpu`'s `ssaa.wgsl`, summing in
     /// the same order (rows, then columns, in `f32`). The size must divide.
     pub fn downsample(&self, factor: u32) -> Result<Image> {
         self.check_layout("image")?;

@@ -66,14 +66,16 @@ pub struct OrthoView {
 }
 
 impl OrthoView {
-    pub fn pixel_size(&self) -> f32 {
-        self.lod.exp2()
+    /// The pixel's side in level-0 texels, `2^lod`, taken in `f64` so that
+    /// fractional LoDs and large offsets keep their precision.
+    pub fn pixel_size(&self) -> f64 {
+        f64::from(self.lod).exp2()
     }
 
     /// The texture coordinate of pixel `(x, y)`'s centre, for a map of
     /// `map_size` texels (one tile = [0,1)).
     pub fn uv(&self, x: u32, y: u32, map_size: u32) -> (f32, f32) {
-        let s = self.pixel_size() as f64;
+        let s = self.pixel_size();
         let n = map_size as f64;
         let u = ((x as f64 + 0.5) * s + self.offset.0 as f64) / n;
         let v = ((y as f64 + 0.5) * s + self.offset.1 as f64) / n;

@@ -76,7 +76,7 @@ pub fn responses_sat(map: &TangentMap, params: &Params, wi: Vec3, wo: Vec3) -> P
 
 /// The exact reference image of one view from [`responses_sat`].
 pub fn render_from(sat: &PeriodicSat, view: &OrthoView) -> Image {
-    let s = view.pixel_size() as f64;
+    let s = view.pixel_size();
     let (ox, oy) = (view.offset.0 as f64, view.offset.1 as f64);
     Image::from_fn(view.width, view.height, |x, y| {
         let (x0, y0) = (x as f64 * s + ox, y as f64 * s + oy);
@@ -101,15 +101,18 @@ pub fn render_mip(map: &TangentMap, params: &Params, view: &OrthoView, lod: f32,
     let n = map.width() as usize;
     let pyramid = MipPyramid::new(n, texel_responses(map, params, wi, wo));
     let s = view.pixel_size();
+    let (ox, oy) = (f64::from(view.offset.0), f64::from(view.offset.1));
     Image::from_fn(view.width, view.height, |x, y| {
-        let centre = glam::Vec2::new((x as f32 + 0.5) * s + view.offset.0, (y as f32 + 0.5) * s + view.offset.1);
-        pyramid.sample(centre / n as f32, lod).as_vec3()
+        let centre = glam::DVec2::new((f64::from(x) + 0.5) * s + ox, (f64::from(y) + 0.5) * s + oy) / n as f64;
+        pyramid.sample(centre.as_vec2(), lod).as_vec3()
     })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bsdf::Params;
+    use crate::TangentMap;
 
     #[test]
     fn sat_box_mean_matches_brute_force_with_fractional_weights() {
@@ -136,5 +139,101 @@ mod tests {
             let got = sat.box_mean(x0, y0, x1, y1).x;
             assert!((got - want).abs() < 1e-9 * want.abs().max(1.0), "box ({x0},{y0},{s}): {got} vs {want}");
         }
+    }
+
+    /// An independent `f64` evaluation of the texel response of MATH.md
+    /// §2, written from the textbook formulas (two `asin`, `acos` of the
+    /// projections' cosine) rather than from the `f32` code's forms.
+    fn response_f64(p: &Params, t: glam::DVec3, c: f64, wi: glam::DVec3, wo: glam::DVec3) -> DVec3 {
+        use std::f64::consts::PI;
+        let g = |b: f64, x: f64| (-0.5 * x * x / (b * b)).exp() / ((2.0 * PI).sqrt() * b);
+        let (si, so) = (wi.dot(t).clamp(-1.0, 1.0), wo.dot(t).clamp(-1.0, 1.0));
+        let (ti, to) = (si.asin(), so.asin());
+        let (th, td) = (0.5 * (ti + to), 0.5 * (to - ti));
+        let cos2d = (td.cos() * td.cos()).max(f64::from(crate::bsdf::COS2_THETA_D_MIN));
+        let (a, b) = (wi - t * si, wo - t * so);
+        let phi = if a.length() * b.length() > 1e-6 {
+            (a.dot(b) / (a.length() * b.length())).clamp(-1.0, 1.0).acos()
+        } else {
+            0.0
+        };
+        let (br, ar, btt, att, gtt) = (
+            f64::from(p.beta_r),
+            f64::from(p.alpha_r),
+            f64::from(p.beta_tt),
+            f64::from(p.alpha_tt),
+            f64::from(p.gamma_tt),
+        );
+        let ntt = g(gtt, PI - phi) + g(gtt, PI - phi - 2.0 * PI) + g(gtt, PI - phi + 2.0 * PI);
+        let r = 0.5 * g(br, th - ar) * 0.25 * (0.5 * phi).cos() / cos2d;
+        let tt = 0.5 * g(btt, th - att) * ntt / cos2d;
+        let s = p.a_r.as_dvec3() * r + p.a_tt.as_dvec3() * tt + p.a_d.as_dvec3() / (PI * PI);
+        s * (c * ti.cos())
+    }
+
+    /// The exact reference agrees with an `f64` evaluation of the same map
+    /// to 1e-5 of its peak, in every standard configuration and at every
+    /// LoD, for an EXR map and a 16-bit PNG map. The tolerance is the
+    /// project's target (MATH.md §7.1): `f32` rounding of one response is
+    /// about 1e-7 of it, and what is left above that comes from the angle
+    /// formulas' conditioning where `wi ≈ −wo` (B3).
+    #[test]
+    fn reference_matches_an_f64_evaluation() {
+        use crate::ortho::CONFIGS;
+        use crate::texture::{generate, Pattern, PatternParams};
+        let map = generate(Pattern::Knit, &PatternParams::default_for(Pattern::Knit)).unwrap();
+        let n = map.width() as usize;
+        let dir = std::env::temp_dir().join(format!("fiberlod-ref64-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (exr, png) = (dir.join("knit.exr"), dir.join("knit.png"));
+        map.save(&exr).unwrap();
+        map.save(&png).unwrap();
+        // The files' own tangents, decoded and normalised in f64.
+        let exr_t: Vec<(glam::DVec3, f64)> = TangentMap::load(&exr)
+            .unwrap()
+            .texels()
+            .iter()
+            .map(|x| (x.t.as_dvec3().normalize(), f64::from(x.c)))
+            .collect();
+        let raw = image::open(&png).unwrap().into_rgba16();
+        let png_t: Vec<(glam::DVec3, f64)> = raw
+            .pixels()
+            .map(|p| {
+                let v = |i: usize| 2.0 * f64::from(p.0[i]) / 65535.0 - 1.0;
+                (glam::DVec3::new(v(0), v(1), v(2)).normalize(), f64::from(p.0[3]) / 65535.0)
+            })
+            .collect();
+        let params = Params::default();
+        let mut worst: (f64, String) = (0.0, String::new());
+        for (file, texels64) in [(&exr, &exr_t), (&png, &png_t)] {
+            let loaded = TangentMap::load(file).unwrap();
+            for cfg in CONFIGS {
+                let (wi, wo) = (cfg.wi(), cfg.wo());
+                let sat32 = responses_sat(&loaded, &params, wi, wo);
+                // The configuration's directions, as unit vectors in f64.
+                let (wi64, wo64) = (wi.as_dvec3().normalize(), wo.as_dvec3().normalize());
+                let r64: Vec<DVec3> = texels64.iter().map(|&(t, c)| response_f64(&params, t, c, wi64, wo64)).collect();
+                let sat64 = PeriodicSat::new(n, &r64);
+                for lod in 0..=8u32 {
+                    let px = (n >> lod).max(1) as u32;
+                    let view = OrthoView { width: px, height: px, lod: lod as f32, offset: (0.0, 0.0) };
+                    let (a, b) = (render_from(&sat32, &view), render_from(&sat64, &view));
+                    let peak = b.data.iter().map(|v| v.max_element()).fold(0.0f32, f32::max) as f64;
+                    let err = a
+                        .data
+                        .iter()
+                        .zip(&b.data)
+                        .map(|(x, y)| (x.as_dvec3() - y.as_dvec3()).abs().max_element())
+                        .fold(0.0, f64::max)
+                        / peak;
+                    if err > worst.0 {
+                        worst = (err, format!("{} {} LoD {lod}", file.display(), cfg.id));
+                    }
+                }
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
+        eprintln!("worst error against f64: {:.2e} of the peak ({})", worst.0, worst.1);
+        assert!(worst.0 <= 1e-5, "{:.2e} of the peak at {}", worst.0, worst.1);
     }
 }

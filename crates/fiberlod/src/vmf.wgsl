@@ -1,6 +1,6 @@
-// von Mises–Fisher helpers (MATH.md §4): the GPU twin of `fiberlod_core::vmf`.
+// von Mises–Fisher helpers (MATH.md §4): the GPU twin of `fiberlod::vmf`.
 
-// See `fiberlod_core::vmf::R_EPS`.
+// See `fiberlod::vmf::R_EPS`.
 const R_EPS: f32 = 1e-5;
 
 fn vmf_pdf(t: vec3<f32>, mu: vec3<f32>, kappa: f32) -> f32 {

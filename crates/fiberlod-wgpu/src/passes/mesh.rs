@@ -649,7 +649,7 @@ mod tests {
         };
         let (img, img1) = (render(&four), render(&one_tap));
         let filter = Method::Vmf.filter(four.params());
-        let d = view.pixel_size() / 64.0;
+        let d = view.pixel_size() as f32 / 64.0;
         let (dx, dy) = (glam::Vec2::new(d, 0.0), glam::Vec2::new(0.0, d));
         let lod0 = mesh_lod(&view, 64);
         let want = Image::from_fn(px, px, |x, y| {
@@ -694,7 +694,7 @@ mod tests {
         let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
         let bake = Bake::new(&map, BakeOptions::default()).unwrap();
         let gb = GpuBake::with_storage(&gpu, &bake, Storage::F32).unwrap();
-        let d = view.pixel_size() / 64.0;
+        let d = view.pixel_size() as f32 / 64.0;
         let (dx, dy) = (glam::Vec2::new(d, 0.0), glam::Vec2::new(0.0, d * STRETCH));
         let n = fiberlod::footprint::aniso_taps(dx, dy, 8);
         assert_eq!(n, STRETCH as u32);
@@ -710,7 +710,7 @@ mod tests {
             let count = n * m * m;
             // Pixel (x, y)'s lookups, before the row flip.
             let lookups = |x: u32, y: u32| {
-                let s = view.pixel_size() / 64.0;
+                let s = view.pixel_size() as f32 / 64.0;
                 let uv = glam::Vec2::new((x as f32 + 0.5) * s, (y as f32 + 0.5) * s * STRETCH);
                 (0..count).map(move |t| fiberlod::footprint::aniso_tap(uv, dx, dy, 64, t, n, m))
             };
@@ -848,7 +848,7 @@ mod tests {
     /// The LoD the mesh path derives for `view`'s square pixels on a
     /// `size`² map (the CPU twin of the shader's rule).
     fn mesh_lod(view: &OrthoView, size: u32) -> f32 {
-        let s = view.pixel_size();
+        let s = view.pixel_size() as f32;
         fiberlod::footprint::lod_from_derivatives(glam::Vec2::new(s, 0.0), glam::Vec2::new(0.0, s), size)
     }
 

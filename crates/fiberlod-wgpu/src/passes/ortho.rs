@@ -106,7 +106,7 @@ impl OrthoRenderer {
             wi: [wi.x, wi.y, wi.z, 0.0],
             wo: [wo.x, wo.y, wo.z, 0.0],
             map_size: bake.size as f32,
-            pixel_size: view.pixel_size(),
+            pixel_size: view.pixel_size() as f32,
             offset: [view.offset.0, view.offset.1],
             _pad: [0; 4],
         };

@@ -9,7 +9,7 @@
 // - 1, the MIP kernel: the pass is not jittered; the texel is drawn
 //   from the trilinear lookup's kernel at the fragment's footprint (at its
 //   tap `u.xi.w · n` when the filters take n) by this pass's
-//   `u.xi` (see `fiberlod_core::footprint`).
+//   `u.xi` (see `fiberlod::footprint`).
 // KERNEL selects which.
 
 // 0: the pixel kernel, 1: the MIP kernel; compiled in per pipeline.

@@ -1,5 +1,5 @@
 // The tonemapping pass: linear HDR to 8-bit sRGB display values, the GPU
-// twin of `fiberlod_core::raster::tonemap` (exposure, clamp to [0, 1],
+// twin of `fiberlod::image::tonemap` (exposure, clamp to [0, 1],
 // the sRGB OETF; NaN becomes 0). It writes a unorm target, whose
 // conversion rounds to nearest as `quantise8` does.
 

@@ -88,6 +88,18 @@ pub fn sym3_quad(m: &Sym3, g: Vec3) -> f32 {
         + 2.0 * (m[3] * g.x * g.y + m[4] * g.x * g.z + m[5] * g.y * g.z)
 }
 
+/// `gᵀ M g`, floored at 0, summed in `f64`. For a narrow cluster and `g`
+/// in the plane ⊥ its mean, the terms are of order 1 and their sum, the
+/// cluster's variance along `g`, of order 1e-4: in `f32` the sum would keep
+/// only three or four digits, which a narrow lobe's width then amplifies.
+#[inline]
+pub fn sym3_quad_f64(m: &Sym3, g: Vec3) -> f32 {
+    let (x, y, z) = (f64::from(g.x), f64::from(g.y), f64::from(g.z));
+    let m = m.map(f64::from);
+    let q = m[0] * x * x + m[1] * y * y + m[2] * z * z + 2.0 * (m[3] * x * y + m[4] * x * z + m[5] * y * z);
+    q.max(0.0) as f32
+}
+
 /// `M g` for a symmetric `M`.
 #[inline]
 pub fn sym3_mul(m: &Sym3, g: Vec3) -> Vec3 {

@@ -1,9 +1,9 @@
 // The per-texel fiber BCSDF (MATH.md §2): the GPU twin of
-// `fiberlod_core::bcsdf`, formula for formula.
+// `fiberlod::bsdf`, formula for formula.
 
 const PI: f32 = 3.14159265358979;
 const INV_SQRT_2PI: f32 = 0.3989422804;
-// See `fiberlod_core::bcsdf::COS2_THETA_D_MIN`.
+// See `fiberlod::bsdf::COS2_THETA_D_MIN`.
 const COS2_THETA_D_MIN: f32 = 1e-4;
 
 // RGB albedos are vec4 so the struct has no implicit padding.
@@ -31,7 +31,7 @@ struct Angles {
 };
 
 // atan2 in (−π, π] to 4e-8 rad, with atan2(0, 0) = 0 as in Rust: the same
-// polynomial as `fiberlod_core`'s vectorised kernel (`filter/lanes.rs`).
+// polynomial as `fiberlod`'s vectorised kernel (`filter/lanes.rs`).
 // Drivers may implement `atan2`/`acos` far more loosely (Vulkan allows
 // 4096 ulp; lavapipe's errs by ~1e-4 rad, a 1e-3 error in N_TT).
 fn fiber_atan2(y: f32, x: f32) -> f32 {
@@ -58,31 +58,51 @@ fn fiber_atan2(y: f32, x: f32) -> f32 {
     return r;
 }
 
-// acos on [−1, 1] through fiber_atan2, with √((1−c)(1+c)) exact near ±1.
-fn fiber_acos(c: f32) -> f32 {
-    return fiber_atan2(sqrt(max((1.0 - c) * (1.0 + c), 0.0)), c);
+// w's projection onto the plane ⊥ t from the chord toward ±t
+// (`bsdf::project`); its length is cos θ, precise when w ∥ ±t.
+fn project_perp(w: vec3<f32>, t: vec3<f32>, s: f32) -> vec3<f32> {
+    var d = w + t;
+    if (s >= 0.0) {
+        d = w - t;
+    }
+    return d - t * dot(t, d);
 }
 
 fn fiber_angles(t: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> Angles {
     let si = clamp(dot(wi, t), -1.0, 1.0);
     let so = clamp(dot(wo, t), -1.0, 1.0);
-    // cos θ = |w × t|: well conditioned when w ∥ ±t.
-    let ci = min(length(cross(wi, t)), 1.0);
-    let co = min(length(cross(wo, t)), 1.0);
+    let ui = project_perp(wi, t, si);
+    let uo = project_perp(wo, t, so);
+    let ci = min(length(ui), 1.0);
+    let co = min(length(uo), 1.0);
     let theta_h = 0.5 * fiber_atan2(si * co + ci * so, ci * co - si * so);
-    let cs = cos_terms(si, so, ci, co, wi, wo);
-    return Angles(si, ci, theta_h, cs.x, fiber_acos(cs.y), cs.z);
+    let az = azimuth(ui, uo, ci, co);
+    return Angles(si, ci, theta_h, cos2_half_difference(si, so, ci, co), fiber_atan2(az.y, az.x), az.z);
 }
 
-// (cos²θd, cos φ, cos(φ/2)) from the sines and cosines of θi and θo.
-fn cos_terms(si: f32, so: f32, ci: f32, co: f32, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
-    let cos2d = max(0.5 * (1.0 + co * ci + so * si), COS2_THETA_D_MIN);
-    let den = ci * co;
-    var cos_phi = 1.0;
-    if (den > 1e-6) {
-        cos_phi = clamp((dot(wi, wo) - si * so) / den, -1.0, 1.0);
+// cos²θd without cancellation (`bsdf::cos2_half_difference`).
+fn cos2_half_difference(si: f32, so: f32, ci: f32, co: f32) -> f32 {
+    let cos_diff = co * ci + so * si;
+    var v = 0.5 * (1.0 + cos_diff);
+    if (cos_diff < 0.0) {
+        let sin_diff = so * ci - co * si;
+        v = 0.5 * sin_diff * sin_diff / (1.0 - cos_diff);
     }
-    return vec3<f32>(cos2d, cos_phi, sqrt(max(0.5 * (1.0 + cos_phi), 0.0)));
+    return max(v, COS2_THETA_D_MIN);
+}
+
+// (cos φ, sin φ, cos(φ/2)) from the projections (`bsdf::Azimuth`).
+fn azimuth(ui: vec3<f32>, uo: vec3<f32>, ci: f32, co: f32) -> vec3<f32> {
+    let den = ci * co;
+    if (den > 1e-6) {
+        let inv = 1.0 / den;
+        return vec3<f32>(
+            clamp(dot(ui, uo) * inv, -1.0, 1.0),
+            min(length(cross(ui, uo)) * inv, 1.0),
+            min(0.5 * length(ui / ci + uo / co), 1.0),
+        );
+    }
+    return vec3<f32>(1.0, 0.0, 1.0);
 }
 
 // What R's slow factors need at t, without fiber_angles' θh and φ:
@@ -90,10 +110,11 @@ fn cos_terms(si: f32, so: f32, ci: f32, co: f32, wi: vec3<f32>, wo: vec3<f32>) -
 fn fiber_cosines(t: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
     let si = clamp(dot(wi, t), -1.0, 1.0);
     let so = clamp(dot(wo, t), -1.0, 1.0);
-    let ci = min(length(cross(wi, t)), 1.0);
-    let co = min(length(cross(wo, t)), 1.0);
-    let cs = cos_terms(si, so, ci, co, wi, wo);
-    return vec3<f32>(ci, cs.x, cs.z);
+    let ui = project_perp(wi, t, si);
+    let uo = project_perp(wo, t, so);
+    let ci = min(length(ui), 1.0);
+    let co = min(length(uo), 1.0);
+    return vec3<f32>(ci, cos2_half_difference(si, so, ci, co), azimuth(ui, uo, ci, co).z);
 }
 
 fn gaussian(beta: f32, x: f32) -> f32 {

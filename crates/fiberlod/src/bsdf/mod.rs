@@ -157,25 +157,85 @@ pub struct Angles {
 impl Angles {
     /// `t`, `wi` and `wo` must be unit vectors.
     pub fn new(t: Vec3, wi: Vec3, wo: Vec3) -> Angles {
-        let si = wi.dot(t).clamp(-1.0, 1.0);
-        let so = wo.dot(t).clamp(-1.0, 1.0);
-        // cos θ = |w × t|, not √(1 − sin²θ): that cancels when w ∥ ±t.
-        let ci = wi.cross(t).length().min(1.0);
-        let co = wo.cross(t).length().min(1.0);
+        let (si, ui) = project(wi, t);
+        let (so, uo) = project(wo, t);
+        let ci = ui.length().min(1.0);
+        let co = uo.length().min(1.0);
         // θi + θo and θo − θi from one atan2 and one sqrt, without two asin.
         let theta_h = 0.5 * (si * co + ci * so).atan2(ci * co - si * so);
-        let cos_diff = co * ci + so * si; // cos(θo − θi) = cos 2θd
-        let cos2_theta_d = (0.5 * (1.0 + cos_diff)).max(COS2_THETA_D_MIN);
-        // cos φ between the projections of wi and wo onto the normal plane.
-        let denom = ci * co;
-        let cos_phi = if denom > 1e-6 { ((wi.dot(wo) - si * so) / denom).clamp(-1.0, 1.0) } else { 1.0 };
+        let cos2_theta_d = cos2_half_difference(si, so, ci, co);
+        let az = Azimuth::new(ui, uo, ci, co);
         Angles {
             sin_theta_i: si,
             cos_theta_i: ci,
             theta_h,
             cos2_theta_d,
-            phi: cos_phi.acos(),
-            cos_half_phi: (0.5 * (1.0 + cos_phi)).max(0.0).sqrt(),
+            phi: az.sin.atan2(az.cos),
+            cos_half_phi: az.cos_half,
+        }
+    }
+}
+
+/// `(w·t, w − (w·t) t)`: the sine of `w`'s angle to the normal plane of
+/// unit `t`, and `w`'s projection onto that plane, whose length is the
+/// cosine (MATH.md §2.1). The projection is formed from the chord
+/// `δ = w ∓ t` (toward the nearer of ±t) as `δ − (t·δ) t`: `δ` is exact
+/// when `w` is close to ±t, so the projection keeps its relative precision
+/// where `√(1 − sin²θ)` or `|w × t|` would keep only its absolute one.
+#[inline]
+pub fn project(w: Vec3, t: Vec3) -> (f32, Vec3) {
+    let s = w.dot(t).clamp(-1.0, 1.0);
+    let d = if s >= 0.0 { w - t } else { w + t };
+    (s, d - t * t.dot(d))
+}
+
+/// `cos²θd = ½ (1 + cos(θo − θi))`, floored at [`COS2_THETA_D_MIN`],
+/// without cancellation: where `cos(θo − θi) < 0` it is formed as
+/// `½ sin²(θo − θi) / (1 − cos(θo − θi))`, whose terms do not cancel when
+/// `wi` and `wo` point along opposite ends of the fiber (MATH.md §2.1).
+#[inline]
+pub fn cos2_half_difference(si: f32, so: f32, ci: f32, co: f32) -> f32 {
+    let cos_diff = co * ci + so * si;
+    let v = if cos_diff >= 0.0 {
+        0.5 * (1.0 + cos_diff)
+    } else {
+        let sin_diff = so * ci - co * si;
+        0.5 * sin_diff * sin_diff / (1.0 - cos_diff)
+    };
+    v.max(COS2_THETA_D_MIN)
+}
+
+/// The azimuth φ between `wi` and `wo` about the fiber, from their
+/// projections `ui`, `uo` onto the plane ⊥ t ([`project`]; lengths `ci`,
+/// `co`): its
+/// cosine and sine from their dot and cross products, and `cos(φ/2)` as
+/// half the length of the sum of their directions, none of which cancels
+/// near φ = 0 or π (MATH.md §2.1). φ = 0 when either projection vanishes
+/// (`ci·co ≤ 1e-6`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Azimuth {
+    /// `cos φ`.
+    pub cos: f32,
+    /// `sin φ ≥ 0`.
+    pub sin: f32,
+    /// `cos(φ/2) = |P_t ∇_t θh|`.
+    pub cos_half: f32,
+}
+
+impl Azimuth {
+    /// See the type.
+    #[inline]
+    pub fn new(ui: Vec3, uo: Vec3, ci: f32, co: f32) -> Azimuth {
+        let den = ci * co;
+        if den > 1e-6 {
+            let inv = 1.0 / den;
+            Azimuth {
+                cos: (ui.dot(uo) * inv).clamp(-1.0, 1.0),
+                sin: (ui.cross(uo).length() * inv).min(1.0),
+                cos_half: (0.5 * (ui / ci + uo / co).length()).min(1.0),
+            }
+        } else {
+            Azimuth { cos: 1.0, sin: 0.0, cos_half: 1.0 }
         }
     }
 }

@@ -1,7 +1,7 @@
 // #import bcsdf
 // #import vmf
 
-// The filters (MATH.md §5–6): GPU twins of `fiberlod_core::filter`. Each
+// The filters (MATH.md §5–6): GPU twins of `fiberlod::filter`. Each
 // takes a footprint's linear statistics as the textures deliver them:
 // `mean = (mean c·t, mean c)`, a symmetric second moment as
 // `m2a = (xx, yy, zz, xy)`, `m2b = (xz, yz)`, and per cluster
@@ -94,7 +94,7 @@ fn moments_eval(p: BcsdfParams, mean: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>,
 }
 
 // The paper's SG longitudinal term convolved with vMF(μ, κ); see
-// `fiberlod_core::filter::sg_longitudinal` for the choice of v and λ.
+// `fiberlod::filter::sg_longitudinal` for the choice of v and λ.
 fn sg_longitudinal(beta: f32, alpha: f32, theta_h: f32, grad_len: f32, kappa: f32) -> f32 {
     let lambda = grad_len * grad_len / (beta * beta);
     var delta = 0.0;
@@ -125,10 +125,10 @@ fn vmf_paper_cluster(p: BcsdfParams, cl: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>
         + eval_d(p) * a.cos_theta_i) * w;
 }
 
-// See `fiberlod_core::filter::TILT_MAX_SIGMA`.
+// See `fiberlod::filter::TILT_MAX_SIGMA`.
 const TILT_MAX_SIGMA: f32 = 1.0;
 
-// See `fiberlod_core::filter::NODE_VAR_FLOOR`.
+// See `fiberlod::filter::NODE_VAR_FLOOR`.
 const NODE_VAR_FLOOR: f32 = 2.5e-4;
 
 fn exp_map(mu: vec3<f32>, d: vec3<f32>) -> vec3<f32> {

@@ -7,8 +7,8 @@
 //! by least squares on Chebyshev nodes: relative error 2e-9 and absolute
 //! error 4e-8 rad on their reduced ranges, far below `f32` shading noise).
 
-use crate::bake::Stats;
-use crate::bsdf::{Params, Rgb, COS2_THETA_D_MIN};
+use crate::bake::{sym3_quad_f64, Stats};
+use crate::bsdf::{cos2_half_difference, project, Azimuth, Params, Rgb};
 use glam::Vec3;
 use std::f32::consts::{FRAC_PI_2, PI};
 
@@ -99,27 +99,24 @@ fn exp_map_taylor(m: (f32, f32, f32), d: (f32, f32, f32)) -> (f32, f32, f32) {
 }
 
 /// The fiber angles of unit `t` that the lobes need:
-/// `(sin θi, sin θo, cos θi, cos θo, cos²θd, cos φ)`.
+/// `(sin θi, sin θo, cos θi, cos θo, cos²θd, cos φ, sin φ, cos(φ/2))`,
+/// formed as [`crate::bsdf::Angles::new`] forms them.
 #[inline(always)]
-fn cosines(wi: Vec3, wo: Vec3, wiwo: f32, t: (f32, f32, f32)) -> [f32; 6] {
-    let (tx, ty, tz) = t;
-    let si = (wi.x * tx + wi.y * ty + wi.z * tz).clamp(-1.0, 1.0);
-    let so = (wo.x * tx + wo.y * ty + wo.z * tz).clamp(-1.0, 1.0);
-    // cos θ = |w × t| (well conditioned when w ∥ ±t).
-    let (ax, ay, az) = (wi.y * tz - wi.z * ty, wi.z * tx - wi.x * tz, wi.x * ty - wi.y * tx);
-    let (bx, by, bz) = (wo.y * tz - wo.z * ty, wo.z * tx - wo.x * tz, wo.x * ty - wo.y * tx);
-    let ci = (ax * ax + ay * ay + az * az).sqrt().min(1.0);
-    let co = (bx * bx + by * by + bz * bz).sqrt().min(1.0);
-    let cos2d = (0.5 * (1.0 + co * ci + so * si)).max(COS2_THETA_D_MIN);
-    let den = ci * co;
-    let cos_phi = if den > 1e-6 { ((wiwo - si * so) / den).clamp(-1.0, 1.0) } else { 1.0 };
-    [si, so, ci, co, cos2d, cos_phi]
+fn cosines(wi: Vec3, wo: Vec3, t: (f32, f32, f32)) -> [f32; 8] {
+    let t = Vec3::new(t.0, t.1, t.2);
+    let (si, ui) = project(wi, t);
+    let (so, uo) = project(wo, t);
+    let ci = ui.length().min(1.0);
+    let co = uo.length().min(1.0);
+    let cos2d = cos2_half_difference(si, so, ci, co);
+    let az = Azimuth::new(ui, uo, ci, co);
+    [si, so, ci, co, cos2d, az.cos, az.sin, az.cos_half]
 }
 
 /// `θh = (θi + θo)/2` from [`cosines`]' values.
 #[inline(always)]
-fn theta_h(c: &[f32; 6]) -> f32 {
-    let [si, so, ci, co, _, _] = *c;
+fn theta_h(c: &[f32; 8]) -> f32 {
+    let [si, so, ci, co, ..] = *c;
     0.5 * atan2(si * co + ci * so, ci * co - si * so)
 }
 
@@ -127,10 +124,9 @@ fn theta_h(c: &[f32; 6]) -> f32 {
 /// `A_TT/2`: `g(√vtt; θh − α) · N_TT(φ) · cos θi / cos²θd`, and `cos θi`
 /// for D.
 #[inline(always)]
-fn tt_at(p: &Params, c: &[f32; 6], theta_h: f32, vtt: f32, inv_g2h: f32, ntt_norm: f32) -> (f32, f32) {
+fn tt_at(p: &Params, c: &[f32; 8], theta_h: f32, vtt: f32, inv_g2h: f32, ntt_norm: f32) -> (f32, f32) {
     const INV_SQRT_2PI: f32 = 0.398_942_3;
-    let [_, _, ci, _, cos2d, cos_phi] = *c;
-    let sin_phi = ((1.0 - cos_phi) * (1.0 + cos_phi)).max(0.0).sqrt();
+    let [_, _, ci, _, cos2d, cos_phi, sin_phi, _] = *c;
     let xt = PI - atan2(sin_phi, cos_phi);
     let ntt = ntt_norm
         * (exp_neg(-xt * xt * inv_g2h)
@@ -155,7 +151,6 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
             n += 1;
         }
     }
-    let wiwo = wi.dot(wo);
     let (br2, btt2) = (p.beta_r * p.beta_r, p.beta_tt * p.beta_tt);
     let inv_g2h = 0.5 / (p.gamma_tt * p.gamma_tt);
     let ntt_norm = INV_SQRT_2PI / p.gamma_tt;
@@ -179,8 +174,8 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
             let len2 = x * x + y * y + z * z;
             let inv_len = if len2 > 1e-24 { 1.0 / len2.sqrt() } else { 0.0 };
             let (mx, my, mz) = if inv_len > 0.0 { (x * inv_len, y * inv_len, z * inv_len) } else { (0.0, 0.0, 1.0) };
-            let c0 = cosines(wi, wo, wiwo, (mx, my, mz));
-            let [si, so, ci, co, _, _] = c0;
+            let c0 = cosines(wi, wo, (mx, my, mz));
+            let [si, so, ci, co, ..] = c0;
             let th0 = theta_h(&c0);
             // ∇θh = ((wi − μ si)/ci + (wo − μ so)/co) / 2.
             let (ii, io) = (if ci > 1e-6 { 0.5 / ci } else { 0.0 }, if co > 1e-6 { 0.5 / co } else { 0.0 });
@@ -195,7 +190,7 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
                     + m[4][l] * (ux * vz + uz * vx)
                     + m[5][l] * (uy * vz + uz * vy)
             };
-            let var = quad(gx, gy, gz, gx, gy, gz).max(0.0);
+            let var = sym3_quad_f64(&[m[0][l], m[1][l], m[2][l], m[3][l], m[4][l], m[5][l]], Vec3::new(gx, gy, gz));
             let vr = br2 + var;
             let xr = th0 - p.alpha_r;
             // R's slow factors at the tilted point μ ⊕ (−Σg·k), k = x/v capped
@@ -210,8 +205,8 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
             let kr = xr / vr;
             let mahal = kr.abs() * var.sqrt();
             let kr = if mahal > super::TILT_MAX_SIGMA { kr * (super::TILT_MAX_SIGMA / mahal) } else { kr };
-            let ct = cosines(wi, wo, wiwo, exp_map_taylor((mx, my, mz), (-sgx * kr, -sgy * kr, -sgz * kr)));
-            let slow_r = ct[2] / ct[4] * 0.25 * (0.5 * (1.0 + ct[5])).max(0.0).sqrt();
+            let ct = cosines(wi, wo, exp_map_taylor((mx, my, mz), (-sgx * kr, -sgy * kr, -sgz * kr)));
+            let slow_r = ct[2] / ct[4] * 0.25 * ct[7];
             let mr = gauss(0.5 / vr, INV_SQRT_2PI / vr.sqrt(), xr);
             // TT and D at three nodes along the major axis (`super::tt_d_at_nodes`):
             // the tangent-plane covariance in Duff et al.'s basis of μ.
@@ -235,8 +230,8 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
             let step = (3.0 * (l1 - super::NODE_VAR_FLOOR).max(0.0)).sqrt().min(FRAC_PI_2);
             let (dx, dy, dz) =
                 ((e1x * ex + e2x * ey) * step, (e1y * ex + e2y * ey) * step, (e1z * ex + e2z * ey) * step);
-            let cp = cosines(wi, wo, wiwo, exp_map_taylor((mx, my, mz), (dx, dy, dz)));
-            let cm = cosines(wi, wo, wiwo, exp_map_taylor((mx, my, mz), (-dx, -dy, -dz)));
+            let cp = cosines(wi, wo, exp_map_taylor((mx, my, mz), (dx, dy, dz)));
+            let cm = cosines(wi, wo, exp_map_taylor((mx, my, mz), (-dx, -dy, -dz)));
             let (t0, d0) = tt_at(p, &c0, th0, vtt, inv_g2h, ntt_norm);
             let (tp, dp) = tt_at(p, &cp, theta_h(&cp), vtt, inv_g2h, ntt_norm);
             let (tm, dm) = tt_at(p, &cm, theta_h(&cm), vtt, inv_g2h, ntt_norm);

@@ -5,7 +5,7 @@
 
 mod lanes;
 
-use crate::bake::{sym3_mul, sym3_quad, Channels, Stats};
+use crate::bake::{sym3_mul, sym3_quad, sym3_quad_f64, Channels, Stats};
 use crate::bsdf::{self, gaussian, n_r, n_tt, Angles, Params, Rgb};
 use crate::vmf;
 use glam::Vec3;
@@ -360,7 +360,7 @@ impl Vmf {
     /// second moment (valid for vectors ⊥ μ); isotropic from κ otherwise.
     fn spread_var(&self, s: &Stats, j: usize, g: &ClusterGeom) -> f32 {
         match (self.options.spread, s.cluster_m2.get(j)) {
-            (Spread::Covariance, Some(m)) => (sym3_quad(m, g.grad) / g.weight).max(0.0),
+            (Spread::Covariance, Some(m)) => sym3_quad_f64(&m.map(|x| x / g.weight), g.grad),
             _ => g.grad.length_squared() * isotropic_axis_var(g.kappa),
         }
     }

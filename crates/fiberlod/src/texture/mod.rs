@@ -40,14 +40,15 @@
 //!   map in `[0, 1]` without the `2·rgb − 1` remap);
 //! - a coverage that is NaN or outside `[0, 1]` is refused.
 //!
-//! Renormalisation only touches texels with `| |t| − 1 | > 1e-6`, so maps that
-//! are already unit in f32 (our EXRs) load unchanged. Use
-//! [`TangentMap::load_with_report`] to learn how many texels were renormalised
-//! and by how much, e.g. to warn the user.
+//! Every accepted tangent is renormalised with [`unit`] (in `f64`, rounded
+//! once), since the angle formulas assume `|t| = 1`; a unit tangent comes
+//! back unchanged, so our EXRs round-trip bit for bit. Use
+//! [`TangentMap::load_with_report`] to learn how many texels were more than
+//! 1e-6 off unit length and by how much, e.g. to warn the user.
 //!
 //! [`TangentMap::new`] (maps built in memory) is strict: it refuses tangents
-//! with `| |t| − 1 | > 1e-3` and renormalises the rest (again only those off by
-//! more than 1e-6). Its texel errors name the path `<memory>`.
+//! with `| |t| − 1 | > 1e-3` and renormalises the rest. Its texel errors
+//! name the path `<memory>`.
 //!
 //! Any size ≥ 1×1 loads. The MIP pyramid needs a square power of two; the bake
 //! checks that with [`TangentMap::require_pow2_square`].
@@ -58,7 +59,7 @@ use std::io::Cursor;
 use std::path::Path;
 use std::str::FromStr;
 
-use glam::{Vec2, Vec3};
+use glam::{DVec3, Vec2, Vec3};
 use image::{ImageBuffer, ImageFormat, ImageReader, Rgb, Rgba};
 use rayon::prelude::*;
 
@@ -72,7 +73,8 @@ pub const ZERO_LENGTH: f32 = 0.05;
 pub const LOAD_LENGTH_TOLERANCE: f32 = 0.1;
 /// [`TangentMap::new`] refuses tangents with `| |t| − 1 |` above this.
 pub const NEW_LENGTH_TOLERANCE: f32 = 1e-3;
-/// Tangents closer to unit length than this are stored as they are.
+/// Tangents further than this from unit length count as renormalised in a
+/// [`LoadReport`].
 const RENORM_EPS: f32 = 1e-6;
 /// Largest `resolution` accepted by [`generate`].
 const MAX_RESOLUTION: u32 = 8192;
@@ -113,14 +115,14 @@ fn fmt_num(x: f32) -> String {
 
 /// Checks one texel under the policy of the module docs. Returns the stored
 /// tangent, its length error and whether it was renormalised.
-fn check_texel(t: Vec3, c: f32, tolerance: f32) -> std::result::Result<(Vec3, f32, bool), String> {
+fn check_texel(t: DVec3, c: f32, tolerance: f32) -> std::result::Result<(Vec3, f32, bool), String> {
     if t.is_nan() {
         return Err("tangent is NaN".into());
     }
     if !t.is_finite() {
         return Err("tangent is infinite".into());
     }
-    let len = t.length();
+    let len = t.length() as f32;
     if len < ZERO_LENGTH {
         return Err(format!("tangent has zero length (|t| = {} < {})", fmt_num(len), fmt_num(ZERO_LENGTH)));
     }
@@ -139,20 +141,45 @@ fn check_texel(t: Vec3, c: f32, tolerance: f32) -> std::result::Result<(Vec3, f3
     if !(0.0..=1.0).contains(&c) {
         return Err(format!("coverage {} is outside [0, 1]", fmt_num(c)));
     }
-    if err > RENORM_EPS {
-        Ok((t / len, err, true))
+    Ok((unit64(t), err, err > RENORM_EPS))
+}
+
+/// `t / |t|`, formed in `f64` and rounded once, so that every stored
+/// tangent is as close to unit length as `f32` allows: the angle formulas
+/// of MATH.md §2.1 assume `|t| = 1`, and a tangent 1e-6 off moves φ and
+/// `cos²θd` where `wi ≈ −wo`. A tangent already within 2⁻²³ of unit length
+/// (what rounding a unit vector to `f32` leaves, 2⁻²⁴ at most) is returned
+/// as it is, so `unit(unit(t)) == unit(t)` bit for bit.
+pub fn unit(t: Vec3) -> Vec3 {
+    unit64(t.as_dvec3())
+}
+
+/// [`unit`] of a tangent decoded in `f64` (a PNG's `2·v − 1`): rounded to
+/// `f32` once, after the normalisation.
+fn unit64(d: DVec3) -> Vec3 {
+    let len = d.length();
+    let t = d.as_vec3();
+    if (len - 1.0).abs() <= f64::from(f32::EPSILON) && t.as_dvec3() == d {
+        t
     } else {
-        Ok((t, err, false))
+        (d / len).as_vec3()
     }
 }
 
-/// Validates and renormalises all texels in place.
-fn check_all(path: &Path, width: u32, texels: &mut [Texel], tolerance: f32) -> Result<LoadReport> {
+/// A texel as decoded, before validation: the tangent in `f64`.
+struct RawTexel {
+    t: DVec3,
+    c: f32,
+}
+
+/// Validates and renormalises every texel.
+fn check_all(path: &Path, width: u32, raw: &[RawTexel], tolerance: f32) -> Result<(Vec<Texel>, LoadReport)> {
     let mut report = LoadReport::default();
-    for (i, texel) in texels.iter_mut().enumerate() {
-        match check_texel(texel.t, texel.c, tolerance) {
+    let mut texels = Vec::with_capacity(raw.len());
+    for (i, r) in raw.iter().enumerate() {
+        match check_texel(r.t, r.c, tolerance) {
             Ok((t, err, renormed)) => {
-                texel.t = t;
+                texels.push(Texel { t, c: r.c });
                 report.max_length_error = report.max_length_error.max(err);
                 report.renormalised += usize::from(renormed);
             }
@@ -162,7 +189,7 @@ fn check_all(path: &Path, width: u32, texels: &mut [Texel], tolerance: f32) -> R
             }
         }
     }
-    Ok(report)
+    Ok((texels, report))
 }
 
 /// The file formats, chosen by extension.
@@ -182,11 +209,6 @@ fn file_kind(path: &Path) -> Result<FileKind> {
         }
         None => Err(Error::format(path, "tangent map has no extension (expected .png or .exr)")),
     }
-}
-
-/// PNG value in `[0, 1]` → tangent component.
-fn unorm_to_snorm(v: f32) -> f32 {
-    2.0 * v - 1.0
 }
 
 /// Tangent component → PNG value in `[0, max]`.
@@ -218,7 +240,7 @@ impl TangentMap {
     /// Builds a map from row-major texels. Refuses a size of 0, a texel count
     /// other than `width·height`, and texels that break the strict in-memory
     /// policy (module docs); renormalises tangents off unit by at most 1e-3.
-    pub fn new(width: u32, height: u32, mut texels: Vec<Texel>) -> Result<Self> {
+    pub fn new(width: u32, height: u32, texels: Vec<Texel>) -> Result<Self> {
         if width == 0 || height == 0 {
             return Err(Error::param("size", format!("a tangent map must be at least 1×1, got {width}×{height}")));
         }
@@ -229,7 +251,8 @@ impl TangentMap {
                 format!("expected {width}×{height} = {expected} texels, got {}", texels.len()),
             ));
         }
-        check_all(Path::new("<memory>"), width, &mut texels, NEW_LENGTH_TOLERANCE)?;
+        let raw: Vec<RawTexel> = texels.iter().map(|x| RawTexel { t: x.t.as_dvec3(), c: x.c }).collect();
+        let (texels, _) = check_all(Path::new("<memory>"), width, &raw, NEW_LENGTH_TOLERANCE)?;
         Ok(Self { width, height, texels })
     }
 
@@ -281,8 +304,8 @@ impl TangentMap {
         if width == 0 || height == 0 {
             return Err(Error::format(path, "the image is empty"));
         }
-        let mut texels = decode_texels(path, img)?;
-        let report = check_all(path, width, &mut texels, LOAD_LENGTH_TOLERANCE)?;
+        let raw = decode_texels(path, img)?;
+        let (texels, report) = check_all(path, width, &raw, LOAD_LENGTH_TOLERANCE)?;
         Ok((Self { width, height, texels }, report))
     }
 
@@ -379,23 +402,26 @@ impl FromF32 for u16 {
 }
 
 /// Decoded image → texels (not yet validated).
-fn decode_texels(path: &Path, img: image::DynamicImage) -> Result<Vec<Texel>> {
+fn decode_texels(path: &Path, img: image::DynamicImage) -> Result<Vec<RawTexel>> {
     use image::DynamicImage as D;
-    fn from_unorm<const N: usize>(px: &[f32; N], max: f32) -> Texel {
-        let t = Vec3::new(unorm_to_snorm(px[0] / max), unorm_to_snorm(px[1] / max), unorm_to_snorm(px[2] / max));
-        let c = if N == 4 { px[N - 1] / max } else { 1.0 };
-        Texel { t, c }
+    // t = 2·v − 1 with v = value / max, in f64: one rounding, in `unit64`.
+    fn from_unorm<const N: usize>(px: &[f64; N], max: f64) -> RawTexel {
+        let snorm = |v: f64| 2.0 * v / max - 1.0;
+        let t = DVec3::new(snorm(px[0]), snorm(px[1]), snorm(px[2]));
+        let c = if N == 4 { (px[N - 1] / max) as f32 } else { 1.0 };
+        RawTexel { t, c }
     }
+    let float = |t: [f32; 3], c: f32| RawTexel { t: Vec3::from_array(t).as_dvec3(), c };
     let wrong = |what: &str| Error::format(path, format!("expected RGB or RGBA tangent map, got {what}"));
     let texels = match img {
         D::ImageLuma8(_) | D::ImageLuma16(_) => return Err(wrong("1 channel (grey)")),
         D::ImageLumaA8(_) | D::ImageLumaA16(_) => return Err(wrong("2 channels (grey + alpha)")),
-        D::ImageRgb8(im) => im.pixels().map(|p| from_unorm(&p.0.map(f32::from), 255.0)).collect(),
-        D::ImageRgba8(im) => im.pixels().map(|p| from_unorm(&p.0.map(f32::from), 255.0)).collect(),
-        D::ImageRgb16(im) => im.pixels().map(|p| from_unorm(&p.0.map(f32::from), 65535.0)).collect(),
-        D::ImageRgba16(im) => im.pixels().map(|p| from_unorm(&p.0.map(f32::from), 65535.0)).collect(),
-        D::ImageRgb32F(im) => im.pixels().map(|p| Texel { t: Vec3::from_array(p.0), c: 1.0 }).collect(),
-        D::ImageRgba32F(im) => im.pixels().map(|p| Texel { t: Vec3::new(p.0[0], p.0[1], p.0[2]), c: p.0[3] }).collect(),
+        D::ImageRgb8(im) => im.pixels().map(|p| from_unorm(&p.0.map(f64::from), 255.0)).collect(),
+        D::ImageRgba8(im) => im.pixels().map(|p| from_unorm(&p.0.map(f64::from), 255.0)).collect(),
+        D::ImageRgb16(im) => im.pixels().map(|p| from_unorm(&p.0.map(f64::from), 65535.0)).collect(),
+        D::ImageRgba16(im) => im.pixels().map(|p| from_unorm(&p.0.map(f64::from), 65535.0)).collect(),
+        D::ImageRgb32F(im) => im.pixels().map(|p| float(p.0, 1.0)).collect(),
+        D::ImageRgba32F(im) => im.pixels().map(|p| float([p.0[0], p.0[1], p.0[2]], p.0[3])).collect(),
         other => return Err(Error::format(path, format!("unsupported pixel layout {:?}", other.color()))),
     };
     Ok(texels)
@@ -1063,7 +1089,8 @@ mod tests {
                 for x in 0..nu {
                     let t = *m.at(i64::from(x), i64::from(y));
                     for (dx, dy) in [(nu, 0), (0, nu), (nu, nu), (2 * nu, 3 * nu)] {
-                        assert_eq!(pattern_texel(p, &params, x + dx, y + dy), t, "{p} ({x}, {y})");
+                        let raw = pattern_texel(p, &params, x + dx, y + dy);
+                        assert_eq!(Texel { t: unit(raw.t), ..raw }, t, "{p} ({x}, {y})");
                     }
                 }
             }
