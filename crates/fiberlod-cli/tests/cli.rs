@@ -366,15 +366,16 @@ fn compare_writes_results_json() {
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
     let rows = json.as_array().expect("results.json is an array");
     assert_eq!(rows.len(), 5, "one row per method");
-    let fields = ["scene", "pattern", "config", "lod", "method", "mse", "rel_mse", "flip", "eval_ns_per_pixel"];
+    // The one record of every sweep (`fiberlod_eval::record::Record`).
+    let fields = ["scene", "pattern", "config", "level_kind", "level", "method", "mse", "rel_mse", "flip", "frame_ms"];
     for row in rows {
         for f in fields {
             assert!(row.get(f).is_some(), "row lacks {f}: {row}");
         }
         assert_eq!(row["pattern"], "knit");
         assert_eq!(row["config"], "B1");
-        assert_eq!(row["lod"].as_f64(), Some(2.0));
-        for f in ["mse", "rel_mse", "flip", "eval_ns_per_pixel"] {
+        assert_eq!((row["level_kind"].as_str(), row["level"].as_f64()), (Some("lod"), Some(2.0)));
+        for f in ["mse", "rel_mse", "flip", "frame_ms"] {
             assert!(row[f].as_f64().is_some_and(|v| v.is_finite() && v >= 0.0), "{f} in {row}");
         }
     }

@@ -4,6 +4,7 @@
 //! | module | what |
 //! |---|---|
 //! | [`metrics`] | ꟻLIP (NVIDIA's), with the library's MSE and relative MSE |
+//! | [`record`] | the one record type of every sweep, its summary, CSV and Markdown |
 //! | [`sweep`] | the plane-ortho sweep of `compare`, `demo` and `ablate` |
 //! | [`lobes`] | the per-cluster integral F(μ, κ) against brute force (`check-lobes`) |
 //! | [`bench`] | GPU frame times and equal error (`bench`) |
@@ -16,4 +17,5 @@ pub mod lobes;
 pub mod metrics;
 pub mod output;
 pub mod plot;
+pub mod record;
 pub mod sweep;

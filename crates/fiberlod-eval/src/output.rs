@@ -1,6 +1,7 @@
 //! Writing a sweep's results: JSON, CSV, Markdown and contact sheets.
 
-use crate::sweep::{self, CellImages, CompareSpec, Row};
+use crate::record::{self, Record};
+use crate::sweep::{self, CellImages, CompareSpec};
 use fiberlod::image::{save_rgb8_png, tile_rgb8};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::fmt::Write as _;
@@ -113,10 +114,10 @@ impl Sheets {
 
 /// Writes results.json (an array of rows), results.csv, summary.md and
 /// meta.json (the spec, seed, version and command line).
-pub fn write_results(dir: &Path, spec: &CompareSpec, rows: &[Row], title: &str) -> Result<String, String> {
+pub fn write_results(dir: &Path, spec: &CompareSpec, rows: &[Record], title: &str) -> Result<String, String> {
     let json = serde_json::to_string_pretty(rows).map_err(|e| e.to_string())?;
     write_file(&dir.join("results.json"), json)?;
-    write_file(&dir.join("results.csv"), sweep::rows_csv(rows))?;
+    write_file(&dir.join("results.csv"), record::records_csv(rows))?;
     let command: Vec<String> = std::env::args().collect();
     let meta = serde_json::json!({
         "fiberlod_version": env!("CARGO_PKG_VERSION"),
@@ -126,7 +127,6 @@ pub fn write_results(dir: &Path, spec: &CompareSpec, rows: &[Row], title: &str) 
         "threads": rayon::current_num_threads(),
     });
     write_file(&dir.join("meta.json"), serde_json::to_string_pretty(&meta).map_err(|e| e.to_string())?)?;
-    let summary = sweep::summarize(rows);
     let mut md = String::new();
     let _ = writeln!(md, "# {title}\n");
     let _ = writeln!(md, "Command: `{}`  ", command.join(" "));
@@ -146,7 +146,7 @@ configurations {}. ꟻLIP is LDR ꟻLIP at {} pixels per degree, one exposure pe
         spec.configs.join(", "),
         spec.ppd
     );
-    md += &sweep::summary_markdown(&summary);
+    md += &sweep::summary_markdown(spec, rows);
     let cols: Vec<&str> = spec.entries.iter().map(|e| e.name.as_str()).collect();
     let _ = writeln!(
         md,

@@ -2,6 +2,7 @@
 //! each cell scored against the exact reference (EVALUATION.md).
 
 use crate::metrics;
+use crate::record::{self, Record};
 use fiberlod::bake::{Bake, BakeOptions, ClusterMode};
 use fiberlod::bsdf::Params;
 use fiberlod::filter::{self, Method};
@@ -40,21 +41,6 @@ impl Default for CompareSpec {
             ppd: metrics::DEFAULT_PPD,
         }
     }
-}
-
-/// One cell of the sweep.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Row {
-    pub scene: String,
-    pub pattern: String,
-    pub config: String,
-    pub lod: f32,
-    pub method: String,
-    pub mse: f64,
-    pub rel_mse: f64,
-    pub flip: f32,
-    /// CPU time per shaded pixel: the render's wall time × threads / pixels.
-    pub eval_ns_per_pixel: f64,
 }
 
 /// One compared column: a filter (see [`filter::by_name`]) and its bake.
@@ -125,7 +111,7 @@ pub struct CellImages<'a> {
 /// Runs the sweep. Every entry's filter name is checked before any work.
 /// `on_cell` is called after every (pattern, config, LoD)
 /// cell with its images (for progress and for writing pictures).
-pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()>) -> Result<Vec<Row>> {
+pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()>) -> Result<Vec<Record>> {
     let configs: Vec<LightView> = spec.configs.iter().map(|c| ortho::config(c)).collect::<Result<_>>()?;
     if spec.entries.is_empty() || spec.patterns.is_empty() || configs.is_empty() || spec.lods.is_empty() {
         return Err(fiberlod::Error::param("sweep", "needs at least one pattern, configuration, LoD and method"));
@@ -141,7 +127,7 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
     for e in &spec.entries {
         e.bake_options(spec.seed).validate()?;
     }
-    let threads = rayon::current_num_threads() as f64;
+    let device = format!("CPU, {} threads", rayon::current_num_threads());
     let mut rows = Vec::new();
     for &pattern in &spec.patterns {
         let mut pp = PatternParams::default_for(pattern);
@@ -169,18 +155,33 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
                 for (e, filter) in spec.entries.iter().zip(&filters) {
                     let t0 = Instant::now();
                     let img = ortho::render(bake_of(e), filter.as_ref(), &view, wi, wo)?;
-                    let ns = t0.elapsed().as_nanos() as f64 * threads / (spec.size as f64 * spec.size as f64);
+                    let frame_ms = t0.elapsed().as_secs_f64() * 1e3;
                     let flip = metrics::flip(&img, &refimg, exposure, spec.ppd)?;
-                    rows.push(Row {
+                    rows.push(Record {
+                        id: format!("{pattern}_{}_lod{lod}_{}", cfg.id, e.name),
                         scene: "plane-ortho".into(),
                         pattern: pattern.to_string(),
+                        lighting: if cfg.is_back() { "back" } else { "front" }.into(),
                         config: cfg.id.into(),
-                        lod,
+                        level_kind: "lod".into(),
+                        level: lod,
                         method: e.name.clone(),
                         mse: metrics::mse(&img, &refimg)?,
                         rel_mse: metrics::rel_mse(&img, &refimg)?,
                         flip: flip.mean,
-                        eval_ns_per_pixel: ns,
+                        frame_ms,
+                        device: device.clone(),
+                        clock: "wall".into(),
+                        width: spec.size,
+                        height: spec.size,
+                        reference: "exact".into(),
+                        ref_spp: 0,
+                        ref_stderr: 0.0,
+                        ref_noise_rel_mse: 0.0,
+                        rel_mse_mip: None,
+                        ref_flip_floor: None,
+                        footprint_rel_mse: None,
+                        footprint_flip: None,
                     });
                     images.push((e.name.clone(), img, flip));
                 }
@@ -191,137 +192,25 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
     Ok(rows)
 }
 
-/// Per (pattern, method, LoD): geometric-mean relative MSE over the
-/// configurations, the worst configuration, and the mean ꟻLIP.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SummaryRow {
-    pub pattern: String,
-    pub method: String,
-    pub lod: f32,
-    pub geomean_rel_mse: f64,
-    pub worst_rel_mse: f64,
-    pub worst_config: String,
-    pub mean_flip: f32,
-    pub max_flip: f32,
-}
-
-/// Relative MSEs of exactly 0 are floored at 1e-30 so the log stays finite.
-pub fn summarize(rows: &[Row]) -> Vec<SummaryRow> {
-    let mut keys: Vec<(String, String, i64)> = Vec::new();
-    for r in rows {
-        let key = (r.pattern.clone(), r.method.clone(), (r.lod * 1000.0).round() as i64);
-        if !keys.contains(&key) {
-            keys.push(key);
-        }
-    }
-    keys.into_iter()
-        .map(|(pattern, method, lod_key)| {
-            let cell: Vec<&Row> = rows
-                .iter()
-                .filter(|r| r.pattern == pattern && r.method == method && (r.lod * 1000.0).round() as i64 == lod_key)
-                .collect();
-            let n = cell.len() as f64;
-            let geomean = (cell.iter().map(|r| r.rel_mse.max(1e-30).ln()).sum::<f64>() / n).exp();
-            let worst = cell.iter().max_by(|a, b| a.rel_mse.total_cmp(&b.rel_mse)).expect("non-empty cell");
-            SummaryRow {
-                pattern,
-                method,
-                lod: lod_key as f32 / 1000.0,
-                geomean_rel_mse: geomean,
-                worst_rel_mse: worst.rel_mse,
-                worst_config: worst.config.clone(),
-                mean_flip: cell.iter().map(|r| r.flip).sum::<f32>() / n as f32,
-                max_flip: cell.iter().map(|r| r.flip).fold(0.0, f32::max),
-            }
-        })
-        .collect()
-}
-
-/// The summary as a Markdown table per pattern: one row per LoD, one column
-/// per method, each `geomean (worst config)`.
-pub fn summary_markdown(summary: &[SummaryRow]) -> String {
-    let mut patterns: Vec<&str> = Vec::new();
-    let mut methods: Vec<&str> = Vec::new();
-    let mut lods: Vec<f32> = Vec::new();
-    for s in summary {
-        if !patterns.contains(&s.pattern.as_str()) {
-            patterns.push(&s.pattern);
-        }
-        if !methods.contains(&s.method.as_str()) {
-            methods.push(&s.method);
-        }
-        if !lods.contains(&s.lod) {
-            lods.push(s.lod);
-        }
-    }
+/// The sweep's summary: one table per pattern ([`record::summary_table`]),
+/// a row per LoD, a column per entry, over the spec's configurations.
+pub fn summary_markdown(spec: &CompareSpec, records: &[Record]) -> String {
+    let summary = record::summarize(records, |r| r.pattern.clone());
+    let methods: Vec<String> = spec.entries.iter().map(|e| e.name.clone()).collect();
+    let levels: Vec<(f32, String)> = spec.lods.iter().map(|&l| (l, format!("LoD {l}"))).collect();
+    let none: &dyn Fn(f32) -> Vec<String> = &|_| Vec::new();
     let mut out = String::new();
-    for p in patterns {
-        let find = |m: &str, l: f32| summary.iter().find(|s| s.pattern == p && s.method == m && s.lod == l);
-        out += &lod_table(
-            &format!("{p}: relative MSE, geometric mean over configurations (worst)"),
-            &methods,
-            &lods,
-            |m, l| {
-                find(m, l).map(|s| format!("{:.2e} ({}: {:.1e})", s.geomean_rel_mse, s.worst_config, s.worst_rel_mse))
+    for p in &spec.patterns {
+        out += &record::summary_table(
+            &summary,
+            &record::Table {
+                panel: p.name(),
+                title: ": relative MSE",
+                methods: &methods,
+                levels: &levels,
+                configs: &spec.configs,
+                extra: (&[], none),
             },
-        );
-        let baselines: Vec<&str> = ["naive", "toksvig", "moments", "vmf-paper"]
-            .into_iter()
-            .filter(|b| methods.contains(b) && methods.contains(&"vmf"))
-            .collect();
-        if !baselines.is_empty() {
-            let columns: Vec<String> = baselines.iter().map(|b| format!("{b} / vmf")).collect();
-            let columns: Vec<&str> = columns.iter().map(String::as_str).collect();
-            out += &lod_table(
-                &format!("{p}: how many times lower vmf's geometric-mean relative MSE is"),
-                &columns,
-                &lods,
-                |c, l| {
-                    let b = c.trim_end_matches(" / vmf");
-                    let (x, v) = (find(b, l)?.geomean_rel_mse, find("vmf", l)?.geomean_rel_mse);
-                    // Below 1e-10 both are exact up to f32 rounding; a ratio of noise says nothing.
-                    Some(if x < 1e-10 && v < 1e-10 {
-                        "both exact".into()
-                    } else {
-                        format!("{:.0}×", x / v.max(1e-30))
-                    })
-                },
-            );
-        }
-        out += &lod_table(&format!("{p}: mean ꟻLIP (max over configurations)"), &methods, &lods, |m, l| {
-            find(m, l).map(|s| format!("{:.4} ({:.4})", s.mean_flip, s.max_flip))
-        });
-    }
-    out
-}
-
-/// A Markdown table with one row per LoD and one column per name; missing
-/// cells print as "–".
-fn lod_table(title: &str, columns: &[&str], lods: &[f32], cell: impl Fn(&str, f32) -> Option<String>) -> String {
-    let mut out = format!("\n### {title}\n\n| LoD |");
-    for c in columns {
-        out += &format!(" {c} |");
-    }
-    out += "\n|---|";
-    out += &"---|".repeat(columns.len());
-    out += "\n";
-    for &l in lods {
-        out += &format!("| {l} |");
-        for c in columns {
-            out += &format!(" {} |", cell(c, l).unwrap_or_else(|| "–".into()));
-        }
-        out += "\n";
-    }
-    out
-}
-
-/// Rows as CSV with a header line.
-pub fn rows_csv(rows: &[Row]) -> String {
-    let mut out = String::from("scene,pattern,config,lod,method,mse,rel_mse,flip,eval_ns_per_pixel\n");
-    for r in rows {
-        out += &format!(
-            "{},{},{},{},{},{:e},{:e},{},{:.1}\n",
-            r.scene, r.pattern, r.config, r.lod, r.method, r.mse, r.rel_mse, r.flip, r.eval_ns_per_pixel
         );
     }
     out
@@ -352,14 +241,14 @@ mod tests {
         assert_eq!(cells, 4);
         assert_eq!(rows.len(), 4 * 5);
         assert!(rows.iter().all(|r| r.rel_mse.is_finite() && r.flip.is_finite() && r.scene == "plane-ortho"));
-        let s = summarize(&rows);
-        let g = |m: &str, l: f32| s.iter().find(|r| r.method == m && r.lod == l).unwrap().geomean_rel_mse;
+        let s = record::summarize(&rows, |r| r.pattern.clone());
+        let g = |m: &str, l: f32| s.iter().find(|r| r.method == m && r.level == l).unwrap().geomean_rel_mse;
         assert!(g("vmf", 0.0) < 1e-8 && g("vmf-paper", 0.0) < 1e-4);
         for b in ["toksvig", "moments"] {
             assert!(g(b, 3.0) > 100.0 * g("vmf", 3.0), "{b}: {} vs vmf {}", g(b, 3.0), g("vmf", 3.0));
         }
-        let md = summary_markdown(&s);
-        assert!(md.contains("### knit: relative MSE") && md.contains("both exact"));
+        let md = summary_markdown(&spec, &rows);
+        assert!(md.contains("### knit: relative MSE") && md.contains("both < 1e-6"), "{md}");
     }
 
     #[test]

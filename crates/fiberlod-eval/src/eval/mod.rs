@@ -7,6 +7,8 @@
 
 pub mod report;
 
+pub use crate::record::Record as Row;
+
 use crate::output::{create_dir, progress, write_file};
 use fiberlod::bake::{Bake, BakeOptions};
 use fiberlod_scene::scene_file::{anisotropy_flag, one_of};
@@ -345,53 +347,6 @@ impl Group {
     }
 }
 
-/// One cell's scores; `cells/<id>.json` and one row of the results.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Row {
-    pub id: String,
-    pub scene: String,
-    pub lighting: String,
-    pub config: String,
-    /// `lod` (plane-ortho, exact) or `distance` (a factor on the scene's camera distance).
-    pub level_kind: String,
-    pub level: f32,
-    pub method: String,
-    pub mse: f64,
-    /// MSE / mean(ref²) over every pixel and channel.
-    pub rel_mse: f64,
-    /// Mean ꟻLIP; on the mesh scenes over the pixels the cloth covers.
-    pub flip: f32,
-    pub frame_ms: f64,
-    pub device: String,
-    pub clock: String,
-    pub width: u32,
-    pub height: u32,
-    /// `exact` or `supersampled`.
-    pub reference: String,
-    /// 0 for the exact reference.
-    pub ref_spp: u32,
-    /// Mean per-pixel standard error of the reference (over covered pixels and channels).
-    pub ref_stderr: f64,
-    /// The relative MSE an exact method would score against this reference
-    /// from its noise alone: Σ stderr² / Σ ref². Smaller relative MSEs
-    /// cannot be told apart.
-    pub ref_noise_rel_mse: f64,
-    /// Relative MSE against the MIP-kernel reference, where one was made.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rel_mse_mip: Option<f64>,
-    /// The mean ꟻLIP an exact method would score from the reference's noise
-    /// alone (`metrics::noise_flip_floor`); supersampled references only.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ref_flip_floor: Option<f32>,
-    /// The MIP-kernel reference scored against the pixel reference: what a
-    /// filter exact over the MIP footprint would score (relative MSE, and
-    /// mean ꟻLIP over the cloth). Mesh scenes only.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub footprint_rel_mse: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub footprint_flip: Option<f32>,
-}
-
 /// What no method can get below against a supersampled reference: its
 /// noise, and the MIP footprint's difference from the pixel box.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -608,6 +563,8 @@ fn stderr_stats(reference: &Image, se: &Image, mask: &[bool]) -> (f64, f64) {
 /// The GPU state of one scene: renderers and one bake per method.
 struct SceneGpu {
     scene: SceneFile,
+    /// The map's pattern: `builtin:knit` is `knit`, a file its stem.
+    pattern: String,
     map: fiberlod::texture::TangentMap,
     bakes: Vec<(Method, GpuBake)>,
     ortho: Option<OrthoRenderer>,
@@ -632,6 +589,9 @@ fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result
         .as_deref()
         .ok_or_else(|| format!("scenes/{id}.toml: eval needs texture.map, not a prebaked texture.bake"))?;
     let map = load_map(source).map_err(|e| format!("scenes/{id}.toml: texture.map: {e}"))?;
+    let pattern = source.strip_prefix("builtin:").map(str::to_string).unwrap_or_else(|| {
+        std::path::Path::new(source).file_stem().map_or(source.to_string(), |s| s.to_string_lossy().into_owned())
+    });
     let mut cpu_bakes: Vec<(BakeOptions, Bake)> = Vec::new();
     let mut bakes = Vec::new();
     for &m in methods {
@@ -648,7 +608,7 @@ fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result
     } else {
         (None, Some((MeshRenderer::new(gpu).map_err(gpu_err)?, MeshRenderer::reference(gpu).map_err(gpu_err)?)))
     };
-    Ok(SceneGpu { scene, map, bakes, ortho, mesh })
+    Ok(SceneGpu { scene, pattern, map, bakes, ortho, mesh })
 }
 
 fn clock_name(c: Clock) -> &'static str {
@@ -658,7 +618,6 @@ fn clock_name(c: Clock) -> &'static str {
     }
 }
 
-/// Runs (or resumes) the evaluation and writes the report.
 /// Runs (or resumes) the evaluation and writes its report.
 pub fn run(a: EvalArgs) -> Result<(), String> {
     let spec = EvalSpec::from_args(&a)?;
@@ -901,6 +860,7 @@ fn run_group(
         let row = Row {
             id: cid.clone(),
             scene: g.scene.clone(),
+            pattern: sg.pattern.clone(),
             lighting: g.lighting().into(),
             config: g.config.clone(),
             level_kind: if g.is_ortho() { "lod" } else { "distance" }.into(),

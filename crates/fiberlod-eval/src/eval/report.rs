@@ -1,10 +1,10 @@
 //! The report of `fiberlod eval`, made from the cell records alone:
 //! `results.{json,csv,md}`, figure sheets, plots and `index.html`.
 
-use super::{EvalSpec, Group, Layout, RefRecord, Row};
+use super::{EvalSpec, Group, Layout, RefRecord};
 use crate::output::{create_dir, write_file};
 use crate::plot::{esc, text_width, Canvas, Plot, Series};
-use crate::sweep::{self, SummaryRow};
+use crate::record::{self, level_label, Record as Row, SummaryRow, Table};
 use fiberlod::image::save_rgb8_png;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -26,33 +26,11 @@ fn panel(scene: &str, lighting: &str) -> String {
     format!("{scene}, {lighting}")
 }
 
-/// Per panel, method and level: the geometric mean of relative MSE over
-/// the panel's configurations (plane-ortho: F* or B*; elsewhere one),
-/// the worst configuration and the mean ꟻLIP, by `sweep::summarize`.
+/// Per panel (scene and lighting), method and level: the geometric mean of
+/// relative MSE over the panel's configurations (plane-ortho: F* or B*;
+/// elsewhere one), the worst configuration and the mean ꟻLIP.
 pub fn summarize(rows: &[Row]) -> Vec<SummaryRow> {
-    let as_compare: Vec<sweep::Row> = rows
-        .iter()
-        .map(|r| sweep::Row {
-            scene: r.scene.clone(),
-            pattern: panel(&r.scene, &r.lighting),
-            config: r.config.clone(),
-            lod: r.level,
-            method: r.method.clone(),
-            mse: r.mse,
-            rel_mse: r.rel_mse,
-            flip: r.flip,
-            eval_ns_per_pixel: 0.0,
-        })
-        .collect();
-    sweep::summarize(&as_compare)
-}
-
-fn level_label(kind: &str, level: f32) -> String {
-    if kind == "lod" {
-        format!("LoD {level}")
-    } else {
-        format!("d ×{level}")
-    }
+    record::summarize(rows, |r| panel(&r.scene, &r.lighting))
 }
 
 fn panels(groups: &[Group]) -> Vec<(String, String, bool)> {
@@ -103,7 +81,7 @@ pub fn write(
     });
     let json = serde_json::json!({ "meta": meta, "rows": rows, "references": refs });
     write_file(&dir.join("results.json"), serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?)?;
-    write_file(&dir.join("results.csv"), rows_csv(rows))?;
+    write_file(&dir.join("results.csv"), record::records_csv(rows))?;
     let summary = summarize(rows);
     let mut summary_md = summary_markdown(spec, groups, rows, &summary, "", true);
     // The same against the MIP-kernel reference, where the rows have it.
@@ -171,108 +149,60 @@ on an unbounded plane is the same image).\n",
     )
 }
 
-/// Per panel: relative MSE (geometric mean over configurations, worst) by
-/// level and method, how many times lower vmf's is, and the mean ꟻLIP.
+/// Per panel: the summary table ([`record::summary_table`]), with the
+/// reference's noise floor, ꟻLIP floor and the MIP footprint's scores as
+/// extra columns on the supersampled scenes of the primary table.
 fn summary_markdown(
     spec: &EvalSpec,
     groups: &[Group],
     rows: &[Row],
     summary: &[SummaryRow],
     label: &str,
-    // The primary table (against the pixel reference) also shows vmf's mean
-    // ꟻLIP and the reference's noise floor, which belong to that reference.
+    // The primary table (against the pixel reference) also shows the
+    // reference's floors, which belong to that reference.
     with_noise: bool,
 ) -> String {
-    let methods = &spec.methods;
     let mut out = String::new();
     for (scene, lighting, ortho) in panels(groups) {
         let p = panel(&scene, &lighting);
-        let mut levels: Vec<f32> = Vec::new();
-        for g in groups.iter().filter(|g| g.scene == scene && g.lighting() == lighting) {
-            if !levels.contains(&g.level) {
-                levels.push(g.level);
+        let in_panel = |g: &&Group| g.scene == scene && g.lighting() == lighting;
+        let mut levels: Vec<(f32, String)> = Vec::new();
+        for g in groups.iter().filter(in_panel) {
+            if !levels.iter().any(|(l, _)| *l == g.level) {
+                levels.push((g.level, level_label(if ortho { "lod" } else { "distance" }, g.level)));
             }
         }
-        let configs: Vec<&str> = {
-            let mut c: Vec<&str> = groups
-                .iter()
-                .filter(|g| g.scene == scene && g.lighting() == lighting)
-                .map(|g| g.config.as_str())
-                .collect();
-            c.dedup();
-            c.sort();
-            c.dedup();
-            c
-        };
-        let find = |m: &str, l: f32| summary.iter().find(|s| s.pattern == p && s.method == m && s.lod == l);
-        let kind = if ortho { "lod" } else { "distance" };
+        let mut configs: Vec<String> = groups.iter().filter(in_panel).map(|g| g.config.clone()).collect();
+        configs.sort();
+        configs.dedup();
         let noise = with_noise && !ortho;
-        let _ = writeln!(
-            out,
-            "\n### {p}: relative MSE{label}{}\n",
-            if configs.len() > 1 {
-                format!(", geometric mean over {} (worst)", configs.join(", "))
-            } else {
-                String::new()
+        let headers: &[&str] =
+            if noise { &["ref. noise floor", "ref. ꟻLIP floor", "MIP footprint: rel. MSE, ꟻLIP"] } else { &[] };
+        let extra = |l: f32| -> Vec<String> {
+            if !noise {
+                return Vec::new();
             }
+            let g = groups.iter().find(|g| g.scene == scene && g.lighting() == lighting && g.level == l);
+            let r = g.and_then(|g| group_row(rows, g));
+            let n = g.and_then(|g| noise_floor(rows, g)).map_or("–".to_string(), |v| format!("{v:.1e}"));
+            let f = r.and_then(|r| r.ref_flip_floor).map_or("–".to_string(), |v| format!("{v:.4}"));
+            let fp = match r.and_then(|r| r.footprint_rel_mse.zip(r.footprint_flip)) {
+                Some((m, f)) => format!("{m:.2e}, {f:.4}"),
+                None => "–".to_string(),
+            };
+            vec![n, f, fp]
+        };
+        out += &record::summary_table(
+            summary,
+            &Table {
+                panel: &p,
+                title: &format!(": relative MSE{label}"),
+                methods: &spec.methods,
+                levels: &levels,
+                configs: &configs,
+                extra: (headers, &extra),
+            },
         );
-        let baselines: Vec<&str> = ["toksvig", "moments"]
-            .into_iter()
-            .filter(|b| methods.iter().any(|m| m == b) && methods.iter().any(|m| m == "vmf"))
-            .collect();
-        let _ = write!(out, "| level |");
-        for m in methods {
-            let _ = write!(out, " {m} |");
-        }
-        for b in &baselines {
-            let _ = write!(out, " {b} / vmf |");
-        }
-        let _ = write!(
-            out,
-            "{}{}\n|---|{}\n",
-            if with_noise { " vmf mean ꟻLIP |" } else { "" },
-            if noise { " ref. noise floor | ref. ꟻLIP floor | MIP footprint: rel. MSE, ꟻLIP |" } else { "" },
-            "---|".repeat(methods.len() + baselines.len() + usize::from(with_noise) + 3 * usize::from(noise))
-        );
-        for &l in &levels {
-            let _ = write!(out, "| {} |", level_label(kind, l));
-            for m in methods {
-                let cell = find(m, l).map_or("–".to_string(), |s| {
-                    if configs.len() > 1 {
-                        format!("{:.2e} ({}: {:.1e})", s.geomean_rel_mse, s.worst_config, s.worst_rel_mse)
-                    } else {
-                        format!("{:.2e}", s.geomean_rel_mse)
-                    }
-                });
-                let _ = write!(out, " {cell} |");
-            }
-            for b in &baselines {
-                let r = match (find(b, l), find("vmf", l)) {
-                    // Below 1e-6 both sit at the f16 texture storage's rounding
-                    // (LoD 0 is exact up to it); a ratio of rounding says nothing.
-                    (Some(x), Some(v)) if x.geomean_rel_mse < 1e-6 && v.geomean_rel_mse < 1e-6 => "both < 1e-6".into(),
-                    (Some(x), Some(v)) => format!("{:.1}×", x.geomean_rel_mse / v.geomean_rel_mse.max(1e-30)),
-                    _ => "–".into(),
-                };
-                let _ = write!(out, " {r} |");
-            }
-            if with_noise {
-                let f = find("vmf", l).map_or("–".to_string(), |s| format!("{:.4}", s.mean_flip));
-                let _ = write!(out, " {f} |");
-            }
-            if noise {
-                let g = groups.iter().find(|g| g.scene == scene && g.lighting() == lighting && g.level == l);
-                let r = g.and_then(|g| group_row(rows, g));
-                let n = g.and_then(|g| noise_floor(rows, g)).map_or("–".to_string(), |v| format!("{v:.1e}"));
-                let f = r.and_then(|r| r.ref_flip_floor).map_or("–".to_string(), |v| format!("{v:.4}"));
-                let fp = match r.and_then(|r| r.footprint_rel_mse.zip(r.footprint_flip)) {
-                    Some((m, f)) => format!("{m:.2e}, {f:.4}"),
-                    None => "–".to_string(),
-                };
-                let _ = write!(out, " {n} | {f} | {fp} |");
-            }
-            out.push('\n');
-        }
     }
     out
 }
@@ -329,53 +259,6 @@ fn rows_markdown(rows: &[Row]) -> String {
                 r.ref_flip_floor.map_or("–".into(), |v| format!("{v:.4}")),
                 r.footprint_rel_mse.map_or("–".into(), |v| format!("{v:.3e}")),
                 r.footprint_flip.map_or("–".into(), |v| format!("{v:.4}"))
-            );
-        }
-        out.push('\n');
-    }
-    out
-}
-
-/// One line per cell; `rel_mse_mip` is a column only when some row has it.
-pub fn rows_csv(rows: &[Row]) -> String {
-    let mip = rows.iter().any(|r| r.rel_mse_mip.is_some());
-    let mut out = String::from("id,scene,lighting,config,level_kind,level,method,mse,rel_mse,");
-    if mip {
-        out += "rel_mse_mip,";
-    }
-    out += "flip,frame_ms,device,clock,width,height,reference,ref_spp,ref_stderr,ref_noise_rel_mse";
-    out += if mip { ",ref_flip_floor,footprint_rel_mse,footprint_flip\n" } else { "\n" };
-    let q = |s: &str| format!("\"{}\"", s.replace('"', "\"\""));
-    for r in rows {
-        let _ = write!(
-            out,
-            "{},{},{},{},{},{},{},{:e},{:e},",
-            r.id, r.scene, r.lighting, r.config, r.level_kind, r.level, r.method, r.mse, r.rel_mse
-        );
-        if mip {
-            let _ = write!(out, "{},", r.rel_mse_mip.map_or(String::new(), |v| format!("{v:e}")));
-        }
-        let _ = write!(
-            out,
-            "{},{},{},{},{},{},{},{},{:e},{:e}",
-            r.flip,
-            r.frame_ms,
-            q(&r.device),
-            r.clock,
-            r.width,
-            r.height,
-            r.reference,
-            r.ref_spp,
-            r.ref_stderr,
-            r.ref_noise_rel_mse
-        );
-        if mip {
-            let _ = write!(
-                out,
-                ",{},{},{}",
-                r.ref_flip_floor.map_or(String::new(), |v| v.to_string()),
-                r.footprint_rel_mse.map_or(String::new(), |v| format!("{v:e}")),
-                r.footprint_flip.map_or(String::new(), |v| v.to_string())
             );
         }
         out.push('\n');
@@ -490,7 +373,7 @@ fn write_plots(
                     if points.iter().any(|q| q.0 == g.x()) {
                         continue;
                     }
-                    if let Some(s) = summary.iter().find(|s| s.pattern == p && &s.method == m && s.lod == g.level) {
+                    if let Some(s) = summary.iter().find(|s| s.panel == p && &s.method == m && s.level == g.level) {
                         points.push((g.x(), s.geomean_rel_mse));
                     }
                 }
