@@ -3,11 +3,8 @@
 //! addressing, so hardware filtering is the same linear filter as
 //! `fiberlod::bake::Bake::sample`.
 //!
-//! Layers: 0 `(mean c·t, mean c)`, 1 `(xx, yy, zz, xy)` and 2 `(xz, yz)` of
-//! the mean second moment, `3 + j` cluster j's `(c·t, c)`, and with
-//! covariance `3 + K + j` cluster j's `(xx, yy, zz, xy)` and `3 + 2K + j/2`
-//! its `(xz, yz)` (`.xy` for even j, `.zw` for odd): two clusters share a
-//! layer, so vmf reads 2.5 layers per cluster, not 3.
+//! The layers are [`LayerLayout`]'s (`fiberlod::bake::gpu_layout`), the
+//! layout the shaders read through the contract's `layer_*` functions.
 //!
 //! Storage is `rgba16float` by default ([`Storage`]): it halves the
 //! memory and bandwidth, filters on every device, and what it costs is
@@ -22,6 +19,7 @@
 //! copy of it ([`GpuBake::level0`]), so their tangents are not rounded.
 
 use crate::{Gpu, GpuError};
+use fiberlod::bake::gpu_layout::LayerLayout;
 use fiberlod::bake::Bake;
 use fiberlod::filter::Method;
 
@@ -65,36 +63,6 @@ pub struct GpuBake {
     pub levels: u32,
 }
 
-/// The array layers of one level, layer-major, as RGBA32F texels.
-fn layers(b: &Bake, level: usize) -> Vec<[f32; 4]> {
-    let l = &b.levels[level];
-    let (n, k) = ((l.width * l.height) as usize, b.k());
-    let mut out = Vec::with_capacity(n * layer_count(b) as usize);
-    out.extend_from_slice(&l.mean);
-    out.extend(l.m2.iter().map(|m| [m[0], m[1], m[2], m[3]]));
-    out.extend(l.m2.iter().map(|m| [m[4], m[5], 0.0, 0.0]));
-    for j in 0..k {
-        out.extend((0..n).map(|i| l.clusters[i * k + j]));
-    }
-    if b.has_covariance() {
-        for j in 0..k {
-            out.extend((0..n).map(|i| {
-                let m = l.cluster_m2[i * k + j];
-                [m[0], m[1], m[2], m[3]]
-            }));
-        }
-        // Clusters 2p and 2p + 1 share one layer for (xz, yz).
-        for pair in 0..k.div_ceil(2) {
-            out.extend((0..n).map(|i| {
-                let a = l.cluster_m2[i * k + 2 * pair];
-                let b = if 2 * pair + 1 < k { l.cluster_m2[i * k + 2 * pair + 1] } else { [0.0; 6] };
-                [a[4], a[5], b[4], b[5]]
-            }));
-        }
-    }
-    out
-}
-
 /// Level 0's `(c·t, c)` as an `rgba32float` texture (not filtered).
 fn level0(gpu: &Gpu, b: &Bake) -> wgpu::TextureView {
     let l = &b.levels[0];
@@ -123,9 +91,9 @@ fn level0(gpu: &Gpu, b: &Bake) -> wgpu::TextureView {
     texture.create_view(&Default::default())
 }
 
+/// How many layers `b` takes on the GPU ([`LayerLayout::count`]).
 pub fn layer_count(b: &Bake) -> u32 {
-    let k = b.k() as u32;
-    3 + if b.has_covariance() { 2 * k + k.div_ceil(2) } else { k }
+    LayerLayout::of(b).count()
 }
 
 impl GpuBake {
@@ -177,7 +145,7 @@ impl GpuBake {
             view_formats: &[],
         });
         for (li, l) in b.levels.iter().enumerate() {
-            let data = layers(b, li);
+            let data = LayerLayout::of(b).level_texels(b, li);
             let halves: Vec<half::f16>;
             let (bytes, texel): (&[u8], u32) = match storage {
                 Storage::F32 => (bytemuck::cast_slice(&data), 16),

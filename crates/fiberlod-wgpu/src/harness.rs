@@ -1,20 +1,10 @@
 //! Runs the WGSL functions on arrays of inputs (the compute entry points of
 //! `shaders/harness.wgsl`) and reads the results back.
 
-use crate::uniforms::GpuParams;
+use crate::uniforms::HarnessUniforms;
 use crate::{pass, Gpu, GpuError};
-use bytemuck::{Pod, Zeroable};
 use fiberlod::bsdf::Params;
 use wgpu::util::DeviceExt;
-
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-struct Uniforms {
-    params: GpuParams,
-    n: u32,
-    k: u32,
-    _pad: [u32; 2],
-}
 
 /// One dispatch of a harness entry point over `n` cases.
 #[derive(Clone, Copy)]
@@ -68,7 +58,7 @@ impl Harness {
     pub fn run(&self, gpu: &Gpu, job: &Job) -> Result<Vec<[f32; 4]>, GpuError> {
         let Job { entry, params, n, k, inputs, clusters, n_out } = *job;
         let dev = &gpu.device;
-        let u = Uniforms { params: params.into(), n: n as u32, k: k as u32, _pad: [0; 2] };
+        let u = HarnessUniforms { params: params.into(), n: n as u32, k: k as u32, _pad0: 0, _pad1: 0 };
         let storage = |label: &str, data: &[[f32; 4]]| {
             // Bindings may not be empty.
             let fallback = [[0.0f32; 4]];
@@ -257,6 +247,28 @@ mod tests {
             let tol = 1e-5 * uv.abs().max_element().max(1.0);
             assert!((g[0] - uv.x).abs() <= tol && (g[1] - uv.y).abs() <= tol, "case {i}: GPU {g:?} vs CPU {uv}");
             assert_eq!(g[2], *lod, "case {i}: LoD");
+        }
+    }
+
+    /// The shaders read the bake's layers where the upload put them: the
+    /// contract's WGSL layer functions equal [`LayerLayout`]'s for every K
+    /// and cluster.
+    #[test]
+    fn layer_layout_agrees() {
+        use fiberlod::bake::gpu_layout::LayerLayout;
+        let (gpu, h) = gpu();
+        let p = Params::default();
+        let cases: Vec<(u32, u32)> =
+            (1..=fiberlod::bake::K_MAX as u32).flat_map(|k| (0..k).map(move |j| (k, j))).collect();
+        let inputs: Vec<[f32; 4]> = cases.iter().map(|&(k, j)| [k as f32, j as f32, 0.0, 0.0]).collect();
+        let n = cases.len();
+        let job = Job { entry: "layout_cases", params: &p, n, k: 0, inputs: &inputs, clusters: &[], n_out: n };
+        let out = h.run(&gpu, &job).unwrap();
+        for (g, &(k, j)) in out.iter().zip(&cases) {
+            let l = LayerLayout { k, covariance: true };
+            let (m2b, odd) = l.cluster_m2b(j);
+            let want = [l.cluster(j) as f32, l.cluster_m2a(j) as f32, m2b as f32, if odd { 1.0 } else { 0.0 }];
+            assert_eq!(*g, want, "K = {k}, cluster {j}");
         }
     }
 

@@ -1,18 +1,11 @@
+// #import uniforms
 // #import filter
 // #import footprint
 
 // Compute entry points that evaluate every WGSL function on arrays of
 // inputs, so tests can compare them with the Rust core.
 
-struct Uniforms {
-    params: BcsdfParams,
-    n: u32,
-    k: u32,
-    _pad0: u32,
-    _pad1: u32,
-};
-
-@group(0) @binding(0) var<uniform> u: Uniforms;
+@group(0) @binding(0) var<uniform> u: HarnessUniforms;
 @group(0) @binding(1) var<storage, read> inputs: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> clusters: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> outputs: array<vec4<f32>>;
@@ -81,6 +74,24 @@ fn filter_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     outputs[5u * i + 2u] = vec4<f32>(moments_eval(u.params, mean, m2a, m2b, wi, wo), 0.0);
     outputs[5u * i + 3u] = vec4<f32>(paper, 0.0);
     outputs[5u * i + 4u] = vec4<f32>(ours, 0.0);
+}
+
+// In: (k, j, 0, 0). Out: the contract's layers of cluster j at K = k
+// (`fiberlod::bake::gpu_layout::LayerLayout`): (cluster, m2a, m2b, half).
+@compute @workgroup_size(64)
+fn layout_cases(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (i >= u.n) {
+        return;
+    }
+    let k = u32(inputs[i].x);
+    let j = u32(inputs[i].y);
+    outputs[i] = vec4<f32>(
+        f32(layer_cluster(k, j)),
+        f32(layer_cluster_m2a(k, j)),
+        f32(layer_cluster_m2b(k, j)),
+        f32(j & 1u),
+    );
 }
 
 // In: (u, v, lod, s + 8n), (dx, dy). Out: the tap's (u, v, lod), 0.

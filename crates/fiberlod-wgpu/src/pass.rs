@@ -16,7 +16,8 @@ pub const TARGET: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 /// mantissa rounds by at most 2⁻¹¹ relative, far below any filter's error.
 pub const MSAA_TARGET: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 
-/// The passes' shader modules, each beside its Rust file.
+/// The passes' shader modules, each beside its Rust file (with
+/// [`crate::uniforms`]'s generated `uniforms`).
 const PASS_MODULES: &[(&str, &str)] = &[
     ("harness", include_str!("harness.wgsl")),
     ("ortho", include_str!("passes/ortho.wgsl")),
@@ -28,14 +29,19 @@ const PASS_MODULES: &[(&str, &str)] = &[
     ("ssaa", include_str!("passes/ssaa.wgsl")),
 ];
 
-/// Every module a pass can import: the library's and the passes'.
-pub fn modules() -> Vec<(&'static str, &'static str)> {
-    shader::MODULES.iter().chain(PASS_MODULES).copied().collect()
+/// Every module a pass can import: the library's, `uniforms` and the
+/// passes'.
+pub fn modules() -> Vec<(&'static str, String)> {
+    let mut m = shader::modules();
+    m.push(("uniforms", crate::uniforms::wgsl()));
+    m.extend(PASS_MODULES.iter().map(|(n, s)| (*n, s.to_string())));
+    m
 }
 
 /// Shader `name` with all its imports, as one WGSL source.
 pub fn compose(name: &str) -> Result<String, shader::ComposeError> {
-    shader::compose_from(&modules(), name)
+    let m = modules();
+    shader::compose_from(&m.iter().map(|(n, s)| (*n, s.as_str())).collect::<Vec<_>>(), name)
 }
 
 /// Composes and compiles shader `name`, turning validation errors into
@@ -348,4 +354,21 @@ pub fn finish_and_read_bytes(
         out.extend_from_slice(&data[y * row as usize..y * row as usize + (texel * w) as usize]);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    /// Every pass's shader, composed with its imports, parses and validates
+    /// with naga.
+    #[test]
+    fn every_pass_module_validates() {
+        for (name, _) in super::modules() {
+            let src = super::compose(name).unwrap();
+            let module =
+                naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&src)));
+            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+                .validate(&module)
+                .unwrap_or_else(|e| panic!("{name}: {e:?}"));
+        }
+    }
 }

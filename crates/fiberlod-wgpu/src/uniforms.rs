@@ -1,36 +1,169 @@
-//! The uniform structs the passes share with their WGSL.
+//! The uniform structs the passes share with their WGSL, each declared
+//! once with [`fiberlod::gpu_struct!`] and emitted into the shaders as the
+//! module `uniforms` (with the library's [`BcsdfParams`] from `contract`).
+//! The test at the bottom reflects every declaration with naga.
 
-use bytemuck::{Pod, Zeroable};
-use fiberlod::bsdf::Params;
+use fiberlod::gpu_struct;
+pub use fiberlod::shader::contract::BcsdfParams;
+use fiberlod::shader::contract::GpuStruct;
 
-/// `BcsdfParams` in WGSL.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct GpuParams {
-    pub beta_r: f32,
-    pub alpha_r: f32,
-    pub beta_tt: f32,
-    pub alpha_tt: f32,
-    pub gamma_tt: f32,
-    pub _pad: [f32; 3],
-    pub a_r: [f32; 4],
-    pub a_tt: [f32; 4],
-    pub a_d: [f32; 4],
+gpu_struct! {
+    /// One light of a mesh scene.
+    pub struct Light {
+        /// xyz: the direction towards the light (w = 0) or its position (w = 1).
+        pub pos_or_dir: [f32; 4],
+        /// rgb: irradiance (directional) or intensity (point, falls off as 1/d²).
+        pub radiance: [f32; 4],
+    }
 }
 
-impl From<&Params> for GpuParams {
-    fn from(p: &Params) -> Self {
-        let v4 = |v: glam::Vec3| [v.x, v.y, v.z, 0.0];
-        GpuParams {
-            beta_r: p.beta_r,
-            alpha_r: p.alpha_r,
-            beta_tt: p.beta_tt,
-            alpha_tt: p.alpha_tt,
-            gamma_tt: p.gamma_tt,
-            _pad: [0.0; 3],
-            a_r: v4(p.a_r),
-            a_tt: v4(p.a_tt),
-            a_d: v4(p.a_d),
-        }
+/// The most lights a mesh scene has.
+pub const MAX_LIGHTS: usize = 4;
+
+gpu_struct! {
+    /// The mesh pass's uniforms (`passes/mesh*.wgsl`).
+    pub struct SceneUniforms {
+        /// World to clip.
+        pub view_proj: [[f32; 4]; 4],
+        /// The camera position (xyz).
+        pub eye: [f32; 4],
+        /// The material.
+        pub params: BcsdfParams,
+        /// The lights; `n_lights` are used.
+        pub lights: [Light; 4],
+        /// How many lights are used.
+        pub n_lights: u32,
+        /// Padding.
+        pub _pad0: u32,
+        /// Padding.
+        pub _pad1: u32,
+        /// Padding.
+        pub _pad2: u32,
+        /// Sub-pixel offset of this pass in clip units (the reference jitters it).
+        pub jitter: [f32; 2],
+        /// Padding.
+        pub _pad3: [f32; 2],
+        /// The MIP-kernel reference's random numbers for this pass.
+        pub xi: [f32; 4],
+    }
+}
+
+gpu_struct! {
+    /// The plane-ortho pass's uniforms (`passes/ortho.wgsl`).
+    pub struct OrthoUniforms {
+        /// The material.
+        pub params: BcsdfParams,
+        /// Towards the light, in the plane's frame (xyz).
+        pub wi: [f32; 4],
+        /// Towards the camera (xyz).
+        pub wo: [f32; 4],
+        /// The map's size in texels.
+        pub map_size: f32,
+        /// A pixel's side in level-0 texels.
+        pub pixel_size: f32,
+        /// The tiling offset in level-0 texels.
+        pub offset: [f32; 2],
+        /// Padding.
+        pub _pad: [u32; 4],
+    }
+}
+
+gpu_struct! {
+    /// The tonemapping pass's uniforms (`passes/tonemap.wgsl`).
+    pub struct ToneUniforms {
+        /// The exposure that multiplies the linear values.
+        pub exposure: f32,
+        /// Padding.
+        pub _pad0: f32,
+        /// Padding.
+        pub _pad1: f32,
+        /// Padding.
+        pub _pad2: f32,
+    }
+}
+
+gpu_struct! {
+    /// The SSAA resolve's uniforms (`passes/ssaa.wgsl`).
+    pub struct SsaaUniforms {
+        /// Shading points per pixel along each axis.
+        pub factor: u32,
+        /// The resolved frame's width.
+        pub width: u32,
+        /// Its height.
+        pub height: u32,
+        /// Padding.
+        pub _pad: u32,
+    }
+}
+
+gpu_struct! {
+    /// The references' accumulation pass's uniforms (`passes/accumulate.wgsl`).
+    pub struct AccUniforms {
+        /// This sample's 1-based index.
+        pub n: f32,
+        /// The target's width.
+        pub width: u32,
+        /// Its height.
+        pub height: u32,
+        /// Padding.
+        pub _pad: u32,
+    }
+}
+
+gpu_struct! {
+    /// The test harness's uniforms (`harness.wgsl`).
+    pub struct HarnessUniforms {
+        /// The material.
+        pub params: BcsdfParams,
+        /// Cases in the dispatch.
+        pub n: u32,
+        /// Clusters per case.
+        pub k: u32,
+        /// Padding.
+        pub _pad0: u32,
+        /// Padding.
+        pub _pad1: u32,
+    }
+}
+
+/// The `uniforms` module: every struct above, in dependency order.
+pub fn wgsl() -> String {
+    let mut s = String::from(
+        "// #import contract\n\n// The passes' uniform structs, emitted from Rust by `fiberlod_wgpu::uniforms`:\n// edit the Rust definitions, not this text.\n\n",
+    );
+    for decl in [
+        Light::wgsl_declaration(),
+        SceneUniforms::wgsl_declaration(),
+        OrthoUniforms::wgsl_declaration(),
+        ToneUniforms::wgsl_declaration(),
+        SsaaUniforms::wgsl_declaration(),
+        AccUniforms::wgsl_declaration(),
+        HarnessUniforms::wgsl_declaration(),
+    ] {
+        s += &decl;
+        s += "\n";
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fiberlod::shader::contract::check_layout;
+
+    /// Every uniform struct of every pass, as the composed shaders declare
+    /// it, has its Rust struct's layout.
+    #[test]
+    fn every_uniform_struct_has_its_rust_layout() {
+        let src = crate::pass::compose("uniforms").unwrap();
+        let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&src)));
+        check_layout::<BcsdfParams>(&module).unwrap();
+        check_layout::<Light>(&module).unwrap();
+        check_layout::<SceneUniforms>(&module).unwrap();
+        check_layout::<OrthoUniforms>(&module).unwrap();
+        check_layout::<ToneUniforms>(&module).unwrap();
+        check_layout::<SsaaUniforms>(&module).unwrap();
+        check_layout::<AccUniforms>(&module).unwrap();
+        check_layout::<HarnessUniforms>(&module).unwrap();
     }
 }

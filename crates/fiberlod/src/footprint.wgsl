@@ -1,3 +1,5 @@
+// #import contract
+
 // The footprint a MIP-mapped lookup integrates over: the GPU twin of
 // `fiberlod::footprint`, operation for operation.
 
@@ -72,11 +74,6 @@ fn aniso_count(ax: vec4<f32>, max_taps: u32) -> u32 {
     }
     return max(u32(ratio), 1u);
 }
-
-// `footprint::ANISO_LOD_BIAS`: the L²-closest kernel to a near-square box.
-const ANISO_LOD_BIAS: f32 = 0.2;
-// `footprint::GRID_LOD_BIAS`: the same for 2 × 2 sub-boxes per piece.
-const GRID_LOD_BIAS: f32 = 0.28;
 
 // Lookup s of n·m² over a size² map's footprint (UV derivatives dx, dy):
 // the major axis cut into n pieces, each into m × m sub-boxes (piece

@@ -1,11 +1,10 @@
-// von Mises–Fisher helpers (MATH.md §4): the GPU twin of `fiberlod::vmf`.
+// #import contract
 
-// See `fiberlod::vmf::R_EPS`.
-const R_EPS: f32 = 1e-5;
+// von Mises–Fisher helpers (MATH.md §4): the GPU twin of `fiberlod::vmf`.
 
 fn vmf_pdf(t: vec3<f32>, mu: vec3<f32>, kappa: f32) -> f32 {
     if (kappa < 1e-4) {
-        return (1.0 / (4.0 * 3.14159265358979)) * (1.0 + kappa * dot(mu, t));
+        return (1.0 / (4.0 * PI)) * (1.0 + kappa * dot(mu, t));
     }
     // κ/(2π(1−e^{−2κ})) exp(κ(μ·t − 1)), stable for large κ; 1 − e^{−2κ}
     // by its series where it would cancel (the CPU uses exp_m1).

@@ -1,18 +1,10 @@
 //! The supersampled reference's per-pixel running mean and variance, kept
 //! on the GPU (`shaders/accumulate.wgsl`), so a pass costs no readback.
 
+use crate::uniforms::AccUniforms;
 use crate::{pass, Gpu, GpuError};
 use fiberlod::image::Image;
 use glam::Vec3;
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct AccUniforms {
-    n: f32,
-    width: u32,
-    height: u32,
-    _pad: u32,
-}
 
 /// Running statistics of the samples rendered into one target.
 pub struct Accumulation {

@@ -1,15 +1,9 @@
+// #import uniforms
+
 // The supersampled reference's running statistics, on the GPU: after each
 // pass, every pixel's sample joins its running mean and sum of squared
 // deviations by Welford's update, which stays accurate in f32 where
 // Σx² − n·mean² would cancel.
-
-struct AccUniforms {
-    // This sample's 1-based index.
-    n: f32,
-    width: u32,
-    height: u32,
-    _pad: u32,
-};
 
 @group(0) @binding(0) var<uniform> acc: AccUniforms;
 @group(0) @binding(1) var sample: texture_2d<f32>;

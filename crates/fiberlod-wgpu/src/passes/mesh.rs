@@ -5,35 +5,14 @@ use crate::passes::accumulate::Accumulation;
 use crate::passes::ssaa::Resolve;
 use crate::timing;
 pub use crate::timing::FrameTimes;
-use crate::uniforms::GpuParams;
+use crate::uniforms::{Light as GpuLight, SceneUniforms};
 use crate::{pass, Gpu, GpuError};
-use bytemuck::{Pod, Zeroable};
+use bytemuck::Zeroable;
 use fiberlod::filter::Method;
 use fiberlod::image::Image;
 use fiberlod_scene::mesh::{Mesh, Vertex};
 use fiberlod_scene::scene_file::{Camera, Light, RenderSpec, SceneFile};
 use wgpu::util::DeviceExt;
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct GpuLight {
-    pos_or_dir: [f32; 4],
-    radiance: [f32; 4],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct SceneUniforms {
-    view_proj: [[f32; 4]; 4],
-    eye: [f32; 4],
-    params: GpuParams,
-    lights: [GpuLight; 4],
-    n_lights: u32,
-    _pad: [u32; 3],
-    jitter: [f32; 2],
-    _pad2: [f32; 2],
-    xi: [f32; 4],
-}
 
 const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
@@ -323,9 +302,11 @@ impl MeshRenderer {
             params: (&scene.params()).into(),
             lights,
             n_lights: scene.lights.len() as u32,
-            _pad: [0; 3],
+            _pad0: 0,
+            _pad1: 0,
+            _pad2: 0,
             jitter: [0.0; 2],
-            _pad2: [0.0; 2],
+            _pad3: [0.0; 2],
             xi: [0.0; 4],
         };
         let vbuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {

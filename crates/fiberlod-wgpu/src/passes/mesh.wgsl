@@ -31,22 +31,22 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
 // The filter over one footprint (tap), under every light.
 fn shade(fp: Footprint, in: VsOut, to_local: mat3x3<f32>, wo: vec3<f32>) -> vec3<f32> {
     var out = vec3<f32>(0.0);
-    if (METHOD <= 2u) {
-        let mean = stat(fp, 0u);
+    if (METHOD <= METHOD_MOMENTS) {
+        let mean = stat(fp, LAYER_MEAN);
         // Only moments reads the second moments.
         var m2a = vec4<f32>(0.0);
         var m2b = vec2<f32>(0.0);
-        if (METHOD == 2u) {
-            m2a = stat(fp, 1u);
-            m2b = stat(fp, 2u).xy;
+        if (METHOD == METHOD_MOMENTS) {
+            m2a = stat(fp, LAYER_M2A);
+            m2b = stat(fp, LAYER_M2B).xy;
         }
         for (var i = 0u; i < u.n_lights; i++) {
             let l = light_at(i, in.world);
             let wi = to_local * l[0].xyz;
             var f = vec3<f32>(0.0);
-            if (METHOD == 0u) {
+            if (METHOD == METHOD_NAIVE) {
                 f = naive_eval(u.params, mean, wi, wo);
-            } else if (METHOD == 1u) {
+            } else if (METHOD == METHOD_TOKSVIG) {
                 f = toksvig_eval(u.params, mean, wi, wo);
             } else {
                 f = moments_eval(u.params, mean, m2a, m2b, wi, wo);
@@ -63,7 +63,7 @@ fn shade(fp: Footprint, in: VsOut, to_local: mat3x3<f32>, wo: vec3<f32>) -> vec3
             irr[i] = l[1].rgb;
         }
         for (var j = 0u; j < K; j++) {
-            let cl = stat(fp, 3u + j);
+            let cl = stat(fp, layer_cluster(K, j));
             // A cluster absent from every tap contributes nothing (both
             // cluster functions return 0 for it): skip its reads too.
             if (cl.w <= 0.0) {
@@ -72,13 +72,13 @@ fn shade(fp: Footprint, in: VsOut, to_local: mat3x3<f32>, wo: vec3<f32>) -> vec3
             var ca = vec4<f32>(0.0);
             var cb = vec2<f32>(0.0);
             // vmf-paper bakes carry no second moments.
-            if (METHOD == 4u) {
-                ca = stat(fp, 3u + K + j);
-                cb = pair_half(stat(fp, 3u + 2u * K + j / 2u), j);
+            if (METHOD == METHOD_VMF) {
+                ca = stat(fp, layer_cluster_m2a(K, j));
+                cb = pair_half(stat(fp, layer_cluster_m2b(K, j)), j);
             }
             for (var i = 0u; i < u.n_lights; i++) {
                 var f = vec3<f32>(0.0);
-                if (METHOD == 3u) {
+                if (METHOD == METHOD_VMF_PAPER) {
                     f = vmf_paper_cluster(u.params, cl, wis[i], wo);
                 } else {
                     f = vmf_cluster(u.params, cl, ca, cb, wis[i], wo);

@@ -1,31 +1,9 @@
+// #import uniforms
 // #import bcsdf
 // #import footprint
 
 // What every mesh pass shares: the scene uniforms and bindings, the vertex
 // stage, lights, and the per-fragment shading frame.
-
-struct Light {
-    // xyz: direction towards the light (w = 0) or its position (w = 1).
-    pos_or_dir: vec4<f32>,
-    // rgb: irradiance (directional) or intensity (point, falls off as 1/d²).
-    radiance: vec4<f32>,
-};
-
-struct SceneUniforms {
-    view_proj: mat4x4<f32>,
-    eye: vec4<f32>,
-    params: BcsdfParams,
-    lights: array<Light, 4>,
-    n_lights: u32,
-    _pad_a: u32,
-    _pad0: u32,
-    _pad1: u32,
-    // Sub-pixel offset of this pass in clip units (the reference jitters it).
-    jitter: vec2<f32>,
-    _pad2: vec2<f32>,
-    // The MIP-kernel reference's random numbers for this pass.
-    xi: vec4<f32>,
-};
 
 // Footprint taps per pixel or per anisotropic piece, 1 or 4 (the 2×2
 // quarters: `footprint_tap`, or `aniso_tap`'s sub-boxes); compiled in per

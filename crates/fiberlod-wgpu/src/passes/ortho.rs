@@ -4,26 +4,13 @@
 
 use crate::bake_texture::GpuBake;
 use crate::timing::{self, FrameTimes};
-use crate::uniforms::GpuParams;
+use crate::uniforms::OrthoUniforms;
 use crate::{pass, Gpu, GpuError};
-use bytemuck::{Pod, Zeroable};
 use fiberlod::bsdf::Params;
 use fiberlod::filter::Method;
 use fiberlod::image::Image;
 use fiberlod::ortho::OrthoView;
 use glam::Vec3;
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct OrthoUniforms {
-    params: GpuParams,
-    wi: [f32; 4],
-    wo: [f32; 4],
-    map_size: f32,
-    pixel_size: f32,
-    offset: [f32; 2],
-    _pad: [u32; 4],
-}
 
 /// One pipeline per method and K, made on first use, with them compiled in
 /// (as `MeshRenderer` does), so that frame times are each method's own.

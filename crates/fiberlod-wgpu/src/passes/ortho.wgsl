@@ -1,20 +1,10 @@
+// #import uniforms
 // #import filter
 
 // The plane-ortho scene on the GPU: a full-screen pass whose pixel (x, y)
 // covers texels [x·s + ox, (x+1)·s + ox) of the tiled map, so the sampler's
 // implicit LoD (from the UV derivatives) is log2(s). Every statistic comes
-// from one texture array with full mips (see `bake_gpu.rs` for the layers).
-
-struct OrthoUniforms {
-    params: BcsdfParams,
-    wi: vec4<f32>,
-    wo: vec4<f32>,
-    map_size: f32,
-    pixel_size: f32,
-    offset_x: f32,
-    offset_y: f32,
-    _pad: vec4<u32>,
-};
+// from one texture array with full mips (`fiberlod::bake::gpu_layout`).
 
 // The method (`Method::index`) and the bake's K, compiled in per pipeline
 // (see `scene.wgsl`).
@@ -36,27 +26,27 @@ fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
 fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     // pos.xy is the pixel centre (x + ½, y + ½); no wrap here, the sampler
     // repeats, and a wrapped UV would break the derivatives at the seam.
-    let uv = (pos.xy * u.pixel_size + vec2<f32>(u.offset_x, u.offset_y)) / u.map_size;
+    let uv = (pos.xy * u.pixel_size + u.offset) / u.map_size;
     let wi = u.wi.xyz;
     let wo = u.wo.xyz;
-    let mean = textureSample(stats, samp, uv, 0);
-    let m2a = textureSample(stats, samp, uv, 1);
-    let m2b = textureSample(stats, samp, uv, 2).xy;
+    let mean = textureSample(stats, samp, uv, LAYER_MEAN);
+    let m2a = textureSample(stats, samp, uv, LAYER_M2A);
+    let m2b = textureSample(stats, samp, uv, LAYER_M2B).xy;
     var out = vec3<f32>(0.0);
-    if (METHOD == 0u) {
+    if (METHOD == METHOD_NAIVE) {
         out = naive_eval(u.params, mean, wi, wo);
-    } else if (METHOD == 1u) {
+    } else if (METHOD == METHOD_TOKSVIG) {
         out = toksvig_eval(u.params, mean, wi, wo);
-    } else if (METHOD == 2u) {
+    } else if (METHOD == METHOD_MOMENTS) {
         out = moments_eval(u.params, mean, m2a, m2b, wi, wo);
     } else {
         for (var j = 0u; j < K; j++) {
-            let cl = textureSample(stats, samp, uv, 3u + j);
-            if (METHOD == 3u) {
+            let cl = textureSample(stats, samp, uv, layer_cluster(K, j));
+            if (METHOD == METHOD_VMF_PAPER) {
                 out += vmf_paper_cluster(u.params, cl, wi, wo);
             } else {
-                let ca = textureSample(stats, samp, uv, 3u + K + j);
-                let cb = pair_half(textureSample(stats, samp, uv, 3u + 2u * K + j / 2u), j);
+                let ca = textureSample(stats, samp, uv, layer_cluster_m2a(K, j));
+                let cb = pair_half(textureSample(stats, samp, uv, layer_cluster_m2b(K, j)), j);
                 out += vmf_cluster(u.params, cl, ca, cb, wi, wo);
             }
         }

@@ -3,16 +3,8 @@
 //! surface point, frame and a footprint `1/s` as wide, and is resolved here
 //! by a box average (`shaders/ssaa.wgsl`; CPU twin `Image::downsample`).
 
+use crate::uniforms::SsaaUniforms;
 use crate::{pass, Gpu, GpuError};
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct SsaaUniforms {
-    factor: u32,
-    width: u32,
-    height: u32,
-    _pad: u32,
-}
 
 /// The resolve of one finer frame into its [`Resolve::frame`].
 pub struct Resolve {

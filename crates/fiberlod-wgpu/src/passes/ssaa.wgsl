@@ -1,13 +1,8 @@
+// #import uniforms
+
 // Supersampling's resolve (`render.ssaa`): each pixel of the frame is the
 // mean of the factor × factor block of the finer frame it covers. The sum
 // runs in the order of `Image::downsample`, its CPU twin.
-
-struct SsaaUniforms {
-    factor: u32,
-    width: u32,
-    height: u32,
-    _pad: u32,
-};
 
 @group(0) @binding(0) var<uniform> ssaa: SsaaUniforms;
 @group(0) @binding(1) var fine: texture_2d<f32>;

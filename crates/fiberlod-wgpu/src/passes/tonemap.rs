@@ -91,7 +91,8 @@ impl Tonemapper {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
-        let ubuf = pass::uniform_buffer(gpu, bytemuck::cast_slice(&[exposure, 0.0, 0.0, 0.0]));
+        let u = crate::uniforms::ToneUniforms { exposure, _pad0: 0.0, _pad1: 0.0, _pad2: 0.0 };
+        let ubuf = pass::uniform_buffer(gpu, bytemuck::bytes_of(&u));
         let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("tonemap"),
             layout: &self.layout,

@@ -1,14 +1,9 @@
+// #import uniforms
+
 // The tonemapping pass: linear HDR to 8-bit sRGB display values, the GPU
 // twin of `fiberlod::image::tonemap` (exposure, clamp to [0, 1],
 // the sRGB OETF; NaN becomes 0). It writes a unorm target, whose
 // conversion rounds to nearest as `quantise8` does.
-
-struct ToneUniforms {
-    exposure: f32,
-    _pad0: f32,
-    _pad1: f32,
-    _pad2: f32,
-};
 
 @group(0) @binding(0) var<uniform> tu: ToneUniforms;
 @group(0) @binding(1) var hdr: texture_2d<f32>;

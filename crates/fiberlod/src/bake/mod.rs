@@ -5,6 +5,7 @@
 //! footprint's statistics never need the level-0 texels at shading time.
 
 pub mod file;
+pub mod gpu_layout;
 
 use crate::texture::TangentMap;
 use crate::{Error, Result};

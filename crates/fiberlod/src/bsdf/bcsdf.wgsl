@@ -1,25 +1,8 @@
+// #import contract
+
 // The per-texel fiber BCSDF (MATH.md §2): the GPU twin of
 // `fiberlod::bsdf`, formula for formula.
 
-const PI: f32 = 3.14159265358979;
-const INV_SQRT_2PI: f32 = 0.3989422804;
-// See `fiberlod::bsdf::COS2_THETA_D_MIN`.
-const COS2_THETA_D_MIN: f32 = 1e-4;
-
-// RGB albedos are vec4 so the struct has no implicit padding.
-struct BcsdfParams {
-    beta_r: f32,
-    alpha_r: f32,
-    beta_tt: f32,
-    alpha_tt: f32,
-    gamma_tt: f32,
-    _pad0: f32,
-    _pad1: f32,
-    _pad2: f32,
-    a_r: vec4<f32>,
-    a_tt: vec4<f32>,
-    a_d: vec4<f32>,
-};
 
 struct Angles {
     sin_theta_i: f32,
@@ -94,7 +77,7 @@ fn cos2_half_difference(si: f32, so: f32, ci: f32, co: f32) -> f32 {
 // (cos φ, sin φ, cos(φ/2)) from the projections (`bsdf::Azimuth`).
 fn azimuth(ui: vec3<f32>, uo: vec3<f32>, ci: f32, co: f32) -> vec3<f32> {
     let den = ci * co;
-    if (den > 1e-6) {
+    if (den > AZIMUTH_DEN_MIN) {
         let inv = 1.0 / den;
         return vec3<f32>(
             clamp(dot(ui, uo) * inv, -1.0, 1.0),

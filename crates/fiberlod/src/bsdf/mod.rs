@@ -13,6 +13,13 @@ use std::f32::consts::PI;
 /// (`cos²θd < 1e-4` means `|θd| > 89.4°`).
 pub const COS2_THETA_D_MIN: f32 = 1e-4;
 
+/// `1/√(2π)`, the normal density's constant.
+pub const INV_SQRT_2PI: f32 = 0.398_942_3;
+
+/// Below this product `cos θi · cos θo`, one of the projections that define
+/// φ has vanished, and φ is taken as 0 ([`Azimuth`]).
+pub const AZIMUTH_DEN_MIN: f32 = 1e-6;
+
 /// RGB albedo.
 pub type Rgb = Vec3;
 
@@ -211,7 +218,7 @@ pub fn cos2_half_difference(si: f32, so: f32, ci: f32, co: f32) -> f32 {
 /// cosine and sine from their dot and cross products, and `cos(φ/2)` as
 /// half the length of the sum of their directions, none of which cancels
 /// near φ = 0 or π (MATH.md §2.1). φ = 0 when either projection vanishes
-/// (`ci·co ≤ 1e-6`).
+/// (`ci·co ≤` [`AZIMUTH_DEN_MIN`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Azimuth {
     /// `cos φ`.
@@ -227,7 +234,7 @@ impl Azimuth {
     #[inline]
     pub fn new(ui: Vec3, uo: Vec3, ci: f32, co: f32) -> Azimuth {
         let den = ci * co;
-        if den > 1e-6 {
+        if den > AZIMUTH_DEN_MIN {
             let inv = 1.0 / den;
             Azimuth {
                 cos: (ui.dot(uo) * inv).clamp(-1.0, 1.0),
@@ -243,7 +250,6 @@ impl Azimuth {
 /// Normalised Gaussian `g(β; x)`.
 #[inline]
 pub fn gaussian(beta: f32, x: f32) -> f32 {
-    const INV_SQRT_2PI: f32 = 0.398_942_3;
     INV_SQRT_2PI / beta * (-0.5 * x * x / (beta * beta)).exp()
 }
 

@@ -125,12 +125,6 @@ fn vmf_paper_cluster(p: BcsdfParams, cl: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>
         + eval_d(p) * a.cos_theta_i) * w;
 }
 
-// See `fiberlod::filter::TILT_MAX_SIGMA`.
-const TILT_MAX_SIGMA: f32 = 1.0;
-
-// See `fiberlod::filter::NODE_VAR_FLOOR`.
-const NODE_VAR_FLOOR: f32 = 2.5e-4;
-
 fn exp_map(mu: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
     let l = length(d);
     if (l < 1e-9) {

@@ -125,14 +125,13 @@ fn theta_h(c: &[f32; 8]) -> f32 {
 /// for D.
 #[inline(always)]
 fn tt_at(p: &Params, c: &[f32; 8], theta_h: f32, vtt: f32, inv_g2h: f32, ntt_norm: f32) -> (f32, f32) {
-    const INV_SQRT_2PI: f32 = 0.398_942_3;
     let [_, _, ci, _, cos2d, cos_phi, sin_phi, _] = *c;
     let xt = PI - atan2(sin_phi, cos_phi);
     let ntt = ntt_norm
         * (exp_neg(-xt * xt * inv_g2h)
             + exp_neg(-(xt - 2.0 * PI) * (xt - 2.0 * PI) * inv_g2h)
             + exp_neg(-(xt + 2.0 * PI) * (xt + 2.0 * PI) * inv_g2h));
-    let mtt = gauss(0.5 / vtt, INV_SQRT_2PI / vtt.sqrt(), theta_h - p.alpha_tt);
+    let mtt = gauss(0.5 / vtt, crate::bsdf::INV_SQRT_2PI / vtt.sqrt(), theta_h - p.alpha_tt);
     (mtt * ntt * ci / cos2d, ci)
 }
 
@@ -141,7 +140,6 @@ fn tt_at(p: &Params, c: &[f32; 8], theta_h: f32, vtt: f32, inv_g2h: f32, ntt_nor
 /// point, and TT and D at three nodes along the cluster's major axis:
 /// [`super::VmfOptions::default`].
 pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
-    const INV_SQRT_2PI: f32 = 0.398_942_3;
     // Indices of the occupied clusters; lanes past the end get W = 0.
     let mut idx = [0u8; 64];
     let mut n = 0;
@@ -153,7 +151,7 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
     }
     let (br2, btt2) = (p.beta_r * p.beta_r, p.beta_tt * p.beta_tt);
     let inv_g2h = 0.5 / (p.gamma_tt * p.gamma_tt);
-    let ntt_norm = INV_SQRT_2PI / p.gamma_tt;
+    let ntt_norm = crate::bsdf::INV_SQRT_2PI / p.gamma_tt;
     let (mut sum_r, mut sum_tt, mut sum_d) = (0.0f32, 0.0f32, 0.0f32);
     for chunk in idx[..n].chunks(LANES) {
         // Gather r̄ = c·t/W and M₂/W of this chunk into lane arrays.
@@ -207,7 +205,7 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
             let kr = if mahal > super::TILT_MAX_SIGMA { kr * (super::TILT_MAX_SIGMA / mahal) } else { kr };
             let ct = cosines(wi, wo, exp_map_taylor((mx, my, mz), (-sgx * kr, -sgy * kr, -sgz * kr)));
             let slow_r = ct[2] / ct[4] * 0.25 * ct[7];
-            let mr = gauss(0.5 / vr, INV_SQRT_2PI / vr.sqrt(), xr);
+            let mr = gauss(0.5 / vr, crate::bsdf::INV_SQRT_2PI / vr.sqrt(), xr);
             // TT and D at three nodes along the major axis (`super::tt_d_at_nodes`):
             // the tangent-plane covariance in Duff et al.'s basis of μ.
             let sgn = 1f32.copysign(mz);

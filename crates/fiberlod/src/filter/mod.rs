@@ -252,7 +252,6 @@ fn slow_factors(p: &Params, a: &Angles) -> (f32, f32, f32) {
 /// the result is exact as `κ → ∞`, and tends to the constant `M(μ)` as
 /// `∇θh → 0` (forward scattering), where a fixed `λ = 1/β²` would fail.
 pub fn sg_longitudinal(beta: f32, alpha: f32, theta_h: f32, grad_len: f32, kappa: f32) -> f32 {
-    const INV_SQRT_2PI: f32 = 0.398_942_3;
     let lambda = grad_len * grad_len / (beta * beta);
     let delta = if grad_len > 1e-6 { ((alpha - theta_h) / grad_len).clamp(-PI / 2.0, PI / 2.0) } else { 0.0 };
     let one_minus_cos = 2.0 * (0.5 * delta).sin().powi(2);
@@ -261,7 +260,7 @@ pub fn sg_longitudinal(beta: f32, alpha: f32, theta_h: f32, grad_len: f32, kappa
     let x = theta_h - alpha;
     let denom = (kappa + lambda).max(1e-20);
     let exponent = -0.5 * x * x / (beta * beta) + lambda * lambda / denom * one_minus_cos;
-    INV_SQRT_2PI / beta * kappa / denom * exponent.exp()
+    crate::bsdf::INV_SQRT_2PI / beta * kappa / denom * exponent.exp()
 }
 
 /// `vmf-paper`: K fixed clusters (the bake's), the SG closed form for R and

@@ -1,21 +1,38 @@
-//! WGSL modules and their composition.
+//! WGSL modules and their composition, and the one GPU contract
+//! ([`contract`]).
 //!
 //! A module names what it needs with `// #import NAME` lines. [`compose`]
 //! emits each module once, every dependency before its dependents, so the
-//! shaders stay ordinary `.wgsl` files beside this code. Import lines are
-//! WGSL comments, so each file also reads as plain WGSL.
+//! shaders stay ordinary `.wgsl` files beside their Rust twins. Import
+//! lines are WGSL comments, so each file also reads as plain WGSL. The
+//! module `contract` is not a file: [`contract::wgsl`] writes it from the
+//! Rust definitions.
+//!
+//! Why our own composer rather than naga_oil (0.23 matches naga 30): naga_oil
+//! composes into a `naga::Module` and decorates every imported name with
+//! its module path, so the composed shader has no readable WGSL text.
+//! fiberlod's shaders are also exported as text, to engines and to the
+//! browser, with the names the documentation gives (`fiberlod_shade`,
+//! `fiberlod_angles`, …); plain-text composition keeps them, and keeps the
+//! `.wgsl` files valid on their own for any WGSL tool.
+
+pub mod contract;
 
 use std::collections::HashMap;
 
 /// The library's shader modules, by name: the WGSL twins of
 /// [`crate::bsdf`], [`crate::vmf`], [`crate::footprint`] and
-/// [`crate::filter`], each beside its Rust file.
-pub const MODULES: &[(&str, &str)] = &[
-    ("bcsdf", include_str!("bsdf/bcsdf.wgsl")),
-    ("footprint", include_str!("footprint.wgsl")),
-    ("vmf", include_str!("vmf.wgsl")),
-    ("filter", include_str!("filter/filter.wgsl")),
-];
+/// [`crate::filter`], each beside its Rust file, and the generated
+/// `contract`.
+pub fn modules() -> Vec<(&'static str, String)> {
+    vec![
+        ("contract", contract::wgsl()),
+        ("bcsdf", include_str!("../bsdf/bcsdf.wgsl").into()),
+        ("footprint", include_str!("../footprint.wgsl").into()),
+        ("vmf", include_str!("../vmf.wgsl").into()),
+        ("filter", include_str!("../filter/filter.wgsl").into()),
+    ]
+}
 
 #[derive(Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ComposeError {
@@ -32,7 +49,8 @@ pub fn imports(source: &str) -> impl Iterator<Item = &str> {
 
 /// `entry` with all its imports, as one WGSL source.
 pub fn compose(entry: &str) -> Result<String, ComposeError> {
-    compose_from(MODULES, entry)
+    let m = modules();
+    compose_from(&m.iter().map(|(n, s)| (*n, s.as_str())).collect::<Vec<_>>(), entry)
 }
 
 /// [`compose`] over any module table (for tests).
@@ -104,7 +122,7 @@ mod tests {
     /// Every composed module parses and validates with naga.
     #[test]
     fn every_module_validates() {
-        for (name, _) in MODULES {
+        for (name, _) in modules() {
             let src = compose(name).unwrap();
             let module =
                 naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&src)));
