@@ -93,8 +93,12 @@ pub fn run(spec: &LobeSpec, mut progress: impl FnMut(usize, usize)) -> Result<Ve
     for &kappa in &spec.kappas {
         for &beta in &spec.betas_deg {
             let params = Params { beta_r: beta.to_radians(), beta_tt: (1.5 * beta).to_radians(), ..Params::default() };
-            let filters: Vec<Box<dyn Filter>> =
-                spec.methods.iter().map(|m| filter::by_name(m, params)).collect::<Result<_, _>>()?;
+            let filters: Vec<Box<dyn Filter>> = spec
+                .methods
+                .iter()
+                .map(|m| filter::by_name(m, params))
+                .collect::<fiberlod::Result<_>>()
+                .map_err(|e| e.to_string())?;
             for a in 0..spec.angles {
                 let mu = vmf::sample(Vec3::Z, 0.0, u(), u());
                 let grazing = a % 4 == 3;

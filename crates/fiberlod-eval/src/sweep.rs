@@ -119,11 +119,8 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
     if spec.size == 0 || spec.size > 4096 {
         return Err(fiberlod::Error::param("size", format!("image size {} is outside 1..=4096", spec.size)));
     }
-    let filters: Vec<Box<dyn filter::Filter>> = spec
-        .entries
-        .iter()
-        .map(|e| filter::by_name(&e.filter, spec.params).map_err(|msg| fiberlod::Error::param("filter", msg)))
-        .collect::<Result<_>>()?;
+    let filters: Vec<Box<dyn filter::Filter>> =
+        spec.entries.iter().map(|e| filter::by_name(&e.filter, spec.params)).collect::<Result<_>>()?;
     for e in &spec.entries {
         e.bake_options(spec.seed).validate()?;
     }

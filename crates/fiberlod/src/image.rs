@@ -35,8 +35,11 @@ pub const TILE_PAD_RGB8: [u8; 3] = [255, 255, 255];
 /// that `data.len() == width * height` and return [`Error::Param`] if not.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
+    /// `width·height` pixels, row-major, top row first.
     pub data: Vec<Vec3>,
 }
 

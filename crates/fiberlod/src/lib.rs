@@ -69,6 +69,8 @@
 //! # Ok::<(), fiberlod::Error>(())
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod bake;
 pub mod bsdf;
 pub mod error;

@@ -14,16 +14,20 @@ use serde::{Deserialize, Serialize};
 /// A light/view pair in the plane's frame (x = u, y = v, z = normal).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LightView {
+    /// `F1`–`F4` (front) or `B1`–`B4` (back).
     pub id: &'static str,
     /// (θ from the normal, φ azimuth) in degrees.
     pub wi_deg: (f32, f32),
+    /// `wo` as (θ, φ) in degrees.
     pub wo_deg: (f32, f32),
 }
 
 impl LightView {
+    /// The unit direction towards the light.
     pub fn wi(&self) -> Vec3 {
         dir_from_deg(self.wi_deg.0, self.wi_deg.1)
     }
+    /// The unit direction towards the camera.
     pub fn wo(&self) -> Vec3 {
         dir_from_deg(self.wo_deg.0, self.wo_deg.1)
     }
@@ -57,7 +61,9 @@ pub fn config(id: &str) -> Result<LightView> {
 /// `[x·s + ox, (x+1)·s + ox) × [y·s + oy, (y+1)·s + oy)` with `s = 2^lod`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct OrthoView {
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
     /// Fractional LoDs are allowed; the pixel is then `2^lod` texels wide.
     pub lod: f32,

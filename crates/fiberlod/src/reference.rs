@@ -20,6 +20,7 @@ pub struct PeriodicSat {
 }
 
 impl PeriodicSat {
+    /// The table of `n × n` values, row-major.
     pub fn new(n: usize, values: &[DVec3]) -> Self {
         let m = n + 1;
         let mut sat = vec![DVec3::ZERO; m * m];

@@ -1,6 +1,6 @@
 //! `fiberlod check-lobes`: the per-cluster integral F(μ, κ) of vmf and vmf-paper against brute-force quadrature.
 
-use super::common::OrMsg;
+use super::common::{err_opt, OrMsg};
 use anyhow::{bail, Result};
 use clap::Args;
 use fiberlod::filter;
@@ -29,7 +29,7 @@ pub struct CheckLobesArgs {
 
 pub fn run(a: CheckLobesArgs) -> Result<()> {
     for m in &a.methods {
-        filter::by_name(m, Default::default()).map_err(|e| format!("--methods: {e}")).msg()?;
+        filter::by_name(m, Default::default()).map_err(err_opt(&[("method", "--methods")]))?;
     }
     if a.samples < 1024 {
         bail!("--samples {}: use at least 1024 for a meaningful brute force", a.samples);

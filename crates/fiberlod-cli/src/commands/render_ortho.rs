@@ -77,7 +77,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let filtered = if a.method == "reference" {
         None
     } else {
-        let f = filter::by_name(&a.method, params).map_err(|e| format!("--method: {e}")).msg()?;
+        let f = filter::by_name(&a.method, params).map_err(err_opt(&[("method", "--method")]))?;
         let bake = match &a.bake {
             Some(path) => {
                 let b = bakefile::load(path)?;

@@ -25,7 +25,9 @@ use crate::{Error, Result};
 use glam::Vec3;
 use std::path::Path;
 
+/// The file's first eight bytes.
 pub const MAGIC: &[u8; 8] = b"FLODBAKE";
+/// The format version this build writes (and the only one it reads).
 pub const VERSION: u32 = 1;
 const HEADER: usize = 44;
 
@@ -70,10 +72,12 @@ pub fn to_bytes(b: &Bake) -> Vec<u8> {
     out
 }
 
+/// Writes `b` to `path` in the format above, whole or not at all.
 pub fn save(b: &Bake, path: &Path) -> Result<()> {
     std::fs::write(path, to_bytes(b)).map_err(|e| Error::io(path, e))
 }
 
+/// Reads and validates a bake file; every error names the file and what is wrong.
 pub fn load(path: &Path) -> Result<Bake> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     from_bytes(&bytes, path)

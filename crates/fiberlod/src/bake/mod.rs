@@ -26,6 +26,7 @@ pub enum ClusterMode {
 }
 
 impl ClusterMode {
+    /// The mode's CLI name.
     pub fn name(self) -> &'static str {
         match self {
             ClusterMode::Fixed => "fixed",
@@ -45,9 +46,12 @@ impl std::str::FromStr for ClusterMode {
     }
 }
 
+/// How a map is baked.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BakeOptions {
+    /// Clusters per texel K, `1..=K_MAX`.
     pub k: usize,
+    /// How the cluster directions are chosen.
     pub mode: ClusterMode,
     /// Also store each cluster's second moment `mean(c t tᵀ 1_j)`.
     pub covariance: bool,
@@ -62,6 +66,7 @@ impl Default for BakeOptions {
 }
 
 impl BakeOptions {
+    /// Refuses options the bake cannot take, naming the field.
     pub fn validate(&self) -> Result<()> {
         if self.k == 0 || self.k > K_MAX {
             return Err(Error::param(
@@ -76,6 +81,7 @@ impl BakeOptions {
 /// Symmetric 3×3 second moment, stored as `xx yy zz xy xz yz`.
 pub type Sym3 = [f32; 6];
 
+/// `c·t tᵀ` of one texel.
 pub fn sym3_outer(t: Vec3, c: f32) -> Sym3 {
     [c * t.x * t.x, c * t.y * t.y, c * t.z * t.z, c * t.x * t.y, c * t.x * t.z, c * t.y * t.z]
 }
@@ -115,7 +121,9 @@ pub fn sym3_mul(m: &Sym3, g: Vec3) -> Vec3 {
 /// (`[texel][cluster]`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Level {
+    /// Width in texels.
     pub width: u32,
+    /// Height in texels.
     pub height: u32,
     /// `(mean c·t, mean c)`: the baselines' mean tangent.
     pub mean: Vec<[f32; 4]>,
@@ -130,7 +138,9 @@ pub struct Level {
 /// A baked tangent map: cluster directions and every pyramid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bake {
+    /// The options it was baked with.
     pub options: BakeOptions,
+    /// The K cluster directions (unit vectors).
     pub dirs: Vec<Vec3>,
     /// Level 0 is the map itself; the last level is 1×1.
     pub levels: Vec<Level>,
@@ -296,6 +306,7 @@ impl Bake {
         Ok(Bake { options, dirs, levels })
     }
 
+    /// Clusters per texel K.
     pub fn k(&self) -> usize {
         self.options.k
     }
@@ -305,6 +316,7 @@ impl Bake {
         (self.levels.len() - 1) as f32
     }
 
+    /// Whether the per-cluster second moments are stored.
     pub fn has_covariance(&self) -> bool {
         self.options.covariance
     }
@@ -318,6 +330,15 @@ impl Bake {
             ));
         }
         Ok(())
+    }
+
+    /// The statistics `channels` of the footprint at texture coordinate
+    /// `(u, v)` and `lod` (see [`Bake::sample`]), after checking the LoD.
+    pub fn stats_at(&self, u: f32, v: f32, lod: f32, channels: Channels) -> Result<Stats> {
+        self.check_lod(lod)?;
+        let mut s = Stats::default();
+        self.sample(u, v, lod, channels, &mut s);
+        Ok(s)
     }
 
     /// Trilinear, wrapping interpolation of every channel at texture
@@ -378,8 +399,11 @@ fn add<const N: usize>(o: &mut [f32; N], s: &[f32; N], w: f32) {
 /// The linear statistics of one footprint, as a filter reads them.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Stats {
+    /// `(mean c·t, mean c)`.
     pub mean: [f32; 4],
+    /// `mean(c t tᵀ)`.
     pub m2: Sym3,
+    /// Per cluster `(mean c·t·1_j, mean c·1_j)`; empty unless the filter reads clusters.
     pub clusters: Vec<[f32; 4]>,
     /// Empty when the bake has no covariance.
     pub cluster_m2: Vec<Sym3>,
@@ -404,13 +428,16 @@ impl Stats {
 /// renderer fetches only those (as a shader binds only its textures).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Channels {
+    /// Per-cluster means `(c·t·1_j, c·1_j)`.
     pub clusters: bool,
     /// Per-cluster second moments (when the bake has them).
     pub cluster_m2: bool,
 }
 
 impl Channels {
+    /// Every statistic.
     pub const ALL: Channels = Channels { clusters: true, cluster_m2: true };
+    /// Only the mean and the mean second moment (the baselines).
     pub const MEAN_ONLY: Channels = Channels { clusters: false, cluster_m2: false };
 }
 

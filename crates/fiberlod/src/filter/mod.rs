@@ -22,6 +22,7 @@ use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::f32::consts::PI;
 
+/// An estimate of a footprint's effective BCSDF from its baked statistics.
 pub trait Filter: Sync {
     /// `wi`, `wo`: unit directions in the tangent map's (T, B, N) frame.
     fn eval(&self, stats: &Stats, wi: Vec3, wo: Vec3) -> Rgb;
@@ -37,14 +38,20 @@ pub trait Filter: Sync {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
+    /// Shade once at the normalised mean tangent.
     Naive,
+    /// Toksvig's widening of the mean tangent's lobes.
     Toksvig,
+    /// LEAN / Zirr–Kaplanyan moments adapted to tangents.
     Moments,
+    /// The paper as published: fixed clusters, spherical-Gaussian lobes.
     VmfPaper,
+    /// The project's method: adaptive clusters with covariance.
     Vmf,
 }
 
 impl Method {
+    /// Every method, in id order.
     pub const ALL: [Method; 5] = [Method::Naive, Method::Toksvig, Method::Moments, Method::VmfPaper, Method::Vmf];
 
     /// The position in [`Method::ALL`]: the method id the shaders switch on.
@@ -52,6 +59,7 @@ impl Method {
         Method::ALL.iter().position(|m| *m == self).expect("every method is in ALL")
     }
 
+    /// The method's CLI name.
     pub fn name(self) -> &'static str {
         match self {
             Method::Naive => "naive",
@@ -109,7 +117,10 @@ impl std::str::FromStr for Method {
 /// and `vmf:tt-mu` (TT and D at μ instead of at three nodes). None of the
 /// variants takes TT at nodes: they are vmf's earlier stages, as the
 /// ablation lists them.
-pub fn by_name(name: &str, params: Params) -> Result<Box<dyn Filter>, String> {
+///
+/// [`Error::Param`](crate::Error::Param) named `method` for any other name,
+/// listing the valid ones.
+pub fn by_name(name: &str, params: Params) -> crate::Result<Box<dyn Filter>> {
     let vmf = |spread, sigma_points, widen, tilt| -> Box<dyn Filter> {
         Box::new(Vmf { params, options: VmfOptions { spread, sigma_points, widen, tilt, tt_nodes: false } })
     };
@@ -123,7 +134,10 @@ pub fn by_name(name: &str, params: Params) -> Result<Box<dyn Filter>, String> {
         _ => name
             .parse::<Method>()
             .map_err(|e| {
-                format!("{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu")
+                crate::Error::param(
+                    "method",
+                    format!("{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu"),
+                )
             })?
             .filter(params),
     })

@@ -15,8 +15,10 @@ pub enum Spread {
     Covariance,
 }
 
+/// The parts of `vmf` that the ablation switches.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VmfOptions {
+    /// How a cluster's spread is estimated.
     pub spread: Spread,
     /// Average θh's mean and variance and the slow factors over five sigma
     /// points of each cluster (needs covariance), instead of at μ alone.
@@ -38,8 +40,11 @@ pub struct VmfOptions {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Tilt {
+    /// Slow factors at μ.
     None,
+    /// R's slow factors at the tilted point.
     R,
+    /// R's and TT's slow factors at their tilted points.
     RAndTT,
 }
 
@@ -55,7 +60,9 @@ impl Default for VmfOptions {
 /// exact gradient `g = ∇θh` (length `cos(φ/2)`), so forward scattering is
 /// not over-widened. Slow factors at μ, or at sigma points (ablation).
 pub struct Vmf {
+    /// The material.
     pub params: Params,
+    /// Which parts are on.
     pub options: VmfOptions,
 }
 

@@ -34,10 +34,18 @@ pub fn modules() -> Vec<(&'static str, String)> {
     ]
 }
 
+/// Why shader modules could not be composed.
 #[derive(Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ComposeError {
+    /// A module imports one that does not exist.
     #[error("shader module '{module}' (imported by '{by}') does not exist")]
-    Unknown { module: String, by: String },
+    Unknown {
+        /// The missing module.
+        module: String,
+        /// The module that imports it.
+        by: String,
+    },
+    /// Modules import each other in a cycle.
     #[error("shader modules import each other in a cycle: {}", .0.join(" → "))]
     Cycle(Vec<String>),
 }

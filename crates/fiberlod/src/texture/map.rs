@@ -8,7 +8,9 @@ use std::path::Path;
 /// One texel: a unit fiber tangent in `(T, B, N)` and a coverage in `[0, 1]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Texel {
+    /// The unit fiber tangent in `(T, B, N)`.
     pub t: Vec3,
+    /// The coverage in `[0, 1]`; 0 is a gap with no fiber.
     pub c: f32,
 }
 
@@ -40,10 +42,12 @@ impl TangentMap {
         Ok(Self { width, height, texels })
     }
 
+    /// Width in texels.
     pub fn width(&self) -> u32 {
         self.width
     }
 
+    /// Height in texels.
     pub fn height(&self) -> u32 {
         self.height
     }

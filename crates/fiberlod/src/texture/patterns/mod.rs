@@ -36,6 +36,7 @@ pub enum Pattern {
 }
 
 impl Pattern {
+    /// Every pattern.
     pub const ALL: [Pattern; 4] = [Pattern::Knit, Pattern::Plain, Pattern::Twill, Pattern::Satin];
 
     /// The name used on the command line and in files.
