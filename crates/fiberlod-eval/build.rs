@@ -1,6 +1,6 @@
 //! Fingerprints the sources that decide `fiberlod eval`'s cells — the
 //! library, the scenes crate, the GPU crate with its shaders, and
-//! `src/eval/mod.rs` — as
+//! `src/eval/run.rs`, `spec.rs` and `src/metrics.rs` — as
 //! `FIBERLOD_CELLS_DIGEST` (FNV-1a 64 over each file's path and bytes, in
 //! path order), so that eval refuses to resume a run that other code began.
 
@@ -28,7 +28,9 @@ fn main() {
         manifest.join("../fiberlod/src"),
         manifest.join("../fiberlod-scene/src"),
         manifest.join("../fiberlod-wgpu/src"),
-        manifest.join("src/eval/mod.rs"),
+        manifest.join("src/eval/run.rs"),
+        manifest.join("src/eval/spec.rs"),
+        manifest.join("src/metrics.rs"),
     ];
     let mut files = Vec::new();
     for root in &roots {

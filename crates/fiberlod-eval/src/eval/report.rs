@@ -1,7 +1,8 @@
 //! The report of `fiberlod eval`, made from the cell records alone:
 //! `results.{json,csv,md}`, figure sheets, plots and `index.html`.
 
-use super::{EvalSpec, Group, Layout, RefRecord};
+use super::spec::{EvalSpec, Group};
+use super::store::{Layout, RefRecord};
 use crate::output::{create_dir, write_file};
 use crate::plot::{esc, text_width, Canvas, Plot, Series};
 use crate::record::{self, level_label, Record as Row, SummaryRow, Table};
