@@ -163,7 +163,8 @@ fn quick_eval_report_resume_and_browser_check() {
     }
     let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
     assert_eq!(csv.lines().count(), 171);
-    assert!(csv.starts_with("id,scene,lighting,config,level_kind,level,method,mse,rel_mse,rel_mse_mip,flip,frame_ms"));
+    assert!(csv
+        .starts_with("id,scene,pattern,lighting,config,level_kind,level,method,mse,rel_mse,rel_mse_mip,flip,frame_ms"));
     assert!(csv.lines().next().unwrap().ends_with(",ref_flip_floor,footprint_rel_mse,footprint_flip"));
     let md = std::fs::read_to_string(dir.join("results.md")).unwrap();
     assert!(md.contains("### dress, back: relative MSE") && md.contains("## Every cell"));

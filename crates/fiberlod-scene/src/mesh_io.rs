@@ -62,8 +62,20 @@ fn load_gltf(path: &Path) -> Result<Raw, String> {
     let mut missing_tangents = false;
     let scene = doc.default_scene().or_else(|| doc.scenes().next()).ok_or("the file has no scene")?;
     let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
+    // glTF's nodes form trees: a node met twice is its own ancestor, or has
+    // two parents, and would be walked forever or twice.
+    let mut seen = vec![false; doc.nodes().len()];
     while let Some((node, parent)) = stack.pop() {
+        if std::mem::replace(&mut seen[node.index()], true) {
+            return Err(format!(
+                "node {} is reached twice (it is its own ancestor, or has two parents): glTF nodes must form trees",
+                node.index()
+            ));
+        }
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if !world.is_finite() {
+            return Err(format!("node {}: its transform is not finite", node.index()));
+        }
         stack.extend(node.children().map(|c| (c, world)));
         let Some(mesh) = node.mesh() else { continue };
         let normal_m = Mat3::from_mat4(world).inverse().transpose();
@@ -71,31 +83,52 @@ fn load_gltf(path: &Path) -> Result<Raw, String> {
             if prim.mode() != gltf::mesh::Mode::Triangles {
                 continue;
             }
+            let at = format!("mesh {} primitive {}", mesh.index(), prim.index());
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
             let pos: Vec<Vec3> =
-                reader.read_positions().ok_or("a primitive has no POSITION")?.map(Vec3::from).collect();
+                reader.read_positions().ok_or(format!("{at} has no POSITION"))?.map(Vec3::from).collect();
+            let count = |what: &str, n: usize| {
+                if n == pos.len() {
+                    Ok(())
+                } else {
+                    Err(format!("{at}: {what} has {n} elements but POSITION has {}", pos.len()))
+                }
+            };
             let uv: Vec<Vec2> = reader
                 .read_tex_coords(0)
-                .ok_or("a primitive has no TEXCOORD_0; fiberlod maps tangents through UVs")?
+                .ok_or(format!("{at} has no TEXCOORD_0; fiberlod maps tangents through UVs"))?
                 .into_f32()
                 .map(Vec2::from)
                 .collect();
+            count("TEXCOORD_0", uv.len())?;
             let base = raw.positions.len() as u32;
             raw.positions.extend(pos.iter().map(|p| world.transform_point3(*p)));
             raw.uvs.extend(uv);
             match reader.read_normals() {
-                Some(n) => raw.normals.extend(n.map(|n| (normal_m * Vec3::from(n)).normalize_or_zero())),
+                Some(n) => {
+                    let n: Vec<Vec3> = n.map(|n| normal_m * Vec3::from(n)).collect();
+                    count("NORMAL", n.len())?;
+                    raw.normals.extend(n);
+                }
                 None => missing_normals = true,
             }
             match reader.read_tangents() {
-                Some(t) => raw.tangents.extend(t.map(|t| {
-                    let v = Mat3::from_mat4(world) * Vec3::new(t[0], t[1], t[2]);
-                    v.normalize_or_zero().extend(t[3])
-                })),
+                Some(t) => {
+                    let t: Vec<Vec4> =
+                        t.map(|t| (Mat3::from_mat4(world) * Vec3::new(t[0], t[1], t[2])).extend(t[3])).collect();
+                    count("TANGENT", t.len())?;
+                    raw.tangents.extend(t);
+                }
                 None => missing_tangents = true,
             }
             match reader.read_indices() {
-                Some(i) => raw.indices.extend(i.into_u32().map(|i| i + base)),
+                Some(i) => {
+                    let i: Vec<u32> = i.into_u32().collect();
+                    if let Some(bad) = i.iter().find(|&&i| i as usize >= pos.len()) {
+                        return Err(format!("{at}: index {bad} is out of range ({} vertices)", pos.len()));
+                    }
+                    raw.indices.extend(i.iter().map(|i| i + base));
+                }
                 None => raw.indices.extend(base..base + pos.len() as u32),
             }
         }
@@ -180,9 +213,29 @@ impl Raw {
         if let Some(&i) = self.indices.iter().find(|&&i| i as usize >= n) {
             return Err(format!("index {i} is out of range ({n} vertices)"));
         }
-        if self.positions.iter().chain(&self.normals).any(|p| !p.is_finite()) || self.uvs.iter().any(|t| !t.is_finite())
-        {
-            return Err("non-finite positions, normals or UVs".into());
+        if self.uvs.len() != n {
+            return Err(format!("{} texture coordinates for {n} vertices", self.uvs.len()));
+        }
+        if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
+            return Err(format!("vertex {i}: position is not finite"));
+        }
+        if let Some(i) = self.uvs.iter().position(|t| !t.is_finite()) {
+            return Err(format!("vertex {i}: texture coordinate is not finite"));
+        }
+        if let Some(i) = self.normals.iter().position(|v| !v.is_finite() || v.length_squared() < 1e-12) {
+            return Err(format!("vertex {i}: the file's normal {} is zero or not finite", self.normals[i]));
+        }
+        if let Some(i) = self.tangents.iter().position(|v| !v.is_finite() || v.truncate().length_squared() < 1e-12) {
+            return Err(format!("vertex {i}: the file's tangent {} is zero or not finite", self.tangents[i]));
+        }
+        self.normals.iter_mut().for_each(|v| *v = v.normalize());
+        let area = |t: &[u32]| {
+            let p = |k: usize| self.positions[t[k] as usize];
+            (p(1) - p(0)).cross(p(2) - p(0)).length()
+        };
+        let extent = self.positions.iter().fold(0.0f32, |m, p| m.max(p.abs().max_element()));
+        if !self.indices.chunks_exact(3).any(|t| area(t) > 1e-12 * extent.max(1e-30).powi(2)) {
+            return Err("every triangle has zero area".into());
         }
         if self.normals.len() != n {
             self.normals = vertex_normals(&self.positions, &self.indices);
@@ -248,37 +301,59 @@ mod tests {
         }
     }
 
-    #[test]
-    fn gltf_quad_with_embedded_buffer() {
-        // 4 positions, 4 uvs, 6 u16 indices, little-endian, base64-embedded.
+    /// Writes `name.gltf` and `name.bin` into a fresh folder: a quad's
+    /// POSITION (4), TEXCOORD_0 (`uvs`), NORMAL (`normals`, optional) and six
+    /// u16 indices, with `nodes` as the node array (the scene holds node 0).
+    /// Returns the .gltf's path.
+    fn write_gltf(name: &str, uvs: &[[f32; 2]], normals: Option<&[[f32; 3]]>, nodes: &str) -> std::path::PathBuf {
+        let dir = tmp(name);
+        std::fs::create_dir_all(&dir).unwrap();
         let mut bin = Vec::new();
+        let mut push = |vals: &[f32]| vals.iter().for_each(|c| bin.extend_from_slice(&c.to_le_bytes()));
         for p in [[0f32, 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]] {
-            for c in p {
-                bin.extend_from_slice(&c.to_le_bytes());
-            }
+            push(&p);
         }
-        for t in [[0f32, 1.], [1., 1.], [1., 0.], [0., 0.]] {
-            for c in t {
-                bin.extend_from_slice(&c.to_le_bytes());
-            }
-        }
+        let uv_at = 48;
+        uvs.iter().for_each(|t| push(t));
+        let n_at = uv_at + 8 * uvs.len();
+        normals.unwrap_or(&[]).iter().for_each(|n| push(n));
+        let i_at = n_at + 12 * normals.map_or(0, |n| n.len());
         for i in [0u16, 1, 2, 0, 2, 3] {
             bin.extend_from_slice(&i.to_le_bytes());
         }
-        let b64 = base64_encode(&bin);
+        std::fs::write(dir.join(format!("{name}.bin")), &bin).unwrap();
+        let (normal_attr, normal_view, normal_acc, idx) = match normals {
+            Some(n) => (
+                r#","NORMAL":3"#.to_string(),
+                format!(r#",{{"buffer":0,"byteOffset":{n_at},"byteLength":{}}}"#, 12 * n.len()),
+                format!(r#",{{"bufferView":3,"componentType":5126,"count":{},"type":"VEC3"}}"#, n.len()),
+                2,
+            ),
+            None => (String::new(), String::new(), String::new(), 2),
+        };
         let json = format!(
-            r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0,"translation":[5,0,0]}}],
-"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"TEXCOORD_0":1}},"indices":2}}]}}],
-"buffers":[{{"byteLength":{},"uri":"data:application/octet-stream;base64,{b64}"}}],
-"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":48}},{{"buffer":0,"byteOffset":48,"byteLength":32}},{{"buffer":0,"byteOffset":80,"byteLength":12}}],
+            r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":{nodes},
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"TEXCOORD_0":1{normal_attr}}},"indices":{idx}}}]}}],
+"buffers":[{{"byteLength":{},"uri":"{name}.bin"}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":48}},{{"buffer":0,"byteOffset":{uv_at},"byteLength":{}}},{{"buffer":0,"byteOffset":{i_at},"byteLength":12}}{normal_view}],
 "accessors":[{{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
-{{"bufferView":1,"componentType":5126,"count":4,"type":"VEC2"}},{{"bufferView":2,"componentType":5123,"count":6,"type":"SCALAR"}}]}}"#,
-            bin.len()
+{{"bufferView":1,"componentType":5126,"count":{},"type":"VEC2"}},{{"bufferView":2,"componentType":5123,"count":6,"type":"SCALAR"}}{normal_acc}]}}"#,
+            bin.len(),
+            8 * uvs.len(),
+            uvs.len()
         );
-        let p = tmp("quad.gltf");
+        let p = dir.join(format!("{name}.gltf"));
         std::fs::write(&p, json).unwrap();
+        p
+    }
+
+    const QUAD_UVS: [[f32; 2]; 4] = [[0., 1.], [1., 1.], [1., 0.], [0., 0.]];
+
+    #[test]
+    fn gltf_quad_with_a_node_transform() {
+        let p = write_gltf("quad", &QUAD_UVS, None, r#"[{"mesh":0,"translation":[5,0,0]}]"#);
         let m = load(&p).unwrap();
-        std::fs::remove_file(&p).ok();
+        std::fs::remove_dir_all(p.parent().unwrap()).ok();
         assert_eq!(m.indices.len(), 6);
         // The node's translation is applied; normals come from the faces.
         assert!((m.vertices[0].position[0] - 5.0).abs() < 1e-6);
@@ -288,6 +363,57 @@ mod tests {
             // v decreases along +y in this file, so dP/dv = −y.
             assert!((Vec3::from(v.bitangent) + Vec3::Y).length() < 1e-4, "{:?}", v.bitangent);
         }
+    }
+
+    /// An accessor with fewer elements than POSITION is an error naming the
+    /// file, the primitive and both counts (it used to index out of bounds).
+    #[test]
+    fn gltf_accessor_counts_must_match() {
+        let p = write_gltf("short", &QUAD_UVS[..3], None, r#"[{"mesh":0}]"#);
+        let e = load(&p).unwrap_err();
+        std::fs::remove_dir_all(p.parent().unwrap()).ok();
+        assert!(
+            e.contains("short.gltf") && e.contains("mesh 0 primitive 0: TEXCOORD_0 has 3 elements but POSITION has 4"),
+            "{e}"
+        );
+        let p = write_gltf("short_n", &QUAD_UVS, Some(&[[0., 0., 1.]; 2]), r#"[{"mesh":0}]"#);
+        let e = load(&p).unwrap_err();
+        std::fs::remove_dir_all(p.parent().unwrap()).ok();
+        assert!(e.contains("NORMAL has 2 elements but POSITION has 4"), "{e}");
+    }
+
+    /// A node that lists itself or an ancestor as a child is refused at
+    /// once (it used to loop while memory grew).
+    #[test]
+    fn gltf_node_cycles_are_refused() {
+        for (name, nodes) in
+            [("self", r#"[{"mesh":0,"children":[0]}]"#), ("ring", r#"[{"children":[1]},{"mesh":0,"children":[0]}]"#)]
+        {
+            let p = write_gltf(name, &QUAD_UVS, None, nodes);
+            let e = load(&p).unwrap_err();
+            std::fs::remove_dir_all(p.parent().unwrap()).ok();
+            assert!(e.contains(&format!("{name}.gltf")) && e.contains("reached twice"), "{e}");
+        }
+    }
+
+    /// Zero normals in the file would shade black; they are an error naming
+    /// the vertex.
+    #[test]
+    fn zero_normals_are_refused() {
+        let p = write_gltf(
+            "zeron",
+            &QUAD_UVS,
+            Some(&[[0., 0., 1.], [0., 0., 0.], [0., 0., 1.], [0., 0., 1.]]),
+            r#"[{"mesh":0}]"#,
+        );
+        let e = load(&p).unwrap_err();
+        std::fs::remove_dir_all(p.parent().unwrap()).ok();
+        assert!(e.contains("zeron.gltf") && e.contains("vertex 1: the file's normal"), "{e}");
+        let obj = tmp("flat.obj");
+        std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 2 0 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 3/3\n").unwrap();
+        let e = load(&obj).unwrap_err();
+        std::fs::remove_file(&obj).ok();
+        assert!(e.contains("flat.obj") && e.contains("zero area"), "{e}");
     }
 
     #[test]
@@ -301,21 +427,5 @@ mod tests {
         assert!(e.contains("/nonexistent/m.obj"), "{e}");
         let e = load(Path::new("m.stl")).unwrap_err();
         assert!(e.contains("m.stl") && e.contains(".stl"), "{e}");
-    }
-
-    fn base64_encode(data: &[u8]) -> String {
-        const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-        let mut out = String::new();
-        for c in data.chunks(3) {
-            let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
-            for i in 0..4 {
-                if i <= c.len() {
-                    out.push(T[(n >> (18 - 6 * i) & 63) as usize] as char);
-                } else {
-                    out.push('=');
-                }
-            }
-        }
-        out
     }
 }

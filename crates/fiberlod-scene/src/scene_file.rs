@@ -4,8 +4,21 @@
 
 use fiberlod::bsdf::{Params, Preset};
 use glam::Vec3;
-use serde::Deserialize;
+use serde::{Deserialize, Deserializer};
 use std::path::Path;
+
+/// The largest coordinate, length or light strength a scene may give: far
+/// beyond any cloth (in metres or millimetres), and far enough below
+/// `f32::MAX` that the camera's matrices cannot overflow.
+pub const MAX_COORDINATE: f32 = 1e6;
+
+/// A fixed-size array from TOML, refusing any other length (serde's own
+/// `[T; N]` ignores extra elements).
+fn exact<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usize>(d: D) -> Result<[T; N], D::Error> {
+    let v: Vec<T> = Vec::deserialize(d)?;
+    let n = v.len();
+    v.try_into().map_err(|_| serde::de::Error::custom(format!("expected {N} values, found {n}")))
+}
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -41,8 +54,24 @@ pub enum MeshSpec {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Camera {
-    Perspective { eye: [f32; 3], target: [f32; 3], up: [f32; 3], fov_deg: f32 },
-    Orthographic { eye: [f32; 3], target: [f32; 3], up: [f32; 3], height: f32 },
+    Perspective {
+        #[serde(deserialize_with = "exact")]
+        eye: [f32; 3],
+        #[serde(deserialize_with = "exact")]
+        target: [f32; 3],
+        #[serde(deserialize_with = "exact")]
+        up: [f32; 3],
+        fov_deg: f32,
+    },
+    Orthographic {
+        #[serde(deserialize_with = "exact")]
+        eye: [f32; 3],
+        #[serde(deserialize_with = "exact")]
+        target: [f32; 3],
+        #[serde(deserialize_with = "exact")]
+        up: [f32; 3],
+        height: f32,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -50,10 +79,12 @@ pub enum Camera {
 pub enum Light {
     /// `towards`: the direction towards the light (wi).
     Directional {
+        #[serde(deserialize_with = "exact")]
         towards: [f32; 3],
         irradiance: f32,
     },
     Point {
+        #[serde(deserialize_with = "exact")]
         position: [f32; 3],
         intensity: f32,
     },
@@ -80,7 +111,7 @@ pub struct Material {
 #[serde(untagged)]
 pub enum Albedo {
     Grey(f32),
-    Rgb([f32; 3]),
+    Rgb(#[serde(deserialize_with = "exact")] [f32; 3]),
 }
 
 impl Albedo {
@@ -169,6 +200,7 @@ fn default_k() -> usize {
 #[serde(deny_unknown_fields)]
 pub struct RenderSpec {
     pub method: String,
+    #[serde(deserialize_with = "exact")]
     pub size: [u32; 2],
     /// 1: one trilinear lookup (or `taps` of them); 2..=16: anisotropic
     /// filtering, up to that many pieces along each pixel's footprint (as
@@ -254,37 +286,62 @@ impl SceneFile {
 
     fn validate(&self) -> Result<(), String> {
         let pos = |name: &str, v: f32| {
-            if v.is_finite() && v > 0.0 {
+            if v.is_finite() && v > 0.0 && v <= MAX_COORDINATE {
                 Ok(())
             } else {
-                Err(format!("{name} = {v} must be a positive number"))
+                Err(format!("{name} = {v} must be a positive number up to {MAX_COORDINATE:e}"))
             }
+        };
+        let point = |name: &str, p: [f32; 3]| {
+            if p.iter().all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE) {
+                Ok(Vec3::from(p))
+            } else {
+                Err(format!("{name} = {p:?} must be three finite numbers within ±{MAX_COORDINATE:e}"))
+            }
+        };
+        let direction = |name: &str, d: [f32; 3]| {
+            let v = point(name, d)?;
+            if v.length() < 1e-6 {
+                return Err(format!("{name} = {d:?} must not be zero"));
+            }
+            Ok(v)
         };
         match &self.mesh {
             MeshSpec::Plane { size } => pos("mesh.size", *size)?,
-            MeshSpec::Skirt { waist_radius, hem_radius, length, .. } => {
+            MeshSpec::Skirt { waist_radius, hem_radius, length, folds } => {
                 pos("mesh.waist_radius", *waist_radius)?;
                 pos("mesh.hem_radius", *hem_radius)?;
                 pos("mesh.length", *length)?;
+                if *folds > 1000 {
+                    return Err(format!("mesh.folds = {folds} must be at most 1000"));
+                }
             }
             MeshSpec::File { path } if path.is_empty() => return Err("mesh.path must name a mesh file".into()),
             MeshSpec::File { .. } => {}
-            MeshSpec::Tablecloth { table_radius, cloth_radius, .. } => {
+            MeshSpec::Tablecloth { table_radius, cloth_radius, folds } => {
                 pos("mesh.table_radius", *table_radius)?;
-                if cloth_radius.is_nan() || *cloth_radius <= *table_radius {
+                pos("mesh.cloth_radius", *cloth_radius)?;
+                if *cloth_radius <= *table_radius {
                     return Err(format!("mesh.cloth_radius = {cloth_radius} must exceed mesh.table_radius"));
+                }
+                if *folds > 1000 {
+                    return Err(format!("mesh.folds = {folds} must be at most 1000"));
                 }
             }
         }
-        let (eye, target, up) = self.camera.frame();
-        if (target - eye).length() < 1e-6 || !eye.is_finite() || !target.is_finite() {
-            return Err("camera.eye and camera.target must be distinct finite points".into());
+        let (eye, target, up) = match self.camera {
+            Camera::Perspective { eye, target, up, .. } | Camera::Orthographic { eye, target, up, .. } => {
+                (point("camera.eye", eye)?, point("camera.target", target)?, direction("camera.up", up)?)
+            }
+        };
+        if (target - eye).length() < 1e-6 {
+            return Err("camera.eye and camera.target must be distinct points".into());
         }
-        if up.cross(target - eye).length() < 1e-6 {
+        if up.normalize().cross((target - eye).normalize()).length() < 1e-3 {
             return Err("camera.up must not be parallel to the view direction".into());
         }
         match self.camera {
-            Camera::Perspective { fov_deg, .. } if fov_deg.is_nan() || fov_deg <= 0.5 || fov_deg >= 170.0 => {
+            Camera::Perspective { fov_deg, .. } if !(fov_deg > 0.5 && fov_deg < 170.0) => {
                 return Err(format!("camera.fov_deg = {fov_deg} is outside (0.5, 170)"))
             }
             Camera::Orthographic { height, .. } => pos("camera.height", height)?,
@@ -296,12 +353,13 @@ impl SceneFile {
         for (i, l) in self.lights.iter().enumerate() {
             match l {
                 Light::Directional { towards, irradiance } => {
-                    if Vec3::from(*towards).length() < 1e-6 {
-                        return Err(format!("light[{i}].towards must not be zero"));
-                    }
+                    direction(&format!("light[{i}].towards"), *towards)?;
                     pos(&format!("light[{i}].irradiance"), *irradiance)?;
                 }
-                Light::Point { intensity, .. } => pos(&format!("light[{i}].intensity"), *intensity)?,
+                Light::Point { position, intensity } => {
+                    point(&format!("light[{i}].position"), *position)?;
+                    pos(&format!("light[{i}].intensity"), *intensity)?;
+                }
             }
         }
         self.material.validate()?;
@@ -311,6 +369,9 @@ impl SceneFile {
             _ => {}
         }
         pos("texture.tiles", self.texture.tiles)?;
+        if !(1..=fiberlod::bake::K_MAX).contains(&self.texture.k) {
+            return Err(format!("texture.k = {} must be within 1..={}", self.texture.k, fiberlod::bake::K_MAX));
+        }
         if !RenderSpec::ANISOTROPY.contains(&self.render.anisotropy) {
             return Err(format!(
                 "render.anisotropy = {} must be within {:?}",
@@ -507,5 +568,39 @@ tiles = 16
         }
         let e = SceneFile::load(Path::new("/nonexistent/scene.toml")).unwrap_err();
         assert!(e.contains("/nonexistent/scene.toml"), "{e}");
+    }
+
+    /// Every value is checked: NaN and infinite numbers (TOML writes them
+    /// `nan` and `inf`), coordinates beyond [`MAX_COORDINATE`], arrays of
+    /// the wrong length, and a point light anywhere but at a finite point.
+    /// Each of these used to render silently wrong.
+    #[test]
+    fn non_finite_huge_and_misshapen_values_are_refused() {
+        let point_light = GOOD.replace(
+            "kind = \"directional\"\ntowards = [0.2, 0.3, -0.9]\nirradiance = 1.0",
+            "kind = \"point\"\nposition = [0.0, 0.0, nan]\nintensity = 1.0",
+        );
+        let cases = [
+            (GOOD.replace("up = [0.0, 0.0, 1.0]", "up = [0.0, 0.0, nan]"), "camera.up"),
+            (GOOD.replace("eye = [0.0, -5.0, 2.0]", "eye = [0.0, -5.0, inf]"), "camera.eye"),
+            (GOOD.replace("eye = [0.0, -5.0, 2.0]", "eye = [1e38, -5.0, 2.0]"), "camera.eye"),
+            (GOOD.replace("target = [0.0, 0.0, 0.0]", "target = [0.0, -1e38, 0.0]"), "camera.target"),
+            (GOOD.replace("towards = [0.2, 0.3, -0.9]", "towards = [nan, 0.3, -0.9]"), "light[0].towards"),
+            (GOOD.replace("irradiance = 1.0", "irradiance = inf"), "light[0].irradiance"),
+            (GOOD.replace("fov_deg = 40.0", "fov_deg = nan"), "camera.fov_deg"),
+            (GOOD.replace("size = 4.0", "size = 1e38"), "mesh.size"),
+            (GOOD.replace("tiles = 16", "tiles = nan"), "texture.tiles"),
+            (point_light, "light[0].position"),
+            (GOOD.replace("eye = [0.0, -5.0, 2.0]", "eye = [0.0, -5.0]"), "expected 3 values, found 2"),
+            (GOOD.replace("up = [0.0, 0.0, 1.0]", "up = [0.0, 0.0, 1.0, 5.0]"), "expected 3 values, found 4"),
+            (format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [64, 36, 999]\n"), "expected 2 values, found 3"),
+            (format!("{GOOD}[material]\na_r = [0.5, 0.5, 0.5, 0.5]\n"), "a_r"),
+            (format!("{GOOD}[material]\nbeta_r_deg = nan\n"), "material.beta_r_deg"),
+            (GOOD.replace("tiles = 16", "tiles = 16\nk = 0"), "texture.k"),
+        ];
+        for (text, field) in cases {
+            let e = SceneFile::parse(&text).unwrap_err();
+            assert!(e.contains(field), "expected '{field}' in: {e}");
+        }
     }
 }

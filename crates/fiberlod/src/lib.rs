@@ -76,6 +76,7 @@ pub mod bsdf;
 pub mod error;
 pub mod filter;
 pub mod footprint;
+pub mod fs;
 pub mod hash;
 pub mod image;
 pub mod metrics;

@@ -20,7 +20,7 @@
 //! end−8   8   u64     FNV-1a 64 of every byte before it
 //! ```
 
-use super::{Bake, BakeOptions, ClusterMode, Level, K_MAX};
+use super::{Bake, BakeOptions, ClusterMode, Level, Sym3, K_MAX};
 use crate::{Error, Result};
 use glam::Vec3;
 use std::path::Path;
@@ -74,12 +74,36 @@ pub fn to_bytes(b: &Bake) -> Vec<u8> {
 
 /// Writes `b` to `path` in the format above, whole or not at all.
 pub fn save(b: &Bake, path: &Path) -> Result<()> {
-    std::fs::write(path, to_bytes(b)).map_err(|e| Error::io(path, e))
+    crate::fs::write_atomic(path, &to_bytes(b))
 }
 
-/// Reads and validates a bake file; every error names the file and what is wrong.
+/// Reads and validates a bake file; every error names the file and what is
+/// wrong. Only a regular file is read, and no more of it than its header
+/// says the file holds (so a device or an endless stream is refused, not
+/// read until memory runs out).
 pub fn load(path: &Path) -> Result<Bake> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    crate::fs::check_regular(path, &meta)?;
+    let mut header = [0u8; HEADER];
+    let n = {
+        use std::io::Read;
+        let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+        let mut n = 0;
+        while n < HEADER {
+            match f.read(&mut header[n..]).map_err(|e| Error::io(path, e))? {
+                0 => break,
+                r => n += r,
+            }
+        }
+        n
+    };
+    // The header's own checks (magic, version, sizes) run on what was read;
+    // a valid header bounds the read.
+    let want = match parse_header(&header[..n], path) {
+        Ok(h) => expected_len(h.k, h.cov, h.width, h.levels),
+        Err(e) => return Err(e),
+    };
+    let bytes = crate::fs::read_regular(path, want as u64)?;
     from_bytes(&bytes, path)
 }
 
@@ -90,8 +114,19 @@ fn expected_len(k: usize, cov: bool, width: usize, levels: usize) -> usize {
     HEADER + 12 * k + 4 * per_texel * texels + 8
 }
 
-/// Parses and validates a bake file; `path` only names it in errors.
-pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
+/// The header's fields.
+struct Header {
+    k: usize,
+    mode: ClusterMode,
+    cov: bool,
+    seed: u64,
+    width: usize,
+    levels: usize,
+}
+
+/// Parses and checks the header at the start of `bytes` (all of the file,
+/// or its first [`HEADER`] bytes).
+fn parse_header(bytes: &[u8], path: &Path) -> Result<Header> {
     let bad = |msg: String| Error::format(path, msg);
     if !bytes.starts_with(MAGIC) && !MAGIC.starts_with(bytes) {
         return Err(bad("not a fiberlod bake file (bad magic; expected \"FLODBAKE\")".into()));
@@ -134,6 +169,13 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
             width.trailing_zeros() + 1
         )));
     }
+    Ok(Header { k, mode, cov, seed, width, levels })
+}
+
+/// Parses and validates a bake file; `path` only names it in errors.
+pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
+    let bad = |msg: String| Error::format(path, msg);
+    let Header { k, mode, cov, seed, width, levels } = parse_header(bytes, path)?;
     let want = expected_len(k, cov, width, levels);
     if bytes.len() != want {
         let what = if bytes.len() < want { "truncated" } else { "trailing bytes" };
@@ -173,10 +215,140 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
             clusters: group(take(4 * n * k)),
             cluster_m2: if cov { group(take(6 * n * k)) } else { Vec::new() },
         };
-        if let Some(t) = level.mean.iter().position(|m| m.iter().any(|v| !v.is_finite())) {
-            return Err(bad(format!("level {i}, texel ({}, {}): non-finite statistics", t % w, t / w)));
-        }
+        check_level(&level, i, k).map_err(bad)?;
         out.push(level);
     }
     Ok(Bake { options: BakeOptions { k, mode, covariance: cov, seed }, dirs, levels: out })
+}
+
+/// Slack for the MIP chain's f32 averages in [`check_level`]'s bounds.
+const SLACK: f32 = 1e-4;
+
+/// One texel's `(c·t, c)` with its second moment: finite, `c ∈ [0, 1]`,
+/// `|c·t| ≤ c`, the moment's diagonal in `[0, c]`, its trace `c` (the
+/// tangents are unit) and each off-diagonal term within `c` — all up to
+/// [`SLACK`]. Returns what is wrong.
+fn check_stats(m: &[f32; 4], m2: Option<&Sym3>) -> Option<String> {
+    let c = m[3];
+    if m.iter().chain(m2.into_iter().flatten()).any(|v| !v.is_finite()) {
+        return Some("non-finite value".into());
+    }
+    if !(-SLACK..=1.0 + SLACK).contains(&c) {
+        return Some(format!("weight {c} is outside [0, 1]"));
+    }
+    let len = Vec3::new(m[0], m[1], m[2]).length();
+    if len > c * (1.0 + SLACK) + SLACK {
+        return Some(format!("|c·t| = {len} exceeds the weight {c}"));
+    }
+    if let Some(s) = m2 {
+        let tol = c * SLACK + SLACK;
+        if s[..3].iter().any(|&d| d < -tol || d > c + tol) {
+            return Some(format!("second-moment diagonal ({}, {}, {}) is outside [0, {c}]", s[0], s[1], s[2]));
+        }
+        let trace = s[0] + s[1] + s[2];
+        if (trace - c).abs() > tol {
+            return Some(format!("second-moment trace {trace} differs from the weight {c}"));
+        }
+        if s[3..].iter().any(|o| o.abs() > c + tol) {
+            return Some(format!("second-moment off-diagonal ({}, {}, {}) exceeds the weight {c}", s[3], s[4], s[5]));
+        }
+    }
+    None
+}
+
+/// Every statistic of one level, checked by [`check_stats`], and the
+/// clusters' weights summing to the mean's. The message names the level,
+/// the texel and the array.
+fn check_level(l: &Level, li: usize, k: usize) -> std::result::Result<(), String> {
+    let w = l.width as usize;
+    let at = |t: usize| format!("level {li}, texel ({}, {})", t % w, t / w);
+    for (t, (m, m2)) in l.mean.iter().zip(&l.m2).enumerate() {
+        if let Some(e) = check_stats(m, Some(m2)) {
+            return Err(format!("{}: mean: {e}", at(t)));
+        }
+        let cl = &l.clusters[t * k..(t + 1) * k];
+        for (j, c) in cl.iter().enumerate() {
+            let cm = l.cluster_m2.get(t * k + j);
+            if let Some(e) = check_stats(c, cm) {
+                return Err(format!("{}: cluster {j}: {e}", at(t)));
+            }
+        }
+        let sum: f32 = cl.iter().map(|c| c[3]).sum();
+        if (sum - m[3]).abs() > m[3] * SLACK + SLACK {
+            return Err(format!("{}: the clusters' weights sum to {sum}, the mean's is {}", at(t), m[3]));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::texture::{generate, Pattern, PatternParams};
+
+    fn small_bake() -> Bake {
+        let p = PatternParams { resolution: 16, repeats: 2, ..PatternParams::default_for(Pattern::Knit) };
+        Bake::new(&generate(Pattern::Knit, &p).unwrap(), BakeOptions { k: 4, ..BakeOptions::default() }).unwrap()
+    }
+
+    /// The bytes of `b`, with the f32 at byte `offset` replaced by `v` and
+    /// the checksum recomputed: a file whose checksum is valid but whose
+    /// statistics are not.
+    fn with_value(b: &Bake, offset: usize, v: f32) -> Vec<u8> {
+        let mut bytes = to_bytes(b);
+        bytes[offset..offset + 4].copy_from_slice(&v.to_le_bytes());
+        let n = bytes.len() - 8;
+        let sum = crate::hash::fnv1a64(&bytes[..n]);
+        bytes[n..].copy_from_slice(&sum.to_le_bytes());
+        bytes
+    }
+
+    /// Statistics that are not finite or not in range are refused even when
+    /// the checksum is valid, naming the level, texel and array: NaN and
+    /// infinite cluster statistics, a finite mean of 1e38, a weight above 1.
+    #[test]
+    fn invalid_statistics_with_a_valid_checksum_are_refused() {
+        let b = small_bake();
+        let path = Path::new("x.flbake");
+        let k = b.k();
+        let level0 = HEADER + 12 * k;
+        let n = 16 * 16;
+        let clusters = level0 + 4 * (4 * n + 6 * n);
+        let cluster_m2 = clusters + 4 * 4 * n * k;
+        // Texel 5 of level 0: its mean's weight, cluster 1's x, cluster 2's xx.
+        let cases: [(usize, f32, &str); 5] = [
+            (clusters + 4 * (4 * (5 * k + 1)), f32::NAN, "level 0, texel (5, 0): cluster 1: non-finite value"),
+            (cluster_m2 + 4 * (6 * (5 * k + 2)), f32::INFINITY, "level 0, texel (5, 0): cluster 2: non-finite value"),
+            (level0 + 4 * (4 * 5), 1e38, "level 0, texel (5, 0): mean: |c·t|"),
+            (level0 + 4 * (4 * 5 + 3), 2.0, "level 0, texel (5, 0): mean: weight 2 is outside [0, 1]"),
+            (level0 + 4 * (4 * 5 + 3), -0.5, "weight -0.5 is outside [0, 1]"),
+        ];
+        for (offset, v, want) in cases {
+            let e = from_bytes(&with_value(&b, offset, v), path).unwrap_err().to_string();
+            assert!(e.contains(want) && e.contains("x.flbake"), "{v} at {offset}: {e}");
+        }
+        // And the unmodified file is accepted.
+        assert_eq!(from_bytes(&to_bytes(&b), path).unwrap(), b);
+    }
+
+    /// `load` refuses what is not a regular file instead of reading it
+    /// until memory runs out, and a file longer than its header says.
+    #[cfg(unix)]
+    #[test]
+    fn load_refuses_devices_and_oversized_files() {
+        let dir = std::env::temp_dir().join(format!("fiberlod-bakefile-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let link = dir.join("full.flbake");
+        let _ = std::fs::remove_file(&link);
+        std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+        let e = load(&link).unwrap_err().to_string();
+        assert!(e.contains("full.flbake") && e.contains("character device"), "{e}");
+        let long = dir.join("long.flbake");
+        let mut bytes = to_bytes(&small_bake());
+        bytes.extend(std::iter::repeat_n(0u8, 1 << 20));
+        std::fs::write(&long, bytes).unwrap();
+        let e = load(&long).unwrap_err().to_string();
+        assert!(e.contains("long.flbake") && e.contains("bytes"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
