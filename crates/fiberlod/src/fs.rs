@@ -64,6 +64,10 @@ pub fn check_regular(path: &Path, meta: &std::fs::Metadata) -> Result<()> {
     if meta.is_file() {
         return Ok(());
     }
+    if meta.is_dir() {
+        let e = std::io::Error::new(std::io::ErrorKind::IsADirectory, "Is a directory");
+        return Err(Error::io(path, e));
+    }
     let what = if meta.is_dir() {
         "a folder"
     } else {
@@ -131,7 +135,7 @@ mod tests {
         let e = read_regular(&p, 99).unwrap_err().to_string();
         assert!(e.contains("100 bytes") && e.contains("a.bin"), "{e}");
         let e = read_regular(&d, 100).unwrap_err().to_string();
-        assert!(e.contains("a folder"), "{e}");
+        assert!(e.contains("Is a directory"), "{e}");
         #[cfg(unix)]
         {
             let link = d.join("zero.flbake");

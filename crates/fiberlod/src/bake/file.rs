@@ -99,10 +99,11 @@ pub fn load(path: &Path) -> Result<Bake> {
     };
     // The header's own checks (magic, version, sizes) run on what was read;
     // a valid header bounds the read.
-    let want = match parse_header(&header[..n], path) {
-        Ok(h) => expected_len(h.k, h.cov, h.width, h.levels),
-        Err(e) => return Err(e),
-    };
+    let h = parse_header(&header[..n], path)?;
+    let want = expected_len(h.k, h.cov, h.width, h.levels);
+    if meta.len() != want as u64 {
+        return Err(Error::format(path, length_mismatch(&h, want, meta.len())));
+    }
     let bytes = crate::fs::read_regular(path, want as u64)?;
     from_bytes(&bytes, path)
 }
@@ -172,17 +173,20 @@ fn parse_header(bytes: &[u8], path: &Path) -> Result<Header> {
     Ok(Header { k, mode, cov, seed, width, levels })
 }
 
+/// The error of a file of `found` bytes whose header says `want`.
+fn length_mismatch(h: &Header, want: usize, found: u64) -> String {
+    let what = if found < want as u64 { "truncated" } else { "trailing bytes" };
+    format!("{what}: expected {want} bytes for K={}, {}², {} levels, found {found}", h.k, h.width, h.levels)
+}
+
 /// Parses and validates a bake file; `path` only names it in errors.
 pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
     let bad = |msg: String| Error::format(path, msg);
     let Header { k, mode, cov, seed, width, levels } = parse_header(bytes, path)?;
     let want = expected_len(k, cov, width, levels);
     if bytes.len() != want {
-        let what = if bytes.len() < want { "truncated" } else { "trailing bytes" };
-        return Err(bad(format!(
-            "{what}: expected {want} bytes for K={k}, {width}², {levels} levels, found {}",
-            bytes.len()
-        )));
+        let h = Header { k, mode, cov, seed, width, levels };
+        return Err(bad(length_mismatch(&h, want, bytes.len() as u64)));
     }
     let stored = u64::from_le_bytes(bytes[want - 8..].try_into().expect("8 bytes"));
     if stored != crate::hash::fnv1a64(&bytes[..want - 8]) {
