@@ -66,9 +66,11 @@ fn unreadable_file() {
     fails(&tmp, &["inspect", "dir.png"], &["dir.png", "Is a directory"]);
     fails(&tmp, &["inspect", "dir.flbake"], &["dir.flbake", "Is a directory"]);
     fails(&tmp, &["bake", "dir.png", "-o", "x.flbake"], &["dir.png", "Is a directory"]);
-    // An output that cannot be written: its folder does not exist.
-    fails(&tmp, &["bake", "builtin:plain", "-k", "2", "-o", "nodir/x.flbake"], &["nodir/x.flbake", "No such file"]);
-    fails(&tmp, &["pattern", "plain", "--resolution", "32", "-o", "nodir/p.png"], &["nodir/p.png", "No such file"]);
+    // An output that cannot be written: its folder cannot be made, as a
+    // file stands where it would go (a missing folder is created).
+    std::fs::write(tmp.path("nodir"), b"a file").unwrap();
+    fails(&tmp, &["bake", "builtin:plain", "-k", "2", "-o", "nodir/x.flbake"], &["nodir/x.flbake", "cannot create"]);
+    fails(&tmp, &["pattern", "plain", "--resolution", "32", "-o", "nodir/p.png"], &["nodir/p.png", "cannot create"]);
 }
 
 #[test]

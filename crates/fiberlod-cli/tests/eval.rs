@@ -355,3 +355,27 @@ fn eval_help_explains_the_run() {
         assert!(h.contains(needle), "eval --help lacks '{needle}':\n{h}");
     }
 }
+
+/// One run per folder: a second `eval` on a folder whose lock is held by a
+/// live process is refused at once, naming the holder's pid (two runs used
+/// to compute every cell twice and collide on their temporary files); a
+/// lock left by a process that is gone is taken over, and removed when the
+/// run ends.
+#[test]
+fn a_locked_folder_is_refused_and_a_stale_lock_taken_over() {
+    let tmp = Tmp::new("lock");
+    std::fs::create_dir(tmp.path("o")).unwrap();
+    let me = std::process::id().to_string();
+    std::fs::write(tmp.path("o/.lock"), &me).unwrap();
+    let small =
+        ["eval", "--scenes", "plane-ortho", "--methods", "naive", "--configs", "F1", "--lods", "2", "--size", "8"];
+    let mut a: Vec<&str> = small.to_vec();
+    a.extend_from_slice(&["-o", "o"]);
+    fails(&tmp, &a, &["another fiberlod eval", &format!("pid {me}"), ".lock"]);
+    assert!(!tmp.path("o/params.json").exists(), "the refused run wrote nothing");
+    // A pid that no process has (above Linux's pid_max).
+    std::fs::write(tmp.path("o/.lock"), "4294967295").unwrap();
+    succeeds(&tmp, &a);
+    assert!(tmp.path("o/results.json").is_file());
+    assert!(!tmp.path("o/.lock").exists(), "the lock is removed when the run ends");
+}

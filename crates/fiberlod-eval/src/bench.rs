@@ -58,13 +58,13 @@ pub fn run(a: BenchArgs) -> Res {
     let texture = SceneTexture::load(&a.scene, &scene)?;
     let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display()))?;
     let gpu = Gpu::new().map_err(gpu_err)?;
-    println!("GPU: {gpu}");
+    crate::outln!("GPU: {gpu}");
     let renderer = MeshRenderer::new(&gpu).map_err(gpu_err)?;
     let mut bakes = Vec::new();
     for m in Method::ALL {
         bakes.push(GpuBake::with_storage(&gpu, &*texture.bake_for(m, scene.texture.k)?, a.storage).map_err(gpu_err)?);
     }
-    println!(
+    crate::outln!(
         "\n{} at {}×{}, {} storage, median of {} frames:\n",
         a.scene.display(),
         a.size.0,
@@ -72,7 +72,7 @@ pub fn run(a: BenchArgs) -> Res {
         a.storage,
         a.frames
     );
-    println!("| method | frame time | ratio to naive |\n|---|---|---|");
+    crate::outln!("| method | frame time | ratio to naive |\n|---|---|---|");
     let jobs: Vec<_> = Method::ALL
         .iter()
         .zip(&bakes)
@@ -80,9 +80,9 @@ pub fn run(a: BenchArgs) -> Res {
         .collect();
     let times = renderer.time_methods(&gpu, &jobs, a.frames).map_err(gpu_err)?;
     for (m, t) in Method::ALL.iter().zip(&times) {
-        println!("| {m} | {:.2} ms | {:.2}× |", t.median_ms, t.median_ms / times[0].median_ms);
+        crate::outln!("| {m} | {:.2} ms | {:.2}× |", t.median_ms, t.median_ms / times[0].median_ms);
     }
-    println!("\nclock: {}; methods timed in turn, one frame each per round", times[0].clock);
+    crate::outln!("\nclock: {}; methods timed in turn, one frame each per round", times[0].clock);
     let reference = MeshRenderer::reference(&gpu).map_err(gpu_err)?;
     let kernels = match a.kernel {
         Some(k) => vec![k],
@@ -137,24 +137,27 @@ impl Ctx<'_> {
         let norm = metrics::mean_square(&truth).max(f64::MIN_POSITIVE);
         let rel = |x: &Image, y: &Image| metrics::mse(x, y).map(|e| e / norm).map_err(core_err);
         let e_truth = rel(&t1, &t2)? / 4.0;
-        println!(
+        crate::outln!(
             "\n{} kernel reference at {}×{}, {} spp (its own relative MSE {e_truth:.2e}; seeds: the truth's halves 1 \
 and 2, an n-spp pair 100 + n and 200 + n):\n",
-            kernel, a.eq_size.0, a.eq_size.1, a.truth_spp
+            kernel,
+            a.eq_size.0,
+            a.eq_size.1,
+            a.truth_spp
         );
-        println!("| method | relative MSE | less the reference's own |\n|---|---|---|");
+        crate::outln!("| method | relative MSE | less the reference's own |\n|---|---|---|");
         let mut e_vmf = 0.0;
         for (m, b) in Method::ALL.iter().zip(bakes) {
             let img = self.renderer.render(self.gpu, &self.frame(b), *m).map_err(gpu_err)?;
             let e = rel(&img, &truth)?;
-            println!("| {m} | {e:.2e} | {:.2e} |", e - e_truth);
+            crate::outln!("| {m} | {e:.2e} | {:.2e} |", e - e_truth);
             e_vmf = e - e_truth;
         }
         let frame = self.frame(vmf_bake);
         let t_vmf = self.renderer.time_frames(self.gpu, &frame, Method::Vmf, a.frames).map_err(gpu_err)?.median_ms;
         let t_pass = self.reference.time_reference_pass(self.gpu, &frame, kernel, a.frames).map_err(gpu_err)?.median_ms;
         if e_vmf < e_truth {
-            println!(
+            crate::outln!(
                 "equal-error speedup ({kernel}): unresolved — vmf's error ({e_vmf:.2e}) is below the truth's own \
 ({e_truth:.2e}); raise --truth-spp"
             );
@@ -167,7 +170,7 @@ and 2, an n-spp pair 100 + n and 200 + n):\n",
             let x = self.supersample(vmf_bake, n, 100 + n as u64, kernel, false)?;
             let y = self.supersample(vmf_bake, n, 200 + n as u64, kernel, false)?;
             let e = rel(&x, &y)? / 2.0;
-            println!("  reference {n:>5} spp: relative MSE {e:.2e}");
+            crate::outln!("  reference {n:>5} spp: relative MSE {e:.2e}");
             curve.push((n as f64, e));
             if e <= e_vmf {
                 break;
@@ -177,7 +180,7 @@ and 2, an n-spp pair 100 + n and 200 + n):\n",
         curve.push((half as f64, 2.0 * e_truth));
         let (n_eq, how) = equal_error_spp(&curve, e_vmf);
         let speedup = n_eq * t_pass / t_vmf;
-        println!(
+        crate::outln!(
             "equal-error speedup ({kernel}): {n_eq:.0} spp ({how}) × {t_pass:.2} ms per pass / {t_vmf:.2} ms for vmf \
 = {speedup:.1}×"
         );

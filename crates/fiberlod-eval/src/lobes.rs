@@ -161,6 +161,11 @@ pub fn report(spec: &LobeSpec, cases: &[LobeCase]) -> String {
             let group: Vec<&LobeCase> = cases.iter().filter(|c| keep(c)).collect();
             let mut e: Vec<f32> = group.iter().map(|c| c.rel_err[mi]).collect();
             e.sort_by(f32::total_cmp);
+            if e.is_empty() {
+                // No case of this group survived (too few angles): say so, print no NaN.
+                out += &format!("| {m} ({name}) | 0 | – | – | – | – | – |\n");
+                continue;
+            }
             out += &format!(
                 "| {m} ({name}) | {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} |\n",
                 e.len(),

@@ -18,6 +18,11 @@ use fiberlod::{Error, Result};
 /// ꟻLIP's default pixels per degree of visual angle.
 pub const DEFAULT_PPD: f32 = 67.0;
 
+/// The viewing conditions ꟻLIP is evaluated at: from a phone at arm's
+/// length (about 1 pixel per degree is far below any display) to a print
+/// under a loupe. Outside it ꟻLIP's filters degenerate (NaN below 1e-3).
+pub const PPD_RANGE: std::ops::RangeInclusive<f32> = 1.0..=1000.0;
+
 // Keep ours in step with the library's.
 const _: () = assert!(DEFAULT_PPD == nv_flip::DEFAULT_PIXELS_PER_DEGREE);
 
@@ -97,8 +102,8 @@ pub fn covered(a: &Image, b: &Image) -> Vec<bool> {
 pub fn flip(test: &Image, reference: &Image, exposure: f32, ppd: f32) -> Result<FlipResult> {
     check_pair(test, reference)?;
     check_exposure(exposure)?;
-    if !(ppd.is_finite() && ppd > 0.0) {
-        return Err(Error::param("ppd", format!("pixels per degree must be finite and positive, got {ppd}")));
+    if !PPD_RANGE.contains(&ppd) {
+        return Err(Error::param("ppd", format!("pixels per degree must be within {PPD_RANGE:?}, got {ppd}")));
     }
     let (width, height) = (reference.width, reference.height);
     // nv-flip computes `width * height * 3` in u32.

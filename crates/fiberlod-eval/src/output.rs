@@ -1,4 +1,6 @@
-//! Writing a sweep's results: JSON, CSV, Markdown and contact sheets.
+//! Writing results: stdout lines ([`outln!`]), result files written whole
+//! ([`write_file`]), progress bars, and a sweep's JSON, CSV, Markdown and
+//! contact sheets.
 
 use crate::record::{self, Record};
 use crate::sweep::{self, CellImages, CompareSpec};
@@ -7,8 +9,38 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+/// Writes a result file whole or not at all ([`fiberlod::fs::write_atomic`]).
 pub fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), String> {
-    std::fs::write(path, contents).map_err(|e| format!("{}: {e}", path.display()))
+    fiberlod::fs::write_atomic(path, contents.as_ref()).map_err(|e| e.to_string())
+}
+
+/// One line of the program's output on stdout, as `crate::outln!` prints it,
+/// but the way Unix tools treat stdout: when the reader has gone (a closed
+/// pipe, `fiberlod inspect x | head -1`) the process ends quietly with
+/// status 0, and any other write error (a full disk, `> /dev/full`) ends
+/// it with a one-line error and status 1, instead of a panic.
+#[macro_export]
+macro_rules! outln {
+    () => {
+        $crate::output::write_stdout(format_args!(""))
+    };
+    ($($arg:tt)*) => {
+        $crate::output::write_stdout(format_args!($($arg)*))
+    };
+}
+
+/// What [`outln!`] does with one formatted line.
+pub fn write_stdout(args: std::fmt::Arguments) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let result = out.write_fmt(args).and_then(|()| out.write_all(b"\n")).and_then(|()| out.flush());
+    if let Err(e) = result {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: cannot write to standard output: {e}");
+        std::process::exit(1);
+    }
 }
 
 pub fn create_dir(path: &Path) -> Result<(), String> {

@@ -603,4 +603,51 @@ tiles = 16
             assert!(e.contains(field), "expected '{field}' in: {e}");
         }
     }
+
+    /// Seeded mutation fuzzing of the parser: 5000 edits of a valid scene
+    /// (characters replaced by ones TOML and numbers are made of, deleted or
+    /// repeated, lines dropped or doubled). None may panic; every scene
+    /// accepted has finite matrices and builds its mesh.
+    #[test]
+    fn mutated_scene_files_never_panic() {
+        use fiberlod::rng::SplitMix64;
+        let base = format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [16, 8]\n[material]\na_r = [0.1, 0.2, 0.3]\n");
+        let alphabet: Vec<char> = "0123456789.-+e[],=\"nainf \n#kxyz_".chars().collect();
+        let mut rng = SplitMix64::new(0x5CE1E);
+        let mut accepted = 0;
+        for case in 0..5000 {
+            let mut chars: Vec<char> = base.chars().collect();
+            for _ in 0..1 + rng.next_u64() % 3 {
+                let i = (rng.next_u64() % chars.len() as u64) as usize;
+                match rng.next_u64() % 4 {
+                    0 => chars[i] = alphabet[(rng.next_u64() % alphabet.len() as u64) as usize],
+                    1 => {
+                        chars.remove(i);
+                    }
+                    2 => chars.insert(i, chars[i]),
+                    _ => chars.insert(i, alphabet[(rng.next_u64() % alphabet.len() as u64) as usize]),
+                }
+            }
+            let mut lines: Vec<String> = chars.into_iter().collect::<String>().lines().map(String::from).collect();
+            if rng.next_u64().is_multiple_of(4) && !lines.is_empty() {
+                let i = (rng.next_u64() % lines.len() as u64) as usize;
+                if rng.next_u64().is_multiple_of(2) {
+                    lines.remove(i);
+                } else {
+                    let l = lines[i].clone();
+                    lines.insert(i, l);
+                }
+            }
+            let text = lines.join("\n");
+            if let Ok(s) = SceneFile::parse(&text) {
+                accepted += 1;
+                let m = s.camera.view_proj(16.0 / 9.0);
+                assert!(m.is_finite(), "case {case}: {text}");
+                let mesh = s.mesh().unwrap();
+                assert!(mesh.vertices.iter().all(|v| v.position.iter().all(|c| c.is_finite())), "case {case}");
+                assert!(s.params().a_r.is_finite());
+            }
+        }
+        assert!(accepted > 100, "{accepted} of 5000 edits accepted");
+    }
 }

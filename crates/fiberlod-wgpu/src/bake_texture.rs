@@ -205,7 +205,7 @@ mod tests {
     /// vmf's own error at coarser LoDs.
     #[test]
     fn f16_storage_cost_is_measured() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let r = crate::passes::ortho::OrthoRenderer::new(&gpu).unwrap();
         let map =
             generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })

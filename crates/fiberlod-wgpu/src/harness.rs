@@ -151,7 +151,7 @@ mod tests {
     const N: usize = 10_000;
 
     fn gpu() -> (Gpu, Harness) {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         eprintln!("GPU: {gpu}");
         let h = Harness::new(&gpu).unwrap_or_else(|e| panic!("{e}"));
         (gpu, h)

@@ -40,6 +40,76 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     })
 }
 
+/// Several outputs written together, all or none: each is staged in a
+/// temporary file beside its target, and [`Batch::commit`] renames them all
+/// into place. A batch dropped without a commit (an error on the way)
+/// removes what it staged, so no output of a failed command is left.
+#[derive(Default)]
+pub struct Batch {
+    staged: Vec<(PathBuf, PathBuf)>,
+}
+
+impl Batch {
+    /// An empty batch.
+    pub fn new() -> Batch {
+        Batch::default()
+    }
+
+    /// Stages `bytes` for `path` (written now, to a temporary file). A
+    /// folder in the target's place is refused here, before anything moves.
+    pub fn stage(&mut self, path: &Path, bytes: &[u8]) -> Result<()> {
+        if path.is_dir() {
+            let e = std::io::Error::new(std::io::ErrorKind::IsADirectory, "Is a directory");
+            return Err(Error::io(path, e));
+        }
+        let tmp = temp_path(path);
+        let result = (|| {
+            let mut f = std::fs::File::create(&tmp)?;
+            f.write_all(bytes)?;
+            f.sync_all()
+        })();
+        match result {
+            Ok(()) => {
+                self.staged.push((tmp, path.to_path_buf()));
+                Ok(())
+            }
+            Err(e) => {
+                let _ = std::fs::remove_file(&tmp);
+                Err(Error::io(path, e))
+            }
+        }
+    }
+
+    /// Renames every staged file into place. If one rename fails, the
+    /// files already renamed are removed again, so that the batch's outputs
+    /// exist all together or not at all.
+    pub fn commit(mut self) -> Result<()> {
+        let staged = std::mem::take(&mut self.staged);
+        let mut placed: Vec<&Path> = Vec::new();
+        for (i, (tmp, path)) in staged.iter().enumerate() {
+            if let Err(e) = std::fs::rename(tmp, path) {
+                for p in placed {
+                    let _ = std::fs::remove_file(p);
+                }
+                for (t, _) in &staged[i..] {
+                    let _ = std::fs::remove_file(t);
+                }
+                return Err(Error::io(path, e));
+            }
+            placed.push(path);
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Batch {
+    fn drop(&mut self) {
+        for (tmp, _) in &self.staged {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+}
+
 /// Reads a regular file of at most `max_len` bytes whole. Anything else
 /// (a directory, a device, a pipe, a larger file) is refused with an error
 /// that names the path and says what it is.
@@ -123,6 +193,35 @@ mod tests {
         let names: Vec<String> =
             std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
         assert_eq!(names, ["a.bin"]);
+        std::fs::remove_dir_all(&d).ok();
+    }
+
+    /// A batch writes all its files, or, dropped before its commit, none.
+    #[test]
+    fn batches_commit_all_or_nothing() {
+        let d = dir("batch");
+        let (a, b) = (d.join("a.exr"), d.join("a.png"));
+        let mut batch = Batch::new();
+        batch.stage(&a, b"exr").unwrap();
+        assert!(batch.stage(&d.join("missing/a.png"), b"png").is_err());
+        drop(batch);
+        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0, "a failed batch leaves nothing");
+        let mut batch = Batch::new();
+        batch.stage(&a, b"exr").unwrap();
+        batch.stage(&b, b"png").unwrap();
+        assert!(!a.exists(), "nothing appears before the commit");
+        batch.commit().unwrap();
+        assert_eq!((std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap()), (b"exr".to_vec(), b"png".to_vec()));
+        // A rename that fails (a folder appears at the second target after
+        // staging) takes the first output back out.
+        let (c, e) = (d.join("c.exr"), d.join("c.png"));
+        let mut batch = Batch::new();
+        batch.stage(&c, b"exr").unwrap();
+        batch.stage(&e, b"png").unwrap();
+        std::fs::create_dir(&e).unwrap();
+        std::fs::write(e.join("keep"), b"x").unwrap();
+        assert!(batch.commit().is_err());
+        assert!(!c.exists(), "a failed commit leaves none of its outputs");
         std::fs::remove_dir_all(&d).ok();
     }
 

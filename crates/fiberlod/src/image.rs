@@ -12,8 +12,6 @@
 //! curve would only hide differences. NaN maps to 0 and `+inf` to 1, so a
 //! broken pixel is visible but cannot poison the 8-bit output.
 
-use std::fs::File;
-use std::io::{BufReader, BufWriter, Write};
 use std::path::Path;
 
 use glam::Vec3;
@@ -145,9 +143,24 @@ impl Image {
         Ok(())
     }
 
-    /// Writes a linear 32-bit float RGB OpenEXR file (no alpha). Does not
-    /// create missing directories.
+    /// The first pixel (in row order) with a NaN or infinite channel, as
+    /// `(x, y, "NaN" | "infinite")`.
+    pub fn first_non_finite(&self) -> Option<(u32, u32, &'static str)> {
+        let i = self.data.iter().position(|v| !v.is_finite())?;
+        let w = self.width.max(1) as usize;
+        Some(((i % w) as u32, (i / w) as u32, if self.data[i].is_nan() { "NaN" } else { "infinite" }))
+    }
+
+    /// Writes a linear 32-bit float RGB OpenEXR file (no alpha), whole or
+    /// not at all ([`crate::fs::write_atomic`]). Does not create missing
+    /// directories.
     pub fn save_exr(&self, path: &Path) -> Result<()> {
+        crate::fs::write_atomic(path, &self.encode_exr(path)?)
+    }
+
+    /// The image as the bytes of a linear 32-bit float RGB OpenEXR file;
+    /// `path` only names it in errors.
+    pub fn encode_exr(&self, path: &Path) -> Result<Vec<u8>> {
         self.check_layout("image")?;
         check_nonempty(path, self.width, self.height)?;
         let bytes: Vec<u8> = self
@@ -157,19 +170,18 @@ impl Image {
             // The encoder reads the buffer as native-endian f32s.
             .flat_map(f32::to_ne_bytes)
             .collect();
-        let file = File::create(path).map_err(|e| Error::io(path, e))?;
-        let mut writer = BufWriter::new(file);
-        OpenExrEncoder::new(&mut writer)
+        let mut out = std::io::Cursor::new(Vec::new());
+        OpenExrEncoder::new(&mut out)
             .write_image(&bytes, self.width, self.height, ExtendedColorType::Rgb32F)
-            .map_err(|e| image_error(path, e))?;
-        writer.flush().map_err(|e| Error::io(path, e))
+            .map_err(|e| Error::format(path, format!("cannot encode the EXR: {e}")))?;
+        Ok(out.into_inner())
     }
 
     /// Reads an OpenEXR file's RGB channels as linear floats; an alpha
     /// channel, if present, is dropped.
     pub fn load_exr(path: &Path) -> Result<Self> {
-        let file = File::open(path).map_err(|e| Error::io(path, e))?;
-        let mut reader = ImageReader::new(BufReader::new(file));
+        let bytes = crate::fs::read_regular(path, crate::fs::MAX_INPUT)?;
+        let mut reader = ImageReader::new(std::io::Cursor::new(bytes));
         reader.set_format(ImageFormat::OpenExr);
         let rgb = reader.decode().map_err(|e| image_error(path, e))?.into_rgb32f();
         let (width, height) = rgb.dimensions();
@@ -183,9 +195,14 @@ impl Image {
     /// `exposure` must be finite and positive. Does not create missing
     /// directories.
     pub fn save_png(&self, path: &Path, exposure: f32) -> Result<()> {
+        crate::fs::write_atomic(path, &self.encode_png(path, exposure)?)
+    }
+
+    /// The bytes of [`Image::save_png`]'s file; `path` only names it in errors.
+    pub fn encode_png(&self, path: &Path, exposure: f32) -> Result<Vec<u8>> {
         self.check_layout("image")?;
         check_exposure(exposure)?;
-        save_rgb8_png(path, self.width, self.height, &self.to_srgb8(exposure))
+        encode_rgb8_png(path, self.width, self.height, &self.to_srgb8(exposure))
     }
 
     /// The image tonemapped with [`tonemap`] and quantised to 8 bits
@@ -292,6 +309,11 @@ pub fn tile_rgb8(images: &[(u32, u32, Vec<u8>)], columns: u32, pad: u32) -> Resu
 /// Writes tightly packed RGB8 bytes (row-major, top row first) as a PNG.
 /// Does not create missing directories.
 pub fn save_rgb8_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()> {
+    crate::fs::write_atomic(path, &encode_rgb8_png(path, width, height, rgb)?)
+}
+
+/// The bytes of [`save_rgb8_png`]'s file; `path` only names it in errors.
+pub fn encode_rgb8_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<Vec<u8>> {
     let expected = pixel_count(width, height).checked_mul(3);
     if expected != Some(rgb.len()) {
         return Err(Error::param(
@@ -300,12 +322,11 @@ pub fn save_rgb8_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result
         ));
     }
     check_nonempty(path, width, height)?;
-    let file = File::create(path).map_err(|e| Error::io(path, e))?;
-    let mut writer = BufWriter::new(file);
-    PngEncoder::new(&mut writer)
+    let mut out = std::io::Cursor::new(Vec::new());
+    PngEncoder::new(&mut out)
         .write_image(rgb, width, height, ExtendedColorType::Rgb8)
-        .map_err(|e| image_error(path, e))?;
-    writer.flush().map_err(|e| Error::io(path, e))
+        .map_err(|e| Error::format(path, format!("cannot encode the PNG: {e}")))?;
+    Ok(out.into_inner())
 }
 
 /// Number of pixels of a `width x height` image.

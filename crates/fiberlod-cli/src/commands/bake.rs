@@ -1,7 +1,7 @@
 //! `fiberlod bake`: a tangent map baked into cluster, mean and moment pyramids (a `.flbake` file).
 
 use super::common::OrMsg;
-use super::common::{err_opt, MapSource, K_FLAG};
+use super::common::{err_opt, prepare_output, MapSource, K_FLAG};
 use anyhow::Result;
 use clap::Args;
 use fiberlod::bake::{file as bakefile, Bake, BakeOptions, ClusterMode};
@@ -30,6 +30,7 @@ pub struct BakeArgs {
 }
 
 pub fn run(a: BakeArgs) -> Result<()> {
+    prepare_output(&a.output)?;
     let map = load_map(&a.source.map).msg()?;
     let opts = BakeOptions { k: a.k, mode: a.clusters, covariance: !a.no_covariance, seed: a.seed };
     opts.validate().map_err(err_opt(K_FLAG))?;
@@ -38,7 +39,7 @@ pub fn run(a: BakeArgs) -> Result<()> {
     let b = Bake::new(&map, opts)?;
     let ms = t0.elapsed().as_secs_f64() * 1e3;
     bakefile::save(&b, &a.output)?;
-    println!(
+    fiberlod_eval::outln!(
         "baked {} ({}×{}, K = {}, {} clusters, covariance {}) in {ms:.1} ms → {}",
         a.source.map,
         map.width(),

@@ -1,6 +1,6 @@
 //! `fiberlod check-lobes`: the per-cluster integral F(μ, κ) of vmf and vmf-paper against brute-force quadrature.
 
-use super::common::{err_opt, OrMsg};
+use super::common::{err_opt, prepare_output, OrMsg};
 use anyhow::{bail, Result};
 use clap::Args;
 use fiberlod::filter;
@@ -28,15 +28,21 @@ pub struct CheckLobesArgs {
 }
 
 pub fn run(a: CheckLobesArgs) -> Result<()> {
+    if let Some(path) = &a.json {
+        prepare_output(path)?;
+    }
     for m in &a.methods {
         filter::by_name(m, Default::default()).map_err(err_opt(&[("method", "--methods")]))?;
+    }
+    if a.angles == 0 {
+        bail!("--angles 0: use at least 1 angle triple per (κ, β) pair");
     }
     if a.samples < 1024 {
         bail!("--samples {}: use at least 1024 for a meaningful brute force", a.samples);
     }
     let spec = lobes::LobeSpec {
         samples: a.samples,
-        angles: a.angles.max(1),
+        angles: a.angles,
         seed: a.seed,
         methods: a.methods,
         ..Default::default()
@@ -45,18 +51,18 @@ pub fn run(a: CheckLobesArgs) -> Result<()> {
     let bar = progress(total as u64, "cases");
     let cases = lobes::run(&spec, |done, _| bar.set_position(done as u64)).msg()?;
     bar.finish_and_clear();
-    println!(
+    fiberlod_eval::outln!(
         "Relative error of F(μ, κ) = ∫ vMF ρ against {}-point quasi-Monte Carlo; κ ∈ {:?}, β_R ∈ {:?}° (β_TT = 1.5 β_R), \
 {} angle triples each (a quarter grazing), seed {}.\n",
         spec.samples, spec.kappas, spec.betas_deg, spec.angles, spec.seed
     );
-    println!("{}", lobes::report(&spec, &cases));
+    fiberlod_eval::outln!("{}", lobes::report(&spec, &cases));
     if let Some(path) = a.json {
         let json = serde_json::to_string_pretty(&serde_json::json!({ "spec": spec, "cases": cases }))
             .map_err(|e| e.to_string())
             .msg()?;
         write_file(&path, json).msg()?;
-        println!("wrote {}", path.display());
+        fiberlod_eval::outln!("wrote {}", path.display());
     }
     Ok(())
 }

@@ -38,6 +38,17 @@ pub fn err_opt(flags: &'static [(&'static str, &'static str)]) -> impl Fn(fiberl
     }
 }
 
+/// Makes sure `path` can be written before any work: creates its folder
+/// (and any missing parents), naming the path the user gave when that
+/// fails. Every command calls this for each output before it computes.
+pub fn prepare_output(path: &Path) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| anyhow!("{}: cannot create its folder {}: {e}", path.display(), dir.display()))?;
+    }
+    Ok(())
+}
+
 /// `-k` names the cluster count.
 pub const K_FLAG: &[(&str, &str)] = &[("k", "-k")];
 /// The options of `fiberlod pattern`.

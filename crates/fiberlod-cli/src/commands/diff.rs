@@ -1,5 +1,6 @@
 //! `fiberlod diff`: MSE, relative MSE and mean ꟻLIP of one linear EXR against another.
 
+use super::common::prepare_output;
 use anyhow::{bail, Result};
 use clap::Args;
 use fiberlod::Image;
@@ -25,11 +26,19 @@ pub struct DiffArgs {
 /// given over the whole image and over the lit pixels (what `eval` reports
 /// for the mesh scenes, whose cloth covers only part of the frame).
 pub fn run(a: DiffArgs) -> Result<()> {
-    if !(a.ppd.is_finite() && a.ppd > 0.0) {
-        bail!("--ppd {}: must be a positive number of pixels per degree", a.ppd);
+    if let Some(map) = &a.map {
+        prepare_output(map)?;
+    }
+    if !metrics::PPD_RANGE.contains(&a.ppd) {
+        bail!("--ppd {}: must be within {:?} pixels per degree", a.ppd, metrics::PPD_RANGE);
     }
     let test = Image::load_exr(&a.test)?;
     let refimg = Image::load_exr(&a.reference)?;
+    for (path, img) in [(&a.test, &test), (&a.reference, &refimg)] {
+        if let Some((x, y, v)) = img.first_non_finite() {
+            bail!("{}: pixel ({x}, {y}) is {v}, not a finite radiance", path.display());
+        }
+    }
     if (test.width, test.height) != (refimg.width, refimg.height) {
         bail!(
             "{} is {}×{} but the reference {} is {}×{}",
@@ -45,21 +54,25 @@ pub fn run(a: DiffArgs) -> Result<()> {
     let rel = metrics::rel_mse(&test, &refimg)?;
     let exposure = metrics::exposure_for(&refimg);
     let flip = metrics::flip(&test, &refimg, exposure, a.ppd)?;
-    println!("test         {} ({}×{})", a.test.display(), test.width, test.height);
-    println!("reference    {}", a.reference.display());
-    println!("MSE          {mse:.4e}");
-    println!("relative MSE {rel:.4e}  (MSE / mean(reference²))");
-    println!("mean ꟻLIP    {:.4}  (LDR ꟻLIP at {} ppd, exposure {exposure:.3} from the reference)", flip.mean, a.ppd);
+    fiberlod_eval::outln!("test         {} ({}×{})", a.test.display(), test.width, test.height);
+    fiberlod_eval::outln!("reference    {}", a.reference.display());
+    fiberlod_eval::outln!("MSE          {mse:.4e}");
+    fiberlod_eval::outln!("relative MSE {rel:.4e}  (MSE / mean(reference²))");
+    fiberlod_eval::outln!(
+        "mean ꟻLIP    {:.4}  (LDR ꟻLIP at {} ppd, exposure {exposure:.3} from the reference)",
+        flip.mean,
+        a.ppd
+    );
     let lit = metrics::covered(&test, &refimg);
     let share = lit.iter().filter(|&&k| k).count() as f64 / lit.len() as f64;
-    println!(
+    fiberlod_eval::outln!(
         "  lit pixels {:.4}  (over the {:.1} % of pixels where either image has light)",
         flip.mean_over(&lit),
         100.0 * share
     );
     if let Some(map) = &a.map {
         flip.save_error_map_png(map)?;
-        println!("wrote the ꟻLIP error map to {}", map.display());
+        fiberlod_eval::outln!("wrote the ꟻLIP error map to {}", map.display());
     }
     Ok(())
 }

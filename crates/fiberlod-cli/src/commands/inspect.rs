@@ -34,22 +34,26 @@ fn inspect_map(path: &Path) -> Result<()> {
     let covered: Vec<_> = map.texels().iter().filter(|t| t.c > 0.0).collect();
     let out_of_plane = covered.iter().filter(|t| t.t.z.abs() > 0.2).count() as f32 / covered.len().max(1) as f32;
     let mean_z = covered.iter().map(|t| t.t.z.abs()).sum::<f32>() / covered.len().max(1) as f32;
-    println!("tangent map {}", path.display());
-    println!("  size            {}×{}", map.width(), map.height());
+    fiberlod_eval::outln!("tangent map {}", path.display());
+    fiberlod_eval::outln!("  size            {}×{}", map.width(), map.height());
     let pow2 = map.width() == map.height() && map.width().is_power_of_two();
-    println!("  bakeable        {}", if pow2 { "yes (square power of two)" } else { "no: not a square power of two" });
-    println!(
+    fiberlod_eval::outln!(
+        "  bakeable        {}",
+        if pow2 { "yes (square power of two)" } else { "no: not a square power of two" }
+    );
+    fiberlod_eval::outln!(
         "  coverage        mean {:.4}, {:.1}% of texels have fiber",
         map.coverage_mean(),
         100.0 * covered.len() as f32 / n
     );
-    println!(
+    fiberlod_eval::outln!(
         "  tangents        mean |z| {mean_z:.3}, {:.1}% tilted more than 11.5° out of plane",
         100.0 * out_of_plane
     );
-    println!(
+    fiberlod_eval::outln!(
         "  renormalised    {} tangents (largest length error {:.4})",
-        report.renormalised, report.max_length_error
+        report.renormalised,
+        report.max_length_error
     );
     Ok(())
 }
@@ -57,12 +61,12 @@ fn inspect_map(path: &Path) -> Result<()> {
 fn inspect_bake(path: &Path) -> Result<()> {
     let b = bakefile::load(path)?;
     let top = b.levels.last().expect("validated pyramid");
-    println!("bake {} (format version {})", path.display(), bakefile::VERSION);
-    println!("  size            {}×{}, {} levels", b.levels[0].width, b.levels[0].height, b.levels.len());
-    println!("  clusters        K = {}, {} (seed {})", b.k(), b.options.mode.name(), b.options.seed);
-    println!("  covariance      {}", if b.has_covariance() { "yes" } else { "no" });
-    println!("  coverage        mean {:.4}", top.mean[0][3]);
-    println!("  cluster  direction (x, y, z)          occupancy   mean |r̄| (κ)");
+    fiberlod_eval::outln!("bake {} (format version {})", path.display(), bakefile::VERSION);
+    fiberlod_eval::outln!("  size            {}×{}, {} levels", b.levels[0].width, b.levels[0].height, b.levels.len());
+    fiberlod_eval::outln!("  clusters        K = {}, {} (seed {})", b.k(), b.options.mode.name(), b.options.seed);
+    fiberlod_eval::outln!("  covariance      {}", if b.has_covariance() { "yes" } else { "no" });
+    fiberlod_eval::outln!("  coverage        mean {:.4}", top.mean[0][3]);
+    fiberlod_eval::outln!("  cluster  direction (x, y, z)          occupancy   mean |r̄| (κ)");
     let total = top.mean[0][3].max(1e-30);
     for (j, d) in b.dirs.iter().enumerate() {
         let cl = top.clusters[j];
@@ -73,7 +77,7 @@ fn inspect_bake(path: &Path) -> Result<()> {
         } else {
             (0.0, 0.0)
         };
-        println!(
+        fiberlod_eval::outln!(
             "  {j:>7}  ({:>6.3}, {:>6.3}, {:>6.3})   {:>8.2}%   {rlen:.4} ({kappa:.1})",
             d.x,
             d.y,

@@ -1,8 +1,9 @@
 //! `fiberlod pattern`: a procedural tangent map and its false-colour preview.
 
-use super::common::{err_opt, sibling, PATTERN_FLAGS};
+use super::common::{err_opt, prepare_output, sibling, PATTERN_FLAGS};
 use anyhow::Result;
 use clap::Args;
+use fiberlod::fs::Batch;
 use fiberlod::texture::{generate, Pattern, PatternParams};
 use std::path::PathBuf;
 
@@ -52,11 +53,16 @@ pub fn run(a: PatternArgs) -> Result<()> {
     if let Some(v) = a.dip {
         p.dip_deg = v;
     }
+    let preview = a.preview.clone().unwrap_or_else(|| sibling(&a.output, "preview.png"));
+    prepare_output(&a.output)?;
+    prepare_output(&preview)?;
     let map = generate(a.pattern, &p).map_err(err_opt(PATTERN_FLAGS))?;
-    map.save(&a.output)?;
-    let preview = a.preview.unwrap_or_else(|| sibling(&a.output, "preview.png"));
-    map.save_preview(&preview)?;
-    println!(
+    // The map and its preview, both or neither.
+    let mut out = Batch::new();
+    out.stage(&a.output, &map.encode(&a.output)?)?;
+    out.stage(&preview, &map.encode_preview(&preview)?)?;
+    out.commit()?;
+    fiberlod_eval::outln!(
         "wrote {} ({}×{}, coverage {:.3}) and preview {}",
         a.output.display(),
         map.width(),

@@ -1,8 +1,9 @@
 //! `fiberlod render`: a scene file (mesh, camera, lights, material, map) rendered on the GPU.
 
-use super::common::{parse_size, sibling, OrMsg};
+use super::common::{parse_size, prepare_output, sibling, OrMsg};
 use anyhow::{bail, Result};
 use clap::Args;
+use fiberlod::fs::Batch;
 use fiberlod::Method;
 use fiberlod_eval::metrics;
 use fiberlod_eval::output::progress;
@@ -83,48 +84,53 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
     if a.output.extension().is_none_or(|e| !e.eq_ignore_ascii_case("exr")) {
         bail!("{}: the output must be an .exr file (a .png is written beside it)", a.output.display());
     }
+    prepare_output(&a.output)?;
     // The reference reads only level 0 of a bake; any bake will do.
     let texture = SceneTexture::load(&a.scene, &scene).msg()?;
     let bake = texture.bake_for(method.unwrap_or(Method::Vmf), scene.texture.k).msg()?;
     let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display())).msg()?;
-    let gpu = Gpu::new().map_err(|e| e.to_string()).msg()?;
-    println!("GPU: {gpu}");
-    let gbake = GpuBake::new(&gpu, &bake).map_err(|e| e.to_string()).msg()?;
+    let gpu = Gpu::new()?;
+    fiberlod_eval::outln!("GPU: {gpu}");
+    let gbake = GpuBake::new(&gpu, &bake)?;
     let frame = Frame { scene: &scene, mesh: &mesh, bake: &gbake, size: (w, h) };
     let t0 = std::time::Instant::now();
+    let mut stderr = None;
     let img = match method {
-        Some(m) => MeshRenderer::new(&gpu).and_then(|r| r.render(&gpu, &frame, m)).map_err(|e| e.to_string()).msg()?,
+        Some(m) => MeshRenderer::new(&gpu).and_then(|r| r.render(&gpu, &frame, m))?,
         None => {
             let bar = progress(a.spp as u64, "samples");
-            let r = MeshRenderer::reference(&gpu).map_err(|e| e.to_string()).msg()?;
-            let (mean, se) = r
-                .supersample(&gpu, &frame, a.spp, a.seed, a.kernel, |done, _| bar.set_position(done as u64))
-                .map_err(|e| e.to_string())
-                .msg()?;
+            let r = MeshRenderer::reference(&gpu)?;
+            let (mean, se) =
+                r.supersample(&gpu, &frame, a.spp, a.seed, a.kernel, |done, _| bar.set_position(done as u64))?;
             bar.finish_and_clear();
             let se_path = sibling(&a.output, "stderr.exr");
-            se.save_exr(&se_path)?;
-            println!(
-                "reference: {} kernel, {} spp, seed {}; per-pixel standard error in {}",
-                a.kernel,
-                a.spp,
-                a.seed,
-                se_path.display()
-            );
+            stderr = Some((se_path, se));
             mean
         }
     };
     let ms = t0.elapsed().as_secs_f64() * 1e3;
-    img.save_exr(&a.output)?;
     // The PNG goes through the GPU's tonemapping pass (the twin of `Image::to_srgb8`).
     let png = a.output.with_extension("png");
     let exposure = metrics::exposure_for(&img);
-    let ldr = fiberlod_wgpu::passes::tonemap::Tonemapper::new(&gpu)
-        .and_then(|t| t.run(&gpu, &img, exposure))
-        .map_err(|e| e.to_string())
-        .msg()?;
-    fiberlod::image::save_rgb8_png(&png, w, h, &ldr)?;
-    println!(
+    let ldr = fiberlod_wgpu::passes::tonemap::Tonemapper::new(&gpu).and_then(|t| t.run(&gpu, &img, exposure))?;
+    // The EXR, its PNG and the reference's standard error: all or none.
+    let mut out = Batch::new();
+    out.stage(&a.output, &img.encode_exr(&a.output)?)?;
+    out.stage(&png, &fiberlod::image::encode_rgb8_png(&png, w, h, &ldr)?)?;
+    if let Some((se_path, se)) = &stderr {
+        out.stage(se_path, &se.encode_exr(se_path)?)?;
+    }
+    out.commit()?;
+    if let Some((se_path, _)) = &stderr {
+        fiberlod_eval::outln!(
+            "reference: {} kernel, {} spp, seed {}; per-pixel standard error in {}",
+            a.kernel,
+            a.spp,
+            a.seed,
+            se_path.display()
+        );
+    }
+    fiberlod_eval::outln!(
         "{name} on {} at {w}×{h}: wrote {} and {} ({ms:.0} ms including upload and readback)",
         a.scene.display(),
         a.output.display(),

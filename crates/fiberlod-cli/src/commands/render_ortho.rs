@@ -1,11 +1,12 @@
 //! `fiberlod render-ortho`: the plane-ortho scene with one method, scored against the exact reference.
 
 use super::common::OrMsg;
-use super::common::{err_opt, parse_angles, parse_pair, parse_size, MapSource, K_FLAG};
+use super::common::{err_opt, parse_angles, parse_pair, parse_size, prepare_output, MapSource, K_FLAG};
 use anyhow::{bail, Result};
 use clap::Args;
 use fiberlod::bake::{file as bakefile, Bake, BakeOptions};
 use fiberlod::filter::{self, Method};
+use fiberlod::fs::Batch;
 use fiberlod::ortho::{self, OrthoView};
 use fiberlod::{reference, Preset};
 use fiberlod_eval::metrics;
@@ -55,6 +56,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
     if a.output.extension().is_none_or(|e| !e.eq_ignore_ascii_case("exr")) {
         bail!("{}: the output must be an .exr file (a .png is written beside it)", a.output.display());
     }
+    prepare_output(&a.output)?;
     let map = load_map(&a.source.map).msg()?;
     map.require_pow2_square(Path::new(&a.source.map))?;
     let (wi, wo, label) = match (a.wi, a.wo) {
@@ -66,6 +68,11 @@ pub fn run(a: RenderArgs) -> Result<()> {
             (c.wi(), c.wo(), c.id.to_string())
         }
     };
+    // Beyond a million texels an f32 offset has no fractional part left and
+    // the box sums lose their digits; the tiling is periodic anyway.
+    if [a.offset.0, a.offset.1].iter().any(|o| o.abs() > 1e6) {
+        bail!("--offset {},{}: each offset must be within ±1e6 texels (the map tiles)", a.offset.0, a.offset.1);
+    }
     let view = OrthoView { width: a.size.0, height: a.size.1, lod: a.lod, offset: a.offset };
     let max_lod = map.width().trailing_zeros() as f32;
     if a.lod.is_nan() || a.lod < 0.0 || a.lod > max_lod {
@@ -102,12 +109,15 @@ pub fn run(a: RenderArgs) -> Result<()> {
         None => refimg.clone(),
         Some((f, bake)) => ortho::render(&bake, f.as_ref(), &view, wi, wo)?,
     };
-    img.save_exr(&a.output)?;
+    // The EXR and its PNG, both or neither.
     let png = a.output.with_extension("png");
-    img.save_png(&png, exposure)?;
+    let mut out = Batch::new();
+    out.stage(&a.output, &img.encode_exr(&a.output)?)?;
+    out.stage(&png, &img.encode_png(&png, exposure)?)?;
+    out.commit()?;
     let rel = metrics::rel_mse(&img, &refimg)?;
     let flip = metrics::flip(&img, &refimg, exposure, metrics::DEFAULT_PPD)?;
-    println!(
+    fiberlod_eval::outln!(
         "{} at LoD {} ({label}): wrote {} and {}; against the exact reference: relative MSE {rel:.3e}, mean ꟻLIP {:.4}",
         a.method,
         a.lod,

@@ -122,27 +122,30 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     let entries = a.methods.iter().map(|&m| Entry::method(m, a.sweep.k)).collect();
     let spec = spec_from(&a.sweep, entries);
     let md = run_sweep(&spec, &a.output, a.images, "fiberlod compare: plane-ortho")?;
-    println!("{md}");
-    println!("wrote results.json, results.csv, summary.md, meta.json and sheets to {}", a.output.display());
+    fiberlod_eval::outln!("{md}");
+    fiberlod_eval::outln!(
+        "wrote results.json, results.csv, summary.md, meta.json and sheets to {}",
+        a.output.display()
+    );
     Ok(())
 }
 
 pub fn demo(a: DemoArgs) -> Result<()> {
     let spec = CompareSpec { size: a.size, ..CompareSpec::default() };
-    println!(
+    fiberlod_eval::outln!(
         "fiberlod demo: knit and plain weave, 8 light/view configurations × LoD 0–7 × 5 methods, {}² images",
         a.size
     );
     let md = run_sweep(&spec, &a.output, false, "fiberlod demo: plane-ortho")?;
-    println!("{md}");
-    println!("wrote results and sheet_<pattern>_<config>.png figure sheets to {}", a.output.display());
+    fiberlod_eval::outln!("{md}");
+    fiberlod_eval::outln!("wrote results and sheet_<pattern>_<config>.png figure sheets to {}", a.output.display());
     Ok(())
 }
 
 pub fn ablate(a: AblateArgs) -> Result<()> {
     let spec = spec_from(&a.sweep, sweep::ablation_entries(a.sweep.k));
     let md = run_sweep(&spec, &a.output, false, "fiberlod ablate: the parts of vmf")?;
-    println!("{md}");
-    println!("wrote results to {}", a.output.display());
+    fiberlod_eval::outln!("{md}");
+    fiberlod_eval::outln!("wrote results to {}", a.output.display());
     Ok(())
 }

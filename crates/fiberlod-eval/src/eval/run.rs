@@ -182,7 +182,7 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
         return Err(format!("--embed-mb {}: must be a size in megabytes ≥ 0", a.embed_mb));
     }
     let lay = Layout { dir: a.output.clone() };
-    prepare_folder(&spec, &lay, a.fresh)?;
+    let _lock = prepare_folder(&spec, &lay, a.fresh)?;
     let methods = spec.method_list();
     let groups = spec.groups();
     let passes_per_cell = 16u64;
@@ -201,7 +201,7 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
             cells * passes_per_cell + if todo_ref(g) { ref_units(g) } else { 0 }
         })
         .sum();
-    println!(
+    crate::outln!(
         "fiberlod eval{}: {} groups × {} methods = {total_cells} cells, {} already recorded, {todo} to compute → {}",
         if spec.quick { " --quick" } else { "" },
         groups.len(),
@@ -213,7 +213,7 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
     let mut device = None;
     if units > 0 {
         let gpu = Gpu::new().map_err(|e| e.to_string())?;
-        println!("GPU: {gpu}");
+        crate::outln!("GPU: {gpu}");
         device = Some(gpu.to_string());
         let bar = progress(units, "eval");
         for scene_id in &spec.scenes {
@@ -266,10 +266,10 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
             all.join("; ")
         );
     }
-    println!("computed in {:.1} s; writing the report", t0.elapsed().as_secs_f64());
+    crate::outln!("computed in {:.1} s; writing the report", t0.elapsed().as_secs_f64());
     let summary = report::write(&spec, &lay, &groups, &rows, &refs, &device, a.embed_mb)?;
-    println!("{summary}");
-    println!(
+    crate::outln!("{summary}");
+    crate::outln!(
         "wrote results.json, results.csv, results.md, sheets/, plots/, index.html and per-cell images to {}",
         lay.dir.display()
     );

@@ -58,9 +58,61 @@ impl Layout {
 /// Writes through a temporary file and a rename, so a record exists only
 /// once it is complete.
 pub(super) fn write_atomic(path: &Path, contents: &str) -> Result<(), String> {
-    let tmp = path.with_extension("json.tmp");
-    write_file(&tmp, contents)?;
-    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+    write_file(path, contents)
+}
+
+/// The lock of a run's folder: `DIR/.lock` holds the pid of the process
+/// that writes into it, and is removed when that process's run ends. A
+/// second run on the same folder is refused, naming the holder; a lock
+/// whose process is gone (killed) is taken over.
+pub struct FolderLock {
+    path: PathBuf,
+}
+
+impl FolderLock {
+    /// Takes the lock of `dir`, which must exist.
+    pub fn acquire(dir: &Path) -> Result<FolderLock, String> {
+        use std::io::Write;
+        let path = dir.join(".lock");
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut f) => {
+                    write!(f, "{}", std::process::id()).map_err(|e| format!("{}: {e}", path.display()))?;
+                    return Ok(FolderLock { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path).ok().and_then(|s| s.trim().parse::<u32>().ok());
+                    match holder {
+                        Some(pid) if process_alive(pid) => {
+                            return Err(format!(
+                                "{}: another fiberlod eval (pid {pid}) is writing into this folder; wait for it to \
+finish, or remove {} if that process is gone",
+                                dir.display(),
+                                path.display()
+                            ))
+                        }
+                        // Its process is gone: a stale lock.
+                        _ => std::fs::remove_file(&path).map_err(|e| format!("{}: {e}", path.display()))?,
+                    }
+                }
+                Err(e) => return Err(format!("{}: cannot lock the folder: {e}", path.display())),
+            }
+        }
+        Err(format!("{}: cannot take the folder's lock", path.display()))
+    }
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// Whether process `pid` runs, where the system says (`/proc`); elsewhere
+/// every holder counts as running, and the message says how to clear it.
+fn process_alive(pid: u32) -> bool {
+    let proc = Path::new("/proc");
+    !proc.is_dir() || proc.join(pid.to_string()).exists()
 }
 
 pub(super) fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Option<T> {
@@ -69,9 +121,10 @@ pub(super) fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Option<T> 
 
 /// Checks `params.json` against `spec`: a new folder gets one; a folder
 /// from another run is refused unless `fresh`, which clears it first.
-pub(super) fn prepare_folder(spec: &EvalSpec, lay: &Layout, fresh: bool) -> Result<(), String> {
+pub(super) fn prepare_folder(spec: &EvalSpec, lay: &Layout, fresh: bool) -> Result<FolderLock, String> {
     let dir = &lay.dir;
     create_dir(dir).map_err(|e| format!("-o {}: {e}", dir.display()))?;
+    let lock = FolderLock::acquire(dir)?;
     let params = dir.join("params.json");
     if fresh {
         for sub in ["cells", "images", "sheets", "plots"] {
@@ -102,7 +155,8 @@ another -o",
         create_dir(&sub).map_err(|e| format!("-o {}: {e}", dir.display()))?;
     }
     let json = serde_json::to_string_pretty(spec).map_err(|e| e.to_string())?;
-    write_file(&params, json).map_err(|e| format!("-o {}: {e}", dir.display()))
+    write_file(&params, json).map_err(|e| format!("-o {}: {e}", dir.display()))?;
+    Ok(lock)
 }
 
 /// `field: old → new` for every top-level field that differs.

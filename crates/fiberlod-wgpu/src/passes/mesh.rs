@@ -465,7 +465,7 @@ mod tests {
     /// per-pixel standard error shrinks with it.
     #[test]
     fn supersampled_reference_converges_to_the_exact_one() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let rr = MeshRenderer::reference(&gpu).unwrap();
         // 2^2.5 texels per pixel: strata never line up with texel edges.
         let (scene, mesh, px, lod) = top_view_scene(2.5);
@@ -499,7 +499,7 @@ mod tests {
     /// box the trilinear lookup does not weight like the pixel does).
     #[test]
     fn mip_kernel_reference_converges_to_the_exact_one() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let (rr, mr) = (MeshRenderer::reference(&gpu).unwrap(), MeshRenderer::new(&gpu).unwrap());
         let (scene, mesh, px, lod) = top_view_scene(2.5);
         let map =
@@ -532,7 +532,7 @@ mod tests {
     /// by drawing and timing alike, on both renderers.
     #[test]
     fn vmf_needs_a_covariance_bake_everywhere() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let (mr, or) = (MeshRenderer::new(&gpu).unwrap(), crate::passes::ortho::OrthoRenderer::new(&gpu).unwrap());
         let (scene, mesh, px, lod) = top_view_scene(2.0);
         let map =
@@ -561,7 +561,7 @@ mod tests {
     /// timestamps when the device has them (lavapipe does).
     #[test]
     fn frame_times_are_measured() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let r = MeshRenderer::new(&gpu).unwrap();
         let (scene, mesh, px, _) = top_view_scene(2.0);
         let map =
@@ -584,7 +584,7 @@ mod tests {
     /// difference is the shaders' arithmetic: relative MSE ≤ 1e-6.
     #[test]
     fn top_view_of_the_plane_matches_the_cpu_filters() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let mr = MeshRenderer::new(&gpu).unwrap();
         let map =
             generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
@@ -612,7 +612,7 @@ mod tests {
     /// path must match the CPU filter doing the same, to 1e-6 as above.
     #[test]
     fn four_footprint_taps_match_the_cpu_taps() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let mr = MeshRenderer::new(&gpu).unwrap();
         let map =
             generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
@@ -661,7 +661,7 @@ mod tests {
     /// differs from them by 2.6e-3.
     #[test]
     fn anisotropic_lookups_match_the_cpu_ones() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let (mr, rr) = (MeshRenderer::new(&gpu).unwrap(), MeshRenderer::reference(&gpu).unwrap());
         let map =
             generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
@@ -739,7 +739,7 @@ mod tests {
     /// room; one sample per pixel gives all or nothing.
     #[test]
     fn msaa_resolves_the_covered_share_of_each_pixel() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let mr = MeshRenderer::new(&gpu).unwrap();
         let (mut scene, _, px, _) = top_view_scene(2.0);
         // The view spans [-1, 1]²; the plane's edges cut pixels at 0.2 of their width.
@@ -788,7 +788,7 @@ mod tests {
     /// reference, whose mean is updated 64 times.
     #[test]
     fn ssaa_is_the_box_average_of_the_finer_frame() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let (mr, rr) = (MeshRenderer::new(&gpu).unwrap(), MeshRenderer::reference(&gpu).unwrap());
         let map =
             generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })

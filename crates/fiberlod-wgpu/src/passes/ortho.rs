@@ -140,7 +140,7 @@ mod tests {
     /// fractional-LoD footprint by up to 1/512 of the level difference).
     #[test]
     fn plane_ortho_images_match_the_cpu() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let r = OrthoRenderer::new(&gpu).unwrap_or_else(|e| panic!("{e}"));
         let map =
             generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
@@ -167,7 +167,7 @@ mod tests {
     /// frame, by GPU timestamps exactly when the device has them.
     #[test]
     fn ortho_frame_times_are_measured() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let r = OrthoRenderer::new(&gpu).unwrap();
         let map =
             generate(Pattern::Plain, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Plain) })

@@ -79,7 +79,7 @@ mod tests {
     /// agree to f32 rounding (1e-6 relative covers a fused multiply-add).
     #[test]
     fn resolve_matches_the_cpu_box_average() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let pipeline = Resolve::pipeline(&gpu).unwrap();
         let mut rng = fiberlod::rng::SplitMix64::new(0x5EED);
         let mut next = move || rng.next_f32();

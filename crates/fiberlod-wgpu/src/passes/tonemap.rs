@@ -130,7 +130,7 @@ mod tests {
     /// in at most 1 % of the channels.
     #[test]
     fn gpu_tonemap_matches_the_cpu() {
-        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+        let gpu = crate::device::test_gpu();
         let t = Tonemapper::new(&gpu).unwrap();
         let (w, h) = (97u32, 61u32);
         let mut rng = fiberlod::rng::SplitMix64::new(9);

@@ -355,4 +355,72 @@ mod tests {
         assert!(e.contains("long.flbake") && e.contains("bytes"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
+
+    /// Seeded mutation fuzzing of the reader: 3000 damaged copies of a bake
+    /// (bits flipped, bytes overwritten, cut, extended, chunks moved), half
+    /// with the checksum recomputed so that the statistics' own checks are
+    /// reached. None may panic; every refusal names the file; every bake
+    /// accepted shades finite, non-negative radiance with every method.
+    #[test]
+    fn mutated_bake_files_never_panic() {
+        use crate::filter::Method;
+        use crate::rng::SplitMix64;
+        let b = small_bake();
+        let good = to_bytes(&b);
+        let path = Path::new("fuzz.flbake");
+        let mut rng = SplitMix64::new(0xF022);
+        let (mut accepted, mut refused) = (0, 0);
+        for case in 0..3000 {
+            let mut bytes = good.clone();
+            let at = |rng: &mut SplitMix64, len: usize| (rng.next_u64() % len.max(1) as u64) as usize;
+            match case % 6 {
+                0 => {
+                    for _ in 0..1 + rng.next_u64() % 4 {
+                        let i = at(&mut rng, bytes.len());
+                        bytes[i] ^= 1 << (rng.next_u64() % 8);
+                    }
+                }
+                1 => {
+                    let i = at(&mut rng, bytes.len() - 4);
+                    let v = [f32::NAN, f32::INFINITY, -1.0, 1e38, 2.0, 0.0, -0.0][at(&mut rng, 7)];
+                    bytes[i..i + 4].copy_from_slice(&v.to_le_bytes());
+                }
+                2 => bytes.truncate(at(&mut rng, bytes.len())),
+                3 => bytes.extend((0..1 + rng.next_u64() % 64).map(|_| rng.next_u64() as u8)),
+                4 => {
+                    let (i, j) = (at(&mut rng, bytes.len() - 64), at(&mut rng, bytes.len() - 64));
+                    let chunk: Vec<u8> = bytes[i..i + 64].to_vec();
+                    bytes[j..j + 64].copy_from_slice(&chunk);
+                }
+                _ => {
+                    let i = at(&mut rng, HEADER);
+                    bytes[i] = rng.next_u64() as u8;
+                }
+            }
+            if rng.next_u64().is_multiple_of(2) && bytes.len() >= 8 {
+                let n = bytes.len() - 8;
+                let sum = crate::hash::fnv1a64(&bytes[..n]);
+                bytes[n..].copy_from_slice(&sum.to_le_bytes());
+            }
+            match from_bytes(&bytes, path) {
+                Err(e) => {
+                    refused += 1;
+                    assert!(e.to_string().contains("fuzz.flbake"), "case {case}: {e}");
+                }
+                Ok(m) => {
+                    accepted += 1;
+                    let (wi, wo) = (crate::bsdf::dir_from_deg(150.0, 0.0), crate::bsdf::dir_from_deg(25.0, 180.0));
+                    for method in Method::ALL {
+                        let f = method.filter(crate::Params::default());
+                        for (u, v, lod) in [(0.1, 0.2, 0.0), (0.7, 0.4, 1.5), (0.3, 0.9, 4.0)] {
+                            let s = m.stats_at(u, v, lod, f.channels()).unwrap();
+                            let r = f.eval(&s, wi, wo);
+                            assert!(r.is_finite() && r.min_element() >= 0.0, "case {case}, {method}: {r}");
+                        }
+                    }
+                }
+            }
+        }
+        assert!(accepted > 0 && refused > 2000, "{accepted} accepted, {refused} refused");
+    }
 }

@@ -65,7 +65,33 @@ impl Default for BakeOptions {
     }
 }
 
+/// The most memory a bake may take, in bytes, unless the environment
+/// variable `FIBERLOD_BAKE_MEMORY_GIB` says otherwise: 8 GiB, a third of a
+/// 24 GiB machine.
+pub const BAKE_MEMORY_LIMIT: u64 = 8 << 30;
+
 impl BakeOptions {
+    /// The bytes a bake of a `size × size` map with these options holds:
+    /// every level's statistics (mean 16, second moment 24, and per
+    /// cluster 16 + 24 with covariance, bytes per texel), plus the map's
+    /// tangents and coverage while it is built.
+    pub fn memory_estimate(&self, size: u32) -> u64 {
+        let per_texel = 16 + 24 + self.k as u64 * if self.covariance { 40 } else { 16 };
+        let n = u64::from(size) * u64::from(size);
+        // A pyramid holds 4/3 of its first level.
+        n * per_texel * 4 / 3 + n * 16
+    }
+
+    /// The memory limit of a bake: [`BAKE_MEMORY_LIMIT`], or
+    /// `FIBERLOD_BAKE_MEMORY_GIB` GiB.
+    pub fn memory_limit() -> u64 {
+        std::env::var("FIBERLOD_BAKE_MEMORY_GIB")
+            .ok()
+            .and_then(|v| v.trim().parse::<f64>().ok())
+            .filter(|g| g.is_finite() && *g > 0.0)
+            .map_or(BAKE_MEMORY_LIMIT, |g| (g * (1u64 << 30) as f64) as u64)
+    }
+
     /// Refuses options the bake cannot take, naming the field.
     pub fn validate(&self) -> Result<()> {
         if self.k == 0 || self.k > K_MAX {
@@ -262,6 +288,20 @@ impl Bake {
             return Err(Error::param(
                 "tangent map",
                 format!("{w}×{h} is not a square power of two; the MIP pyramid needs one"),
+            ));
+        }
+        let (need, limit) = (options.memory_estimate(w as u32), BakeOptions::memory_limit());
+        if need > limit {
+            let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+            return Err(Error::param(
+                "tangent map",
+                format!(
+                    "baking a {w}×{h} map at K = {} needs {:.1} GiB, more than the {:.1} GiB allowed (set \
+FIBERLOD_BAKE_MEMORY_GIB to allow more, or bake a smaller map or fewer clusters)",
+                    options.k,
+                    gib(need),
+                    gib(limit)
+                ),
             ));
         }
         let texels = map.texels();
@@ -595,5 +635,20 @@ mod tests {
         assert!(e.contains("bad magic"), "{e}");
         let e = file::load(std::path::Path::new("/nonexistent/x.flbake")).unwrap_err().to_string();
         assert!(e.contains("/nonexistent/x.flbake"), "{e}");
+    }
+
+    /// A map whose bake would not fit the memory limit is refused before
+    /// anything is allocated, with the memory it would need (a 4096² map
+    /// at K = 16 needs about 14.7 GiB). The 2048² map at K = 64 here
+    /// needs 13 GiB.
+    #[test]
+    fn bakes_beyond_the_memory_limit_are_refused_up_front() {
+        let o = BakeOptions { k: 16, ..BakeOptions::default() };
+        let gib = o.memory_estimate(4096) as f64 / (1u64 << 30) as f64;
+        assert!((14.0..15.5).contains(&gib), "{gib}");
+        let texels = vec![Texel { t: Vec3::X, c: 1.0 }; 2048 * 2048];
+        let map = TangentMap::new(2048, 2048, texels).unwrap();
+        let e = Bake::new(&map, BakeOptions { k: 64, ..BakeOptions::default() }).unwrap_err().to_string();
+        assert!(e.contains("2048×2048") && e.contains("GiB") && e.contains("FIBERLOD_BAKE_MEMORY_GIB"), "{e}");
     }
 }

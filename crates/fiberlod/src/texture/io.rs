@@ -33,9 +33,9 @@ fn snorm_to_unorm(t: f32, max: f32) -> f32 {
     (((t + 1.0) * 0.5).clamp(0.0, 1.0) * max).round()
 }
 
-/// Encodes an image in memory and writes it, so that I/O and encoding errors
-/// are told apart.
-fn write_image<P, C>(path: &Path, img: &ImageBuffer<P, C>, format: ImageFormat) -> Result<()>
+/// Encodes an image in memory, so that I/O and encoding errors are told
+/// apart and the file can be written whole.
+fn encode_image<P, C>(path: &Path, img: &ImageBuffer<P, C>, format: ImageFormat) -> Result<Vec<u8>>
 where
     P: image::Pixel + image::PixelWithColorType,
     [P::Subpixel]: image::EncodableLayout,
@@ -43,7 +43,7 @@ where
 {
     let mut bytes = Cursor::new(Vec::new());
     img.write_to(&mut bytes, format).map_err(|e| Error::format(path, format!("cannot encode {format:?}: {e}")))?;
-    std::fs::write(path, bytes.into_inner()).map_err(|e| Error::io(path, e))
+    Ok(bytes.into_inner())
 }
 
 fn require_png(path: &Path) -> Result<()> {
@@ -63,7 +63,7 @@ impl TangentMap {
     /// renormalised.
     pub fn load_with_report(path: &Path) -> Result<(Self, LoadReport)> {
         let kind = file_kind(path)?;
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bytes = crate::fs::read_regular(path, crate::fs::MAX_INPUT)?;
         let format = match kind {
             FileKind::Png => ImageFormat::Png,
             FileKind::Exr => ImageFormat::OpenExr,
@@ -80,18 +80,24 @@ impl TangentMap {
         Ok((Self { width, height, texels }, report))
     }
 
-    /// Saves by extension: `.png` as 16-bit RGBA, `.exr` as float RGBA.
+    /// Saves by extension, whole or not at all: `.png` as 16-bit RGBA,
+    /// `.exr` as float RGBA.
     pub fn save(&self, path: &Path) -> Result<()> {
+        crate::fs::write_atomic(path, &self.encode(path)?)
+    }
+
+    /// The bytes of [`TangentMap::save`]'s file for `path`'s extension.
+    pub fn encode(&self, path: &Path) -> Result<Vec<u8>> {
         match file_kind(path)? {
             FileKind::Png => {
                 let img = self.to_rgba::<u16>(f32::from(u16::MAX));
-                write_image(path, &img, ImageFormat::Png)
+                encode_image(path, &img, ImageFormat::Png)
             }
             FileKind::Exr => {
                 let data = self.texels.iter().flat_map(|t| [t.t.x, t.t.y, t.t.z, t.c]).collect();
                 let img = ImageBuffer::<Rgba<f32>, Vec<f32>>::from_raw(self.width, self.height, data)
                     .ok_or_else(|| Error::format(path, "texel buffer does not match the size"))?;
-                write_image(path, &img, ImageFormat::OpenExr)
+                encode_image(path, &img, ImageFormat::OpenExr)
             }
         }
     }
@@ -100,7 +106,7 @@ impl TangentMap {
     pub fn save_png8(&self, path: &Path) -> Result<()> {
         require_png(path)?;
         let img = self.to_rgba::<u8>(f32::from(u8::MAX));
-        write_image(path, &img, ImageFormat::Png)
+        crate::fs::write_atomic(path, &encode_image(path, &img, ImageFormat::Png)?)
     }
 
     /// Saves a false-colour 8-bit sRGB PNG for looking at (the path must end
@@ -109,6 +115,11 @@ impl TangentMap {
     /// `1 − 0.75·|t.z|` (darker where the fiber leaves the plane), scaled by
     /// the coverage (black in gaps).
     pub fn save_preview(&self, path: &Path) -> Result<()> {
+        crate::fs::write_atomic(path, &self.encode_preview(path)?)
+    }
+
+    /// The bytes of [`TangentMap::save_preview`]'s file.
+    pub fn encode_preview(&self, path: &Path) -> Result<Vec<u8>> {
         require_png(path)?;
         let data = self
             .texels
@@ -121,7 +132,7 @@ impl TangentMap {
             .collect();
         let img = ImageBuffer::<Rgb<u8>, Vec<u8>>::from_raw(self.width, self.height, data)
             .ok_or_else(|| Error::format(path, "texel buffer does not match the size"))?;
-        write_image(path, &img, ImageFormat::Png)
+        encode_image(path, &img, ImageFormat::Png)
     }
 
     /// RGBA with `rgb = (t + 1)/2` and `a = c`, quantised to `[0, max]`.
