@@ -584,3 +584,78 @@ fn bench_reports_ratios_and_equal_error() {
     let args = ["bench", scene, "--storage", "f8"];
     assert_error(&tmp.run(&args), &args, &["f8", "f16 or f32"]);
 }
+
+/// Every option of every subcommand, as `--help` lists it: `(subcommand,
+/// short letter if any, long name)`.
+fn all_options(tmp: &Tmp) -> Vec<(String, Option<char>, String)> {
+    let subcommands = [
+        "pattern",
+        "bake",
+        "inspect",
+        "render-ortho",
+        "compare",
+        "demo",
+        "check-lobes",
+        "ablate",
+        "diff",
+        "render",
+        "bench",
+        "eval",
+    ];
+    let mut out = Vec::new();
+    for sub in subcommands {
+        let help = String::from_utf8_lossy(&succeeds(tmp, &[sub, "--help"]).stdout).into_owned();
+        for line in help.lines().map(str::trim_start).filter(|l| l.starts_with('-')) {
+            let mut short = None;
+            let mut rest = line;
+            if let Some(r) = line.strip_prefix('-').filter(|r| !r.starts_with('-')) {
+                short = r.chars().next();
+                rest = r[1..].trim_start_matches(',').trim_start();
+            }
+            if let Some(long) = rest.strip_prefix("--") {
+                let name: String = long.chars().take_while(|c| c.is_alphanumeric() || *c == '-').collect();
+                out.push((sub.to_string(), short, name));
+            }
+        }
+    }
+    out
+}
+
+/// Flags that mean the same thing are spelled the same in every
+/// subcommand: a long name always has the same short letter (or none), a
+/// short letter always stands for the same long name, and the cluster
+/// count is `-k`/`--k` wherever it is taken (eval's was `--k` alone).
+#[test]
+fn flags_are_spelled_the_same_everywhere() {
+    let tmp = Tmp::new("flags");
+    let opts = all_options(&tmp);
+    assert!(opts.len() > 60, "{} options found", opts.len());
+    for (sub, short, long) in &opts {
+        for (sub2, short2, long2) in &opts {
+            if long == long2 {
+                assert_eq!(short, short2, "--{long}: -{short:?} in {sub} but -{short2:?} in {sub2}");
+            }
+            if short.is_some() && short == short2 {
+                assert_eq!(long, long2, "-{}: --{long} in {sub} but --{long2} in {sub2}", short.unwrap());
+            }
+        }
+    }
+    for sub in ["bake", "render-ortho", "compare", "ablate", "eval"] {
+        assert!(
+            opts.iter().any(|(s, short, long)| s == sub && *short == Some('k') && long == "k"),
+            "{sub} does not take the cluster count as -k/--k"
+        );
+        for spelling in ["-k", "--k"] {
+            let mut args = vec![sub];
+            if matches!(sub, "bake" | "render-ortho") {
+                args.push("builtin:knit");
+            }
+            args.extend([spelling, "0"]);
+            if sub == "bake" {
+                args.extend(["-o", "x.flbake"]);
+            }
+            let line = fails(&tmp, &args, &[]);
+            assert!(line.contains("-k") && line.contains("1..=64"), "{args:?}: {line}");
+        }
+    }
+}

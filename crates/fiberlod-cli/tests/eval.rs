@@ -1,10 +1,10 @@
-//! End-to-end tests of `fiberlod eval`: the quick sweep, its resume and
+//! End-to-end tests of `fiberlod eval`: a sweep sized for a test, its resume and
 //! refusal of changed parameters, determinism, bad input, and the HTML
 //! report checked in headless Chromium (Debian package `chromium`).
 
 mod common;
 
-use common::{fails, succeeds, Tmp};
+use common::{fails, say, succeeds, Tmp};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -116,22 +116,46 @@ fn screenshot_stats(png: &Path) -> (f64, usize) {
     (var.sqrt(), colours.len())
 }
 
-/// `eval --quick`: every cell recorded with its images; the report's files;
+/// The test sweep: every cell recorded with its images; the report's files;
 /// vmf ahead of toksvig and moments on plane-ortho; a rerun recomputes
 /// nothing and changes nothing; changed parameters are refused; and the
 /// HTML page loads in Chromium without errors and draws something.
+/// A sweep sized for a test: every scene, both lightings and every method,
+/// at tiny sizes (80 cells, well under a minute on two cores). The quick run
+/// (`--quick`, 170 cells at 128×96) is `.ci/run`'s.
+const SWEEP: &[&str] = &[
+    "eval",
+    "--configs",
+    "F1,B1",
+    "--lods",
+    "0,3",
+    "--distances",
+    "1,2",
+    "--size",
+    "48x36",
+    "--spp",
+    "32",
+    "--ssaa",
+    "1",
+    "--frames",
+    "1",
+    "-o",
+    "eval",
+];
+
 #[test]
-fn quick_eval_report_resume_and_browser_check() {
-    let tmp = Tmp::new("quick");
+fn eval_report_resume_and_browser_check() {
+    let tmp = Tmp::new("sweep");
     let dir = tmp.path("eval");
     let t0 = Instant::now();
-    let out = succeeds(&tmp, &["eval", "--quick", "-o", "eval"]);
-    eprintln!("fiberlod eval --quick took {:.1} s", t0.elapsed().as_secs_f64());
+    say("eval: the test sweep (80 cells on every scene), its report and the browser check…");
+    let out = succeeds(&tmp, SWEEP);
+    say(&format!("eval: the sweep took {:.1} s", t0.elapsed().as_secs_f64()));
     let so = text(&out.stdout);
-    // 4 configurations × 4 LoDs + 3 scenes × 2 lightings × 3 distances, × 5 methods.
-    assert!(so.contains("34 groups × 5 methods = 170 cells, 0 already recorded, 170 to compute"), "{so}");
+    // 2 configurations × 2 LoDs + 3 scenes × 2 lightings × 2 distances, × 5 methods.
+    assert!(so.contains("16 groups × 5 methods = 80 cells, 0 already recorded, 80 to compute"), "{so}");
     let rs = rows(&dir);
-    assert_eq!(rs.len(), 170);
+    assert_eq!(rs.len(), 80);
     for r in &rs {
         let id = r["id"].as_str().unwrap();
         for f in [format!("{id}.exr"), format!("{id}.png"), format!("{id}_flip.png")] {
@@ -142,7 +166,7 @@ fn quick_eval_report_resume_and_browser_check() {
         assert!((0.0..=1.0).contains(&flip), "{r}");
         assert!(r["frame_ms"].as_f64().unwrap() > 0.0 && !r["device"].as_str().unwrap().is_empty(), "{r}");
         let mesh = r["scene"] != "plane-ortho";
-        assert_eq!(r["ref_spp"], if mesh { 128 } else { 0 }, "{r}");
+        assert_eq!(r["ref_spp"], if mesh { 32 } else { 0 }, "{r}");
         assert_eq!(r["ref_stderr"].as_f64().unwrap() > 0.0, mesh, "{r}");
         // The mesh scenes also score against the MIP-kernel reference.
         assert_eq!(r["rel_mse_mip"].as_f64().is_some_and(f64::is_finite), mesh, "{r}");
@@ -157,12 +181,12 @@ fn quick_eval_report_resume_and_browser_check() {
     assert_eq!(results(&dir)["meta"]["spec"]["anisotropy"], 16, "eval's default on the perspective scenes");
     let meta = &results(&dir)["meta"];
     assert_eq!(meta["seed"], 1);
-    assert!(meta["command"].as_str().unwrap().contains("eval --quick"));
+    assert!(meta["command"].as_str().unwrap().contains("eval --configs F1,B1"));
     for f in ["results.csv", "results.md", "index.html", "params.json"] {
         assert!(dir.join(f).is_file(), "missing {f}");
     }
     let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 171);
+    assert_eq!(csv.lines().count(), 81);
     assert!(csv
         .starts_with("id,scene,pattern,lighting,config,level_kind,level,method,mse,rel_mse,rel_mse_mip,flip,frame_ms"));
     assert!(csv.lines().next().unwrap().ends_with(",ref_flip_floor,footprint_rel_mse,footprint_flip"));
@@ -177,10 +201,10 @@ fn quick_eval_report_resume_and_browser_check() {
         }
     }
     let sheets = std::fs::read_dir(dir.join("sheets")).unwrap().count();
-    assert_eq!(sheets, 4 + 3 * 2, "one sheet per plane-ortho configuration and per mesh scene × lighting");
-    // The filtering claim on plane-ortho, with margin for the quick sizes.
+    assert_eq!(sheets, 2 + 3 * 2, "one sheet per plane-ortho configuration and per mesh scene × lighting");
+    // The filtering claim on plane-ortho, with margin for the test's sizes.
     for l in ["front", "back"] {
-        for lod in [2.0, 4.0, 6.0] {
+        for lod in [3.0] {
             let v = geomean(&rs, "plane-ortho", l, lod, "vmf");
             for b in ["toksvig", "moments"] {
                 let x = geomean(&rs, "plane-ortho", l, lod, b);
@@ -191,26 +215,30 @@ fn quick_eval_report_resume_and_browser_check() {
 
     // Resume: nothing left to compute, the same rows.
     let t1 = Instant::now();
-    let again = succeeds(&tmp, &["eval", "--quick", "-o", "eval"]);
-    assert!(text(&again.stdout).contains("170 already recorded, 0 to compute"), "{}", text(&again.stdout));
+    let again = succeeds(&tmp, SWEEP);
+    assert!(text(&again.stdout).contains("80 already recorded, 0 to compute"), "{}", text(&again.stdout));
     assert!(!text(&again.stdout).contains("GPU:"), "a finished run needs no device");
     assert_eq!(rows(&dir), rs);
     eprintln!("resumed (nothing to do) in {:.1} s", t1.elapsed().as_secs_f64());
     // Other parameters into the same folder are refused, naming what changed.
-    fails(&tmp, &["eval", "--quick", "--spp", "32", "-o", "eval"], &["params.json", "spp: 128 → 32", "--fresh"]);
+    let mut other = SWEEP.to_vec();
+    let spp = other.iter().position(|a| *a == "32").unwrap();
+    other[spp] = "16";
+    fails(&tmp, &other, &["params.json", "spp: 32 → 16", "--fresh"]);
     assert_eq!(rows(&dir), rs, "a refused run leaves the records alone");
     // So is a folder that other code began (its params.json's digest differs).
     let params = std::fs::read_to_string(dir.join("params.json")).unwrap();
     let digest = results(&dir)["meta"]["spec"]["code_digest"].as_str().unwrap().to_string();
     assert_eq!(digest.len(), 16, "{digest}");
     std::fs::write(dir.join("params.json"), params.replace(&digest, "0123456789abcdef")).unwrap();
-    fails(&tmp, &["eval", "--quick", "-o", "eval"], &["code_digest", "other code", "--fresh"]);
+    fails(&tmp, SWEEP, &["code_digest", "other code", "--fresh"]);
     std::fs::write(dir.join("params.json"), params).unwrap();
 
     // The page in Chromium.
     let page = dir.join("index.html");
     let html = std::fs::read_to_string(&page).unwrap();
-    assert!(html.contains("data:image/png;base64,") && html.contains("<svg"), "quick pages embed their images");
+    assert!(html.contains("data:image/png;base64,") && html.contains("<svg"), "small pages embed their images");
+    say("eval: the page in headless Chromium…");
     let (status, console) = page_check(&tmp.path("profile"), &page);
     assert_eq!(status, "ok", "the page reported errors; console: {console:?}");
     assert!(console.is_empty(), "console errors: {console:?}");
@@ -332,7 +360,7 @@ fn bad_eval_input_is_one_line_naming_the_option() {
     fails(&tmp, &["eval", "--size", "0x10"], &["--size"]);
     fails(&tmp, &["eval", "--taps", "3"], &["--taps 3", "1 or 4"]);
     fails(&tmp, &["eval", "--anisotropy", "17"], &["--anisotropy 17", "1..=16"]);
-    fails(&tmp, &["eval", "--k", "0"], &["--k 0", "1..=64"]);
+    fails(&tmp, &["eval", "-k", "0"], &["-k 0", "1..=64"]);
     fails(&tmp, &["eval", "--msaa", "8"], &["--msaa 8", "1 or 4"]);
     fails(&tmp, &["eval", "--ssaa", "5"], &["--ssaa 5", "1, 2, 3 or 4"]);
     fails(&tmp, &["eval", "--size", "2500x100", "--ssaa", "4"], &["--size 2500x100 × ssaa 4", "8192"]);

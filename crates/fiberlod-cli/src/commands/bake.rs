@@ -13,7 +13,7 @@ pub struct BakeArgs {
     #[command(flatten)]
     pub source: MapSource,
     /// Number of clusters K (1..=64).
-    #[arg(short, default_value_t = 16, allow_negative_numbers = true)]
+    #[arg(short, long = "k", default_value_t = 16, allow_negative_numbers = true)]
     pub k: usize,
     /// Cluster directions: fixed (spherical Fibonacci, as in the paper) or adaptive (seeded spherical k-means).
     #[arg(long, default_value = "adaptive")]

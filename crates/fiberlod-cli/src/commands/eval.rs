@@ -77,7 +77,7 @@ pub struct EvalArgs {
     pub anisotropy: Option<u16>,
     /// Clusters per texel K of every vMF bake, 1..=64 [default: each scene file's texture.k: 16, the silk
     /// tablecloth 32].
-    #[arg(long)]
+    #[arg(short, long = "k", allow_negative_numbers = true)]
     pub k: Option<usize>,
     /// Geometry samples per pixel on the mesh scenes, 1 or 4 (render.msaa: 4× MSAA for every method and the
     /// mip reference, so silhouettes cover their share of the pixel as in the jittered pixel reference).

@@ -39,7 +39,7 @@ pub struct RenderArgs {
     #[arg(long, default_value = "0,0", value_parser = parse_pair, allow_hyphen_values = true)]
     pub offset: (f32, f32),
     /// Clusters K when baking on the fly.
-    #[arg(short, default_value_t = 16, allow_negative_numbers = true)]
+    #[arg(short, long = "k", default_value_t = 16, allow_negative_numbers = true)]
     pub k: usize,
     /// Use this bake instead of baking MAP on the fly (its clusters must suit the method).
     #[arg(long)]

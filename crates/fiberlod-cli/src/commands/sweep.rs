@@ -25,7 +25,7 @@ pub struct SweepArgs {
     #[arg(long, default_value_t = 256)]
     pub size: u32,
     /// Clusters K for vmf (adaptive) and vmf-paper (fixed).
-    #[arg(short, default_value_t = 16, allow_negative_numbers = true)]
+    #[arg(short, long = "k", default_value_t = 16, allow_negative_numbers = true)]
     pub k: usize,
     /// Seed for patterns and k-means; recorded in the outputs.
     #[arg(long, default_value_t = 1)]

@@ -40,6 +40,14 @@ impl Drop for Tmp {
     }
 }
 
+/// A line on the terminal while a long test runs: written to stderr
+/// directly, past the test harness's capture of `eprintln!`, so that a
+/// suite that takes more than a minute says what it is doing.
+pub fn say(msg: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "    {msg}");
+}
+
 pub fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }

@@ -195,7 +195,7 @@ impl EvalSpec {
         let ssaa = one_of("--ssaa", a.ssaa.unwrap_or(if quick { 2 } else { 4 }), &RenderSpec::SSAA)?;
         RenderSpec::check_size(size, ssaa).map_err(|e| format!("--{e}"))?;
         if let Some(k) = a.k.filter(|k| !(1..=fiberlod::bake::K_MAX).contains(k)) {
-            return Err(format!("--k {k}: use 1..={} clusters per texel", fiberlod::bake::K_MAX));
+            return Err(format!("-k {k}: use 1..={} clusters per texel", fiberlod::bake::K_MAX));
         }
         let frames = a.frames;
         if frames == 0 || frames > 1000 {
