@@ -55,6 +55,11 @@ fn chromium() -> PathBuf {
 /// Its output goes to files beside the profile (a dumped DOM of several
 /// megabytes would fill a pipe that is read only at the end).
 fn run_chromium(profile: &Path, page: &Path, args: &[&str], limit: Duration) -> Output {
+    run_chromium_url(profile, &format!("file://{}", page.display()), args, limit)
+}
+
+/// [`run_chromium`] on any URL (a page with a `#fragment`).
+fn run_chromium_url(profile: &Path, url: &str, args: &[&str], limit: Duration) -> Output {
     let (so, se) = (profile.with_extension("stdout"), profile.with_extension("stderr"));
     let file = |p: &Path| std::fs::File::create(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     let mut child = Command::new(chromium())
@@ -62,7 +67,7 @@ fn run_chromium(profile: &Path, page: &Path, args: &[&str], limit: Duration) -> 
         .arg("--virtual-time-budget=10000")
         .arg(format!("--user-data-dir={}", profile.display()))
         .args(args)
-        .arg(format!("file://{}", page.display()))
+        .arg(url)
         .stdout(Stdio::from(file(&so)))
         .stderr(Stdio::from(file(&se)))
         .spawn()
@@ -248,6 +253,24 @@ fn eval_report_resume_and_browser_check() {
     let (sd, colours) = screenshot_stats(&shot);
     eprintln!("screenshot: luminance standard deviation {sd:.1}, {colours} colours");
     assert!(sd > 10.0 && colours > 200, "the screenshot looks blank: sd {sd:.1}, {colours} colours");
+
+    // Every section renders when linked directly: the page's script has
+    // filled it once the browser lands on its fragment. (Headless
+    // Chromium's --screenshot of any URL with a fragment is blank, a plain
+    // static page's included, so the DOM is checked instead.)
+    for (fragment, needle) in [
+        ("viewer", "<select id=\"v-scene\"><option>"),
+        ("plots", "<svg"),
+        ("sheets", "<figure class=\"sheet\"><img"),
+        ("summary", "<table class=\"summary\">"),
+        ("table", "<tr data-id=\""),
+    ] {
+        let url = format!("file://{}#{fragment}", page.display());
+        let out = run_chromium_url(&tmp.path("profile"), &url, &["--dump-dom"], Duration::from_secs(120));
+        let dom = text(&out.stdout);
+        assert!(dom.contains("data-status=\"ok\""), "#{fragment}: the page reported errors");
+        assert!(dom.contains(needle), "#{fragment}: no {needle:?} in the DOM");
+    }
 
     // The check itself can fail: a script error on the page is caught.
     let broken = dir.join("broken.html");

@@ -7,17 +7,37 @@ use std::fmt::Write as _;
 /// One line of a plot: `(x, y)` points in x order; points with `y ≤ 0` or
 /// non-finite coordinates are left out (they have no place on a log axis).
 pub struct Series {
+    /// The legend's entry.
     pub name: String,
+    /// RGB.
     pub colour: [u8; 3],
+    /// The points, in x order.
     pub points: Vec<(f64, f64)>,
-    /// Drawn dashed and without markers (a reference line such as a noise floor).
+    /// Drawn dashed and without markers, in the plot and its legend (a
+    /// reference line such as a noise floor).
     pub dashed: bool,
 }
 
+/// How the x axis labels its ticks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum XTicks {
+    /// The value itself (a LoD).
+    Value,
+    /// `×2^x` (x is log2 of a factor): `×1`, `×2`, `×4`.
+    Factor,
+}
+
+/// A plot: title, axis labels and series.
 pub struct Plot {
+    /// Above the plot.
     pub title: String,
+    /// Below the x axis.
     pub x_label: String,
+    /// How the x ticks read.
+    pub x_ticks: XTicks,
+    /// Beside the y axis.
     pub y_label: String,
+    /// The lines.
     pub series: Vec<Series>,
 }
 
@@ -107,7 +127,7 @@ font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%
                 "<line x1=\"{px:.1}\" y1=\"{TOP}\" x2=\"{px:.1}\" y2=\"{pb}\" stroke=\"#eee\"/>\
 <text x=\"{px:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{}</text>",
                 pb + 16.0,
-                fmt_x(x)
+                esc(&self.tick(x))
             );
         }
         let _ = writeln!(
@@ -146,14 +166,16 @@ font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%
                     let _ = writeln!(s, "{}", marker_svg(i, x, y, &c));
                 }
             }
+            // The legend draws each entry as the plot does: dashed entries
+            // dashed and without a marker.
             let ly = TOP + 10.0 + 20.0 * i as f64;
             let lx = pr + 14.0;
+            let marker = if ser.dashed { String::new() } else { marker_svg(i, lx + 12.0, ly, &c) };
             let _ = writeln!(
                 s,
-                "<line x1=\"{lx}\" y1=\"{ly}\" x2=\"{}\" y2=\"{ly}\" stroke=\"{c}\" stroke-width=\"2\"/>{}\
+                "<line x1=\"{lx}\" y1=\"{ly}\" x2=\"{}\" y2=\"{ly}\" stroke=\"{c}\" stroke-width=\"2\"{dash}/>{marker}\
 <text x=\"{}\" y=\"{}\">{}</text>",
                 lx + 24.0,
-                marker_svg(i, lx + 12.0, ly, &c),
                 lx + 30.0,
                 ly + 4.0,
                 esc(&ser.name)
@@ -178,7 +200,7 @@ font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%
         for &x in &a.xs {
             let (px, _) = Self::map(&a, x, 1.0);
             c.line(px, TOP, px, pb, 1, [238; 3]);
-            c.text_centred(px as i32, pb as i32 + 8, &fmt_x(x), 2, [0; 3]);
+            c.text_centred(px as i32, pb as i32 + 8, &self.tick(x), 2, [0; 3]);
         }
         c.rect_outline(LEFT as i32, TOP as i32, pr as i32, pb as i32, [0; 3]);
         c.text_centred(((LEFT + pr) / 2.0) as i32, H as i32 - 20, &self.x_label, 2, [0; 3]);
@@ -213,6 +235,16 @@ font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%
 
 fn valid_y(y: f64) -> bool {
     y.is_finite() && y > 0.0
+}
+
+impl Plot {
+    /// The label of the x tick at `x`.
+    fn tick(&self, x: f64) -> String {
+        match self.x_ticks {
+            XTicks::Value => fmt_x(x),
+            XTicks::Factor => format!("×{}", fmt_x(x.exp2())),
+        }
+    }
 }
 
 fn fmt_x(x: f64) -> String {
@@ -465,6 +497,7 @@ mod tests {
         Plot {
             title: "knit <front>".into(),
             x_label: "LoD".into(),
+            x_ticks: XTicks::Value,
             y_label: "relative MSE".into(),
             series: vec![
                 Series {
@@ -501,7 +534,16 @@ mod tests {
         assert!(s.starts_with("<svg") && s.trim_end().ends_with("</svg>"));
         assert!(s.contains("knit &lt;front&gt;") && !s.contains("<front>"));
         assert_eq!(s.matches("<polyline").count(), 3);
-        assert_eq!(s.matches("stroke-dasharray").count(), 1);
+        // The dashed series, and its legend entry, dashed too and without a
+        // marker (the two solid series have one marker per point and one in
+        // the legend).
+        assert_eq!(s.matches("stroke-dasharray").count(), 2);
+        // (Series 2, the dashed one, would draw its markers as triangles.)
+        assert!(p.series[2].dashed && !s.contains("<path"), "a dashed series or its legend has markers");
+        // Distance factors read as ×1, ×2, ×4.
+        let f = Plot { x_ticks: XTicks::Factor, ..plot() };
+        let sf = f.svg();
+        assert!(sf.contains(">×1<") && sf.contains(">×2<") && sf.contains(">×4<"), "{sf}");
         assert!(s.contains(">1e-7<") && s.contains(">1e0<"));
         // A higher value sits higher on the page (smaller y).
         let (_, y_hi) = Plot::map(&a, 1.0, 1e-1);

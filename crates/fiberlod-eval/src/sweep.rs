@@ -189,6 +189,11 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
     Ok(rows)
 }
 
+/// How many (pattern, configuration, LoD, entry) cells the sweep scores.
+pub fn cell_count(spec: &CompareSpec) -> usize {
+    spec.patterns.len() * spec.configs.len() * spec.lods.len() * spec.entries.len()
+}
+
 /// The sweep's summary: one table per pattern ([`record::summary_table`]),
 /// a row per LoD, a column per entry, over the spec's configurations.
 pub fn summary_markdown(spec: &CompareSpec, records: &[Record]) -> String {

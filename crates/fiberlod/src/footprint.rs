@@ -18,9 +18,8 @@ use glam::{DVec3, Vec2};
 /// by a box of `h` convolved with the bilinear tent of `h`, variance `h²/4`
 /// per axis. Equal traces give `h² = (|dx|² + |dy|²)/6`. The Vulkan/WebGPU
 /// rule `h = max(|dx|, |dy|)` is √3 wider on a square footprint, and blurs
-/// away what the pixel resolves (`fiberlod eval` measured every method's
-/// error against the pixel-box reference 1.5–3.5× larger with it). Clamped
-/// to the pyramid `0 ..= log2(size)`; a zero footprint gives LoD 0.
+/// away what the pixel resolves (docs/DESIGN.md has the measurement).
+/// Clamped to the pyramid `0 ..= log2(size)`; a zero footprint gives LoD 0.
 pub fn lod_from_derivatives(dx: Vec2, dy: Vec2, size: u32) -> f32 {
     let lod = 0.5 * ((dx.length_squared() + dy.length_squared()) / 6.0).log2();
     clamp_lod(lod, size)

@@ -84,7 +84,9 @@ fn spec_from(s: &SweepArgs, entries: Vec<Entry>) -> CompareSpec {
 
 /// Runs a sweep with a progress bar, writes every output into `dir`, and
 /// returns the Markdown summary.
+/// Ends with the run's elapsed time, so a stated time can be checked.
 fn run_sweep(spec: &CompareSpec, dir: &Path, images: bool, title: &str) -> Result<String> {
+    let t0 = std::time::Instant::now();
     let images_dir = dir.join("images");
     let fresh = !dir.exists();
     let result = sweep_into(spec, dir, &images_dir, images, title);
@@ -94,7 +96,7 @@ fn run_sweep(spec: &CompareSpec, dir: &Path, images: bool, title: &str) -> Resul
         let _ = std::fs::remove_dir(&images_dir);
         let _ = std::fs::remove_dir(dir);
     }
-    result
+    result.map(|md| format!("{md}\n{} cells in {:.1} s", sweep::cell_count(spec), t0.elapsed().as_secs_f64()))
 }
 
 fn sweep_into(spec: &CompareSpec, dir: &Path, images_dir: &Path, images: bool, title: &str) -> Result<String> {

@@ -4,7 +4,7 @@
 use super::spec::{EvalSpec, Group};
 use super::store::{Layout, RefRecord};
 use crate::output::{create_dir, write_file};
-use crate::plot::{esc, text_width, Canvas, Plot, Series};
+use crate::plot::{esc, text_width, Canvas, Plot, Series, XTicks};
 use crate::record::{self, level_label, Record as Row, SummaryRow, Table};
 use fiberlod::image::save_rgb8_png;
 use std::fmt::Write as _;
@@ -247,12 +247,14 @@ fn rows_markdown(rows: &[Row]) -> String {
         if mip {
             let _ = write!(out, " {} |", r.rel_mse_mip.map_or("–".into(), |v| format!("{v:.3e}")));
         }
-        let spp = if r.ref_spp == 0 { "exact".to_string() } else { r.ref_spp.to_string() };
-        let _ = write!(
-            out,
-            " {:.4} | {:.3} | {} | {} | {spp} | {:.2e} | {:.2e} |",
-            r.flip, r.frame_ms, r.device, r.clock, r.ref_stderr, r.ref_noise_rel_mse
-        );
+        // The exact reference has no samples, no standard error, no noise.
+        let (spp, se, noise) = if r.reference == "exact" {
+            ("exact".to_string(), "exact".to_string(), "exact".to_string())
+        } else {
+            (r.ref_spp.to_string(), format!("{:.2e}", r.ref_stderr), format!("{:.2e}", r.ref_noise_rel_mse))
+        };
+        let _ =
+            write!(out, " {:.4} | {:.3} | {} | {} | {spp} | {se} | {noise} |", r.flip, r.frame_ms, r.device, r.clock);
         if mip {
             let _ = write!(
                 out,
@@ -397,8 +399,9 @@ fn write_plots(
             x_label: if ortho {
                 "LoD (a pixel covers 2 to the L texels across)".into()
             } else {
-                "log2 of the camera distance factor".into()
+                "camera distance, as a multiple of the scene's".into()
             },
+            x_ticks: if ortho { XTicks::Value } else { XTicks::Factor },
             y_label: "relative MSE".into(),
             series,
         };
@@ -546,7 +549,7 @@ Images are {} (all images together {:.1} MB).</p>",
             src(dir, path, embed)?
         );
     }
-    let _ = writeln!(h, "<h2 id=\"summary\">Summary</h2>\n<pre class=\"md\">{}</pre>", esc(summary_md.trim()));
+    let _ = writeln!(h, "<h2 id=\"summary\">Summary</h2>\n{}", markdown_html(summary_md));
     h += "<h2 id=\"table\">All cells</h2>\n<p>Click a header to sort, a row to open it in the comparison above. <input id=\"filter\" placeholder=\"filter, e.g. dress back\"></p>\n<table id=\"cells\"><thead></thead><tbody></tbody></table>\n";
     let _ = writeln!(
         h,
@@ -559,6 +562,44 @@ Images are {} (all images together {:.1} MB).</p>",
     Ok(h)
 }
 
+/// The summary's Markdown as HTML: `###` headings, pipe tables, and
+/// paragraphs of the rest (all the summary writer emits).
+fn markdown_html(md: &str) -> String {
+    let mut out = String::new();
+    let mut lines = md.lines().peekable();
+    while let Some(line) = lines.next() {
+        let l = line.trim();
+        if let Some(title) = l.strip_prefix("### ") {
+            let _ = writeln!(out, "<h3>{}</h3>", esc(title));
+        } else if l.starts_with('|') {
+            let cells =
+                |row: &str| -> Vec<String> { row.trim().trim_matches('|').split('|').map(|c| esc(c.trim())).collect() };
+            let head = cells(l);
+            // The separator row.
+            if lines.peek().is_some_and(|n| n.trim().starts_with("|---")) {
+                lines.next();
+            }
+            let _ = write!(out, "<table class=\"summary\"><thead><tr>");
+            for c in &head {
+                let _ = write!(out, "<th>{c}</th>");
+            }
+            let _ = write!(out, "</tr></thead><tbody>");
+            while let Some(row) = lines.peek().filter(|r| r.trim().starts_with('|')) {
+                let _ = write!(out, "<tr>");
+                for c in cells(row) {
+                    let _ = write!(out, "<td>{c}</td>");
+                }
+                let _ = write!(out, "</tr>");
+                lines.next();
+            }
+            let _ = writeln!(out, "</tbody></table>");
+        } else if !l.is_empty() {
+            let _ = writeln!(out, "<p>{}</p>", esc(l));
+        }
+    }
+    out
+}
+
 const STYLE: &str = r#"<style>
 body{font-family:system-ui,sans-serif;margin:1.5em;color:#222;max-width:1400px}
 code,pre{font-family:ui-monospace,monospace;font-size:12px}
@@ -569,6 +610,8 @@ table{border-collapse:collapse;font-size:12px}
 th,td{border:1px solid #ddd;padding:2px 6px;text-align:right}
 th{background:#eee;cursor:pointer;position:sticky;top:0}
 td:nth-child(-n+5){text-align:left}
+table.summary{margin-bottom:1em}
+table.summary td:first-child{text-align:left}
 tbody tr:hover{background:#fff6d8;cursor:pointer}
 .plots{display:flex;flex-wrap:wrap;gap:8px}
 .plots svg{width:560px;height:auto}
@@ -605,6 +648,8 @@ const COLS=[['scene','scene'],['lighting','lighting'],['config','config'],['leve
 ['ref_flip_floor','ref. ꟻLIP floor'],['footprint_rel_mse','MIP footprint rel. MSE'],['footprint_flip','MIP footprint ꟻLIP']]
 .filter(c=>CELLS.some(r=>r[c[0]]!==undefined&&r[c[0]]!==null))
 .filter(c=>c[0]!=='device'||uniq(CELLS.map(r=>r.device)).length>1);
+const EXACT=['ref_spp','ref_stderr','ref_noise_rel_mse'];
+const cellText=(k,r)=>(r.reference==='exact'&&EXACT.includes(k))?'exact':fmt(k,r[k]);
 const fmt=(k,v)=>{if(v===undefined||v===null)return'–';if(typeof v!=='number')return String(v);
 if(k==='level'||k==='ref_spp')return String(v);if(k==='flip'||k==='ref_flip_floor'||k==='footprint_flip')return v.toFixed(4);if(k==='frame_ms')return v.toFixed(3);return v.toExponential(2);};
 let sortKey=null,sortDir=1;
@@ -614,7 +659,7 @@ function table(){
   const q=$('filter').value.toLowerCase().split(/\s+/).filter(Boolean);
   let rows=CELLS.filter(r=>{const s=(r.scene+' '+r.lighting+' '+r.config+' '+r.method).toLowerCase();return q.every(w=>s.includes(w));});
   if(sortKey){rows=rows.slice().sort((a,b)=>{const x=a[sortKey],y=b[sortKey];return (x<y?-1:x>y?1:0)*sortDir;});}
-  body.innerHTML=rows.map(r=>'<tr data-id="'+r.id+'">'+COLS.map(c=>'<td>'+fmt(c[0],r[c[0]])+'</td>').join('')+'</tr>').join('');
+  body.innerHTML=rows.map(r=>'<tr data-id="'+r.id+'">'+COLS.map(c=>'<td>'+cellText(c[0],r)+'</td>').join('')+'</tr>').join('');
 }
 $('cells').addEventListener('click',e=>{
   const th=e.target.closest('th');if(th){const k=th.dataset.k;sortDir=(sortKey===k)?-sortDir:1;sortKey=k;table();return;}
@@ -628,7 +673,7 @@ function refresh(){
   const c=$('v-config').value;fill($('v-level'),uniq(CELLS.filter(r=>r.scene===s&&r.config===c).map(r=>r.level)),true);
   fill($('v-method'),uniq(CELLS.filter(r=>r.scene===s&&r.config===c).map(r=>r.method)),true);
   const l=$('v-level').value,m=$('v-method').value;
-  const cell=CELLS.find(r=>r.scene===s&&r.config===c&&String(r.level)===l&&r.method===m);if(cell)draw(cell);
+  const found=CELLS.find(r=>r.scene===s&&r.config===c&&String(r.level)===l&&r.method===m);if(found)draw(found);
 }
 let flipped=false;
 function draw(cell){

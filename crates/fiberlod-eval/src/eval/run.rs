@@ -273,6 +273,8 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
         "wrote results.json, results.csv, results.md, sheets/, plots/, index.html and per-cell images to {}",
         lay.dir.display()
     );
+    let s = t0.elapsed().as_secs();
+    crate::outln!("finished in {}m{:02}s", s / 60, s % 60);
     Ok(())
 }
 

@@ -34,9 +34,9 @@ pub struct VmfOptions {
     pub tt_nodes: bool,
 }
 
-/// See [`VmfOptions::tilt`]. Tilting TT as well was measured to hurt: at
-/// B4 its `N_TT(φ)` changes too fast across a cluster for a first-order
-/// shift (`fiberlod ablate`, column `vmf+tilt-tt`).
+/// See [`VmfOptions::tilt`]. Tilting TT as well is an ablation only: at B4
+/// its `N_TT(φ)` changes too fast across a cluster for a first-order shift
+/// (`fiberlod ablate`, column `vmf+tilt-tt`; docs/DESIGN.md).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Tilt {
