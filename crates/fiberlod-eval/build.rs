@@ -1,6 +1,6 @@
 //! Fingerprints the sources that decide `fiberlod eval`'s cells — the
 //! library, the scenes crate, the GPU crate with its shaders, and
-//! `src/eval/run.rs`, `spec.rs` and `src/metrics.rs` — as
+//! `src/eval/run.rs`, `spec.rs`, `store.rs` and `src/metrics.rs` — as
 //! `FIBERLOD_CELLS_DIGEST` (FNV-1a 64 over each file's path and bytes, in
 //! path order), so that eval refuses to resume a run that other code began.
 
@@ -30,6 +30,7 @@ fn main() {
         manifest.join("../fiberlod-wgpu/src"),
         manifest.join("src/eval/run.rs"),
         manifest.join("src/eval/spec.rs"),
+        manifest.join("src/eval/store.rs"),
         manifest.join("src/metrics.rs"),
     ];
     let mut files = Vec::new();

@@ -497,6 +497,9 @@ fn render_a_shipped_scene() {
     assert_error(&tmp.run(&args), &args, &["--size 3000x20 × ssaa 3"]);
     let args = ["render", scene, "--method", "reference", "--spp", "0"];
     assert_error(&tmp.run(&args), &args, &["--spp 0"]);
+    // One sample has no standard error to write beside the image.
+    let args = ["render", scene, "--method", "reference", "--spp", "1"];
+    assert_error(&tmp.run(&args), &args, &["--spp 1", "2..=65536"]);
     let text = std::fs::read_to_string(scene).unwrap().replace("fov_deg = 35.0", "fov_deg = 0.0");
     std::fs::write(tmp.path("bad.toml"), text).unwrap();
     let args = ["render", "bad.toml", "-o", "x.exr"];

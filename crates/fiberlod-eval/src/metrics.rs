@@ -90,7 +90,7 @@ pub fn covered(a: &Image, b: &Image) -> Vec<bool> {
 
 /// ꟻLIP (LDR) of `test` against `reference`.
 ///
-/// Both images are tonemapped with [`crate::raster::tonemap`] at the same
+/// Both images are tonemapped with [`fiberlod::image::tonemap`] at the same
 /// `exposure` (take it from the reference with [`exposure_for`]) and
 /// quantised to sRGB 8 bits, exactly as their PNGs are written; ꟻLIP then
 /// compares them at `ppd` pixels per degree ([`DEFAULT_PPD`] unless the

@@ -1,5 +1,5 @@
 //! Runs the WGSL functions on arrays of inputs (the compute entry points of
-//! `shaders/harness.wgsl`) and reads the results back.
+//! `harness.wgsl` beside this file) and reads the results back.
 
 use crate::uniforms::HarnessUniforms;
 use crate::{pass, Gpu, GpuError};

@@ -1,5 +1,5 @@
 //! The footprint a MIP-mapped lookup integrates over (MATH.md §3 with the
-//! texture filter's kernel in place of the pixel's box).
+//! texture filter's kernel in place of the pixel's box; §9).
 //!
 //! A trilinear lookup at `(uv, lod)` is a weighted sum of level-0 texels:
 //! each of the two levels' four bilinear taps stands for the box average of
@@ -7,12 +7,12 @@
 //! footprint is what every MIP-based method estimates; the functions here
 //! compute it exactly ([`MipPyramid`]) or draw texels from it
 //! ([`mip_kernel_texel`]) for the GPU's Monte Carlo reference, whose WGSL
-//! twin is `shaders/footprint.wgsl`.
+//! twin is `footprint.wgsl` beside this file.
 
 use glam::{DVec3, Vec2};
 
 /// The isotropic LoD whose trilinear kernel has the pixel box's variance
-/// (MATH.md §3: the filters estimate `f_eff` over the pixel's box). The box
+/// (MATH.md §9.1; §3: the filters estimate `f_eff` over the pixel's box). The box
 /// spanned by the texel-space derivatives `dx`, `dy` has covariance
 /// `(dx dxᵀ + dy dyᵀ)/12`; a lookup at texel size `h = 2^lod` weights texels
 /// by a box of `h` convolved with the bilinear tent of `h`, variance `h²/4`
@@ -26,7 +26,7 @@ pub fn lod_from_derivatives(dx: Vec2, dy: Vec2, size: u32) -> f32 {
 }
 
 /// Tap `s` of `n` (1 or 4) over a pixel whose UV derivatives are `dx`, `dy`
-/// (MATH.md §3: the filters estimate `f_eff` over the pixel's box): `n = 1`
+/// (MATH.md §9.3; §3: the filters estimate `f_eff` over the pixel's box): `n = 1`
 /// is the pixel itself; `n = 4` splits it into its 2×2 quarters, each looked
 /// up at its centre with half the derivatives, one LoD finer. The mean of
 /// four such lookups weights the box more evenly than one lookup's smooth
@@ -41,7 +41,7 @@ pub fn tap(uv: Vec2, dx: Vec2, dy: Vec2, lod: f32, s: u32, n: u32) -> (Vec2, f32
 }
 
 /// The principal axes of a pixel's footprint whose UV derivatives are
-/// `dx`, `dy` (MATH.md §3): the eigenvalues `(λ₁, λ₂)`, λ₁ ≥ λ₂, of
+/// `dx`, `dy` (MATH.md §9.4): the eigenvalues `(λ₁, λ₂)`, λ₁ ≥ λ₂, of
 /// `dx dxᵀ + dy dyᵀ` (twelve times the box's covariance) and the unit
 /// eigenvector of λ₁. λ₂ is taken as `det / λ₁`, the Gram determinant
 /// `(dx × dy)²` over λ₁, which keeps its precision where the footprint is
@@ -104,7 +104,7 @@ pub const ANISO_LOD_BIAS: f32 = 0.2;
 pub const GRID_LOD_BIAS: f32 = 0.28;
 
 /// Lookup `s` of `n·m²` over the footprint whose UV derivatives on a
-/// `size`² map are `dx`, `dy` (MATH.md §3, the GPU's anisotropic filtering
+/// `size`² map are `dx`, `dy` (MATH.md §9.4, the GPU's anisotropic filtering
 /// done in the shader, so that the `mip` reference can share it): the major
 /// axis's box of length `√λ₁` is cut into `n` equal pieces
 /// ([`aniso_taps`]), and each piece into `m × m` (`m` = 1, or 2 with

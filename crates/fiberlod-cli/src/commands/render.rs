@@ -74,8 +74,8 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
         "reference" => None,
         m => Some(m.parse::<Method>().map_err(|e| format!("--method: {e}, or reference")).msg()?),
     };
-    if a.spp == 0 || a.spp > 1 << 16 {
-        bail!("--spp {}: use 1..=65536 samples per pixel", a.spp);
+    if a.spp < 2 || a.spp > 1 << 16 {
+        bail!("--spp {}: use 2..=65536 samples per pixel (the standard error needs two)", a.spp);
     }
     let (w, h) = a.size.unwrap_or((scene.render.size[0], scene.render.size[1]));
     // The pixel reference jitters over the box instead of drawing finer.

@@ -76,7 +76,8 @@ pub struct EvalSpec {
     pub scene_digests: Vec<String>,
     pub version: String,
     /// FNV-1a 64 of the sources that compute the cells (the core, the GPU
-    /// crate and its shaders, `eval.rs`; `build.rs`), so that a folder
+    /// crate and its shaders, `eval/run.rs`, `spec.rs`, `store.rs` and
+    /// `metrics.rs`; `build.rs`), so that a folder
     /// begun by other code is not resumed with this one.
     #[serde(default)]
     pub code_digest: String,

@@ -1,5 +1,5 @@
 //! The supersampled reference's per-pixel running mean and variance, kept
-//! on the GPU (`shaders/accumulate.wgsl`), so a pass costs no readback.
+//! on the GPU (`accumulate.wgsl` beside this file), so a pass costs no readback.
 
 use crate::uniforms::AccUniforms;
 use crate::{pass, Gpu, GpuError};

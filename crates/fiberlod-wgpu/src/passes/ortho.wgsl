@@ -7,7 +7,7 @@
 // from one texture array with full mips (`fiberlod::bake::gpu_layout`).
 
 // The method (`Method::index`) and the bake's K, compiled in per pipeline
-// (see `scene.wgsl`).
+// (see `mesh.wgsl`).
 override METHOD: u32 = 4u;
 override K: u32 = 16u;
 

@@ -1,7 +1,7 @@
 //! Supersampled shading (`render.ssaa`): a mesh frame is drawn at `s`
 //! times its size, so each of a pixel's `s²` shading points has its own
 //! surface point, frame and a footprint `1/s` as wide, and is resolved here
-//! by a box average (`shaders/ssaa.wgsl`; CPU twin `Image::downsample`).
+//! by a box average (`ssaa.wgsl` beside this file; CPU twin `Image::downsample`).
 
 use crate::uniforms::SsaaUniforms;
 use crate::{pass, Gpu, GpuError};

@@ -1,4 +1,4 @@
-//! The tonemapping pass (`shaders/tonemap.wgsl`): a linear HDR image to
+//! The tonemapping pass (`tonemap.wgsl` beside this file): a linear HDR image to
 //! 8-bit sRGB on the GPU, the twin of `fiberlod::image::Image::to_srgb8`.
 
 use crate::{pass, Gpu, GpuError};

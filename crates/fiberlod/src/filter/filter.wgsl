@@ -8,7 +8,7 @@
 // `cl = (mean c·t·1_j, mean c·1_j)` with its second moment likewise.
 
 // Cluster j's (xz, yz) from the layer it shares with its pair (see
-// `bake_gpu.rs`): .xy for even j, .zw for odd.
+// `fiberlod::bake::gpu_layout`): .xy for even j, .zw for odd.
 fn pair_half(v: vec4<f32>, j: u32) -> vec2<f32> {
     if ((j & 1u) == 0u) {
         return v.xy;
