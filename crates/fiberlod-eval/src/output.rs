@@ -164,11 +164,11 @@ pub fn write_results(dir: &Path, spec: &CompareSpec, rows: &[Record], title: &st
     let _ = writeln!(md, "Command: `{}`  ", command.join(" "));
     let _ = writeln!(
         md,
-        "fiberlod {}, seed {}, image {}², K = {}, material: {}.  ",
+        "fiberlod {}, seed {}, image {}², {}, material: {}.  ",
         env!("CARGO_PKG_VERSION"),
         spec.seed,
         spec.size,
-        spec.entries.iter().map(|e| e.k).max().unwrap_or(0),
+        k_text(spec),
         spec.params.describe()
     );
     let _ = writeln!(
@@ -190,6 +190,18 @@ in the same order. Each cell is the top-left {SHEET_CELL}×{SHEET_CELL} pixels."
     Ok(md)
 }
 
+/// The sweep's cluster count: `K = 16`, or, when columns differ (the
+/// ablation's `vmf K=4`), the most common one and a note.
+fn k_text(spec: &CompareSpec) -> String {
+    let ks: Vec<usize> = spec.entries.iter().map(|e| e.k).collect();
+    let common = ks.iter().copied().max_by_key(|k| (ks.iter().filter(|x| *x == k).count(), std::cmp::Reverse(*k)));
+    match common {
+        None => "no methods".into(),
+        Some(k) if ks.iter().all(|x| *x == k) => format!("K = {k}"),
+        Some(k) => format!("K = {k} (a column named `K=n` uses n)"),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -205,5 +217,15 @@ mod tests {
         assert_eq!(eta_text(e(60, 1, 4)), "3m00s");
         assert_eq!(eta_text(Some(Duration::from_secs(3725))), "1h02m");
         assert_eq!(eta_text(None), "?");
+    }
+
+    /// The header names the sweep's K, and says so when the ablation's
+    /// columns bake with other K (its `K = 32` column once made the header
+    /// read `K = 32`).
+    #[test]
+    fn the_header_names_the_common_k() {
+        assert_eq!(k_text(&CompareSpec::default()), "K = 16");
+        let ablation = CompareSpec { entries: sweep::ablation_entries(16), ..CompareSpec::default() };
+        assert_eq!(k_text(&ablation), "K = 16 (a column named `K=n` uses n)");
     }
 }
