@@ -576,7 +576,16 @@ fn bench_reports_ratios_and_equal_error() {
     ];
     let out = succeeds(&tmp, &args);
     let text = stdout(&out);
-    for want in ["| vmf |", "ratio to naive", "mip kernel reference", "seeds:", "equal-error speedup (mip)"] {
+    let wants = [
+        "| vmf |",
+        "| vmf, frame-aware off |",
+        "frame-aware filtering (render.frame_aware): on",
+        "ratio to naive",
+        "mip kernel reference",
+        "seeds:",
+        "equal-error speedup (mip)",
+    ];
+    for want in wants {
         assert!(text.contains(want), "expected {want:?} in:\n{text}");
     }
     assert!(!text.contains("pixel kernel reference"), "{text}");

@@ -140,8 +140,6 @@ const SWEEP: &[&str] = &[
     "48x36",
     "--spp",
     "32",
-    "--ssaa",
-    "1",
     "--frames",
     "1",
     "-o",
@@ -184,6 +182,19 @@ fn eval_report_resume_and_browser_check() {
     }
     assert_eq!(results(&dir)["meta"]["spec"]["msaa"], 4, "eval's default on the mesh scenes");
     assert_eq!(results(&dir)["meta"]["spec"]["anisotropy"], 16, "eval's default on the perspective scenes");
+    // The real-time setting by default: one frame-aware shading point per
+    // pixel, scored against a mip reference drawn at 4 × 4 points.
+    let spec = &results(&dir)["meta"]["spec"];
+    assert_eq!((spec["ssaa"].as_u64(), spec["mip_ssaa"].as_u64()), (Some(1), Some(4)), "{spec}");
+    assert_eq!(spec["frame_aware"], true, "{spec}");
+    let mip_rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("cells/dress_back_d1_reference_mip.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        (mip_rec["kernel"].as_str(), mip_rec["spp"].as_u64()),
+        (Some("mip at 4×4 points"), Some(32)),
+        "{mip_rec}"
+    );
     let meta = &results(&dir)["meta"];
     assert_eq!(meta["seed"], 1);
     assert!(meta["command"].as_str().unwrap().contains("eval --configs F1,B1"));
@@ -386,6 +397,9 @@ fn bad_eval_input_is_one_line_naming_the_option() {
     fails(&tmp, &["eval", "-k", "0"], &["-k 0", "1..=64"]);
     fails(&tmp, &["eval", "--msaa", "8"], &["--msaa 8", "1 or 4"]);
     fails(&tmp, &["eval", "--ssaa", "5"], &["--ssaa 5", "1, 2, 3 or 4"]);
+    fails(&tmp, &["eval", "--mip-ssaa", "0"], &["--mip-ssaa 0", "1, 2, 3 or 4"]);
+    fails(&tmp, &["eval", "--size", "2500x100", "--mip-ssaa", "4"], &["--mip-ssaa", "2500x100 × ssaa 4"]);
+    fails(&tmp, &["eval", "--frame-aware", "maybe"], &["--frame-aware", "maybe"]);
     fails(&tmp, &["eval", "--size", "2500x100", "--ssaa", "4"], &["--size 2500x100 × ssaa 4", "8192"]);
     std::fs::write(tmp.path("file"), "not a folder").unwrap();
     fails(&tmp, &["eval", "--quick", "-o", "file/out"], &["-o", "file/out"]);

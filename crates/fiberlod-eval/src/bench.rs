@@ -73,15 +73,33 @@ pub fn run(a: BenchArgs) -> Res {
         a.frames
     );
     crate::outln!("| method | frame time | ratio to naive |\n|---|---|---|");
-    let jobs: Vec<_> = Method::ALL
+    // The last job is vmf with frame-aware filtering toggled, so its cost
+    // is measured in the same rounds.
+    let mut toggled = scene.clone();
+    toggled.render.frame_aware = !scene.render.frame_aware;
+    let vmf_bake = &bakes[Method::Vmf.index()];
+    let mut jobs: Vec<_> = Method::ALL
         .iter()
         .zip(&bakes)
         .map(|(m, b)| (Frame { scene: &scene, mesh: &mesh, bake: b, size: a.size }, *m))
         .collect();
+    jobs.push((Frame { scene: &toggled, mesh: &mesh, bake: vmf_bake, size: a.size }, Method::Vmf));
     let times = renderer.time_methods(&gpu, &jobs, a.frames).map_err(gpu_err)?;
-    for (m, t) in Method::ALL.iter().zip(&times) {
-        crate::outln!("| {m} | {:.2} ms | {:.2}× |", t.median_ms, t.median_ms / times[0].median_ms);
+    let on_off = |on: bool| if on { "on" } else { "off" };
+    for (i, t) in times.iter().enumerate() {
+        let name = match Method::ALL.get(i) {
+            Some(m) => m.to_string(),
+            None => format!("vmf, frame-aware {}", on_off(toggled.render.frame_aware)),
+        };
+        crate::outln!("| {name} | {:.2} ms | {:.2}× |", t.median_ms, t.median_ms / times[0].median_ms);
     }
+    let (t_scene, t_toggled) = (times[Method::Vmf.index()].median_ms, times[Method::ALL.len()].median_ms);
+    let (t_on, t_off) = if scene.render.frame_aware { (t_scene, t_toggled) } else { (t_toggled, t_scene) };
+    crate::outln!(
+        "\nframe-aware filtering (render.frame_aware): {} in the rows above; on vmf it costs {:+.0} %",
+        on_off(scene.render.frame_aware),
+        100.0 * (t_on / t_off - 1.0)
+    );
     crate::outln!("\nclock: {}; methods timed in turn, one frame each per round", times[0].clock);
     let reference = MeshRenderer::reference(&gpu).map_err(gpu_err)?;
     let kernels = match a.kernel {

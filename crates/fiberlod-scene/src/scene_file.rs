@@ -227,6 +227,17 @@ pub struct RenderSpec {
     /// which no filter of one footprint can give. `ssaa²` times the cost.
     #[serde(default = "default_taps")]
     pub ssaa: u32,
+    /// Frame-aware filtering (docs/MATH.md §10): fold the shading frame's
+    /// turn across each pixel, from its screen derivatives, into every
+    /// method's statistics, so that one shading point gives the mean over
+    /// the pixel's frames. On by default; `false` shades every statistic
+    /// in the frame of the pixel's centre. See `fiberlod::frame`.
+    #[serde(default = "default_frame_aware")]
+    pub frame_aware: bool,
+}
+
+fn default_frame_aware() -> bool {
+    true
 }
 
 /// Also `render.msaa`'s and `render.ssaa`'s default.
@@ -265,7 +276,15 @@ impl RenderSpec {
 
 impl Default for RenderSpec {
     fn default() -> Self {
-        RenderSpec { method: "vmf".into(), size: [960, 540], anisotropy: 1, taps: 1, msaa: 1, ssaa: 1 }
+        RenderSpec {
+            method: "vmf".into(),
+            size: [960, 540],
+            anisotropy: 1,
+            taps: 1,
+            msaa: 1,
+            ssaa: 1,
+            frame_aware: default_frame_aware(),
+        }
     }
 }
 
@@ -534,6 +553,12 @@ tiles = 16
         assert_eq!((s.render.taps, s.render.anisotropy, s.render.ssaa), (4, 8, 1));
         let s = SceneFile::parse(&format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nssaa = 3\n")).unwrap();
         assert_eq!(s.render.ssaa, 3);
+        // Frame-aware filtering is on unless the file turns it off.
+        assert!(s.render.frame_aware && SceneFile::parse(GOOD).unwrap().render.frame_aware);
+        let off = format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nframe_aware = false\n");
+        assert!(!SceneFile::parse(&off).unwrap().render.frame_aware);
+        let bad = format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nframe_aware = 1\n");
+        assert!(SceneFile::parse(&bad).unwrap_err().contains("frame_aware"));
     }
 
     #[test]

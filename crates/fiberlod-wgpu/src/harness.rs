@@ -468,4 +468,77 @@ mod tests {
             }
         }
     }
+
+    /// Frame-aware filtering (`frame.wgsl`) against `fiberlod::frame` on
+    /// 10⁴ random frames, derivatives from 1e-4 to 3 rad per pixel (past
+    /// `FRAME_SPREAD_MAX`, so the cap is covered) and mixtures of three
+    /// tangents: the rotation vectors, the turned mean and second moment,
+    /// to the harness's 1e-4 relative (f32 sin and cos on both sides).
+    #[test]
+    fn frame_functions_agree() {
+        use fiberlod::bake::sym3_outer;
+        use fiberlod::frame::{frame_rotation, rotation, FrameSpread};
+        let (gpu, h) = gpu();
+        let mut rng = Rng::new(13);
+        let p = Params::default();
+        let (mut inputs, mut cpu) = (Vec::new(), Vec::new());
+        for _ in 0..N {
+            let m = rotation(rng.unit_vector() * 3.0 * rng.next_f32()).transpose();
+            let rows = [m.row(0), m.row(1), m.row(2)];
+            let mut d = || {
+                let scale = 10f32.powf(rng.next_f32() * 4.5 - 4.0);
+                [0; 3].map(|_| rng.unit_vector() * scale)
+            };
+            let (dx, dy) = (d(), d());
+            let (mut mean, mut m2) = ([0.0f32; 4], [0.0f32; 6]);
+            for _ in 0..3 {
+                let (t, c) = (rng.unit_vector(), rng.next_f32());
+                mean = [mean[0] + c * t.x, mean[1] + c * t.y, mean[2] + c * t.z, mean[3] + c];
+                let o = sym3_outer(t, c);
+                m2 = [0, 1, 2, 3, 4, 5].map(|k| m2[k] + o[k]);
+            }
+            inputs.extend(rows.iter().chain(&dx).chain(&dy).map(|v| v4(*v, 0.0)));
+            inputs.extend([mean, [m2[0], m2[1], m2[2], m2[3]], [m2[4], m2[5], 0.0, 0.0]]);
+            let (wx, wy) = (frame_rotation(rows, dx), frame_rotation(rows, dy));
+            let sp = FrameSpread::over_pixel(wx, wy);
+            cpu.push((wx, wy, sp.apply_mean(mean), sp.apply_m2(&m2)));
+        }
+        let job = Job { entry: "frame_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: 5 * N };
+        let out = h.run(&gpu, &job).unwrap();
+        // Entries of a turned moment can cancel to near 0, so each is held
+        // to 1e-4 of its case's scale: |w| for the rotation vectors, the
+        // weight E[c] for the moments.
+        let mut worst = [0.0f32; 3];
+        for (i, (wx, wy, mean, m2)) in cpu.iter().enumerate() {
+            let o = &out[5 * i..5 * i + 5];
+            let w_scale = wx.length().max(wy.length());
+            let pairs: [(usize, f32, f32, f32); 14] = [
+                (0, o[0][0], wx.x, w_scale),
+                (0, o[0][1], wx.y, w_scale),
+                (0, o[0][2], wx.z, w_scale),
+                (0, o[1][0], wy.x, w_scale),
+                (0, o[1][1], wy.y, w_scale),
+                (0, o[1][2], wy.z, w_scale),
+                (1, o[2][0], mean[0], mean[3]),
+                (1, o[2][1], mean[1], mean[3]),
+                (1, o[2][2], mean[2], mean[3]),
+                (2, o[3][0], m2[0], mean[3]),
+                (2, o[3][1], m2[1], mean[3]),
+                (2, o[3][2], m2[2], mean[3]),
+                (2, o[3][3], m2[3], mean[3]),
+                (2, o[4][0], m2[4], mean[3]),
+            ];
+            for (what, g, c, scale) in pairs.into_iter().chain([(2, o[4][1], m2[5], mean[3])]) {
+                assert!(g.is_finite(), "case {i}: GPU value {g} is not finite");
+                let e = (g - c).abs() / scale.max(1e-30);
+                worst[what] = worst[what].max(e);
+                assert!(e <= 1e-4, "case {i}: GPU {g} vs CPU {c} (scale {scale})");
+            }
+            assert_eq!(o[2][3], mean[3], "case {i}: the weight is kept");
+        }
+        eprintln!(
+            "frame: worst error over scale: rotation vectors {:.1e}, mean {:.1e}, second moment {:.1e}",
+            worst[0], worst[1], worst[2]
+        );
+    }
 }

@@ -1,6 +1,7 @@
 // #import uniforms
 // #import filter
 // #import footprint
+// #import frame
 
 // Compute entry points that evaluate every WGSL function on arrays of
 // inputs, so tests can compare them with the Rust core.
@@ -138,4 +139,29 @@ fn footprint_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     let t = mip_kernel_texel(a.xy, a.z, size, inputs[3u * i + 1u].xyz);
     let d = inputs[3u * i + 2u];
     outputs[i] = vec4<f32>(f32(t.x), f32(t.y), lod_from_derivatives(d.xy, d.zw, size), 0.0);
+}
+
+// In: the frame's rows t, b, n; their derivatives along x (3) and y (3);
+// a mean (E[c t], E[c]); a second moment (xx, yy, zz, xy), (xz, yz).
+// Out: the rotation vectors wx and wy, then the turned mean and second
+// moment (`fiberlod::frame`).
+@compute @workgroup_size(64)
+fn frame_cases(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (i >= u.n) {
+        return;
+    }
+    let b = 12u * i;
+    let t = inputs[b].xyz;
+    let bt = inputs[b + 1u].xyz;
+    let n = inputs[b + 2u].xyz;
+    let wx = frame_rotation(t, bt, n, inputs[b + 3u].xyz, inputs[b + 4u].xyz, inputs[b + 5u].xyz);
+    let wy = frame_rotation(t, bt, n, inputs[b + 6u].xyz, inputs[b + 7u].xyz, inputs[b + 8u].xyz);
+    let sp = frame_spread_over_pixel(wx, wy);
+    let m2 = spread_m2(sp, Sym3(inputs[b + 10u], inputs[b + 11u].xy));
+    outputs[5u * i] = vec4<f32>(wx, 0.0);
+    outputs[5u * i + 1u] = vec4<f32>(wy, 0.0);
+    outputs[5u * i + 2u] = spread_mean(sp, inputs[b + 9u]);
+    outputs[5u * i + 3u] = m2.a;
+    outputs[5u * i + 4u] = vec4<f32>(m2.b, 0.0, 0.0);
 }

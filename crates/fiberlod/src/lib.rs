@@ -11,6 +11,7 @@
 //! | bake | [`bake`] | clusters, linear MIP pyramids, the `.flbake` file, the GPU layer layout |
 //! | filter | [`filter`] | the five filters of a footprint's statistics |
 //! | | [`footprint`] | the footprint of a pixel: LoD, anisotropic lookups, the MIP kernel |
+//! | | [`frame`] | frame-aware filtering: the shading frame's turn across a pixel |
 //! | render | [`ortho`] | the plane-ortho scene on the CPU and its standard configurations |
 //! | evaluate | [`reference`], [`metrics`] | the exact reference; MSE and relative MSE |
 //!
@@ -76,6 +77,7 @@ pub mod bsdf;
 pub mod error;
 pub mod filter;
 pub mod footprint;
+pub mod frame;
 pub mod fs;
 pub mod hash;
 pub mod image;

@@ -30,8 +30,8 @@ unless --fresh is given. Seeds are fixed (--seed) and written into the outputs."
 #[derive(Args)]
 pub struct EvalArgs {
     /// Reduced sweep for CI: 128x96 images, 128 spp, LoDs 0,2,4,6, configurations F1,F3,B1,B3, distances 1,2,4,
-    /// 2×2 shading points per pixel: 170 cells, a few minutes on two CPU cores with lavapipe. Options below
-    /// override it.
+    /// the mip reference at 2×2 shading points per pixel: 170 cells, a few minutes on two CPU cores with
+    /// lavapipe. Options below override it.
     #[arg(long)]
     pub quick: bool,
     /// Output folder.
@@ -83,11 +83,21 @@ pub struct EvalArgs {
     /// mip reference, so silhouettes cover their share of the pixel as in the jittered pixel reference).
     #[arg(long, default_value_t = 4)]
     pub msaa: u32,
-    /// Shading points per pixel along each axis on the perspective scenes, 1..=4 (render.ssaa: each frame is drawn
-    /// at N times its size and box-averaged, so a pixel spanning a fold is shaded at N² points, each with its own
-    /// footprint, for every method and the mip reference; N² times the cost) [default: 4; --quick: 2].
+    /// Shading points per pixel along each axis on the perspective scenes, 1..=4, for every method (render.ssaa:
+    /// each frame is drawn at N times its size and box-averaged, so a pixel spanning a fold is shaded at N²
+    /// points, each with its own footprint; N² times the cost). The default is the real-time setting, one point;
+    /// 4 is the quality comparison [default: 1].
     #[arg(long)]
     pub ssaa: Option<u32>,
+    /// Shading points per pixel along each axis of the mip reference, 1..=4: the MIP kernel at N² points per
+    /// pixel, each with its own frame, wi and wo, so that it holds the variation over the pixel that one
+    /// frame-aware shading point estimates; its --spp samples are spread over them [default: 4; --quick: 2].
+    #[arg(long)]
+    pub mip_ssaa: Option<u32>,
+    /// Frame-aware filtering on the mesh scenes, true or false (render.frame_aware: the shading frame's turn
+    /// across each pixel folded into every method's statistics; docs/MATH.md §10).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    pub frame_aware: bool,
     /// index.html embeds the images as data URIs while their files total at most this many MB, else links
     /// them (a report option: it does not enter params.json, and changing it recomputes nothing).
     #[arg(long, default_value_t = report::EMBED_MB)]
@@ -115,6 +125,8 @@ pub fn run(a: EvalArgs) -> Result<()> {
         k: a.k,
         msaa: a.msaa,
         ssaa: a.ssaa,
+        mip_ssaa: a.mip_ssaa,
+        frame_aware: a.frame_aware,
         embed_mb: a.embed_mb,
         fresh: a.fresh,
     })

@@ -50,6 +50,10 @@ pub struct SceneRenderArgs {
     /// finer LoD; four times the cost) [default: the scene's render.taps].
     #[arg(long)]
     pub taps: Option<u32>,
+    /// Frame-aware filtering, true or false: the shading frame's turn across each pixel folded into the method's
+    /// statistics (docs/MATH.md §10) [default: the scene's render.frame_aware, true unless it says otherwise].
+    #[arg(long, action = clap::ArgAction::Set)]
+    pub frame_aware: Option<bool>,
     /// Output linear EXR; a tonemapped PNG is written beside it.
     #[arg(short, long, default_value = "render.exr")]
     pub output: PathBuf,
@@ -68,6 +72,9 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
     }
     if let Some(s) = a.ssaa {
         scene.render.ssaa = one_of("--ssaa", s, &RenderSpec::SSAA).msg()?;
+    }
+    if let Some(f) = a.frame_aware {
+        scene.render.frame_aware = f;
     }
     let name = a.method.clone().unwrap_or_else(|| scene.render.method.clone());
     let method = match name.as_str() {

@@ -139,6 +139,7 @@ fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result
     }
     scene.render.msaa = spec.msaa;
     scene.render.ssaa = spec.ssaa;
+    scene.render.frame_aware = spec.frame_aware;
     // eval bakes every method itself, with the bake options it is defined on.
     let source = scene
         .texture
@@ -168,6 +169,15 @@ fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result
     Ok(SceneGpu { scene, pattern, map, bakes, ortho, mesh })
 }
 
+/// The `mip` reference's kernel as its record names it: `mip`, or `mip at
+/// 4×4 points` when it is drawn at several shading points per pixel.
+pub fn mip_kernel_name(mip_ssaa: u32) -> String {
+    match mip_ssaa {
+        1 => Kernel::Mip.name().into(),
+        n => format!("{} at {n}×{n} points", Kernel::Mip.name()),
+    }
+}
+
 fn clock_name(c: Clock) -> &'static str {
     match c {
         Clock::GpuTimestamps => "gpu-timestamps",
@@ -186,7 +196,8 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
     let methods = spec.method_list();
     let groups = spec.groups();
     let passes_per_cell = 16u64;
-    let ref_units = |g: &Group| if g.is_ortho() { passes_per_cell } else { 2 * spec.spp as u64 };
+    let mip_units = (spec.mip_passes() * spec.mip_ssaa * spec.mip_ssaa) as u64;
+    let ref_units = |g: &Group| if g.is_ortho() { passes_per_cell } else { spec.spp as u64 + mip_units };
     let todo_ref = |g: &Group| {
         read_json::<RefRecord>(&lay.ref_json(g)).is_none()
             || (!g.is_ortho() && read_json::<RefRecord>(&lay.ref_mip_json(g)).is_none())
@@ -368,9 +379,15 @@ fn run_group(
         (Some(_), Some(_)) => Some(Image::load_exr(&lay.image(&mip_stem, "exr")).map_err(e)?),
         (Some((_, rr)), None) => {
             let t0 = std::time::Instant::now();
-            let f = frame(&sg.bakes[0].1).expect("mesh scene");
+            // Drawn at mip_ssaa² shading points per pixel, each pass.
+            let mut fine = var.clone().expect("mesh scene");
+            fine.render.ssaa = spec.mip_ssaa;
+            let f =
+                Frame { scene: &fine, mesh: mesh.as_ref().expect("mesh scene"), bake: &sg.bakes[0].1, size: (w, h) };
             let seed = reference_seed(spec.seed, &mip_stem);
-            let (img, se) = supersampled_reference(rr, gpu, &f, spec.spp, seed, Kernel::Mip, |_, _| bar.inc(1))?;
+            let (passes, points) = (spec.mip_passes(), spec.mip_ssaa * spec.mip_ssaa);
+            let (img, se) =
+                supersampled_reference(rr, gpu, &f, passes, seed, Kernel::Mip, |_, _| bar.inc(points as u64))?;
             let mask = metrics::covered(&img, &img);
             let (stderr_mean, noise_rel_mse) = stderr_stats(&img, &se, &mask);
             img.save_exr(&lay.image(&mip_stem, "exr")).map_err(e)?;
@@ -379,9 +396,9 @@ fn run_group(
             let r = RefRecord {
                 id: mip_stem.clone(),
                 kind: "supersampled".into(),
-                spp: spec.spp,
+                spp: passes * points,
                 seed,
-                kernel: Kernel::Mip.name().into(),
+                kernel: mip_kernel_name(spec.mip_ssaa),
                 exposure: rec.exposure,
                 stderr_mean,
                 noise_rel_mse,

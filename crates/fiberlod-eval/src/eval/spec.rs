@@ -70,6 +70,17 @@ pub struct EvalSpec {
     /// alike; the pixel reference jitters instead.
     #[serde(default = "one")]
     pub ssaa: u32,
+    /// Shading points per pixel along each axis of the `mip` reference
+    /// (`render.ssaa` for its passes): the MIP kernel at each of
+    /// `mip_ssaa²` points, each with its own surface point, frame, wi and
+    /// wo, so that it holds the frame's variation over the pixel that
+    /// frame-aware filtering estimates at one point.
+    #[serde(default = "one")]
+    pub mip_ssaa: u32,
+    /// Frame-aware filtering on the mesh scenes (`render.frame_aware`), for
+    /// every method alike.
+    #[serde(default)]
+    pub frame_aware: bool,
     pub ppd: f32,
     pub reference_kernels: Vec<String>,
     /// `scene:FNV-1a 64 of its TOML`, so an edited scene file is noticed.
@@ -119,6 +130,10 @@ pub struct EvalArgs {
     pub msaa: u32,
     /// Shading points per pixel along each axis.
     pub ssaa: Option<u32>,
+    /// Shading points per pixel along each axis of the `mip` reference.
+    pub mip_ssaa: Option<u32>,
+    /// Frame-aware filtering on the mesh scenes.
+    pub frame_aware: bool,
     /// index.html embeds images while their files total at most this many MB.
     pub embed_mb: f64,
     /// Discard the records in the output folder first.
@@ -193,8 +208,10 @@ impl EvalSpec {
         let taps = one_of("--taps", a.taps, &RenderSpec::TAPS)?;
         let anisotropy = anisotropy_flag(a.anisotropy.unwrap_or(DEFAULT_ANISOTROPY))?;
         let msaa = one_of("--msaa", a.msaa, &RenderSpec::MSAA)?;
-        let ssaa = one_of("--ssaa", a.ssaa.unwrap_or(if quick { 2 } else { 4 }), &RenderSpec::SSAA)?;
+        let ssaa = one_of("--ssaa", a.ssaa.unwrap_or(1), &RenderSpec::SSAA)?;
         RenderSpec::check_size(size, ssaa).map_err(|e| format!("--{e}"))?;
+        let mip_ssaa = one_of("--mip-ssaa", a.mip_ssaa.unwrap_or(if quick { 2 } else { 4 }), &RenderSpec::SSAA)?;
+        RenderSpec::check_size(size, mip_ssaa).map_err(|e| format!("--mip-ssaa: {e}"))?;
         if let Some(k) = a.k.filter(|k| !(1..=fiberlod::bake::K_MAX).contains(k)) {
             return Err(format!("-k {k}: use 1..={} clusters per texel", fiberlod::bake::K_MAX));
         }
@@ -239,12 +256,21 @@ impl EvalSpec {
             k: a.k,
             msaa,
             ssaa,
+            mip_ssaa,
+            frame_aware: a.frame_aware,
             ppd: metrics::DEFAULT_PPD,
             reference_kernels: REFERENCE_KERNELS.iter().map(|k| k.name().to_string()).collect(),
             scene_digests,
             version: env!("CARGO_PKG_VERSION").into(),
             code_digest: env!("FIBERLOD_CELLS_DIGEST").into(),
         })
+    }
+
+    /// The `mip` reference's passes: `spp` shading points per pixel in
+    /// all, `mip_ssaa²` in each pass, and at least 2 passes (its standard
+    /// error needs two).
+    pub fn mip_passes(&self) -> u32 {
+        (self.spp / (self.mip_ssaa * self.mip_ssaa)).max(2)
     }
 
     pub fn method_list(&self) -> Vec<Method> {

@@ -24,16 +24,19 @@ fn method_id(frame: &Frame, method: Method) -> Result<u32, GpuError> {
 
 /// The footprint lookups a pipeline compiles in (`mesh_common.wgsl`'s
 /// TAPS and ANISO): `taps` fixed ones (1, or 4 quarters), or, with `aniso`
-/// above 1, up to `aniso` along each pixel's major axis.
+/// above 1, up to `aniso` along each pixel's major axis; and whether the
+/// scene shader turns them by the pixel's frame spread (`mesh.wgsl`'s
+/// FRAME, `render.frame_aware`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 struct Taps {
     taps: u32,
     aniso: u32,
+    frame: bool,
 }
 
 impl Taps {
     fn of(r: &RenderSpec) -> Taps {
-        Taps { taps: r.taps, aniso: r.anisotropy as u32 }
+        Taps { taps: r.taps, aniso: r.anisotropy as u32, frame: r.frame_aware }
     }
 }
 
@@ -115,7 +118,7 @@ impl MeshRenderer {
                 // Cloth is seen from both sides; nothing is culled.
                 let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
                 let (t, a) = (("TAPS", taps.taps as f64), ("ANISO", taps.aniso as f64));
-                let scene_constants = [("METHOD", id as f64), ("K", k as f64), t, a];
+                let scene_constants = [("METHOD", id as f64), ("K", k as f64), t, a, ("FRAME", taps.frame as u32 as f64)];
                 let reference_constants = [("KERNEL", id as f64), t, a];
                 let constants: &[(&str, f64)] =
                     if self.shader == "reference" { &reference_constants } else { &scene_constants };
@@ -824,6 +827,82 @@ mod tests {
         huge.render.ssaa = 4;
         let e = mr.render(&gpu, &frame(&huge, (4096, 8)), Method::Vmf).unwrap_err().to_string();
         assert!(e.contains("4096x8 × ssaa 4"), "{e}");
+    }
+
+    /// Frame-aware filtering on a flat plane: the frame does not turn, its
+    /// derivatives are exactly 0, and every method's image is unchanged to
+    /// f32 rounding (1e-6 relative; the identity maps are applied).
+    #[test]
+    fn frame_aware_filtering_is_a_no_op_on_a_plane() {
+        let gpu = crate::device::test_gpu();
+        let mr = MeshRenderer::new(&gpu).unwrap();
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let (mut on, mesh, px, _) = top_view_scene(2.0);
+        on.render.frame_aware = true;
+        let mut off = on.clone();
+        off.render.frame_aware = false;
+        let gb = GpuBake::new(&gpu, &Bake::new(&map, BakeOptions::default()).unwrap()).unwrap();
+        for m in Method::ALL {
+            let draw = |scene| mr.render(&gpu, &Frame { scene, mesh: &mesh, bake: &gb, size: (px, px) }, m).unwrap();
+            let (a, b) = (draw(&on), draw(&off));
+            let worst = a
+                .data
+                .iter()
+                .zip(&b.data)
+                .map(|(x, y)| ((*x - *y).abs() / y.abs().max(glam::Vec3::splat(1e-4))).max_element())
+                .fold(0.0f32, f32::max);
+            assert!(worst <= 1e-6, "{m}: frame-aware changed a flat plane by {worst:e}");
+        }
+    }
+
+    /// A cylinder of radius 0.15 wound with fibres (a constant tangent map:
+    /// every fibre runs around it), seen side-on and orthographically so
+    /// that the 24² view lies inside its outline (no silhouette): the only
+    /// spread within a pixel is the frame's turn, 0.10–0.17 rad per pixel.
+    /// The reference is the `mip` kernel drawn at 4 × 4 shading points per
+    /// pixel, which holds the frames' variation. Frame-aware filtering must
+    /// at least halve each widening method's error, and bring moments and
+    /// vmf within 2e-4 of it (they carry the turned second moments; the
+    /// reference's own noise is ~1e-6 here, from 16 passes over a
+    /// constant map). Naive shades the normalised mean, which a symmetric
+    /// turn leaves in place, so it is not held to it.
+    #[test]
+    fn frame_aware_filtering_follows_the_turning_frame() {
+        let gpu = crate::device::test_gpu();
+        let (mr, rr) = (MeshRenderer::new(&gpu).unwrap(), MeshRenderer::reference(&gpu).unwrap());
+        let texel = fiberlod::texture::Texel { t: glam::Vec3::X, c: 1.0 };
+        let map = fiberlod::TangentMap::new(64, 64, vec![texel; 64 * 64]).unwrap();
+        let r = 0.15;
+        let mesh = Mesh::grid(128, 8, 4.0, 4.0, |s, t| {
+            let a = std::f32::consts::PI * s;
+            glam::Vec3::new(r * a.cos(), r * a.sin(), t - 0.5)
+        });
+        let text = "[mesh]\nkind = \"plane\"\nsize = 1.0\n[camera]\nkind = \"orthographic\"\n\
+                    eye = [0.0, 3.0, 0.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, 1.0]\nheight = 0.24\n\
+                    [[light]]\nkind = \"directional\"\ntowards = [0.5, 0.8, 0.33]\nirradiance = 1.0\n\
+                    [texture]\nmap = \"builtin:knit\"\ntiles = 4.0\n";
+        let mut on = SceneFile::parse(text).unwrap();
+        on.render.frame_aware = true;
+        let mut off = on.clone();
+        off.render.frame_aware = false;
+        let mut fine = on.clone();
+        fine.render.ssaa = 4;
+        let gb = GpuBake::new(&gpu, &Bake::new(&map, BakeOptions::default()).unwrap()).unwrap();
+        let size = (24, 24);
+        let frame = |scene| Frame { scene, mesh: &mesh, bake: &gb, size };
+        let reference = rr.supersample(&gpu, &frame(&fine), 16, 3, Kernel::Mip, |_, _| {}).unwrap().0;
+        assert!(reference.data.iter().all(|v| v.min_element() > 0.0), "the view lies inside the cylinder");
+        for m in [Method::Toksvig, Method::Moments, Method::VmfPaper, Method::Vmf] {
+            let e = |scene| rel_mse(&mr.render(&gpu, &frame(scene), m).unwrap(), &reference).unwrap();
+            let (e_off, e_on) = (e(&off), e(&on));
+            eprintln!("{m}: frame-aware off {e_off:.3e}, on {e_on:.3e}");
+            assert!(e_on <= 0.5 * e_off, "{m}: frame-aware {e_on:e} against {e_off:e} without");
+            if matches!(m, Method::Moments | Method::Vmf) {
+                assert!(e_on <= 2e-4, "{m}: {e_on:e}");
+            }
+        }
     }
 
     /// The LoD the mesh path derives for `view`'s square pixels on a

@@ -9,10 +9,29 @@
 // The method (`Method::index`) and the bake's K, compiled in per pipeline.
 override METHOD: u32 = 4u;
 override K: u32 = 16u;
+// Frame-aware filtering (`render.frame_aware`): 1 folds the frame's turn
+// across the pixel into every statistic read (`frame_spread`), 0 does not.
+override FRAME: u32 = 1u;
 
 // One layer of the statistics over the footprint (tap).
 fn stat(f: Footprint, layer: u32) -> vec4<f32> {
     return textureSampleLevel(stats, samp, f.uv, layer, f.lod);
+}
+
+// A first moment (E[c t], E[c]) as the pixel's frames see it.
+fn turned_mean(sp: FrameSpread, m: vec4<f32>) -> vec4<f32> {
+    if (FRAME == 0u) {
+        return m;
+    }
+    return spread_mean(sp, m);
+}
+
+// A second moment as the pixel's frames see it.
+fn turned_m2(sp: FrameSpread, a: vec4<f32>, b: vec2<f32>) -> Sym3 {
+    if (FRAME == 0u) {
+        return Sym3(a, b);
+    }
+    return spread_m2(sp, Sym3(a, b));
 }
 
 @fragment
@@ -20,25 +39,31 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     let to_local = to_local_frame(in);
     let wo = to_local * to_eye(in.world);
     let fp = footprint(in.uv);
+    var sp = frame_spread_none();
+    if (FRAME != 0u) {
+        sp = frame_spread(to_local);
+    }
     let n = tap_count(fp);
     var out = vec3<f32>(0.0);
     for (var s = 0u; s < n; s++) {
-        out += shade(tap(fp, s, n), in, to_local, wo);
+        out += shade(tap(fp, s, n), sp, in, to_local, wo);
     }
     return vec4<f32>(out / f32(n), 1.0);
 }
 
-// The filter over one footprint (tap), under every light.
-fn shade(fp: Footprint, in: VsOut, to_local: mat3x3<f32>, wo: vec3<f32>) -> vec3<f32> {
+// The filter over one footprint (tap), its statistics turned by the
+// pixel's frame spread `sp`, under every light.
+fn shade(fp: Footprint, sp: FrameSpread, in: VsOut, to_local: mat3x3<f32>, wo: vec3<f32>) -> vec3<f32> {
     var out = vec3<f32>(0.0);
     if (METHOD <= METHOD_MOMENTS) {
-        let mean = stat(fp, LAYER_MEAN);
+        let mean = turned_mean(sp, stat(fp, LAYER_MEAN));
         // Only moments reads the second moments.
         var m2a = vec4<f32>(0.0);
         var m2b = vec2<f32>(0.0);
         if (METHOD == METHOD_MOMENTS) {
-            m2a = stat(fp, LAYER_M2A);
-            m2b = stat(fp, LAYER_M2B).xy;
+            let m2 = turned_m2(sp, stat(fp, LAYER_M2A), stat(fp, LAYER_M2B).xy);
+            m2a = m2.a;
+            m2b = m2.b;
         }
         for (var i = 0u; i < u.n_lights; i++) {
             let l = light_at(i, in.world);
@@ -63,18 +88,20 @@ fn shade(fp: Footprint, in: VsOut, to_local: mat3x3<f32>, wo: vec3<f32>) -> vec3
             irr[i] = l[1].rgb;
         }
         for (var j = 0u; j < K; j++) {
-            let cl = stat(fp, layer_cluster(K, j));
+            let raw = stat(fp, layer_cluster(K, j));
             // A cluster absent from every tap contributes nothing (both
             // cluster functions return 0 for it): skip its reads too.
-            if (cl.w <= 0.0) {
+            if (raw.w <= 0.0) {
                 continue;
             }
+            let cl = turned_mean(sp, raw);
             var ca = vec4<f32>(0.0);
             var cb = vec2<f32>(0.0);
             // vmf-paper bakes carry no second moments.
             if (METHOD == METHOD_VMF) {
-                ca = stat(fp, layer_cluster_m2a(K, j));
-                cb = pair_half(stat(fp, layer_cluster_m2b(K, j)), j);
+                let m2 = turned_m2(sp, stat(fp, layer_cluster_m2a(K, j)), pair_half(stat(fp, layer_cluster_m2b(K, j)), j));
+                ca = m2.a;
+                cb = m2.b;
             }
             for (var i = 0u; i < u.n_lights; i++) {
                 var f = vec3<f32>(0.0);

@@ -1,6 +1,7 @@
 // #import uniforms
 // #import bcsdf
 // #import footprint
+// #import frame
 
 // What every mesh pass shares: the scene uniforms and bindings, the vertex
 // stage, lights, and the per-fragment shading frame.
@@ -59,6 +60,17 @@ fn to_local_frame(in: VsOut) -> mat3x3<f32> {
     let t = normalize(in.t - n * dot(in.t, n));
     let b = cross(n, t) * select(-1.0, 1.0, dot(cross(n, t), in.b) >= 0.0);
     return transpose(mat3x3<f32>(t, b, n));
+}
+
+// The frame's turn across the pixel (`fiberlod::frame`), from the screen
+// derivatives of the rows of `to_local`: the rotation vectors per pixel
+// along x and y, folded into the box's mean by the four-point rule. Takes
+// derivatives: call it in uniform control flow.
+fn frame_spread(to_local: mat3x3<f32>) -> FrameSpread {
+    let f = transpose(to_local);
+    let wx = frame_rotation(f[0], f[1], f[2], dpdx(f[0]), dpdx(f[1]), dpdx(f[2]));
+    let wy = frame_rotation(f[0], f[1], f[2], dpdy(f[0]), dpdy(f[1]), dpdy(f[2]));
+    return frame_spread_over_pixel(wx, wy);
 }
 
 // The direction towards the camera: eye.w = 1 is a perspective eye point,

@@ -185,6 +185,8 @@ pub const CONSTANTS: &[(&str, Value)] = &[
     ("R_EPS", Value::F32(crate::vmf::R_EPS)),
     ("TILT_MAX_SIGMA", Value::F32(crate::filter::TILT_MAX_SIGMA)),
     ("NODE_VAR_FLOOR", Value::F32(crate::filter::NODE_VAR_FLOOR)),
+    ("FRAME_GL_NODE", Value::F32(crate::frame::FRAME_GL_NODE)),
+    ("FRAME_SPREAD_MAX", Value::F32(crate::frame::FRAME_SPREAD_MAX)),
     ("ANISO_LOD_BIAS", Value::F32(crate::footprint::ANISO_LOD_BIAS)),
     ("GRID_LOD_BIAS", Value::F32(crate::footprint::GRID_LOD_BIAS)),
     ("K_MAX", Value::U32(crate::bake::K_MAX as u32)),

@@ -21,8 +21,8 @@ pub mod contract;
 use std::collections::HashMap;
 
 /// The library's shader modules, by name: the WGSL twins of
-/// [`crate::bsdf`], [`crate::vmf`], [`crate::footprint`] and
-/// [`crate::filter`], each beside its Rust file, and the generated
+/// [`crate::bsdf`], [`crate::vmf`], [`crate::footprint`],
+/// [`crate::filter`] and [`crate::frame`], each beside its Rust file, and the generated
 /// `contract`.
 pub fn modules() -> Vec<(&'static str, String)> {
     vec![
@@ -31,6 +31,7 @@ pub fn modules() -> Vec<(&'static str, String)> {
         ("footprint", include_str!("../footprint.wgsl").into()),
         ("vmf", include_str!("../vmf.wgsl").into()),
         ("filter", include_str!("../filter/filter.wgsl").into()),
+        ("frame", include_str!("../frame.wgsl").into()),
     ]
 }
 
