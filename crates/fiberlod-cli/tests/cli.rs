@@ -493,6 +493,16 @@ fn render_a_shipped_scene() {
     assert!(tmp.path("dress-ssaa.exr").exists());
     let args = ["render", scene, "--ssaa", "0"];
     assert_error(&tmp.run(&args), &args, &["--ssaa 0", "1, 2, 3 or 4"]);
+    // Frame-aware filtering is the scene's default; the flag turns it off,
+    // which changes the folded dress's image.
+    let args = ["render", scene, "--size", "48x40", "--frame-aware", "false", "-o", "dress-flat.exr"];
+    let out = tmp.run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let load = |f: &str| fiberlod::Image::load_exr(&tmp.path(f)).unwrap();
+    let (on, off) = (load("dress.exr"), load("dress-flat.exr"));
+    assert_ne!(on.data, off.data, "frame-aware filtering changes a folded mesh");
+    let args = ["render", scene, "--frame-aware", "maybe"];
+    assert_error(&tmp.run(&args), &args, &["--frame-aware", "maybe"]);
     let args = ["render", scene, "--size", "3000x20", "--ssaa", "3"];
     assert_error(&tmp.run(&args), &args, &["--size 3000x20 × ssaa 3"]);
     let args = ["render", scene, "--method", "reference", "--spp", "0"];

@@ -90,14 +90,21 @@ pub fn write(
     if !mip_rows.is_empty() {
         let mip_groups: Vec<Group> =
             groups.iter().filter(|g| mip_rows.iter().any(|r| r.scene == g.scene)).cloned().collect();
-        summary_md += &summary_markdown(
-            spec,
-            &mip_groups,
-            &mip_rows,
-            &summarize(&mip_rows),
-            " against the MIP-kernel reference (the filter's error alone)",
-            false,
-        );
+        // Drawn at the methods' shading points, the MIP-kernel reference
+        // reads the same footprints: the error is the filter's alone. At
+        // more points it also holds what the fewer points miss.
+        let title = if spec.mip_ssaa == spec.ssaa {
+            " against the MIP-kernel reference (the filter's error alone)".to_string()
+        } else {
+            format!(
+                " against the MIP-kernel reference at {} shading points per pixel (the filter's error and what {} point{} per pixel miss{})",
+                ssaa_text(spec.mip_ssaa),
+                ssaa_text(spec.ssaa),
+                if spec.ssaa > 1 { "s" } else { "" },
+                if spec.ssaa > 1 { "" } else { "es" },
+            )
+        };
+        summary_md += &summary_markdown(spec, &mip_groups, &mip_rows, &summarize(&mip_rows), &title, false);
     }
     let all = devices(rows);
     let device_text = if all.len() > 1 {
