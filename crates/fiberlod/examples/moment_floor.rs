@@ -15,8 +15,10 @@
 //!    moments in the tangent plane at `μ = normalize(first moment)`, with the
 //!    covariance of `second moment / w` projected onto the plane, mapped to
 //!    the sphere by the exponential map, and the texel response integrated
-//!    over it by a 16×16 tensor Gauss–Hermite rule along the principal axes
-//!    (essentially exact for this model): the best a filter can do that
+//!    over it along the principal axes, twice: by a 16×16 tensor
+//!    Gauss–Hermite rule, and by adaptive cubature (converged; the response
+//!    near grazing has features much narrower than a wide cluster, which the
+//!    fixed rule samples erratically). This is the best a filter can do that
 //!    models each cluster as the Gaussian of its moments.
 //! 3. **Moment twins**: for each pixel and cluster, the two reweightings of
 //!    the cluster's own texel tangents (measures `v ≥ 0` on them) with
@@ -54,7 +56,7 @@ use rayon::prelude::*;
 type Res<T> = Result<T, Box<dyn Error>>;
 
 /// Points of the Gauss–Hermite rule per axis.
-const GH_POINTS: usize = 32;
+const GH_POINTS: usize = 16;
 /// The smallest image side, in pixels. A view at LoD L is widened to
 /// `n / 2^L` pixels where that is larger, so that every view covers the whole
 /// `n`-texel tile (at LoD 1 a 64-pixel view would see only a quarter of it);
@@ -85,8 +87,9 @@ fn main() -> Res<()> {
          a pixel at LoD L covers 2^L × 2^L texels exactly"
     );
     println!(
-        "columns: relative MSE against the exact reference of vmf and of the per-cluster Gaussian model \
-         (16×16 Gauss–Hermite); twins bound = mse(R₊, R₋)/4 / mean(ref²) over the two reweightings of each \
+        "columns: relative MSE against the exact reference of vmf and of the per-cluster Gaussian model, \
+         integrated by the {GH_POINTS}×{GH_POINTS} Gauss–Hermite rule and by adaptive cubature (estimated error \
+         < {ADAPTIVE_TOL:.0e} of each cluster's integral, at most {ADAPTIVE_MAX_SPLITS} splits); twins bound = mse(R₊, R₋)/4 / mean(ref²) over the two reweightings of each \
          cluster's own tangents with its (w, first, second) moments that maximise and minimise the response, \
          a relative MSE that no two-moment filter can guarantee; σ_max = mean over pixels of the \
          w-weighted largest principal standard deviation of the clusters"
@@ -105,15 +108,21 @@ fn main() -> Res<()> {
             let cfg = ortho::config(id)?;
             let view = view_at(0, map.width());
             let exact = reference::render(&map, &params, &view, cfg.wi(), cfg.wo());
-            let (model, _) = gaussian_model(&bake, &params, &gh, &view, cfg.wi(), cfg.wo())?;
+            let (hermite, _) = gaussian_model(&bake, &params, Rule::Hermite(&gh), &view, cfg.wi(), cfg.wo())?;
+            let (adaptive, _) = gaussian_model(&bake, &params, Rule::Adaptive, &view, cfg.wi(), cfg.wo())?;
             println!(
-                "LoD 0 check, {id}: Gaussian model vs exact reference, relative MSE {:.1e}",
-                rel_mse(&model, &exact)?
+                "LoD 0 check, {id}: Gaussian model vs exact reference, relative MSE {:.1e} (GH {GH_POINTS}²), \
+                 {:.1e} (adaptive)",
+                rel_mse(&hermite, &exact)?,
+                rel_mse(&adaptive, &exact)?
             );
         }
         println!();
-        println!("| config | LoD | vmf rel MSE | Gaussian-model rel MSE | twins bound (own tangents) | σ_max (°) |");
-        println!("|---|---|---|---|---|---|");
+        println!(
+            "| config | LoD | vmf rel MSE | Gaussian model, GH {GH_POINTS}² | Gaussian model, adaptive | \
+             twins bound (own tangents) | σ_max (°) |"
+        );
+        println!("|---|---|---|---|---|---|---|");
         let mut worst_moment = 0f64;
         let mut worst_stats = 0f64;
         for id in CONFIG_IDS {
@@ -123,15 +132,17 @@ fn main() -> Res<()> {
                 let view = view_at(lod, map.width());
                 let exact = reference::render(&map, &params, &view, wi, wo);
                 let vmf = ortho::render(&bake, Method::Vmf.filter(params).as_ref(), &view, wi, wo)?;
-                let (model, sigma_deg) = gaussian_model(&bake, &params, &gh, &view, wi, wo)?;
+                let (hermite, sigma_deg) = gaussian_model(&bake, &params, Rule::Hermite(&gh), &view, wi, wo)?;
+                let (adaptive, _) = gaussian_model(&bake, &params, Rule::Adaptive, &view, wi, wo)?;
                 let tw = twins(&map, &bake, &params, &view, wi, wo)?;
                 worst_moment = worst_moment.max(tw.moment_error);
                 worst_stats = worst_stats.max(tw.stats_error);
                 let bound = mse(&tw.plus, &tw.minus)? / 4.0 / mean_square(&exact);
                 println!(
-                    "| {id} | {lod} | {:.2e} | {:.2e} | {:.2e} | {sigma_deg:.2} |",
+                    "| {id} | {lod} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {sigma_deg:.2} |",
                     rel_mse(&vmf, &exact)?,
-                    rel_mse(&model, &exact)?,
+                    rel_mse(&hermite, &exact)?,
+                    rel_mse(&adaptive, &exact)?,
                     bound
                 );
             }
@@ -299,23 +310,141 @@ impl ClusterGauss {
         ClusterGauss::new(DVec3::new(cl[0].into(), cl[1].into(), cl[2].into()), cl[3].into(), m2.map(f64::from))
     }
 
-    /// The tangent at Gauss–Hermite node `(a, b)`.
-    fn node(&self, gh: &GaussHermite, a: usize, b: usize) -> DVec3 {
-        let [(u1, l1), (u2, l2)] = self.axes;
-        exp_map(self.mu, u1 * (l1.sqrt() * gh.nodes[a]) + u2 * (l2.sqrt() * gh.nodes[b]))
-    }
-
     /// `E[response(t, c = 1)]` over the Gaussian (without the weight `w`).
-    fn mean_response(&self, gh: &GaussHermite, p: &Params, wi: Vec3, wo: Vec3) -> DVec3 {
-        let mut sum = DVec3::ZERO;
-        for a in 0..gh.nodes.len() {
-            for b in 0..gh.nodes.len() {
-                let t = self.node(gh, a, b).as_vec3();
-                sum += response(p, t, 1.0, wi, wo).as_dvec3() * (gh.weights[a] * gh.weights[b]);
+    fn mean_response(&self, rule: Rule, p: &Params, wi: Vec3, wo: Vec3) -> DVec3 {
+        let [(u1, l1), (u2, l2)] = self.axes;
+        let (s1, s2) = (l1.sqrt(), l2.sqrt());
+        let f = |x: f64, y: f64| response(p, exp_map(self.mu, u1 * (s1 * x) + u2 * (s2 * y)).as_vec3(), 1.0, wi, wo);
+        match rule {
+            Rule::Hermite(gh) => {
+                let mut sum = DVec3::ZERO;
+                for (x, wx) in gh.nodes.iter().zip(&gh.weights) {
+                    for (y, wy) in gh.nodes.iter().zip(&gh.weights) {
+                        sum += f(*x, *y).as_dvec3() * (wx * wy);
+                    }
+                }
+                sum
             }
+            Rule::Adaptive => adaptive_normal_2d(|x, y| f(x, y).as_dvec3()),
         }
-        sum
     }
+}
+
+/// How the Gaussian model integrates the response over a cluster.
+#[derive(Clone, Copy)]
+enum Rule<'a> {
+    /// The tensor Gauss–Hermite rule along the principal axes.
+    Hermite(&'a GaussHermite),
+    /// [`adaptive_normal_2d`].
+    Adaptive,
+}
+
+/// 5-point Gauss–Legendre rule on [−1, 1]: (node, weight).
+const GL5: [(f64, f64); 5] = [
+    (-0.906_179_845_938_664, 0.236_926_885_056_189_1),
+    (-0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+    (0.0, 0.568_888_888_888_888_9),
+    (0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+    (0.906_179_845_938_664, 0.236_926_885_056_189_1),
+];
+/// 3-point Gauss–Legendre rule on [−1, 1], the error estimate's companion.
+const GL3: [(f64, f64); 3] =
+    [(-0.774_596_669_241_483_4, 5.0 / 9.0), (0.0, 8.0 / 9.0), (0.774_596_669_241_483_4, 5.0 / 9.0)];
+/// The adaptive rule covers `[−6, 6]²` standard deviations: the normal's
+/// mass outside is 4e-9.
+const ADAPTIVE_HALF_WIDTH: f64 = 6.0;
+/// Its target: estimated error below this fraction of the integral (a
+/// pixel off by 1e-3 adds at most 1e-6 to a relative MSE; 1e-4 moves the
+/// tables' entries by under 1%).
+const ADAPTIVE_TOL: f64 = 1e-3;
+/// Its budget of cells split per integral.
+const ADAPTIVE_MAX_SPLITS: usize = 200;
+/// Its starting grid, cells per side.
+const ADAPTIVE_START: usize = 3;
+
+/// One square cell of [`adaptive_normal_2d`], ordered by its error estimate.
+struct Cell {
+    x0: f64,
+    y0: f64,
+    side: f64,
+    value: DVec3,
+    /// The rule's integral of the density alone over the cell.
+    mass: f64,
+    err: f64,
+}
+
+impl PartialEq for Cell {
+    fn eq(&self, other: &Self) -> bool {
+        self.err.total_cmp(&other.err).is_eq()
+    }
+}
+impl Eq for Cell {}
+impl PartialOrd for Cell {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Cell {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.err.total_cmp(&other.err)
+    }
+}
+
+/// `E[f(ξ1, ξ2)]` for independent standard normals `ξ1, ξ2`, by globally
+/// adaptive cubature: `[−6, 6]²` in 3×3 cells, each integrated by the 5×5
+/// Gauss–Legendre rule with the 3×3 rule's difference as its error
+/// estimate, always splitting the cell of largest error into four, until
+/// the summed estimate is below [`ADAPTIVE_TOL`] of the integral. The
+/// response has features far narrower than a wide cluster (near grazing the
+/// azimuth φ turns through 180° close to t = ±wi, ±wo), which a fixed
+/// Gauss–Hermite rule samples erratically.
+fn adaptive_normal_2d(f: impl Fn(f64, f64) -> DVec3) -> DVec3 {
+    let density = |x: f64| (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    let cell = |x0: f64, y0: f64, side: f64| {
+        let r = 0.5 * side;
+        let (cx, cy) = (x0 + r, y0 + r);
+        let rule = |nodes: &[(f64, f64)]| {
+            let (mut sum, mut mass) = (DVec3::ZERO, 0f64);
+            for (a, wa) in nodes {
+                for (b, wb) in nodes {
+                    let (x, y) = (cx + r * a, cy + r * b);
+                    let w = wa * wb * r * r * density(x) * density(y);
+                    sum += f(x, y) * w;
+                    mass += w;
+                }
+            }
+            (sum, mass)
+        };
+        let (value, mass) = rule(&GL5);
+        Cell { x0, y0, side, value, mass, err: (value - rule(&GL3).0).abs().element_sum() }
+    };
+    let side = 2.0 * ADAPTIVE_HALF_WIDTH / ADAPTIVE_START as f64;
+    let start = |i: usize| -ADAPTIVE_HALF_WIDTH + side * i as f64;
+    let mut cells: std::collections::BinaryHeap<Cell> = (0..ADAPTIVE_START * ADAPTIVE_START)
+        .map(|i| cell(start(i % ADAPTIVE_START), start(i / ADAPTIVE_START), side))
+        .collect();
+    let (mut total, mut err) = cells.iter().fold((DVec3::ZERO, 0f64), |(t, e), c| (t + c.value, e + c.err));
+    for _ in 0..ADAPTIVE_MAX_SPLITS {
+        if err <= ADAPTIVE_TOL * total.element_sum().abs() + 1e-12 {
+            break;
+        }
+        let Some(c) = cells.pop() else { break };
+        let (mut value, mut e) = (-c.value, -c.err);
+        let h = 0.5 * c.side;
+        for (dx, dy) in [(0.0, 0.0), (h, 0.0), (0.0, h), (h, h)] {
+            let child = cell(c.x0 + dx, c.y0 + dy, h);
+            value += child.value;
+            e += child.err;
+            cells.push(child);
+        }
+        total += value;
+        err += e;
+    }
+    // The sum afresh, free of the running sums' rounding, over the rule's
+    // own mass (1 up to the truncation and the rule's error on the density),
+    // so that a constant integrates exactly.
+    let (value, mass) = cells.iter().fold((DVec3::ZERO, 0f64), |(v, m), c| (v + c.value, m + c.mass));
+    value / mass
 }
 
 /// The point at geodesic offset `d` (⊥ μ) from μ.
@@ -331,14 +460,7 @@ fn exp_map(mu: DVec3, d: DVec3) -> DVec3 {
 /// largest principal standard deviation in degrees, weighted by `w_j`.
 /// Each pixel reads its statistics as `ortho::render` does: `bake.sample`
 /// at the pixel's centre `view.uv` and the view's LoD.
-fn gaussian_model(
-    bake: &Bake,
-    p: &Params,
-    gh: &GaussHermite,
-    view: &OrthoView,
-    wi: Vec3,
-    wo: Vec3,
-) -> Res<(Image, f64)> {
+fn gaussian_model(bake: &Bake, p: &Params, rule: Rule, view: &OrthoView, wi: Vec3, wo: Vec3) -> Res<(Image, f64)> {
     bake.check_lod(view.lod)?;
     let n = bake.levels[0].width;
     let px = per_footprint(view, n, |x, y| {
@@ -348,7 +470,7 @@ fn gaussian_model(
         let (mut radiance, mut sigma, mut weight) = (DVec3::ZERO, 0f64, 0f64);
         for j in 0..stats.clusters.len() {
             if let Some(g) = ClusterGauss::from_stats(&stats, j) {
-                radiance += g.mean_response(gh, p, wi, wo) * g.w;
+                radiance += g.mean_response(rule, p, wi, wo) * g.w;
                 sigma += g.w * g.axes[0].1.sqrt().to_degrees();
                 weight += g.w;
             }
