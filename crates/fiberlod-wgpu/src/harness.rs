@@ -473,7 +473,8 @@ mod tests {
     /// 10⁴ random frames, derivatives from 1e-4 to 3 rad per pixel (past
     /// `FRAME_SPREAD_MAX`, so the cap is covered) and mixtures of three
     /// tangents: the rotation vectors, the turned mean and second moment,
-    /// to the harness's 1e-4 relative (f32 sin and cos on both sides).
+    /// each entry to 1e-4 of its case's scale (f32 sin and cos on both
+    /// sides).
     #[test]
     fn frame_functions_agree() {
         use fiberlod::bake::sym3_outer;
@@ -511,28 +512,22 @@ mod tests {
         let mut worst = [0.0f32; 3];
         for (i, (wx, wy, mean, m2)) in cpu.iter().enumerate() {
             let o = &out[5 * i..5 * i + 5];
-            let w_scale = wx.length().max(wy.length());
-            let pairs: [(usize, f32, f32, f32); 14] = [
-                (0, o[0][0], wx.x, w_scale),
-                (0, o[0][1], wx.y, w_scale),
-                (0, o[0][2], wx.z, w_scale),
-                (0, o[1][0], wy.x, w_scale),
-                (0, o[1][1], wy.y, w_scale),
-                (0, o[1][2], wy.z, w_scale),
-                (1, o[2][0], mean[0], mean[3]),
-                (1, o[2][1], mean[1], mean[3]),
-                (1, o[2][2], mean[2], mean[3]),
-                (2, o[3][0], m2[0], mean[3]),
-                (2, o[3][1], m2[1], mean[3]),
-                (2, o[3][2], m2[2], mean[3]),
-                (2, o[3][3], m2[3], mean[3]),
-                (2, o[4][0], m2[4], mean[3]),
+            let groups = [
+                (
+                    [&o[0][..3], &o[1][..3]].concat(),
+                    [wx.to_array(), wy.to_array()].concat(),
+                    wx.length().max(wy.length()),
+                ),
+                (o[2][..3].to_vec(), mean[..3].to_vec(), mean[3]),
+                ([&o[3][..], &o[4][..2]].concat(), m2.to_vec(), mean[3]),
             ];
-            for (what, g, c, scale) in pairs.into_iter().chain([(2, o[4][1], m2[5], mean[3])]) {
-                assert!(g.is_finite(), "case {i}: GPU value {g} is not finite");
-                let e = (g - c).abs() / scale.max(1e-30);
-                worst[what] = worst[what].max(e);
-                assert!(e <= 1e-4, "case {i}: GPU {g} vs CPU {c} (scale {scale})");
+            for (what, (gpu, cpu, scale)) in groups.iter().enumerate() {
+                for (g, c) in gpu.iter().zip(cpu) {
+                    assert!(g.is_finite(), "case {i}: GPU value {g} is not finite");
+                    let e = (g - c).abs() / scale.max(1e-30);
+                    worst[what] = worst[what].max(e);
+                    assert!(e <= 1e-4, "case {i}: GPU {g} vs CPU {c} (scale {scale})");
+                }
             }
             assert_eq!(o[2][3], mean[3], "case {i}: the weight is kept");
         }

@@ -16,9 +16,10 @@
 //! What this cannot do: it models the frame's turn as linear in the
 //! screen offset (the derivatives of one 2 × 2 quad), so a pixel over a
 //! crease or a silhouette gets only the linear part of its turn; it leaves
-//! wo's and wi's own variation across the pixel out (a pixel subtends about
-//! 1e-3 rad, below every lobe width), and it cannot give what the texture's
-//! footprint itself misses (the MIP kernel against the pixel's box).
+//! wo's and wi's own variation across the pixel out (a pixel subtends
+//! 2–4e-3 rad in the evaluation's views, below every lobe width), and it
+//! cannot give what the texture's footprint itself misses (the MIP kernel
+//! against the pixel's box).
 
 use crate::bake::{Stats, Sym3};
 use glam::{Mat3, Vec3};
@@ -66,7 +67,7 @@ pub fn rotation(w: Vec3) -> Mat3 {
     Mat3::IDENTITY + k * s + k * k * c
 }
 
-/// The mean over a pixel's box of the turned statistics (MATH.md §10.2): a
+/// The mean over a pixel's box of the turned statistics (MATH.md §10.3): a
 /// 3 × 3 map of first moments and a 6 × 6 one of second moments, in the
 /// order `[xx, yy, zz, xy, xz, yz]` of [`Sym3`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -139,11 +140,6 @@ impl FrameSpread {
         }
     }
 
-    /// Whether this is (numerically) no turn at all.
-    pub fn is_none(&self) -> bool {
-        *self == FrameSpread::NONE
-    }
-
     /// `(E[c t], E[c])` turned: the first moment through `first`, the
     /// weight unchanged.
     pub fn apply_mean(&self, m: [f32; 4]) -> [f32; 4] {
@@ -177,15 +173,11 @@ mod tests {
     use crate::bake::sym3_outer;
     use crate::rng::SplitMix64;
 
-    fn random_unit(rng: &mut SplitMix64) -> Vec3 {
-        rng.unit_vector()
-    }
-
     #[test]
     fn rotations_are_orthonormal_and_turn_about_their_axis() {
         let mut rng = SplitMix64::new(7);
         for _ in 0..200 {
-            let axis = random_unit(&mut rng);
+            let axis = rng.unit_vector();
             let theta = 3.0 * rng.next_f32() + 1e-6 * rng.next_f32();
             let r = rotation(axis * theta);
             assert!((r * r.transpose() - Mat3::IDENTITY).abs().to_cols_array().iter().all(|e| *e < 1e-5));
@@ -230,7 +222,7 @@ mod tests {
         for scale in [0.1f32, 0.4, 1.0] {
             let mut worst = 0.0f32;
             for _ in 0..10 {
-                let (wx, wy) = (random_unit(&mut rng) * scale, random_unit(&mut rng) * scale * rng.next_f32());
+                let (wx, wy) = (rng.unit_vector() * scale, rng.unit_vector() * scale * rng.next_f32());
                 let rule = FrameSpread::over_pixel(wx, wy);
                 let n = 200;
                 let grid: Vec<Mat3> = (0..n * n)
@@ -264,12 +256,10 @@ mod tests {
     fn turned_statistics_are_a_mixtures() {
         let mut rng = SplitMix64::new(5);
         for _ in 0..200 {
-            let t = random_unit(&mut rng);
+            let t = rng.unit_vector();
             let c = 0.2 + rng.next_f32();
-            let spread = FrameSpread::over_pixel(
-                random_unit(&mut rng) * rng.next_f32() * 2.0,
-                random_unit(&mut rng) * rng.next_f32(),
-            );
+            let spread =
+                FrameSpread::over_pixel(rng.unit_vector() * rng.next_f32() * 2.0, rng.unit_vector() * rng.next_f32());
             let mean = spread.apply_mean([c * t.x, c * t.y, c * t.z, c]);
             assert_eq!(mean[3], c);
             assert!(Vec3::new(mean[0], mean[1], mean[2]).length() <= c * (1.0 + 1e-5));
@@ -281,7 +271,7 @@ mod tests {
                 Vec3::new(m2[4], m2[5], m2[2]),
             );
             for _ in 0..10 {
-                let g = random_unit(&mut rng);
+                let g = rng.unit_vector();
                 assert!(g.dot(m * g) >= -1e-6 * c, "PSD");
             }
         }
@@ -289,9 +279,9 @@ mod tests {
 
     #[test]
     fn no_turn_and_bad_derivatives_change_nothing() {
-        assert!(FrameSpread::over_pixel(Vec3::ZERO, Vec3::ZERO).is_none());
-        assert!(FrameSpread::over_pixel(Vec3::splat(f32::NAN), Vec3::ZERO).is_none());
-        assert!(FrameSpread::over_pixel(Vec3::splat(f32::INFINITY), Vec3::ZERO).is_none());
+        assert_eq!(FrameSpread::over_pixel(Vec3::ZERO, Vec3::ZERO), FrameSpread::NONE);
+        assert_eq!(FrameSpread::over_pixel(Vec3::splat(f32::NAN), Vec3::ZERO), FrameSpread::NONE);
+        assert_eq!(FrameSpread::over_pixel(Vec3::splat(f32::INFINITY), Vec3::ZERO), FrameSpread::NONE);
         let s = Stats {
             mean: [0.1, 0.2, 0.3, 0.5],
             m2: [0.1, 0.2, 0.2, 0.01, 0.02, 0.03],

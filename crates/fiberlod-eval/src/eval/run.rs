@@ -380,10 +380,11 @@ fn run_group(
         (Some((_, rr)), None) => {
             let t0 = std::time::Instant::now();
             // Drawn at mip_ssaa² shading points per pixel, each pass.
-            let mut fine = var.clone().expect("mesh scene");
-            fine.render.ssaa = spec.mip_ssaa;
-            let f =
-                Frame { scene: &fine, mesh: mesh.as_ref().expect("mesh scene"), bake: &sg.bakes[0].1, size: (w, h) };
+            let fine = var.clone().map(|mut v| {
+                v.render.ssaa = spec.mip_ssaa;
+                v
+            });
+            let f = frame_of(&fine, &mesh, &sg.bakes[0].1, (w, h)).expect("mesh scene");
             let seed = reference_seed(spec.seed, &mip_stem);
             let (passes, points) = (spec.mip_passes(), spec.mip_ssaa * spec.mip_ssaa);
             let (img, se) =

@@ -806,12 +806,7 @@ mod tests {
         let (small, big) = ((px / 2, px / 2), (px, px));
         let close = |a: &Image, b: &Image, tol: f32, what: &str| {
             assert_eq!((a.width, a.height), (b.width, b.height), "{what}");
-            let worst = a
-                .data
-                .iter()
-                .zip(&b.data)
-                .map(|(x, y)| ((*x - *y).abs() / y.abs().max(glam::Vec3::splat(1e-3))).max_element())
-                .fold(0.0f32, f32::max);
+            let worst = worst_relative_difference(a, b, 1e-3);
             eprintln!("{what}: worst relative difference {worst:.1e}");
             assert!(worst <= tol, "{what}: {worst}");
         };
@@ -847,12 +842,7 @@ mod tests {
         for m in Method::ALL {
             let draw = |scene| mr.render(&gpu, &Frame { scene, mesh: &mesh, bake: &gb, size: (px, px) }, m).unwrap();
             let (a, b) = (draw(&on), draw(&off));
-            let worst = a
-                .data
-                .iter()
-                .zip(&b.data)
-                .map(|(x, y)| ((*x - *y).abs() / y.abs().max(glam::Vec3::splat(1e-4))).max_element())
-                .fold(0.0f32, f32::max);
+            let worst = worst_relative_difference(&a, &b, 1e-4);
             assert!(worst <= 1e-6, "{m}: frame-aware changed a flat plane by {worst:e}");
         }
     }
@@ -903,6 +893,16 @@ mod tests {
                 assert!(e_on <= 2e-4, "{m}: {e_on:e}");
             }
         }
+    }
+
+    /// The largest per-channel difference of `a` from `b` over `b`'s value,
+    /// values below `floor` counting as `floor`.
+    fn worst_relative_difference(a: &Image, b: &Image, floor: f32) -> f32 {
+        a.data
+            .iter()
+            .zip(&b.data)
+            .map(|(x, y)| ((*x - *y).abs() / y.abs().max(glam::Vec3::splat(floor))).max_element())
+            .fold(0.0f32, f32::max)
     }
 
     /// The LoD the mesh path derives for `view`'s square pixels on a
