@@ -87,6 +87,7 @@ pub fn ablation_entries(k: usize) -> Vec<Entry> {
         e("adaptive+iso", "vmf:iso", k, Adaptive, false),
         e("vmf,no-tilt", "vmf:no-tilt", k, Adaptive, true),
         e("vmf,tt-at-mu", "vmf:tt-mu", k, Adaptive, true),
+        e("vmf,tt-axis-nodes", "vmf:tt-axis", k, Adaptive, true),
         e("vmf", "vmf", k, Adaptive, true),
         e("vmf+tilt-tt", "vmf:tilt-tt", k, Adaptive, true),
         e("vmf+sigma", "vmf:sigma", k, Adaptive, true),

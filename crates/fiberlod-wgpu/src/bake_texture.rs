@@ -31,6 +31,19 @@ pub enum Storage {
     F32,
 }
 
+impl Storage {
+    /// `vmf`'s node floor (`VmfOptions::node_floor`, MATH.md §5.4) for
+    /// statistics stored this way: `f16` rounding of the second moments
+    /// fakes tangent-plane variances of [`fiberlod::filter::NODE_VAR_FLOOR`]
+    /// in a one-texel cluster; `f32` is exact enough for none.
+    pub fn node_floor(self) -> f32 {
+        match self {
+            Storage::F16 => fiberlod::filter::NODE_VAR_FLOOR,
+            Storage::F32 => 0.0,
+        }
+    }
+}
+
 impl std::str::FromStr for Storage {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {

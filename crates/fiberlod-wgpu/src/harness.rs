@@ -14,6 +14,8 @@ pub struct Job<'a> {
     pub n: usize,
     /// Clusters per case (`filter_cases` only).
     pub k: usize,
+    /// `vmf`'s node floor (`filter_cases` only).
+    pub node_floor: f32,
     pub inputs: &'a [[f32; 4]],
     pub clusters: &'a [[f32; 4]],
     pub n_out: usize,
@@ -56,9 +58,9 @@ impl Harness {
 
     /// Runs one [`Job`]; returns its `n_out` vec4s.
     pub fn run(&self, gpu: &Gpu, job: &Job) -> Result<Vec<[f32; 4]>, GpuError> {
-        let Job { entry, params, n, k, inputs, clusters, n_out } = *job;
+        let Job { entry, params, n, k, node_floor, inputs, clusters, n_out } = *job;
         let dev = &gpu.device;
-        let u = HarnessUniforms { params: params.into(), n: n as u32, k: k as u32, _pad0: 0, _pad1: 0 };
+        let u = HarnessUniforms { params: params.into(), n: n as u32, k: k as u32, node_floor, _pad1: 0 };
         let storage = |label: &str, data: &[[f32; 4]]| {
             // Bindings may not be empty.
             let fallback = [[0.0f32; 4]];
@@ -206,7 +208,16 @@ mod tests {
         let out = h
             .run(
                 &gpu,
-                &Job { entry: "footprint_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: N },
+                &Job {
+                    entry: "footprint_cases",
+                    params: &p,
+                    n: N,
+                    k: 0,
+                    node_floor: 0.0,
+                    inputs: &inputs,
+                    clusters: &[],
+                    n_out: N,
+                },
             )
             .unwrap();
         let mut differ = 0;
@@ -240,8 +251,16 @@ mod tests {
             inputs.extend([[uv.x, uv.y, lod, (s + 8 * n) as f32], [dx.x, dx.y, dy.x, dy.y]]);
             cpu.push(footprint::tap(uv, dx, dy, lod, s, n));
         }
-        let job =
-            Job { entry: "footprint_tap_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: N };
+        let job = Job {
+            entry: "footprint_tap_cases",
+            params: &p,
+            n: N,
+            k: 0,
+            node_floor: 0.0,
+            inputs: &inputs,
+            clusters: &[],
+            n_out: N,
+        };
         let out = h.run(&gpu, &job).unwrap();
         for (i, (g, (uv, lod))) in out.iter().zip(&cpu).enumerate() {
             let tol = 1e-5 * uv.abs().max_element().max(1.0);
@@ -262,7 +281,16 @@ mod tests {
             (1..=fiberlod::bake::K_MAX as u32).flat_map(|k| (0..k).map(move |j| (k, j))).collect();
         let inputs: Vec<[f32; 4]> = cases.iter().map(|&(k, j)| [k as f32, j as f32, 0.0, 0.0]).collect();
         let n = cases.len();
-        let job = Job { entry: "layout_cases", params: &p, n, k: 0, inputs: &inputs, clusters: &[], n_out: n };
+        let job = Job {
+            entry: "layout_cases",
+            params: &p,
+            n,
+            k: 0,
+            node_floor: 0.0,
+            inputs: &inputs,
+            clusters: &[],
+            n_out: n,
+        };
         let out = h.run(&gpu, &job).unwrap();
         for (g, &(k, j)) in out.iter().zip(&cases) {
             let l = LayerLayout { k, covariance: true };
@@ -305,7 +333,16 @@ mod tests {
             let (uv, lod) = footprint::aniso_tap(uv, dx, dy, size, s % (n * m * m), n, m);
             cpu.push((uv, lod, n));
         }
-        let job = Job { entry: "aniso_tap_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: N };
+        let job = Job {
+            entry: "aniso_tap_cases",
+            params: &p,
+            n: N,
+            k: 0,
+            node_floor: 0.0,
+            inputs: &inputs,
+            clusters: &[],
+            n_out: N,
+        };
         let out = h.run(&gpu, &job).unwrap();
         let mut count_differs = 0;
         for (i, (g, (uv, lod, n))) in out.iter().zip(&cpu).enumerate() {
@@ -343,7 +380,16 @@ mod tests {
             let out = h
                 .run(
                     &gpu,
-                    &Job { entry: "bcsdf_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: 5 * N },
+                    &Job {
+                        entry: "bcsdf_cases",
+                        params: &p,
+                        n: N,
+                        k: 0,
+                        node_floor: 0.0,
+                        inputs: &inputs,
+                        clusters: &[],
+                        n_out: 5 * N,
+                    },
                 )
                 .unwrap();
             let names = ["R", "TT", "D", "S", "response"];
@@ -388,6 +434,7 @@ mod tests {
                     params: &Params::default(),
                     n: N,
                     k: 0,
+                    node_floor: 0.0,
                     inputs: &inputs,
                     clusters: &[],
                     n_out: N,
@@ -410,14 +457,15 @@ mod tests {
     }
 
     /// Every filter's per-pixel evaluation from statistics sampled from real
-    /// bakes, at random positions, LoDs and directions.
+    /// bakes, at random positions, LoDs and directions; `vmf` with the node
+    /// floor of `f32` storage (0) on the knit and of `f16` on the twill.
     #[test]
     fn filters_agree() {
         let (gpu, h) = gpu();
         let mut rng = Rng::new(3);
         let p = Params::default();
         let k = 16;
-        for pattern in [Pattern::Knit, Pattern::Twill] {
+        for (pattern, node_floor) in [(Pattern::Knit, 0.0), (Pattern::Twill, fiberlod::filter::NODE_VAR_FLOOR)] {
             let map =
                 generate(pattern, &PatternParams { resolution: 64, ..PatternParams::default_for(pattern) }).unwrap();
             let bake = Bake::new(&map, BakeOptions { k, ..BakeOptions::default() }).unwrap();
@@ -448,13 +496,14 @@ mod tests {
                         params: &p,
                         n: N,
                         k,
+                        node_floor,
                         inputs: &inputs,
                         clusters: &clusters,
                         n_out: 5 * N,
                     },
                 )
                 .unwrap();
-            let scalar_vmf = Vmf { params: p, options: VmfOptions::default() };
+            let scalar_vmf = Vmf { params: p, options: VmfOptions { node_floor, ..VmfOptions::default() } };
             for (slot, m) in Method::ALL.iter().enumerate() {
                 let f = m.filter(p);
                 let (mut g, mut c) = (Vec::new(), Vec::new());
@@ -504,7 +553,16 @@ mod tests {
             let sp = FrameSpread::over_pixel(wx, wy);
             cpu.push((wx, wy, sp.apply_mean(mean), sp.apply_m2(&m2)));
         }
-        let job = Job { entry: "frame_cases", params: &p, n: N, k: 0, inputs: &inputs, clusters: &[], n_out: 5 * N };
+        let job = Job {
+            entry: "frame_cases",
+            params: &p,
+            n: N,
+            k: 0,
+            node_floor: 0.0,
+            inputs: &inputs,
+            clusters: &[],
+            n_out: 5 * N,
+        };
         let out = h.run(&gpu, &job).unwrap();
         // Entries of a turned moment can cancel to near 0, so each is held
         // to 1e-4 of its case's scale: |w| for the rotation vectors, the

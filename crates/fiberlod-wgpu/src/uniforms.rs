@@ -33,8 +33,8 @@ gpu_struct! {
         pub lights: [Light; 4],
         /// How many lights are used.
         pub n_lights: u32,
-        /// Padding.
-        pub _pad0: u32,
+        /// `vmf`'s node floor for this bake's storage (`Storage::node_floor`).
+        pub node_floor: f32,
         /// Padding.
         pub _pad1: u32,
         /// Padding.
@@ -63,8 +63,12 @@ gpu_struct! {
         pub pixel_size: f32,
         /// The tiling offset in level-0 texels.
         pub offset: [f32; 2],
+        /// `vmf`'s node floor for this bake's storage (`Storage::node_floor`).
+        pub node_floor: f32,
         /// Padding.
-        pub _pad: [u32; 4],
+        pub _pad0: f32,
+        /// Padding.
+        pub _pad1: [f32; 2],
     }
 }
 
@@ -119,8 +123,8 @@ gpu_struct! {
         pub n: u32,
         /// Clusters per case.
         pub k: u32,
-        /// Padding.
-        pub _pad0: u32,
+        /// `vmf`'s node floor (`VmfOptions::node_floor`).
+        pub node_floor: f32,
         /// Padding.
         pub _pad1: u32,
     }

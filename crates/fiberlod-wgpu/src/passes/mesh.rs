@@ -305,7 +305,7 @@ impl MeshRenderer {
             params: (&scene.params()).into(),
             lights,
             n_lights: scene.lights.len() as u32,
-            _pad0: 0,
+            node_floor: bake.storage.node_floor(),
             _pad1: 0,
             _pad2: 0,
             jitter: [0.0; 2],

@@ -108,7 +108,7 @@ fn shade(fp: Footprint, sp: FrameSpread, in: VsOut, to_local: mat3x3<f32>, wo: v
                 if (METHOD == METHOD_VMF_PAPER) {
                     f = vmf_paper_cluster(u.params, cl, wis[i], wo);
                 } else {
-                    f = vmf_cluster(u.params, cl, ca, cb, wis[i], wo);
+                    f = vmf_cluster(u.params, cl, ca, cb, wis[i], wo, u.node_floor);
                 }
                 out += f * irr[i];
             }

@@ -95,7 +95,9 @@ impl OrthoRenderer {
             map_size: bake.size as f32,
             pixel_size: view.pixel_size() as f32,
             offset: [view.offset.0, view.offset.1],
-            _pad: [0; 4],
+            node_floor: bake.storage.node_floor(),
+            _pad0: 0.0,
+            _pad1: [0.0; 2],
         };
         let bind = pass::bind_stats(gpu, &self.layout, bytemuck::bytes_of(&u), bake, &self.sampler);
         let target = pass::colour_target(gpu, w, h);

@@ -13,7 +13,10 @@ mod vmf_paper;
 pub use moments::Moments;
 pub use naive::Naive;
 pub use toksvig::Toksvig;
-pub use vmf::{principal_axes, Spread, Tilt, Vmf, VmfOptions, NODE_VAR_FLOOR, TILT_MAX_SIGMA};
+pub use vmf::{
+    conditioned_lobes, conditioned_nodes, principal_axes, ClusterPlane, Nodes, Spread, Tilt, Vmf, VmfOptions, HEX_RULE,
+    NODE_VAR_FLOOR, TILT_MAX_SIGMA,
+};
 pub use vmf_paper::{sg_longitudinal, VmfPaper};
 
 use crate::bake::{sym3_mul, sym3_quad, sym3_quad_f64, Channels, Stats};
@@ -113,17 +116,19 @@ impl std::str::FromStr for Method {
 
 /// A filter by name: a [`Method`] id, or one of `vmf`'s ablation variants:
 /// `vmf:none` (no widening, no tilt), `vmf:iso` (isotropic vMF spread),
-/// `vmf:sigma` (sigma points), `vmf:no-tilt`, `vmf:tilt-tt` (tilt R and TT)
-/// and `vmf:tt-mu` (TT and D at μ instead of at three nodes). None of the
-/// variants takes TT at nodes: they are vmf's earlier stages, as the
-/// ablation lists them.
+/// `vmf:sigma` (sigma points), `vmf:no-tilt`, `vmf:tilt-tt` (tilt R and TT),
+/// `vmf:tt-mu` (R tilted, TT and D at μ) and `vmf:tt-axis` (R tilted, TT
+/// and D at three nodes along the major axis: vmf before the seven
+/// lobe-conditioned nodes). They are vmf's earlier stages, as the ablation
+/// lists them.
 ///
 /// [`Error::Param`](crate::Error::Param) named `method` for any other name,
 /// listing the valid ones.
 pub fn by_name(name: &str, params: Params) -> crate::Result<Box<dyn Filter>> {
-    let vmf = |spread, sigma_points, widen, tilt| -> Box<dyn Filter> {
-        Box::new(Vmf { params, options: VmfOptions { spread, sigma_points, widen, tilt, tt_nodes: false } })
+    let variant = |spread, sigma_points, widen, tilt, nodes| -> Box<dyn Filter> {
+        Box::new(Vmf { params, options: VmfOptions { spread, sigma_points, widen, tilt, nodes, node_floor: 0.0 } })
     };
+    let vmf = |spread, sigma_points, widen, tilt| variant(spread, sigma_points, widen, tilt, Nodes::None);
     Ok(match name {
         "vmf:none" => vmf(Spread::Covariance, false, false, Tilt::None),
         "vmf:iso" => vmf(Spread::Isotropic, false, true, Tilt::None),
@@ -131,12 +136,13 @@ pub fn by_name(name: &str, params: Params) -> crate::Result<Box<dyn Filter>> {
         "vmf:no-tilt" => vmf(Spread::Covariance, false, true, Tilt::None),
         "vmf:tilt-tt" => vmf(Spread::Covariance, false, true, Tilt::RAndTT),
         "vmf:tt-mu" => vmf(Spread::Covariance, false, true, Tilt::R),
+        "vmf:tt-axis" => variant(Spread::Covariance, false, true, Tilt::R, Nodes::TtAxis),
         _ => name
             .parse::<Method>()
             .map_err(|e| {
                 crate::Error::param(
                     "method",
-                    format!("{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu"),
+                    format!("{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu, vmf:tt-axis"),
                 )
             })?
             .filter(params),
@@ -312,7 +318,8 @@ mod tests {
                     sigma_points: true,
                     widen: true,
                     tilt: Tilt::None,
-                    tt_nodes: false,
+                    nodes: Nodes::None,
+                    node_floor: 0.0,
                 },
             };
             let v = sp.eval(&s, wi, wo);

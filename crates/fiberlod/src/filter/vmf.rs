@@ -1,7 +1,7 @@
 //! `vmf`: the project's method (MATH.md §5.2–5.4) — adaptive clusters with
-//! covariance, band-aware widening, R's slow factors at the tilted point,
-//! TT and D at three nodes along each cluster's major axis — and its
-//! ablation variants.
+//! covariance, band-aware widening, and R's and TT's slow factors averaged
+//! over seven lobe-conditioned nodes of each cluster — and its ablation
+//! variants (R's tilted point, TT at three nodes along the major axis).
 
 use super::*;
 
@@ -28,10 +28,31 @@ pub struct VmfOptions {
     /// Which lobes evaluate their slow factors where the lobe's weight sits
     /// in the cluster (see `tilted`) rather than at μ.
     pub tilt: Tilt,
-    /// Average TT and D over three nodes along the cluster's major axis
-    /// (see [`tt_d_at_nodes`]) instead of evaluating them at μ (needs
-    /// covariance; takes precedence over tilting TT).
-    pub tt_nodes: bool,
+    /// Where the slow factors are evaluated inside a cluster (needs
+    /// covariance and widening; takes precedence over `tilt` for the lobes
+    /// it covers).
+    pub nodes: Nodes,
+    /// The tangent-plane variance (rad², per principal axis) that the nodes
+    /// leave to the Gaussian's widening instead of spreading over: the
+    /// rounding noise of the stored second moments. 0 for `f32` statistics
+    /// (the CPU); [`NODE_VAR_FLOOR`] for `f16` textures.
+    #[serde(default)]
+    pub node_floor: f32,
+}
+
+/// See [`VmfOptions::nodes`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Nodes {
+    /// Slow factors at μ, or at the tilted point (`tilt`).
+    None,
+    /// TT and D at three Gauss–Hermite nodes along the major axis
+    /// ([`tt_d_at_nodes`]); R as `tilt` says. vmf's default before the
+    /// seven-node rule, kept for the ablation.
+    TtAxis,
+    /// R and TT each at seven nodes of the cluster conditioned on the lobe
+    /// ([`conditioned_nodes`], MATH.md §5.4); D at μ.
+    Conditioned,
 }
 
 /// See [`VmfOptions::tilt`]. Tilting TT as well is an ablation only: at B4
@@ -50,7 +71,14 @@ pub enum Tilt {
 
 impl Default for VmfOptions {
     fn default() -> Self {
-        VmfOptions { spread: Spread::Covariance, sigma_points: false, widen: true, tilt: Tilt::R, tt_nodes: true }
+        VmfOptions {
+            spread: Spread::Covariance,
+            sigma_points: false,
+            widen: true,
+            tilt: Tilt::R,
+            nodes: Nodes::Conditioned,
+            node_floor: 0.0,
+        }
     }
 }
 
@@ -152,10 +180,19 @@ impl Vmf {
                     }
                 }
                 let r = 0.5 * gaussian(vr.sqrt(), xr) * sr;
-                match s.cluster_m2.get(j) {
-                    Some(m2) if self.options.tt_nodes && self.options.widen => {
+                match (s.cluster_m2.get(j), self.options.nodes) {
+                    (Some(m2), Nodes::TtAxis) if self.options.widen => {
                         let (tt, d) = tt_d_at_nodes(p, m2, &g, wi, wo);
                         [r, tt, d]
+                    }
+                    (Some(m2), Nodes::Conditioned) if self.options.widen => {
+                        let plane = ClusterPlane::new(m2, &g, self.options.node_floor);
+                        let at = |d: Vec3| {
+                            let (sr, stt, _) = slow_factors(p, &Angles::new(exp_map(g.mu, d), wi, wo));
+                            (sr, stt)
+                        };
+                        let (r, tt) = conditioned_lobes(p, &plane, g.a.theta_h, at);
+                        [r, tt, ci]
                     }
                     _ => [r, 0.5 * gaussian(vtt.sqrt(), xtt) * stt, ci],
                 }
@@ -164,6 +201,111 @@ impl Vmf {
         }
         sum
     }
+}
+
+/// A cluster's Gaussian in the plane ⊥ μ (MATH.md §5.4), split for the
+/// nodes: principal axes `u1, u2`, the variances `a1, a2` the nodes spread
+/// over (each axis's λ less the floor), `widen` = the floored rest along
+/// ∇θh (added to every lobe's variance), and `g1, g2` = ∇θh's components.
+#[derive(Clone, Copy, Debug)]
+pub struct ClusterPlane {
+    /// The major principal axis (⊥ μ).
+    pub u1: Vec3,
+    /// The minor principal axis (⊥ μ, u1).
+    pub u2: Vec3,
+    /// The variance along `u1` the nodes spread over (rad²).
+    pub a1: f32,
+    /// The variance along `u2` the nodes spread over (rad²).
+    pub a2: f32,
+    /// The floored variance along ∇θh, added to every lobe's variance.
+    pub widen: f32,
+    /// `∇θh · u1`.
+    pub g1: f32,
+    /// `∇θh · u2`.
+    pub g2: f32,
+}
+
+impl ClusterPlane {
+    /// From a cluster's second moment, its geometry and the node floor.
+    fn new(m2: &[f32; 6], g: &ClusterGeom, floor: f32) -> ClusterPlane {
+        let (u1, l1, u2, l2) = principal_axes(m2, g.weight, g.mu);
+        ClusterPlane::from_axes(u1, l1, u2, l2, g.grad, floor)
+    }
+
+    /// From principal axes `(u1, λ1, u2, λ2)` and `∇θh` at μ.
+    pub fn from_axes(u1: Vec3, l1: f32, u2: Vec3, l2: f32, grad: Vec3, floor: f32) -> ClusterPlane {
+        let (g1, g2) = (grad.dot(u1), grad.dot(u2));
+        let widen = l1.min(floor) * g1 * g1 + l2.min(floor) * g2 * g2;
+        ClusterPlane { u1, u2, a1: (l1 - floor).max(0.0), a2: (l2 - floor).max(0.0), widen, g1, g2 }
+    }
+}
+
+/// The degree-5 rule for the standard bivariate normal with seven nodes
+/// (Stroud 1971, rule S2:5-1 scaled to unit variance): the origin, weight
+/// 1/2, and a regular hexagon of radius 2 with a vertex on the first axis,
+/// weight 1/12 each. Exact for every polynomial of degree ≤ 5.
+pub const HEX_RULE: [(f32, f32, f32); 7] = [
+    (0.0, 0.0, 0.5),
+    (2.0, 0.0, 1.0 / 12.0),
+    (1.0, 1.732_050_8, 1.0 / 12.0),
+    (-1.0, 1.732_050_8, 1.0 / 12.0),
+    (-2.0, 0.0, 1.0 / 12.0),
+    (-1.0, -1.732_050_8, 1.0 / 12.0),
+    (1.0, -1.732_050_8, 1.0 / 12.0),
+];
+
+/// One longitudinal lobe `g(β; θh − α)` of a cluster, conditioned on the
+/// lobe (MATH.md §5.4): with θh linear in the offset δ and δ ~ N(0, Σ),
+/// `g(β; x + ∇θh·δ) N(δ; 0, Σ) = g(√v; x) N(δ; m, Σ′)` with
+/// `v = β² + gᵀΣg`, `m = −Σg x/v` (capped at [`TILT_MAX_SIGMA`] cluster
+/// deviations, as the tilt is) and `Σ′ = Σ − Σg gᵀΣ / v`. Returns `v` and
+/// the seven offsets (⊥ μ, at most π/2 long) of [`HEX_RULE`] over
+/// `N(m, Σ′)`, a vertex on Σ′'s major axis; the lobe is then `g(√v; x)`
+/// times the [`HEX_RULE`]-weighted mean of the slow factors there. Exact
+/// when θh is linear and the slow factors are quintic in δ; what it cannot
+/// do is follow a slow factor that turns within a node spacing (B3's φ
+/// swing in a wide cluster) or a cluster that is not Gaussian.
+pub fn conditioned_nodes(pl: &ClusterPlane, beta: f32, x: f32) -> (f32, [Vec3; 7]) {
+    let (s1, s2) = (pl.a1 * pl.g1, pl.a2 * pl.g2);
+    let spread = s1 * pl.g1 + s2 * pl.g2;
+    let v = beta * beta + pl.widen + spread;
+    let mut k = x / v;
+    let mahal = k.abs() * spread.sqrt();
+    if mahal > TILT_MAX_SIGMA {
+        k *= TILT_MAX_SIGMA / mahal;
+    }
+    let (m1, m2) = (-s1 * k, -s2 * k);
+    // Σ′'s eigen-decomposition, eigenvector from the better-conditioned row.
+    let (p11, p12, p22) = ((pl.a1 - s1 * s1 / v).max(0.0), -s1 * s2 / v, (pl.a2 - s2 * s2 / v).max(0.0));
+    let (mid, half) = (0.5 * (p11 + p22), 0.5 * (p11 - p22));
+    let disc = (half * half + p12 * p12).sqrt();
+    let (ex, ey) = if half >= 0.0 { (half + disc, p12) } else { (p12, disc - half) };
+    let n = (ex * ex + ey * ey).sqrt();
+    let (ex, ey) = if n > 1e-30 { (ex / n, ey / n) } else { (1.0, 0.0) };
+    let (r1, r2) = ((mid + disc).max(0.0).sqrt(), (mid - disc).max(0.0).sqrt());
+    let nodes = HEX_RULE.map(|(c, s, _)| {
+        let (a, b) = (c * r1, s * r2);
+        let d = pl.u1 * (m1 + a * ex - b * ey) + pl.u2 * (m2 + a * ey + b * ex);
+        let l = d.length();
+        if l > PI / 2.0 {
+            d * (PI / 2.0 / l)
+        } else {
+            d
+        }
+    });
+    (v, nodes)
+}
+
+/// R and TT of one cluster (without `A_R`, `A_TT`) by [`conditioned_nodes`]:
+/// `at(δ)` gives `(S_R, S_TT)`, the slow factors at `exp_μ(δ)`.
+pub fn conditioned_lobes(p: &Params, pl: &ClusterPlane, theta_h: f32, at: impl Fn(Vec3) -> (f32, f32)) -> (f32, f32) {
+    let lobe = |beta: f32, alpha: f32, pick: fn((f32, f32)) -> f32| {
+        let x = theta_h - alpha;
+        let (v, nodes) = conditioned_nodes(pl, beta, x);
+        let mean: f32 = nodes.iter().zip(HEX_RULE).map(|(&d, (_, _, w))| w * pick(at(d))).sum();
+        0.5 * gaussian(v.sqrt(), x) * mean
+    };
+    (lobe(p.beta_r, p.alpha_r, |f| f.0), lobe(p.beta_tt, p.alpha_tt, |f| f.1))
 }
 
 /// The principal axes of a cluster's tangent-plane covariance `M₂/W`
@@ -273,6 +415,111 @@ mod tests {
             assert!(l1 >= l2 && l2 >= 0.0, "{l1} {l2}");
             assert!((q(u1, u1) - l1).abs() < 1e-5 && (q(u2, u2) - l2).abs() < 1e-5, "{l1} {l2}");
             assert!(q(u1, u2).abs() < 1e-5, "{}", q(u1, u2));
+        }
+    }
+
+    /// [`HEX_RULE`] is Stroud's degree-5 rule for the standard bivariate
+    /// normal: weights sum to 1 and every monomial `xᵃ yᵇ` with `a + b ≤ 5`
+    /// has its exact mean (`(a−1)!! (b−1)!!` for even a, b; 0 otherwise), to
+    /// f32 rounding of the nodes (1e-5).
+    #[test]
+    fn hex_rule_is_exact_to_degree_five() {
+        let double_factorial = |n: i32| (1..=n).rev().step_by(2).product::<i32>() as f32;
+        for a in 0..=5 {
+            for b in 0..=(5 - a) {
+                let got: f32 = HEX_RULE.iter().map(|&(x, y, w)| w * x.powi(a) * y.powi(b)).sum();
+                let want =
+                    if a % 2 == 0 && b % 2 == 0 { double_factorial(a - 1) * double_factorial(b - 1) } else { 0.0 };
+                assert!((got - want).abs() < 1e-5, "x^{a} y^{b}: {got} vs {want}");
+            }
+        }
+    }
+
+    /// The conditioned nodes are the exact product of a lobe and a cluster
+    /// when θh is linear in the offset: over a dense 64 × 64 grid of the
+    /// tangent plane (out to ±6σ per axis), `g(β; x + g·δ)·N(δ; 0, Σ)` has the
+    /// mean `m` and covariance `Σ′` of [`conditioned_nodes`] (the nodes'
+    /// rule-weighted mean and spread; the rule is exact to degree 2), to 1e-3
+    /// of σ1 and σ1² (the grid is spectrally accurate; this is f32 room), for
+    /// random covariances, gradients and lobes that the tilt cap does not
+    /// reach.
+    #[test]
+    fn conditioned_nodes_are_the_lobe_times_the_cluster() {
+        let mut u = rng(5);
+        let mut checked = 0;
+        for _ in 0..300 {
+            let (s1, s2) = (0.01 + 0.1 * u(), 0.01 + 0.05 * u());
+            let (g1, g2) = (u() - 0.5, u() - 0.5);
+            let beta = 0.02 + 0.2 * u();
+            let x = (u() - 0.5) * 0.2;
+            let pl = ClusterPlane { u1: Vec3::X, u2: Vec3::Y, a1: s1 * s1, a2: s2 * s2, widen: 0.0, g1, g2 };
+            let spread = pl.a1 * g1 * g1 + pl.a2 * g2 * g2;
+            let v = beta * beta + spread;
+            if (x / v).abs() * spread.sqrt() > TILT_MAX_SIGMA {
+                continue;
+            }
+            let (vn, nodes) = conditioned_nodes(&pl, beta, x);
+            assert!((vn - v).abs() < 1e-6 * v);
+            // Dense product on the grid, in f64.
+            let n = 64;
+            let (mut tot, mut m, mut c) = (0.0f64, [0.0f64; 2], [0.0f64; 3]);
+            for i in 0..n {
+                for j in 0..n {
+                    let d1 = (i as f64 + 0.5) / n as f64 * 12.0 - 6.0;
+                    let d2 = (j as f64 + 0.5) / n as f64 * 12.0 - 6.0;
+                    let (a, b) = (d1 * s1 as f64, d2 * s2 as f64);
+                    let lobe =
+                        (-(x as f64 + g1 as f64 * a + g2 as f64 * b).powi(2) / (2.0 * (beta as f64).powi(2))).exp();
+                    let w = lobe * (-(d1 * d1 + d2 * d2) / 2.0).exp();
+                    tot += w;
+                    m = [m[0] + w * a, m[1] + w * b];
+                    c = [c[0] + w * a * a, c[1] + w * a * b, c[2] + w * b * b];
+                }
+            }
+            let (m0, m1) = (m[0] / tot, m[1] / tot);
+            let cov = [c[0] / tot - m0 * m0, c[1] / tot - m0 * m1, c[2] / tot - m1 * m1];
+            // The nodes' weighted mean and covariance (degree 2 is exact).
+            let (mut nm, mut nc) = ([0.0f64; 2], [0.0f64; 3]);
+            for (d, (_, _, w)) in nodes.iter().zip(HEX_RULE) {
+                let (a, b, w) = (d.x as f64, d.y as f64, w as f64);
+                nm = [nm[0] + w * a, nm[1] + w * b];
+                nc = [nc[0] + w * a * a, nc[1] + w * a * b, nc[2] + w * b * b];
+            }
+            let ncov = [nc[0] - nm[0] * nm[0], nc[1] - nm[0] * nm[1], nc[2] - nm[1] * nm[1]];
+            let s1 = s1 as f64;
+            for (p, q) in [(m0, nm[0]), (m1, nm[1])] {
+                assert!((p - q).abs() < 1e-3 * s1, "mean {p} vs {q} (σ1 {s1})");
+            }
+            for (p, q) in cov.into_iter().zip(ncov) {
+                assert!((p - q).abs() < 1e-3 * s1 * s1, "covariance {p} vs {q} (σ1 {s1})");
+            }
+            checked += 1;
+        }
+        assert!(checked > 100, "only {checked} cases inside the cap");
+    }
+
+    /// At grazing back light on the knit (B3, where the fibre azimuth swings
+    /// through 180° inside a cluster), vmf against the exact reference at
+    /// integer LoDs on a whole tile (`cargo run --release -p fiberlod
+    /// --example moment_floor` prints the same numbers and the per-cluster
+    /// Gaussian model's exact answer beside them). Measured: 2.7e-3,
+    /// 5.5e-3, 2.3e-3 at LoD 1–3, where the three TT nodes along the major
+    /// axis scored 1.1e-2, 9.1e-3, 5.3e-3. Held to 1.25× the measured value
+    /// (room for f32 and platform `libm` differences, not for a regression).
+    #[test]
+    fn grazing_back_light_on_the_knit() {
+        use crate::ortho::{self, OrthoView};
+        let map = generate(Pattern::Knit, &PatternParams::default_for(Pattern::Knit)).unwrap();
+        let bake = Bake::new(&map, BakeOptions::default()).unwrap();
+        let cfg = ortho::config("B3").unwrap();
+        let f = Vmf { params: Params::default(), options: VmfOptions::default() };
+        for (lod, measured) in [(1u32, 2.66e-3), (2, 5.45e-3), (3, 2.34e-3)] {
+            let side = map.width() >> lod;
+            let view = OrthoView { width: side, height: side, lod: lod as f32, offset: (0.0, 0.0) };
+            let exact = crate::reference::render(&map, &f.params, &view, cfg.wi(), cfg.wo());
+            let img = ortho::render(&bake, &f, &view, cfg.wi(), cfg.wo()).unwrap();
+            let e = crate::metrics::rel_mse(&img, &exact).unwrap();
+            assert!(e < 1.25 * measured, "LoD {lod}: relative MSE {e:.2e}, measured {measured:.2e}");
         }
     }
 
