@@ -7,8 +7,7 @@
 //! by least squares on Chebyshev nodes: relative error 2e-9 and absolute
 //! error 4e-8 rad on their reduced ranges, far below `f32` shading noise).
 
-use super::{conditioned_lobes, ClusterPlane};
-use crate::bake::Stats;
+use crate::bake::{sym3_quad_f64, Stats};
 use crate::bsdf::{cos2_half_difference, project, Azimuth, Params, Rgb};
 use glam::Vec3;
 use std::f32::consts::{FRAC_PI_2, PI};
@@ -82,6 +81,11 @@ pub fn atan2(y: f32, x: f32) -> f32 {
     }
 }
 
+#[inline(always)]
+fn gauss(inv_beta2_half: f32, norm: f32, x: f32) -> f32 {
+    norm * exp_neg(-x * x * inv_beta2_half)
+}
+
 /// `exp_map(μ, d)` for `|d| ≤ π/2`: `cos|d|` and `sin|d|/|d|` by their
 /// Taylor series, then renormalised.
 #[inline(always)]
@@ -116,24 +120,27 @@ fn theta_h(c: &[f32; 8]) -> f32 {
     0.5 * atan2(si * co + ci * so, ci * co - si * so)
 }
 
-/// The slow factors at one node from its [`cosines`]:
-/// `(S_R, S_TT) = (N_R(φ), N_TT(φ)) · cos θi / cos²θd`.
+/// TT's integrand at one node (its [`cosines`] and [`theta_h`]) without
+/// `A_TT/2`: `g(√vtt; θh − α) · N_TT(φ) · cos θi / cos²θd`, and `cos θi`
+/// for D.
 #[inline(always)]
-fn slow_at(c: &[f32; 8], inv_g2h: f32, ntt_norm: f32) -> (f32, f32) {
-    let [_, _, ci, _, cos2d, cos_phi, sin_phi, cos_half] = *c;
+fn tt_at(p: &Params, c: &[f32; 8], theta_h: f32, vtt: f32, inv_g2h: f32, ntt_norm: f32) -> (f32, f32) {
+    let [_, _, ci, _, cos2d, cos_phi, sin_phi, _] = *c;
     let xt = PI - atan2(sin_phi, cos_phi);
     let ntt = ntt_norm
         * (exp_neg(-xt * xt * inv_g2h)
             + exp_neg(-(xt - 2.0 * PI) * (xt - 2.0 * PI) * inv_g2h)
             + exp_neg(-(xt + 2.0 * PI) * (xt + 2.0 * PI) * inv_g2h));
-    let s = ci / cos2d;
-    (s * 0.25 * cos_half, s * ntt)
+    let mtt = gauss(0.5 / vtt, crate::bsdf::INV_SQRT_2PI / vtt.sqrt(), theta_h - p.alpha_tt);
+    (mtt * ntt * ci / cos2d, ci)
 }
 
 /// Evaluates every occupied cluster of `s` (which must carry per-cluster
-/// second moments) with covariance widening, R and TT at seven
-/// lobe-conditioned nodes each and D at μ: [`super::VmfOptions::default`].
-pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
+/// second moments) with covariance widening, R's slow factors at its tilted
+/// point, and TT and D at three nodes along the cluster's major axis, the
+/// major-axis variance less `floor`: [`super::VmfOptions::default`] with
+/// any `node_floor`.
+pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3, floor: f32) -> Rgb {
     // Indices of the occupied clusters; lanes past the end get W = 0.
     let mut idx = [0u8; 64];
     let mut n = 0;
@@ -143,6 +150,7 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
             n += 1;
         }
     }
+    let (br2, btt2) = (p.beta_r * p.beta_r, p.beta_tt * p.beta_tt);
     let inv_g2h = 0.5 / (p.gamma_tt * p.gamma_tt);
     let ntt_norm = crate::bsdf::INV_SQRT_2PI / p.gamma_tt;
     let (mut sum_r, mut sum_tt, mut sum_d) = (0.0f32, 0.0f32, 0.0f32);
@@ -181,32 +189,54 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
                     + m[4][l] * (ux * vz + uz * vx)
                     + m[5][l] * (uy * vz + uz * vy)
             };
-            // The principal axes of the tangent-plane covariance in Duff et
-            // al.'s basis of μ (as `super::principal_axes`).
+            let var = sym3_quad_f64(&[m[0][l], m[1][l], m[2][l], m[3][l], m[4][l], m[5][l]], Vec3::new(gx, gy, gz));
+            let vr = br2 + var;
+            let xr = th0 - p.alpha_r;
+            // R's slow factors at the tilted point μ ⊕ (−Σg·k), k = x/v capped
+            // at one cluster σ (see `super::tilted`).
+            let (sgx, sgy, sgz) = (
+                m[0][l] * gx + m[3][l] * gy + m[4][l] * gz,
+                m[3][l] * gx + m[1][l] * gy + m[5][l] * gz,
+                m[4][l] * gx + m[5][l] * gy + m[2][l] * gz,
+            );
+            let along = sgx * mx + sgy * my + sgz * mz;
+            let (sgx, sgy, sgz) = (sgx - mx * along, sgy - my * along, sgz - mz * along);
+            let kr = xr / vr;
+            let mahal = kr.abs() * var.sqrt();
+            let kr = if mahal > super::TILT_MAX_SIGMA { kr * (super::TILT_MAX_SIGMA / mahal) } else { kr };
+            let ct = cosines(wi, wo, exp_map_taylor((mx, my, mz), (-sgx * kr, -sgy * kr, -sgz * kr)));
+            let slow_r = ct[2] / ct[4] * 0.25 * ct[7];
+            let mr = gauss(0.5 / vr, crate::bsdf::INV_SQRT_2PI / vr.sqrt(), xr);
+            // TT and D at three nodes along the major axis (`super::tt_d_at_nodes`):
+            // the tangent-plane covariance in Duff et al.'s basis of μ.
             let sgn = 1f32.copysign(mz);
             let ba = -1.0 / (sgn + mz);
             let bb = mx * my * ba;
-            let e1 = Vec3::new(1.0 + sgn * mx * mx * ba, sgn * bb, -sgn * mx);
-            let e2 = Vec3::new(bb, sgn + my * my * ba, -my);
-            let qa = quad(e1.x, e1.y, e1.z, e1.x, e1.y, e1.z);
-            let qb = quad(e2.x, e2.y, e2.z, e2.x, e2.y, e2.z);
-            let qc = quad(e1.x, e1.y, e1.z, e2.x, e2.y, e2.z);
+            let (e1x, e1y, e1z) = (1.0 + sgn * mx * mx * ba, sgn * bb, -sgn * mx);
+            let (e2x, e2y, e2z) = (bb, sgn + my * my * ba, -my);
+            let qa = quad(e1x, e1y, e1z, e1x, e1y, e1z);
+            let qb = quad(e2x, e2y, e2z, e2x, e2y, e2z);
+            let qc = quad(e1x, e1y, e1z, e2x, e2y, e2z);
             let (mid, half) = (0.5 * (qa + qb), 0.5 * (qa - qb));
             let disc = (half * half + qc * qc).sqrt();
             let (ex, ey) = if half >= 0.0 { (half + disc, qc) } else { (qc, disc - half) };
             let en = (ex * ex + ey * ey).sqrt();
             let (ex, ey) = if en > 1e-30 { (ex / en, ey / en) } else { (1.0, 0.0) };
             let (l1, l2) = ((mid + disc).max(0.0), (mid - disc).max(0.0));
-            let (u1, u2) = (e1 * ex + e2 * ey, e2 * ex - e1 * ey);
-            // R and TT at seven lobe-conditioned nodes each, D at μ
-            // (`super::conditioned_lobes`).
-            let plane = ClusterPlane::from_axes(u1, l1, u2, l2, Vec3::new(gx, gy, gz), 0.0);
-            let at =
-                |d: Vec3| slow_at(&cosines(wi, wo, exp_map_taylor((mx, my, mz), (d.x, d.y, d.z))), inv_g2h, ntt_norm);
-            let (r, tt) = conditioned_lobes(p, &plane, th0, at);
-            lr[l] = w[l] * r;
-            ltt[l] = w[l] * tt;
-            ld[l] = w[l] * ci;
+            let (u2x, u2y, u2z) = (e2x * ex - e1x * ey, e2y * ex - e1y * ey, e2z * ex - e1z * ey);
+            let g2 = gx * u2x + gy * u2y + gz * u2z;
+            let vtt = btt2 + l2 * g2 * g2;
+            let step = (3.0 * (l1 - floor).max(0.0)).sqrt().min(FRAC_PI_2);
+            let (dx, dy, dz) =
+                ((e1x * ex + e2x * ey) * step, (e1y * ex + e2y * ey) * step, (e1z * ex + e2z * ey) * step);
+            let cp = cosines(wi, wo, exp_map_taylor((mx, my, mz), (dx, dy, dz)));
+            let cm = cosines(wi, wo, exp_map_taylor((mx, my, mz), (-dx, -dy, -dz)));
+            let (t0, d0) = tt_at(p, &c0, th0, vtt, inv_g2h, ntt_norm);
+            let (tp, dp) = tt_at(p, &cp, theta_h(&cp), vtt, inv_g2h, ntt_norm);
+            let (tm, dm) = tt_at(p, &cm, theta_h(&cm), vtt, inv_g2h, ntt_norm);
+            lr[l] = w[l] * 0.5 * mr * slow_r;
+            ltt[l] = w[l] * 0.5 * ((2.0 / 3.0) * t0 + (1.0 / 6.0) * (tp + tm));
+            ld[l] = w[l] * ((2.0 / 3.0) * d0 + (1.0 / 6.0) * (dp + dm));
         }
         sum_r += lr.iter().sum::<f32>();
         sum_tt += ltt.iter().sum::<f32>();

@@ -117,10 +117,10 @@ impl std::str::FromStr for Method {
 /// A filter by name: a [`Method`] id, or one of `vmf`'s ablation variants:
 /// `vmf:none` (no widening, no tilt), `vmf:iso` (isotropic vMF spread),
 /// `vmf:sigma` (sigma points), `vmf:no-tilt`, `vmf:tilt-tt` (tilt R and TT),
-/// `vmf:tt-mu` (R tilted, TT and D at μ) and `vmf:tt-axis` (R tilted, TT
-/// and D at three nodes along the major axis: vmf before the seven
-/// lobe-conditioned nodes). They are vmf's earlier stages, as the ablation
-/// lists them.
+/// `vmf:tt-mu` (R tilted, TT and D at μ; vmf's earlier stages, as the
+/// ablation lists them) and `vmf:hex7` (R and TT at seven lobe-conditioned
+/// nodes each, D at μ: better at grazing back light, twice the GPU cost;
+/// CPU only, docs/DESIGN.md).
 ///
 /// [`Error::Param`](crate::Error::Param) named `method` for any other name,
 /// listing the valid ones.
@@ -136,13 +136,15 @@ pub fn by_name(name: &str, params: Params) -> crate::Result<Box<dyn Filter>> {
         "vmf:no-tilt" => vmf(Spread::Covariance, false, true, Tilt::None),
         "vmf:tilt-tt" => vmf(Spread::Covariance, false, true, Tilt::RAndTT),
         "vmf:tt-mu" => vmf(Spread::Covariance, false, true, Tilt::R),
-        "vmf:tt-axis" => variant(Spread::Covariance, false, true, Tilt::R, Nodes::TtAxis),
+        "vmf:hex7" => variant(Spread::Covariance, false, true, Tilt::R, Nodes::Conditioned),
         _ => name
             .parse::<Method>()
             .map_err(|e| {
                 crate::Error::param(
                     "method",
-                    format!("{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu, vmf:tt-axis"),
+                    format!(
+                        "{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu, vmf:hex7"
+                    ),
                 )
             })?
             .filter(params),

@@ -1,7 +1,8 @@
 //! `vmf`: the project's method (MATH.md §5.2–5.4) — adaptive clusters with
-//! covariance, band-aware widening, and R's and TT's slow factors averaged
-//! over seven lobe-conditioned nodes of each cluster — and its ablation
-//! variants (R's tilted point, TT at three nodes along the major axis).
+//! covariance, band-aware widening, R's slow factors at the tilted point,
+//! TT and D at three nodes along each cluster's major axis — and its
+//! ablation variants, among them R and TT at seven lobe-conditioned nodes
+//! (MATH.md §5.6).
 
 use super::*;
 
@@ -47,11 +48,11 @@ pub enum Nodes {
     /// Slow factors at μ, or at the tilted point (`tilt`).
     None,
     /// TT and D at three Gauss–Hermite nodes along the major axis
-    /// ([`tt_d_at_nodes`]); R as `tilt` says. vmf's default before the
-    /// seven-node rule, kept for the ablation.
+    /// ([`tt_d_at_nodes`]); R as `tilt` says. The default.
     TtAxis,
     /// R and TT each at seven nodes of the cluster conditioned on the lobe
-    /// ([`conditioned_nodes`], MATH.md §5.4); D at μ.
+    /// ([`conditioned_nodes`], MATH.md §5.6); D at μ. CPU only (`vmf:hex7`):
+    /// it cuts B3's error 2–4× but doubles vmf's frame on lavapipe.
     Conditioned,
 }
 
@@ -76,7 +77,7 @@ impl Default for VmfOptions {
             sigma_points: false,
             widen: true,
             tilt: Tilt::R,
-            nodes: Nodes::Conditioned,
+            nodes: Nodes::TtAxis,
             node_floor: 0.0,
         }
     }
@@ -148,8 +149,9 @@ impl Filter for Vmf {
     }
 
     fn eval(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
-        if self.options == VmfOptions::default() && !s.cluster_m2.is_empty() {
-            return lanes::eval_covariance(&self.params, s, wi, wo);
+        let default = VmfOptions { node_floor: self.options.node_floor, ..VmfOptions::default() };
+        if self.options == default && !s.cluster_m2.is_empty() {
+            return lanes::eval_covariance(&self.params, s, wi, wo, self.options.node_floor);
         }
         self.eval_scalar(s, wi, wo)
     }
@@ -182,7 +184,7 @@ impl Vmf {
                 let r = 0.5 * gaussian(vr.sqrt(), xr) * sr;
                 match (s.cluster_m2.get(j), self.options.nodes) {
                     (Some(m2), Nodes::TtAxis) if self.options.widen => {
-                        let (tt, d) = tt_d_at_nodes(p, m2, &g, wi, wo);
+                        let (tt, d) = tt_d_at_nodes(p, m2, &g, wi, wo, self.options.node_floor);
                         [r, tt, d]
                     }
                     (Some(m2), Nodes::Conditioned) if self.options.widen => {
@@ -203,7 +205,7 @@ impl Vmf {
     }
 }
 
-/// A cluster's Gaussian in the plane ⊥ μ (MATH.md §5.4), split for the
+/// A cluster's Gaussian in the plane ⊥ μ (MATH.md §5.6), split for the
 /// nodes: principal axes `u1, u2`, the variances `a1, a2` the nodes spread
 /// over (each axis's λ less the floor), `widen` = the floored rest along
 /// ∇θh (added to every lobe's variance), and `g1, g2` = ∇θh's components.
@@ -255,7 +257,7 @@ pub const HEX_RULE: [(f32, f32, f32); 7] = [
 ];
 
 /// One longitudinal lobe `g(β; θh − α)` of a cluster, conditioned on the
-/// lobe (MATH.md §5.4): with θh linear in the offset δ and δ ~ N(0, Σ),
+/// lobe (MATH.md §5.6): with θh linear in the offset δ and δ ~ N(0, Σ),
 /// `g(β; x + ∇θh·δ) N(δ; 0, Σ) = g(√v; x) N(δ; m, Σ′)` with
 /// `v = β² + gᵀΣg`, `m = −Σg x/v` (capped at [`TILT_MAX_SIGMA`] cluster
 /// deviations, as the tilt is) and `Σ′ = Σ − Σg gᵀΣ / v`. Returns `v` and
@@ -333,10 +335,10 @@ pub fn principal_axes(m2: &[f32; 6], w: f32, mu: Vec3) -> (Vec3, f32, Vec3, f32)
 /// tangents approach `wi`, and `N_TT(φ)` turns fast there, so their value
 /// at μ misses the cluster's mean (B3, B4). The nodes step at most 90°, and
 /// by `λ1` less [`NODE_VAR_FLOOR`].
-fn tt_d_at_nodes(p: &Params, m2: &[f32; 6], g: &ClusterGeom, wi: Vec3, wo: Vec3) -> (f32, f32) {
+fn tt_d_at_nodes(p: &Params, m2: &[f32; 6], g: &ClusterGeom, wi: Vec3, wo: Vec3, floor: f32) -> (f32, f32) {
     let (u1, l1, u2, l2) = principal_axes(m2, g.weight, g.mu);
     let vtt = p.beta_tt * p.beta_tt + l2 * g.grad.dot(u2).powi(2);
-    let step = u1 * (3.0 * (l1 - NODE_VAR_FLOOR).max(0.0)).sqrt().min(PI / 2.0);
+    let step = u1 * (3.0 * (l1 - floor).max(0.0)).sqrt().min(PI / 2.0);
     let node = |a: &Angles| (gaussian(vtt.sqrt(), a.theta_h - p.alpha_tt) * slow_factors(p, a).1, a.cos_theta_i);
     let (t0, d0) = node(&g.a);
     let (tp, dp) = node(&Angles::new(exp_map(g.mu, step), wi, wo));
@@ -499,27 +501,33 @@ mod tests {
     }
 
     /// At grazing back light on the knit (B3, where the fibre azimuth swings
-    /// through 180° inside a cluster), vmf against the exact reference at
-    /// integer LoDs on a whole tile (`cargo run --release -p fiberlod
-    /// --example moment_floor` prints the same numbers and the per-cluster
-    /// Gaussian model's exact answer beside them). Measured: 2.7e-3,
-    /// 5.5e-3, 2.3e-3 at LoD 1–3, where the three TT nodes along the major
-    /// axis scored 1.1e-2, 9.1e-3, 5.3e-3. Held to 1.25× the measured value
-    /// (room for f32 and platform `libm` differences, not for a regression).
+    /// through 180° inside a cluster), vmf and `vmf:hex7` against the exact
+    /// reference at integer LoDs on a whole tile (`cargo run --release -p
+    /// fiberlod --example moment_floor` prints the same numbers beside the
+    /// per-cluster Gaussian model's exact answer). Measured at LoD 1–3:
+    /// vmf 4.4e-3, 9.7e-3, 5.5e-3; `vmf:hex7` 2.7e-3, 5.5e-3, 2.3e-3. Each
+    /// held to 1.25× its measured value (room for platform `libm`, not for a
+    /// regression), and the seven nodes below the three at every LoD.
     #[test]
     fn grazing_back_light_on_the_knit() {
         use crate::ortho::{self, OrthoView};
         let map = generate(Pattern::Knit, &PatternParams::default_for(Pattern::Knit)).unwrap();
         let bake = Bake::new(&map, BakeOptions::default()).unwrap();
         let cfg = ortho::config("B3").unwrap();
-        let f = Vmf { params: Params::default(), options: VmfOptions::default() };
-        for (lod, measured) in [(1u32, 2.66e-3), (2, 5.45e-3), (3, 2.34e-3)] {
+        let p = Params::default();
+        let vmf = Vmf { params: p, options: VmfOptions::default() };
+        let hex7 = crate::filter::by_name("vmf:hex7", p).unwrap();
+        for (lod, three, seven) in [(1u32, 4.38e-3, 2.66e-3), (2, 9.71e-3, 5.45e-3), (3, 5.46e-3, 2.34e-3)] {
             let side = map.width() >> lod;
             let view = OrthoView { width: side, height: side, lod: lod as f32, offset: (0.0, 0.0) };
-            let exact = crate::reference::render(&map, &f.params, &view, cfg.wi(), cfg.wo());
-            let img = ortho::render(&bake, &f, &view, cfg.wi(), cfg.wo()).unwrap();
-            let e = crate::metrics::rel_mse(&img, &exact).unwrap();
-            assert!(e < 1.25 * measured, "LoD {lod}: relative MSE {e:.2e}, measured {measured:.2e}");
+            let exact = crate::reference::render(&map, &p, &view, cfg.wi(), cfg.wo());
+            let err = |f: &dyn Filter| {
+                crate::metrics::rel_mse(&ortho::render(&bake, f, &view, cfg.wi(), cfg.wo()).unwrap(), &exact).unwrap()
+            };
+            let (a, b) = (err(&vmf), err(hex7.as_ref()));
+            assert!(a < 1.25 * three, "LoD {lod}: vmf {a:.2e}, measured {three:.2e}");
+            assert!(b < 1.25 * seven, "LoD {lod}: vmf:hex7 {b:.2e}, measured {seven:.2e}");
+            assert!(b < a, "LoD {lod}: seven nodes {b:.2e} not below three {a:.2e}");
         }
     }
 
