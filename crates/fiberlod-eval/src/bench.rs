@@ -84,12 +84,17 @@ pub fn run(a: BenchArgs) -> Res {
         .map(|(m, b)| (Frame { scene: &scene, mesh: &mesh, bake: b, size: a.size }, *m))
         .collect();
     jobs.push((Frame { scene: &toggled, mesh: &mesh, bake: vmf_bake, size: a.size }, Method::Vmf));
+    // And vmf with the seven swing nodes toggled (docs/MATH.md §5.6).
+    let mut swing = scene.clone();
+    swing.render.swing_nodes = !scene.render.swing_nodes;
+    jobs.push((Frame { scene: &swing, mesh: &mesh, bake: vmf_bake, size: a.size }, Method::Vmf));
     let times = renderer.time_methods(&gpu, &jobs, a.frames).map_err(gpu_err)?;
     let on_off = |on: bool| if on { "on" } else { "off" };
     for (i, t) in times.iter().enumerate() {
         let name = match Method::ALL.get(i) {
             Some(m) => m.to_string(),
-            None => format!("vmf, frame-aware {}", on_off(toggled.render.frame_aware)),
+            None if i == Method::ALL.len() => format!("vmf, frame-aware {}", on_off(toggled.render.frame_aware)),
+            None => format!("vmf, swing nodes {}", on_off(swing.render.swing_nodes)),
         };
         crate::outln!("| {name} | {:.2} ms | {:.2}× |", t.median_ms, t.median_ms / times[0].median_ms);
     }
@@ -99,6 +104,13 @@ pub fn run(a: BenchArgs) -> Res {
         "\nframe-aware filtering (render.frame_aware): {} in the rows above; on vmf it costs {:+.0} %",
         on_off(scene.render.frame_aware),
         100.0 * (t_on / t_off - 1.0)
+    );
+    let t_swing = times[Method::ALL.len() + 1].median_ms;
+    let (s_on, s_off) = if scene.render.swing_nodes { (t_scene, t_swing) } else { (t_swing, t_scene) };
+    crate::outln!(
+        "vmf's seven swing nodes (render.swing_nodes): {} in the rows above; they cost {:+.0} %",
+        on_off(scene.render.swing_nodes),
+        100.0 * (s_on / s_off - 1.0)
     );
     crate::outln!("\nclock: {}; methods timed in turn, one frame each per round", times[0].clock);
     let reference = MeshRenderer::reference(&gpu).map_err(gpu_err)?;

@@ -88,6 +88,7 @@ pub fn ablation_entries(k: usize) -> Vec<Entry> {
         e("vmf,no-tilt", "vmf:no-tilt", k, Adaptive, true),
         e("vmf,tt-at-mu", "vmf:tt-mu", k, Adaptive, true),
         e("vmf", "vmf", k, Adaptive, true),
+        e("vmf+swing-nodes", "vmf:near", k, Adaptive, true),
         e("vmf+tilt-tt", "vmf:tilt-tt", k, Adaptive, true),
         e("vmf+seven-nodes", "vmf:hex7", k, Adaptive, true),
         e("vmf+sigma", "vmf:sigma", k, Adaptive, true),

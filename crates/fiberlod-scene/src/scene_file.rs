@@ -234,6 +234,12 @@ pub struct RenderSpec {
     /// in the frame of the pixel's centre. See `fiberlod::frame`.
     #[serde(default = "default_frame_aware")]
     pub frame_aware: bool,
+    /// vmf's seven lobe-conditioned nodes for the clusters near the fibre
+    /// azimuth's swing (docs/MATH.md §5.6; the CPU's `vmf:near`). Off by
+    /// default: on lavapipe the extra code costs vmf's frame +60 % even
+    /// where no cluster takes it (`fiberlod bench` times both).
+    #[serde(default)]
+    pub swing_nodes: bool,
 }
 
 fn default_frame_aware() -> bool {
@@ -284,6 +290,7 @@ impl Default for RenderSpec {
             msaa: 1,
             ssaa: 1,
             frame_aware: default_frame_aware(),
+            swing_nodes: false,
         }
     }
 }
@@ -557,6 +564,10 @@ tiles = 16
         assert!(s.render.frame_aware && SceneFile::parse(GOOD).unwrap().render.frame_aware);
         let off = format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nframe_aware = false\n");
         assert!(!SceneFile::parse(&off).unwrap().render.frame_aware);
+        // The swing nodes are off unless the file turns them on.
+        assert!(!s.render.swing_nodes);
+        let on = format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nswing_nodes = true\n");
+        assert!(SceneFile::parse(&on).unwrap().render.swing_nodes);
         let bad = format!("{GOOD}[render]\nmethod = \"vmf\"\nsize = [8, 8]\nframe_aware = 1\n");
         assert!(SceneFile::parse(&bad).unwrap_err().contains("frame_aware"));
     }

@@ -60,7 +60,13 @@ impl Harness {
     pub fn run(&self, gpu: &Gpu, job: &Job) -> Result<Vec<[f32; 4]>, GpuError> {
         let Job { entry, params, n, k, node_floor, inputs, clusters, n_out } = *job;
         let dev = &gpu.device;
-        let u = HarnessUniforms { params: params.into(), n: n as u32, k: k as u32, node_floor, _pad1: 0 };
+        let u = HarnessUniforms {
+            params: params.into(),
+            n: n as u32,
+            k: k as u32,
+            node_floor,
+            swing_sigmas: fiberlod::filter::SWING_SIGMAS,
+        };
         let storage = |label: &str, data: &[[f32; 4]]| {
             // Bindings may not be empty.
             let fallback = [[0.0f32; 4]];
@@ -503,7 +509,10 @@ mod tests {
                     },
                 )
                 .unwrap();
-            let scalar_vmf = Vmf { params: p, options: VmfOptions { node_floor, ..VmfOptions::default() } };
+            // The GPU harness runs vmf with its swing nodes on (uniform
+            // `swing_sigmas`), the CPU's `Nodes::NearSwing`.
+            let options = VmfOptions { node_floor, nodes: fiberlod::filter::Nodes::NearSwing, ..VmfOptions::default() };
+            let scalar_vmf = Vmf { params: p, options };
             for (slot, m) in Method::ALL.iter().enumerate() {
                 let f = m.filter(p);
                 let (mut g, mut c) = (Vec::new(), Vec::new());

@@ -68,7 +68,7 @@ fn filter_cases(@builtin(global_invocation_id) id: vec3<u32>) {
         let base = 3u * (i * u.k + j);
         let cl = clusters[base];
         paper += vmf_paper_cluster(u.params, cl, wi, wo);
-        ours += vmf_cluster(u.params, cl, clusters[base + 1u], clusters[base + 2u].xy, wi, wo, u.node_floor);
+        ours += vmf_cluster(u.params, cl, clusters[base + 1u], clusters[base + 2u].xy, wi, wo, u.node_floor, u.swing_sigmas);
     }
     outputs[5u * i] = vec4<f32>(naive_eval(u.params, mean, wi, wo), 0.0);
     outputs[5u * i + 1u] = vec4<f32>(toksvig_eval(u.params, mean, wi, wo), 0.0);

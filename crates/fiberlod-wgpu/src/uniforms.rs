@@ -125,8 +125,9 @@ gpu_struct! {
         pub k: u32,
         /// `vmf`'s node floor (`VmfOptions::node_floor`).
         pub node_floor: f32,
-        /// Padding.
-        pub _pad1: u32,
+        /// Clusters this many major deviations from `±wi`, `±wo` take vmf's
+        /// seven nodes (`filter::SWING_SIGMAS`; 0 turns them off).
+        pub swing_sigmas: f32,
     }
 }
 

@@ -19,7 +19,7 @@ pub struct CheckLobesArgs {
     /// Seed of the angle sweep.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Filters to check, comma-separated (vmf-paper, vmf, or a variant: vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu, vmf:hex7).
+    /// Filters to check, comma-separated (vmf-paper, vmf, or a variant: vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu, vmf:near, vmf:hex7).
     #[arg(long, value_delimiter = ',', default_value = "vmf-paper,vmf")]
     pub methods: Vec<String>,
     /// Also write every case as JSON here.

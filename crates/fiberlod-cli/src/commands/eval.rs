@@ -98,6 +98,10 @@ pub struct EvalArgs {
     /// across each pixel folded into every method's statistics; docs/MATH.md §10).
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     pub frame_aware: bool,
+    /// vmf's seven lobe-conditioned nodes near the fibre azimuth's swing on the mesh scenes, true or false
+    /// (render.swing_nodes; docs/MATH.md §5.6): better at grazing back light, +73 % on vmf's lavapipe frame.
+    #[arg(long, default_value_t = false, action = clap::ArgAction::Set)]
+    pub swing_nodes: bool,
     /// index.html embeds the images as data URIs while their files total at most this many MB, else links
     /// them (a report option: it does not enter params.json, and changing it recomputes nothing).
     #[arg(long, default_value_t = report::EMBED_MB)]
@@ -127,6 +131,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
         ssaa: a.ssaa,
         mip_ssaa: a.mip_ssaa,
         frame_aware: a.frame_aware,
+        swing_nodes: a.swing_nodes,
         embed_mb: a.embed_mb,
         fresh: a.fresh,
     })

@@ -54,6 +54,11 @@ pub struct SceneRenderArgs {
     /// statistics (docs/MATH.md §10) [default: the scene's render.frame_aware, true unless it says otherwise].
     #[arg(long, action = clap::ArgAction::Set)]
     pub frame_aware: Option<bool>,
+    /// vmf's seven lobe-conditioned nodes near the fibre azimuth's swing, true or false (docs/MATH.md §5.6): better
+    /// at grazing back light, +73 % on vmf's lavapipe frame [default: the scene's render.swing_nodes, false unless
+    /// it says otherwise].
+    #[arg(long, action = clap::ArgAction::Set)]
+    pub swing_nodes: Option<bool>,
     /// Output linear EXR; a tonemapped PNG is written beside it.
     #[arg(short, long, default_value = "render.exr")]
     pub output: PathBuf,
@@ -75,6 +80,9 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
     }
     if let Some(f) = a.frame_aware {
         scene.render.frame_aware = f;
+    }
+    if let Some(s) = a.swing_nodes {
+        scene.render.swing_nodes = s;
     }
     let name = a.method.clone().unwrap_or_else(|| scene.render.method.clone());
     let method = match name.as_str() {

@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 pub struct RenderArgs {
     #[command(flatten)]
     pub source: MapSource,
-    /// Method: reference, naive, toksvig, moments, vmf-paper, vmf (or vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu, vmf:hex7).
+    /// Method: reference, naive, toksvig, moments, vmf-paper, vmf (or vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu, vmf:near, vmf:hex7).
     #[arg(short, long, default_value = "vmf")]
     pub method: String,
     /// A standard light/view configuration: F1–F4 (front) or B1–B4 (back).

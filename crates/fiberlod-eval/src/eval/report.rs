@@ -141,7 +141,7 @@ fn ssaa_text(s: u32) -> String {
 fn md_header(spec: &EvalSpec, command: &str, device: &str, clock: &str) -> String {
     format!(
         "# fiberlod eval\n\nCommand: `{command}`  \nfiberlod {}, seed {}, images {}×{}, device: {device}, frame-time \
-clock: {clock} (median of {} frames after one warm-up), footprint taps per pixel on the perspective scenes: {}, anisotropic filtering there: {}, geometry samples per pixel (MSAA) on the mesh scenes: {}, shading points per pixel (SSAA) on the perspective scenes: {}, frame-aware filtering on the mesh scenes: {}.\n\nReferences: plane-ortho is scored against the exact \
+clock: {clock} (median of {} frames after one warm-up), footprint taps per pixel on the perspective scenes: {}, anisotropic filtering there: {}, geometry samples per pixel (MSAA) on the mesh scenes: {}, shading points per pixel (SSAA) on the perspective scenes: {}, frame-aware filtering on the mesh scenes: {}, vmf's swing nodes there: {}.\n\nReferences: plane-ortho is scored against the exact \
 reference (every texel of each pixel's box); the other scenes against a {}-spp supersampled GPU reference \
 (stratified jitter over the pixel box, nearest level-0 texel), whose mean per-pixel standard error and noise floor \
 (Σ stderr² / Σ ref², the relative MSE an exact method would score) are given per row, with its ꟻLIP floor \
@@ -153,7 +153,7 @@ MSE / mean(ref²). Mean ꟻLIP is LDR ꟻLIP at {} pixels per degree with one ex
 scenes it is averaged over the pixels the cloth covers. plane-ortho levels are exact LoDs; the other scenes' \
 levels are camera-distance factors d (each doubling adds about one LoD; plane-persp scales its tiling by d, which \
 on an unbounded plane is the same image).\n",
-        spec.version, spec.seed, spec.size[0], spec.size[1], spec.frames, spec.taps, aniso_text(spec.anisotropy), spec.msaa, ssaa_text(spec.ssaa), if spec.frame_aware { "on" } else { "off" }, spec.spp, ssaa_text(spec.mip_ssaa), spec.ppd
+        spec.version, spec.seed, spec.size[0], spec.size[1], spec.frames, spec.taps, aniso_text(spec.anisotropy), spec.msaa, ssaa_text(spec.ssaa), if spec.frame_aware { "on" } else { "off" }, if spec.swing_nodes { "on" } else { "off" }, spec.spp, ssaa_text(spec.mip_ssaa), spec.ppd
     )
 }
 

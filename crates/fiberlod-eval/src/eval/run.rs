@@ -140,6 +140,7 @@ fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result
     scene.render.msaa = spec.msaa;
     scene.render.ssaa = spec.ssaa;
     scene.render.frame_aware = spec.frame_aware;
+    scene.render.swing_nodes = spec.swing_nodes;
     // eval bakes every method itself, with the bake options it is defined on.
     let source = scene
         .texture

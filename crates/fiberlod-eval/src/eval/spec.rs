@@ -81,6 +81,9 @@ pub struct EvalSpec {
     /// every method alike.
     #[serde(default)]
     pub frame_aware: bool,
+    /// vmf's swing nodes on the mesh scenes (`render.swing_nodes`).
+    #[serde(default)]
+    pub swing_nodes: bool,
     pub ppd: f32,
     pub reference_kernels: Vec<String>,
     /// `scene:FNV-1a 64 of its TOML`, so an edited scene file is noticed.
@@ -134,6 +137,8 @@ pub struct EvalArgs {
     pub mip_ssaa: Option<u32>,
     /// Frame-aware filtering on the mesh scenes.
     pub frame_aware: bool,
+    /// vmf's swing nodes on the mesh scenes.
+    pub swing_nodes: bool,
     /// index.html embeds images while their files total at most this many MB.
     pub embed_mb: f64,
     /// Discard the records in the output folder first.
@@ -258,6 +263,7 @@ impl EvalSpec {
             ssaa,
             mip_ssaa,
             frame_aware: a.frame_aware,
+            swing_nodes: a.swing_nodes,
             ppd: metrics::DEFAULT_PPD,
             reference_kernels: REFERENCE_KERNELS.iter().map(|k| k.name().to_string()).collect(),
             scene_digests,

@@ -32,11 +32,12 @@ struct Taps {
     taps: u32,
     aniso: u32,
     frame: bool,
+    swing: bool,
 }
 
 impl Taps {
     fn of(r: &RenderSpec) -> Taps {
-        Taps { taps: r.taps, aniso: r.anisotropy as u32, frame: r.frame_aware }
+        Taps { taps: r.taps, aniso: r.anisotropy as u32, frame: r.frame_aware, swing: r.swing_nodes }
     }
 }
 
@@ -118,7 +119,9 @@ impl MeshRenderer {
                 // Cloth is seen from both sides; nothing is culled.
                 let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
                 let (t, a) = (("TAPS", taps.taps as f64), ("ANISO", taps.aniso as f64));
-                let scene_constants = [("METHOD", id as f64), ("K", k as f64), t, a, ("FRAME", taps.frame as u32 as f64)];
+                let swing = if taps.swing { fiberlod::filter::SWING_SIGMAS as f64 } else { 0.0 };
+                let scene_constants =
+                    [("METHOD", id as f64), ("K", k as f64), t, a, ("FRAME", taps.frame as u32 as f64), ("SWING", swing)];
                 let reference_constants = [("KERNEL", id as f64), t, a];
                 let constants: &[(&str, f64)] =
                     if self.shader == "reference" { &reference_constants } else { &scene_constants };

@@ -12,6 +12,8 @@ override K: u32 = 16u;
 // Frame-aware filtering (`render.frame_aware`): 1 folds the frame's turn
 // across the pixel into every statistic read (`frame_spread`), 0 does not.
 override FRAME: u32 = 1u;
+// vmf's swing nodes: `filter::SWING_SIGMAS` when `render.swing_nodes`, 0 (compiled out) otherwise.
+override SWING: f32 = 0.0;
 
 // One layer of the statistics over the footprint (tap).
 fn stat(f: Footprint, layer: u32) -> vec4<f32> {
@@ -108,7 +110,7 @@ fn shade(fp: Footprint, sp: FrameSpread, in: VsOut, to_local: mat3x3<f32>, wo: v
                 if (METHOD == METHOD_VMF_PAPER) {
                     f = vmf_paper_cluster(u.params, cl, wis[i], wo);
                 } else {
-                    f = vmf_cluster(u.params, cl, ca, cb, wis[i], wo, u.node_floor);
+                    f = vmf_cluster(u.params, cl, ca, cb, wis[i], wo, u.node_floor, SWING);
                 }
                 out += f * irr[i];
             }

@@ -47,7 +47,7 @@ fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
             } else {
                 let ca = textureSample(stats, samp, uv, layer_cluster_m2a(K, j));
                 let cb = pair_half(textureSample(stats, samp, uv, layer_cluster_m2b(K, j)), j);
-                out += vmf_cluster(u.params, cl, ca, cb, wi, wo, u.node_floor);
+                out += vmf_cluster(u.params, cl, ca, cb, wi, wo, u.node_floor, 0.0);
             }
         }
     }

@@ -167,12 +167,83 @@ fn tt_at(p: BcsdfParams, a: Angles, vtt: f32) -> vec2<f32> {
     return vec2<f32>(f, a.cos_theta_i);
 }
 
+// A cluster's Gaussian in the plane ⊥ mu, split for the nodes:
+// `filter::ClusterPlane`.
+struct ClusterPlane {
+    u1: vec3<f32>,
+    a1: f32,
+    u2: vec3<f32>,
+    a2: f32,
+    widen: f32,
+    g1: f32,
+    g2: f32,
+};
+
+fn cluster_plane(ax: Axes, g: vec3<f32>, floor: f32) -> ClusterPlane {
+    let g1 = dot(g, ax.u1);
+    let g2 = dot(g, ax.u2);
+    let widen = min(ax.l1, floor) * g1 * g1 + min(ax.l2, floor) * g2 * g2;
+    return ClusterPlane(ax.u1, max(ax.l1 - floor, 0.0), ax.u2, max(ax.l2 - floor, 0.0), widen, g1, g2);
+}
+
+// The slow factors at one node: (S_R, S_TT) = (N_R, N_TT) cos θi / cos²θd.
+fn slow_factors(p: BcsdfParams, a: Angles) -> vec2<f32> {
+    let s = a.cos_theta_i / a.cos2_theta_d;
+    return s * vec2<f32>(n_r(a.cos_half_phi), n_tt(p.gamma_tt, a.phi));
+}
+
+// One lobe `g(β; θh − α)` of a cluster by the seven-node rule over the
+// cluster conditioned on the lobe: `filter::conditioned_nodes` and
+// `conditioned_lobes`. `pick` selects R (0) or TT (1); returns the lobe
+// without A/2's A.
+fn conditioned_lobe(p: BcsdfParams, pl: ClusterPlane, mu: vec3<f32>, theta_h: f32, beta: f32, alpha: f32, pick: u32, wi: vec3<f32>, wo: vec3<f32>) -> f32 {
+    let x = theta_h - alpha;
+    let s1 = pl.a1 * pl.g1;
+    let s2 = pl.a2 * pl.g2;
+    let spread = s1 * pl.g1 + s2 * pl.g2;
+    let v = beta * beta + pl.widen + spread;
+    var k = x / v;
+    let mahal = abs(k) * sqrt(spread);
+    if (mahal > TILT_MAX_SIGMA) {
+        k = k * (TILT_MAX_SIGMA / mahal);
+    }
+    let m = vec2<f32>(-s1 * k, -s2 * k);
+    let p11 = max(pl.a1 - s1 * s1 / v, 0.0);
+    let p12 = -s1 * s2 / v;
+    let p22 = max(pl.a2 - s2 * s2 / v, 0.0);
+    let mid = 0.5 * (p11 + p22);
+    let half = 0.5 * (p11 - p22);
+    let disc = sqrt(half * half + p12 * p12);
+    var e = select(vec2<f32>(p12, disc - half), vec2<f32>(half + disc, p12), half >= 0.0);
+    let n = length(e);
+    e = select(vec2<f32>(1.0, 0.0), e / n, n > 1e-30);
+    let r1 = sqrt(max(mid + disc, 0.0));
+    let r2 = sqrt(max(mid - disc, 0.0));
+    var mean = 0.0;
+    for (var i = 0u; i < 7u; i = i + 1u) {
+        let node = HEX_RULE[i];
+        let a = node.x * r1;
+        let b = node.y * r2;
+        var d = pl.u1 * (m.x + a * e.x - b * e.y) + pl.u2 * (m.y + a * e.y + b * e.x);
+        let l = length(d);
+        if (l > 0.5 * PI) {
+            d = d * (0.5 * PI / l);
+        }
+        let f = slow_factors(p, fiber_angles(exp_map(mu, d), wi, wo));
+        mean = mean + node.z * select(f.x, f.y, pick == 1u);
+    }
+    return 0.5 * gaussian(sqrt(v), x) * mean;
+}
+
 // One cluster of `vmf` (default options): covariance widening along ∇θh,
 // R's slow factors at the lobe-tilted point, TT and D by the three-node
 // Gauss–Hermite rule along the major axis (`filter::tt_d_at_nodes`), whose
 // variance less `floor` (`VmfOptions::node_floor`: the stored moments'
-// rounding variance, set per texture format) places the nodes.
-fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi: vec3<f32>, wo: vec3<f32>, floor: f32) -> vec3<f32> {
+// rounding variance, set per texture format) places the nodes; near the
+// azimuth's swing (`swing` major deviations, `filter::SWING_SIGMAS`; 0
+// for none, which a constant argument compiles out), seven lobe-conditioned
+// nodes for R and TT instead.
+fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi: vec3<f32>, wo: vec3<f32>, floor: f32, swing: f32) -> vec3<f32> {
     let w = cl.w;
     if (w <= 0.0) {
         return vec3<f32>(0.0);
@@ -181,6 +252,16 @@ fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi
     let mu = lobe.mu;
     let a = fiber_angles(mu, wi, wo);
     let g = grad_theta_h(mu, wi, wo);
+    let ax = principal_axes(m2a, m2b, w, mu);
+    // Near the azimuth's swing: seven lobe-conditioned nodes for R and TT,
+    // D at mu (`filter::near_swing_at`, `filter::conditioned_lobes`).
+    let so = dot(wo, mu);
+    if (swing > 0.0 && min(a.cos_theta_i, sqrt(max(1.0 - so * so, 0.0))) < swing * sqrt(ax.l1)) {
+        let pl = cluster_plane(ax, g, floor);
+        let r = conditioned_lobe(p, pl, mu, a.theta_h, p.beta_r, p.alpha_r, 0u, wi, wo);
+        let tt = conditioned_lobe(p, pl, mu, a.theta_h, p.beta_tt, p.alpha_tt, 1u, wi, wo);
+        return (p.a_r.xyz * r + p.a_tt.xyz * tt + eval_d(p) * a.cos_theta_i) * w;
+    }
     let v = max(sym3_quad(m2a, m2b, g) / w, 0.0);
     let vr = p.beta_r * p.beta_r + v;
     let xr = a.theta_h - p.alpha_r;
@@ -193,7 +274,6 @@ fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi
     }
     let at = fiber_cosines(exp_map(mu, sg * -k), wi, wo);
     let sr = at.x / at.y * n_r(at.z);
-    let ax = principal_axes(m2a, m2b, w, mu);
     let g2 = dot(g, ax.u2);
     let vtt = p.beta_tt * p.beta_tt + ax.l2 * g2 * g2;
     let step = ax.u1 * min(sqrt(3.0 * max(ax.l1 - floor, 0.0)), 0.5 * PI);

@@ -15,7 +15,7 @@ pub use naive::Naive;
 pub use toksvig::Toksvig;
 pub use vmf::{
     conditioned_lobes, conditioned_nodes, principal_axes, ClusterPlane, Nodes, Spread, Tilt, Vmf, VmfOptions, HEX_RULE,
-    NODE_VAR_FLOOR, TILT_MAX_SIGMA,
+    NODE_VAR_FLOOR, SWING_SIGMAS, TILT_MAX_SIGMA,
 };
 pub use vmf_paper::{sg_longitudinal, VmfPaper};
 
@@ -117,10 +117,11 @@ impl std::str::FromStr for Method {
 /// A filter by name: a [`Method`] id, or one of `vmf`'s ablation variants:
 /// `vmf:none` (no widening, no tilt), `vmf:iso` (isotropic vMF spread),
 /// `vmf:sigma` (sigma points), `vmf:no-tilt`, `vmf:tilt-tt` (tilt R and TT),
-/// `vmf:tt-mu` (R tilted, TT and D at μ; vmf's earlier stages, as the
-/// ablation lists them) and `vmf:hex7` (R and TT at seven lobe-conditioned
-/// nodes each, D at μ: better at grazing back light, twice the GPU cost;
-/// CPU only, docs/DESIGN.md).
+/// `vmf:tt-mu` (R tilted, TT and D at μ): vmf's earlier stages, as the
+/// ablation lists them; and two later ones, `vmf:near` (R and TT at seven
+/// lobe-conditioned nodes for the clusters near the azimuth's swing, D at
+/// μ; on the GPU `render.swing_nodes`) and `vmf:hex7` (the seven nodes for
+/// every cluster; CPU only).
 ///
 /// [`Error::Param`](crate::Error::Param) named `method` for any other name,
 /// listing the valid ones.
@@ -137,13 +138,14 @@ pub fn by_name(name: &str, params: Params) -> crate::Result<Box<dyn Filter>> {
         "vmf:tilt-tt" => vmf(Spread::Covariance, false, true, Tilt::RAndTT),
         "vmf:tt-mu" => vmf(Spread::Covariance, false, true, Tilt::R),
         "vmf:hex7" => variant(Spread::Covariance, false, true, Tilt::R, Nodes::Conditioned),
+        "vmf:near" => variant(Spread::Covariance, false, true, Tilt::R, Nodes::NearSwing),
         _ => name
             .parse::<Method>()
             .map_err(|e| {
                 crate::Error::param(
                     "method",
                     format!(
-                        "{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu, vmf:hex7"
+                        "{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu, vmf:near, vmf:hex7"
                     ),
                 )
             })?

@@ -51,9 +51,14 @@ pub enum Nodes {
     /// ([`tt_d_at_nodes`]); R as `tilt` says. The default.
     TtAxis,
     /// R and TT each at seven nodes of the cluster conditioned on the lobe
-    /// ([`conditioned_nodes`], MATH.md §5.6); D at μ. CPU only (`vmf:hex7`):
-    /// it cuts B3's error 2–4× but doubles vmf's frame on lavapipe.
+    /// ([`conditioned_nodes`], MATH.md §5.6); D at μ. For every cluster it
+    /// doubles vmf's frame on lavapipe (`vmf:hex7`, CPU only).
     Conditioned,
+    /// [`Nodes::Conditioned`] for the clusters that reach where the azimuth
+    /// swings ([`near_swing_at`]), [`Nodes::TtAxis`] for the rest
+    /// (`vmf:near`; on the GPU `render.swing_nodes`). Not the default: on
+    /// lavapipe its code costs vmf's frame +60 % (docs/DESIGN.md).
+    NearSwing,
 }
 
 /// See [`VmfOptions::tilt`]. Tilting TT as well is an ablation only: at B4
@@ -183,11 +188,10 @@ impl Vmf {
                 }
                 let r = 0.5 * gaussian(vr.sqrt(), xr) * sr;
                 match (s.cluster_m2.get(j), self.options.nodes) {
-                    (Some(m2), Nodes::TtAxis) if self.options.widen => {
-                        let (tt, d) = tt_d_at_nodes(p, m2, &g, wi, wo, self.options.node_floor);
-                        [r, tt, d]
-                    }
-                    (Some(m2), Nodes::Conditioned) if self.options.widen => {
+                    (Some(m2), Nodes::Conditioned | Nodes::NearSwing)
+                        if self.options.widen
+                            && (self.options.nodes == Nodes::Conditioned || near_swing(m2, &g, wo)) =>
+                    {
                         let plane = ClusterPlane::new(m2, &g, self.options.node_floor);
                         let at = |d: Vec3| {
                             let (sr, stt, _) = slow_factors(p, &Angles::new(exp_map(g.mu, d), wi, wo));
@@ -195,6 +199,10 @@ impl Vmf {
                         };
                         let (r, tt) = conditioned_lobes(p, &plane, g.a.theta_h, at);
                         [r, tt, ci]
+                    }
+                    (Some(m2), Nodes::TtAxis | Nodes::NearSwing) if self.options.widen => {
+                        let (tt, d) = tt_d_at_nodes(p, m2, &g, wi, wo, self.options.node_floor);
+                        [r, tt, d]
                     }
                     _ => [r, 0.5 * gaussian(vtt.sqrt(), xtt) * stt, ci],
                 }
@@ -309,6 +317,24 @@ pub fn conditioned_lobes(p: &Params, pl: &ClusterPlane, theta_h: f32, at: impl F
     };
     (lobe(p.beta_r, p.alpha_r, |f| f.0), lobe(p.beta_tt, p.alpha_tt, |f| f.1))
 }
+
+/// Whether a cluster reaches where the fibre azimuth swings (MATH.md
+/// §5.6): `±wi` or `±wo` within [`SWING_SIGMAS`] of its major standard
+/// deviation `√λ1`; the angle from μ to `±wi` is about `cos θi(μ)` there.
+pub(crate) fn near_swing_at(ci: f32, co: f32, l1: f32) -> bool {
+    ci.min(co) < SWING_SIGMAS * l1.sqrt()
+}
+
+/// [`near_swing_at`] for one cluster.
+fn near_swing(m2: &[f32; 6], g: &ClusterGeom, wo: Vec3) -> bool {
+    let (_, l1, _, _) = principal_axes(m2, g.weight, g.mu);
+    near_swing_at(g.a.cos_theta_i, (1.0 - g.mu.dot(wo).powi(2)).max(0.0).sqrt(), l1)
+}
+
+/// See [`near_swing`]. At 3 the knit's B3 gets all of the seven nodes'
+/// gain (`fiberlod ablate`, `vmf` against `vmf+seven-nodes`); at 2 it
+/// keeps 95 % of it.
+pub const SWING_SIGMAS: f32 = 3.0;
 
 /// The principal axes of a cluster's tangent-plane covariance `M₂/W`
 /// (valid ⊥ μ): `(u1, λ1, u2, λ2)` with `λ1 ≥ λ2 ≥ 0`, `u1 ⊥ u2 ⊥ μ`. The
@@ -501,13 +527,15 @@ mod tests {
     }
 
     /// At grazing back light on the knit (B3, where the fibre azimuth swings
-    /// through 180° inside a cluster), vmf and `vmf:hex7` against the exact
-    /// reference at integer LoDs on a whole tile (`cargo run --release -p
-    /// fiberlod --example moment_floor` prints the same numbers beside the
-    /// per-cluster Gaussian model's exact answer). Measured at LoD 1–3:
-    /// vmf 4.4e-3, 9.7e-3, 5.5e-3; `vmf:hex7` 2.7e-3, 5.5e-3, 2.3e-3. Each
-    /// held to 1.25× its measured value (room for platform `libm`, not for a
-    /// regression), and the seven nodes below the three at every LoD.
+    /// through 180° inside a cluster), against the exact reference at
+    /// integer LoDs on a whole tile (`cargo run --release -p fiberlod
+    /// --example moment_floor` prints vmf's beside the per-cluster Gaussian
+    /// model's exact answer). Measured at LoD 1–3: vmf (three TT nodes)
+    /// 4.4e-3, 9.7e-3, 5.5e-3; seven conditioned nodes for every cluster
+    /// (`vmf:hex7`) 2.7e-3, 5.5e-3, 2.3e-3; `vmf:near`, with the seven only
+    /// near the swing, the same as `vmf:hex7` to 1 %. Each held to 1.25× its
+    /// measured value (room for platform `libm`, not for a regression), and
+    /// `vmf:near` within 5 % of `vmf:hex7`.
     #[test]
     fn grazing_back_light_on_the_knit() {
         use crate::ortho::{self, OrthoView};
@@ -515,19 +543,19 @@ mod tests {
         let bake = Bake::new(&map, BakeOptions::default()).unwrap();
         let cfg = ortho::config("B3").unwrap();
         let p = Params::default();
-        let vmf = Vmf { params: p, options: VmfOptions::default() };
-        let hex7 = crate::filter::by_name("vmf:hex7", p).unwrap();
-        for (lod, three, seven) in [(1u32, 4.38e-3, 2.66e-3), (2, 9.71e-3, 5.45e-3), (3, 5.46e-3, 2.34e-3)] {
+        let filter = |name: &str| crate::filter::by_name(name, p).unwrap();
+        let (three, near, seven) = (filter("vmf"), filter("vmf:near"), filter("vmf:hex7"));
+        for (lod, three_at, seven_at) in [(1u32, 4.38e-3, 2.66e-3), (2, 9.71e-3, 5.45e-3), (3, 5.46e-3, 2.34e-3)] {
             let side = map.width() >> lod;
             let view = OrthoView { width: side, height: side, lod: lod as f32, offset: (0.0, 0.0) };
             let exact = crate::reference::render(&map, &p, &view, cfg.wi(), cfg.wo());
             let err = |f: &dyn Filter| {
                 crate::metrics::rel_mse(&ortho::render(&bake, f, &view, cfg.wi(), cfg.wo()).unwrap(), &exact).unwrap()
             };
-            let (a, b) = (err(&vmf), err(hex7.as_ref()));
-            assert!(a < 1.25 * three, "LoD {lod}: vmf {a:.2e}, measured {three:.2e}");
-            assert!(b < 1.25 * seven, "LoD {lod}: vmf:hex7 {b:.2e}, measured {seven:.2e}");
-            assert!(b < a, "LoD {lod}: seven nodes {b:.2e} not below three {a:.2e}");
+            let (a, b, c) = (err(three.as_ref()), err(seven.as_ref()), err(near.as_ref()));
+            assert!(a < 1.25 * three_at, "LoD {lod}: vmf {a:.2e}, measured {three_at:.2e}");
+            assert!(b < 1.25 * seven_at, "LoD {lod}: vmf:hex7 {b:.2e}, measured {seven_at:.2e}");
+            assert!(c < 1.05 * b, "LoD {lod}: vmf:near {c:.2e} against vmf:hex7 {b:.2e}");
         }
     }
 

@@ -217,6 +217,16 @@ fn literal(v: Value) -> String {
     }
 }
 
+/// `vmf`'s seven-node rule ([`crate::filter::HEX_RULE`], `(x, y, weight)`)
+/// as a WGSL array constant.
+fn hex_rule_wgsl() -> String {
+    let node = |(x, y, w): (f32, f32, f32)| {
+        format!("vec3<f32>({}, {}, {})", literal(Value::F32(x)), literal(Value::F32(y)), literal(Value::F32(w)))
+    };
+    let nodes: Vec<String> = crate::filter::HEX_RULE.into_iter().map(node).collect();
+    format!("const HEX_RULE = array<vec3<f32>, 7>({});\n", nodes.join(", "))
+}
+
 /// The `contract` module: the constants, the method ids, the layer layout's
 /// functions and [`BcsdfParams`].
 pub fn wgsl() -> String {
@@ -229,6 +239,7 @@ pub fn wgsl() -> String {
     for m in Method::ALL {
         s += &format!("const {}: u32 = {}u;\n", method_constant(m), m.index());
     }
+    s += &hex_rule_wgsl();
     s += "\n";
     s += LayerLayout::WGSL;
     s += "\n";
@@ -311,6 +322,23 @@ pub(crate) mod tests {
         }
         for m in Method::ALL {
             assert_eq!(value(&method_constant(m)), Value::U32(m.index() as u32));
+        }
+        // The seven-node rule: every component reads back bit for bit.
+        let (_, c) = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some("HEX_RULE")).unwrap();
+        let naga::Expression::Compose { components, .. } = &module.global_expressions[c.init] else {
+            panic!("HEX_RULE is not an array")
+        };
+        assert_eq!(components.len(), crate::filter::HEX_RULE.len());
+        for (&node, &(x, y, w)) in components.iter().zip(&crate::filter::HEX_RULE) {
+            let naga::Expression::Compose { components: xyz, .. } = &module.global_expressions[node] else {
+                panic!("a HEX_RULE node is not a vec3")
+            };
+            for (&e, want) in xyz.iter().zip([x, y, w]) {
+                match module.global_expressions[e] {
+                    naga::Expression::Literal(naga::Literal::F32(got)) => assert_eq!(got.to_bits(), want.to_bits()),
+                    ref e => panic!("HEX_RULE: {e:?}"),
+                }
+            }
         }
     }
 }
