@@ -148,16 +148,21 @@ fn principal_axes(m2a: vec4<f32>, m2b: vec2<f32>, w: f32, mu: vec3<f32>) -> Axes
     let bb = mu.x * mu.y * ba;
     let e1 = vec3<f32>(1.0 + sgn * mu.x * mu.x * ba, sgn * bb, -sgn * mu.x);
     let e2 = vec3<f32>(bb, sgn + mu.y * mu.y * ba, -mu.y);
-    let a = sym3_quad(m2a, m2b, e1) / w;
-    let b = sym3_quad(m2a, m2b, e2) / w;
-    let c = dot(sym3_mul(m2a, m2b, e2), e1) / w;
+    let eig = sym2_eigen(sym3_quad(m2a, m2b, e1) / w, sym3_quad(m2a, m2b, e2) / w, dot(sym3_mul(m2a, m2b, e2), e1) / w);
+    return Axes(e1 * eig.x + e2 * eig.y, eig.z, e2 * eig.x - e1 * eig.y, eig.w);
+}
+
+// The symmetric 2×2 matrix [[a, c], [c, b]]'s unit eigenvector of the
+// larger eigenvalue (xy) and its eigenvalues λ1 ≥ λ2 floored at 0 (zw):
+// `filter::vmf::sym2_eigen`.
+fn sym2_eigen(a: f32, b: f32, c: f32) -> vec4<f32> {
     let mid = 0.5 * (a + b);
     let half = 0.5 * (a - b);
     let disc = sqrt(half * half + c * c);
     var e = select(vec2<f32>(c, disc - half), vec2<f32>(half + disc, c), half >= 0.0);
     let n = length(e);
     e = select(vec2<f32>(1.0, 0.0), e / n, n > 1e-30);
-    return Axes(e1 * e.x + e2 * e.y, max(mid + disc, 0.0), e2 * e.x - e1 * e.y, max(mid - disc, 0.0));
+    return vec4<f32>(e, max(mid + disc, 0.0), max(mid - disc, 0.0));
 }
 
 // TT's integrand at one node (its angles), without A_TT/2, and cos θi
@@ -208,17 +213,10 @@ fn conditioned_lobe(p: BcsdfParams, pl: ClusterPlane, mu: vec3<f32>, theta_h: f3
         k = k * (TILT_MAX_SIGMA / mahal);
     }
     let m = vec2<f32>(-s1 * k, -s2 * k);
-    let p11 = max(pl.a1 - s1 * s1 / v, 0.0);
-    let p12 = -s1 * s2 / v;
-    let p22 = max(pl.a2 - s2 * s2 / v, 0.0);
-    let mid = 0.5 * (p11 + p22);
-    let half = 0.5 * (p11 - p22);
-    let disc = sqrt(half * half + p12 * p12);
-    var e = select(vec2<f32>(p12, disc - half), vec2<f32>(half + disc, p12), half >= 0.0);
-    let n = length(e);
-    e = select(vec2<f32>(1.0, 0.0), e / n, n > 1e-30);
-    let r1 = sqrt(max(mid + disc, 0.0));
-    let r2 = sqrt(max(mid - disc, 0.0));
+    let eig = sym2_eigen(max(pl.a1 - s1 * s1 / v, 0.0), max(pl.a2 - s2 * s2 / v, 0.0), -s1 * s2 / v);
+    let e = eig.xy;
+    let r1 = sqrt(eig.z);
+    let r2 = sqrt(eig.w);
     var mean = 0.0;
     for (var i = 0u; i < 7u; i = i + 1u) {
         let node = HEX_RULE[i];

@@ -285,14 +285,10 @@ pub fn conditioned_nodes(pl: &ClusterPlane, beta: f32, x: f32) -> (f32, [Vec3; 7
         k *= TILT_MAX_SIGMA / mahal;
     }
     let (m1, m2) = (-s1 * k, -s2 * k);
-    // Σ′'s eigen-decomposition, eigenvector from the better-conditioned row.
+    // Σ′'s principal frame and deviations.
     let (p11, p12, p22) = ((pl.a1 - s1 * s1 / v).max(0.0), -s1 * s2 / v, (pl.a2 - s2 * s2 / v).max(0.0));
-    let (mid, half) = (0.5 * (p11 + p22), 0.5 * (p11 - p22));
-    let disc = (half * half + p12 * p12).sqrt();
-    let (ex, ey) = if half >= 0.0 { (half + disc, p12) } else { (p12, disc - half) };
-    let n = (ex * ex + ey * ey).sqrt();
-    let (ex, ey) = if n > 1e-30 { (ex / n, ey / n) } else { (1.0, 0.0) };
-    let (r1, r2) = ((mid + disc).max(0.0).sqrt(), (mid - disc).max(0.0).sqrt());
+    let ((ex, ey), q1, q2) = sym2_eigen(p11, p22, p12);
+    let (r1, r2) = (q1.sqrt(), q2.sqrt());
     let nodes = HEX_RULE.map(|(c, s, _)| {
         let (a, b) = (c * r1, s * r2);
         let d = pl.u1 * (m1 + a * ex - b * ey) + pl.u2 * (m2 + a * ey + b * ex);
@@ -342,13 +338,21 @@ pub const SWING_SIGMAS: f32 = 3.0;
 /// angle is needed (the lanes and the WGSL twin do the same).
 pub fn principal_axes(m2: &[f32; 6], w: f32, mu: Vec3) -> (Vec3, f32, Vec3, f32) {
     let (e1, e2) = crate::vmf::basis(mu);
-    let (a, b, c) = (sym3_quad(m2, e1) / w, sym3_quad(m2, e2) / w, sym3_mul(m2, e2).dot(e1) / w);
+    let ((x, y), l1, l2) = sym2_eigen(sym3_quad(m2, e1) / w, sym3_quad(m2, e2) / w, sym3_mul(m2, e2).dot(e1) / w);
+    (e1 * x + e2 * y, l1, e2 * x - e1 * y, l2)
+}
+
+/// The eigen-decomposition of the symmetric 2×2 matrix `[[a, c], [c, b]]`:
+/// the unit eigenvector `(x, y)` of the larger eigenvalue, from the
+/// better-conditioned row of `A − λ1 I` (no angle, so the scalar path and
+/// the WGSL twin agree), and `λ1 ≥ λ2`, each floored at 0.
+fn sym2_eigen(a: f32, b: f32, c: f32) -> ((f32, f32), f32, f32) {
     let (mid, half) = (0.5 * (a + b), 0.5 * (a - b));
     let disc = (half * half + c * c).sqrt();
     let (x, y) = if half >= 0.0 { (half + disc, c) } else { (c, disc - half) };
     let n = (x * x + y * y).sqrt();
-    let (x, y) = if n > 1e-30 { (x / n, y / n) } else { (1.0, 0.0) };
-    (e1 * x + e2 * y, (mid + disc).max(0.0), e2 * x - e1 * y, (mid - disc).max(0.0))
+    let e = if n > 1e-30 { (x / n, y / n) } else { (1.0, 0.0) };
+    (e, (mid + disc).max(0.0), (mid - disc).max(0.0))
 }
 
 /// TT and D of one cluster (MATH.md §5, TT [ours]) by the three-node
