@@ -236,7 +236,7 @@ pub struct RenderSpec {
     pub frame_aware: bool,
     /// vmf's seven lobe-conditioned nodes for the clusters near the fibre
     /// azimuth's swing (docs/MATH.md §5.6; the CPU's `vmf:near`). Off by
-    /// default: on lavapipe the extra code costs vmf's frame +60 % even
+    /// default: on lavapipe the extra code costs vmf's frame about +65 % even
     /// where no cluster takes it (`fiberlod bench` times both).
     #[serde(default)]
     pub swing_nodes: bool,

@@ -99,7 +99,7 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     pub frame_aware: bool,
     /// vmf's seven lobe-conditioned nodes near the fibre azimuth's swing on the mesh scenes, true or false
-    /// (render.swing_nodes; docs/MATH.md §5.6): better at grazing back light, +73 % on vmf's lavapipe frame.
+    /// (render.swing_nodes; docs/MATH.md §5.6): better at grazing back light, about +65 % on vmf's lavapipe frame.
     #[arg(long, default_value_t = false, action = clap::ArgAction::Set)]
     pub swing_nodes: bool,
     /// index.html embeds the images as data URIs while their files total at most this many MB, else links

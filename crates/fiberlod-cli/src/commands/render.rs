@@ -55,8 +55,8 @@ pub struct SceneRenderArgs {
     #[arg(long, action = clap::ArgAction::Set)]
     pub frame_aware: Option<bool>,
     /// vmf's seven lobe-conditioned nodes near the fibre azimuth's swing, true or false (docs/MATH.md §5.6): better
-    /// at grazing back light, +73 % on vmf's lavapipe frame [default: the scene's render.swing_nodes, false unless
-    /// it says otherwise].
+    /// at grazing back light, about +65 % on vmf's lavapipe frame [default: the scene's render.swing_nodes, false
+    /// unless it says otherwise].
     #[arg(long, action = clap::ArgAction::Set)]
     pub swing_nodes: Option<bool>,
     /// Output linear EXR; a tonemapped PNG is written beside it.

@@ -14,8 +14,8 @@ pub use moments::Moments;
 pub use naive::Naive;
 pub use toksvig::Toksvig;
 pub use vmf::{
-    conditioned_lobes, conditioned_nodes, principal_axes, ClusterPlane, Nodes, Spread, Tilt, Vmf, VmfOptions, HEX_RULE,
-    NODE_VAR_FLOOR, SWING_SIGMAS, TILT_MAX_SIGMA,
+    conditioned_lobes, conditioned_nodes, near_swing_at, principal_axes, ClusterPlane, Nodes, Spread, Tilt, Vmf,
+    VmfOptions, HEX_RULE, NODE_VAR_FLOOR, SWING_SIGMAS, TILT_MAX_SIGMA,
 };
 pub use vmf_paper::{sg_longitudinal, VmfPaper};
 

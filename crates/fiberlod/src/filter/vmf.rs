@@ -57,7 +57,7 @@ pub enum Nodes {
     /// [`Nodes::Conditioned`] for the clusters that reach where the azimuth
     /// swings ([`near_swing_at`]), [`Nodes::TtAxis`] for the rest
     /// (`vmf:near`; on the GPU `render.swing_nodes`). Not the default: on
-    /// lavapipe its code costs vmf's frame +60 % (docs/DESIGN.md).
+    /// lavapipe its code costs vmf's frame about +65 % (docs/DESIGN.md).
     NearSwing,
 }
 
@@ -317,7 +317,7 @@ pub fn conditioned_lobes(p: &Params, pl: &ClusterPlane, theta_h: f32, at: impl F
 /// Whether a cluster reaches where the fibre azimuth swings (MATH.md
 /// §5.6): `±wi` or `±wo` within [`SWING_SIGMAS`] of its major standard
 /// deviation `√λ1`; the angle from μ to `±wi` is about `cos θi(μ)` there.
-pub(crate) fn near_swing_at(ci: f32, co: f32, l1: f32) -> bool {
+pub fn near_swing_at(ci: f32, co: f32, l1: f32) -> bool {
     ci.min(co) < SWING_SIGMAS * l1.sqrt()
 }
 
@@ -327,9 +327,9 @@ fn near_swing(m2: &[f32; 6], g: &ClusterGeom, wo: Vec3) -> bool {
     near_swing_at(g.a.cos_theta_i, (1.0 - g.mu.dot(wo).powi(2)).max(0.0).sqrt(), l1)
 }
 
-/// See [`near_swing`]. At 3 the knit's B3 gets all of the seven nodes'
-/// gain (`fiberlod ablate`, `vmf` against `vmf+seven-nodes`); at 2 it
-/// keeps 95 % of it.
+/// See [`near_swing_at`]. At 3 the knit's B3 gets all of the seven nodes'
+/// gain (`fiberlod ablate`, `vmf+swing-nodes` against `vmf+seven-nodes`);
+/// at 2 it keeps 95 % of it.
 pub const SWING_SIGMAS: f32 = 3.0;
 
 /// The principal axes of a cluster's tangent-plane covariance `M₂/W`
