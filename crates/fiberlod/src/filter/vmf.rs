@@ -187,22 +187,29 @@ impl Vmf {
                     }
                 }
                 let r = 0.5 * gaussian(vr.sqrt(), xr) * sr;
+                let floor = self.options.node_floor;
                 match (s.cluster_m2.get(j), self.options.nodes) {
-                    (Some(m2), Nodes::Conditioned | Nodes::NearSwing)
-                        if self.options.widen
-                            && (self.options.nodes == Nodes::Conditioned || near_swing(m2, &g, wo)) =>
-                    {
-                        let plane = ClusterPlane::new(m2, &g, self.options.node_floor);
-                        let at = |d: Vec3| {
-                            let (sr, stt, _) = slow_factors(p, &Angles::new(exp_map(g.mu, d), wi, wo));
-                            (sr, stt)
+                    (Some(m2), nodes) if nodes != Nodes::None && self.options.widen => {
+                        let axes = principal_axes(m2, g.weight, g.mu);
+                        let co = (1.0 - g.mu.dot(wo).powi(2)).max(0.0).sqrt();
+                        let seven = match nodes {
+                            Nodes::Conditioned => true,
+                            Nodes::NearSwing => near_swing_at(ci, co, axes.1),
+                            _ => false,
                         };
-                        let (r, tt) = conditioned_lobes(p, &plane, g.a.theta_h, at);
-                        [r, tt, ci]
-                    }
-                    (Some(m2), Nodes::TtAxis | Nodes::NearSwing) if self.options.widen => {
-                        let (tt, d) = tt_d_at_nodes(p, m2, &g, wi, wo, self.options.node_floor);
-                        [r, tt, d]
+                        if seven {
+                            let (u1, l1, u2, l2) = axes;
+                            let plane = ClusterPlane::from_axes(u1, l1, u2, l2, g.grad, floor);
+                            let at = |d: Vec3| {
+                                let (sr, stt, _) = slow_factors(p, &Angles::new(exp_map(g.mu, d), wi, wo));
+                                (sr, stt)
+                            };
+                            let (r, tt) = conditioned_lobes(p, &plane, g.a.theta_h, at);
+                            [r, tt, ci]
+                        } else {
+                            let (tt, d) = tt_d_at_nodes(p, axes, &g, wi, wo, floor);
+                            [r, tt, d]
+                        }
                     }
                     _ => [r, 0.5 * gaussian(vtt.sqrt(), xtt) * stt, ci],
                 }
@@ -236,12 +243,6 @@ pub struct ClusterPlane {
 }
 
 impl ClusterPlane {
-    /// From a cluster's second moment, its geometry and the node floor.
-    fn new(m2: &[f32; 6], g: &ClusterGeom, floor: f32) -> ClusterPlane {
-        let (u1, l1, u2, l2) = principal_axes(m2, g.weight, g.mu);
-        ClusterPlane::from_axes(u1, l1, u2, l2, g.grad, floor)
-    }
-
     /// From principal axes `(u1, λ1, u2, λ2)` and `∇θh` at μ.
     pub fn from_axes(u1: Vec3, l1: f32, u2: Vec3, l2: f32, grad: Vec3, floor: f32) -> ClusterPlane {
         let (g1, g2) = (grad.dot(u1), grad.dot(u2));
@@ -321,16 +322,13 @@ pub fn near_swing_at(ci: f32, co: f32, l1: f32) -> bool {
     ci.min(co) < SWING_SIGMAS * l1.sqrt()
 }
 
-/// [`near_swing_at`] for one cluster.
-fn near_swing(m2: &[f32; 6], g: &ClusterGeom, wo: Vec3) -> bool {
-    let (_, l1, _, _) = principal_axes(m2, g.weight, g.mu);
-    near_swing_at(g.a.cos_theta_i, (1.0 - g.mu.dot(wo).powi(2)).max(0.0).sqrt(), l1)
-}
-
 /// See [`near_swing_at`]. At 3 the knit's B3 gets all of the seven nodes'
 /// gain (`fiberlod ablate`, `vmf+swing-nodes` against `vmf+seven-nodes`);
 /// at 2 it keeps 95 % of it.
 pub const SWING_SIGMAS: f32 = 3.0;
+
+/// [`principal_axes`]' result: `(u1, λ1, u2, λ2)`.
+type Axes = (Vec3, f32, Vec3, f32);
 
 /// The principal axes of a cluster's tangent-plane covariance `M₂/W`
 /// (valid ⊥ μ): `(u1, λ1, u2, λ2)` with `λ1 ≥ λ2 ≥ 0`, `u1 ⊥ u2 ⊥ μ`. The
@@ -365,8 +363,8 @@ fn sym2_eigen(a: f32, b: f32, c: f32) -> ((f32, f32), f32, f32) {
 /// tangents approach `wi`, and `N_TT(φ)` turns fast there, so their value
 /// at μ misses the cluster's mean (B3, B4). The nodes step at most 90°, and
 /// by `λ1` less [`NODE_VAR_FLOOR`].
-fn tt_d_at_nodes(p: &Params, m2: &[f32; 6], g: &ClusterGeom, wi: Vec3, wo: Vec3, floor: f32) -> (f32, f32) {
-    let (u1, l1, u2, l2) = principal_axes(m2, g.weight, g.mu);
+fn tt_d_at_nodes(p: &Params, axes: Axes, g: &ClusterGeom, wi: Vec3, wo: Vec3, floor: f32) -> (f32, f32) {
+    let (u1, l1, u2, l2) = axes;
     let vtt = p.beta_tt * p.beta_tt + l2 * g.grad.dot(u2).powi(2);
     let step = u1 * (3.0 * (l1 - floor).max(0.0)).sqrt().min(PI / 2.0);
     let node = |a: &Angles| (gaussian(vtt.sqrt(), a.theta_h - p.alpha_tt) * slow_factors(p, a).1, a.cos_theta_i);
