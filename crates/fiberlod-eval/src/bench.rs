@@ -12,7 +12,7 @@ use crate::metrics;
 use crate::output::progress;
 use fiberlod::filter::Method;
 use fiberlod::image::Image;
-use fiberlod_scene::scene_file::SceneFile;
+use fiberlod_scene::scene_file::{RenderSpec, SceneFile};
 use fiberlod_scene::texture::SceneTexture;
 use fiberlod_wgpu::bake_texture::GpuBake;
 use fiberlod_wgpu::bake_texture::Storage;
@@ -49,6 +49,38 @@ pub struct BenchArgs {
     pub storage: Storage,
 }
 
+/// A render switch whose cost on vmf `fiberlod bench` times.
+struct Switch {
+    /// Reads it.
+    get: fn(&RenderSpec) -> bool,
+    /// Sets it.
+    set: fn(&mut RenderSpec, bool),
+    /// Its table row, after "vmf, ".
+    row: &'static str,
+    /// Its cost line's opening.
+    line: &'static str,
+    /// Its cost line's verb before the percentage.
+    costs: &'static str,
+}
+
+/// Frame-aware filtering (docs/MATH.md §10) and vmf's swing nodes (§5.6).
+const SWITCHES: [Switch; 2] = [
+    Switch {
+        get: |r| r.frame_aware,
+        set: |r, on| r.frame_aware = on,
+        row: "frame-aware",
+        line: "\nframe-aware filtering (render.frame_aware)",
+        costs: "on vmf it costs",
+    },
+    Switch {
+        get: |r| r.swing_nodes,
+        set: |r, on| r.swing_nodes = on,
+        row: "swing nodes",
+        line: "vmf's seven swing nodes (render.swing_nodes)",
+        costs: "they cost",
+    },
+];
+
 /// Times every method on the scene and prints the tables.
 pub fn run(a: BenchArgs) -> Res {
     let scene = SceneFile::load(&a.scene)?;
@@ -73,45 +105,48 @@ pub fn run(a: BenchArgs) -> Res {
         a.frames
     );
     crate::outln!("| method | frame time | ratio to naive |\n|---|---|---|");
-    // The last job is vmf with frame-aware filtering toggled, so its cost
-    // is measured in the same rounds.
-    let mut toggled = scene.clone();
-    toggled.render.frame_aware = !scene.render.frame_aware;
+    // After the methods, vmf with each render switch flipped, so that the
+    // switch's cost is measured in the same rounds.
+    let flipped: Vec<SceneFile> = SWITCHES
+        .iter()
+        .map(|sw| {
+            let mut v = scene.clone();
+            (sw.set)(&mut v.render, !(sw.get)(&scene.render));
+            v
+        })
+        .collect();
     let vmf_bake = &bakes[Method::Vmf.index()];
     let mut jobs: Vec<_> = Method::ALL
         .iter()
         .zip(&bakes)
         .map(|(m, b)| (Frame { scene: &scene, mesh: &mesh, bake: b, size: a.size }, *m))
         .collect();
-    jobs.push((Frame { scene: &toggled, mesh: &mesh, bake: vmf_bake, size: a.size }, Method::Vmf));
-    // And vmf with the seven swing nodes toggled (docs/MATH.md §5.6).
-    let mut swing = scene.clone();
-    swing.render.swing_nodes = !scene.render.swing_nodes;
-    jobs.push((Frame { scene: &swing, mesh: &mesh, bake: vmf_bake, size: a.size }, Method::Vmf));
+    jobs.extend(flipped.iter().map(|v| (Frame { scene: v, mesh: &mesh, bake: vmf_bake, size: a.size }, Method::Vmf)));
     let times = renderer.time_methods(&gpu, &jobs, a.frames).map_err(gpu_err)?;
     let on_off = |on: bool| if on { "on" } else { "off" };
     for (i, t) in times.iter().enumerate() {
         let name = match Method::ALL.get(i) {
             Some(m) => m.to_string(),
-            None if i == Method::ALL.len() => format!("vmf, frame-aware {}", on_off(toggled.render.frame_aware)),
-            None => format!("vmf, swing nodes {}", on_off(swing.render.swing_nodes)),
+            None => {
+                let k = i - Method::ALL.len();
+                format!("vmf, {} {}", SWITCHES[k].row, on_off((SWITCHES[k].get)(&flipped[k].render)))
+            }
         };
         crate::outln!("| {name} | {:.2} ms | {:.2}× |", t.median_ms, t.median_ms / times[0].median_ms);
     }
-    let (t_scene, t_toggled) = (times[Method::Vmf.index()].median_ms, times[Method::ALL.len()].median_ms);
-    let (t_on, t_off) = if scene.render.frame_aware { (t_scene, t_toggled) } else { (t_toggled, t_scene) };
-    crate::outln!(
-        "\nframe-aware filtering (render.frame_aware): {} in the rows above; on vmf it costs {:+.0} %",
-        on_off(scene.render.frame_aware),
-        100.0 * (t_on / t_off - 1.0)
-    );
-    let t_swing = times[Method::ALL.len() + 1].median_ms;
-    let (s_on, s_off) = if scene.render.swing_nodes { (t_scene, t_swing) } else { (t_swing, t_scene) };
-    crate::outln!(
-        "vmf's seven swing nodes (render.swing_nodes): {} in the rows above; they cost {:+.0} %",
-        on_off(scene.render.swing_nodes),
-        100.0 * (s_on / s_off - 1.0)
-    );
+    let t_scene = times[Method::Vmf.index()].median_ms;
+    for (k, sw) in SWITCHES.iter().enumerate() {
+        let t_flipped = times[Method::ALL.len() + k].median_ms;
+        let on = (sw.get)(&scene.render);
+        let (t_on, t_off) = if on { (t_scene, t_flipped) } else { (t_flipped, t_scene) };
+        crate::outln!(
+            "{}: {} in the rows above; {} {:+.0} %",
+            sw.line,
+            on_off(on),
+            sw.costs,
+            100.0 * (t_on / t_off - 1.0)
+        );
+    }
     crate::outln!("\nclock: {}; methods timed in turn, one frame each per round", times[0].clock);
     let reference = MeshRenderer::reference(&gpu).map_err(gpu_err)?;
     let kernels = match a.kernel {
