@@ -21,6 +21,13 @@ pub struct Job<'a> {
     pub n_out: usize,
 }
 
+impl<'a> Job<'a> {
+    /// A job of `n` cases with no clusters (every entry but `filter_cases`).
+    pub fn cases(entry: &'a str, params: &'a Params, n: usize, inputs: &'a [[f32; 4]], n_out: usize) -> Job<'a> {
+        Job { entry, params, n, k: 0, node_floor: 0.0, inputs, clusters: &[], n_out }
+    }
+}
+
 /// The harness shader, compiled once per device, and its one layout (every
 /// entry point sees all four bindings, used or not).
 pub struct Harness {
@@ -211,21 +218,7 @@ mod tests {
             let (tx, ty) = footprint::mip_kernel_texel(uv, lod, size, xi);
             cpu.push((tx, ty, footprint::lod_from_derivatives(dx, dy, size), size));
         }
-        let out = h
-            .run(
-                &gpu,
-                &Job {
-                    entry: "footprint_cases",
-                    params: &p,
-                    n: N,
-                    k: 0,
-                    node_floor: 0.0,
-                    inputs: &inputs,
-                    clusters: &[],
-                    n_out: N,
-                },
-            )
-            .unwrap();
+        let out = h.run(&gpu, &Job::cases("footprint_cases", &p, N, &inputs, N)).unwrap();
         let mut differ = 0;
         for (i, (g, &(tx, ty, lod, size))) in out.iter().zip(&cpu).enumerate() {
             if (g[0] as u32, g[1] as u32) != (tx, ty) {
@@ -257,16 +250,7 @@ mod tests {
             inputs.extend([[uv.x, uv.y, lod, (s + 8 * n) as f32], [dx.x, dx.y, dy.x, dy.y]]);
             cpu.push(footprint::tap(uv, dx, dy, lod, s, n));
         }
-        let job = Job {
-            entry: "footprint_tap_cases",
-            params: &p,
-            n: N,
-            k: 0,
-            node_floor: 0.0,
-            inputs: &inputs,
-            clusters: &[],
-            n_out: N,
-        };
+        let job = Job::cases("footprint_tap_cases", &p, N, &inputs, N);
         let out = h.run(&gpu, &job).unwrap();
         for (i, (g, (uv, lod))) in out.iter().zip(&cpu).enumerate() {
             let tol = 1e-5 * uv.abs().max_element().max(1.0);
@@ -287,16 +271,7 @@ mod tests {
             (1..=fiberlod::bake::K_MAX as u32).flat_map(|k| (0..k).map(move |j| (k, j))).collect();
         let inputs: Vec<[f32; 4]> = cases.iter().map(|&(k, j)| [k as f32, j as f32, 0.0, 0.0]).collect();
         let n = cases.len();
-        let job = Job {
-            entry: "layout_cases",
-            params: &p,
-            n,
-            k: 0,
-            node_floor: 0.0,
-            inputs: &inputs,
-            clusters: &[],
-            n_out: n,
-        };
+        let job = Job::cases("layout_cases", &p, n, &inputs, n);
         let out = h.run(&gpu, &job).unwrap();
         for (g, &(k, j)) in out.iter().zip(&cases) {
             let l = LayerLayout { k, covariance: true };
@@ -339,16 +314,7 @@ mod tests {
             let (uv, lod) = footprint::aniso_tap(uv, dx, dy, size, s % (n * m * m), n, m);
             cpu.push((uv, lod, n));
         }
-        let job = Job {
-            entry: "aniso_tap_cases",
-            params: &p,
-            n: N,
-            k: 0,
-            node_floor: 0.0,
-            inputs: &inputs,
-            clusters: &[],
-            n_out: N,
-        };
+        let job = Job::cases("aniso_tap_cases", &p, N, &inputs, N);
         let out = h.run(&gpu, &job).unwrap();
         let mut count_differs = 0;
         for (i, (g, (uv, lod, n))) in out.iter().zip(&cpu).enumerate() {
@@ -383,21 +349,7 @@ mod tests {
                 inputs.extend([v4(t, c), v4(wi, 0.0), v4(wo, 0.0)]);
                 cases.push((t, c, wi, wo));
             }
-            let out = h
-                .run(
-                    &gpu,
-                    &Job {
-                        entry: "bcsdf_cases",
-                        params: &p,
-                        n: N,
-                        k: 0,
-                        node_floor: 0.0,
-                        inputs: &inputs,
-                        clusters: &[],
-                        n_out: 5 * N,
-                    },
-                )
-                .unwrap();
+            let out = h.run(&gpu, &Job::cases("bcsdf_cases", &p, N, &inputs, 5 * N)).unwrap();
             let names = ["R", "TT", "D", "S", "response"];
             for (slot, name) in names.iter().enumerate() {
                 let (mut g, mut c) = (Vec::new(), Vec::new());
@@ -432,21 +384,7 @@ mod tests {
             inputs.extend([v4(t, kappa), v4(mu, r)]);
             cases.push((t, kappa, mu, r));
         }
-        let out = h
-            .run(
-                &gpu,
-                &Job {
-                    entry: "vmf_cases",
-                    params: &Params::default(),
-                    n: N,
-                    k: 0,
-                    node_floor: 0.0,
-                    inputs: &inputs,
-                    clusters: &[],
-                    n_out: N,
-                },
-            )
-            .unwrap();
+        let out = h.run(&gpu, &Job::cases("vmf_cases", &Params::default(), N, &inputs, N)).unwrap();
         let col = |j: usize| out.iter().map(|o| o[j]).collect::<Vec<f32>>();
         let pdf: Vec<f32> = cases.iter().map(|&(t, k, mu, _)| vmf::pdf(t, mu, k)).collect();
         let a: Vec<f32> = cases.iter().map(|&(_, k, _, _)| vmf::mean_resultant_length(k)).collect();
@@ -562,16 +500,7 @@ mod tests {
             let sp = FrameSpread::over_pixel(wx, wy);
             cpu.push((wx, wy, sp.apply_mean(mean), sp.apply_m2(&m2)));
         }
-        let job = Job {
-            entry: "frame_cases",
-            params: &p,
-            n: N,
-            k: 0,
-            node_floor: 0.0,
-            inputs: &inputs,
-            clusters: &[],
-            n_out: 5 * N,
-        };
+        let job = Job::cases("frame_cases", &p, N, &inputs, 5 * N);
         let out = h.run(&gpu, &job).unwrap();
         // Entries of a turned moment can cancel to near 0, so each is held
         // to 1e-4 of its case's scale: |w| for the rotation vectors, the

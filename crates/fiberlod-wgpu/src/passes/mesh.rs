@@ -24,9 +24,10 @@ fn method_id(frame: &Frame, method: Method) -> Result<u32, GpuError> {
 
 /// The footprint lookups a pipeline compiles in (`mesh_common.wgsl`'s
 /// TAPS and ANISO): `taps` fixed ones (1, or 4 quarters), or, with `aniso`
-/// above 1, up to `aniso` along each pixel's major axis; and whether the
+/// above 1, up to `aniso` along each pixel's major axis; whether the
 /// scene shader turns them by the pixel's frame spread (`mesh.wgsl`'s
-/// FRAME, `render.frame_aware`).
+/// FRAME, `render.frame_aware`); and whether vmf compiles in its swing
+/// nodes (SWING, `render.swing_nodes`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 struct Taps {
     taps: u32,
