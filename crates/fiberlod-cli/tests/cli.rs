@@ -563,8 +563,10 @@ fn render_a_scene_from_a_bake_file_with_material_overrides() {
     assert_error(&tmp.run(&args), &args, &["cold.toml", "material.beta_r_deg"]);
 }
 
-/// `fiberlod bench` at toy sizes: the timing table, both parts of the equal
-/// error for the chosen kernel, and its input checks.
+/// `fiberlod bench` at toy sizes: the timing table with the shader's layer
+/// counts and each method's texture memory, the texture-rate floors, both
+/// parts of the equal error for the chosen kernel, the same in `--json`,
+/// and its input checks.
 #[test]
 fn bench_reports_ratios_and_equal_error() {
     let tmp = Tmp::new("bench");
@@ -583,11 +585,16 @@ fn bench_reports_ratios_and_equal_error() {
         "16",
         "--kernel",
         "mip",
+        "--json",
+        "bench.json",
     ];
     let out = succeeds(&tmp, &args);
     let text = stdout(&out);
     let wants = [
         "| vmf |",
+        "layers fetched per pixel",
+        "texture memory (its layers)",
+        "RTX 2070: 144 TMUs × 1620 MHz = 233.3 GTexel/s → vmf ≥",
         "| vmf, frame-aware off |",
         "frame-aware filtering (render.frame_aware): on",
         "ratio to naive",
@@ -599,6 +606,26 @@ fn bench_reports_ratios_and_equal_error() {
         assert!(text.contains(want), "expected {want:?} in:\n{text}");
     }
     assert!(!text.contains("pixel kernel reference"), "{text}");
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(tmp.path("bench.json")).unwrap()).unwrap();
+    let methods = json["methods"].as_array().unwrap();
+    let names: Vec<&str> = methods.iter().map(|m| m["method"].as_str().unwrap()).collect();
+    assert_eq!(names, ["naive", "toksvig", "moments", "vmf-paper", "vmf"]);
+    let layers: Vec<f64> = methods.iter().map(|m| m["layers_per_pixel"].as_f64().unwrap()).collect();
+    // plane-persp's anisotropic lookups: more than one per pixel.
+    assert!(layers[0] >= 1.0 && layers[2] == 3.0 * layers[0] && layers[4] > 16.0 * layers[0], "{layers:?}");
+    for m in methods {
+        assert!(m["frame_ms"].as_f64().unwrap() > 0.0 && m["ratio_to_naive"].as_f64().unwrap() > 0.0, "{m}");
+    }
+    // The built-in 256² knit at K = 16: 40 rgba16float layers with mips.
+    assert_eq!(methods[4]["texture_bytes"].as_u64(), Some(40 * 87_381 * 8));
+    assert_eq!(json["equal_error"][0]["kernel"], "mip");
+    assert_eq!(json["variants"].as_array().unwrap().len(), 2);
+    let times_only = ["bench", scene, "--size", "32x18", "--frames", "1", "--times-only", "--json", "t.json"];
+    assert!(!stdout(&succeeds(&tmp, &times_only)).contains("equal-error"));
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(tmp.path("t.json")).unwrap()).unwrap();
+    assert_eq!(json["equal_error"].as_array().map(Vec::len), Some(0));
+    let args = ["bench", scene, "--json", "no/such/dir/b.json"];
+    assert_error(&tmp.run(&args), &args, &["--json", "no/such/dir"]);
     let args = ["bench", scene, "--truth-spp", "4"];
     assert_error(&tmp.run(&args), &args, &["--truth-spp"]);
     let args = ["bench", scene, "--kernel", "box"];

@@ -1,5 +1,9 @@
-//! `fiberlod bench`: GPU frame times of every method, and vmf's equal-error
-//! speedup over the supersampled reference.
+//! `fiberlod bench`: what an engine needs to know of every method: its GPU
+//! frame time and ratio to naive's in the same run, the texture layers its
+//! shader fetches per pixel (counted by the shader), its texture memory,
+//! and the least time those fetches take on named GPUs at their published
+//! texel rates ([`TexelRate`]); then vmf's equal-error speedup over the
+//! supersampled reference. `--json` writes the same as JSON.
 //!
 //! The equal-error estimate avoids comparing noisy images with a noisy
 //! truth. The truth is two independent halves `T₁`, `T₂`, so its own error
@@ -16,8 +20,9 @@ use fiberlod_scene::scene_file::{RenderSpec, SceneFile};
 use fiberlod_scene::texture::SceneTexture;
 use fiberlod_wgpu::bake_texture::GpuBake;
 use fiberlod_wgpu::bake_texture::Storage;
-use fiberlod_wgpu::passes::mesh::{Frame, Kernel, MeshRenderer};
+use fiberlod_wgpu::passes::mesh::{Fetches, Frame, Kernel, MeshRenderer};
 use fiberlod_wgpu::Gpu;
+use serde::Serialize;
 use std::path::PathBuf;
 
 type Res = Result<(), String>;
@@ -47,6 +52,107 @@ pub struct BenchArgs {
     pub kernel: Option<Kernel>,
     /// The bakes' texture storage.
     pub storage: Storage,
+    /// Skip the equal-error comparison (frame times, fetches and memory only).
+    pub times_only: bool,
+    /// Also write the results as JSON here.
+    pub json: Option<PathBuf>,
+}
+
+/// A GPU's published texture rate: texture units times boost clock, each
+/// unit one bilinear tap of a 64-bit texel (`rgba16float`) per clock, half
+/// that of a 128-bit one (`rgba32float`). The figures are the vendors'
+/// (as TechPowerUp's GPU database lists them).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct TexelRate {
+    /// The GPU.
+    pub name: &'static str,
+    /// Texture mapping units.
+    pub tmus: u32,
+    /// Boost clock, MHz.
+    pub boost_mhz: u32,
+}
+
+/// The GPUs `fiberlod bench` prints the texture-rate floor for.
+pub const GPUS: [TexelRate; 4] = [
+    TexelRate { name: "RTX 2070", tmus: 144, boost_mhz: 1620 },
+    TexelRate { name: "RTX 4090", tmus: 512, boost_mhz: 2520 },
+    TexelRate { name: "H100 SXM5", tmus: 528, boost_mhz: 1980 },
+    TexelRate { name: "H100 PCIe", tmus: 456, boost_mhz: 1755 },
+];
+
+impl TexelRate {
+    /// Bilinear taps of 64-bit texels per second, in billions.
+    pub fn gtexels_per_s(&self) -> f64 {
+        f64::from(self.tmus) * f64::from(self.boost_mhz) / 1e3
+    }
+
+    /// The least time, in ms, of `fetches` trilinear fetches (two bilinear
+    /// taps each, one per MIP level) of `texel_bytes`-byte texels: the
+    /// texture units' rate alone, as if nothing else cost anything.
+    pub fn floor_ms(&self, fetches: f64, texel_bytes: u32) -> f64 {
+        let taps_per_clock = if texel_bytes > 8 { 0.5 } else { 1.0 };
+        2.0 * fetches / (self.gtexels_per_s() * 1e9 * taps_per_clock) * 1e3
+    }
+}
+
+/// One timed row of `fiberlod bench`.
+#[derive(Clone, Debug, Serialize)]
+pub struct MethodRow {
+    /// The method.
+    pub method: String,
+    /// The render switch flipped for this row (`None`: the scene's settings).
+    pub variant: Option<String>,
+    /// Median frame time, ms.
+    pub frame_ms: f64,
+    /// `frame_ms` over naive's, in the same run.
+    pub ratio_to_naive: f64,
+    /// Texture layers fetched per covered pixel, counted by the shader.
+    pub layers_per_pixel: f64,
+    /// Pixels the mesh covers.
+    pub covered_pixels: f64,
+    /// Bytes of the texture layers the method reads, with their MIP chains:
+    /// what an engine drawing only this method uploads.
+    pub texture_bytes: u64,
+    /// Bytes of the statistics texture fiberlod's renderer binds for it (every layer of its bake).
+    pub allocated_bytes: u64,
+    /// The texture-rate floor of its fetches on each of [`GPUS`], ms.
+    pub floor_ms: Vec<(String, f64)>,
+}
+
+/// One reference kernel's equal-error comparison.
+#[derive(Clone, Debug, Serialize)]
+pub struct EqualError {
+    /// The reference kernel.
+    pub kernel: String,
+    /// The truth's own relative MSE.
+    pub truth_rel_mse: f64,
+    /// Each method's relative MSE against the truth, less the truth's own.
+    pub rel_mse: Vec<(String, f64)>,
+    /// Reference spp matching vmf's error (`None`: vmf's error is below the truth's).
+    pub spp: Option<f64>,
+    /// ms per reference pass.
+    pub pass_ms: f64,
+    /// vmf's frame at the comparison's size, ms.
+    pub vmf_ms: f64,
+    /// `spp × pass_ms / vmf_ms`.
+    pub speedup: Option<f64>,
+}
+
+/// Everything `fiberlod bench --json` writes.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    pub scene: String,
+    pub adapter: String,
+    pub size: (u32, u32),
+    pub storage: String,
+    pub frames: usize,
+    pub clock: String,
+    pub gpus: Vec<TexelRate>,
+    /// One row per method, in `Method::ALL`'s order.
+    pub methods: Vec<MethodRow>,
+    /// vmf with each render switch flipped.
+    pub variants: Vec<MethodRow>,
+    pub equal_error: Vec<EqualError>,
 }
 
 /// A render switch whose cost on vmf `fiberlod bench` times.
@@ -81,11 +187,20 @@ const SWITCHES: [Switch; 2] = [
     },
 ];
 
+fn mib(bytes: u64) -> f64 {
+    bytes as f64 / f64::from(1u32 << 20)
+}
+
 /// Times every method on the scene and prints the tables.
 pub fn run(a: BenchArgs) -> Res {
     let scene = SceneFile::load(&a.scene)?;
     if a.frames == 0 || a.truth_spp < 16 {
         return Err("--frames must be at least 1 and --truth-spp at least 16".into());
+    }
+    if let Some(dir) = a.json.as_ref().and_then(|p| p.parent()).filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            return Err(format!("--json: the folder {} does not exist", dir.display()));
+        }
     }
     let texture = SceneTexture::load(&a.scene, &scene)?;
     let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display()))?;
@@ -104,7 +219,6 @@ pub fn run(a: BenchArgs) -> Res {
         a.storage,
         a.frames
     );
-    crate::outln!("| method | frame time | ratio to naive |\n|---|---|---|");
     // After the methods, vmf with each render switch flipped, so that the
     // switch's cost is measured in the same rounds.
     let flipped: Vec<SceneFile> = SWITCHES
@@ -123,16 +237,45 @@ pub fn run(a: BenchArgs) -> Res {
         .collect();
     jobs.extend(flipped.iter().map(|v| (Frame { scene: v, mesh: &mesh, bake: vmf_bake, size: a.size }, Method::Vmf)));
     let times = renderer.time_methods(&gpu, &jobs, a.frames).map_err(gpu_err)?;
+    let texel_bytes = match a.storage {
+        Storage::F16 => 8,
+        Storage::F32 => 16,
+    };
     let on_off = |on: bool| if on { "on" } else { "off" };
-    for (i, t) in times.iter().enumerate() {
-        let name = match Method::ALL.get(i) {
-            Some(m) => m.to_string(),
-            None => {
-                let k = i - Method::ALL.len();
-                format!("vmf, {} {}", SWITCHES[k].row, on_off((SWITCHES[k].get)(&flipped[k].render)))
-            }
-        };
-        crate::outln!("| {name} | {:.2} ms | {:.2}× |", t.median_ms, t.median_ms / times[0].median_ms);
+    let mut rows = Vec::new();
+    for (i, ((frame, m), t)) in jobs.iter().zip(&times).enumerate() {
+        let Fetches { per_pixel, pixels } = renderer.layers_per_pixel(&gpu, frame, *m).map_err(gpu_err)?;
+        let variant = (i >= Method::ALL.len()).then(|| {
+            let k = i - Method::ALL.len();
+            format!("{} {}", SWITCHES[k].row, on_off((SWITCHES[k].get)(&flipped[k].render)))
+        });
+        rows.push(MethodRow {
+            method: m.to_string(),
+            variant,
+            frame_ms: t.median_ms,
+            ratio_to_naive: t.median_ms / times[0].median_ms,
+            layers_per_pixel: per_pixel,
+            covered_pixels: pixels,
+            texture_bytes: frame.bake.method_bytes(*m),
+            allocated_bytes: frame.bake.texture_bytes(),
+            floor_ms: GPUS.iter().map(|g| (g.name.to_string(), g.floor_ms(per_pixel * pixels, texel_bytes))).collect(),
+        });
+    }
+    crate::outln!(
+        "| method | frame time | ratio to naive | layers fetched per pixel | texture memory (its layers) | bound \
+(whole bake) |"
+    );
+    crate::outln!("|---|---|---|---|---|---|");
+    for r in &rows {
+        let name = r.variant.as_ref().map_or_else(|| r.method.clone(), |v| format!("{}, {v}", r.method));
+        crate::outln!(
+            "| {name} | {:.2} ms | {:.2}× | {:.1} | {:.2} MiB | {:.2} MiB |",
+            r.frame_ms,
+            r.ratio_to_naive,
+            r.layers_per_pixel,
+            mib(r.texture_bytes),
+            mib(r.allocated_bytes)
+        );
     }
     let t_scene = times[Method::Vmf.index()].median_ms;
     for (k, sw) in SWITCHES.iter().enumerate() {
@@ -148,16 +291,74 @@ pub fn run(a: BenchArgs) -> Res {
         );
     }
     crate::outln!("\nclock: {}; methods timed in turn, one frame each per round", times[0].clock);
-    let reference = MeshRenderer::reference(&gpu).map_err(gpu_err)?;
-    let kernels = match a.kernel {
-        Some(k) => vec![k],
-        None => Kernel::ALL.to_vec(),
+    crate::outln!(
+        "layers are counted by the shader (one trilinear fetch of one {} array layer each), over the pixels the mesh \
+covers ({:.0} of {})",
+        a.storage,
+        rows[0].covered_pixels,
+        a.size.0 * a.size.1
+    );
+    print_floors(&rows[..Method::ALL.len()], texel_bytes);
+    let mut report = BenchReport {
+        scene: a.scene.display().to_string(),
+        adapter: gpu.to_string(),
+        size: a.size,
+        storage: a.storage.to_string(),
+        frames: a.frames,
+        clock: times[0].clock.to_string(),
+        gpus: GPUS.to_vec(),
+        variants: rows.split_off(Method::ALL.len()),
+        methods: rows,
+        equal_error: Vec::new(),
     };
-    let ctx = Ctx { gpu: &gpu, renderer: &renderer, reference: &reference, scene: &scene, mesh: &mesh, a: &a };
-    for kernel in kernels {
-        ctx.equal_error(&bakes, kernel)?;
+    if !a.times_only {
+        let reference = MeshRenderer::reference(&gpu).map_err(gpu_err)?;
+        let kernels = match a.kernel {
+            Some(k) => vec![k],
+            None => Kernel::ALL.to_vec(),
+        };
+        let ctx = Ctx { gpu: &gpu, renderer: &renderer, reference: &reference, scene: &scene, mesh: &mesh, a: &a };
+        for kernel in kernels {
+            report.equal_error.push(ctx.equal_error(&bakes, kernel)?);
+        }
+    }
+    if let Some(path) = &a.json {
+        let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+        fiberlod::fs::write_atomic(path, text.as_bytes()).map_err(core_err)?;
+        crate::outln!("\nwrote {}", path.display());
     }
     Ok(())
+}
+
+/// The texture-rate floor of every method's fetches on [`GPUS`], with vmf's
+/// arithmetic spelled out.
+fn print_floors(rows: &[MethodRow], texel_bytes: u32) {
+    crate::outln!("\ntexture-rate floor (fetches × 2 bilinear taps per trilinear fetch / published texel rate):");
+    let vmf = &rows[Method::Vmf.index()];
+    let taps = 2.0 * vmf.layers_per_pixel * vmf.covered_pixels;
+    crate::outln!(
+        "  vmf: {:.1} layers per pixel × {:.0} pixels × 2 = {:.1} M bilinear taps{}",
+        vmf.layers_per_pixel,
+        vmf.covered_pixels,
+        taps / 1e6,
+        if texel_bytes > 8 { " of 128-bit texels (half rate)" } else { "" }
+    );
+    for g in &GPUS {
+        crate::outln!(
+            "  {}: {} TMUs × {} MHz = {:.1} GTexel/s → vmf ≥ {:.3} ms",
+            g.name,
+            g.tmus,
+            g.boost_mhz,
+            g.gtexels_per_s(),
+            g.floor_ms(vmf.layers_per_pixel * vmf.covered_pixels, texel_bytes)
+        );
+    }
+    crate::outln!("\n| method | {} |", GPUS.map(|g| g.name).join(" | "));
+    crate::outln!("|---|{}", "---|".repeat(GPUS.len()));
+    for r in rows {
+        let cells: Vec<String> = r.floor_ms.iter().map(|(_, ms)| format!("{ms:.3} ms")).collect();
+        crate::outln!("| {} | {} |", r.method, cells.join(" | "));
+    }
 }
 
 struct Ctx<'a> {
@@ -192,7 +393,7 @@ impl Ctx<'_> {
 
     /// Every method's error against one kernel's reference, and how many of
     /// that reference's samples per pixel match vmf's error.
-    fn equal_error(&self, bakes: &[GpuBake], kernel: Kernel) -> Res {
+    fn equal_error(&self, bakes: &[GpuBake], kernel: Kernel) -> Result<EqualError, String> {
         let a = self.a;
         let vmf_bake = bakes.last().expect("one bake per method");
         let half = a.truth_spp / 2;
@@ -212,21 +413,32 @@ and 2, an n-spp pair 100 + n and 200 + n):\n",
         );
         crate::outln!("| method | relative MSE | less the reference's own |\n|---|---|---|");
         let mut e_vmf = 0.0;
+        let mut rel_mse = Vec::new();
         for (m, b) in Method::ALL.iter().zip(bakes) {
             let img = self.renderer.render(self.gpu, &self.frame(b), *m).map_err(gpu_err)?;
             let e = rel(&img, &truth)?;
             crate::outln!("| {m} | {e:.2e} | {:.2e} |", e - e_truth);
             e_vmf = e - e_truth;
+            rel_mse.push((m.to_string(), e_vmf));
         }
         let frame = self.frame(vmf_bake);
         let t_vmf = self.renderer.time_frames(self.gpu, &frame, Method::Vmf, a.frames).map_err(gpu_err)?.median_ms;
         let t_pass = self.reference.time_reference_pass(self.gpu, &frame, kernel, a.frames).map_err(gpu_err)?.median_ms;
+        let mut out = EqualError {
+            kernel: kernel.to_string(),
+            truth_rel_mse: e_truth,
+            rel_mse,
+            spp: None,
+            pass_ms: t_pass,
+            vmf_ms: t_vmf,
+            speedup: None,
+        };
         if e_vmf < e_truth {
             crate::outln!(
                 "equal-error speedup ({kernel}): unresolved — vmf's error ({e_vmf:.2e}) is below the truth's own \
 ({e_truth:.2e}); raise --truth-spp"
             );
-            return Ok(());
+            return Ok(out);
         }
         // The reference's error at n spp, from pairs of independent images.
         let mut curve = Vec::new();
@@ -249,7 +461,9 @@ and 2, an n-spp pair 100 + n and 200 + n):\n",
             "equal-error speedup ({kernel}): {n_eq:.0} spp ({how}) × {t_pass:.2} ms per pass / {t_vmf:.2} ms for vmf \
 = {speedup:.1}×"
         );
-        Ok(())
+        out.spp = Some(n_eq);
+        out.speedup = Some(speedup);
+        Ok(out)
     }
 }
 
@@ -292,7 +506,23 @@ pub fn equal_error_spp(curve: &[(f64, f64)], target: f64) -> (f64, &'static str)
 
 #[cfg(test)]
 mod tests {
-    use super::equal_error_spp;
+    use super::{equal_error_spp, GPUS};
+
+    /// The issue's arithmetic: 40 trilinear rgba16float fetches per pixel
+    /// at 1920 × 1080 are 166 M bilinear taps, at least 0.71 ms on an RTX
+    /// 2070 (233 GTexel/s); 10 fetches 0.18 ms; rgba32float taps at half
+    /// rate take twice as long.
+    #[test]
+    fn texture_rate_floors_are_the_published_rates() {
+        let rtx2070 = GPUS[0];
+        assert!((rtx2070.gtexels_per_s() - 233.28).abs() < 1e-9);
+        let px = 1920.0 * 1080.0;
+        assert!((rtx2070.floor_ms(40.0 * px, 8) - 0.711).abs() < 1e-3, "{}", rtx2070.floor_ms(40.0 * px, 8));
+        assert!((rtx2070.floor_ms(10.0 * px, 8) - 0.178).abs() < 1e-3);
+        assert_eq!(rtx2070.floor_ms(px, 16), 2.0 * rtx2070.floor_ms(px, 8));
+        let rtx4090 = GPUS[1];
+        assert!((rtx4090.gtexels_per_s() - 1290.24).abs() < 1e-9);
+    }
 
     #[test]
     fn equal_error_spp_interpolates_and_extrapolates_in_log_log() {

@@ -110,6 +110,28 @@ pub fn layer_count(b: &Bake) -> u32 {
 }
 
 impl GpuBake {
+    /// The bytes of the statistics texture the filters bind: every layer
+    /// of every MIP level (the references' `level0` copy is not counted).
+    pub fn texture_bytes(&self) -> u64 {
+        self.layer_bytes() * u64::from(self.texture.depth_or_array_layers())
+    }
+
+    /// The bytes of the layers `method` reads ([`LayerLayout::method_layers`]),
+    /// with their MIP chains: what an engine drawing only `method` uploads.
+    pub fn method_bytes(&self, method: Method) -> u64 {
+        let layout = LayerLayout { k: self.k, covariance: self.has_covariance };
+        self.layer_bytes() * u64::from(layout.method_layers(method))
+    }
+
+    /// One layer with its MIP chain.
+    fn layer_bytes(&self) -> u64 {
+        let texel = match self.storage {
+            Storage::F16 => 8,
+            Storage::F32 => 16,
+        };
+        (0..self.levels).map(|l| u64::from(self.size >> l).pow(2) * texel).sum()
+    }
+
     /// Refuses what `shader` cannot draw from this bake: vmf on the GPU reads
     /// per-cluster second moments. Every renderer entry point (render and
     /// timing alike) checks here.
@@ -208,6 +230,22 @@ mod tests {
     use fiberlod::ortho::{OrthoView, CONFIGS};
     use fiberlod::texture::{generate, Pattern, PatternParams};
     use fiberlod::{metrics, reference};
+
+    /// A 256² knit at K = 16 takes 43 rgba16float layers of 256² with 9
+    /// levels (87 381 texels each): 30.06 MB, 27.96 MB of them vmf's 40.
+    #[test]
+    fn texture_bytes_count_every_layer_and_level() {
+        let gpu = crate::device::test_gpu();
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 256, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let b = Bake::new(&map, BakeOptions::default()).unwrap();
+        let g = GpuBake::new(&gpu, &b).unwrap();
+        assert_eq!(g.texture_bytes(), 43 * 87_381 * 8);
+        assert_eq!(g.method_bytes(Method::Vmf), 40 * 87_381 * 8);
+        assert_eq!(g.method_bytes(Method::Naive), 87_381 * 8);
+        assert_eq!(GpuBake::with_storage(&gpu, &b, Storage::F32).unwrap().texture_bytes(), 43 * 87_381 * 16);
+    }
 
     /// What f16 storage costs: the GPU's plane-ortho images of vmf from
     /// the same bake stored as rgba16float and as rgba32float, against the

@@ -1,5 +1,7 @@
-//! `fiberlod bench`: GPU frame times of every method on a scene, their ratio
-//! to naive, and vmf's equal-error speedup (run by `fiberlod_eval::bench`).
+//! `fiberlod bench`: every method's GPU frame time on a scene and its ratio
+//! to naive, the layers its shader fetches per pixel, its texture memory
+//! and texture-rate floor on named GPUs, and vmf's equal-error speedup (run
+//! by `fiberlod_eval::bench`).
 
 use super::common::{parse_size, OrMsg};
 use anyhow::Result;
@@ -30,6 +32,13 @@ pub struct BenchArgs {
     /// Texture storage of the bakes: f16 (rgba16float) or f32 (rgba32float, needs FLOAT32_FILTERABLE).
     #[arg(long, default_value = "f16")]
     pub storage: fiberlod_wgpu::bake_texture::Storage,
+    /// Only the frame times, fetches, memory and floors: skip the equal-error comparison (its 1024-spp
+    /// reference is most of the run).
+    #[arg(long)]
+    pub times_only: bool,
+    /// Also write every table as JSON to this file (one object per method under "methods").
+    #[arg(long, value_name = "OUT.json")]
+    pub json: Option<PathBuf>,
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {
@@ -41,6 +50,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         truth_spp: a.truth_spp,
         kernel: a.kernel,
         storage: a.storage,
+        times_only: a.times_only,
+        json: a.json,
     })
     .msg()
 }

@@ -27,18 +27,20 @@ fn method_id(frame: &Frame, method: Method) -> Result<u32, GpuError> {
 /// above 1, up to `aniso` along each pixel's major axis; whether the
 /// scene shader turns them by the pixel's frame spread (`mesh.wgsl`'s
 /// FRAME, `render.frame_aware`); and whether vmf compiles in its swing
-/// nodes (SWING, `render.swing_nodes`).
+/// nodes (SWING, `render.swing_nodes`); and whether it writes its fetch
+/// count instead of radiance (COUNT, [`MeshRenderer::layers_per_pixel`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 struct Taps {
     taps: u32,
     aniso: u32,
     frame: bool,
     swing: bool,
+    count: bool,
 }
 
 impl Taps {
-    fn of(r: &RenderSpec) -> Taps {
-        Taps { taps: r.taps, aniso: r.anisotropy as u32, frame: r.frame_aware, swing: r.swing_nodes }
+    fn of(r: &RenderSpec, count: bool) -> Taps {
+        Taps { taps: r.taps, aniso: r.anisotropy as u32, frame: r.frame_aware, swing: r.swing_nodes, count }
     }
 }
 
@@ -121,8 +123,15 @@ impl MeshRenderer {
                 let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
                 let (t, a) = (("TAPS", taps.taps as f64), ("ANISO", taps.aniso as f64));
                 let swing = if taps.swing { fiberlod::filter::SWING_SIGMAS as f64 } else { 0.0 };
-                let scene_constants =
-                    [("METHOD", id as f64), ("K", k as f64), t, a, ("FRAME", taps.frame as u32 as f64), ("SWING", swing)];
+                let scene_constants = [
+                    ("METHOD", id as f64),
+                    ("K", k as f64),
+                    t,
+                    a,
+                    ("FRAME", taps.frame as u32 as f64),
+                    ("SWING", swing),
+                    ("COUNT", taps.count as u32 as f64),
+                ];
                 let reference_constants = [("KERNEL", id as f64), t, a];
                 let constants: &[(&str, f64)] =
                     if self.shader == "reference" { &reference_constants } else { &scene_constants };
@@ -202,6 +211,24 @@ impl MeshRenderer {
         acc.read(gpu, spp)
     }
 
+    /// The texture layers `method`'s shader fetches for `frame`, counted
+    /// by the shader itself (`mesh.wgsl`'s COUNT): every trilinear `stat`
+    /// fetch of every footprint tap and shading point (`render.ssaa`² of
+    /// them per pixel), per pixel the mesh covers, an edge pixel counted by
+    /// its coverage. vmf's count depends on the data: it fetches a
+    /// cluster's second moments only where the cluster has weight in the
+    /// footprint ([`layers_fetched`] is the CPU twin).
+    pub fn layers_per_pixel(&self, gpu: &Gpu, frame: &Frame, method: Method) -> Result<Fetches, GpuError> {
+        let p = self.prepare_counting(gpu, frame, method_id(frame, method)?, true)?;
+        let enc = self.encode(gpu, &p, None);
+        let img = pass::finish_and_read(gpu, enc, p.frame())?;
+        let (fetched, covered) =
+            img.data.iter().fold((0.0f64, 0.0f64), |(f, c), v| (f + f64::from(v.x), c + f64::from(v.y)));
+        let ssaa = f64::from(frame.scene.render.ssaa);
+        let per_pixel = if covered > 0.0 { ssaa * ssaa * fetched / covered } else { 0.0 };
+        Ok(Fetches { per_pixel, pixels: covered / (ssaa * ssaa) })
+    }
+
     fn draw(&self, gpu: &Gpu, frame: &Frame, method: u32) -> Result<Image, GpuError> {
         let p = self.prepare(gpu, frame, method)?;
         let enc = self.encode(gpu, &p, None);
@@ -275,6 +302,10 @@ impl MeshRenderer {
     }
 
     fn prepare(&self, gpu: &Gpu, frame: &Frame, method: u32) -> Result<Prepared, GpuError> {
+        self.prepare_counting(gpu, frame, method, false)
+    }
+
+    fn prepare_counting(&self, gpu: &Gpu, frame: &Frame, method: u32, count: bool) -> Result<Prepared, GpuError> {
         let Frame { scene, mesh, bake, size } = *frame;
         let dev = &gpu.device;
         // The pixel reference jitters whole passes, which averages coverage
@@ -361,7 +392,7 @@ impl MeshRenderer {
             s => Some(Resolve::new(gpu, once(&self.resolve, || Resolve::pipeline(gpu))?, &target, s)),
         };
         Ok(Prepared {
-            pipeline: self.pipeline(gpu, method, bake.k, Taps::of(&scene.render), samples),
+            pipeline: self.pipeline(gpu, method, bake.k, Taps::of(&scene.render, count), samples),
             uniforms: u,
             ubuf,
             bind,
@@ -411,6 +442,31 @@ impl Prepared {
     /// The finished frame: `target`, or its resolve.
     fn frame(&self) -> &wgpu::Texture {
         self.resolve.as_ref().map_or(&self.target, Resolve::frame)
+    }
+}
+
+/// What [`MeshRenderer::layers_per_pixel`] counts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fetches {
+    /// Layers fetched per covered pixel (each a trilinear lookup of one
+    /// array layer).
+    pub per_pixel: f64,
+    /// Pixels the mesh covers (edge pixels by their coverage).
+    pub pixels: f64,
+}
+
+/// The CPU twin of `mesh.wgsl`'s fetch count for one footprint tap: the
+/// layers `method`'s shader reads for a lookup whose statistics are
+/// `stats` (all channels) from a `k`-cluster bake. naive and toksvig read
+/// the mean, moments also its second moment (two layers); vmf-paper reads
+/// every cluster's mean; vmf reads every cluster's mean and, where the
+/// cluster has weight, its second moment's two layers.
+pub fn layers_fetched(method: Method, k: u32, stats: &fiberlod::bake::Stats) -> u32 {
+    match method {
+        Method::Naive | Method::Toksvig => 1,
+        Method::Moments => 3,
+        Method::VmfPaper => k,
+        Method::Vmf => k + 2 * stats.clusters.iter().filter(|c| c[3] > 0.0).count() as u32,
     }
 }
 
@@ -581,6 +637,49 @@ mod tests {
         assert!(t.samples_ms.iter().all(|&x| x.is_finite() && x > 0.0), "{t:?}");
         let has_ts = gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         assert_eq!(t.clock == crate::timing::Clock::GpuTimestamps, has_ts);
+    }
+
+    /// The shader's own fetch count (`layers_per_pixel`) against its CPU
+    /// twin on the top view at LoD 2, where a footprint holds several of
+    /// the 16 clusters: naive, toksvig, moments and vmf-paper read a fixed
+    /// number of layers, exactly; vmf's count follows the clusters with
+    /// weight in each footprint, within 0.5 %: f32 storage gives the
+    /// CPU's statistics, but the sampler may round a tap's bilinear weight
+    /// to 0 where the CPU's is a sliver (measured: equal).
+    #[test]
+    fn the_shader_counts_the_layers_it_fetches() {
+        let gpu = crate::device::test_gpu();
+        let mr = MeshRenderer::new(&gpu).unwrap();
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let (scene, mesh, px, lod) = top_view_scene(2.0);
+        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
+        let l = mesh_lod(&view, 64);
+        for m in Method::ALL {
+            let bake = Bake::new(&map, m.bake_options(16, 1)).unwrap();
+            let gb = GpuBake::with_storage(&gpu, &bake, Storage::F32).unwrap();
+            let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+            let got = mr.layers_per_pixel(&gpu, &frame, m).unwrap();
+            assert_eq!(got.pixels, f64::from(px * px), "the plane fills the view");
+            let got = got.per_pixel;
+            let mut st = fiberlod::bake::Stats::default();
+            let mut want = 0.0;
+            for y in 0..px {
+                for x in 0..px {
+                    let (u, v) = view.uv(x, y, 64);
+                    bake.sample(u, v, l, fiberlod::bake::Channels::ALL, &mut st);
+                    want += f64::from(layers_fetched(m, 16, &st));
+                }
+            }
+            want /= f64::from(px * px);
+            eprintln!("{m}: {got:.3} layers per pixel counted by the shader, {want:.3} by its CPU twin");
+            if m == Method::Vmf {
+                assert!((got - want).abs() <= 5e-3 * want && want > 16.0 + 2.0, "{m}: {got} vs {want}");
+            } else {
+                assert_eq!(got, want, "{m}");
+            }
+        }
     }
 
     /// A plane seen straight down by an orthographic camera is the

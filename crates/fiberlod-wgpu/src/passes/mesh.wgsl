@@ -14,9 +14,17 @@ override K: u32 = 16u;
 override FRAME: u32 = 1u;
 // vmf's swing nodes: `filter::SWING_SIGMAS` when `render.swing_nodes`, 0 (compiled out) otherwise.
 override SWING: f32 = 0.0;
+// `fiberlod bench`'s fetch count: 1 makes the fragment write, instead of
+// radiance, `(layers fetched, 1, 0)`: every `stat` call this fragment made,
+// over all its taps and clusters (0, the default, compiles the count out).
+override COUNT: u32 = 0u;
 
-// One layer of the statistics over the footprint (tap).
+var<private> fetched: u32 = 0u;
+
+// One layer of the statistics over the footprint (tap): one trilinear
+// fetch, the only texture read of this shader.
 fn stat(f: Footprint, layer: u32) -> vec4<f32> {
+    fetched += 1u;
     return textureSampleLevel(stats, samp, f.uv, layer, f.lod);
 }
 
@@ -49,6 +57,9 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     var out = vec3<f32>(0.0);
     for (var s = 0u; s < n; s++) {
         out += shade(tap(fp, s, n), sp, in, to_local, wo);
+    }
+    if (COUNT != 0u) {
+        return vec4<f32>(f32(fetched), 1.0, 0.0, 1.0);
     }
     return vec4<f32>(out / f32(n), 1.0);
 }

@@ -66,6 +66,20 @@ impl LayerLayout {
         }
     }
 
+    /// How many of the layers `method`'s shader reads: what an engine that
+    /// draws only that method would upload. naive and toksvig read the
+    /// mean, moments also the mean second moment, vmf-paper every
+    /// cluster's mean, vmf every cluster's mean and second moment.
+    pub fn method_layers(&self, method: crate::filter::Method) -> u32 {
+        use crate::filter::Method;
+        match method {
+            Method::Naive | Method::Toksvig => 1,
+            Method::Moments => LAYER_CLUSTERS,
+            Method::VmfPaper => self.k,
+            Method::Vmf => self.count() - LAYER_CLUSTERS,
+        }
+    }
+
     /// The WGSL twins of [`LayerLayout::cluster`], `cluster_m2a` and
     /// `cluster_m2b` (the layer; the half is `j & 1`), as the shader
     /// contract emits them.
@@ -115,6 +129,17 @@ fn layer_cluster_m2b(k: u32, j: u32) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// vmf reads 2.5 layers per cluster and nothing else.
+    #[test]
+    fn method_layers_are_what_each_shader_reads() {
+        use crate::filter::Method;
+        let l = LayerLayout { k: 16, covariance: true };
+        let got: Vec<u32> = Method::ALL.iter().map(|&m| l.method_layers(m)).collect();
+        assert_eq!(got, [1, 1, 3, 16, 40]);
+        assert_eq!(l.count(), 43);
+        assert_eq!(LayerLayout { k: 5, covariance: true }.method_layers(Method::Vmf), 13);
+    }
 
     /// Every statistic has exactly one layer (and half), and they fill
     /// `0..count()` with no gap.
