@@ -81,6 +81,26 @@ pub const GPUS: [TexelRate; 4] = [
 ];
 
 impl TexelRate {
+    /// The entry of [`GPUS`] an adapter's name names, if any ("NVIDIA
+    /// GeForce RTX 4090", "NVIDIA H100 PCIe"; an H100 without "PCIe" is
+    /// taken for the SXM5). Variants with other rates ("RTX 2070 SUPER",
+    /// "RTX 4090 D") are none of them.
+    pub fn of_adapter(name: &str) -> Option<TexelRate> {
+        let n = name.to_ascii_lowercase();
+        let model = |m: &str| {
+            n.find(m).is_some_and(|i| {
+                let rest = n[i + m.len()..].trim_start();
+                !(rest.starts_with("super") || rest.starts_with("ti") || rest.starts_with('d'))
+            })
+        };
+        let key = |g: &TexelRate| match g.name {
+            "H100 SXM5" => model("h100") && !n.contains("pcie"),
+            "H100 PCIe" => model("h100") && n.contains("pcie"),
+            other => model(&other.to_ascii_lowercase()),
+        };
+        GPUS.iter().copied().find(key)
+    }
+
     /// Bilinear taps of 64-bit texels per second, in billions.
     pub fn gtexels_per_s(&self) -> f64 {
         f64::from(self.tmus) * f64::from(self.boost_mhz) / 1e3
@@ -148,6 +168,8 @@ pub struct BenchReport {
     pub frames: usize,
     pub clock: String,
     pub gpus: Vec<TexelRate>,
+    /// The entry of `gpus` this adapter is, if any.
+    pub this_gpu: Option<String>,
     /// One row per method, in `Method::ALL`'s order.
     pub methods: Vec<MethodRow>,
     /// vmf with each render switch flipped.
@@ -299,6 +321,24 @@ covers ({:.0} of {})",
         a.size.0 * a.size.1
     );
     print_floors(&rows[..Method::ALL.len()], texel_bytes);
+    let this_gpu = TexelRate::of_adapter(&gpu.info.name);
+    match this_gpu {
+        Some(g) => {
+            let vmf = &rows[Method::Vmf.index()];
+            let floor = g.floor_ms(vmf.layers_per_pixel * vmf.covered_pixels, texel_bytes);
+            crate::outln!(
+                "\nthis GPU is the {}: vmf takes {:.3} ms per frame, {:.1}× its texture-rate floor of {floor:.3} ms",
+                g.name,
+                vmf.frame_ms,
+                vmf.frame_ms / floor
+            );
+        }
+        None => crate::outln!(
+            "\nthis GPU ({}) is not one of the named GPUs: vmf takes {:.3} ms per frame",
+            gpu.info.name,
+            rows[Method::Vmf.index()].frame_ms
+        ),
+    }
     let mut report = BenchReport {
         scene: a.scene.display().to_string(),
         adapter: gpu.to_string(),
@@ -307,6 +347,7 @@ covers ({:.0} of {})",
         frames: a.frames,
         clock: times[0].clock.to_string(),
         gpus: GPUS.to_vec(),
+        this_gpu: this_gpu.map(|g| g.name.to_string()),
         variants: rows.split_off(Method::ALL.len()),
         methods: rows,
         equal_error: Vec::new(),
@@ -506,7 +547,7 @@ pub fn equal_error_spp(curve: &[(f64, f64)], target: f64) -> (f64, &'static str)
 
 #[cfg(test)]
 mod tests {
-    use super::{equal_error_spp, GPUS};
+    use super::{equal_error_spp, TexelRate, GPUS};
 
     /// The issue's arithmetic: 40 trilinear rgba16float fetches per pixel
     /// at 1920 × 1080 are 166 M bilinear taps, at least 0.71 ms on an RTX
@@ -520,6 +561,13 @@ mod tests {
         assert!((rtx2070.floor_ms(40.0 * px, 8) - 0.711).abs() < 1e-3, "{}", rtx2070.floor_ms(40.0 * px, 8));
         assert!((rtx2070.floor_ms(10.0 * px, 8) - 0.178).abs() < 1e-3);
         assert_eq!(rtx2070.floor_ms(px, 16), 2.0 * rtx2070.floor_ms(px, 8));
+        let of = |n: &str| TexelRate::of_adapter(n).map(|g| g.name);
+        assert_eq!(of("NVIDIA GeForce RTX 2070"), Some("RTX 2070"));
+        assert_eq!(of("NVIDIA GeForce RTX 2070 SUPER"), None);
+        assert_eq!(of("NVIDIA GeForce RTX 4090 D"), None);
+        assert_eq!(of("NVIDIA H100 80GB HBM3"), Some("H100 SXM5"));
+        assert_eq!(of("NVIDIA H100 PCIe"), Some("H100 PCIe"));
+        assert_eq!(of("llvmpipe (LLVM 15.0.6, 256 bits)"), None);
         let rtx4090 = GPUS[1];
         assert!((rtx4090.gtexels_per_s() - 1290.24).abs() < 1e-9);
     }

@@ -1,0 +1,131 @@
+#!/usr/bin/env bash
+# fiberlod's check of a hardware GPU: builds what it needs, then
+#   1. the GPU/CPU agreement tests (every shader against its CPU twin), and
+#   2. `fiberlod bench --times-only` on the four scenes at 1920x1080,
+# and prints the adapter, every method's ms per frame on every scene, and
+# vmf's ms against its texture-rate floor on this GPU (README, "GPU check").
+#
+#   scripts/gpu-check.sh [--size WxH] [--frames N] [--out DIR] [--no-tests] [--profile P]
+#
+# --size     frame size of the bench (default 1920x1080; CI runs 160x90 on
+#            lavapipe to show that the script works)
+# --frames   timed frames per method (default 10)
+# --out      where the bench's JSON and logs go (default target/gpu-check)
+# --no-tests skip step 1
+# --profile  cargo profile to build and run (default release; CI passes dev,
+#            which its test build has already compiled)
+#
+# Needs a Rust toolchain (cargo) and a Vulkan, Metal or DX12 driver; on a
+# machine without network access build first, elsewhere, and copy target/release/fiberlod
+# and target/gpu-check/agreement-tests: the script uses them when cargo is missing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+size=1920x1080
+frames=10
+out=target/gpu-check
+tests=1
+profile=release
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --size) size=${2:?--size needs WxH}; shift 2 ;;
+        --frames) frames=${2:?--frames needs a number}; shift 2 ;;
+        --out) out=${2:?--out needs a folder}; shift 2 ;;
+        --no-tests) tests=0; shift ;;
+        --profile) profile=${2:?--profile needs a cargo profile}; shift 2 ;;
+        -h|--help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        *) echo "gpu-check: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+    esac
+done
+case "$size" in
+    *x*) ;;
+    *) echo "gpu-check: --size must be WxH, e.g. 1920x1080 (got '$size')" >&2; exit 2 ;;
+esac
+mkdir -p "$out"
+export CARGO_TERM_COLOR=never
+t_start=$(date +%s)
+dir=$profile
+# `cargo test` builds dev's tests under the test profile (which inherits dev).
+test_profile=(--profile "$profile")
+if [ "$profile" = dev ]; then
+    dir=debug
+    test_profile=()
+fi
+bin=target/$dir/fiberlod
+agreement=target/gpu-check/agreement-tests
+
+if command -v cargo >/dev/null 2>&1; then
+    echo "== build ($profile)"
+    cargo build --profile "$profile" -q -p fiberlod-cli
+    if [ "$tests" = 1 ]; then
+        # The test binary of fiberlod-wgpu (its GPU/CPU agreement tests), at a fixed path.
+        exe=$(cargo test "${test_profile[@]}" -q -p fiberlod-wgpu --lib --no-run --message-format=json 2>/dev/null |
+            sed -n 's/.*"executable":"\([^"]*\)".*/\1/p' | tail -n 1)
+        if [ -z "$exe" ] || [ ! -x "$exe" ]; then
+            echo "gpu-check: cargo built no test binary for fiberlod-wgpu" >&2
+            exit 1
+        fi
+        mkdir -p "$(dirname "$agreement")"
+        cp "$exe" "$agreement"
+    fi
+else
+    echo "== no cargo here: using the prebuilt $bin$([ "$tests" = 1 ] && echo " and $agreement")"
+fi
+for f in "$bin" $([ "$tests" = 1 ] && echo "$agreement"); do
+    if [ ! -x "$f" ]; then
+        echo "gpu-check: $f is missing; install a Rust toolchain (https://rustup.rs) or copy it from a build" >&2
+        exit 1
+    fi
+done
+t_built=$(date +%s)
+
+status=0
+if [ "$tests" = 1 ]; then
+    echo "== GPU/CPU agreement tests (fiberlod-wgpu)"
+    if "$agreement" >"$out/agreement.log" 2>&1; then
+        grep -E '^test result:' "$out/agreement.log"
+    else
+        status=1
+        grep -E '^test .*FAILED|^test result:|panicked' "$out/agreement.log" || true
+        echo "gpu-check: agreement tests FAILED; the whole log is $out/agreement.log"
+    fi
+fi
+t_tested=$(date +%s)
+
+echo "== bench at $size, $frames frames (fiberlod bench --times-only)"
+for scene in plane-ortho plane-persp dress tablecloth; do
+    if ! "$bin" bench "scenes/$scene.toml" --size "$size" --frames "$frames" --times-only \
+        --json "$out/$scene.json" >"$out/$scene.log" 2>&1; then
+        status=1
+        echo "gpu-check: bench of $scene FAILED:"
+        tail -n 5 "$out/$scene.log"
+    fi
+done
+t_bench=$(date +%s)
+
+echo
+grep -m 1 '^GPU: ' "$out/plane-persp.log" || grep -h -m 1 '^GPU: ' "$out"/*.log | head -n 1 || true
+echo
+echo "ms per frame at $size (median of $frames; ratio to naive):"
+printf '%-12s' "method"
+for scene in plane-ortho plane-persp dress tablecloth; do printf ' %22s' "$scene"; done
+echo
+for method in naive toksvig moments vmf-paper vmf; do
+    printf '%-12s' "$method"
+    for scene in plane-ortho plane-persp dress tablecloth; do
+        cell=$(sed -n "s/^| $method | \([0-9.]*\) ms | \([0-9.]*\)× |.*/\1 ms (\2×)/p" "$out/$scene.log" 2>/dev/null)
+        printf ' %22s' "${cell:--}"
+    done
+    echo
+done
+echo
+echo "vmf against its texture-rate floor:"
+for scene in plane-ortho plane-persp dress tablecloth; do
+    line=$(grep -m 1 '^this GPU ' "$out/$scene.log" 2>/dev/null || true)
+    layers=$(sed -n 's/^| vmf | [0-9.]* ms | [0-9.]*× | \([0-9.]*\) |.*/\1/p' "$out/$scene.log" 2>/dev/null)
+    echo "  $scene (${layers:-?} layers per pixel): ${line:-no result}"
+done
+echo
+echo "build $((t_built - t_start)) s, tests $((t_tested - t_built)) s, bench $((t_bench - t_tested)) s;" \
+    "JSON and logs in $out/"
+exit $status
