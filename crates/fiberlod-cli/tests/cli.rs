@@ -171,7 +171,15 @@ fn damaged_bake_files() {
     succeeds(&tmp, &["bake", "builtin:knit", "-k", "4", "-o", "good.flbake"]);
     let good = std::fs::read(tmp.path("good.flbake")).unwrap();
     let out = succeeds(&tmp, &["inspect", "good.flbake"]);
-    assert!(stdout(&out).contains("K = 4"), "{}", stdout(&out));
+    for want in [
+        "K = 4",
+        "format version 2",
+        "the full pyramid:",
+        "GPU layout      one texture_2d_array, 13 layers",
+        "vmf 6.67 MiB",
+    ] {
+        assert!(stdout(&out).contains(want), "{want:?} in {}", stdout(&out));
+    }
 
     let n = good.len();
     for cut in [0, 5, 8, 11, 12, 30, 43, 44, 100, n / 2, n - 8, n - 1] {
@@ -189,10 +197,14 @@ fn damaged_bake_files() {
     std::fs::write(tmp.path("flipped.flbake"), &flipped).unwrap();
     fails(&tmp, &["inspect", "flipped.flbake"], &["flipped.flbake", "checksum"]);
 
-    let mut v2 = good.clone();
-    v2[8] = 2;
-    std::fs::write(tmp.path("v2.flbake"), &v2).unwrap();
-    fails(&tmp, &["inspect", "v2.flbake"], &["v2.flbake", "version 2", "version 1"]);
+    let mut v3 = good.clone();
+    v3[8] = 3;
+    std::fs::write(tmp.path("v3.flbake"), &v3).unwrap();
+    fails(&tmp, &["inspect", "v3.flbake"], &["v3.flbake", "version 3", "version 2"]);
+    // Version 1 (every level in full) is refused with what to do.
+    v3[8] = 1;
+    std::fs::write(tmp.path("v1.flbake"), &v3).unwrap();
+    fails(&tmp, &["inspect", "v1.flbake"], &["v1.flbake", "version 1", "re-bake the map with `fiberlod bake`"]);
     // A damaged bake given to render-ortho fails the same way.
     fails(
         &tmp,

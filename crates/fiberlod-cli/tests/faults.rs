@@ -54,14 +54,14 @@ fn bakes_with_bad_statistics_are_refused() {
     let tmp = Tmp::new("badstats");
     let b = bake(&tmp, "b.flbake");
     let mut bytes = std::fs::read(&b).unwrap();
-    // Level 0, texel 0, the mean's weight (after the 44-byte header and 4 directions).
+    // Level 0, texel 0, the tangent's weight (after the 44-byte header and 4 directions).
     let at = 44 + 12 * 4 + 12;
     bytes[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
     let n = bytes.len() - 8;
     let sum = fiberlod::hash::fnv1a64(&bytes[..n]);
     bytes[n..].copy_from_slice(&sum.to_le_bytes());
     std::fs::write(tmp.path("nan.flbake"), bytes).unwrap();
-    fails(&tmp, &["inspect", "nan.flbake"], &["nan.flbake", "level 0, texel (0, 0): mean: non-finite value"]);
+    fails(&tmp, &["inspect", "nan.flbake"], &["nan.flbake", "level 0, texel (0, 0): tangent: non-finite value"]);
 }
 
 /// A symlink to a device is refused, not read until memory runs out.

@@ -97,7 +97,7 @@ fn level0(gpu: &Gpu, b: &Bake) -> wgpu::TextureView {
             origin: wgpu::Origin3d::ZERO,
             aspect: wgpu::TextureAspect::All,
         },
-        bytemuck::cast_slice(&l.mean),
+        bytemuck::cast_slice(&b.level0_mean()),
         wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(16 * l.width), rows_per_image: Some(l.height) },
         size,
     );

@@ -38,12 +38,13 @@ pub fn run(a: BakeArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
     let b = Bake::new(&map, opts)?;
     let ms = t0.elapsed().as_secs_f64() * 1e3;
+    let (w, h) = (map.width(), map.height());
+    // The bake holds level 0 itself: the map's memory can go before the file is written.
+    drop(map);
     bakefile::save(&b, &a.output)?;
     fiberlod_eval::outln!(
-        "baked {} ({}×{}, K = {}, {} clusters, covariance {}) in {ms:.1} ms → {}",
+        "baked {} ({w}×{h}, K = {}, {} clusters, covariance {}) in {ms:.1} ms → {}",
         a.source.map,
-        map.width(),
-        map.height(),
         b.k(),
         b.options.mode.name(),
         if b.has_covariance() { "yes" } else { "no" },

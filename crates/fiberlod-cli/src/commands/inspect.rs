@@ -60,12 +60,13 @@ fn inspect_map(path: &Path) -> Result<()> {
 
 fn inspect_bake(path: &Path) -> Result<()> {
     let b = bakefile::load(path)?;
-    let top = b.levels.last().expect("validated pyramid");
+    let top = b.dense_level(b.levels.len() - 1);
     fiberlod_eval::outln!("bake {} (format version {})", path.display(), bakefile::VERSION);
     fiberlod_eval::outln!("  size            {}×{}, {} levels", b.levels[0].width, b.levels[0].height, b.levels.len());
     fiberlod_eval::outln!("  clusters        K = {}, {} (seed {})", b.k(), b.options.mode.name(), b.options.seed);
     fiberlod_eval::outln!("  covariance      {}", if b.has_covariance() { "yes" } else { "no" });
     fiberlod_eval::outln!("  coverage        mean {:.4}", top.mean[0][3]);
+    print_layouts(&b);
     fiberlod_eval::outln!("  cluster  direction (x, y, z)          occupancy   mean |r̄| (κ)");
     let total = top.mean[0][3].max(1e-30);
     for (j, d) in b.dirs.iter().enumerate() {
@@ -86,4 +87,47 @@ fn inspect_bake(path: &Path) -> Result<()> {
         );
     }
     Ok(())
+}
+
+fn mib(bytes: u64) -> String {
+    format!("{:.2} MiB", bytes as f64 / f64::from(1u32 << 20))
+}
+
+/// The bake's compact storage and the GPU's texture layout, with their bytes.
+fn print_layouts(b: &fiberlod::bake::Bake) {
+    use fiberlod::bake::gpu_layout::LayerLayout;
+    use fiberlod::bake::DENSE_FROM;
+    use fiberlod::filter::Method;
+    let last = b.levels.len() - 1;
+    let dense = if last >= DENSE_FROM {
+        format!("levels {DENSE_FROM}–{last}: every statistic")
+    } else {
+        "no level stores every statistic".into()
+    };
+    fiberlod_eval::outln!(
+        "  stored          level 0: (t, c) as f32 and a cluster byte per texel; level 1: its mean; {dense} (MATH.md §4.5)"
+    );
+    fiberlod_eval::outln!(
+        "  memory          {} in memory and on disk (the full pyramid: {})",
+        mib(b.bytes()),
+        mib(b.full_bytes())
+    );
+    let layout = LayerLayout::of(b);
+    let texels: u64 = b.levels.iter().map(|l| u64::from(l.width * l.height)).sum();
+    let bytes = |texel: u64| u64::from(layout.count()) * texels * texel;
+    fiberlod_eval::outln!(
+        "  GPU layout      one texture_2d_array, {} layers × {} mips ({}² … 1²): {} as rgba16float, {} as rgba32float",
+        layout.count(),
+        b.levels.len(),
+        b.size(),
+        mib(bytes(8)),
+        mib(bytes(16))
+    );
+    for (first, last, what, who) in layout.describe() {
+        let layers = if first == last { format!("layer {first}") } else { format!("layers {first}–{last}") };
+        fiberlod_eval::outln!("    {layers:<14}{what:<44}{who}");
+    }
+    let per_method: Vec<String> =
+        Method::ALL.iter().map(|&m| format!("{m} {}", mib(u64::from(layout.method_layers(m)) * texels * 8))).collect();
+    fiberlod_eval::outln!("  GPU per method  {} (rgba16float, the layers each reads)", per_method.join(", "));
 }

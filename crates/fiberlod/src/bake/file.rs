@@ -3,7 +3,7 @@
 //! ```text
 //! offset  size        field
 //! 0       8           magic "FLODBAKE"
-//! 8       4   u32     version (= 1)
+//! 8       4   u32     version (= 2)
 //! 12      4   u32     K, number of clusters (1..=64)
 //! 16      4   u32     cluster mode: 0 = fixed (Fibonacci), 1 = adaptive (k-means)
 //! 20      4   u32     flags: bit 0 = per-cluster second moments present
@@ -12,69 +12,102 @@
 //! 36      4   u32     level-0 height (= width)
 //! 40      4   u32     number of levels (= log2(width) + 1)
 //! 44      12K f32     cluster directions, K × (x, y, z)
-//! ...                 per level, finest first, each array row-major:
+//! ...                 level 0, row-major:
+//!                       base        w·h × 4 f32  (t, c): unit tangent, coverage
+//!                       ids         w·h × u8     cluster of each texel, zero-padded to a multiple of 4
+//!                     level 1 (if the map is wider than 1):
+//!                       mean        w·h × 4 f32  (mean c·t, mean c)
+//!                     per level from 2 (`bake::DENSE_FROM`), finest first:
 //!                       mean        w·h × 4   (mean c·t, mean c)
 //!                       m2          w·h × 6   mean c·t·tᵀ as xx yy zz xy xz yz
 //!                       clusters    w·h·K × 4 per cluster (mean c·t·1_j, mean c·1_j)
 //!                       cluster_m2  w·h·K × 6 only if flag bit 0
 //! end−8   8   u64     FNV-1a 64 of every byte before it
 //! ```
+//!
+//! Version 1 stored every statistic of every level, 16 times the bytes of
+//! version 2's; its files are refused with a message that says to re-bake.
 
-use super::{Bake, BakeOptions, ClusterMode, Level, Sym3, K_MAX};
+use super::{Bake, BakeOptions, ClusterMode, Level, Sym3, DENSE_FROM, K_MAX};
 use crate::{Error, Result};
 use glam::Vec3;
+use std::io::Write;
 use std::path::Path;
 
 /// The file's first eight bytes.
 pub const MAGIC: &[u8; 8] = b"FLODBAKE";
 /// The format version this build writes (and the only one it reads).
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 const HEADER: usize = 44;
 
-fn put_f32s<const N: usize>(out: &mut Vec<u8>, xs: &[[f32; N]]) {
-    for x in xs {
-        for v in x {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
+/// A writer that hashes what passes through it (FNV-1a 64).
+struct Hashing<'a> {
+    inner: &'a mut dyn std::io::Write,
+    hash: u64,
+}
+
+impl std::io::Write for Hashing<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hash = crate::hash::fnv1a64_extend(self.hash, &buf[..n]);
+        Ok(n)
     }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+fn put_f32s<const N: usize>(out: &mut dyn std::io::Write, xs: &[[f32; N]]) -> std::io::Result<()> {
+    let mut buf = Vec::with_capacity(4 * N * xs.len().min(1 << 14));
+    for chunk in xs.chunks(1 << 14) {
+        buf.clear();
+        buf.extend(chunk.iter().flatten().flat_map(|v| v.to_le_bytes()));
+        out.write_all(&buf)?;
+    }
+    Ok(())
+}
+
+/// Writes `b` in the format above to `w`, hashing as it goes.
+pub fn write_to(b: &Bake, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+    let mut out = Hashing { inner: w, hash: crate::hash::FNV_OFFSET };
+    out.write_all(MAGIC)?;
+    let mode = match b.options.mode {
+        ClusterMode::Fixed => 0u32,
+        ClusterMode::Adaptive => 1,
+    };
+    for v in [VERSION, b.k() as u32, mode, b.options.covariance as u32] {
+        out.write_all(&v.to_le_bytes())?;
+    }
+    out.write_all(&b.options.seed.to_le_bytes())?;
+    for v in [b.levels[0].width, b.levels[0].height, b.levels.len() as u32] {
+        out.write_all(&v.to_le_bytes())?;
+    }
+    let dirs: Vec<[f32; 3]> = b.dirs.iter().map(|d| d.to_array()).collect();
+    put_f32s(&mut out, &dirs)?;
+    put_f32s(&mut out, &b.base)?;
+    out.write_all(&b.ids)?;
+    out.write_all(&[0u8; 3][..b.ids.len().next_multiple_of(4) - b.ids.len()])?;
+    for l in &b.levels {
+        put_f32s(&mut out, &l.mean)?;
+        put_f32s(&mut out, &l.m2)?;
+        put_f32s(&mut out, &l.clusters)?;
+        put_f32s(&mut out, &l.cluster_m2)?;
+    }
+    let sum = out.hash;
+    out.inner.write_all(&sum.to_le_bytes())
 }
 
 /// Serialises a bake into the file format above.
 pub fn to_bytes(b: &Bake) -> Vec<u8> {
-    let k = b.k();
     let mut out = Vec::new();
-    out.extend_from_slice(MAGIC);
-    for v in [
-        VERSION,
-        k as u32,
-        match b.options.mode {
-            ClusterMode::Fixed => 0,
-            ClusterMode::Adaptive => 1,
-        },
-        b.options.covariance as u32,
-    ] {
-        out.extend_from_slice(&v.to_le_bytes());
-    }
-    out.extend_from_slice(&b.options.seed.to_le_bytes());
-    for v in [b.levels[0].width, b.levels[0].height, b.levels.len() as u32] {
-        out.extend_from_slice(&v.to_le_bytes());
-    }
-    let dirs: Vec<[f32; 3]> = b.dirs.iter().map(|d| d.to_array()).collect();
-    put_f32s(&mut out, &dirs);
-    for l in &b.levels {
-        put_f32s(&mut out, &l.mean);
-        put_f32s(&mut out, &l.m2);
-        put_f32s(&mut out, &l.clusters);
-        put_f32s(&mut out, &l.cluster_m2);
-    }
-    let sum = crate::hash::fnv1a64(&out);
-    out.extend_from_slice(&sum.to_le_bytes());
+    write_to(b, &mut out).expect("writing to memory cannot fail");
     out
 }
 
-/// Writes `b` to `path` in the format above, whole or not at all.
+/// Writes `b` to `path` in the format above, whole or not at all, streamed
+/// (a 4096² bake is 1.3 GB).
 pub fn save(b: &Bake, path: &Path) -> Result<()> {
-    crate::fs::write_atomic(path, &to_bytes(b))
+    crate::fs::write_atomic_with(path, |w| write_to(b, w))
 }
 
 /// Reads and validates a bake file; every error names the file and what is
@@ -108,11 +141,13 @@ pub fn load(path: &Path) -> Result<Bake> {
     from_bytes(&bytes, path)
 }
 
-/// The size in bytes of a version-1 file with these dimensions.
+/// The size in bytes of a version-2 file with these dimensions.
 fn expected_len(k: usize, cov: bool, width: usize, levels: usize) -> usize {
     let per_texel = 4 + 6 + k * 4 + if cov { k * 6 } else { 0 };
-    let texels: usize = (0..levels).map(|i| (width >> i).max(1).pow(2)).sum();
-    HEADER + 12 * k + 4 * per_texel * texels + 8
+    let n0 = width * width;
+    let level1 = if levels > 1 { 16 * n0 / 4 } else { 0 };
+    let dense: usize = (DENSE_FROM..levels).map(|i| (width >> i).max(1).pow(2)).sum();
+    HEADER + 12 * k + 16 * n0 + n0.next_multiple_of(4) + level1 + 4 * per_texel * dense + 8
 }
 
 /// The header's fields.
@@ -137,6 +172,12 @@ fn parse_header(bytes: &[u8], path: &Path) -> Result<Header> {
     }
     let u32_at = |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
     let version = u32_at(8);
+    if version == 1 {
+        return Err(bad(format!(
+            "bake file version 1 stores every MIP level in full (16 times the bytes); this build reads version \
+{VERSION}: re-bake the map with `fiberlod bake`"
+        )));
+    }
     if version != VERSION {
         return Err(bad(format!(
             "bake file version {version} is not supported (this build reads version {VERSION}); re-bake the map"
@@ -207,22 +248,71 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
             return Err(bad(format!("cluster direction {j} is not a unit vector: {d}")));
         }
     }
+    let n0 = width * width;
+    let base = group::<4>(take(4 * n0));
+    let ids = bytes[pos..pos + n0].to_vec();
+    pos += n0.next_multiple_of(4);
+    for (t, (b, &id)) in base.iter().zip(&ids).enumerate() {
+        let at = || format!("level 0, texel ({}, {})", t % width, t / width);
+        if let Some(e) = check_base(b) {
+            return Err(bad(format!("{}: {e}", at())));
+        }
+        if id as usize >= k {
+            return Err(bad(format!("{}: cluster id {id} is out of range 0..{k}", at())));
+        }
+    }
+    let mut take = |n: usize| -> Vec<f32> {
+        let v = bytes[pos..pos + 4 * n].chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        pos += 4 * n;
+        v
+    };
     let mut out = Vec::with_capacity(levels);
-    for i in 0..levels {
+    out.push(Level {
+        width: width as u32,
+        height: width as u32,
+        mean: vec![],
+        m2: vec![],
+        clusters: vec![],
+        cluster_m2: vec![],
+    });
+    for i in 1..levels {
         let w = (width >> i).max(1);
         let n = w * w;
+        let dense = i >= DENSE_FROM;
         let level = Level {
             width: w as u32,
             height: w as u32,
             mean: group(take(4 * n)),
-            m2: group(take(6 * n)),
-            clusters: group(take(4 * n * k)),
-            cluster_m2: if cov { group(take(6 * n * k)) } else { Vec::new() },
+            m2: if dense { group(take(6 * n)) } else { vec![] },
+            clusters: if dense { group(take(4 * n * k)) } else { vec![] },
+            cluster_m2: if dense && cov { group(take(6 * n * k)) } else { vec![] },
         };
-        check_level(&level, i, k).map_err(bad)?;
+        if dense {
+            check_level(&level, i, k).map_err(bad)?;
+        } else if let Some((t, e)) =
+            level.mean.iter().enumerate().find_map(|(t, m)| check_stats(m, None).map(|e| (t, e)))
+        {
+            return Err(bad(format!("level {i}, texel ({}, {}): mean: {e}", t % w, t / w)));
+        }
         out.push(level);
     }
-    Ok(Bake { options: BakeOptions { k, mode, covariance: cov, seed }, dirs, levels: out })
+    Ok(Bake { options: BakeOptions { k, mode, covariance: cov, seed }, dirs, base, ids, levels: out })
+}
+
+/// One level-0 texel `(t, c)`: finite, `c ∈ [0, 1]` and, where `c > 0`, a
+/// unit `t` (to 1e-3, the maps' own tolerance). Returns what is wrong.
+fn check_base(b: &[f32; 4]) -> Option<String> {
+    if b.iter().any(|v| !v.is_finite()) {
+        return Some("tangent: non-finite value".into());
+    }
+    if !(0.0..=1.0).contains(&b[3]) {
+        return Some(format!("tangent: weight {} is outside [0, 1]", b[3]));
+    }
+    let len = Vec3::new(b[0], b[1], b[2]).length();
+    if b[3] > 0.0 && (len - 1.0).abs() > 1e-3 {
+        return Some(format!("tangent: length {len} is not 1"));
+    }
+    None
 }
 
 /// Slack for the MIP chain's f32 averages in [`check_level`]'s bounds.
@@ -308,29 +398,43 @@ mod tests {
     }
 
     /// Statistics that are not finite or not in range are refused even when
-    /// the checksum is valid, naming the level, texel and array: NaN and
-    /// infinite cluster statistics, a finite mean of 1e38, a weight above 1.
+    /// the checksum is valid, naming the level, texel and array: level 0's
+    /// tangents (NaN, not unit, a weight above 1) and cluster ids (not
+    /// below K), level 1's mean, and level 2's cluster statistics.
     #[test]
     fn invalid_statistics_with_a_valid_checksum_are_refused() {
         let b = small_bake();
         let path = Path::new("x.flbake");
         let k = b.k();
-        let level0 = HEADER + 12 * k;
         let n = 16 * 16;
-        let clusters = level0 + 4 * (4 * n + 6 * n);
-        let cluster_m2 = clusters + 4 * 4 * n * k;
-        // Texel 5 of level 0: its mean's weight, cluster 1's x, cluster 2's xx.
-        let cases: [(usize, f32, &str); 5] = [
-            (clusters + 4 * (4 * (5 * k + 1)), f32::NAN, "level 0, texel (5, 0): cluster 1: non-finite value"),
-            (cluster_m2 + 4 * (6 * (5 * k + 2)), f32::INFINITY, "level 0, texel (5, 0): cluster 2: non-finite value"),
-            (level0 + 4 * (4 * 5), 1e38, "level 0, texel (5, 0): mean: |c·t|"),
-            (level0 + 4 * (4 * 5 + 3), 2.0, "level 0, texel (5, 0): mean: weight 2 is outside [0, 1]"),
-            (level0 + 4 * (4 * 5 + 3), -0.5, "weight -0.5 is outside [0, 1]"),
+        let base = HEADER + 12 * k;
+        let ids = base + 16 * n;
+        let level1 = ids + n;
+        let level2 = level1 + 16 * n / 4;
+        let (n2, clusters) = (16, level2 + 4 * (4 + 6) * 16);
+        let cluster_m2 = clusters + 4 * 4 * n2 * k;
+        // Texel 5 of level 0 (tangent x, its weight), texel 3 of level 1,
+        // texel 5 = (1, 1) of level 2: cluster 1's x, cluster 2's xx.
+        let cases: [(usize, f32, &str); 7] = [
+            (base + 4 * (4 * 5), f32::NAN, "level 0, texel (5, 0): tangent: non-finite value"),
+            (base + 4 * (4 * 5), 0.3, "level 0, texel (5, 0): tangent: length"),
+            (base + 4 * (4 * 5 + 3), 2.0, "level 0, texel (5, 0): tangent: weight 2 is outside [0, 1]"),
+            (level1 + 4 * (4 * 3 + 3), -0.5, "level 1, texel (3, 0): mean: weight -0.5 is outside [0, 1]"),
+            (level1 + 4 * (4 * 3), 1e38, "level 1, texel (3, 0): mean: |c·t|"),
+            (clusters + 4 * (4 * (5 * k + 1)), f32::NAN, "level 2, texel (1, 1): cluster 1: non-finite value"),
+            (cluster_m2 + 4 * (6 * (5 * k + 2)), f32::INFINITY, "level 2, texel (1, 1): cluster 2: non-finite value"),
         ];
         for (offset, v, want) in cases {
             let e = from_bytes(&with_value(&b, offset, v), path).unwrap_err().to_string();
             assert!(e.contains(want) && e.contains("x.flbake"), "{v} at {offset}: {e}");
         }
+        let mut bad_id = to_bytes(&b);
+        bad_id[ids + 5] = 9;
+        let m = bad_id.len() - 8;
+        let sum = crate::hash::fnv1a64(&bad_id[..m]);
+        bad_id[m..].copy_from_slice(&sum.to_le_bytes());
+        let e = from_bytes(&bad_id, path).unwrap_err().to_string();
+        assert!(e.contains("level 0, texel (5, 0): cluster id 9 is out of range 0..4"), "{e}");
         // And the unmodified file is accepted.
         assert_eq!(from_bytes(&to_bytes(&b), path).unwrap(), b);
     }

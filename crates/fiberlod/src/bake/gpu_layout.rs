@@ -66,6 +66,23 @@ impl LayerLayout {
         }
     }
 
+    /// The layers' ranges and what each holds, for `fiberlod inspect`:
+    /// `(first, last, statistic, the methods that read it)`.
+    pub fn describe(&self) -> Vec<(u32, u32, &'static str, &'static str)> {
+        let k = self.k;
+        let mut out = vec![
+            (LAYER_MEAN, LAYER_MEAN, "(mean c·t, mean c)", "naive, toksvig, moments"),
+            (LAYER_M2A, LAYER_M2B, "mean second moment (xx yy zz xy | xz yz)", "moments"),
+            (self.cluster(0), self.cluster(k - 1), "cluster j's (c·t, c)", "vmf-paper, vmf"),
+        ];
+        if self.covariance {
+            out.push((self.cluster_m2a(0), self.cluster_m2a(k - 1), "cluster j's (xx yy zz xy)", "vmf"));
+            let (first, last) = (self.cluster_m2b(0).0, self.cluster_m2b(k - 1).0);
+            out.push((first, last, "clusters 2p and 2p + 1's (xz yz | xz yz)", "vmf"));
+        }
+        out
+    }
+
     /// How many of the layers `method`'s shader reads: what an engine that
     /// draws only that method would upload. naive and toksvig read the
     /// mean, moments also the mean second moment, vmf-paper every
@@ -100,7 +117,7 @@ fn layer_cluster_m2b(k: u32, j: u32) -> u32 {
     /// Level `level` of `bake` in this layout: every layer, layer-major, as
     /// RGBA32F texels.
     pub fn level_texels(&self, bake: &Bake, level: usize) -> Vec<[f32; 4]> {
-        let l = &bake.levels[level];
+        let l = bake.dense_level(level);
         let (n, k) = ((l.width * l.height) as usize, self.k as usize);
         let a = |m: &Sym3| [m[0], m[1], m[2], m[3]];
         let mut out = Vec::with_capacity(n * self.count() as usize);

@@ -7,7 +7,7 @@
 pub mod file;
 pub mod gpu_layout;
 
-use crate::texture::TangentMap;
+use crate::texture::{TangentMap, Texel};
 use crate::{Error, Result};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -71,15 +71,18 @@ impl Default for BakeOptions {
 pub const BAKE_MEMORY_LIMIT: u64 = 8 << 30;
 
 impl BakeOptions {
-    /// The bytes a bake of a `size × size` map with these options holds:
-    /// every level's statistics (mean 16, second moment 24, and per
-    /// cluster 16 + 24 with covariance, bytes per texel), plus the map's
-    /// tangents and coverage while it is built.
+    /// The bytes a bake of a `size × size` map with these options holds
+    /// (MATH.md §4.5): level 0's tangents, coverage and cluster ids (17
+    /// bytes per texel), level 1's mean (16 bytes per texel of it), and
+    /// from level [`DENSE_FROM`] on every statistic (mean 16, second moment
+    /// 24, and per cluster 16 + 24 with covariance, bytes per texel), times
+    /// 4/3 for the pyramid; plus the map's own 16 bytes per texel, which the
+    /// caller holds while it bakes.
     pub fn memory_estimate(&self, size: u32) -> u64 {
         let per_texel = 16 + 24 + self.k as u64 * if self.covariance { 40 } else { 16 };
         let n = u64::from(size) * u64::from(size);
-        // A pyramid holds 4/3 of its first level.
-        n * per_texel * 4 / 3 + n * 16
+        let dense = n >> (2 * DENSE_FROM);
+        n * (16 + 1 + 16) + n / 4 * 16 + dense * per_texel * 4 / 3
     }
 
     /// The memory limit of a bake: [`BAKE_MEMORY_LIMIT`], or
@@ -143,31 +146,47 @@ pub fn sym3_mul(m: &Sym3, g: Vec3) -> Vec3 {
     )
 }
 
+/// The first MIP level that stores every statistic (MATH.md §4.5). The
+/// finer ones are sums of at most four level-0 texels per texel, each in
+/// one cluster, so they are derived from level 0's tangents and cluster
+/// ids where they are read ([`Bake::sample`], [`Bake::dense_level`]):
+/// the bake holds 1/16 of the per-cluster statistics a full pyramid would.
+pub const DENSE_FROM: usize = 2;
+
 /// One MIP level. All arrays are row-major; cluster arrays are texel-major
-/// (`[texel][cluster]`).
+/// (`[texel][cluster]`). Below [`DENSE_FROM`] a level stores only its
+/// `mean` (none at level 0, where it is [`Bake::base`]'s `c·t`), and
+/// [`Bake::dense_level`] derives the rest.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Level {
     /// Width in texels.
     pub width: u32,
     /// Height in texels.
     pub height: u32,
-    /// `(mean c·t, mean c)`: the baselines' mean tangent.
+    /// `(mean c·t, mean c)`: the baselines' mean tangent; empty at level 0.
     pub mean: Vec<[f32; 4]>,
-    /// `mean(c t tᵀ)`: the moments baseline.
+    /// `mean(c t tᵀ)`: the moments baseline; empty below [`DENSE_FROM`].
     pub m2: Vec<Sym3>,
-    /// Per cluster `(mean c·t·1_j, mean c·1_j)`.
+    /// Per cluster `(mean c·t·1_j, mean c·1_j)`; empty below [`DENSE_FROM`].
     pub clusters: Vec<[f32; 4]>,
-    /// Per cluster `mean(c t tᵀ 1_j)`; empty without covariance.
+    /// Per cluster `mean(c t tᵀ 1_j)`; empty without covariance and below
+    /// [`DENSE_FROM`].
     pub cluster_m2: Vec<Sym3>,
 }
 
-/// A baked tangent map: cluster directions and every pyramid.
+/// A baked tangent map: cluster directions, level 0's texels with their
+/// clusters, and the pyramid of statistics above them (MATH.md §4.4–4.5).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bake {
     /// The options it was baked with.
     pub options: BakeOptions,
     /// The K cluster directions (unit vectors).
     pub dirs: Vec<Vec3>,
+    /// Level 0's texels `(t, c)`: the map's unit tangents and coverage.
+    pub base: Vec<[f32; 4]>,
+    /// Level 0's cluster per texel, `nearest(dirs, t)` (0 where `c = 0`,
+    /// which weighs nothing).
+    pub ids: Vec<u8>,
     /// Level 0 is the map itself; the last level is 1×1.
     pub levels: Vec<Level>,
 }
@@ -202,17 +221,19 @@ pub fn nearest(dirs: &[Vec3], t: Vec3) -> usize {
 /// Spherical k-means over coverage-weighted tangents: k-means++ seeding
 /// (seeded, so deterministic) then Lloyd iterations on `argmax d·t`. Texels
 /// with `c = 0` carry no weight. Clusters that end up empty keep their seed
-/// direction, so there are always exactly `k` unit directions.
-pub fn kmeans_dirs(ts: &[Vec3], cs: &[f32], k: usize, seed: u64, iterations: usize) -> Vec<Vec3> {
-    let pts: Vec<(Vec3, f32)> = ts.iter().zip(cs).filter(|(_, &c)| c > 0.0).map(|(&t, &c)| (t, c)).collect();
-    if pts.is_empty() {
+/// direction, so there are always exactly `k` unit directions. Beyond the
+/// texels it holds a byte per texel.
+pub fn kmeans_dirs(texels: &[Texel], k: usize, seed: u64, iterations: usize) -> Vec<Vec3> {
+    let pts = || texels.iter().filter(|x| x.c > 0.0);
+    let n = pts().count();
+    if n == 0 {
         return fibonacci_dirs(k);
     }
     let mut rng = crate::rng::SplitMix64::new(seed ^ 0x5EED_F1BE_u64);
     let mut uniform = move || rng.next_f64();
     // k-means++ on a strided subset (at most 8192 points) to keep seeding O(k·n).
-    let stride = pts.len().div_ceil(8192);
-    let sub: Vec<(Vec3, f32)> = pts.iter().step_by(stride).copied().collect();
+    let stride = n.div_ceil(8192);
+    let sub: Vec<(Vec3, f32)> = pts().step_by(stride).map(|x| (x.t, x.c)).collect();
     let mut dirs = vec![sub[(uniform() * sub.len() as f64) as usize % sub.len()].0];
     let mut dist: Vec<f64> = sub.iter().map(|(t, _)| (1.0 - dirs[0].dot(*t)) as f64).collect();
     while dirs.len() < k {
@@ -237,15 +258,15 @@ pub fn kmeans_dirs(ts: &[Vec3], cs: &[f32], k: usize, seed: u64, iterations: usi
         }
         dirs.push(next);
     }
-    let mut assign = vec![usize::MAX; pts.len()];
+    let mut assign = vec![u8::MAX; n];
     for _ in 0..iterations {
         let mut changed = false;
         let mut sums = vec![Vec3::ZERO; k];
-        for ((t, c), a) in pts.iter().zip(assign.iter_mut()) {
-            let j = nearest(&dirs, *t);
-            changed |= *a != j;
-            *a = j;
-            sums[j] += *t * *c;
+        for (x, a) in pts().zip(assign.iter_mut()) {
+            let j = nearest(&dirs, x.t);
+            changed |= *a as usize != j;
+            *a = j as u8;
+            sums[j] += x.t * x.c;
         }
         for (d, s) in dirs.iter_mut().zip(&sums) {
             if s.length_squared() > 1e-20 {
@@ -279,9 +300,55 @@ fn downsample<const N: usize>(src: &[[f32; N]], w: usize, per_texel: usize) -> V
     out
 }
 
+/// One texel's statistics in full: what a level at or above [`DENSE_FROM`]
+/// stores per texel, and what a finer one derives.
+#[derive(Clone, Debug)]
+struct DenseTexel {
+    mean: [f32; 4],
+    m2: Sym3,
+    clusters: Vec<[f32; 4]>,
+    cluster_m2: Vec<Sym3>,
+}
+
+impl DenseTexel {
+    fn zero(k: usize, covariance: bool) -> DenseTexel {
+        DenseTexel {
+            mean: [0.0; 4],
+            m2: [0.0; 6],
+            clusters: vec![[0.0; 4]; k],
+            cluster_m2: if covariance { vec![[0.0; 6]; k] } else { Vec::new() },
+        }
+    }
+
+    fn reset(&mut self) {
+        self.mean = [0.0; 4];
+        self.m2 = [0.0; 6];
+        self.clusters.fill([0.0; 4]);
+        self.cluster_m2.fill([0.0; 6]);
+    }
+
+    /// `self += w · o`, channel by channel, as [`downsample`] sums.
+    fn add_scaled(&mut self, o: &DenseTexel, w: f32) {
+        add(&mut self.mean, &o.mean, w);
+        add(&mut self.m2, &o.m2, w);
+        for (a, b) in self.clusters.iter_mut().zip(&o.clusters) {
+            add(a, b, w);
+        }
+        for (a, b) in self.cluster_m2.iter_mut().zip(&o.cluster_m2) {
+            add(a, b, w);
+        }
+    }
+}
+
 impl Bake {
     /// Bakes every pyramid. The map must be a square power of two.
     pub fn new(map: &TangentMap, options: BakeOptions) -> Result<Bake> {
+        Bake::with_memory_limit(map, options, BakeOptions::memory_limit())
+    }
+
+    /// [`Bake::new`] refusing bakes whose [`BakeOptions::memory_estimate`]
+    /// exceeds `limit` bytes.
+    pub fn with_memory_limit(map: &TangentMap, options: BakeOptions, limit: u64) -> Result<Bake> {
         options.validate()?;
         let (w, h) = (map.width() as usize, map.height() as usize);
         if w != h || !w.is_power_of_two() {
@@ -290,7 +357,7 @@ impl Bake {
                 format!("{w}×{h} is not a square power of two; the MIP pyramid needs one"),
             ));
         }
-        let (need, limit) = (options.memory_estimate(w as u32), BakeOptions::memory_limit());
+        let need = options.memory_estimate(w as u32);
         if need > limit {
             let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
             return Err(Error::param(
@@ -305,33 +372,34 @@ FIBERLOD_BAKE_MEMORY_GIB to allow more, or bake a smaller map or fewer clusters)
             ));
         }
         let texels = map.texels();
-        let ts: Vec<Vec3> = texels.iter().map(|x| x.t).collect();
-        let cs: Vec<f32> = texels.iter().map(|x| x.c).collect();
         let k = options.k;
         let dirs = match options.mode {
             ClusterMode::Fixed => fibonacci_dirs(k),
-            ClusterMode::Adaptive => kmeans_dirs(&ts, &cs, k, options.seed, 30),
+            ClusterMode::Adaptive => kmeans_dirs(texels, k, options.seed, 30),
         };
-        let n = w * h;
-        let mut clusters = vec![[0.0; 4]; n * k];
-        let mut cluster_m2 = if options.covariance { vec![[0.0; 6]; n * k] } else { Vec::new() };
-        let mut mean = Vec::with_capacity(n);
-        let mut m2 = Vec::with_capacity(n);
-        for (i, (&t, &c)) in ts.iter().zip(&cs).enumerate() {
-            let ct = t * c;
-            mean.push([ct.x, ct.y, ct.z, c]);
-            m2.push(sym3_outer(t, c));
-            if c > 0.0 {
-                let j = nearest(&dirs, t);
-                clusters[i * k + j] = [ct.x, ct.y, ct.z, c];
-                if options.covariance {
-                    cluster_m2[i * k + j] = sym3_outer(t, c);
-                }
-            }
+        let base: Vec<[f32; 4]> = texels.iter().map(|x| [x.t.x, x.t.y, x.t.z, x.c]).collect();
+        let ids: Vec<u8> = texels.iter().map(|x| if x.c > 0.0 { nearest(&dirs, x.t) as u8 } else { 0 }).collect();
+        let mut bake = Bake { options, dirs, base, ids, levels: Vec::new() };
+        let empty = |w: usize| Level {
+            width: w as u32,
+            height: w as u32,
+            mean: Vec::new(),
+            m2: Vec::new(),
+            clusters: Vec::new(),
+            cluster_m2: Vec::new(),
+        };
+        bake.levels.push(empty(w));
+        if w > 1 {
+            let mut l1 = empty(w / 2);
+            l1.mean = downsample(&bake.level0_mean(), w, 1);
+            bake.levels.push(l1);
         }
-        let mut levels = vec![Level { width: w as u32, height: h as u32, mean, m2, clusters, cluster_m2 }];
-        while levels.last().is_some_and(|l| l.width > 1) {
-            let l = levels.last().expect("non-empty");
+        if w >= 1 << DENSE_FROM {
+            let l2 = bake.level2();
+            bake.levels.push(l2);
+        }
+        while bake.levels.last().is_some_and(|l| l.width > 1) {
+            let l = bake.levels.last().expect("non-empty");
             let lw = l.width as usize;
             let next = Level {
                 width: l.width / 2,
@@ -341,9 +409,139 @@ FIBERLOD_BAKE_MEMORY_GIB to allow more, or bake a smaller map or fewer clusters)
                 clusters: downsample(&l.clusters, lw, k),
                 cluster_m2: if options.covariance { downsample(&l.cluster_m2, lw, k) } else { Vec::new() },
             };
-            levels.push(next);
+            bake.levels.push(next);
         }
-        Ok(Bake { options, dirs, levels })
+        Ok(bake)
+    }
+
+    /// Level 0's `(c·t, c)` per texel.
+    pub fn level0_mean(&self) -> Vec<[f32; 4]> {
+        self.base
+            .iter()
+            .map(|b| {
+                let ct = Vec3::new(b[0], b[1], b[2]) * b[3];
+                [ct.x, ct.y, ct.z, b[3]]
+            })
+            .collect()
+    }
+
+    /// Level-0 texel `i`'s statistics added to `o` with weight `w`, as a
+    /// full level 0 would hold them: `(c·t, c)` and `c t tᵀ` in the mean,
+    /// the second moment and its cluster. A texel with `c = 0` adds nothing.
+    fn add_base(&self, i: usize, w: f32, o: &mut DenseTexel) {
+        let Some((m, m2, j)) = self.base_stats(i) else { return };
+        add(&mut o.mean, &m, w);
+        add(&mut o.m2, &m2, w);
+        if let Some(c) = o.clusters.get_mut(j) {
+            add(c, &m, w);
+        }
+        if let Some(c) = o.cluster_m2.get_mut(j) {
+            add(c, &m2, w);
+        }
+    }
+
+    /// Level-1 texel `(x, y)`: the box average of its four level-0 texels,
+    /// summed in [`downsample`]'s order so that it is bit for bit what a
+    /// stored level 1 would hold.
+    fn level1_texel(&self, x: usize, y: usize, o: &mut DenseTexel) {
+        let w0 = self.levels[0].width as usize;
+        for (dy, dx) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+            self.add_base((2 * y + dy) * w0 + 2 * x + dx, 0.25, o);
+        }
+    }
+
+    /// Level [`DENSE_FROM`] = 2, from level 0 through level 1's texels, one
+    /// at a time.
+    fn level2(&self) -> Level {
+        let (k, cov) = (self.k(), self.has_covariance());
+        let w2 = self.levels[0].width as usize / 4;
+        let n = w2 * w2;
+        let mut l = Level {
+            width: w2 as u32,
+            height: w2 as u32,
+            mean: Vec::with_capacity(n),
+            m2: Vec::with_capacity(n),
+            clusters: Vec::with_capacity(n * k),
+            cluster_m2: Vec::with_capacity(if cov { n * k } else { 0 }),
+        };
+        let (mut child, mut o) = (DenseTexel::zero(k, cov), DenseTexel::zero(k, cov));
+        for y in 0..w2 {
+            for x in 0..w2 {
+                o.reset();
+                for (dy, dx) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    child.reset();
+                    self.level1_texel(2 * x + dx, 2 * y + dy, &mut child);
+                    o.add_scaled(&child, 0.25);
+                }
+                l.mean.push(o.mean);
+                l.m2.push(o.m2);
+                l.clusters.extend_from_slice(&o.clusters);
+                l.cluster_m2.extend_from_slice(&o.cluster_m2);
+            }
+        }
+        l
+    }
+
+    /// Level `li` with every statistic: borrowed from [`DENSE_FROM`] on,
+    /// derived from level 0 below it, bit for bit what a full pyramid would
+    /// hold there.
+    pub fn dense_level(&self, li: usize) -> std::borrow::Cow<'_, Level> {
+        use std::borrow::Cow;
+        let l = &self.levels[li];
+        if li >= DENSE_FROM {
+            return Cow::Borrowed(l);
+        }
+        let (k, cov) = (self.k(), self.has_covariance());
+        let w = l.width as usize;
+        let mut out = Level {
+            width: l.width,
+            height: l.height,
+            mean: Vec::with_capacity(w * w),
+            m2: Vec::with_capacity(w * w),
+            clusters: Vec::with_capacity(w * w * k),
+            cluster_m2: Vec::with_capacity(if cov { w * w * k } else { 0 }),
+        };
+        for y in 0..w {
+            for x in 0..w {
+                let mut o = DenseTexel::zero(k, cov);
+                if li == 0 {
+                    self.add_base(y * w + x, 1.0, &mut o);
+                } else {
+                    self.level1_texel(x, y, &mut o);
+                }
+                out.mean.push(o.mean);
+                out.m2.push(o.m2);
+                out.clusters.extend_from_slice(&o.clusters);
+                out.cluster_m2.extend_from_slice(&o.cluster_m2);
+            }
+        }
+        if li > 0 {
+            out.mean.clone_from(&l.mean);
+        }
+        Cow::Owned(out)
+    }
+
+    /// The bytes this bake holds in memory (and, with a 52-byte header, 12
+    /// per cluster direction and a checksum, on disk).
+    pub fn bytes(&self) -> u64 {
+        let levels: usize = self
+            .levels
+            .iter()
+            .map(|l| 16 * l.mean.len() + 24 * l.m2.len() + 16 * l.clusters.len() + 24 * l.cluster_m2.len())
+            .sum();
+        (16 * self.base.len() + self.ids.len() + levels) as u64
+    }
+
+    /// The bytes of the full pyramid this bake stands for: every statistic
+    /// of every level (MATH.md §4.4).
+    pub fn full_bytes(&self) -> u64 {
+        let per_texel = 16 + 24 + self.k() as u64 * if self.has_covariance() { 40 } else { 16 };
+        self.levels.iter().map(|l| u64::from(l.width * l.height) * per_texel).sum()
+    }
+
+    /// Level-0 width (= height).
+    pub fn size(&self) -> u32 {
+        self.levels[0].width
     }
 
     /// Clusters per texel K.
@@ -414,6 +612,17 @@ FIBERLOD_BAKE_MEMORY_GIB to allow more, or bake a smaller map or fewer clusters)
                 let tx = ((x0 as i64 + dx) & (w - 1)) as usize;
                 let ty = ((y0 as i64 + dy) & (h - 1)) as usize;
                 let i = ty * w as usize + tx;
+                match li {
+                    0 => {
+                        self.add_base_tap(i, wt, out);
+                        continue;
+                    }
+                    1 => {
+                        self.add_level1_tap(tx, ty, wt, out);
+                        continue;
+                    }
+                    _ => {}
+                }
                 add(&mut out.mean, &l.mean[i], wt);
                 add(&mut out.m2, &l.m2[i], wt);
                 for (o, s) in out.clusters.iter_mut().zip(&l.clusters[i * k..(i + 1) * k]) {
@@ -424,6 +633,66 @@ FIBERLOD_BAKE_MEMORY_GIB to allow more, or bake a smaller map or fewer clusters)
                         add(o, s, wt);
                     }
                 }
+            }
+        }
+    }
+}
+
+impl Bake {
+    /// Level-0 texel `i`'s `((c·t, c), c t tᵀ, cluster)`, or `None` where
+    /// `c = 0`.
+    #[inline]
+    fn base_stats(&self, i: usize) -> Option<([f32; 4], Sym3, usize)> {
+        let b = self.base[i];
+        if b[3] <= 0.0 {
+            return None;
+        }
+        let t = Vec3::new(b[0], b[1], b[2]);
+        let ct = t * b[3];
+        Some(([ct.x, ct.y, ct.z, b[3]], sym3_outer(t, b[3]), self.ids[i] as usize))
+    }
+
+    /// One bilinear tap of weight `wt` on level-0 texel `i`: what a stored
+    /// level 0 adds (its other clusters hold zeros).
+    fn add_base_tap(&self, i: usize, wt: f32, out: &mut Stats) {
+        let Some((m, m2, j)) = self.base_stats(i) else { return };
+        add(&mut out.mean, &m, wt);
+        add(&mut out.m2, &m2, wt);
+        if let Some(o) = out.clusters.get_mut(j) {
+            add(o, &m, wt);
+        }
+        if let Some(o) = out.cluster_m2.get_mut(j) {
+            add(o, &m2, wt);
+        }
+    }
+
+    /// One bilinear tap of weight `wt` on level-1 texel `(x, y)`: its four
+    /// level-0 texels summed per cluster in [`downsample`]'s order, then
+    /// weighted, so that the sum is bit for bit a stored level 1's.
+    fn add_level1_tap(&self, x: usize, y: usize, wt: f32, out: &mut Stats) {
+        let w0 = self.levels[0].width as usize;
+        let mut m2 = [0.0; 6];
+        // The texel's clusters (at most four) and their sums.
+        let (mut ids, mut cm, mut cm2, mut n) = ([0usize; 4], [[0.0f32; 4]; 4], [[0.0f32; 6]; 4], 0);
+        for (dy, dx) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+            let Some((m, s2, j)) = self.base_stats((2 * y + dy) * w0 + 2 * x + dx) else { continue };
+            add(&mut m2, &s2, 0.25);
+            let slot = ids[..n].iter().position(|&i| i == j).unwrap_or_else(|| {
+                ids[n] = j;
+                n += 1;
+                n - 1
+            });
+            add(&mut cm[slot], &m, 0.25);
+            add(&mut cm2[slot], &s2, 0.25);
+        }
+        add(&mut out.mean, &self.levels[1].mean[y * (w0 / 2) + x], wt);
+        add(&mut out.m2, &m2, wt);
+        for s in 0..n {
+            if let Some(o) = out.clusters.get_mut(ids[s]) {
+                add(o, &cm[s], wt);
+            }
+            if let Some(o) = out.cluster_m2.get_mut(ids[s]) {
+                add(o, &cm2[s], wt);
             }
         }
     }
@@ -512,9 +781,9 @@ mod tests {
         let map = knit(64);
         let ts: Vec<Vec3> = map.texels().iter().map(|x| x.t).collect();
         let cs: Vec<f32> = map.texels().iter().map(|x| x.c).collect();
-        let a = kmeans_dirs(&ts, &cs, 8, 3, 30);
-        assert_eq!(a, kmeans_dirs(&ts, &cs, 8, 3, 30));
-        assert_ne!(a, kmeans_dirs(&ts, &cs, 8, 4, 30), "the seed must matter");
+        let a = kmeans_dirs(map.texels(), 8, 3, 30);
+        assert_eq!(a, kmeans_dirs(map.texels(), 8, 3, 30));
+        assert_ne!(a, kmeans_dirs(map.texels(), 8, 4, 30), "the seed must matter");
         // Adaptive directions fit the map's tangents better than fixed cells.
         let cost = |dirs: &[Vec3]| -> f32 {
             ts.iter().zip(&cs).map(|(t, c)| c * (1.0 - dirs[nearest(dirs, *t)].dot(*t))).sum()
@@ -530,7 +799,8 @@ mod tests {
         let b = Bake::new(&map, BakeOptions { k: 8, ..BakeOptions::default() }).unwrap();
         assert_eq!(b.levels.len(), 6);
         let k = b.k();
-        for (li, l) in b.levels.iter().enumerate() {
+        for li in 0..b.levels.len() {
+            let l = &*b.dense_level(li);
             let s = 1usize << li;
             for y in 0..l.height as usize {
                 for x in 0..l.width as usize {
@@ -622,11 +892,15 @@ mod tests {
             let mut bad = bytes.clone();
             bad[bytes.len() / 2] ^= 0x10;
             assert!(file::from_bytes(&bad, path).unwrap_err().to_string().contains("checksum"));
-            // A future version is refused by name.
-            let mut v2 = bytes.clone();
-            v2[8] = 2;
-            let e = file::from_bytes(&v2, path).unwrap_err().to_string();
-            assert!(e.contains("version 2") && e.contains("version 1"), "{e}");
+            // A future version is refused by name, and version 1 (every
+            // level in full) with the command that makes a version 2.
+            let mut v3 = bytes.clone();
+            v3[8] = 3;
+            let e = file::from_bytes(&v3, path).unwrap_err().to_string();
+            assert!(e.contains("version 3") && e.contains("version 2"), "{e}");
+            v3[8] = 1;
+            let e = file::from_bytes(&v3, path).unwrap_err().to_string();
+            assert!(e.contains("version 1") && e.contains("re-bake") && e.contains("fiberlod bake"), "{e}");
             let mut k0 = bytes.clone();
             k0[12..16].copy_from_slice(&0u32.to_le_bytes());
             assert!(file::from_bytes(&k0, path).unwrap_err().to_string().contains("K = 0"));
@@ -638,17 +912,122 @@ mod tests {
     }
 
     /// A map whose bake would not fit the memory limit is refused before
-    /// anything is allocated, with the memory it would need (a 4096² map
-    /// at K = 16 needs about 14.7 GiB). The 2048² map at K = 64 here
-    /// needs 13 GiB.
+    /// anything is allocated, with the memory it would need. A 4096² map at
+    /// K = 16 needs about 1.5 GiB (a full pyramid would need 14.7).
     #[test]
     fn bakes_beyond_the_memory_limit_are_refused_up_front() {
         let o = BakeOptions { k: 16, ..BakeOptions::default() };
         let gib = o.memory_estimate(4096) as f64 / (1u64 << 30) as f64;
-        assert!((14.0..15.5).contains(&gib), "{gib}");
-        let texels = vec![Texel { t: Vec3::X, c: 1.0 }; 2048 * 2048];
-        let map = TangentMap::new(2048, 2048, texels).unwrap();
-        let e = Bake::new(&map, BakeOptions { k: 64, ..BakeOptions::default() }).unwrap_err().to_string();
-        assert!(e.contains("2048×2048") && e.contains("GiB") && e.contains("FIBERLOD_BAKE_MEMORY_GIB"), "{e}");
+        assert!((1.3..1.7).contains(&gib), "{gib}");
+        let map = knit(256);
+        let need = o.memory_estimate(256);
+        let e = Bake::with_memory_limit(&map, o, need - 1).unwrap_err().to_string();
+        assert!(e.contains("256×256") && e.contains("GiB") && e.contains("FIBERLOD_BAKE_MEMORY_GIB"), "{e}");
+        assert!(Bake::with_memory_limit(&map, o, need).is_ok());
+    }
+
+    /// The pyramid a bake would hold in full: level 0 from the map, each
+    /// level the 2×2 box average of the one below.
+    fn full_pyramid(map: &TangentMap, b: &Bake) -> Vec<Level> {
+        let (k, w) = (b.k(), map.width() as usize);
+        let mut l0 = Level {
+            width: w as u32,
+            height: w as u32,
+            mean: vec![],
+            m2: vec![],
+            clusters: vec![[0.0; 4]; w * w * k],
+            cluster_m2: if b.has_covariance() { vec![[0.0; 6]; w * w * k] } else { vec![] },
+        };
+        for (i, x) in map.texels().iter().enumerate() {
+            let ct = x.t * x.c;
+            l0.mean.push([ct.x, ct.y, ct.z, x.c]);
+            l0.m2.push(sym3_outer(x.t, x.c));
+            if x.c > 0.0 {
+                let j = nearest(&b.dirs, x.t);
+                l0.clusters[i * k + j] = [ct.x, ct.y, ct.z, x.c];
+                if let Some(m) = l0.cluster_m2.get_mut(i * k + j) {
+                    *m = sym3_outer(x.t, x.c);
+                }
+            }
+        }
+        let mut levels = vec![l0];
+        while let Some(l) = levels.last().filter(|l| l.width > 1) {
+            let lw = l.width as usize;
+            let next = Level {
+                width: l.width / 2,
+                height: l.height / 2,
+                mean: downsample(&l.mean, lw, 1),
+                m2: downsample(&l.m2, lw, 1),
+                clusters: downsample(&l.clusters, lw, k),
+                cluster_m2: downsample(&l.cluster_m2, lw, k),
+            };
+            levels.push(next);
+        }
+        levels
+    }
+
+    /// Numerically equal (+0 and −0 alike), entry by entry.
+    fn same<const N: usize>(a: &[[f32; N]], b: &[[f32; N]]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.iter().zip(y).all(|(p, q)| p == q))
+    }
+
+    /// The compact bake (MATH.md §4.5) is the full pyramid bit for bit:
+    /// every level [`Bake::dense_level`] derives or stores equals the full
+    /// one's, and every trilinear lookup [`Bake::sample`] makes equals the
+    /// same lookup of the full pyramid, at LoDs in and between levels 0–2
+    /// and above, with and without covariance. Its memory is 1/10 of it.
+    #[test]
+    fn the_compact_bake_is_the_full_pyramid_bit_for_bit() {
+        let map = knit(32);
+        for cov in [true, false] {
+            let b = Bake::new(&map, BakeOptions { k: 6, covariance: cov, ..BakeOptions::default() }).unwrap();
+            let full = full_pyramid(&map, &b);
+            for (li, f) in full.iter().enumerate() {
+                let d = b.dense_level(li);
+                assert!(same(&d.mean, &f.mean) && same(&d.m2, &f.m2), "level {li}");
+                assert!(same(&d.clusters, &f.clusters) && same(&d.cluster_m2, &f.cluster_m2), "level {li}");
+            }
+            let mut rng = crate::rng::SplitMix64::new(7);
+            let mut s = Stats::default();
+            for _ in 0..400 {
+                let (u, v) = (rng.next_f64() as f32 * 3.0 - 1.0, rng.next_f64() as f32);
+                let lod = [0.0, 0.3, 1.0, 1.6, 2.0, 2.5, 4.2][(rng.next_u64() % 7) as usize];
+                b.sample(u, v, lod, ALL, &mut s);
+                let mut want = Stats::default();
+                want.reset(b.k(), ALL, cov);
+                let l0 = lod.floor() as usize;
+                for (li, wl) in [(l0, 1.0 - lod.fract()), (l0 + 1, lod.fract())] {
+                    if wl == 0.0 || li >= full.len() {
+                        continue;
+                    }
+                    let l = &full[li];
+                    let w = l.width as i64;
+                    let (x, y) = (u * w as f32 - 0.5, v * w as f32 - 0.5);
+                    let (x0, y0) = (x.floor(), y.floor());
+                    for (dy, wy) in [(0, 1.0 - (y - y0)), (1, y - y0)] {
+                        for (dx, wx) in [(0, 1.0 - (x - x0)), (1, x - x0)] {
+                            let wt = wl * wx * wy;
+                            if wt == 0.0 {
+                                continue;
+                            }
+                            let i = (((y0 as i64 + dy) & (w - 1)) * w + ((x0 as i64 + dx) & (w - 1))) as usize;
+                            add(&mut want.mean, &l.mean[i], wt);
+                            add(&mut want.m2, &l.m2[i], wt);
+                            for j in 0..b.k() {
+                                add(&mut want.clusters[j], &l.clusters[i * b.k() + j], wt);
+                                if cov {
+                                    add(&mut want.cluster_m2[j], &l.cluster_m2[i * b.k() + j], wt);
+                                }
+                            }
+                        }
+                    }
+                }
+                assert!(same(&[s.mean], &[want.mean]) && same(&[s.m2], &[want.m2]), "({u}, {v}) LoD {lod}");
+                assert!(same(&s.clusters, &want.clusters) && same(&s.cluster_m2, &want.cluster_m2), "LoD {lod}");
+            }
+        }
+        let o = BakeOptions::default();
+        let full = (16 + 24 + o.k as u64 * 40) * 256 * 256 * 4 / 3;
+        assert!(o.memory_estimate(256) * 10 < full + 256 * 256 * 16 * 10, "{} vs {full}", o.memory_estimate(256));
     }
 }
