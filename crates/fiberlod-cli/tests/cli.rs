@@ -631,7 +631,11 @@ fn bench_reports_ratios_and_equal_error() {
     // The built-in 256² knit at K = 16: 40 rgba16float layers with mips.
     assert_eq!(methods[4]["texture_bytes"].as_u64(), Some(40 * 87_381 * 8));
     assert_eq!(json["equal_error"][0]["kernel"], "mip");
-    assert_eq!(json["variants"].as_array().unwrap().len(), 2);
+    let variants = json["variants"].as_array().unwrap();
+    assert_eq!(variants.len(), 3);
+    // vmf in the compact layout: level 0 and the levels from 2, under a tenth of the full layout's bytes.
+    assert_eq!(variants[2]["variant"], "compact layout");
+    assert!(variants[2]["texture_bytes"].as_u64().unwrap() * 10 < methods[4]["texture_bytes"].as_u64().unwrap());
     let times_only = ["bench", scene, "--size", "32x18", "--frames", "1", "--times-only", "--json", "t.json"];
     assert!(!stdout(&succeeds(&tmp, &times_only)).contains("equal-error"));
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(tmp.path("t.json")).unwrap()).unwrap();

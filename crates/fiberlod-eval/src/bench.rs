@@ -18,8 +18,7 @@ use fiberlod::filter::Method;
 use fiberlod::image::Image;
 use fiberlod_scene::scene_file::{RenderSpec, SceneFile};
 use fiberlod_scene::texture::SceneTexture;
-use fiberlod_wgpu::bake_texture::GpuBake;
-use fiberlod_wgpu::bake_texture::Storage;
+use fiberlod_wgpu::bake_texture::{GpuBake, Layout, Storage};
 use fiberlod_wgpu::passes::mesh::{Fetches, Frame, Kernel, MeshRenderer};
 use fiberlod_wgpu::Gpu;
 use serde::Serialize;
@@ -52,6 +51,8 @@ pub struct BenchArgs {
     pub kernel: Option<Kernel>,
     /// The bakes' texture storage.
     pub storage: Storage,
+    /// The bakes' texture layout (vmf is also timed in the other one).
+    pub layout: Layout,
     /// Skip the equal-error comparison (frame times, fetches and memory only).
     pub times_only: bool,
     /// Also write the results as JSON here.
@@ -213,6 +214,10 @@ fn mib(bytes: u64) -> f64 {
     bytes as f64 / f64::from(1u32 << 20)
 }
 
+fn mib_text(bytes: u64) -> String {
+    format!("{:.2}", mib(bytes))
+}
+
 /// Times every method on the scene and prints the tables.
 pub fn run(a: BenchArgs) -> Res {
     let scene = SceneFile::load(&a.scene)?;
@@ -231,14 +236,22 @@ pub fn run(a: BenchArgs) -> Res {
     let renderer = MeshRenderer::new(&gpu).map_err(gpu_err)?;
     let mut bakes = Vec::new();
     for m in Method::ALL {
-        bakes.push(GpuBake::with_storage(&gpu, &*texture.bake_for(m, scene.texture.k)?, a.storage).map_err(gpu_err)?);
+        let b = texture.bake_for(m, scene.texture.k)?;
+        bakes.push(GpuBake::with_layout(&gpu, &b, a.storage, a.layout).map_err(gpu_err)?);
     }
+    let other = match a.layout {
+        Layout::Full => Layout::Compact,
+        Layout::Compact => Layout::Full,
+    };
+    let vmf_other = GpuBake::with_layout(&gpu, &*texture.bake_for(Method::Vmf, scene.texture.k)?, a.storage, other)
+        .map_err(gpu_err)?;
     crate::outln!(
-        "\n{} at {}×{}, {} storage, median of {} frames:\n",
+        "\n{} at {}×{}, {} storage, {} layout, median of {} frames:\n",
         a.scene.display(),
         a.size.0,
         a.size.1,
         a.storage,
+        a.layout,
         a.frames
     );
     // After the methods, vmf with each render switch flipped, so that the
@@ -258,6 +271,7 @@ pub fn run(a: BenchArgs) -> Res {
         .map(|(m, b)| (Frame { scene: &scene, mesh: &mesh, bake: b, size: a.size }, *m))
         .collect();
     jobs.extend(flipped.iter().map(|v| (Frame { scene: v, mesh: &mesh, bake: vmf_bake, size: a.size }, Method::Vmf)));
+    jobs.push((Frame { scene: &scene, mesh: &mesh, bake: &vmf_other, size: a.size }, Method::Vmf));
     let times = renderer.time_methods(&gpu, &jobs, a.frames).map_err(gpu_err)?;
     let texel_bytes = match a.storage {
         Storage::F16 => 8,
@@ -267,9 +281,9 @@ pub fn run(a: BenchArgs) -> Res {
     let mut rows = Vec::new();
     for (i, ((frame, m), t)) in jobs.iter().zip(&times).enumerate() {
         let Fetches { per_pixel, pixels } = renderer.layers_per_pixel(&gpu, frame, *m).map_err(gpu_err)?;
-        let variant = (i >= Method::ALL.len()).then(|| {
-            let k = i - Method::ALL.len();
-            format!("{} {}", SWITCHES[k].row, on_off((SWITCHES[k].get)(&flipped[k].render)))
+        let variant = (i >= Method::ALL.len()).then(|| match SWITCHES.get(i - Method::ALL.len()) {
+            Some(sw) => format!("{} {}", sw.row, on_off((sw.get)(&flipped[i - Method::ALL.len()].render))),
+            None => format!("{other} layout"),
         });
         rows.push(MethodRow {
             method: m.to_string(),
@@ -312,6 +326,13 @@ pub fn run(a: BenchArgs) -> Res {
             100.0 * (t_on / t_off - 1.0)
         );
     }
+    let t_other = times[Method::ALL.len() + SWITCHES.len()].median_ms;
+    crate::outln!(
+        "vmf's {other} layout (--layout): {} MiB against {} MiB, its frame {:+.0} %",
+        mib_text(rows.last().map_or(0, |r| r.texture_bytes)),
+        mib_text(rows[Method::Vmf.index()].texture_bytes),
+        100.0 * (t_other / t_scene - 1.0)
+    );
     crate::outln!("\nclock: {}; methods timed in turn, one frame each per round", times[0].clock);
     crate::outln!(
         "layers are counted by the shader (one trilinear fetch of one {} array layer each), over the pixels the mesh \

@@ -64,9 +64,50 @@ impl std::fmt::Display for Storage {
     }
 }
 
+/// Which levels the statistics texture holds (MATH.md §4.4–4.5).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Layout {
+    /// Every level of every layer.
+    #[default]
+    Full,
+    /// The levels from [`fiberlod::bake::DENSE_FROM`] on; the finer ones
+    /// are read from level 0's `(t, c)` ([`GpuBake::base`]) and cluster ids
+    /// ([`GpuBake::ids`]), as `Bake::sample` derives them. Only the mesh
+    /// renderer reads it.
+    Compact,
+}
+
+impl std::str::FromStr for Layout {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "full" => Ok(Layout::Full),
+            "compact" => Ok(Layout::Compact),
+            _ => Err(format!("unknown layout '{s}' (expected full or compact)")),
+        }
+    }
+}
+
+impl std::fmt::Display for Layout {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Layout::Full => "full",
+            Layout::Compact => "compact",
+        })
+    }
+}
+
 pub struct GpuBake {
     pub texture: wgpu::Texture,
     pub view: wgpu::TextureView,
+    /// Which levels `texture` holds.
+    pub layout: Layout,
+    /// [`Layout::Compact`]: level 0's `(t, c)` in the storage's format
+    /// (1×1 and unused in the full layout).
+    pub base: wgpu::TextureView,
+    /// [`Layout::Compact`]: level 0's cluster ids, `r8uint` (1×1 and unused
+    /// in the full layout).
+    pub ids: wgpu::TextureView,
     /// Level 0 of layer 0 `(c·t, c)` at full precision, for the references.
     pub level0: wgpu::TextureView,
     pub storage: Storage,
@@ -76,20 +117,20 @@ pub struct GpuBake {
     pub levels: u32,
 }
 
-/// Level 0's `(c·t, c)` as an `rgba32float` texture (not filtered).
-fn level0(gpu: &Gpu, b: &Bake) -> wgpu::TextureView {
-    let l = &b.levels[0];
-    let size = wgpu::Extent3d { width: l.width, height: l.height, depth_or_array_layers: 1 };
+/// A `width²` 2D texture of one level holding `bytes`, `texel` bytes per texel.
+fn texture_2d(gpu: &Gpu, label: &str, width: u32, format: wgpu::TextureFormat, bytes: &[u8]) -> wgpu::TextureView {
+    let size = wgpu::Extent3d { width, height: width, depth_or_array_layers: 1 };
     let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("bake level 0"),
+        label: Some(label),
         size,
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba32Float,
+        format,
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
+    let texel = bytes.len() as u32 / (width * width);
     gpu.queue.write_texture(
         wgpu::TexelCopyTextureInfo {
             texture: &texture,
@@ -97,11 +138,27 @@ fn level0(gpu: &Gpu, b: &Bake) -> wgpu::TextureView {
             origin: wgpu::Origin3d::ZERO,
             aspect: wgpu::TextureAspect::All,
         },
-        bytemuck::cast_slice(&b.level0_mean()),
-        wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(16 * l.width), rows_per_image: Some(l.height) },
+        bytes,
+        wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(texel * width), rows_per_image: Some(width) },
         size,
     );
     texture.create_view(&Default::default())
+}
+
+/// Level 0's `(c·t, c)` as an `rgba32float` texture (not filtered).
+fn level0(gpu: &Gpu, b: &Bake) -> wgpu::TextureView {
+    texture_2d(gpu, "bake level 0", b.size(), wgpu::TextureFormat::Rgba32Float, bytemuck::cast_slice(&b.level0_mean()))
+}
+
+/// `values` as `storage`'s bytes: f32 as they are, or rounded to f16.
+fn stored_bytes(values: &[[f32; 4]], storage: Storage) -> Vec<u8> {
+    match storage {
+        Storage::F32 => bytemuck::cast_slice(values).to_vec(),
+        Storage::F16 => {
+            let halves: Vec<half::f16> = values.iter().flatten().map(|&x| half::f16::from_f32(x)).collect();
+            bytemuck::cast_slice(&halves).to_vec()
+        }
+    }
 }
 
 /// How many layers `b` takes on the GPU ([`LayerLayout::count`]).
@@ -110,32 +167,53 @@ pub fn layer_count(b: &Bake) -> u32 {
 }
 
 impl GpuBake {
-    /// The bytes of the statistics texture the filters bind: every layer
-    /// of every MIP level (the references' `level0` copy is not counted).
+    /// The bytes of the textures the filters bind: every layer of every
+    /// MIP level of the statistics, and in the compact layout level 0's
+    /// tangents and cluster ids (the references' `level0` copy is not
+    /// counted).
     pub fn texture_bytes(&self) -> u64 {
-        self.layer_bytes() * u64::from(self.texture.depth_or_array_layers())
+        self.layer_bytes() * u64::from(self.texture.depth_or_array_layers()) + self.base_bytes()
     }
 
     /// The bytes of the layers `method` reads ([`LayerLayout::method_layers`]),
-    /// with their MIP chains: what an engine drawing only `method` uploads.
+    /// with their MIP chains, and the compact layout's level 0: what an
+    /// engine drawing only `method` uploads.
     pub fn method_bytes(&self, method: Method) -> u64 {
         let layout = LayerLayout { k: self.k, covariance: self.has_covariance };
-        self.layer_bytes() * u64::from(layout.method_layers(method))
+        self.layer_bytes() * u64::from(layout.method_layers(method)) + self.base_bytes()
     }
 
-    /// One layer with its MIP chain.
-    fn layer_bytes(&self) -> u64 {
-        let texel = match self.storage {
+    fn texel_bytes(&self) -> u64 {
+        match self.storage {
             Storage::F16 => 8,
             Storage::F32 => 16,
-        };
-        (0..self.levels).map(|l| u64::from(self.size >> l).pow(2) * texel).sum()
+        }
+    }
+
+    /// One layer of the statistics with its MIP chain.
+    fn layer_bytes(&self) -> u64 {
+        let first = if self.layout == Layout::Compact { fiberlod::bake::DENSE_FROM as u32 } else { 0 };
+        (first..self.levels).map(|l| u64::from(self.size >> l).pow(2) * self.texel_bytes()).sum()
+    }
+
+    /// The compact layout's level 0: `(t, c)` and a cluster byte per texel.
+    fn base_bytes(&self) -> u64 {
+        match self.layout {
+            Layout::Full => 0,
+            Layout::Compact => u64::from(self.size).pow(2) * (self.texel_bytes() + 1),
+        }
     }
 
     /// Refuses what `shader` cannot draw from this bake: vmf on the GPU reads
     /// per-cluster second moments. Every renderer entry point (render and
     /// timing alike) checks here.
     pub fn check_method(&self, method: Method, shader: &str) -> Result<(), GpuError> {
+        if self.layout == Layout::Compact && shader != "scene" {
+            return Err(GpuError::Shader {
+                name: shader.into(),
+                msg: "only the mesh renderer reads the compact layout; upload this bake with the full one".into(),
+            });
+        }
         if method == Method::Vmf && !self.has_covariance {
             return Err(GpuError::Shader {
                 name: shader.into(),
@@ -151,13 +229,34 @@ impl GpuBake {
     }
 
     pub fn with_storage(gpu: &Gpu, b: &Bake, storage: Storage) -> Result<GpuBake, GpuError> {
+        Self::with_layout(gpu, b, storage, Layout::Full)
+    }
+
+    /// The bake in `storage`, its statistics laid out as `layout` says. A
+    /// map smaller than 4², which has no level [`fiberlod::bake::DENSE_FROM`],
+    /// is refused in the compact layout.
+    pub fn with_layout(gpu: &Gpu, b: &Bake, storage: Storage, layout: Layout) -> Result<GpuBake, GpuError> {
+        let first = match layout {
+            Layout::Full => 0,
+            Layout::Compact => fiberlod::bake::DENSE_FROM,
+        };
+        if first >= b.levels.len() {
+            return Err(GpuError::Device {
+                adapter: gpu.info.name.clone(),
+                msg: format!(
+                    "the compact layout needs a map of at least {0}×{0} texels; this one is {1}×{1}",
+                    1 << first,
+                    b.size()
+                ),
+            });
+        }
         if storage == Storage::F32 && !gpu.device.features().contains(wgpu::Features::FLOAT32_FILTERABLE) {
             return Err(GpuError::Device {
                 adapter: gpu.info.name.clone(),
                 msg: "the device cannot filter rgba32float textures (feature FLOAT32_FILTERABLE)".into(),
             });
         }
-        let size = b.levels[0].width;
+        let size = b.size();
         let depth = layer_count(b);
         let max_layers = gpu.device.limits().max_texture_array_layers;
         if depth > max_layers {
@@ -168,8 +267,8 @@ impl GpuBake {
         }
         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("bake"),
-            size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: depth },
-            mip_level_count: b.levels.len() as u32,
+            size: wgpu::Extent3d { width: size >> first, height: size >> first, depth_or_array_layers: depth },
+            mip_level_count: (b.levels.len() - first) as u32,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: match storage {
@@ -179,24 +278,20 @@ impl GpuBake {
             usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
             view_formats: &[],
         });
-        for (li, l) in b.levels.iter().enumerate() {
-            let data = LayerLayout::of(b).level_texels(b, li);
-            let halves: Vec<half::f16>;
-            let (bytes, texel): (&[u8], u32) = match storage {
-                Storage::F32 => (bytemuck::cast_slice(&data), 16),
-                Storage::F16 => {
-                    halves = data.iter().flatten().map(|&x| half::f16::from_f32(x)).collect();
-                    (bytemuck::cast_slice(&halves), 8)
-                }
-            };
+        let texel = match storage {
+            Storage::F32 => 16,
+            Storage::F16 => 8,
+        };
+        for (li, l) in b.levels.iter().enumerate().skip(first) {
+            let bytes = stored_bytes(&LayerLayout::of(b).level_texels(b, li), storage);
             gpu.queue.write_texture(
                 wgpu::TexelCopyTextureInfo {
                     texture: &texture,
-                    mip_level: li as u32,
+                    mip_level: (li - first) as u32,
                     origin: wgpu::Origin3d::ZERO,
                     aspect: wgpu::TextureAspect::All,
                 },
-                bytes,
+                &bytes,
                 wgpu::TexelCopyBufferLayout {
                     offset: 0,
                     bytes_per_row: Some(texel * l.width),
@@ -209,9 +304,26 @@ impl GpuBake {
             dimension: Some(wgpu::TextureViewDimension::D2Array),
             ..Default::default()
         });
+        let format = match storage {
+            Storage::F16 => wgpu::TextureFormat::Rgba16Float,
+            Storage::F32 => wgpu::TextureFormat::Rgba32Float,
+        };
+        let (base, ids) = match layout {
+            Layout::Compact => (
+                texture_2d(gpu, "bake base", size, format, &stored_bytes(&b.base, storage)),
+                texture_2d(gpu, "bake ids", size, wgpu::TextureFormat::R8Uint, &b.ids),
+            ),
+            Layout::Full => (
+                texture_2d(gpu, "bake base", 1, format, &stored_bytes(&[[0.0; 4]], storage)),
+                texture_2d(gpu, "bake ids", 1, wgpu::TextureFormat::R8Uint, &[0]),
+            ),
+        };
         Ok(GpuBake {
             texture,
             view,
+            layout,
+            base,
+            ids,
             level0: level0(gpu, b),
             storage,
             k: b.k() as u32,

@@ -59,6 +59,10 @@ pub struct SceneRenderArgs {
     /// unless it says otherwise].
     #[arg(long, action = clap::ArgAction::Set)]
     pub swing_nodes: Option<bool>,
+    /// Texture layout of the bake on the GPU: full (every MIP level of every statistic) or compact (levels 0-1
+    /// read from level 0's tangents and cluster ids, a tenth of the memory; docs/MATH.md §4.5).
+    #[arg(long, default_value = "full")]
+    pub layout: fiberlod_wgpu::bake_texture::Layout,
     /// Output linear EXR; a tonemapped PNG is written beside it.
     #[arg(short, long, default_value = "render.exr")]
     pub output: PathBuf,
@@ -106,7 +110,7 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
     let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display())).msg()?;
     let gpu = Gpu::new()?;
     fiberlod_eval::outln!("GPU: {gpu}");
-    let gbake = GpuBake::new(&gpu, &bake)?;
+    let gbake = GpuBake::with_layout(&gpu, &bake, Default::default(), a.layout)?;
     let frame = Frame { scene: &scene, mesh: &mesh, bake: &gbake, size: (w, h) };
     let t0 = std::time::Instant::now();
     let mut stderr = None;

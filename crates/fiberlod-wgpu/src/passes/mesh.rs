@@ -1,6 +1,6 @@
 //! Meshes under the scene file's camera and lights, shaded with any method.
 
-use crate::bake_texture::GpuBake;
+use crate::bake_texture::{GpuBake, Layout};
 use crate::passes::accumulate::Accumulation;
 use crate::passes::ssaa::Resolve;
 use crate::timing;
@@ -36,11 +36,13 @@ struct Taps {
     frame: bool,
     swing: bool,
     count: bool,
+    compact: bool,
 }
 
 impl Taps {
-    fn of(r: &RenderSpec, count: bool) -> Taps {
-        Taps { taps: r.taps, aniso: r.anisotropy as u32, frame: r.frame_aware, swing: r.swing_nodes, count }
+    fn of(r: &RenderSpec, count: bool, bake: &GpuBake) -> Taps {
+        let compact = bake.layout == crate::bake_texture::Layout::Compact;
+        Taps { taps: r.taps, aniso: r.anisotropy as u32, frame: r.frame_aware, swing: r.swing_nodes, count, compact }
     }
 }
 
@@ -131,6 +133,7 @@ impl MeshRenderer {
                     ("FRAME", taps.frame as u32 as f64),
                     ("SWING", swing),
                     ("COUNT", taps.count as u32 as f64),
+                    ("COMPACT", taps.compact as u32 as f64),
                 ];
                 let reference_constants = [("KERNEL", id as f64), t, a];
                 let constants: &[(&str, f64)] =
@@ -392,7 +395,7 @@ impl MeshRenderer {
             s => Some(Resolve::new(gpu, once(&self.resolve, || Resolve::pipeline(gpu))?, &target, s)),
         };
         Ok(Prepared {
-            pipeline: self.pipeline(gpu, method, bake.k, Taps::of(&scene.render, count), samples),
+            pipeline: self.pipeline(gpu, method, bake.k, Taps::of(&scene.render, count, bake), samples),
             uniforms: u,
             ubuf,
             bind,
@@ -455,18 +458,26 @@ pub struct Fetches {
     pub pixels: f64,
 }
 
-/// The CPU twin of `mesh.wgsl`'s fetch count for one footprint tap: the
-/// layers `method`'s shader reads for a lookup whose statistics are
-/// `stats` (all channels) from a `k`-cluster bake. naive and toksvig read
-/// the mean, moments also its second moment (two layers); vmf-paper reads
-/// every cluster's mean; vmf reads every cluster's mean and, where the
-/// cluster has weight, its second moment's two layers.
-pub fn layers_fetched(method: Method, k: u32, stats: &fiberlod::bake::Stats) -> u32 {
-    match method {
+/// The CPU twin of `mesh.wgsl`'s fetch count for one footprint tap at
+/// `lod`: the layers `method`'s shader reads for a lookup whose statistics
+/// are `stats` (all channels) from a `k`-cluster bake in `layout`. naive
+/// and toksvig read the mean, moments also its second moment (two layers);
+/// vmf-paper reads every cluster's mean; vmf reads every cluster's mean
+/// and, where the cluster has weight, its second moment's two layers. In
+/// the compact layout a lookup below level 2 loads 16 level-0 texels from
+/// two textures instead, and reads level 2's layers as above only where
+/// it has weight (between levels 1 and 2).
+pub fn layers_fetched(method: Method, k: u32, stats: &fiberlod::bake::Stats, layout: Layout, lod: f32) -> u32 {
+    let dense = match method {
         Method::Naive | Method::Toksvig => 1,
         Method::Moments => 3,
         Method::VmfPaper => k,
         Method::Vmf => k + 2 * stats.clusters.iter().filter(|c| c[3] > 0.0).count() as u32,
+    };
+    let dense_from = fiberlod::bake::DENSE_FROM as f32;
+    match layout {
+        Layout::Compact if lod < dense_from => 32 + if lod > dense_from - 1.0 { dense } else { 0 },
+        _ => dense,
     }
 }
 
@@ -516,7 +527,7 @@ impl std::fmt::Display for Kernel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bake_texture::Storage;
+    use crate::bake_texture::{Layout, Storage};
     use fiberlod::bake::{Bake, BakeOptions};
     use fiberlod::metrics::rel_mse;
     use fiberlod::ortho::{OrthoView, CONFIGS};
@@ -648,17 +659,26 @@ mod tests {
     /// to 0 where the CPU's is a sliver (measured: equal).
     #[test]
     fn the_shader_counts_the_layers_it_fetches() {
+        for layout in [Layout::Full, Layout::Compact] {
+            // The mesh path's LoDs 0, 0.5, 1.5 and 2.5 (`top_view_scene`'s tiling less 0.79).
+            for tiling in [0.5, 1.3, 2.3, 3.3] {
+                counts_match(layout, tiling);
+            }
+        }
+    }
+
+    fn counts_match(layout: Layout, tiling: f32) {
         let gpu = crate::device::test_gpu();
         let mr = MeshRenderer::new(&gpu).unwrap();
         let map =
             generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
                 .unwrap();
-        let (scene, mesh, px, lod) = top_view_scene(2.0);
+        let (scene, mesh, px, lod) = top_view_scene(tiling);
         let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
         let l = mesh_lod(&view, 64);
         for m in Method::ALL {
             let bake = Bake::new(&map, m.bake_options(16, 1)).unwrap();
-            let gb = GpuBake::with_storage(&gpu, &bake, Storage::F32).unwrap();
+            let gb = GpuBake::with_layout(&gpu, &bake, Storage::F32, layout).unwrap();
             let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
             let got = mr.layers_per_pixel(&gpu, &frame, m).unwrap();
             assert_eq!(got.pixels, f64::from(px * px), "the plane fills the view");
@@ -669,13 +689,13 @@ mod tests {
                 for x in 0..px {
                     let (u, v) = view.uv(x, y, 64);
                     bake.sample(u, v, l, fiberlod::bake::Channels::ALL, &mut st);
-                    want += f64::from(layers_fetched(m, 16, &st));
+                    want += f64::from(layers_fetched(m, 16, &st, layout, l));
                 }
             }
             want /= f64::from(px * px);
-            eprintln!("{m}: {got:.3} layers per pixel counted by the shader, {want:.3} by its CPU twin");
+            eprintln!("{layout} layout, LoD {l}, {m}: {got:.3} layers per pixel counted by the shader, {want:.3} by its CPU twin");
             if m == Method::Vmf {
-                assert!((got - want).abs() <= 5e-3 * want && want > 16.0 + 2.0, "{m}: {got} vs {want}");
+                assert!((got - want).abs() <= 5e-3 * want && want >= 16.0 + 2.0, "{m}: {got} vs {want}");
             } else {
                 assert_eq!(got, want, "{m}");
             }
@@ -711,6 +731,55 @@ mod tests {
             eprintln!("{m}: mesh top view vs the CPU filter, relative MSE {e:.2e}");
             assert!(e < 1e-6, "{m}: {e}");
         }
+    }
+
+    /// The compact layout (MATH.md §4.5: levels 0 and 1 gathered from level
+    /// 0's texels, level 2 on from the texture) draws what the CPU filters
+    /// give, as the full layout does: every method, at LoDs within and
+    /// between levels 0, 1 and 2 and above, relative MSE ≤ 1e-6 with f32
+    /// storage. And it takes at most a tenth of the full layout's memory.
+    #[test]
+    fn the_compact_layout_matches_the_cpu_filters() {
+        let gpu = crate::device::test_gpu();
+        let mr = MeshRenderer::new(&gpu).unwrap();
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let cfg = CONFIGS[5];
+        // The mesh path's LoDs here: 0, 0.5, 1.0, 1.5, 2.0, 2.5 and 3.5.
+        for tiling in [0.3, 1.3, 1.8, 2.3, 2.8, 3.3, 4.3] {
+            let (scene, mesh, px, tiling) = top_view_scene(tiling);
+            let view = OrthoView { width: px, height: px, lod: tiling, offset: (0.0, 0.0) };
+            let lod = mesh_lod(&view, 64);
+            for m in Method::ALL {
+                let bake = Bake::new(&map, m.bake_options(16, 1)).unwrap();
+                let want = fiberlod::ortho::render_at_lod(
+                    &bake,
+                    &*m.filter(scene.params()),
+                    &view,
+                    mesh_lod(&view, 64),
+                    cfg.wi(),
+                    cfg.wo(),
+                )
+                .unwrap();
+                let gb = GpuBake::with_layout(&gpu, &bake, Storage::F32, Layout::Compact).unwrap();
+                let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+                let e = rel_mse(&flip_rows(&mr.render(&gpu, &frame, m).unwrap()), &want).unwrap();
+                eprintln!("LoD {lod}, {m}: compact layout vs the CPU filter, relative MSE {e:.2e}");
+                assert!(e < 1e-6, "LoD {lod}, {m}: {e}");
+            }
+        }
+        let bake = Bake::new(&map, BakeOptions::default()).unwrap();
+        let (full, compact) = (
+            GpuBake::new(&gpu, &bake).unwrap(),
+            GpuBake::with_layout(&gpu, &bake, Storage::F16, Layout::Compact).unwrap(),
+        );
+        assert!(
+            compact.texture_bytes() * 10 < full.texture_bytes(),
+            "{} vs {}",
+            compact.texture_bytes(),
+            full.texture_bytes()
+        );
     }
 
     /// With `render.taps = 4` each pixel is the mean of four lookups, one per

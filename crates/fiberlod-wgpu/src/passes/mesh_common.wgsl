@@ -19,6 +19,15 @@ override ANISO: u32 = 1u;
 @group(0) @binding(2) var samp: sampler;
 // Level 0 of layer 0 at full precision, for the references.
 @group(0) @binding(3) var level0: texture_2d<f32>;
+// The compact layout's level 0 (MATH.md §4.5): `(t, c)` and cluster ids.
+@group(0) @binding(4) var base: texture_2d<f32>;
+@group(0) @binding(5) var ids: texture_2d<u32>;
+
+// The map's level-0 size in texels (`stats` starts at level DENSE_FROM in
+// the compact layout; `level0` is level 0 in both).
+fn map_size() -> vec2<u32> {
+    return textureDimensions(level0);
+}
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
@@ -97,7 +106,7 @@ struct Footprint {
 fn footprint(uv: vec2<f32>) -> Footprint {
     let dx = dpdx(uv);
     let dy = dpdy(uv);
-    let size = textureDimensions(stats, 0);
+    let size = map_size();
     let lod = lod_from_derivatives(dx * vec2<f32>(size), dy * vec2<f32>(size), size.x);
     var axes = vec4<f32>(0.0);
     if (ANISO > 1u) {
@@ -126,7 +135,7 @@ fn piece_side() -> u32 {
 fn tap(f: Footprint, s: u32, n: u32) -> Footprint {
     if (ANISO > 1u) {
         let m = piece_side();
-        let t = aniso_lookup(f.uv, f.axes, textureDimensions(stats, 0).x, s, n / (m * m), m);
+        let t = aniso_lookup(f.uv, f.axes, map_size().x, s, n / (m * m), m);
         return Footprint(t.xy, f.dx, f.dy, t.z, f.axes);
     }
     let t = footprint_tap(f.uv, f.dx, f.dy, f.lod, s, n);

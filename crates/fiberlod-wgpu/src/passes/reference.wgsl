@@ -22,7 +22,7 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     let fp = tap(whole, min(u32(u.xi.w * f32(n)), n - 1u), n);
     let to_local = to_local_frame(in);
     let wo = to_local * to_eye(in.world);
-    let size = textureDimensions(stats, 0);
+    let size = map_size();
     var texel = vec2<i32>(floor(fract(in.uv) * vec2<f32>(size)));
     if (KERNEL == 1u) {
         texel = vec2<i32>(mip_kernel_texel(fp.uv, fp.lod, size.x, u.xi.xyz));

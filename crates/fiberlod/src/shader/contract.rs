@@ -194,6 +194,7 @@ pub const CONSTANTS: &[(&str, Value)] = &[
     ("LAYER_M2A", Value::U32(gpu_layout::LAYER_M2A)),
     ("LAYER_M2B", Value::U32(gpu_layout::LAYER_M2B)),
     ("LAYER_CLUSTERS", Value::U32(gpu_layout::LAYER_CLUSTERS)),
+    ("DENSE_FROM", Value::U32(crate::bake::DENSE_FROM as u32)),
 ];
 
 /// The WGSL name of a method's id constant: `METHOD_VMF_PAPER`.
