@@ -628,14 +628,14 @@ fn bench_reports_ratios_and_equal_error() {
     for m in methods {
         assert!(m["frame_ms"].as_f64().unwrap() > 0.0 && m["ratio_to_naive"].as_f64().unwrap() > 0.0, "{m}");
     }
-    // The built-in 256² knit at K = 16: 40 rgba16float layers with mips.
-    assert_eq!(methods[4]["texture_bytes"].as_u64(), Some(40 * 87_381 * 8));
+    // The built-in 256² knit at K = 16 in the compact layout: 40 rgba16float layers from 64² down, and level
+    // 0 packed in 8 bytes per texel; in the full layout 40 layers from 256².
+    assert_eq!(methods[4]["texture_bytes"].as_u64(), Some(40 * 5_461 * 8 + 256 * 256 * 8));
     assert_eq!(json["equal_error"][0]["kernel"], "mip");
     let variants = json["variants"].as_array().unwrap();
     assert_eq!(variants.len(), 3);
-    // vmf in the compact layout: level 0 and the levels from 2, under a tenth of the full layout's bytes.
-    assert_eq!(variants[2]["variant"], "compact layout");
-    assert!(variants[2]["texture_bytes"].as_u64().unwrap() * 10 < methods[4]["texture_bytes"].as_u64().unwrap());
+    assert_eq!(variants[2]["variant"], "full layout");
+    assert_eq!(variants[2]["texture_bytes"].as_u64(), Some(40 * 87_381 * 8));
     let times_only = ["bench", scene, "--size", "32x18", "--frames", "1", "--times-only", "--json", "t.json"];
     assert!(!stdout(&succeeds(&tmp, &times_only)).contains("equal-error"));
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(tmp.path("t.json")).unwrap()).unwrap();

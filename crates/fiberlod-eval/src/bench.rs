@@ -51,8 +51,9 @@ pub struct BenchArgs {
     pub kernel: Option<Kernel>,
     /// The bakes' texture storage.
     pub storage: Storage,
-    /// The bakes' texture layout (vmf is also timed in the other one).
-    pub layout: Layout,
+    /// The bakes' texture layout (vmf is also timed in the other one);
+    /// `None`: [`Layout::default_for`] the scene's bake.
+    pub layout: Option<Layout>,
     /// Skip the equal-error comparison (frame times, fetches and memory only).
     pub times_only: bool,
     /// Also write the results as JSON here.
@@ -235,23 +236,28 @@ pub fn run(a: BenchArgs) -> Res {
     crate::outln!("GPU: {gpu}");
     let renderer = MeshRenderer::new(&gpu).map_err(gpu_err)?;
     let mut bakes = Vec::new();
+    let layout = a.layout.unwrap_or(Layout::default_for(&*texture.bake_for(Method::Vmf, scene.texture.k)?));
     for m in Method::ALL {
         let b = texture.bake_for(m, scene.texture.k)?;
-        bakes.push(GpuBake::with_layout(&gpu, &b, a.storage, a.layout).map_err(gpu_err)?);
+        bakes.push(GpuBake::with_layout(&gpu, &b, a.storage, layout).map_err(gpu_err)?);
     }
-    let other = match a.layout {
+    let other = match layout {
         Layout::Full => Layout::Compact,
         Layout::Compact => Layout::Full,
     };
-    let vmf_other = GpuBake::with_layout(&gpu, &*texture.bake_for(Method::Vmf, scene.texture.k)?, a.storage, other)
-        .map_err(gpu_err)?;
+    // A map under 4×4 has no compact layout: then vmf is timed in one.
+    let vmf_bake_cpu = texture.bake_for(Method::Vmf, scene.texture.k)?;
+    let vmf_other = match Layout::default_for(&vmf_bake_cpu) {
+        Layout::Compact => Some(GpuBake::with_layout(&gpu, &vmf_bake_cpu, a.storage, other).map_err(gpu_err)?),
+        Layout::Full => None,
+    };
     crate::outln!(
         "\n{} at {}×{}, {} storage, {} layout, median of {} frames:\n",
         a.scene.display(),
         a.size.0,
         a.size.1,
         a.storage,
-        a.layout,
+        layout,
         a.frames
     );
     // After the methods, vmf with each render switch flipped, so that the
@@ -271,7 +277,7 @@ pub fn run(a: BenchArgs) -> Res {
         .map(|(m, b)| (Frame { scene: &scene, mesh: &mesh, bake: b, size: a.size }, *m))
         .collect();
     jobs.extend(flipped.iter().map(|v| (Frame { scene: v, mesh: &mesh, bake: vmf_bake, size: a.size }, Method::Vmf)));
-    jobs.push((Frame { scene: &scene, mesh: &mesh, bake: &vmf_other, size: a.size }, Method::Vmf));
+    jobs.extend(vmf_other.iter().map(|b| (Frame { scene: &scene, mesh: &mesh, bake: b, size: a.size }, Method::Vmf)));
     let times = renderer.time_methods(&gpu, &jobs, a.frames).map_err(gpu_err)?;
     let texel_bytes = match a.storage {
         Storage::F16 => 8,
@@ -326,13 +332,14 @@ pub fn run(a: BenchArgs) -> Res {
             100.0 * (t_on / t_off - 1.0)
         );
     }
-    let t_other = times[Method::ALL.len() + SWITCHES.len()].median_ms;
-    crate::outln!(
-        "vmf's {other} layout (--layout): {} MiB against {} MiB, its frame {:+.0} %",
-        mib_text(rows.last().map_or(0, |r| r.texture_bytes)),
-        mib_text(rows[Method::Vmf.index()].texture_bytes),
-        100.0 * (t_other / t_scene - 1.0)
-    );
+    if let Some(t) = times.get(Method::ALL.len() + SWITCHES.len()) {
+        crate::outln!(
+            "vmf's {other} layout (--layout): {} MiB against {} MiB, its frame {:+.0} %",
+            mib_text(rows.last().map_or(0, |r| r.texture_bytes)),
+            mib_text(rows[Method::Vmf.index()].texture_bytes),
+            100.0 * (t.median_ms / t_scene - 1.0)
+        );
+    }
     crate::outln!("\nclock: {}; methods timed in turn, one frame each per round", times[0].clock);
     crate::outln!(
         "layers are counted by the shader (one trilinear fetch of one {} array layer each), over the pixels the mesh \

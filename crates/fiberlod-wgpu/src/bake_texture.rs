@@ -19,7 +19,7 @@
 //! copy of it ([`GpuBake::level0`]), so their tangents are not rounded.
 
 use crate::{Gpu, GpuError};
-use fiberlod::bake::gpu_layout::LayerLayout;
+use fiberlod::bake::gpu_layout::{self, LayerLayout};
 use fiberlod::bake::Bake;
 use fiberlod::filter::Method;
 
@@ -71,10 +71,23 @@ pub enum Layout {
     #[default]
     Full,
     /// The levels from [`fiberlod::bake::DENSE_FROM`] on; the finer ones
-    /// are read from level 0's `(t, c)` ([`GpuBake::base`]) and cluster ids
-    /// ([`GpuBake::ids`]), as `Bake::sample` derives them. Only the mesh
+    /// are read from level 0's tangents, coverage and cluster ids
+    /// ([`GpuBake::base`]), as `Bake::sample` derives them. Only the mesh
     /// renderer reads it.
     Compact,
+}
+
+impl Layout {
+    /// What `fiberlod render` and `bench` upload unless told: compact,
+    /// except for a map too small to have level
+    /// [`fiberlod::bake::DENSE_FROM`].
+    pub fn default_for(b: &Bake) -> Layout {
+        if b.levels.len() > fiberlod::bake::DENSE_FROM {
+            Layout::Compact
+        } else {
+            Layout::Full
+        }
+    }
 }
 
 impl std::str::FromStr for Layout {
@@ -102,12 +115,9 @@ pub struct GpuBake {
     pub view: wgpu::TextureView,
     /// Which levels `texture` holds.
     pub layout: Layout,
-    /// [`Layout::Compact`]: level 0's `(t, c)` in the storage's format
-    /// (1×1 and unused in the full layout).
+    /// [`Layout::Compact`]: level 0's `(t, c, id)`, `rg32uint` packed by
+    /// `gpu_layout::pack_base` (1×1 and unused in the full layout).
     pub base: wgpu::TextureView,
-    /// [`Layout::Compact`]: level 0's cluster ids, `r8uint` (1×1 and unused
-    /// in the full layout).
-    pub ids: wgpu::TextureView,
     /// Level 0 of layer 0 `(c·t, c)` at full precision, for the references.
     pub level0: wgpu::TextureView,
     pub storage: Storage,
@@ -196,11 +206,11 @@ impl GpuBake {
         (first..self.levels).map(|l| u64::from(self.size >> l).pow(2) * self.texel_bytes()).sum()
     }
 
-    /// The compact layout's level 0: `(t, c)` and a cluster byte per texel.
+    /// The compact layout's level 0: 8 bytes per texel.
     fn base_bytes(&self) -> u64 {
         match self.layout {
             Layout::Full => 0,
-            Layout::Compact => u64::from(self.size).pow(2) * (self.texel_bytes() + 1),
+            Layout::Compact => u64::from(self.size).pow(2) * 8,
         }
     }
 
@@ -304,26 +314,22 @@ impl GpuBake {
             dimension: Some(wgpu::TextureViewDimension::D2Array),
             ..Default::default()
         });
-        let format = match storage {
-            Storage::F16 => wgpu::TextureFormat::Rgba16Float,
-            Storage::F32 => wgpu::TextureFormat::Rgba32Float,
+        let packed: Vec<[u32; 2]> = match layout {
+            Layout::Compact => b
+                .base
+                .iter()
+                .zip(&b.ids)
+                .map(|(t, &id)| gpu_layout::pack_base(glam::Vec3::new(t[0], t[1], t[2]), t[3], id))
+                .collect(),
+            Layout::Full => vec![[0; 2]],
         };
-        let (base, ids) = match layout {
-            Layout::Compact => (
-                texture_2d(gpu, "bake base", size, format, &stored_bytes(&b.base, storage)),
-                texture_2d(gpu, "bake ids", size, wgpu::TextureFormat::R8Uint, &b.ids),
-            ),
-            Layout::Full => (
-                texture_2d(gpu, "bake base", 1, format, &stored_bytes(&[[0.0; 4]], storage)),
-                texture_2d(gpu, "bake ids", 1, wgpu::TextureFormat::R8Uint, &[0]),
-            ),
-        };
+        let width = if layout == Layout::Compact { size } else { 1 };
+        let base = texture_2d(gpu, "bake base", width, wgpu::TextureFormat::Rg32Uint, bytemuck::cast_slice(&packed));
         Ok(GpuBake {
             texture,
             view,
             layout,
             base,
-            ids,
             level0: level0(gpu, b),
             storage,
             k: b.k() as u32,

@@ -32,10 +32,11 @@ pub struct BenchArgs {
     /// Texture storage of the bakes: f16 (rgba16float) or f32 (rgba32float, needs FLOAT32_FILTERABLE).
     #[arg(long, default_value = "f16")]
     pub storage: fiberlod_wgpu::bake_texture::Storage,
-    /// Texture layout of the bakes: full (every MIP level of every statistic) or compact (levels 0-1 read from
-    /// level 0's tangents and cluster ids, docs/MATH.md §4.5); vmf is also timed in the other one.
-    #[arg(long, default_value = "full")]
-    pub layout: fiberlod_wgpu::bake_texture::Layout,
+    /// Texture layout of the bakes: compact (levels 0-1 read from level 0's tangents and cluster ids,
+    /// docs/MATH.md §4.5) or full (every MIP level of every statistic); vmf is also timed in the other one
+    /// [default: compact, full for maps under 4×4].
+    #[arg(long)]
+    pub layout: Option<fiberlod_wgpu::bake_texture::Layout>,
     /// Only the frame times, fetches, memory and floors: skip the equal-error comparison (its 1024-spp
     /// reference is most of the run).
     #[arg(long)]

@@ -9,7 +9,7 @@ use fiberlod_eval::metrics;
 use fiberlod_eval::output::progress;
 use fiberlod_scene::scene_file::{anisotropy_flag, one_of, RenderSpec, SceneFile};
 use fiberlod_scene::texture::SceneTexture;
-use fiberlod_wgpu::bake_texture::GpuBake;
+use fiberlod_wgpu::bake_texture::{GpuBake, Layout};
 use fiberlod_wgpu::passes::mesh::{Frame, Kernel, MeshRenderer};
 use fiberlod_wgpu::Gpu;
 use std::path::PathBuf;
@@ -59,10 +59,11 @@ pub struct SceneRenderArgs {
     /// unless it says otherwise].
     #[arg(long, action = clap::ArgAction::Set)]
     pub swing_nodes: Option<bool>,
-    /// Texture layout of the bake on the GPU: full (every MIP level of every statistic) or compact (levels 0-1
-    /// read from level 0's tangents and cluster ids, a tenth of the memory; docs/MATH.md §4.5).
-    #[arg(long, default_value = "full")]
-    pub layout: fiberlod_wgpu::bake_texture::Layout,
+    /// Texture layout of the bake on the GPU: compact (levels 0-1 read from level 0's tangents and cluster ids, a
+    /// twelfth of the memory; docs/MATH.md §4.5) or full (every MIP level of every statistic) [default: compact, full
+    /// for maps under 4×4].
+    #[arg(long)]
+    pub layout: Option<fiberlod_wgpu::bake_texture::Layout>,
     /// Output linear EXR; a tonemapped PNG is written beside it.
     #[arg(short, long, default_value = "render.exr")]
     pub output: PathBuf,
@@ -110,7 +111,8 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
     let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display())).msg()?;
     let gpu = Gpu::new()?;
     fiberlod_eval::outln!("GPU: {gpu}");
-    let gbake = GpuBake::with_layout(&gpu, &bake, Default::default(), a.layout)?;
+    let layout = a.layout.unwrap_or_else(|| Layout::default_for(&bake));
+    let gbake = GpuBake::with_layout(&gpu, &bake, Default::default(), layout)?;
     let frame = Frame { scene: &scene, mesh: &mesh, bake: &gbake, size: (w, h) };
     let t0 = std::time::Instant::now();
     let mut stderr = None;

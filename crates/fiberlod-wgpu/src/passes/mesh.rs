@@ -464,9 +464,9 @@ pub struct Fetches {
 /// and toksvig read the mean, moments also its second moment (two layers);
 /// vmf-paper reads every cluster's mean; vmf reads every cluster's mean
 /// and, where the cluster has weight, its second moment's two layers. In
-/// the compact layout a lookup below level 2 loads 16 level-0 texels from
-/// two textures instead, and reads level 2's layers as above only where
-/// it has weight (between levels 1 and 2).
+/// the compact layout a lookup below level 2 loads 16 packed level-0
+/// texels instead, and reads level 2's layers as above only where it has
+/// weight (between levels 1 and 2).
 pub fn layers_fetched(method: Method, k: u32, stats: &fiberlod::bake::Stats, layout: Layout, lod: f32) -> u32 {
     let dense = match method {
         Method::Naive | Method::Toksvig => 1,
@@ -476,7 +476,7 @@ pub fn layers_fetched(method: Method, k: u32, stats: &fiberlod::bake::Stats, lay
     };
     let dense_from = fiberlod::bake::DENSE_FROM as f32;
     match layout {
-        Layout::Compact if lod < dense_from => 32 + if lod > dense_from - 1.0 { dense } else { 0 },
+        Layout::Compact if lod < dense_from => 16 + if lod > dense_from - 1.0 { dense } else { 0 },
         _ => dense,
     }
 }
@@ -695,7 +695,7 @@ mod tests {
             want /= f64::from(px * px);
             eprintln!("{layout} layout, LoD {l}, {m}: {got:.3} layers per pixel counted by the shader, {want:.3} by its CPU twin");
             if m == Method::Vmf {
-                assert!((got - want).abs() <= 5e-3 * want && want >= 16.0 + 2.0, "{m}: {got} vs {want}");
+                assert!((got - want).abs() <= 5e-3 * want && want >= 16.0, "{m}: {got} vs {want}");
             } else {
                 assert_eq!(got, want, "{m}");
             }

@@ -35,10 +35,10 @@ fn stat(f: Footprint, layer: u32) -> vec4<f32> {
     if (COMPACT == 0u) {
         return textureSampleLevel(stats, samp, f.uv, layer, f.lod);
     }
-    if (f.lod >= f32(DENSE_FROM)) {
-        return textureSampleLevel(stats, samp, f.uv, layer, f.lod - f32(DENSE_FROM));
-    }
-    return g_dense * textureSampleLevel(stats, samp, f.uv, layer, 0.0);
+    // One fetch either way, so that no SIMD lane pays for two.
+    let first = f32(DENSE_FROM);
+    let w = select(g_dense, 1.0, f.lod >= first);
+    return w * textureSampleLevel(stats, samp, f.uv, layer, max(f.lod - first, 0.0));
 }
 
 // The compact layout's lookup below level DENSE_FROM = 2 (MATH.md §4.5;
@@ -94,14 +94,15 @@ fn gather(f: Footprint) {
         let b1y = select(f1.y, 1.0 - f1.y, a.y < 2);
         let c = vec2<u32>(texel & vec2<i32>(mask));
         g_w[i] = w0 * b0x * b0y + w1 * 0.25 * b1x * b1y;
-        g_t[i] = textureLoad(base, c, 0);
-        g_id[i] = textureLoad(ids, c, 0).x;
+        let packed = textureLoad(base, c, 0).xy;
+        g_t[i] = unpack_base(packed);
+        g_id[i] = packed.y >> 16u;
         if (g_w[i] * g_t[i].w > 0.0) {
             let bit = 1u << (g_id[i] & 31u);
             g_mask |= select(vec2<u32>(bit, 0u), vec2<u32>(0u, bit), g_id[i] >= 32u);
         }
     }
-    fetched += 32u;
+    fetched += 16u;
 }
 
 // The gathered texels' (c t, c), (xx yy zz xy) and (xz yz) in cluster `j`,

@@ -19,9 +19,9 @@ override ANISO: u32 = 1u;
 @group(0) @binding(2) var samp: sampler;
 // Level 0 of layer 0 at full precision, for the references.
 @group(0) @binding(3) var level0: texture_2d<f32>;
-// The compact layout's level 0 (MATH.md §4.5): `(t, c)` and cluster ids.
-@group(0) @binding(4) var base: texture_2d<f32>;
-@group(0) @binding(5) var ids: texture_2d<u32>;
+// The compact layout's level 0 (MATH.md §4.5): `(t, c, id)` packed
+// (`gpu_layout::pack_base`; `unpack_base` reads it).
+@group(0) @binding(4) var base: texture_2d<u32>;
 
 // The map's level-0 size in texels (`stats` starts at level DENSE_FROM in
 // the compact layout; `level0` is level 0 in both).

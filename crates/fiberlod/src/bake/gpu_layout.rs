@@ -15,6 +15,50 @@
 //! So vmf reads 2.5 layers per cluster, not 3.
 
 use super::{Bake, Sym3};
+use glam::{Vec2, Vec3};
+
+/// A level-0 texel of the compact layout (MATH.md §4.5) packed into two
+/// `u32` (one `rg32uint` texel): `.x` the unit tangent in octahedral
+/// coordinates (Cigolle et al. 2014), two 16-bit unorms; `.y` the coverage
+/// as a 16-bit unorm in the low half and the cluster id in the high half.
+/// The tangent comes back within 1e-4 rad (measured worst 6.3e-5; `f16`
+/// statistics round tangents by up to 5e-4) and the coverage within 8e-6
+/// ([`unpack_base`], test `packed_texels_round_trip`).
+pub fn pack_base(t: Vec3, c: f32, id: u8) -> [u32; 2] {
+    let p = Vec2::new(t.x, t.y) / (t.x.abs() + t.y.abs() + t.z.abs());
+    let p = if t.z < 0.0 { (Vec2::ONE - Vec2::new(p.y.abs(), p.x.abs())) * sign(p) } else { p };
+    let unorm = |v: f32| (v.clamp(0.0, 1.0) * 65535.0).round() as u32;
+    let (x, y) = (unorm(0.5 * p.x + 0.5), unorm(0.5 * p.y + 0.5));
+    [x | (y << 16), unorm(c) | (u32::from(id) << 16)]
+}
+
+/// The CPU twin of the WGSL `unpack_base`: `(t, c, id)` of a [`pack_base`]d texel.
+pub fn unpack_base(p: [u32; 2]) -> (Vec3, f32, u32) {
+    let unorm = |v: u32| (v & 0xffff) as f32 / 65535.0;
+    let f = Vec2::new(unorm(p[0]), unorm(p[0] >> 16)) * 2.0 - Vec2::ONE;
+    let mut n = Vec3::new(f.x, f.y, 1.0 - f.x.abs() - f.y.abs());
+    let fold = (-n.z).max(0.0);
+    n.x += if n.x >= 0.0 { -fold } else { fold };
+    n.y += if n.y >= 0.0 { -fold } else { fold };
+    (n.normalize(), unorm(p[1]), p[1] >> 16)
+}
+
+/// `±1` per component (`+1` at 0), as WGSL's `select(-1, 1, v >= 0)`.
+fn sign(v: Vec2) -> Vec2 {
+    Vec2::new(if v.x >= 0.0 { 1.0 } else { -1.0 }, if v.y >= 0.0 { 1.0 } else { -1.0 })
+}
+
+/// The WGSL twin of [`unpack_base`]: `(t, c)`; the id is `p.y >> 16u`.
+pub const BASE_WGSL: &str = "\
+fn unpack_base(p: vec2<u32>) -> vec4<f32> {
+    let f = unpack2x16unorm(p.x) * 2.0 - 1.0;
+    var n = vec3<f32>(f.x, f.y, 1.0 - abs(f.x) - abs(f.y));
+    let fold = max(-n.z, 0.0);
+    n.x += select(fold, -fold, n.x >= 0.0);
+    n.y += select(fold, -fold, n.y >= 0.0);
+    return vec4<f32>(normalize(n), unpack2x16unorm(p.y).x);
+}
+";
 
 /// Layer of `(mean c·t, mean c)`.
 pub const LAYER_MEAN: u32 = 0;
@@ -146,6 +190,31 @@ fn layer_cluster_m2b(k: u32, j: u32) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Random unit tangents (both hemispheres, the poles and the equator),
+    /// coverages and ids come back from [`pack_base`] within the bounds it
+    /// states: 16-bit octahedral coordinates are 3e-5 apart, and the map
+    /// stretches them by up to about 2 near the fold, so a tangent moves by
+    /// up to about 6e-5 (measured 6.3e-5 over 20 000).
+    #[test]
+    fn packed_texels_round_trip() {
+        let mut rng = crate::rng::SplitMix64::new(3);
+        let mut worst = 0.0f32;
+        let special = [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Z, Vec3::Z, Vec3::new(1.0, 1.0, 0.0).normalize()];
+        for i in 0..20_000 {
+            let t = special.get(i).copied().unwrap_or_else(|| {
+                let (z, a) = (2.0 * rng.next_f64() as f32 - 1.0, std::f32::consts::TAU * rng.next_f64() as f32);
+                let r = (1.0 - z * z).max(0.0).sqrt();
+                Vec3::new(r * a.cos(), r * a.sin(), z)
+            });
+            let (c, id) = (rng.next_f64() as f32, (i % 64) as u8);
+            let (t2, c2, id2) = unpack_base(pack_base(t, c, id));
+            worst = worst.max((t - t2).length());
+            assert!((c - c2).abs() <= 8e-6, "{c} → {c2}");
+            assert_eq!(id2, u32::from(id));
+        }
+        assert!(worst <= 1e-4, "worst tangent error {worst} rad");
+    }
 
     /// vmf reads 2.5 layers per cluster and nothing else.
     #[test]

@@ -243,6 +243,7 @@ pub fn wgsl() -> String {
     s += &hex_rule_wgsl();
     s += "\n";
     s += LayerLayout::WGSL;
+    s += gpu_layout::BASE_WGSL;
     s += "\n";
     s += &BcsdfParams::wgsl_declaration();
     s
