@@ -52,7 +52,7 @@ pub struct BenchArgs {
     /// The bakes' texture storage.
     pub storage: Storage,
     /// The bakes' texture layout (vmf is also timed in the other one);
-    /// `None`: [`Layout::default_for`] the scene's bake.
+    /// `None`: each method's [`Layout::default_for`].
     pub layout: Option<Layout>,
     /// Skip the equal-error comparison (frame times, fetches and memory only).
     pub times_only: bool,
@@ -236,28 +236,31 @@ pub fn run(a: BenchArgs) -> Res {
     crate::outln!("GPU: {gpu}");
     let renderer = MeshRenderer::new(&gpu).map_err(gpu_err)?;
     let mut bakes = Vec::new();
-    let layout = a.layout.unwrap_or(Layout::default_for(&*texture.bake_for(Method::Vmf, scene.texture.k)?));
+    let mut layouts = Vec::new();
     for m in Method::ALL {
         let b = texture.bake_for(m, scene.texture.k)?;
+        let layout = a.layout.unwrap_or(Layout::default_for(m, &b));
         bakes.push(GpuBake::with_layout(&gpu, &b, a.storage, layout).map_err(gpu_err)?);
+        layouts.push(format!("{m} {layout}"));
     }
+    let layout = bakes[Method::Vmf.index()].layout;
     let other = match layout {
         Layout::Full => Layout::Compact,
         Layout::Compact => Layout::Full,
     };
     // A map under 4×4 has no compact layout: then vmf is timed in one.
     let vmf_bake_cpu = texture.bake_for(Method::Vmf, scene.texture.k)?;
-    let vmf_other = match Layout::default_for(&vmf_bake_cpu) {
+    let vmf_other = match Layout::default_for(Method::Vmf, &vmf_bake_cpu) {
         Layout::Compact => Some(GpuBake::with_layout(&gpu, &vmf_bake_cpu, a.storage, other).map_err(gpu_err)?),
         Layout::Full => None,
     };
     crate::outln!(
-        "\n{} at {}×{}, {} storage, {} layout, median of {} frames:\n",
+        "\n{} at {}×{}, {} storage, layouts {}, median of {} frames:\n",
         a.scene.display(),
         a.size.0,
         a.size.1,
         a.storage,
-        layout,
+        layouts.join(", "),
         a.frames
     );
     // After the methods, vmf with each render switch flipped, so that the

@@ -78,11 +78,15 @@ pub enum Layout {
 }
 
 impl Layout {
-    /// What `fiberlod render` and `bench` upload unless told: compact,
-    /// except for a map too small to have level
+    /// What `fiberlod render` and `bench` upload for `method` unless told:
+    /// compact for the cluster methods (vmf-paper and vmf, a twelfth of
+    /// their memory), full for the baselines (their one to three layers
+    /// are small, and the compact layout's level-0 loads would cost them
+    /// more than they read), and full for a map too small to have level
     /// [`fiberlod::bake::DENSE_FROM`].
-    pub fn default_for(b: &Bake) -> Layout {
-        if b.levels.len() > fiberlod::bake::DENSE_FROM {
+    pub fn default_for(method: Method, b: &Bake) -> Layout {
+        let clusters = matches!(method, Method::Vmf | Method::VmfPaper);
+        if clusters && b.levels.len() > fiberlod::bake::DENSE_FROM {
             Layout::Compact
         } else {
             Layout::Full

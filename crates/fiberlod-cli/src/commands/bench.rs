@@ -34,7 +34,7 @@ pub struct BenchArgs {
     pub storage: fiberlod_wgpu::bake_texture::Storage,
     /// Texture layout of the bakes: compact (levels 0-1 read from level 0's tangents and cluster ids,
     /// docs/MATH.md §4.5) or full (every MIP level of every statistic); vmf is also timed in the other one
-    /// [default: compact, full for maps under 4×4].
+    /// [default: compact for vmf-paper and vmf, full for the baselines and for maps under 4×4].
     #[arg(long)]
     pub layout: Option<fiberlod_wgpu::bake_texture::Layout>,
     /// Only the frame times, fetches, memory and floors: skip the equal-error comparison (its 1024-spp

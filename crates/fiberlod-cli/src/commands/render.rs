@@ -60,8 +60,8 @@ pub struct SceneRenderArgs {
     #[arg(long, action = clap::ArgAction::Set)]
     pub swing_nodes: Option<bool>,
     /// Texture layout of the bake on the GPU: compact (levels 0-1 read from level 0's tangents and cluster ids, a
-    /// twelfth of the memory; docs/MATH.md §4.5) or full (every MIP level of every statistic) [default: compact, full
-    /// for maps under 4×4].
+    /// twelfth of the memory; docs/MATH.md §4.5) or full (every MIP level of every statistic) [default: compact for
+    /// vmf-paper and vmf, full for the baselines and for maps under 4×4].
     #[arg(long)]
     pub layout: Option<fiberlod_wgpu::bake_texture::Layout>,
     /// Output linear EXR; a tonemapped PNG is written beside it.
@@ -111,7 +111,7 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
     let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display())).msg()?;
     let gpu = Gpu::new()?;
     fiberlod_eval::outln!("GPU: {gpu}");
-    let layout = a.layout.unwrap_or_else(|| Layout::default_for(&bake));
+    let layout = a.layout.unwrap_or_else(|| Layout::default_for(method.unwrap_or(Method::Vmf), &bake));
     let gbake = GpuBake::with_layout(&gpu, &bake, Default::default(), layout)?;
     let frame = Frame { scene: &scene, mesh: &mesh, bake: &gbake, size: (w, h) };
     let t0 = std::time::Instant::now();
