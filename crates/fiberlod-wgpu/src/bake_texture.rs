@@ -122,9 +122,6 @@ pub struct GpuBake {
     /// [`Layout::Compact`]: level 0's `(t, c, id)`, `rg32uint` packed by
     /// `gpu_layout::pack_base` (1×1 and unused in the full layout).
     pub base: wgpu::TextureView,
-    /// Each level's quad masks of the clusters with weight
-    /// (`gpu_layout::quad_masks`), `rg32uint`, the same levels as `texture`.
-    pub masks: wgpu::TextureView,
     /// Level 0 of layer 0 `(c·t, c)` at full precision, for the references.
     pub level0: wgpu::TextureView,
     pub storage: Storage,
@@ -167,37 +164,6 @@ fn level0(gpu: &Gpu, b: &Bake) -> wgpu::TextureView {
     texture_2d(gpu, "bake level 0", b.size(), wgpu::TextureFormat::Rgba32Float, bytemuck::cast_slice(&b.level0_mean()))
 }
 
-/// The quad masks of levels `first..` of `b` as an `rg32uint` texture with
-/// those levels as its mips.
-fn mask_texture(gpu: &Gpu, b: &Bake, first: usize) -> wgpu::TextureView {
-    let size = b.size() >> first;
-    let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("bake masks"),
-        size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 1 },
-        mip_level_count: (b.levels.len() - first) as u32,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rg32Uint,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    });
-    for li in first..b.levels.len() {
-        let w = b.levels[li].width;
-        gpu.queue.write_texture(
-            wgpu::TexelCopyTextureInfo {
-                texture: &texture,
-                mip_level: (li - first) as u32,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            bytemuck::cast_slice(&gpu_layout::quad_masks(b, li)),
-            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(8 * w), rows_per_image: Some(w) },
-            wgpu::Extent3d { width: w, height: w, depth_or_array_layers: 1 },
-        );
-    }
-    texture.create_view(&Default::default())
-}
-
 /// `values` as `storage`'s bytes: f32 as they are, or rounded to f16.
 fn stored_bytes(values: &[[f32; 4]], storage: Storage) -> Vec<u8> {
     match storage {
@@ -220,22 +186,15 @@ impl GpuBake {
     /// tangents and cluster ids (the references' `level0` copy is not
     /// counted).
     pub fn texture_bytes(&self) -> u64 {
-        self.layer_bytes() * u64::from(self.texture.depth_or_array_layers()) + self.base_bytes() + self.mask_bytes()
-    }
-
-    /// The quad masks: 8 bytes per texel of the statistics' levels.
-    fn mask_bytes(&self) -> u64 {
-        self.layer_bytes() / self.texel_bytes() * 8
+        self.layer_bytes() * u64::from(self.texture.depth_or_array_layers()) + self.base_bytes()
     }
 
     /// The bytes of the layers `method` reads ([`LayerLayout::method_layers`]),
-    /// with their MIP chains, the compact layout's level 0, and for the
-    /// cluster methods the quad masks: what an engine drawing only `method`
-    /// uploads.
+    /// with their MIP chains, and the compact layout's level 0: what an
+    /// engine drawing only `method` uploads.
     pub fn method_bytes(&self, method: Method) -> u64 {
         let layout = LayerLayout { k: self.k, covariance: self.has_covariance };
-        let masks = if matches!(method, Method::Vmf | Method::VmfPaper) { self.mask_bytes() } else { 0 };
-        self.layer_bytes() * u64::from(layout.method_layers(method)) + self.base_bytes() + masks
+        self.layer_bytes() * u64::from(layout.method_layers(method)) + self.base_bytes()
     }
 
     fn texel_bytes(&self) -> u64 {
@@ -370,13 +329,11 @@ impl GpuBake {
         };
         let width = if layout == Layout::Compact { size } else { 1 };
         let base = texture_2d(gpu, "bake base", width, wgpu::TextureFormat::Rg32Uint, bytemuck::cast_slice(&packed));
-        let masks = mask_texture(gpu, b, first);
         Ok(GpuBake {
             texture,
             view,
             layout,
             base,
-            masks,
             level0: level0(gpu, b),
             storage,
             k: b.k() as u32,
@@ -397,8 +354,7 @@ mod tests {
     use fiberlod::{metrics, reference};
 
     /// A 256² knit at K = 16 takes 43 rgba16float layers of 256² with 9
-    /// levels (87 381 texels each) and the quad masks: 30.76 MB, 28.66 MB of
-    /// them vmf's 40 layers and masks.
+    /// levels (87 381 texels each): 30.06 MB, 27.96 MB of them vmf's 40.
     #[test]
     fn texture_bytes_count_every_layer_and_level() {
         let gpu = crate::device::test_gpu();
@@ -407,14 +363,10 @@ mod tests {
                 .unwrap();
         let b = Bake::new(&map, BakeOptions::default()).unwrap();
         let g = GpuBake::new(&gpu, &b).unwrap();
-        // And 8 bytes of quad masks per texel.
-        assert_eq!(g.texture_bytes(), 44 * 87_381 * 8);
-        assert_eq!(g.method_bytes(Method::Vmf), 41 * 87_381 * 8);
+        assert_eq!(g.texture_bytes(), 43 * 87_381 * 8);
+        assert_eq!(g.method_bytes(Method::Vmf), 40 * 87_381 * 8);
         assert_eq!(g.method_bytes(Method::Naive), 87_381 * 8);
-        assert_eq!(
-            GpuBake::with_storage(&gpu, &b, Storage::F32).unwrap().texture_bytes(),
-            43 * 87_381 * 16 + 87_381 * 8
-        );
+        assert_eq!(GpuBake::with_storage(&gpu, &b, Storage::F32).unwrap().texture_bytes(), 43 * 87_381 * 16);
     }
 
     /// What f16 storage costs: the GPU's plane-ortho images of vmf from

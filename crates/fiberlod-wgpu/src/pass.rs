@@ -108,8 +108,7 @@ pub fn hdr_pipeline(
 
 /// Binding 0: uniforms; 1: the bake's `texture_2d_array`; 2: its sampler;
 /// 3: the bake's unfiltered full-precision level 0 (`GpuBake::level0`);
-/// 4: the compact layout's packed level 0 (`GpuBake::base`); 5: the quad
-/// masks of the clusters with weight (`GpuBake::masks`).
+/// 4: the compact layout's packed level 0 (`GpuBake::base`).
 pub fn stats_layout(gpu: &Gpu, stages: wgpu::ShaderStages) -> wgpu::BindGroupLayout {
     let frag = wgpu::ShaderStages::FRAGMENT;
     gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -124,24 +123,18 @@ pub fn stats_layout(gpu: &Gpu, stages: wgpu::ShaderStages) -> wgpu::BindGroupLay
                 count: None,
             },
             float_texture_entry(3, frag, false, wgpu::TextureViewDimension::D2),
-            uint_texture_entry(4, frag),
-            uint_texture_entry(5, frag),
+            wgpu::BindGroupLayoutEntry {
+                binding: 4,
+                visibility: frag,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Uint,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
         ],
     })
-}
-
-/// A `texture_2d<u32>` binding.
-fn uint_texture_entry(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility,
-        ty: wgpu::BindingType::Texture {
-            sample_type: wgpu::TextureSampleType::Uint,
-            view_dimension: wgpu::TextureViewDimension::D2,
-            multisampled: false,
-        },
-        count: None,
-    }
 }
 
 /// A uniform-buffer binding.
@@ -216,7 +209,6 @@ pub fn bind_stats_with(
             wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(sampler) },
             wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&bake.level0) },
             wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&bake.base) },
-            wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::TextureView(&bake.masks) },
         ],
     })
 }

@@ -459,67 +459,25 @@ pub struct Fetches {
 }
 
 /// The CPU twin of `mesh.wgsl`'s fetch count for one footprint tap at
-/// `(u, v)` and `lod` of `bake` in `layout`; `masks` are its quad masks
-/// (`gpu_layout::quad_masks`, every level). naive and toksvig read the
-/// mean, moments also its second moment (two layers). vmf-paper and vmf
-/// load the lookup's mask (one quad mask per level read) and read, for each
-/// cluster in it, its mean; vmf also, where the cluster has weight, its
-/// second moment's two layers. In the compact layout a lookup below level
-/// 2 loads 16 packed level-0 texels instead, whose clusters are its mask,
-/// and reads level 2's layers and mask only where level 2 has weight
-/// (between levels 1 and 2).
-pub fn layers_fetched(
-    method: Method,
-    bake: &fiberlod::bake::Bake,
-    masks: &[Vec<[u32; 2]>],
-    layout: Layout,
-    (u, v, lod): (f32, f32, f32),
-) -> u32 {
-    use fiberlod::bake::{Channels, Stats};
-    let k = bake.k() as u32;
-    let mut st = Stats::default();
-    bake.sample(u, v, lod, Channels::ALL, &mut st);
-    let active = st.clusters.iter().filter(|c| c[3] > 0.0).count() as u32;
-    let bits = |m: [u32; 2]| {
-        let low = if k >= 32 { m[0].count_ones() } else { (m[0] & ((1u32 << k) - 1)).count_ones() };
-        let high = if k > 32 { (m[1] & (u32::MAX >> (64 - k))).count_ones() } else { 0 };
-        low + high
-    };
-    let clusters = |mask: [u32; 2], loads: u32| match method {
+/// `lod`: the layers `method`'s shader reads for a lookup whose statistics
+/// are `stats` (all channels) from a `k`-cluster bake in `layout`. naive
+/// and toksvig read the mean, moments also its second moment (two layers);
+/// vmf-paper reads every cluster's mean; vmf reads every cluster's mean
+/// and, where the cluster has weight, its second moment's two layers. In
+/// the compact layout a lookup below level 2 loads 16 packed level-0
+/// texels instead, and reads level 2's layers as above only where it has
+/// weight (between levels 1 and 2).
+pub fn layers_fetched(method: Method, k: u32, stats: &fiberlod::bake::Stats, layout: Layout, lod: f32) -> u32 {
+    let dense = match method {
         Method::Naive | Method::Toksvig => 1,
         Method::Moments => 3,
-        Method::VmfPaper => loads + bits(mask),
-        Method::Vmf => loads + bits(mask) + 2 * active,
+        Method::VmfPaper => k,
+        Method::Vmf => k + 2 * stats.clusters.iter().filter(|c| c[3] > 0.0).count() as u32,
     };
-    let first = fiberlod::bake::DENSE_FROM as f32;
-    let (size, fr) = (bake.size(), lod - lod.floor());
-    let two_levels = fr > 0.0 && (lod.floor() as usize) + 1 < bake.levels.len();
+    let dense_from = fiberlod::bake::DENSE_FROM as f32;
     match layout {
-        Layout::Compact if lod < first => {
-            let fine = if lod < 1.0 { lod } else { 1.0 };
-            let mut g = Stats::default();
-            bake.sample(u, v, fine, Channels::ALL, &mut g);
-            let gathered = g.clusters.iter().enumerate().filter(|(_, c)| c[3] > 0.0);
-            let g_mask =
-                gathered.fold(
-                    [0u32, 0],
-                    |m, (j, _)| {
-                        if j < 32 {
-                            [m[0] | 1 << j, m[1]]
-                        } else {
-                            [m[0], m[1] | 1 << (j - 32)]
-                        }
-                    },
-                );
-            if lod > first - 1.0 {
-                let q = fiberlod::bake::gpu_layout::lookup_mask(masks, size, u, v, first);
-                16 + clusters([g_mask[0] | q[0], g_mask[1] | q[1]], 1)
-            } else {
-                // Below level 1 only the gathered texels: no layer, no mask load.
-                16
-            }
-        }
-        _ => clusters(fiberlod::bake::gpu_layout::lookup_mask(masks, size, u, v, lod), 1 + two_levels as u32),
+        Layout::Compact if lod < dense_from => 16 + if lod > dense_from - 1.0 { dense } else { 0 },
+        _ => dense,
     }
 }
 
@@ -693,12 +651,12 @@ mod tests {
     }
 
     /// The shader's own fetch count (`layers_per_pixel`) against its CPU
-    /// twin on the top view, in both layouts, at LoDs 0, 0.5, 1.5 and 2.5:
-    /// the baselines read a fixed number of layers, exactly; vmf-paper's
-    /// and vmf's counts follow the clusters in each footprint's mask and
-    /// with weight in it, within 0.5 %: f32 storage gives the CPU's
-    /// statistics, but the sampler may round a tap's bilinear weight to 0
-    /// where the CPU's is a sliver (measured: equal).
+    /// twin on the top view at LoD 2, where a footprint holds several of
+    /// the 16 clusters: naive, toksvig, moments and vmf-paper read a fixed
+    /// number of layers, exactly; vmf's count follows the clusters with
+    /// weight in each footprint, within 0.5 %: f32 storage gives the
+    /// CPU's statistics, but the sampler may round a tap's bilinear weight
+    /// to 0 where the CPU's is a sliver (measured: equal).
     #[test]
     fn the_shader_counts_the_layers_it_fetches() {
         for layout in [Layout::Full, Layout::Compact] {
@@ -725,19 +683,19 @@ mod tests {
             let got = mr.layers_per_pixel(&gpu, &frame, m).unwrap();
             assert_eq!(got.pixels, f64::from(px * px), "the plane fills the view");
             let got = got.per_pixel;
-            let masks: Vec<_> =
-                (0..bake.levels.len()).map(|li| fiberlod::bake::gpu_layout::quad_masks(&bake, li)).collect();
+            let mut st = fiberlod::bake::Stats::default();
             let mut want = 0.0;
             for y in 0..px {
                 for x in 0..px {
                     let (u, v) = view.uv(x, y, 64);
-                    want += f64::from(layers_fetched(m, &bake, &masks, layout, (u, v, l)));
+                    bake.sample(u, v, l, fiberlod::bake::Channels::ALL, &mut st);
+                    want += f64::from(layers_fetched(m, 16, &st, layout, l));
                 }
             }
             want /= f64::from(px * px);
             eprintln!("{layout} layout, LoD {l}, {m}: {got:.3} layers per pixel counted by the shader, {want:.3} by its CPU twin");
-            if matches!(m, Method::Vmf | Method::VmfPaper) {
-                assert!((got - want).abs() <= 5e-3 * want && want >= 1.0, "{m}: {got} vs {want}");
+            if m == Method::Vmf {
+                assert!((got - want).abs() <= 5e-3 * want && want >= 16.0, "{m}: {got} vs {want}");
             } else {
                 assert_eq!(got, want, "{m}");
             }

@@ -53,6 +53,11 @@ var<private> g_dense: f32 = 0.0;
 // j < 32, of `.y` for j ≥ 32 (K_MAX = 64).
 var<private> g_mask: vec2<u32> = vec2<u32>(0u);
 
+fn gathered_has(j: u32) -> bool {
+    let word = select(g_mask.x, g_mask.y, j >= 32u);
+    return ((word >> (j & 31u)) & 1u) != 0u;
+}
+
 fn compact_fine(f: Footprint) -> bool {
     return COMPACT != 0u && f.lod < f32(DENSE_FROM);
 }
@@ -98,40 +103,6 @@ fn gather(f: Footprint) {
         }
     }
     fetched += 16u;
-}
-
-// The quad mask of mip `mip` of `masks` at the bilinear footprint of `uv`.
-fn quad_mask(uv: vec2<f32>, mip: u32) -> vec2<u32> {
-    let size = textureDimensions(masks, mip);
-    let p = vec2<i32>(floor(uv * vec2<f32>(size) - 0.5)) & vec2<i32>(size - 1u);
-    fetched += 1u;
-    return textureLoad(masks, vec2<u32>(p), mip).xy;
-}
-
-// The clusters that may have weight in footprint `f` (MATH.md §4.6;
-// `gpu_layout::lookup_mask` is the CPU twin): the quad masks of the levels
-// of `stats` it reads, and in the compact layout below level 2 the
-// gathered texels' clusters.
-fn lookup_mask(f: Footprint) -> vec2<u32> {
-    if (compact_fine(f)) {
-        var m = g_mask;
-        if (g_dense > 0.0) {
-            m |= quad_mask(f.uv, 0u);
-        }
-        return m;
-    }
-    let lod = f.lod - select(0.0, f32(DENSE_FROM), COMPACT != 0u);
-    let level = floor(lod);
-    var m = quad_mask(f.uv, u32(level));
-    if (lod > level && u32(level) + 1u < textureNumLevels(masks)) {
-        m |= quad_mask(f.uv, u32(level) + 1u);
-    }
-    return m;
-}
-
-fn mask_has(m: vec2<u32>, j: u32) -> bool {
-    let word = select(m.x, m.y, j >= 32u);
-    return ((word >> (j & 31u)) & 1u) != 0u;
 }
 
 // The gathered texels' (c t, c), (xx yy zz xy) and (xz yz) in cluster `j`,
@@ -246,14 +217,13 @@ fn shade(fp: Footprint, sp: FrameSpread, in: VsOut, to_local: mat3x3<f32>, wo: v
             wis[i] = to_local * l[0].xyz;
             irr[i] = l[1].rgb;
         }
-        // Only the clusters that may have weight here are read.
-        let mask = lookup_mask(fp);
         for (var j = 0u; j < K; j++) {
-            if (!mask_has(mask, j)) {
-                continue;
-            }
             var g = Gathered(vec4<f32>(0.0), vec4<f32>(0.0), vec2<f32>(0.0));
             if (fine) {
+                // Below level 1 a cluster no gathered texel holds has no weight.
+                if (!dense && !gathered_has(j)) {
+                    continue;
+                }
                 g = gathered(j);
             }
             var raw = g.m;

@@ -22,9 +22,6 @@ override ANISO: u32 = 1u;
 // The compact layout's level 0 (MATH.md §4.5): `(t, c, id)` packed
 // (`gpu_layout::pack_base`; `unpack_base` reads it).
 @group(0) @binding(4) var base: texture_2d<u32>;
-// Per level of `stats`, the clusters with weight in each 2 × 2 block
-// (`gpu_layout::quad_masks`, MATH.md §4.6).
-@group(0) @binding(5) var masks: texture_2d<u32>;
 
 // The map's level-0 size in texels (`stats` starts at level DENSE_FROM in
 // the compact layout; `level0` is level 0 in both).

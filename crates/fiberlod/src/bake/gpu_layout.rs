@@ -43,74 +43,6 @@ pub fn unpack_base(p: [u32; 2]) -> (Vec3, f32, u32) {
     (n.normalize(), unorm(p[1]), p[1] >> 16)
 }
 
-/// The clusters with weight in each texel of level `level` of `bake`, as
-/// 64 bits (`[bits 0–31, bits 32–63]`).
-fn texel_masks(bake: &Bake, level: usize) -> Vec<[u32; 2]> {
-    let bit = |j: usize| if j < 32 { [1u32 << j, 0] } else { [0, 1u32 << (j - 32)] };
-    let or = |a: [u32; 2], b: [u32; 2]| [a[0] | b[0], a[1] | b[1]];
-    let w0 = bake.size() as usize;
-    let base = |i: usize| if bake.base[i][3] > 0.0 { bit(bake.ids[i] as usize) } else { [0, 0] };
-    match level {
-        0 => (0..w0 * w0).map(base).collect(),
-        1 => {
-            let w = w0 / 2;
-            let at = |x: usize, y: usize| base(y * w0 + x);
-            (0..w * w)
-                .map(|i| {
-                    let (x, y) = (2 * (i % w), 2 * (i / w));
-                    or(or(at(x, y), at(x + 1, y)), or(at(x, y + 1), at(x + 1, y + 1)))
-                })
-                .collect()
-        }
-        _ => {
-            let l = &bake.levels[level];
-            let k = bake.k();
-            l.clusters
-                .chunks_exact(k)
-                .map(|cl| cl.iter().enumerate().filter(|(_, c)| c[3] > 0.0).fold([0, 0], |m, (j, _)| or(m, bit(j))))
-                .collect()
-        }
-    }
-}
-
-/// Level `level`'s quad masks (MATH.md §4.6): texel `(x, y)` holds the
-/// clusters with weight in texels `(x..=x+1, y..=y+1)` (wrapping), the 2 × 2
-/// block a bilinear lookup whose top-left texel is `(x, y)` reads, as 64
-/// bits. A lookup ORs one per level it reads and skips every other
-/// cluster: they have no weight in its footprint.
-pub fn quad_masks(bake: &Bake, level: usize) -> Vec<[u32; 2]> {
-    let m = texel_masks(bake, level);
-    let w = bake.levels[level].width as usize;
-    let at = |x: usize, y: usize| m[(y % w) * w + x % w];
-    (0..w * w)
-        .map(|i| {
-            let (x, y) = (i % w, i / w);
-            let q = [at(x, y), at(x + 1, y), at(x, y + 1), at(x + 1, y + 1)];
-            [q[0][0] | q[1][0] | q[2][0] | q[3][0], q[0][1] | q[1][1] | q[2][1] | q[3][1]]
-        })
-        .collect()
-}
-
-/// The mask of the clusters a trilinear lookup at `(u, v)` and `lod`
-/// (already clamped to the pyramid) may find with weight: the OR of the
-/// quad masks of the levels it reads (the CPU twin of `mesh.wgsl`'s
-/// `lookup_mask`). `masks[level]` is [`quad_masks`] of that level.
-pub fn lookup_mask(masks: &[Vec<[u32; 2]>], size: u32, u: f32, v: f32, lod: f32) -> [u32; 2] {
-    let l0 = lod.floor() as usize;
-    let mut out = [0, 0];
-    for level in [l0, l0 + 1] {
-        if level >= masks.len() || (level > l0 && lod - l0 as f32 <= 0.0) {
-            continue;
-        }
-        let w = (size >> level) as i64;
-        let x = ((u * w as f32 - 0.5).floor() as i64 & (w - 1)) as usize;
-        let y = ((v * w as f32 - 0.5).floor() as i64 & (w - 1)) as usize;
-        let m = masks[level][y * w as usize + x];
-        out = [out[0] | m[0], out[1] | m[1]];
-    }
-    out
-}
-
 /// `±1` per component (`+1` at 0), as WGSL's `select(-1, 1, v >= 0)`.
 fn sign(v: Vec2) -> Vec2 {
     Vec2::new(if v.x >= 0.0 { 1.0 } else { -1.0 }, if v.y >= 0.0 { 1.0 } else { -1.0 })
@@ -282,38 +214,6 @@ mod tests {
             assert_eq!(id2, u32::from(id));
         }
         assert!(worst <= 1e-4, "worst tangent error {worst} rad");
-    }
-
-    /// A lookup's mask holds every cluster with weight in its footprint:
-    /// over random lookups at every LoD of a knit bake, each cluster with
-    /// weight in `Bake::sample`'s statistics has its bit set; and it is
-    /// tight, no more than the clusters of the 2 × 2 texels per level.
-    #[test]
-    fn lookup_masks_hold_every_cluster_with_weight() {
-        use crate::bake::{BakeOptions, Channels, Stats};
-        use crate::texture::{generate, Pattern, PatternParams};
-        let map =
-            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
-                .unwrap();
-        let b = Bake::new(&map, BakeOptions { k: 40, ..BakeOptions::default() }).unwrap();
-        let masks: Vec<_> = (0..b.levels.len()).map(|l| quad_masks(&b, l)).collect();
-        let mut rng = crate::rng::SplitMix64::new(11);
-        let (mut set, mut active) = (0u32, 0u32);
-        let mut st = Stats::default();
-        for _ in 0..3000 {
-            let (u, v) = (rng.next_f64() as f32 * 2.0 - 0.5, rng.next_f64() as f32);
-            let lod = rng.next_f64() as f32 * b.max_lod();
-            b.sample(u, v, lod, Channels::ALL, &mut st);
-            let m = lookup_mask(&masks, b.size(), u, v, lod);
-            for (j, c) in st.clusters.iter().enumerate() {
-                let bit = if j < 32 { m[0] >> j } else { m[1] >> (j - 32) } & 1;
-                assert!(c[3] <= 0.0 || bit == 1, "({u}, {v}) LoD {lod}: cluster {j} has weight {} off the mask", c[3]);
-                active += u32::from(c[3] > 0.0);
-            }
-            set += m[0].count_ones() + m[1].count_ones();
-        }
-        // Texels of zero bilinear weight add a few clusters, not many.
-        assert!(set <= active + active / 4, "{set} bits set for {active} clusters with weight");
     }
 
     /// vmf reads 2.5 layers per cluster and nothing else.
