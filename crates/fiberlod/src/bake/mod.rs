@@ -174,6 +174,22 @@ pub struct Level {
     pub cluster_m2: Vec<Sym3>,
 }
 
+impl Level {
+    /// The next coarser level: every array's 2×2 box average (`k` clusters
+    /// per texel; empty arrays stay empty).
+    fn downsampled(&self, k: usize) -> Level {
+        let w = self.width as usize;
+        Level {
+            width: self.width / 2,
+            height: self.height / 2,
+            mean: downsample(&self.mean, w, 1),
+            m2: downsample(&self.m2, w, 1),
+            clusters: downsample(&self.clusters, w, k),
+            cluster_m2: downsample(&self.cluster_m2, w, k),
+        }
+    }
+}
+
 /// A baked tangent map: cluster directions, level 0's texels with their
 /// clusters, and the pyramid of statistics above them (MATH.md §4.4–4.5).
 #[derive(Clone, Debug, PartialEq)]
@@ -398,17 +414,8 @@ FIBERLOD_BAKE_MEMORY_GIB to allow more, or bake a smaller map or fewer clusters)
             let l2 = bake.level2();
             bake.levels.push(l2);
         }
-        while bake.levels.last().is_some_and(|l| l.width > 1) {
-            let l = bake.levels.last().expect("non-empty");
-            let lw = l.width as usize;
-            let next = Level {
-                width: l.width / 2,
-                height: l.height / 2,
-                mean: downsample(&l.mean, lw, 1),
-                m2: downsample(&l.m2, lw, 1),
-                clusters: downsample(&l.clusters, lw, k),
-                cluster_m2: if options.covariance { downsample(&l.cluster_m2, lw, k) } else { Vec::new() },
-            };
+        while let Some(l) = bake.levels.last().filter(|l| l.width > 1) {
+            let next = l.downsampled(k);
             bake.levels.push(next);
         }
         Ok(bake)
@@ -429,14 +436,8 @@ FIBERLOD_BAKE_MEMORY_GIB to allow more, or bake a smaller map or fewer clusters)
     /// full level 0 would hold them: `(c·t, c)` and `c t tᵀ` in the mean,
     /// the second moment and its cluster. A texel with `c = 0` adds nothing.
     fn add_base(&self, i: usize, w: f32, o: &mut DenseTexel) {
-        let Some((m, m2, j)) = self.base_stats(i) else { return };
-        add(&mut o.mean, &m, w);
-        add(&mut o.m2, &m2, w);
-        if let Some(c) = o.clusters.get_mut(j) {
-            add(c, &m, w);
-        }
-        if let Some(c) = o.cluster_m2.get_mut(j) {
-            add(c, &m2, w);
+        if let Some(s) = self.base_stats(i) {
+            add_texel(&mut o.mean, &mut o.m2, &mut o.clusters, &mut o.cluster_m2, s, w);
         }
     }
 
@@ -655,14 +656,8 @@ impl Bake {
     /// One bilinear tap of weight `wt` on level-0 texel `i`: what a stored
     /// level 0 adds (its other clusters hold zeros).
     fn add_base_tap(&self, i: usize, wt: f32, out: &mut Stats) {
-        let Some((m, m2, j)) = self.base_stats(i) else { return };
-        add(&mut out.mean, &m, wt);
-        add(&mut out.m2, &m2, wt);
-        if let Some(o) = out.clusters.get_mut(j) {
-            add(o, &m, wt);
-        }
-        if let Some(o) = out.cluster_m2.get_mut(j) {
-            add(o, &m2, wt);
+        if let Some(s) = self.base_stats(i) {
+            add_texel(&mut out.mean, &mut out.m2, &mut out.clusters, &mut out.cluster_m2, s, wt);
         }
     }
 
@@ -695,6 +690,27 @@ impl Bake {
                 add(o, &cm2[s], wt);
             }
         }
+    }
+}
+
+/// One level-0 texel's `((c·t, c), c t tᵀ, cluster j)` added with weight `w`
+/// to a mean, second moment and per-cluster arrays (which may be empty:
+/// the channels not read).
+fn add_texel(
+    mean: &mut [f32; 4],
+    m2: &mut Sym3,
+    clusters: &mut [[f32; 4]],
+    cluster_m2: &mut [Sym3],
+    (m, s2, j): ([f32; 4], Sym3, usize),
+    w: f32,
+) {
+    add(mean, &m, w);
+    add(m2, &s2, w);
+    if let Some(c) = clusters.get_mut(j) {
+        add(c, &m, w);
+    }
+    if let Some(c) = cluster_m2.get_mut(j) {
+        add(c, &s2, w);
     }
 }
 
@@ -952,15 +968,7 @@ mod tests {
         }
         let mut levels = vec![l0];
         while let Some(l) = levels.last().filter(|l| l.width > 1) {
-            let lw = l.width as usize;
-            let next = Level {
-                width: l.width / 2,
-                height: l.height / 2,
-                mean: downsample(&l.mean, lw, 1),
-                m2: downsample(&l.m2, lw, 1),
-                clusters: downsample(&l.clusters, lw, k),
-                cluster_m2: downsample(&l.cluster_m2, lw, k),
-            };
+            let next = l.downsampled(k);
             levels.push(next);
         }
         levels
