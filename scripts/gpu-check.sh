@@ -45,7 +45,8 @@ mkdir -p "$out"
 export CARGO_TERM_COLOR=never
 t_start=$(date +%s)
 dir=$profile
-# `cargo test` builds dev's tests under the test profile (which inherits dev).
+# `cargo test` builds dev's tests under the test profile (which inherits dev),
+# and its binaries into target/debug.
 test_profile=(--profile "$profile")
 if [ "$profile" = dev ]; then
     dir=debug
@@ -56,18 +57,25 @@ agreement=target/gpu-check/agreement-tests
 
 if command -v cargo >/dev/null 2>&1; then
     echo "== build ($profile)"
-    cargo build --profile "$profile" -q -p fiberlod-cli
-    if [ "$tests" = 1 ]; then
-        # The test binary of fiberlod-wgpu (its GPU/CPU agreement tests), at a fixed path.
-        exe=$(cargo test "${test_profile[@]}" -q -p fiberlod-wgpu --lib --no-run --message-format=json 2>/dev/null |
-            sed -n 's/.*"executable":"\([^"]*\)".*/\1/p' | tail -n 1)
-        if [ -z "$exe" ] || [ ! -x "$exe" ]; then
-            echo "gpu-check: cargo built no test binary for fiberlod-wgpu" >&2
-            exit 1
-        fi
-        mkdir -p "$(dirname "$agreement")"
-        cp "$exe" "$agreement"
+    # One build of every test target and of the binary, as `cargo test` makes
+    # them (so CI's test build is reused as it is); cargo names the files.
+    json=$(cargo test "${test_profile[@]}" -q --workspace --no-run --message-format=json 2>/dev/null) || {
+        echo "gpu-check: the build failed; run cargo test --workspace --no-run to see why" >&2
+        exit 1
+    }
+    pick() { # kind, name, whether the profile is a test build
+        printf '%s\n' "$json" | grep "\"kind\":\[\"$1\"\]" | grep "\"name\":\"$2\"" |
+            grep "\"profile\":{[^}]*\"test\":$3}" | sed -n 's/.*"executable":"\([^"]*\)".*/\1/p' | tail -n 1
+    }
+    built=$(pick bin fiberlod false)
+    exe=$(pick lib fiberlod_wgpu true)
+    if [ -z "$built" ] || [ -z "$exe" ]; then
+        echo "gpu-check: cargo reported no fiberlod binary or fiberlod-wgpu test binary" >&2
+        exit 1
     fi
+    bin=$built
+    mkdir -p "$(dirname "$agreement")"
+    cp "$exe" "$agreement"
 else
     echo "== no cargo here: using the prebuilt $bin$([ "$tests" = 1 ] && echo " and $agreement")"
 fi
