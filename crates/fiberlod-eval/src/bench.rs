@@ -215,10 +215,6 @@ fn mib(bytes: u64) -> f64 {
     bytes as f64 / f64::from(1u32 << 20)
 }
 
-fn mib_text(bytes: u64) -> String {
-    format!("{:.2}", mib(bytes))
-}
-
 /// Times every method on the scene and prints the tables.
 pub fn run(a: BenchArgs) -> Res {
     let scene = SceneFile::load(&a.scene)?;
@@ -237,23 +233,23 @@ pub fn run(a: BenchArgs) -> Res {
     let renderer = MeshRenderer::new(&gpu).map_err(gpu_err)?;
     let mut bakes = Vec::new();
     let mut layouts = Vec::new();
+    let mut vmf_other = None;
+    let other = |l: Layout| match l {
+        Layout::Full => Layout::Compact,
+        Layout::Compact => Layout::Full,
+    };
     for m in Method::ALL {
         let b = texture.bake_for(m, scene.texture.k)?;
         let layout = a.layout.unwrap_or(Layout::default_for(m, &b));
         bakes.push(GpuBake::with_layout(&gpu, &b, a.storage, layout).map_err(gpu_err)?);
         layouts.push(format!("{m} {layout}"));
+        // vmf is also timed in the other layout, unless the map is under
+        // 4×4 and has no compact one.
+        if m == Method::Vmf && Layout::default_for(m, &b) == Layout::Compact {
+            vmf_other = Some(GpuBake::with_layout(&gpu, &b, a.storage, other(layout)).map_err(gpu_err)?);
+        }
     }
-    let layout = bakes[Method::Vmf.index()].layout;
-    let other = match layout {
-        Layout::Full => Layout::Compact,
-        Layout::Compact => Layout::Full,
-    };
-    // A map under 4×4 has no compact layout: then vmf is timed in one.
-    let vmf_bake_cpu = texture.bake_for(Method::Vmf, scene.texture.k)?;
-    let vmf_other = match Layout::default_for(Method::Vmf, &vmf_bake_cpu) {
-        Layout::Compact => Some(GpuBake::with_layout(&gpu, &vmf_bake_cpu, a.storage, other).map_err(gpu_err)?),
-        Layout::Full => None,
-    };
+    let other = other(bakes[Method::Vmf.index()].layout);
     crate::outln!(
         "\n{} at {}×{}, {} storage, layouts {}, median of {} frames:\n",
         a.scene.display(),
@@ -282,10 +278,7 @@ pub fn run(a: BenchArgs) -> Res {
     jobs.extend(flipped.iter().map(|v| (Frame { scene: v, mesh: &mesh, bake: vmf_bake, size: a.size }, Method::Vmf)));
     jobs.extend(vmf_other.iter().map(|b| (Frame { scene: &scene, mesh: &mesh, bake: b, size: a.size }, Method::Vmf)));
     let times = renderer.time_methods(&gpu, &jobs, a.frames).map_err(gpu_err)?;
-    let texel_bytes = match a.storage {
-        Storage::F16 => 8,
-        Storage::F32 => 16,
-    };
+    let texel_bytes = a.storage.texel_bytes();
     let on_off = |on: bool| if on { "on" } else { "off" };
     let mut rows = Vec::new();
     for (i, ((frame, m), t)) in jobs.iter().zip(&times).enumerate() {
@@ -337,9 +330,9 @@ pub fn run(a: BenchArgs) -> Res {
     }
     if let Some(t) = times.get(Method::ALL.len() + SWITCHES.len()) {
         crate::outln!(
-            "vmf's {other} layout (--layout): {} MiB against {} MiB, its frame {:+.0} %",
-            mib_text(rows.last().map_or(0, |r| r.texture_bytes)),
-            mib_text(rows[Method::Vmf.index()].texture_bytes),
+            "vmf's {other} layout (--layout): {:.2} MiB against {:.2} MiB, its frame {:+.0} %",
+            mib(rows.last().map_or(0, |r| r.texture_bytes)),
+            mib(rows[Method::Vmf.index()].texture_bytes),
             100.0 * (t.median_ms / t_scene - 1.0)
         );
     }

@@ -32,6 +32,14 @@ pub enum Storage {
 }
 
 impl Storage {
+    /// Bytes per texel of one layer: `rgba16float` 8, `rgba32float` 16.
+    pub fn texel_bytes(self) -> u32 {
+        match self {
+            Storage::F16 => 8,
+            Storage::F32 => 16,
+        }
+    }
+
     /// `vmf`'s node floor (`VmfOptions::node_floor`, MATH.md §5.4) for
     /// statistics stored this way: `f16` rounding of the second moments
     /// fakes tangent-plane variances of [`fiberlod::filter::NODE_VAR_FLOOR`]
@@ -78,6 +86,14 @@ pub enum Layout {
 }
 
 impl Layout {
+    /// The first bake level the statistics texture holds.
+    pub fn first_level(self) -> usize {
+        match self {
+            Layout::Full => 0,
+            Layout::Compact => fiberlod::bake::DENSE_FROM,
+        }
+    }
+
     /// What `fiberlod render` and `bench` upload for `method` unless told:
     /// compact for the cluster methods (vmf-paper and vmf, a twelfth of
     /// their memory), full for the baselines (their one to three layers
@@ -131,7 +147,7 @@ pub struct GpuBake {
     pub levels: u32,
 }
 
-/// A `width²` 2D texture of one level holding `bytes`, `texel` bytes per texel.
+/// A `width²` 2D texture of one level in `format`, holding `bytes`.
 fn texture_2d(gpu: &Gpu, label: &str, width: u32, format: wgpu::TextureFormat, bytes: &[u8]) -> wgpu::TextureView {
     let size = wgpu::Extent3d { width, height: width, depth_or_array_layers: 1 };
     let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
@@ -197,17 +213,10 @@ impl GpuBake {
         self.layer_bytes() * u64::from(layout.method_layers(method)) + self.base_bytes()
     }
 
-    fn texel_bytes(&self) -> u64 {
-        match self.storage {
-            Storage::F16 => 8,
-            Storage::F32 => 16,
-        }
-    }
-
     /// One layer of the statistics with its MIP chain.
     fn layer_bytes(&self) -> u64 {
-        let first = if self.layout == Layout::Compact { fiberlod::bake::DENSE_FROM as u32 } else { 0 };
-        (first..self.levels).map(|l| u64::from(self.size >> l).pow(2) * self.texel_bytes()).sum()
+        let texel = u64::from(self.storage.texel_bytes());
+        (self.layout.first_level() as u32..self.levels).map(|l| u64::from(self.size >> l).pow(2) * texel).sum()
     }
 
     /// The compact layout's level 0: 8 bytes per texel.
@@ -250,10 +259,7 @@ impl GpuBake {
     /// map smaller than 4², which has no level [`fiberlod::bake::DENSE_FROM`],
     /// is refused in the compact layout.
     pub fn with_layout(gpu: &Gpu, b: &Bake, storage: Storage, layout: Layout) -> Result<GpuBake, GpuError> {
-        let first = match layout {
-            Layout::Full => 0,
-            Layout::Compact => fiberlod::bake::DENSE_FROM,
-        };
+        let first = layout.first_level();
         if first >= b.levels.len() {
             return Err(GpuError::Device {
                 adapter: gpu.info.name.clone(),
@@ -292,10 +298,7 @@ impl GpuBake {
             usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
             view_formats: &[],
         });
-        let texel = match storage {
-            Storage::F32 => 16,
-            Storage::F16 => 8,
-        };
+        let texel = storage.texel_bytes();
         for (li, l) in b.levels.iter().enumerate().skip(first) {
             let bytes = stored_bytes(&LayerLayout::of(b).level_texels(b, li), storage);
             gpu.queue.write_texture(

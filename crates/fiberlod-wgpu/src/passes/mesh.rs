@@ -26,9 +26,10 @@ fn method_id(frame: &Frame, method: Method) -> Result<u32, GpuError> {
 /// TAPS and ANISO): `taps` fixed ones (1, or 4 quarters), or, with `aniso`
 /// above 1, up to `aniso` along each pixel's major axis; whether the
 /// scene shader turns them by the pixel's frame spread (`mesh.wgsl`'s
-/// FRAME, `render.frame_aware`); and whether vmf compiles in its swing
-/// nodes (SWING, `render.swing_nodes`); and whether it writes its fetch
-/// count instead of radiance (COUNT, [`MeshRenderer::layers_per_pixel`]).
+/// FRAME, `render.frame_aware`); whether vmf compiles in its swing nodes
+/// (SWING, `render.swing_nodes`); whether it writes its fetch count instead
+/// of radiance (COUNT, [`MeshRenderer::layers_per_pixel`]); and whether it
+/// reads the compact layout (COMPACT, [`GpuBake::layout`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 struct Taps {
     taps: u32,
@@ -41,7 +42,7 @@ struct Taps {
 
 impl Taps {
     fn of(r: &RenderSpec, count: bool, bake: &GpuBake) -> Taps {
-        let compact = bake.layout == crate::bake_texture::Layout::Compact;
+        let compact = bake.layout == Layout::Compact;
         Taps { taps: r.taps, aniso: r.anisotropy as u32, frame: r.frame_aware, swing: r.swing_nodes, count, compact }
     }
 }
@@ -469,10 +470,8 @@ pub struct Fetches {
 /// weight (between levels 1 and 2).
 pub fn layers_fetched(method: Method, k: u32, stats: &fiberlod::bake::Stats, layout: Layout, lod: f32) -> u32 {
     let dense = match method {
-        Method::Naive | Method::Toksvig => 1,
-        Method::Moments => 3,
-        Method::VmfPaper => k,
         Method::Vmf => k + 2 * stats.clusters.iter().filter(|c| c[3] > 0.0).count() as u32,
+        m => fiberlod::bake::gpu_layout::LayerLayout { k, covariance: false }.method_layers(m),
     };
     let dense_from = fiberlod::bake::DENSE_FROM as f32;
     match layout {
@@ -651,12 +650,13 @@ mod tests {
     }
 
     /// The shader's own fetch count (`layers_per_pixel`) against its CPU
-    /// twin on the top view at LoD 2, where a footprint holds several of
-    /// the 16 clusters: naive, toksvig, moments and vmf-paper read a fixed
-    /// number of layers, exactly; vmf's count follows the clusters with
-    /// weight in each footprint, within 0.5 %: f32 storage gives the
-    /// CPU's statistics, but the sampler may round a tap's bilinear weight
-    /// to 0 where the CPU's is a sliver (measured: equal).
+    /// twin on the top view, in both layouts, at LoDs 0, 0.5, 1.5 and 2.5,
+    /// where a footprint holds several of the 16 clusters: naive, toksvig,
+    /// moments and vmf-paper read a fixed number of layers, exactly; vmf's
+    /// count follows the clusters with weight in each footprint, within
+    /// 0.5 %: f32 storage gives the CPU's statistics, but the sampler may
+    /// round a tap's bilinear weight to 0 where the CPU's is a sliver
+    /// (measured: equal).
     #[test]
     fn the_shader_counts_the_layers_it_fetches() {
         for layout in [Layout::Full, Layout::Compact] {
@@ -753,15 +753,9 @@ mod tests {
             let lod = mesh_lod(&view, 64);
             for m in Method::ALL {
                 let bake = Bake::new(&map, m.bake_options(16, 1)).unwrap();
-                let want = fiberlod::ortho::render_at_lod(
-                    &bake,
-                    &*m.filter(scene.params()),
-                    &view,
-                    mesh_lod(&view, 64),
-                    cfg.wi(),
-                    cfg.wo(),
-                )
-                .unwrap();
+                let want =
+                    fiberlod::ortho::render_at_lod(&bake, &*m.filter(scene.params()), &view, lod, cfg.wi(), cfg.wo())
+                        .unwrap();
                 let gb = GpuBake::with_layout(&gpu, &bake, Storage::F32, Layout::Compact).unwrap();
                 let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
                 let e = rel_mse(&flip_rows(&mr.render(&gpu, &frame, m).unwrap()), &want).unwrap();

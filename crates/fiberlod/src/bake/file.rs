@@ -233,25 +233,17 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
     if stored != crate::hash::fnv1a64(&bytes[..want - 8]) {
         return Err(bad("checksum mismatch: the file is corrupted".into()));
     }
-    let mut pos = HEADER;
-    let mut take = |n: usize| -> Vec<f32> {
-        let v = bytes[pos..pos + 4 * n].chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
-        pos += 4 * n;
-        v
-    };
-    fn group<const N: usize>(v: Vec<f32>) -> Vec<[f32; N]> {
-        v.chunks_exact(N).map(|c| c.try_into().expect("chunk of N")).collect()
-    }
-    let dirs: Vec<Vec3> = group::<3>(take(3 * k)).into_iter().map(Vec3::from).collect();
+    let mut r = Reader { bytes, pos: HEADER };
+    let dirs: Vec<Vec3> = r.arrays::<3>(k).into_iter().map(Vec3::from).collect();
     for (j, d) in dirs.iter().enumerate() {
         if !d.is_finite() || (d.length() - 1.0).abs() > 1e-3 {
             return Err(bad(format!("cluster direction {j} is not a unit vector: {d}")));
         }
     }
     let n0 = width * width;
-    let base = group::<4>(take(4 * n0));
-    let ids = bytes[pos..pos + n0].to_vec();
-    pos += n0.next_multiple_of(4);
+    let base = r.arrays::<4>(n0);
+    let ids = r.raw(n0).to_vec();
+    r.raw(n0.next_multiple_of(4) - n0);
     for (t, (b, &id)) in base.iter().zip(&ids).enumerate() {
         let at = || format!("level 0, texel ({}, {})", t % width, t / width);
         if let Some(e) = check_base(b) {
@@ -261,20 +253,8 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
             return Err(bad(format!("{}: cluster id {id} is out of range 0..{k}", at())));
         }
     }
-    let mut take = |n: usize| -> Vec<f32> {
-        let v = bytes[pos..pos + 4 * n].chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
-        pos += 4 * n;
-        v
-    };
     let mut out = Vec::with_capacity(levels);
-    out.push(Level {
-        width: width as u32,
-        height: width as u32,
-        mean: vec![],
-        m2: vec![],
-        clusters: vec![],
-        cluster_m2: vec![],
-    });
+    out.push(Level::empty(width));
     for i in 1..levels {
         let w = (width >> i).max(1);
         let n = w * w;
@@ -282,10 +262,10 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
         let level = Level {
             width: w as u32,
             height: w as u32,
-            mean: group(take(4 * n)),
-            m2: if dense { group(take(6 * n)) } else { vec![] },
-            clusters: if dense { group(take(4 * n * k)) } else { vec![] },
-            cluster_m2: if dense && cov { group(take(6 * n * k)) } else { vec![] },
+            mean: r.arrays(n),
+            m2: if dense { r.arrays(n) } else { vec![] },
+            clusters: if dense { r.arrays(n * k) } else { vec![] },
+            cluster_m2: if dense && cov { r.arrays(n * k) } else { vec![] },
         };
         if dense {
             check_level(&level, i, k).map_err(bad)?;
@@ -297,6 +277,28 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
         out.push(level);
     }
     Ok(Bake { options: BakeOptions { k, mode, covariance: cov, seed }, dirs, base, ids, levels: out })
+}
+
+/// The file's bytes read in order, after the header (whose length checks
+/// have bounded every read).
+struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    /// The next `n` bytes.
+    fn raw(&mut self, n: usize) -> &'a [u8] {
+        let out = &self.bytes[self.pos..self.pos + n];
+        self.pos += n;
+        out
+    }
+
+    /// The next `n` arrays of `N` little-endian `f32`.
+    fn arrays<const N: usize>(&mut self, n: usize) -> Vec<[f32; N]> {
+        let f32s = self.raw(4 * N * n).chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]));
+        f32s.collect::<Vec<f32>>().chunks_exact(N).map(|c| c.try_into().expect("chunk of N")).collect()
+    }
 }
 
 /// One level-0 texel `(t, c)`: finite, `c ∈ [0, 1]` and, where `c > 0`, a

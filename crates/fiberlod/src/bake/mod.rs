@@ -175,6 +175,32 @@ pub struct Level {
 }
 
 impl Level {
+    /// A `width²` level with no statistics (level 0 stores none of its own).
+    pub(crate) fn empty(width: usize) -> Level {
+        Level::with_capacity(width, 0, false)
+    }
+
+    /// A `width²` level with room for every statistic of `k` clusters.
+    fn with_capacity(width: usize, k: usize, covariance: bool) -> Level {
+        let n = width * width;
+        Level {
+            width: width as u32,
+            height: width as u32,
+            mean: Vec::with_capacity(n),
+            m2: Vec::with_capacity(n),
+            clusters: Vec::with_capacity(n * k),
+            cluster_m2: Vec::with_capacity(if covariance { n * k } else { 0 }),
+        }
+    }
+
+    /// Appends one texel's statistics.
+    fn push(&mut self, t: &DenseTexel) {
+        self.mean.push(t.mean);
+        self.m2.push(t.m2);
+        self.clusters.extend_from_slice(&t.clusters);
+        self.cluster_m2.extend_from_slice(&t.cluster_m2);
+    }
+
     /// The next coarser level: every array's 2×2 box average (`k` clusters
     /// per texel; empty arrays stay empty).
     fn downsampled(&self, k: usize) -> Level {
@@ -395,18 +421,9 @@ FIBERLOD_BAKE_MEMORY_GIB to allow more, or bake a smaller map or fewer clusters)
         };
         let base: Vec<[f32; 4]> = texels.iter().map(|x| [x.t.x, x.t.y, x.t.z, x.c]).collect();
         let ids: Vec<u8> = texels.iter().map(|x| if x.c > 0.0 { nearest(&dirs, x.t) as u8 } else { 0 }).collect();
-        let mut bake = Bake { options, dirs, base, ids, levels: Vec::new() };
-        let empty = |w: usize| Level {
-            width: w as u32,
-            height: w as u32,
-            mean: Vec::new(),
-            m2: Vec::new(),
-            clusters: Vec::new(),
-            cluster_m2: Vec::new(),
-        };
-        bake.levels.push(empty(w));
+        let mut bake = Bake { options, dirs, base, ids, levels: vec![Level::empty(w)] };
         if w > 1 {
-            let mut l1 = empty(w / 2);
+            let mut l1 = Level::empty(w / 2);
             l1.mean = downsample(&bake.level0_mean(), w, 1);
             bake.levels.push(l1);
         }
@@ -454,30 +471,27 @@ FIBERLOD_BAKE_MEMORY_GIB to allow more, or bake a smaller map or fewer clusters)
     /// Level [`DENSE_FROM`] = 2, from level 0 through level 1's texels, one
     /// at a time.
     fn level2(&self) -> Level {
+        let mut child = DenseTexel::zero(self.k(), self.has_covariance());
+        self.derived_level(self.levels[0].width as usize / 4, |x, y, o| {
+            for (dy, dx) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                child.reset();
+                self.level1_texel(2 * x + dx, 2 * y + dy, &mut child);
+                o.add_scaled(&child, 0.25);
+            }
+        })
+    }
+
+    /// A `width²` level whose every texel `texel(x, y, o)` adds into a
+    /// zeroed `o`.
+    fn derived_level(&self, width: usize, mut texel: impl FnMut(usize, usize, &mut DenseTexel)) -> Level {
         let (k, cov) = (self.k(), self.has_covariance());
-        let w2 = self.levels[0].width as usize / 4;
-        let n = w2 * w2;
-        let mut l = Level {
-            width: w2 as u32,
-            height: w2 as u32,
-            mean: Vec::with_capacity(n),
-            m2: Vec::with_capacity(n),
-            clusters: Vec::with_capacity(n * k),
-            cluster_m2: Vec::with_capacity(if cov { n * k } else { 0 }),
-        };
-        let (mut child, mut o) = (DenseTexel::zero(k, cov), DenseTexel::zero(k, cov));
-        for y in 0..w2 {
-            for x in 0..w2 {
+        let mut l = Level::with_capacity(width, k, cov);
+        let mut o = DenseTexel::zero(k, cov);
+        for y in 0..width {
+            for x in 0..width {
                 o.reset();
-                for (dy, dx) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-                    child.reset();
-                    self.level1_texel(2 * x + dx, 2 * y + dy, &mut child);
-                    o.add_scaled(&child, 0.25);
-                }
-                l.mean.push(o.mean);
-                l.m2.push(o.m2);
-                l.clusters.extend_from_slice(&o.clusters);
-                l.cluster_m2.extend_from_slice(&o.cluster_m2);
+                texel(x, y, &mut o);
+                l.push(&o);
             }
         }
         l
@@ -488,42 +502,19 @@ FIBERLOD_BAKE_MEMORY_GIB to allow more, or bake a smaller map or fewer clusters)
     /// hold there.
     pub fn dense_level(&self, li: usize) -> std::borrow::Cow<'_, Level> {
         use std::borrow::Cow;
-        let l = &self.levels[li];
         if li >= DENSE_FROM {
-            return Cow::Borrowed(l);
+            return Cow::Borrowed(&self.levels[li]);
         }
-        let (k, cov) = (self.k(), self.has_covariance());
-        let w = l.width as usize;
-        let mut out = Level {
-            width: l.width,
-            height: l.height,
-            mean: Vec::with_capacity(w * w),
-            m2: Vec::with_capacity(w * w),
-            clusters: Vec::with_capacity(w * w * k),
-            cluster_m2: Vec::with_capacity(if cov { w * w * k } else { 0 }),
-        };
-        for y in 0..w {
-            for x in 0..w {
-                let mut o = DenseTexel::zero(k, cov);
-                if li == 0 {
-                    self.add_base(y * w + x, 1.0, &mut o);
-                } else {
-                    self.level1_texel(x, y, &mut o);
-                }
-                out.mean.push(o.mean);
-                out.m2.push(o.m2);
-                out.clusters.extend_from_slice(&o.clusters);
-                out.cluster_m2.extend_from_slice(&o.cluster_m2);
-            }
-        }
-        if li > 0 {
-            out.mean.clone_from(&l.mean);
-        }
-        Cow::Owned(out)
+        let w = self.levels[li].width as usize;
+        Cow::Owned(self.derived_level(w, |x, y, o| match li {
+            0 => self.add_base(y * w + x, 1.0, o),
+            _ => self.level1_texel(x, y, o),
+        }))
     }
 
-    /// The bytes this bake holds in memory (and, with a 52-byte header, 12
-    /// per cluster direction and a checksum, on disk).
+    /// The bytes this bake holds in memory (and on disk, with the 44-byte
+    /// header, 12 bytes per cluster direction, the ids' padding to a
+    /// multiple of 4 and the 8-byte checksum).
     pub fn bytes(&self) -> u64 {
         let levels: usize = self
             .levels
