@@ -73,7 +73,11 @@ fn median_ns(dir: &std::path::Path, group: &str, func: &str, param: &str) -> Opt
 }
 
 fn report(dir: &std::path::Path) {
-    println!("\nns per shaded pixel (median) and ratio to toksvig, K = 16, one run:");
+    println!(
+        "\nns per shaded pixel (median) and ratio to toksvig, K = 16, one run; vmf's kernel: the {} build \
+         (FIBERLOD_SIMD=sse2|avx2 picks a narrower one):",
+        fiberlod::filter::simd().name()
+    );
     println!("| method | LoD 0 | LoD 3 | LoD 6 |\n|---|---|---|---|");
     let px = (BLOCK * BLOCK) as f64;
     for m in Method::ALL {

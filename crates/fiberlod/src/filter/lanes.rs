@@ -12,8 +12,9 @@ use crate::bsdf::{cos2_half_difference, project, Azimuth, Params, Rgb};
 use glam::Vec3;
 use std::f32::consts::{FRAC_PI_2, PI};
 
+/// The lanes of one pass on SSE2 and AVX2; partial sums are always taken
+/// over groups of this many lanes, so that every build adds in one order.
 pub const LANES: usize = 8;
-type L = [f32; LANES];
 
 #[inline(always)]
 fn exp2_poly(f: f32) -> f32 {
@@ -41,9 +42,14 @@ pub fn exp_neg(x: f32) -> f32 {
     // without SSE4.1, which would stop the loop from vectorising.
     const MAGIC: f32 = 12_582_912.0;
     let xc = x.max(-87.5);
-    let n = (xc * std::f32::consts::LOG2_E + MAGIC) - MAGIC;
+    let big = xc * std::f32::consts::LOG2_E + MAGIC;
+    let n = big - MAGIC;
     let r = (xc - n * LN2_HI) - n * LN2_LO;
-    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    // 2ⁿ from the integer n that the trick left in `big`'s low mantissa
+    // bits (two's complement): integer lane arithmetic, where `n as i32`'s
+    // saturating conversion would be done one lane at a time.
+    let n_int = big.to_bits().wrapping_sub(MAGIC.to_bits());
+    let scale = f32::from_bits(n_int.wrapping_add(127) << 23);
     let v = exp2_poly(r * std::f32::consts::LOG2_E) * scale;
     if x < -87.0 {
         0.0
@@ -140,7 +146,102 @@ fn tt_at(p: &Params, c: &[f32; 8], theta_h: f32, vtt: f32, inv_g2h: f32, ntt_nor
 /// point, and TT and D at three nodes along the cluster's major axis, the
 /// major-axis variance less `floor`: [`super::VmfOptions::default`] with
 /// any `node_floor`.
+///
+/// On x86-64 the same code is also compiled for AVX2 (eight lanes per
+/// instruction instead of SSE2's four) and for AVX-512 (sixteen lanes, one
+/// pass for K = 16), and the widest build the CPU runs is chosen once at
+/// run time. Rust never fuses a multiply and an add on its own, and the
+/// partial sums are taken over the same groups of [`LANES`] in every
+/// build, so every build returns the SSE2 build's result bit for bit (test
+/// `every_simd_build_is_the_sse2_build_bit_for_bit`).
 pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3, floor: f32) -> Rgb {
+    eval_covariance_with(simd(), p, s, wi, wo, floor)
+}
+
+/// [`eval_covariance`] by the build `simd`, which the CPU must have
+/// (`simd` ≤ [`widest_simd`]; a wider one falls back to SSE2).
+fn eval_covariance_with(simd: Simd, p: &Params, s: &Stats, wi: Vec3, wo: Vec3, floor: f32) -> Rgb {
+    #[cfg(target_arch = "x86_64")]
+    match (simd, widest_simd()) {
+        // SAFETY: the CPU has AVX-512F (checked at run time by `widest_simd`).
+        (Simd::Avx512, Simd::Avx512) => return unsafe { eval_covariance_avx512(p, s, wi, wo, floor) },
+        // SAFETY: the CPU has AVX2 (`widest_simd` checks it for both).
+        (Simd::Avx2, Simd::Avx2 | Simd::Avx512) => return unsafe { eval_covariance_avx2(p, s, wi, wo, floor) },
+        _ => {}
+    }
+    let _ = simd;
+    eval_covariance_body::<LANES>(p, s, wi, wo, floor)
+}
+
+/// The instruction sets [`eval_covariance`] is compiled for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    /// x86-64's baseline, and every other architecture: [`LANES`] lanes.
+    Sse2,
+    /// [`LANES`] lanes, one AVX2 instruction each.
+    Avx2,
+    /// Twice [`LANES`] lanes, one AVX-512 instruction each.
+    Avx512,
+}
+
+impl Simd {
+    /// Its name, as `FIBERLOD_SIMD` takes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Simd::Sse2 => "sse2",
+            Simd::Avx2 => "avx2",
+            Simd::Avx512 => "avx512",
+        }
+    }
+}
+
+/// The build [`eval_covariance`] runs on this CPU: the widest it has, or
+/// narrower where the environment variable `FIBERLOD_SIMD` is `sse2` or
+/// `avx2` (to compare the builds' speed; their results are the same).
+pub fn simd() -> Simd {
+    static SIMD: std::sync::OnceLock<Simd> = std::sync::OnceLock::new();
+    *SIMD.get_or_init(|| {
+        let cap = std::env::var("FIBERLOD_SIMD").unwrap_or_default();
+        let widest = widest_simd();
+        match cap.as_str() {
+            "sse2" => Simd::Sse2,
+            "avx2" if widest == Simd::Avx512 => Simd::Avx2,
+            _ => widest,
+        }
+    })
+}
+
+/// The widest build this CPU can run.
+fn widest_simd() -> Simd {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx2") {
+            return Simd::Avx512;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Simd::Avx2;
+        }
+    }
+    Simd::Sse2
+}
+
+/// [`eval_covariance_body`] compiled for AVX-512, sixteen lanes a pass.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn eval_covariance_avx512(p: &Params, s: &Stats, wi: Vec3, wo: Vec3, floor: f32) -> Rgb {
+    eval_covariance_body::<{ 2 * LANES }>(p, s, wi, wo, floor)
+}
+
+/// [`eval_covariance_body`] compiled for AVX2, eight lanes a pass.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn eval_covariance_avx2(p: &Params, s: &Stats, wi: Vec3, wo: Vec3, floor: f32) -> Rgb {
+    eval_covariance_body::<LANES>(p, s, wi, wo, floor)
+}
+
+/// [`eval_covariance`] in passes of `N` clusters (a multiple of [`LANES`]).
+#[inline(always)]
+fn eval_covariance_body<const N: usize>(p: &Params, s: &Stats, wi: Vec3, wo: Vec3, floor: f32) -> Rgb {
     // Indices of the occupied clusters; lanes past the end get W = 0.
     let mut idx = [0u8; 64];
     let mut n = 0;
@@ -154,10 +255,10 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3, floor: f32) ->
     let inv_g2h = 0.5 / (p.gamma_tt * p.gamma_tt);
     let ntt_norm = crate::bsdf::INV_SQRT_2PI / p.gamma_tt;
     let (mut sum_r, mut sum_tt, mut sum_d) = (0.0f32, 0.0f32, 0.0f32);
-    for chunk in idx[..n].chunks(LANES) {
+    for chunk in idx[..n].chunks(N) {
         // Gather r̄ = c·t/W and M₂/W of this chunk into lane arrays.
-        let (mut rx, mut ry, mut rz, mut w): (L, L, L, L) = ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
-        let mut m = [[0.0f32; LANES]; 6];
+        let (mut rx, mut ry, mut rz, mut w) = ([0.0f32; N], [0.0f32; N], [0.0f32; N], [0.0f32; N]);
+        let mut m = [[0.0f32; N]; 6];
         for (l, &j) in chunk.iter().enumerate() {
             let cl = s.clusters[j as usize];
             let inv = 1.0 / cl[3];
@@ -167,8 +268,8 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3, floor: f32) ->
                 m[c][l] = cm[c] * inv;
             }
         }
-        let (mut lr, mut ltt, mut ld): (L, L, L) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
-        for l in 0..LANES {
+        let (mut lr, mut ltt, mut ld) = ([0.0f32; N], [0.0f32; N], [0.0f32; N]);
+        for l in 0..N {
             let (x, y, z) = (rx[l], ry[l], rz[l]);
             let len2 = x * x + y * y + z * z;
             let inv_len = if len2 > 1e-24 { 1.0 / len2.sqrt() } else { 0.0 };
@@ -238,9 +339,12 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3, floor: f32) ->
             ltt[l] = w[l] * 0.5 * ((2.0 / 3.0) * t0 + (1.0 / 6.0) * (tp + tm));
             ld[l] = w[l] * ((2.0 / 3.0) * d0 + (1.0 / 6.0) * (dp + dm));
         }
-        sum_r += lr.iter().sum::<f32>();
-        sum_tt += ltt.iter().sum::<f32>();
-        sum_d += ld.iter().sum::<f32>();
+        for g in 0..N / LANES {
+            let group = g * LANES..(g + 1) * LANES;
+            sum_r += lr[group.clone()].iter().sum::<f32>();
+            sum_tt += ltt[group.clone()].iter().sum::<f32>();
+            sum_d += ld[group].iter().sum::<f32>();
+        }
     }
     p.a_r * sum_r + p.a_tt * sum_tt + crate::bsdf::eval_d(p) * sum_d
 }
@@ -248,6 +352,54 @@ pub fn eval_covariance(p: &Params, s: &Stats, wi: Vec3, wo: Vec3, floor: f32) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every build this CPU can run returns the SSE2 build's radiance bit
+    /// for bit, on random footprints of a 64² knit (1 to 16 occupied
+    /// clusters, so partial and whole passes), random directions and every
+    /// preset. On a CPU without AVX2 or AVX-512 there is nothing to compare,
+    /// and the test says so.
+    #[test]
+    fn every_simd_build_is_the_sse2_build_bit_for_bit() {
+        use crate::bake::{Bake, BakeOptions, Channels, ClusterMode};
+        use crate::filter::test_util::{dir, rng};
+        use crate::texture::{generate, Pattern, PatternParams};
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let bake =
+            Bake::new(&map, BakeOptions { k: 16, mode: ClusterMode::Adaptive, covariance: true, seed: 1 }).unwrap();
+        let builds = match widest_simd() {
+            Simd::Sse2 => vec![],
+            Simd::Avx2 => vec![Simd::Avx2],
+            Simd::Avx512 => vec![Simd::Avx2, Simd::Avx512],
+        };
+        if builds.is_empty() {
+            eprintln!("this CPU runs only the SSE2 build: nothing to compare");
+            return;
+        }
+        let mut u = rng(31);
+        let mut st = Stats::default();
+        let mut compared = 0;
+        for preset in crate::bsdf::Preset::ALL {
+            let p = preset.params();
+            for _ in 0..500 {
+                bake.sample(u(), u(), u() * bake.max_lod(), Channels::ALL, &mut st);
+                let (wi, wo) = (dir(&mut u), dir(&mut u));
+                let floor = if u() < 0.5 { 0.0 } else { crate::filter::NODE_VAR_FLOOR };
+                let base = eval_covariance_with(Simd::Sse2, &p, &st, wi, wo, floor);
+                for &b in &builds {
+                    let got = eval_covariance_with(b, &p, &st, wi, wo, floor);
+                    assert_eq!(
+                        got.to_array().map(f32::to_bits),
+                        base.to_array().map(f32::to_bits),
+                        "{b:?}: {got} vs {base}"
+                    );
+                    compared += 1;
+                }
+            }
+        }
+        assert!(compared >= 3000);
+    }
 
     #[test]
     fn fast_functions_match_std() {

@@ -10,6 +10,7 @@ mod toksvig;
 mod vmf;
 mod vmf_paper;
 
+pub use lanes::{simd, Simd};
 pub use moments::Moments;
 pub use naive::Naive;
 pub use toksvig::Toksvig;
