@@ -51,6 +51,10 @@ enum Command {
     /// tables, images, figure sheets, plots and an HTML report. Resumable.
     #[command(long_about = commands::eval::EVAL_ABOUT)]
     Eval(commands::eval::EvalArgs),
+    /// A camera path (dolly or orbit) for every method, a per-frame reference and stochastic supersampling:
+    /// videos, frames, and per-frame error and flicker.
+    #[command(long_about = commands::video::VIDEO_ABOUT)]
+    Video(commands::video::VideoArgs),
 }
 
 fn main() -> ExitCode {
@@ -78,6 +82,7 @@ fn main() -> ExitCode {
         Command::Diff(a) => commands::diff::run(a),
         Command::Render(a) => commands::render::run(a),
         Command::Bench(a) => commands::bench::run(a),
+        Command::Video(a) => commands::video::run(a),
         Command::Eval(a) => commands::eval::run(a),
     };
     match result {

@@ -9,6 +9,9 @@
 //! | [`lobes`] | the per-cluster integral F(μ, κ) against brute force (`check-lobes`) |
 //! | [`bench`] | GPU frame times and equal error (`bench`) |
 //! | [`eval`] | the paper-style study (`eval`): records, run, report |
+//! | [`temporal`] | per-frame error and flicker of moving images (`video`) |
+//! | [`video`] | MP4 (ffmpeg) or APNG videos, side-by-side grids |
+//! | [`video_study`] | a camera path for every method, scored and written (`video`) |
 //! | [`plot`], [`output`] | SVG/PNG plots; result files, sheets and progress bars |
 
 pub mod bench;
@@ -19,3 +22,6 @@ pub mod output;
 pub mod plot;
 pub mod record;
 pub mod sweep;
+pub mod temporal;
+pub mod video;
+pub mod video_study;

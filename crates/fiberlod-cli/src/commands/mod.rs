@@ -11,3 +11,4 @@ pub mod pattern;
 pub mod render;
 pub mod render_ortho;
 pub mod sweep;
+pub mod video;

@@ -71,20 +71,15 @@ pub fn eval_light(camera: &Camera, back: bool) -> Vec3 {
 }
 
 /// The scene as one group sees it: the evaluation light, and the distance
-/// factor `level` applied. The meshes move the camera `level` times farther
-/// from its target; plane-persp multiplies the tiling by `level` instead,
-/// which on an unbounded plane is the same image as moving the camera (the
-/// world scaled about the eye) and keeps the 40-unit plane filling the view.
+/// factor `level` applied by [`fiberlod_scene::camera_path::at_distance`]
+/// (the meshes move the camera `level` times farther from its target;
+/// plane-persp multiplies the tiling by `level` instead, which on an
+/// unbounded plane is the same image and keeps the 40-unit plane filling
+/// the view).
 pub fn variant(base: &SceneFile, g: &Group) -> SceneFile {
-    let mut s = base.clone();
+    let mut s = fiberlod_scene::camera_path::at_distance(base, g.level);
     let towards = eval_light(&base.camera, g.back);
     s.lights = vec![Light::Directional { towards: towards.to_array(), irradiance: 1.0 }];
-    if g.scene == "plane-persp" {
-        s.texture.tiles *= g.level;
-    } else if let Camera::Perspective { eye, target, .. } = &mut s.camera {
-        let (e, t) = (Vec3::from(*eye), Vec3::from(*target));
-        *eye = (t + (e - t) * g.level).to_array();
-    }
     s
 }
 
