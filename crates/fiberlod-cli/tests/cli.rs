@@ -444,6 +444,23 @@ fn help_of_every_subcommand() {
         ("demo", &["--output", "--size"]),
         ("check-lobes", &["--samples", "--angles", "--seed", "--methods", "--json"]),
         ("ablate", &["--output"]),
+        (
+            "video",
+            &[
+                "<SCENE>",
+                "--path",
+                "--frames",
+                "--size",
+                "--methods",
+                "--spp",
+                "--stochastic",
+                "--light",
+                "--fps",
+                "--seed",
+                "--ppd",
+                "--output",
+            ],
+        ),
     ];
     let out = succeeds(&tmp, &["--help"]);
     for (name, _) in subcommands {
@@ -723,4 +740,74 @@ fn flags_are_spelled_the_same_everywhere() {
             assert!(line.contains("-k") && line.contains("1..=64"), "{args:?}: {line}");
         }
     }
+}
+
+/// `fiberlod video` on plane-persp, tiny: every sequence's video, frames
+/// and scores; stochastic supersampling at 1 spp flickers far more than at
+/// 16 (its noise variance is 16 times larger: held to 8×, for the
+/// reference's floor in both); the folder is replaced whole by a rerun and
+/// never left half-written; bad input is refused before any work.
+#[test]
+fn video_writes_videos_frames_and_the_temporal_table() {
+    let tmp = Tmp::new("video");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml");
+    let scene = scene.to_str().unwrap();
+    let args = [
+        "video",
+        scene,
+        "--frames",
+        "6",
+        "--size",
+        "64x36",
+        "--spp",
+        "64",
+        "--stochastic",
+        "1,16",
+        "--methods",
+        "naive,vmf",
+        "-o",
+        "v",
+    ];
+    let out = succeeds(&tmp, &args);
+    assert!(stdout(&out).contains("| stochastic 16 spp |"), "{}", stdout(&out));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path("v/temporal.json")).unwrap()).unwrap();
+    let seqs = json["sequences"].as_array().unwrap();
+    let names: Vec<&str> = seqs.iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["reference", "naive", "vmf", "ss1", "ss16"]);
+    assert_eq!(json["frames"], 6);
+    assert_eq!(json["seed"], 1);
+    let flicker = |i: usize| seqs[i]["flicker"].as_f64().unwrap();
+    let floor = json["noise_floor"]["flicker"].as_f64().unwrap();
+    assert!(floor > 0.0 && flicker(4) > floor, "ss16 {} floor {floor}", flicker(4));
+    assert!(flicker(3) > 8.0 * flicker(4), "ss1 {} vs ss16 {}", flicker(3), flicker(4));
+    for s in seqs {
+        assert_eq!(s["flicker_per_step"].as_array().unwrap().len(), 6);
+        assert!(s["mean_flip"].as_f64().is_some());
+        let video = s["video"].as_str().unwrap();
+        assert!(tmp.path("v").join(video).is_file(), "{video}");
+        let name = s["name"].as_str().unwrap();
+        let frame = image::open(tmp.path("v/frames").join(name).join("00005.png")).unwrap();
+        assert_eq!((frame.width(), frame.height()), (64, 36));
+    }
+    for f in ["temporal.md", "flicker.svg", "flicker.png"] {
+        assert!(tmp.path("v").join(f).is_file(), "{f}");
+    }
+    assert!(tmp.path("v").join(json["side_by_side"].as_str().unwrap()).is_file());
+    // A rerun replaces the folder; nothing is left beside it.
+    succeeds(&tmp, &args);
+    let left: Vec<String> =
+        std::fs::read_dir(&tmp.0).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+    assert_eq!(left, ["v"], "staging folders left behind");
+    // Bad input.
+    let bad = ["video", scene, "--frames", "1", "-o", "w"];
+    assert_error(&tmp.run(&bad), &bad, &["--frames 1", "two frames"]);
+    let bad = ["video", scene, "--path", "spiral", "-o", "w"];
+    assert_error(&tmp.run(&bad), &bad, &["spiral", "dolly or orbit"]);
+    std::fs::create_dir(tmp.path("mine")).unwrap();
+    std::fs::write(tmp.path("mine/notes.txt"), "keep").unwrap();
+    let bad = ["video", scene, "--frames", "2", "--size", "16x9", "-o", "mine"];
+    assert_error(&tmp.run(&bad), &bad, &["mine", "not an earlier `fiberlod video` output"]);
+    assert_eq!(std::fs::read_to_string(tmp.path("mine/notes.txt")).unwrap(), "keep");
+    assert!(!tmp.path("w").exists());
 }

@@ -467,7 +467,7 @@ pub fn markdown(r: &VideoReport) -> String {
         let mut parts = Vec::new();
         for other in ["moments", "toksvig", "ss16"] {
             if let Some(o) = find(other).filter(|o| o.scores.flicker > 0.0) {
-                let above = if o.flicker_above_floor > 0.0 {
+                let above = if o.flicker_above_floor > 0.0 && v.flicker_above_floor > 0.0 {
                     format!(", {:.2}× above the floor", v.flicker_above_floor / o.flicker_above_floor)
                 } else {
                     String::new()
