@@ -455,6 +455,7 @@ fn help_of_every_subcommand() {
                 "--spp",
                 "--stochastic",
                 "--light",
+                "--msaa",
                 "--fps",
                 "--seed",
                 "--ppd",

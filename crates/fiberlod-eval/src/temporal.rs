@@ -19,6 +19,12 @@
 //! noise is independent from frame to frame: [`Scores::noise_floor`]
 //! reports that, the flicker of an exact method against this reference.
 //!
+//! The same sum over the pixels *inside* the silhouette only — lit in the
+//! reference, with all eight neighbours lit, in both frames of a step — is
+//! [`Scores::flicker_inside`]: the part of the flicker that the material's
+//! filtering can change, the rest being the geometry's edge aliasing
+//! (both are divided by the same whole-image normaliser, so they add up).
+//!
 //! What it cannot see: an error that moves *with* the surface (the same
 //! texel too bright in every frame) is bias, not flicker, and is left to
 //! the per-frame relative MSE and ꟻLIP.
@@ -31,11 +37,13 @@ use serde::Serialize;
 /// One sequence's scores, accumulated a frame at a time.
 #[derive(Clone, Debug, Default)]
 pub struct Sequence {
-    first: Option<(Image, Image)>,
-    prev: Option<(Image, Image)>,
+    first: Option<(Image, Image, Vec<bool>)>,
+    prev: Option<(Image, Image, Vec<bool>)>,
     /// `mean_px |ΔX − ΔR|²` per step, in frame order (the loop's closing
     /// step last).
     steps: Vec<f64>,
+    /// The same sum over the pixels inside the silhouette, over all pixels.
+    steps_inside: Vec<f64>,
     rel_mse: Vec<f64>,
     flip: Vec<f32>,
     ref_sq: Vec<f64>,
@@ -53,6 +61,10 @@ pub struct Scores {
     pub mean_flip: Option<f64>,
     /// The flicker (module docs).
     pub flicker: f64,
+    /// The part of `flicker` from the pixels inside the silhouette in both
+    /// frames of each step (module docs); `flicker − flicker_inside` is
+    /// the silhouette's.
+    pub flicker_inside: f64,
     /// Each step's share: `mean_px |ΔX_t − ΔR_t|² / mean_t mean_px |R_t|²`,
     /// whose mean is `flicker`; step `t` goes from frame `t` to `t + 1`.
     pub flicker_per_step: Vec<f64>,
@@ -71,7 +83,7 @@ impl Sequence {
     /// differ from each other or from the earlier frames'.
     pub fn push(&mut self, test: &Image, reference: &Image, flip: Option<f32>) -> Result<()> {
         check_pair(test, reference)?;
-        if let Some((t0, _)) = &self.first {
+        if let Some((t0, _, _)) = &self.first {
             check_pair(test, t0)?;
         }
         let ref_sq = mean_square(reference);
@@ -81,13 +93,16 @@ impl Sequence {
         if let Some(f) = flip {
             self.flip.push(f);
         }
-        if let Some((pt, pr)) = &self.prev {
-            self.steps.push(step(pt, pr, test, reference));
+        let inside = interior(reference);
+        if let Some((pt, pr, pm)) = &self.prev {
+            let (all, ins) = step(pt, pr, pm, test, reference, &inside);
+            self.steps.push(all);
+            self.steps_inside.push(ins);
         }
         if self.first.is_none() {
-            self.first = Some((test.clone(), reference.clone()));
+            self.first = Some((test.clone(), reference.clone(), inside.clone()));
         }
-        self.prev = Some((test.clone(), reference.clone()));
+        self.prev = Some((test.clone(), reference.clone(), inside));
         Ok(())
     }
 
@@ -95,9 +110,11 @@ impl Sequence {
     /// to the first. A sequence of fewer than two frames has no step and a
     /// flicker of 0.
     pub fn finish(mut self) -> Scores {
-        if let (Some((ft, fr)), Some((pt, pr))) = (&self.first, &self.prev) {
+        if let (Some((ft, fr, fm)), Some((pt, pr, pm))) = (&self.first, &self.prev) {
             if self.rel_mse.len() > 1 {
-                self.steps.push(step(pt, pr, ft, fr));
+                let (all, ins) = step(pt, pr, pm, ft, fr, fm);
+                self.steps.push(all);
+                self.steps_inside.push(ins);
             }
         }
         let frames = self.rel_mse.len();
@@ -110,20 +127,41 @@ impl Sequence {
             mean_flip: (!self.flip.is_empty() && self.flip.len() == frames)
                 .then(|| self.flip.iter().map(|&f| f as f64).sum::<f64>() / frames as f64),
             flicker: mean(&per_step),
+            flicker_inside: if norm > 0.0 { mean(&self.steps_inside) / norm } else { mean(&self.steps_inside) },
             flicker_per_step: per_step,
             rel_mse_per_frame: self.rel_mse,
         }
     }
 }
 
-/// `mean_px |(b − a) − (rb − ra)|²` over pixels and RGB, in `f64`.
-fn step(a: &Image, ra: &Image, b: &Image, rb: &Image) -> f64 {
-    let mut sum = 0.0f64;
-    for (((x0, r0), x1), r1) in a.data.iter().zip(&ra.data).zip(&b.data).zip(&rb.data) {
+/// `mean_px |(b − a) − (rb − ra)|²` over pixels and RGB, in `f64`, and the
+/// same sum over the pixels inside both masks (divided by all pixels).
+fn step(a: &Image, ra: &Image, ma: &[bool], b: &Image, rb: &Image, mb: &[bool]) -> (f64, f64) {
+    let (mut all, mut inside) = (0.0f64, 0.0f64);
+    for (i, (((x0, r0), x1), r1)) in a.data.iter().zip(&ra.data).zip(&b.data).zip(&rb.data).enumerate() {
         let d = (x1.as_dvec3() - x0.as_dvec3()) - (r1.as_dvec3() - r0.as_dvec3());
-        sum += d.length_squared();
+        let e = d.length_squared();
+        all += e;
+        if ma[i] && mb[i] {
+            inside += e;
+        }
     }
-    sum / (3 * a.data.len().max(1)) as f64
+    let n = (3 * a.data.len().max(1)) as f64;
+    (all / n, inside / n)
+}
+
+/// The pixels inside the silhouette: lit (any channel > 0) with all eight
+/// neighbours lit; a pixel on the image border is not inside.
+pub fn interior(reference: &Image) -> Vec<bool> {
+    let (w, h) = (reference.width as usize, reference.height as usize);
+    let lit: Vec<bool> = reference.data.iter().map(|p| p.max_element() > 0.0).collect();
+    let mut out = vec![false; w * h];
+    for y in 1..h.saturating_sub(1) {
+        for x in 1..w.saturating_sub(1) {
+            out[y * w + x] = (y - 1..=y + 1).all(|yy| (x - 1..=x + 1).all(|xx| lit[yy * w + xx]));
+        }
+    }
+    out
 }
 
 /// The reference's own floors, from its per-frame standard error images
@@ -232,6 +270,44 @@ mod tests {
         let got = s.finish().flicker;
         let want = (7.0 * 0.01f64.powi(2) + 0.07f64.powi(2)) / 8.0;
         assert!((got / want - 1.0).abs() < 1e-4, "{got} vs {want}");
+    }
+
+    /// An error only on the silhouette (a disc whose edge pixels jitter)
+    /// flickers, but not inside; noise everywhere flickers inside too, by
+    /// its share of the inside pixels.
+    #[test]
+    fn flicker_inside_leaves_out_the_silhouette() {
+        let n = 32u32;
+        let disc = |t: usize| {
+            let r = 10.0 + 0.5 * (t % 2) as f32;
+            let data = (0..n * n)
+                .map(|i| {
+                    let (x, y) = ((i % n) as f32 - 15.5, (i / n) as f32 - 15.5);
+                    if (x * x + y * y).sqrt() < r {
+                        Vec3::ONE
+                    } else {
+                        Vec3::ZERO
+                    }
+                })
+                .collect();
+            Image { width: n, height: n, data }
+        };
+        let still = disc(0);
+        let mut s = Sequence::new();
+        for t in 0..4 {
+            s.push(&disc(t), &still, None).unwrap();
+        }
+        let edge = s.finish();
+        assert!(edge.flicker > 0.0 && edge.flicker_inside == 0.0, "{} {}", edge.flicker, edge.flicker_inside);
+        let mut s = Sequence::new();
+        for t in 0..4 {
+            let data = still.data.iter().map(|p| *p * (1.0 + 0.1 * (t % 2) as f32)).collect();
+            s.push(&Image { data, ..still.clone() }, &still, None).unwrap();
+        }
+        let all = s.finish();
+        let inside = interior(&still).iter().filter(|&&b| b).count() as f64;
+        let lit = still.data.iter().filter(|p| p.x > 0.0).count() as f64;
+        assert!((all.flicker_inside / all.flicker - inside / lit).abs() < 1e-9);
     }
 
     /// The floors are the reference's mean σ² over its mean square.

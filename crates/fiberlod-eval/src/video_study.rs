@@ -56,7 +56,12 @@ impl std::str::FromStr for LightChoice {
 /// What to render.
 #[derive(Clone, Debug)]
 pub struct VideoSpec {
-    pub scene: PathBuf,
+    /// The scene file's path: named in the report, and the folder its
+    /// map and mesh paths are relative to.
+    pub scene_path: PathBuf,
+    /// The scene, parsed (and changed as the caller wishes, e.g. its
+    /// render settings).
+    pub scene: SceneFile,
     pub path: CameraPath,
     pub frames: u32,
     pub size: (u32, u32),
@@ -102,6 +107,8 @@ pub struct VideoReport {
     pub frames: u32,
     pub size: [u32; 2],
     pub light: LightChoice,
+    /// The methods' geometry samples per pixel (`render.msaa`).
+    pub msaa: u32,
     pub fps: u32,
     pub seed: u64,
     pub ppd: f32,
@@ -132,7 +139,7 @@ struct Track {
 /// Renders, scores and writes `spec` (module docs); returns the report.
 pub fn run(spec: &VideoSpec) -> Result<VideoReport, String> {
     check_spec(spec)?;
-    let mut scene = SceneFile::load(&spec.scene)?;
+    let mut scene = spec.scene.clone();
     match spec.light {
         LightChoice::Scene => {}
         LightChoice::Front | LightChoice::Back => {
@@ -143,7 +150,7 @@ pub fn run(spec: &VideoSpec) -> Result<VideoReport, String> {
     RenderSpec::check_size(spec.size, scene.render.ssaa).map_err(|e| format!("--{e}"))?;
     let out = &spec.output;
     check_output(out)?;
-    let texture = SceneTexture::load(&spec.scene, &scene)?;
+    let texture = SceneTexture::load(&spec.scene_path, &scene)?;
     let gpu = Gpu::new().map_err(|e| e.to_string())?;
     crate::outln!("GPU: {gpu}");
     // Each method's bake in its default GPU layout; the reference reads
@@ -198,7 +205,7 @@ pub fn run(spec: &VideoSpec) -> Result<VideoReport, String> {
     let g = |e: fiberlod_wgpu::GpuError| e.to_string();
     for (i, t) in CameraPath::times(spec.frames).into_iter().enumerate() {
         let sc = spec.path.scene_at(&scene, t);
-        let mesh = sc.mesh().map_err(|e| format!("{}: mesh: {e}", spec.scene.display()))?;
+        let mesh = sc.mesh().map_err(|e| format!("{}: mesh: {e}", spec.scene_path.display()))?;
         let frame = |bake| Frame { scene: &sc, mesh: &mesh, bake, size: (w, h) };
         let (r, se) =
             reference.supersample(&gpu, &frame(ref_bake), spec.spp, spec.seed, Kernel::Pixel, |_, _| {}).map_err(g)?;
@@ -266,11 +273,12 @@ pub fn run(spec: &VideoSpec) -> Result<VideoReport, String> {
         .collect();
     let report = VideoReport {
         command: spec.command.clone(),
-        scene: spec.scene.display().to_string(),
+        scene: spec.scene_path.display().to_string(),
         path: spec.path.name().into(),
         frames: spec.frames,
         size: [w, h],
         light: spec.light,
+        msaa: scene.render.msaa,
         fps: spec.fps,
         seed: spec.seed,
         ppd: spec.ppd,
@@ -425,13 +433,14 @@ pub fn markdown(r: &VideoReport) -> String {
     let _ = writeln!(s, "# Temporal stability: {} on the {} path\n", r.scene, r.path);
     let _ = writeln!(
         s,
-        "`{}`\n\n{} frames at {}×{}, light: {}, reference {} spp (pixel kernel, seed {}, the same pattern every \
+        "`{}`\n\n{} frames at {}×{}, light: {}, the methods at {}× MSAA, reference {} spp (pixel kernel, seed {}, the same pattern every \
          frame), ꟻLIP at {} ppd and exposure {:.4} (the reference's first frame), on {}. Videos: {}.\n",
         r.command,
         r.frames,
         r.size[0],
         r.size[1],
         serde_json::to_value(r.light).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default(),
+        r.msaa,
         r.reference_spp,
         r.seed,
         r.ppd,
@@ -439,8 +448,12 @@ pub fn markdown(r: &VideoReport) -> String {
         r.adapter,
         r.encoder
     );
-    let _ = writeln!(s, "| sequence | mean rel. MSE | mean ꟻLIP | flicker | flicker above the reference's floor |");
-    let _ = writeln!(s, "|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| sequence | mean rel. MSE | mean ꟻLIP | flicker | flicker above the reference's floor | of it inside the \
+         silhouette |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
     for q in &r.sequences {
         let flip = q.scores.mean_flip.map(|f| format!("{f:.4}")).unwrap_or_else(|| "–".into());
         let (mse, flicker) = if q.kind == "reference" {
@@ -448,13 +461,17 @@ pub fn markdown(r: &VideoReport) -> String {
         } else {
             (format!("{:.3e}", q.scores.mean_rel_mse), format!("{:.3e}", q.scores.flicker))
         };
-        let above = if q.kind == "reference" { "–".into() } else { format!("{:.3e}", q.flicker_above_floor) };
+        let (above, inside) = if q.kind == "reference" {
+            ("–".into(), "–".into())
+        } else {
+            (format!("{:.3e}", q.flicker_above_floor), format!("{:.3e}", q.scores.flicker_inside))
+        };
         let name = match q.kind {
             "reference" => format!("reference ({} spp)", r.reference_spp),
             "stochastic" => format!("stochastic {} spp", q.spp.unwrap_or(0)),
             _ => q.name.clone(),
         };
-        let _ = writeln!(s, "| {name} | {mse} | {flip} | {flicker} | {above} |");
+        let _ = writeln!(s, "| {name} | {mse} | {flip} | {flicker} | {above} | {inside} |");
     }
     let _ = writeln!(
         s,

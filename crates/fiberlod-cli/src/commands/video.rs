@@ -8,6 +8,7 @@ use clap::Args;
 use fiberlod::Method;
 use fiberlod_eval::video_study::{self, LightChoice, VideoSpec};
 use fiberlod_scene::camera_path::CameraPath;
+use fiberlod_scene::scene_file::{one_of, RenderSpec, SceneFile};
 use std::path::PathBuf;
 
 pub const VIDEO_ABOUT: &str = "Renders a camera path (dolly: out to 8× the scene's distance and back; orbit: \
@@ -47,6 +48,10 @@ pub struct VideoArgs {
     /// camera, docs/EVALUATION.md; fixed in the world along the path).
     #[arg(long, default_value = "scene")]
     pub light: LightChoice,
+    /// Geometry samples per pixel of the methods, 1 or 4 (4× MSAA, against the silhouette's aliasing; the
+    /// reference and the stochastic baselines jitter over the pixel instead) [default: the scene's render.msaa].
+    #[arg(long)]
+    pub msaa: Option<u32>,
     /// Frames per second of the videos.
     #[arg(long, default_value_t = 24)]
     pub fps: u32,
@@ -62,8 +67,13 @@ pub struct VideoArgs {
 }
 
 pub fn run(a: VideoArgs) -> Result<()> {
+    let mut scene = SceneFile::load(&a.scene).map_err(anyhow::Error::msg)?;
+    if let Some(m) = a.msaa {
+        scene.render.msaa = one_of("--msaa", m, &RenderSpec::MSAA).map_err(anyhow::Error::msg)?;
+    }
     let spec = VideoSpec {
-        scene: a.scene,
+        scene_path: a.scene,
+        scene,
         path: a.path,
         frames: a.frames,
         size: a.size,
