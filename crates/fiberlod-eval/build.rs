@@ -1,6 +1,7 @@
 //! Fingerprints the sources that decide `fiberlod eval`'s cells — the
 //! library, the scenes crate, the GPU crate with its shaders, and
-//! `src/eval/run.rs`, `spec.rs`, `store.rs` and `src/metrics.rs` — as
+//! `src/eval/run.rs`, `spec.rs`, `store.rs`, `src/metrics.rs` and the
+//! temporal section's `src/temporal.rs`, `video.rs`, `video_study.rs` — as
 //! `FIBERLOD_CELLS_DIGEST` (FNV-1a 64 over each file's path and bytes, in
 //! path order), so that eval refuses to resume a run that other code began.
 
@@ -32,6 +33,9 @@ fn main() {
         manifest.join("src/eval/spec.rs"),
         manifest.join("src/eval/store.rs"),
         manifest.join("src/metrics.rs"),
+        manifest.join("src/temporal.rs"),
+        manifest.join("src/video.rs"),
+        manifest.join("src/video_study.rs"),
     ];
     let mut files = Vec::new();
     for root in &roots {

@@ -684,6 +684,7 @@ fn all_options(tmp: &Tmp) -> Vec<(String, Option<char>, String)> {
         "render",
         "bench",
         "eval",
+        "video",
     ];
     let mut out = Vec::new();
     for sub in subcommands {

@@ -142,6 +142,12 @@ const SWEEP: &[&str] = &[
     "32",
     "--frames",
     "1",
+    "--temporal-frames",
+    "3",
+    "--temporal-size",
+    "32x18",
+    "--temporal-spp",
+    "8",
     "-o",
     "eval",
 ];
@@ -216,6 +222,16 @@ fn eval_report_resume_and_browser_check() {
             }
         }
     }
+    // The temporal section: dress and plane-persp × front, back × dolly, orbit.
+    assert!(md.contains("## Temporal stability") && md.contains("### dress_back_dolly"), "{md}");
+    let runs = std::fs::read_dir(dir.join("temporal")).unwrap().count();
+    assert_eq!(runs, 8, "temporal runs");
+    let t: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("temporal/plane-persp_front_orbit/temporal.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!((t["frames"].as_u64(), t["reference_spp"].as_u64(), t["msaa"].as_u64()), (Some(3), Some(8), Some(4)));
+    assert_eq!(t["sequences"].as_array().unwrap().len(), 1 + 5 + 4, "reference, five methods, four stochastic");
     let sheets = std::fs::read_dir(dir.join("sheets")).unwrap().count();
     assert_eq!(sheets, 2 + 3 * 2, "one sheet per plane-ortho configuration and per mesh scene × lighting");
     // The filtering claim on plane-ortho, with margin for the test's sizes.
@@ -269,6 +285,17 @@ fn eval_report_resume_and_browser_check() {
     // filled it once the browser lands on its fragment. (Headless
     // Chromium's --screenshot of any URL with a fragment is blank, a plain
     // static page's included, so the DOM is checked instead.)
+    // The temporal section's eight videos decode, and those in view play
+    // (Chromium pauses muted autoplay videos out of view).
+    let url = format!("file://{}#temporal", page.display());
+    let out = run_chromium_url(&tmp.path("profile"), &url, &["--dump-dom"], Duration::from_secs(120));
+    let dom = text(&out.stdout);
+    assert!(dom.contains("data-status=\"ok\""), "#temporal: the page reported errors");
+    let videos = dom.matches("<video class=\"temporal\"").count();
+    let decoded = dom.matches("data-decoded=\"1\"").count();
+    let playing = dom.matches("data-playing=\"1\"").count();
+    assert_eq!((videos, decoded), (8, 8), "temporal videos in the DOM, and decoded");
+    assert!(playing >= 1, "no temporal video played");
     for (fragment, needle) in [
         ("viewer", "<select id=\"v-scene\"><option>"),
         ("plots", "<svg"),
@@ -308,6 +335,8 @@ const TINY: &[&str] = &[
     "32x24",
     "--frames",
     "1",
+    "--temporal-frames",
+    "0",
 ];
 
 /// Two runs with the same parameters give the same numbers (frame times

@@ -32,7 +32,7 @@
 use fiberlod::image::Image;
 use fiberlod::metrics::{check_pair, mean_square, mse};
 use fiberlod::Result;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One sequence's scores, accumulated a frame at a time.
 #[derive(Clone, Debug, Default)]
@@ -50,7 +50,7 @@ pub struct Sequence {
 }
 
 /// The finished scores of one sequence.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Scores {
     /// Frames scored.
     pub frames: usize,
@@ -166,7 +166,7 @@ pub fn interior(reference: &Image) -> Vec<bool> {
 
 /// The reference's own floors, from its per-frame standard error images
 /// and means: what an exact method would score against it.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct NoiseFloor {
     /// `mean_t mean_px σ_t² / mean_t mean_px R_t²`: the relative MSE floor.
     pub rel_mse: f64,

@@ -25,11 +25,11 @@ use fiberlod_scene::texture::SceneTexture;
 use fiberlod_wgpu::bake_texture::{GpuBake, Layout};
 use fiberlod_wgpu::passes::mesh::{Frame, Kernel, MeshRenderer};
 use fiberlod_wgpu::Gpu;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Which light the video uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum LightChoice {
     /// The scene file's lights.
@@ -80,12 +80,12 @@ pub struct VideoSpec {
 }
 
 /// One sequence's row of the report.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SequenceReport {
     /// `reference`, a method id, or `ss<N>` for stochastic supersampling.
     pub name: String,
     /// `reference`, `method` or `stochastic`.
-    pub kind: &'static str,
+    pub kind: String,
     /// Samples per pixel (the reference and the stochastic baselines).
     pub spp: Option<u32>,
     /// Its video, relative to the output folder.
@@ -99,7 +99,7 @@ pub struct SequenceReport {
 }
 
 /// `temporal.json`.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct VideoReport {
     pub command: String,
     pub scene: String,
@@ -264,7 +264,7 @@ pub fn run(spec: &VideoSpec) -> Result<VideoReport, String> {
             SequenceReport {
                 video: video_name(&t.name),
                 name: t.name,
-                kind: t.kind,
+                kind: t.kind.into(),
                 spp: t.spp,
                 flicker_above_floor: above,
                 scores,
@@ -466,7 +466,7 @@ pub fn markdown(r: &VideoReport) -> String {
         } else {
             (format!("{:.3e}", q.flicker_above_floor), format!("{:.3e}", q.scores.flicker_inside))
         };
-        let name = match q.kind {
+        let name = match q.kind.as_str() {
             "reference" => format!("reference ({} spp)", r.reference_spp),
             "stochastic" => format!("stochastic {} spp", q.spp.unwrap_or(0)),
             _ => q.name.clone(),

@@ -102,6 +102,16 @@ pub struct EvalArgs {
     /// (render.swing_nodes; docs/MATH.md §5.6): better at grazing back light, about +65 % on vmf's lavapipe frame.
     #[arg(long, default_value_t = false, action = clap::ArgAction::Set)]
     pub swing_nodes: bool,
+    /// The temporal section (`fiberlod video` on the dress and plane-persp, front- and back-lit, dolly and
+    /// orbit): frames per path, 0 for none [default: 32; --quick: 8].
+    #[arg(long)]
+    pub temporal_frames: Option<u32>,
+    /// The temporal section's frame size WxH [default: 320x180; --quick: 96x54].
+    #[arg(long, value_parser = parse_size)]
+    pub temporal_size: Option<(u32, u32)>,
+    /// The temporal section's reference samples per pixel [default: 256; --quick: 32].
+    #[arg(long)]
+    pub temporal_spp: Option<u32>,
     /// index.html embeds the images as data URIs while their files total at most this many MB, else links
     /// them (a report option: it does not enter params.json, and changing it recomputes nothing).
     #[arg(long, default_value_t = report::EMBED_MB)]
@@ -132,6 +142,9 @@ pub fn run(a: EvalArgs) -> Result<()> {
         mip_ssaa: a.mip_ssaa,
         frame_aware: a.frame_aware,
         swing_nodes: a.swing_nodes,
+        temporal_frames: a.temporal_frames,
+        temporal_size: a.temporal_size,
+        temporal_spp: a.temporal_spp,
         embed_mb: a.embed_mb,
         fresh: a.fresh,
     })

@@ -6,6 +6,7 @@ use super::store::{Layout, RefRecord};
 use crate::output::{create_dir, write_file};
 use crate::plot::{esc, text_width, Canvas, Plot, Series, XTicks};
 use crate::record::{self, level_label, Record as Row, SummaryRow, Table};
+use crate::video_study::{self, VideoReport};
 use fiberlod::image::save_rgb8_png;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -58,12 +59,14 @@ pub fn devices(rows: &[Row]) -> Vec<String> {
 }
 
 /// Writes every output; returns the Markdown summary for the terminal.
+#[allow(clippy::too_many_arguments)]
 pub fn write(
     spec: &EvalSpec,
     lay: &Layout,
     groups: &[Group],
     rows: &[Row],
     refs: &[RefRecord],
+    temporal: &[(String, VideoReport)],
     device: &str,
     embed_mb: f64,
 ) -> Result<String, String> {
@@ -112,11 +115,13 @@ pub fn write(
     } else {
         device.to_string()
     };
-    let md = format!("{}{summary_md}{}", md_header(spec, &command, &device_text, &clock), rows_markdown(rows));
+    let temporal_md = temporal_markdown(temporal);
+    let md =
+        format!("{}{summary_md}{temporal_md}{}", md_header(spec, &command, &device_text, &clock), rows_markdown(rows));
     write_file(&dir.join("results.md"), &md)?;
     let sheets = write_sheets(spec, lay, groups)?;
     let plots = write_plots(spec, dir, groups, rows, &summary)?;
-    let html = index_html(spec, lay, &command, device, rows, refs, &sheets, &plots, &summary_md, embed_mb)?;
+    let html = index_html(spec, lay, &command, device, rows, refs, &sheets, &plots, &summary_md, temporal, embed_mb)?;
     write_file(&dir.join("index.html"), html)?;
     Ok(summary_md)
 }
@@ -472,6 +477,7 @@ fn index_html(
     sheets: &[(String, String)],
     plots: &[(String, String, String)],
     summary_md: &str,
+    temporal: &[(String, VideoReport)],
     embed_mb: f64,
 ) -> Result<String, String> {
     let dir = &lay.dir;
@@ -536,7 +542,7 @@ Images are {} (all images together {:.1} MB).</p>",
         total as f64 / 1e6
     );
     let _ = writeln!(h, "<details><summary>Parameters (params.json)</summary><pre>{}</pre></details>", esc(&spec_json));
-    h += "<nav><a href=\"#viewer\">Compare images</a> · <a href=\"#plots\">Plots</a> · <a href=\"#sheets\">Figure sheets</a> · <a href=\"#summary\">Summary</a> · <a href=\"#table\">All cells</a></nav>\n";
+    h += "<nav><a href=\"#viewer\">Compare images</a> · <a href=\"#plots\">Plots</a> · <a href=\"#sheets\">Figure sheets</a> · <a href=\"#summary\">Summary</a> · <a href=\"#temporal\">Temporal stability</a> · <a href=\"#table\">All cells</a></nav>\n";
     h += VIEWER;
     h += "<h2 id=\"plots\">Relative MSE against level</h2>\n<div class=\"plots\">\n";
     for (title, svg, png) in plots {
@@ -557,6 +563,7 @@ Images are {} (all images together {:.1} MB).</p>",
         );
     }
     let _ = writeln!(h, "<h2 id=\"summary\">Summary</h2>\n{}", markdown_html(summary_md));
+    h += &temporal_html(dir, temporal, embed)?;
     h += "<h2 id=\"table\">All cells</h2>\n<p>Click a header to sort, a row to open it in the comparison above. <input id=\"filter\" placeholder=\"filter, e.g. dress back\"></p>\n<table id=\"cells\"><thead></thead><tbody></tbody></table>\n";
     let _ = writeln!(
         h,
@@ -566,6 +573,80 @@ Images are {} (all images together {:.1} MB).</p>",
     );
     h += SCRIPT;
     h += "</body></html>\n";
+    Ok(h)
+}
+
+/// The temporal section of `results.md`: per run, its table.
+fn temporal_markdown(temporal: &[(String, VideoReport)]) -> String {
+    if temporal.is_empty() {
+        return String::new();
+    }
+    let mut s = String::from(
+        "\n## Temporal stability\n\n`fiberlod video` per scene, light and camera path (docs/EVALUATION.md, \
+         \"Temporal stability\"); videos and frames in temporal/<id>/.\n\n",
+    );
+    for (id, r) in temporal {
+        let _ = writeln!(s, "### {id}\n");
+        let md = video_study::markdown(r);
+        // The run's table and notes, without its own title and command.
+        let body: Vec<&str> = md.lines().skip_while(|l| !l.starts_with('|')).collect();
+        let _ = writeln!(
+            s,
+            "{} frames at {}×{}, reference {} spp, the methods at {}× MSAA.\n\n{}\n",
+            r.frames,
+            r.size[0],
+            r.size[1],
+            r.reference_spp,
+            r.msaa,
+            body.join("\n")
+        );
+    }
+    s
+}
+
+/// The temporal section of `index.html`: per run, the side-by-side video
+/// (HTML5, muted, looping), its table and its flicker plot.
+fn temporal_html(dir: &Path, temporal: &[(String, VideoReport)], embed: bool) -> Result<String, String> {
+    let mut h = String::from("<h2 id=\"temporal\">Temporal stability</h2>\n");
+    if temporal.is_empty() {
+        h += "<p>Not run (<code>--temporal-frames 0</code>).</p>\n";
+        return Ok(h);
+    }
+    h += "<p>Each camera path rendered for every method, a per-frame reference and stochastic supersampling; \
+flicker is the relative MSE of the frame-to-frame change against the reference's (docs/EVALUATION.md). \
+Videos play from <code>temporal/</code> beside this page.</p>\n";
+    for (id, r) in temporal {
+        let video = format!("temporal/{id}/{}", r.side_by_side);
+        let mime = if video.ends_with(".mp4") { "video/mp4" } else { "image/apng" };
+        let _ = writeln!(h, "<h3 id=\"temporal-{0}\">{0}</h3>", esc(id));
+        if mime == "video/mp4" {
+            let _ = writeln!(
+                h,
+                "<video class=\"temporal\" data-run=\"{}\" controls autoplay muted loop playsinline><source src=\"{}\" \
+type=\"{mime}\"></video>",
+                esc(id),
+                esc(&video)
+            );
+        } else {
+            let _ = writeln!(h, "<img class=\"temporal\" alt=\"{0}\" src=\"{1}\">", esc(id), esc(&video));
+        }
+        let md = video_study::markdown(r);
+        let table: Vec<&str> = md.lines().filter(|l| l.starts_with('|')).collect();
+        h += &markdown_html(&table.join("\n"));
+        let _ = writeln!(
+            h,
+            "<figure><img alt=\"flicker of {0}\" src=\"{1}\"><figcaption>flicker per frame step, {0}</figcaption></figure>",
+            esc(id),
+            src(dir, &format!("temporal/{id}/flicker.png"), embed)?
+        );
+    }
+    // Each video marks itself once it has decoded a frame and once it
+    // plays (the browser test reads both; browsers pause muted autoplay
+    // videos that are out of view, so only those in view play).
+    h += "<script>document.querySelectorAll('video.temporal').forEach(function(v){\
+v.addEventListener('loadeddata',function(){v.setAttribute('data-decoded','1');});\
+if(v.readyState>=2)v.setAttribute('data-decoded','1');\
+v.addEventListener('timeupdate',function(){if(v.currentTime>0)v.setAttribute('data-playing','1');});});</script>\n";
     Ok(h)
 }
 

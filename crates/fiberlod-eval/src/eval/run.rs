@@ -7,11 +7,13 @@ use super::store::{prepare_folder, read_json, reference_seed, write_atomic, Layo
 use super::Row;
 use crate::metrics;
 use crate::output::progress;
+use crate::video_study::{self, LightChoice, VideoReport, VideoSpec};
 use fiberlod::bake::{Bake, BakeOptions};
 use fiberlod::filter::Method;
 use fiberlod::image::Image;
 use fiberlod::ortho::{self, OrthoView};
 use fiberlod::reference;
+use fiberlod_scene::camera_path::CameraPath;
 use fiberlod_scene::scene_file::{Camera, Light, SceneFile};
 use fiberlod_scene::texture::load_map;
 use fiberlod_wgpu::bake_texture::GpuBake;
@@ -20,6 +22,7 @@ use fiberlod_wgpu::passes::ortho::OrthoRenderer;
 use fiberlod_wgpu::timing::{Clock, FrameTimes};
 use fiberlod_wgpu::Gpu;
 use glam::Vec3;
+use std::path::PathBuf;
 
 /// What no method can get below against a supersampled reference: its
 /// noise, and the MIP footprint's difference from the pixel box.
@@ -123,8 +126,8 @@ struct SceneGpu {
     mesh: Option<(MeshRenderer, MeshRenderer)>,
 }
 
-fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result<SceneGpu, String> {
-    let seed = spec.seed;
+/// Shipped scene `id` with the run's render settings.
+fn eval_scene(id: &str, spec: &EvalSpec) -> Result<SceneFile, String> {
     let text = SCENES.iter().find(|s| s.0 == id).expect("validated scene").1;
     let mut scene = SceneFile::parse(text).map_err(|e| format!("scenes/{id}.toml: {e}"))?;
     scene.render.taps = spec.taps;
@@ -136,6 +139,12 @@ fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result
     scene.render.ssaa = spec.ssaa;
     scene.render.frame_aware = spec.frame_aware;
     scene.render.swing_nodes = spec.swing_nodes;
+    Ok(scene)
+}
+
+fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result<SceneGpu, String> {
+    let seed = spec.seed;
+    let scene = eval_scene(id, spec)?;
     // eval bakes every method itself, with the bake options it is defined on.
     let source = scene
         .texture
@@ -273,8 +282,9 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
             all.join("; ")
         );
     }
+    let temporal = run_temporal(&spec, &lay)?;
     crate::outln!("computed in {:.1} s; writing the report", t0.elapsed().as_secs_f64());
-    let summary = report::write(&spec, &lay, &groups, &rows, &refs, &device, a.embed_mb)?;
+    let summary = report::write(&spec, &lay, &groups, &rows, &refs, &temporal, &device, a.embed_mb)?;
     crate::outln!("{summary}");
     crate::outln!(
         "wrote results.json, results.csv, results.md, sheets/, plots/, index.html and per-cell images to {}",
@@ -284,6 +294,62 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
     crate::outln!("finished in {}m{:02}s", s / 60, s % 60);
     Ok(())
 }
+
+/// The scenes of the temporal section, where the run has them.
+pub const TEMPORAL_SCENES: [&str; 2] = ["dress", "plane-persp"];
+
+/// The temporal section (docs/EVALUATION.md, "Temporal stability"): `fiberlod
+/// video` of [`TEMPORAL_SCENES`] × front, back × dolly, orbit into
+/// `temporal/<scene>_<light>_<path>/`, each skipped where its
+/// `temporal.json` is already there (the folder's parameters are checked
+/// as a whole by `params.json`). Returns each run's id and report.
+fn run_temporal(spec: &EvalSpec, lay: &Layout) -> Result<Vec<(String, VideoReport)>, String> {
+    let mut out = Vec::new();
+    if spec.temporal_frames == 0 {
+        return Ok(out);
+    }
+    for scene_id in TEMPORAL_SCENES.iter().filter(|s| spec.scenes.iter().any(|x| x == *s)) {
+        for light in [LightChoice::Front, LightChoice::Back] {
+            for path in CameraPath::ALL {
+                let lname = if light == LightChoice::Back { "back" } else { "front" };
+                let id = format!("{scene_id}_{lname}_{}", path.name());
+                let dir = lay.dir.join("temporal").join(&id);
+                let json = dir.join("temporal.json");
+                if let Some(r) = read_json::<VideoReport>(&json) {
+                    out.push((id, r));
+                    continue;
+                }
+                crate::outln!(
+                    "temporal: {id} ({} frames at {}×{})",
+                    spec.temporal_frames,
+                    spec.temporal_size[0],
+                    spec.temporal_size[1]
+                );
+                let vs = VideoSpec {
+                    scene_path: PathBuf::from(format!("scenes/{scene_id}.toml")),
+                    scene: eval_scene(scene_id, spec)?,
+                    path,
+                    frames: spec.temporal_frames,
+                    size: (spec.temporal_size[0], spec.temporal_size[1]),
+                    methods: spec.method_list(),
+                    spp: spec.temporal_spp,
+                    stochastic: STOCHASTIC_SPP.to_vec(),
+                    light,
+                    fps: 24,
+                    seed: spec.seed,
+                    ppd: spec.ppd,
+                    output: dir,
+                    command: format!("fiberlod eval (temporal section, {id})"),
+                };
+                out.push((id, video_study::run(&vs)?));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The stochastic supersampling baselines' samples per pixel.
+pub const STOCHASTIC_SPP: [u32; 4] = [1, 4, 16, 64];
 
 #[allow(clippy::too_many_arguments)]
 fn run_group(

@@ -85,6 +85,17 @@ pub struct EvalSpec {
     #[serde(default)]
     pub swing_nodes: bool,
     pub ppd: f32,
+    /// The temporal section: frames of each camera path (dress and
+    /// plane-persp × front and back × dolly and orbit; `fiberlod video`);
+    /// 0 for none.
+    #[serde(default)]
+    pub temporal_frames: u32,
+    /// The temporal section's frame size.
+    #[serde(default)]
+    pub temporal_size: [u32; 2],
+    /// The temporal section's reference samples per pixel.
+    #[serde(default)]
+    pub temporal_spp: u32,
     pub reference_kernels: Vec<String>,
     /// `scene:FNV-1a 64 of its TOML`, so an edited scene file is noticed.
     pub scene_digests: Vec<String>,
@@ -139,6 +150,12 @@ pub struct EvalArgs {
     pub frame_aware: bool,
     /// vmf's swing nodes on the mesh scenes.
     pub swing_nodes: bool,
+    /// Frames of each temporal run (0: none).
+    pub temporal_frames: Option<u32>,
+    /// Frame size of the temporal runs.
+    pub temporal_size: Option<(u32, u32)>,
+    /// Reference samples per pixel of the temporal runs.
+    pub temporal_spp: Option<u32>,
     /// index.html embeds images while their files total at most this many MB.
     pub embed_mb: f64,
     /// Discard the records in the output folder first.
@@ -224,6 +241,16 @@ impl EvalSpec {
         if frames == 0 || frames > 1000 {
             return Err(format!("--frames {frames}: use 1..=1000"));
         }
+        let temporal_frames = a.temporal_frames.unwrap_or(if quick { 8 } else { 32 });
+        if temporal_frames == 1 || temporal_frames > 10_000 {
+            return Err(format!("--temporal-frames {temporal_frames}: use 0 (none) or 2..=10000"));
+        }
+        let temporal_size = a.temporal_size.unwrap_or(if quick { (96, 54) } else { (320, 180) });
+        RenderSpec::check_size(temporal_size, ssaa).map_err(|e| format!("--temporal-{e}"))?;
+        let temporal_spp = a.temporal_spp.unwrap_or(if quick { 32 } else { 256 });
+        if !(2..=1 << 16).contains(&temporal_spp) {
+            return Err(format!("--temporal-spp {temporal_spp}: use 2..=65536 (the standard error needs two samples)"));
+        }
         let lists: [(&str, Vec<String>); 5] = [
             ("--scenes", scenes.clone()),
             ("--methods", methods.clone()),
@@ -265,6 +292,9 @@ impl EvalSpec {
             frame_aware: a.frame_aware,
             swing_nodes: a.swing_nodes,
             ppd: metrics::DEFAULT_PPD,
+            temporal_frames,
+            temporal_size: [temporal_size.0, temporal_size.1],
+            temporal_spp,
             reference_kernels: REFERENCE_KERNELS.iter().map(|k| k.name().to_string()).collect(),
             scene_digests,
             version: env!("CARGO_PKG_VERSION").into(),

@@ -127,7 +127,7 @@ pub(super) fn prepare_folder(spec: &EvalSpec, lay: &Layout, fresh: bool) -> Resu
     let lock = FolderLock::acquire(dir)?;
     let params = dir.join("params.json");
     if fresh {
-        for sub in ["cells", "images", "sheets", "plots"] {
+        for sub in ["cells", "images", "sheets", "plots", "temporal"] {
             let p = dir.join(sub);
             if p.exists() {
                 std::fs::remove_dir_all(&p).map_err(|e| format!("--fresh: {}: {e}", p.display()))?;
