@@ -41,9 +41,9 @@ pub struct VideoArgs {
     #[arg(long, default_value_t = 256)]
     pub spp: u32,
     /// Stochastic supersampling baselines: samples per pixel, comma-separated, fresh samples every frame
-    /// (`--stochastic ''` for none).
-    #[arg(long, value_delimiter = ',', default_value = "1,4,16,64")]
-    pub stochastic: Vec<u32>,
+    /// (`none` for none).
+    #[arg(long, value_parser = parse_spp_list, default_value = "1,4,16,64")]
+    pub stochastic: SppList,
     /// Light: scene (the scene file's lights), front or back (the evaluation's directional light of the scene's
     /// camera, docs/EVALUATION.md; fixed in the world along the path).
     #[arg(long, default_value = "scene")]
@@ -79,7 +79,7 @@ pub fn run(a: VideoArgs) -> Result<()> {
         size: a.size,
         methods: a.methods,
         spp: a.spp,
-        stochastic: a.stochastic,
+        stochastic: a.stochastic.0,
         light: a.light,
         fps: a.fps,
         seed: a.seed,
@@ -96,4 +96,18 @@ pub fn run(a: VideoArgs) -> Result<()> {
         report.side_by_side
     );
     Ok(())
+}
+
+/// `--stochastic`'s samples-per-pixel list.
+#[derive(Clone, Debug)]
+pub struct SppList(Vec<u32>);
+
+fn parse_spp_list(s: &str) -> Result<SppList, String> {
+    if s.is_empty() || s == "none" {
+        return Ok(SppList(Vec::new()));
+    }
+    s.split(',')
+        .map(|v| v.trim().parse::<u32>().map_err(|_| format!("'{v}' is not a sample count (or use none)")))
+        .collect::<Result<_, _>>()
+        .map(SppList)
 }
