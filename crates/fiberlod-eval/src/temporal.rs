@@ -1,7 +1,7 @@
-//! Temporal stability of a moving image (docs/EVALUATION.md, "Temporal
-//! stability"): per-frame error against a per-frame reference, and the
-//! **flicker** of a sequence, how much its frame-to-frame change differs
-//! from the reference's.
+//! Temporal stability of a moving image
+//! (docs/EVALUATION.md, "Temporal stability"): per-frame error against a
+//! per-frame reference, and the **flicker** of a sequence, how much its
+//! frame-to-frame change differs from the reference's.
 //!
 //! With `X_t` the method's frames, `R_t` the reference's and `Δ` the step
 //! from one frame to the next (the last frame stepping to the first, as the
