@@ -804,6 +804,8 @@ fn video_writes_videos_frames_and_the_temporal_table() {
     // Bad input.
     let bad = ["video", scene, "--frames", "1", "-o", "w"];
     assert_error(&tmp.run(&bad), &bad, &["--frames 1", "two frames"]);
+    let bad = ["video", scene, "--methods", "vmf,naive,vmf", "-o", "w"];
+    assert_error(&tmp.run(&bad), &bad, &["--methods", "'vmf' is listed twice"]);
     let bad = ["video", scene, "--path", "spiral", "-o", "w"];
     assert_error(&tmp.run(&bad), &bad, &["spiral", "dolly or orbit"]);
     std::fs::create_dir(tmp.path("mine")).unwrap();

@@ -312,6 +312,12 @@ fn check_spec(spec: &VideoSpec) -> Result<(), String> {
     if let Some(n) = spec.stochastic.iter().find(|&&n| !(1..=1 << 16).contains(&n)) {
         return Err(format!("--stochastic {n}: use 1..=65536 samples per pixel"));
     }
+    if let Some((_, m)) = spec.methods.iter().enumerate().find(|(i, m)| spec.methods[..*i].contains(m)) {
+        return Err(format!("--methods: '{m}' is listed twice"));
+    }
+    if let Some((_, n)) = spec.stochastic.iter().enumerate().find(|(i, n)| spec.stochastic[..*i].contains(n)) {
+        return Err(format!("--stochastic: {n} is listed twice"));
+    }
     if !(1..=240).contains(&spec.fps) {
         return Err(format!("--fps {}: use 1..=240", spec.fps));
     }
