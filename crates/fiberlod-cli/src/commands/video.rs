@@ -18,7 +18,7 @@ folder: one video per sequence and a side-by-side video (H.264 MP4 through ffmpe
 animated PNG), every frame as PNG (frames/<sequence>/), temporal.json and temporal.md (per sequence the mean \
 per-frame relative MSE and ꟻLIP against the reference, and the flicker: the relative MSE of the frame-to-frame \
 change against the reference's, docs/EVALUATION.md) and flicker.svg/.png (flicker against time). The folder is \
-written whole or not at all.\n\nExample: fiberlod video scenes/dress.toml --path dolly --frames 48 -o dress-dolly";
+written whole or not at all.\n\nExample: fiberlod video scenes/dress.toml --path dolly --light back -o dress-dolly (the dress: 5 min on lavapipe)";
 
 #[derive(Args)]
 pub struct VideoArgs {
@@ -29,10 +29,10 @@ pub struct VideoArgs {
     #[arg(long, default_value = "dolly")]
     pub path: CameraPath,
     /// Frames along the path; it loops, so the last frame steps back to the first.
-    #[arg(long, default_value_t = 48)]
+    #[arg(long, default_value_t = 32)]
     pub frames: u32,
     /// Frame size WxH.
-    #[arg(long, value_parser = parse_size, default_value = "480x270")]
+    #[arg(long, value_parser = parse_size, default_value = "320x180")]
     pub size: (u32, u32),
     /// Methods, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "naive,toksvig,moments,vmf-paper,vmf")]
@@ -48,10 +48,10 @@ pub struct VideoArgs {
     /// camera, docs/EVALUATION.md; fixed in the world along the path).
     #[arg(long, default_value = "scene")]
     pub light: LightChoice,
-    /// Geometry samples per pixel of the methods, 1 or 4 (4× MSAA, against the silhouette's aliasing; the
-    /// reference and the stochastic baselines jitter over the pixel instead) [default: the scene's render.msaa].
-    #[arg(long)]
-    pub msaa: Option<u32>,
+    /// Geometry samples per pixel of the methods, 1 or 4 (4× MSAA, against the silhouette's aliasing, as eval
+    /// uses; the reference and the stochastic baselines jitter over the pixel instead).
+    #[arg(long, default_value_t = 4)]
+    pub msaa: u32,
     /// Frames per second of the videos.
     #[arg(long, default_value_t = 24)]
     pub fps: u32,
@@ -68,9 +68,7 @@ pub struct VideoArgs {
 
 pub fn run(a: VideoArgs) -> Result<()> {
     let mut scene = SceneFile::load(&a.scene).map_err(anyhow::Error::msg)?;
-    if let Some(m) = a.msaa {
-        scene.render.msaa = one_of("--msaa", m, &RenderSpec::MSAA).map_err(anyhow::Error::msg)?;
-    }
+    scene.render.msaa = one_of("--msaa", a.msaa, &RenderSpec::MSAA).map_err(anyhow::Error::msg)?;
     let spec = VideoSpec {
         scene_path: a.scene,
         scene,
