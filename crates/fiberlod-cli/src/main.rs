@@ -55,6 +55,10 @@ enum Command {
     /// videos, frames, and per-frame error and flicker.
     #[command(long_about = commands::video::VIDEO_ABOUT)]
     Video(commands::video::VideoArgs),
+    /// An interactive viewer: orbit, methods, a split view against the progressive reference, overlays, the
+    /// material and render settings, timings, screenshots; scripted runs for tests.
+    #[command(long_about = commands::view::VIEW_ABOUT)]
+    View(commands::view::ViewArgs),
 }
 
 fn main() -> ExitCode {
@@ -83,6 +87,7 @@ fn main() -> ExitCode {
         Command::Render(a) => commands::render::run(a),
         Command::Bench(a) => commands::bench::run(a),
         Command::Video(a) => commands::video::run(a),
+        Command::View(a) => commands::view::run(a),
         Command::Eval(a) => commands::eval::run(a),
     };
     match result {

@@ -239,7 +239,7 @@ pub fn run(a: BenchArgs) -> Res {
         Layout::Compact => Layout::Full,
     };
     for m in Method::ALL {
-        let b = texture.bake_for(m, scene.texture.k)?;
+        let b = texture.bake_for(m, &scene.texture)?;
         let layout = a.layout.unwrap_or(Layout::default_for(m, &b));
         bakes.push(GpuBake::with_layout(&gpu, &b, a.storage, layout).map_err(gpu_err)?);
         layouts.push(format!("{m} {layout}"));

@@ -157,7 +157,7 @@ pub fn run(spec: &VideoSpec) -> Result<VideoReport, String> {
     // level 0 only, from vmf's.
     let mut bakes = Vec::new();
     for &m in spec.methods.iter().chain(std::iter::once(&Method::Vmf)) {
-        let bake = texture.bake_for(m, scene.texture.k)?;
+        let bake = texture.bake_for(m, &scene.texture)?;
         let layout = Layout::default_for(m, &bake);
         bakes.push(GpuBake::with_layout(&gpu, &bake, Default::default(), layout).map_err(|e| e.to_string())?);
     }

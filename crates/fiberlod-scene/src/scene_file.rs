@@ -4,7 +4,7 @@
 
 use fiberlod::bsdf::{Params, Preset};
 use glam::Vec3;
-use serde::{Deserialize, Deserializer};
+use serde::{Deserialize, Deserializer, Serialize};
 use std::path::Path;
 
 /// The largest coordinate, length or light strength a scene may give: far
@@ -20,7 +20,7 @@ fn exact<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usize>(d: D) -
     v.try_into().map_err(|_| serde::de::Error::custom(format!("expected {N} values, found {n}")))
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneFile {
     pub mesh: MeshSpec,
@@ -37,7 +37,7 @@ pub struct SceneFile {
     pub base: std::path::PathBuf,
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum MeshSpec {
     /// A `size × size` plane facing +z.
@@ -51,7 +51,7 @@ pub enum MeshSpec {
     File { path: String },
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Camera {
     Perspective {
@@ -74,7 +74,7 @@ pub enum Camera {
     },
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Light {
     /// `towards`: the direction towards the light (wi).
@@ -92,7 +92,7 @@ pub enum Light {
 
 /// A preset, optionally with some of its parameters replaced (angles in
 /// degrees, albedos as one grey value or RGB).
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Material {
     #[serde(default)]
@@ -107,7 +107,7 @@ pub struct Material {
     pub a_d: Option<Albedo>,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(untagged)]
 pub enum Albedo {
     Grey(f32),
@@ -175,7 +175,7 @@ impl Material {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Texture {
     /// A .png/.exr tangent map or `builtin:knit|plain|twill|satin`, baked
@@ -190,13 +190,18 @@ pub struct Texture {
     pub tiles: f32,
     #[serde(default = "default_k")]
     pub k: usize,
+    /// How a map is clustered when baked: `adaptive` (k-means directions)
+    /// or `fixed` (Fibonacci cells); unset, each method's own
+    /// (`Method::bake_options`: fixed for vmf-paper, adaptive otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clusters: Option<fiberlod::bake::ClusterMode>,
 }
 
 fn default_k() -> usize {
     16
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RenderSpec {
     pub method: String,
@@ -296,11 +301,30 @@ impl Default for RenderSpec {
 }
 
 impl SceneFile {
+    /// A scene file (TOML), or the JSON sidecar of a `fiberlod view`
+    /// screenshot, whose `scene` object is a scene file's tables.
     pub fn load(path: &Path) -> Result<SceneFile, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let mut s = Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        let json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        let parsed = if json { Self::parse_sidecar(&text) } else { Self::parse(&text) };
+        let mut s = parsed.map_err(|e| format!("{}: {e}", path.display()))?;
         s.base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Ok(s)
+    }
+
+    /// The scene of a screenshot's JSON sidecar (its `scene` object).
+    pub fn parse_sidecar(text: &str) -> Result<SceneFile, String> {
+        let v: serde_json::Value = serde_json::from_str(text).map_err(|e| format!("not JSON: {e}"))?;
+        let scene = v.get("scene").ok_or("no `scene` object: not a fiberlod view screenshot's sidecar")?;
+        let s: SceneFile = serde_json::from_value(scene.clone()).map_err(|e| format!("scene: {e}"))?;
+        s.validate().map_err(|e| format!("scene: {e}"))?;
+        Ok(s)
+    }
+
+    /// The scene as a scene file's TOML text (what [`SceneFile::parse`]
+    /// reads back to the same scene, `base` aside).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scene file serialises")
     }
 
     /// Parses and checks ranges; errors name the field.
@@ -530,6 +554,28 @@ irradiance = 1.0
 map = "builtin:knit"
 tiles = 16
 "#;
+
+    /// Every shipped scene, written back as TOML or inside a screenshot's
+    /// JSON sidecar, reads back as the same scene; a sidecar without a
+    /// scene, or with a bad field, is refused by name.
+    #[test]
+    fn scenes_round_trip_through_toml_and_sidecars() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+        for name in ["dress", "plane-ortho", "plane-persp", "tablecloth"] {
+            let mut s = SceneFile::load(&dir.join(format!("{name}.toml"))).unwrap();
+            s.texture.clusters = Some(fiberlod::bake::ClusterMode::Fixed);
+            s.base = Default::default();
+            assert_eq!(SceneFile::parse(&s.to_toml()).unwrap(), s, "{name} through TOML");
+            let sidecar = serde_json::json!({ "scene": s, "method": "vmf" }).to_string();
+            assert_eq!(SceneFile::parse_sidecar(&sidecar).unwrap(), s, "{name} through JSON");
+        }
+        let e = SceneFile::parse_sidecar(r#"{"method": "vmf"}"#).unwrap_err();
+        assert!(e.contains("no `scene` object"), "{e}");
+        let mut v: serde_json::Value = serde_json::json!({ "scene": SceneFile::parse(GOOD).unwrap() });
+        v["scene"]["texture"]["k"] = serde_json::json!(0);
+        let e = SceneFile::parse_sidecar(&v.to_string()).unwrap_err();
+        assert!(e.contains("texture.k = 0"), "{e}");
+    }
 
     /// The scene files shipped in `scenes/` parse and validate.
     #[test]

@@ -2,7 +2,7 @@
 //! built-in pattern), baked for each method on load, or a `.flbake` file,
 //! which every method shades as baked.
 
-use crate::scene_file::SceneFile;
+use crate::scene_file::{SceneFile, Texture};
 use fiberlod::bake::file as bakefile;
 use fiberlod::texture::{generate, Pattern, PatternParams};
 use fiberlod::{Bake, Method, TangentMap};
@@ -62,13 +62,18 @@ impl SceneTexture {
     }
 
     /// The bake `method` shades: the map baked with the method's options
-    /// ([`Method::bake_options`]) at K = `k`, or the file's bake (borrowed,
+    /// ([`Method::bake_options`]) at K = `texture.k`, clustered as
+    /// `texture.clusters` says where it says, or the file's bake (borrowed,
     /// not copied).
-    pub fn bake_for(&self, method: Method, k: usize) -> Result<Cow<'_, Bake>, String> {
+    pub fn bake_for(&self, method: Method, texture: &Texture) -> Result<Cow<'_, Bake>, String> {
         match self {
             SceneTexture::Bake(b) => Ok(Cow::Borrowed(b)),
             SceneTexture::Map(map) => {
-                Bake::new(map, method.bake_options(k, 1)).map(Cow::Owned).map_err(|e| format!("texture: {e}"))
+                let mut options = method.bake_options(texture.k, 1);
+                if let Some(mode) = texture.clusters {
+                    options.mode = mode;
+                }
+                Bake::new(map, options).map(Cow::Owned).map_err(|e| format!("texture: {e}"))
             }
         }
     }

@@ -81,6 +81,8 @@ pub struct Gpu {
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
     pub info: wgpu::AdapterInfo,
+    /// The adapter, for what a window's surface supports on it.
+    pub adapter: wgpu::Adapter,
 }
 
 impl Gpu {
@@ -94,14 +96,27 @@ impl Gpu {
     /// [`Gpu::new`] on the given backends only (`None`: wgpu's default,
     /// from the environment).
     pub fn with_backends(backends: Option<wgpu::Backends>) -> Result<Gpu, GpuError> {
-        quiet_runtime_dir();
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
         if let Some(b) = backends {
             desc.backends = b;
         }
-        let instance = wgpu::Instance::new(desc);
+        Gpu::open(&Gpu::instance(desc), None)
+    }
+
+    /// An instance made from `desc` (a window's one carries its display
+    /// handle), with the loader's runtime folder made quiet first.
+    pub fn instance(desc: wgpu::InstanceDescriptor) -> wgpu::Instance {
+        quiet_runtime_dir();
+        wgpu::Instance::new(desc)
+    }
+
+    /// The default adapter of `instance` that can present to `surface` (a
+    /// window's), or to none, opened with the features and limits every
+    /// pass needs.
+    pub fn open(instance: &wgpu::Instance, surface: Option<&wgpu::Surface<'_>>) -> Result<Gpu, GpuError> {
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::HighPerformance,
+            compatible_surface: surface,
             ..Default::default()
         }))
         .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
@@ -123,7 +138,7 @@ impl Gpu {
             ..Default::default()
         }))
         .map_err(|e| GpuError::Device { adapter: info.name.clone(), msg: e.to_string() })?;
-        Ok(Gpu { device, queue, info })
+        Ok(Gpu { device, queue, info, adapter })
     }
 
     /// A CPU implementation such as lavapipe / llvmpipe.

@@ -24,7 +24,9 @@ const PASS_MODULES: &[(&str, &str)] = &[
     ("mesh_common", include_str!("passes/mesh_common.wgsl")),
     ("scene", include_str!("passes/mesh.wgsl")),
     ("reference", include_str!("passes/reference.wgsl")),
+    ("display", include_str!("passes/display.wgsl")),
     ("tonemap", include_str!("passes/tonemap.wgsl")),
+    ("composite", include_str!("passes/composite.wgsl")),
     ("accumulate", include_str!("passes/accumulate.wgsl")),
     ("ssaa", include_str!("passes/ssaa.wgsl")),
 ];
@@ -306,20 +308,25 @@ pub fn colour_target_with(
 /// [`MSAA_TARGET`] format), waits, and returns the linear image.
 pub fn finish_and_read(gpu: &Gpu, enc: wgpu::CommandEncoder, target: &wgpu::Texture) -> Result<Image, GpuError> {
     let mut img = Image::new(target.width(), target.height());
-    if target.format() == MSAA_TARGET {
-        let bytes = finish_and_read_bytes(gpu, enc, target, 8)?;
-        let texels: Vec<[half::f16; 4]> = bytemuck::pod_collect_to_vec(&bytes);
-        for (o, p) in img.data.iter_mut().zip(texels) {
-            *o = Vec3::new(p[0].to_f32(), p[1].to_f32(), p[2].to_f32());
-        }
-    } else {
-        let bytes = finish_and_read_bytes(gpu, enc, target, 16)?;
-        let texels: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
-        for (o, p) in img.data.iter_mut().zip(texels) {
-            *o = Vec3::new(p[0], p[1], p[2]);
-        }
+    for (o, p) in img.data.iter_mut().zip(finish_and_read_texels(gpu, enc, target)?) {
+        *o = Vec3::new(p[0], p[1], p[2]);
     }
     Ok(img)
+}
+
+/// [`finish_and_read`] with all four channels, row-major, top row first.
+pub fn finish_and_read_texels(
+    gpu: &Gpu,
+    enc: wgpu::CommandEncoder,
+    target: &wgpu::Texture,
+) -> Result<Vec<[f32; 4]>, GpuError> {
+    Ok(if target.format() == MSAA_TARGET {
+        let bytes = finish_and_read_bytes(gpu, enc, target, 8)?;
+        let texels: Vec<[half::f16; 4]> = bytemuck::pod_collect_to_vec(&bytes);
+        texels.iter().map(|p| p.map(half::f16::to_f32)).collect()
+    } else {
+        bytemuck::pod_collect_to_vec(&finish_and_read_bytes(gpu, enc, target, 16)?)
+    })
 }
 
 /// Submits `enc` after appending a copy of `target`, whose texels are

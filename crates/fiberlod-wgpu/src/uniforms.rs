@@ -131,6 +131,52 @@ gpu_struct! {
     }
 }
 
+gpu_struct! {
+    /// The viewer's composite pass's uniforms (`passes/composite.wgsl`).
+    pub struct CompositeUniforms {
+        /// The exposure that multiplies the linear values.
+        pub exposure: f32,
+        /// The divider's x in view pixels (at or beyond the width: no split).
+        pub split: f32,
+        /// What the left side shows (`Overlay::id`).
+        pub overlay: u32,
+        /// What the right side shows: `RIGHT_METHOD` or `RIGHT_REFERENCE`.
+        pub right_kind: u32,
+        /// The view's size in pixels.
+        pub view: [u32; 2],
+        /// The left input's size.
+        pub left_size: [u32; 2],
+        /// The right input's size.
+        pub right_size: [u32; 2],
+        /// The overlay input's size.
+        pub overlay_size: [u32; 2],
+        /// The overlay value shown at the top of its colour map.
+        pub overlay_max: f32,
+        /// Padding.
+        pub _pad0: f32,
+        /// Padding.
+        pub _pad1: [f32; 2],
+    }
+}
+
+/// The ids and sizes `composite.wgsl` shares with `passes::composite`.
+pub const COMPOSITE_CONSTANTS: &[(&str, u32)] = &[
+    ("OVERLAY_NONE", 0),
+    ("OVERLAY_FLIP", 1),
+    ("OVERLAY_LOD", 2),
+    ("OVERLAY_CLUSTERS", 3),
+    ("RIGHT_METHOD", 0),
+    ("RIGHT_REFERENCE", 1),
+    ("LUT_SIZE", crate::passes::composite::LUT_SIZE as u32),
+    ("LUT_MAGMA", 0),
+    ("LUT_TURBO", 1),
+];
+
+/// The value of composite constant `name`.
+pub fn composite_constant(name: &str) -> u32 {
+    COMPOSITE_CONSTANTS.iter().find(|(n, _)| *n == name).map(|(_, v)| *v).expect("a composite constant")
+}
+
 /// The `uniforms` module: every struct above, in dependency order.
 pub fn wgsl() -> String {
     let mut s = String::from(
@@ -144,9 +190,13 @@ pub fn wgsl() -> String {
         SsaaUniforms::wgsl_declaration(),
         AccUniforms::wgsl_declaration(),
         HarnessUniforms::wgsl_declaration(),
+        CompositeUniforms::wgsl_declaration(),
     ] {
         s += &decl;
         s += "\n";
+    }
+    for (name, v) in COMPOSITE_CONSTANTS {
+        s += &format!("const {name}: u32 = {v}u;\n");
     }
     s
 }
@@ -170,5 +220,21 @@ mod tests {
         check_layout::<SsaaUniforms>(&module).unwrap();
         check_layout::<AccUniforms>(&module).unwrap();
         check_layout::<HarnessUniforms>(&module).unwrap();
+        check_layout::<CompositeUniforms>(&module).unwrap();
+    }
+
+    /// The composite pass's ids are the Rust ones, as the shader reads them.
+    #[test]
+    fn composite_constants_reach_the_shader() {
+        let src = crate::pass::compose("composite").unwrap();
+        let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&src)));
+        for (name, v) in COMPOSITE_CONSTANTS {
+            let c = module.constants.iter().find(|(_, c)| c.name.as_deref().is_some_and(|n| n.starts_with(name)));
+            let (_, c) = c.unwrap_or_else(|| panic!("{name} is not declared"));
+            match module.global_expressions[c.init] {
+                naga::Expression::Literal(naga::Literal::U32(x)) => assert_eq!(x, *v, "{name}"),
+                ref e => panic!("{name}: {e:?}"),
+            }
+        }
     }
 }

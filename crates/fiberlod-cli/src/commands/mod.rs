@@ -12,3 +12,4 @@ pub mod render;
 pub mod render_ortho;
 pub mod sweep;
 pub mod video;
+pub mod view;

@@ -64,6 +64,10 @@ pub struct SceneRenderArgs {
     /// vmf-paper and vmf, full for the baselines and for maps under 4×4].
     #[arg(long)]
     pub layout: Option<fiberlod_wgpu::bake_texture::Layout>,
+    /// The PNG's exposure (linear scale before the sRGB encoding) [default: from the image, as docs/MATH.md §8
+    /// says; a `fiberlod view` sidecar's `reproduce` line gives the view's].
+    #[arg(long)]
+    pub exposure: Option<f32>,
     /// Output linear EXR; a tonemapped PNG is written beside it.
     #[arg(short, long, default_value = "render.exr")]
     pub output: PathBuf,
@@ -104,10 +108,13 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
     if a.output.extension().is_none_or(|e| !e.eq_ignore_ascii_case("exr")) {
         bail!("{}: the output must be an .exr file (a .png is written beside it)", a.output.display());
     }
+    if let Some(e) = a.exposure {
+        fiberlod::image::check_exposure(e).map_err(|err| format!("--exposure: {err}")).msg()?;
+    }
     prepare_output(&a.output)?;
     // The reference reads only level 0 of a bake; any bake will do.
     let texture = SceneTexture::load(&a.scene, &scene).msg()?;
-    let bake = texture.bake_for(method.unwrap_or(Method::Vmf), scene.texture.k).msg()?;
+    let bake = texture.bake_for(method.unwrap_or(Method::Vmf), &scene.texture).msg()?;
     let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display())).msg()?;
     let gpu = Gpu::new()?;
     fiberlod_eval::outln!("GPU: {gpu}");
@@ -132,7 +139,7 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
     let ms = t0.elapsed().as_secs_f64() * 1e3;
     // The PNG goes through the GPU's tonemapping pass (the twin of `Image::to_srgb8`).
     let png = a.output.with_extension("png");
-    let exposure = metrics::exposure_for(&img);
+    let exposure = a.exposure.unwrap_or_else(|| metrics::exposure_for(&img));
     let ldr = fiberlod_wgpu::passes::tonemap::Tonemapper::new(&gpu).and_then(|t| t.run(&gpu, &img, exposure))?;
     // The EXR, its PNG and the reference's standard error: all or none.
     let mut out = Batch::new();

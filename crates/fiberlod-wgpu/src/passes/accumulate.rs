@@ -76,6 +76,11 @@ impl Accumulation {
         cp.dispatch_workgroups(w.div_ceil(8), h.div_ceil(8), 1);
     }
 
+    /// The running mean and squared deviations (`vec4<f32>` per pixel).
+    pub fn buffers(&self) -> (&wgpu::Buffer, &wgpu::Buffer) {
+        (&self.mean, &self.m2)
+    }
+
     /// The mean of `n` samples and the standard error of that mean,
     /// `√(var / n)` with the sample variance.
     pub fn read(&self, gpu: &Gpu, n: u32) -> Result<(Image, Image), GpuError> {

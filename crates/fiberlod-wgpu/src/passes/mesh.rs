@@ -150,6 +150,28 @@ impl MeshRenderer {
         self.draw(gpu, frame, method_id(frame, method)?)
     }
 
+    /// [`MeshRenderer::render`] into a texture that stays on the device,
+    /// timed as [`timing::time_once`] times it (GPU timestamps around the
+    /// frame's passes where the device has them, else fenced): the frame
+    /// and its milliseconds.
+    pub fn render_texture(&self, gpu: &Gpu, frame: &Frame, method: Method) -> Result<(Drawn, f64), GpuError> {
+        let p = self.prepare(gpu, frame, method_id(frame, method)?)?;
+        let ms = timing::time_once(gpu, timing::Clock::of(gpu), |qs| self.encode(gpu, &p, qs))?;
+        Ok((Drawn(p), ms))
+    }
+
+    /// What `method`'s shader does per pixel, drawn instead of radiance
+    /// (`mesh.wgsl`'s COUNT): `(layers fetched, coverage, mean LoD over the
+    /// footprint taps, clusters read)`, each pixel's values times its
+    /// coverage (divide by `.y`). The clusters read are those with weight in
+    /// a tap (vmf-paper, vmf), averaged over the taps; 0 for the other
+    /// methods. Timed as [`MeshRenderer::render_texture`].
+    pub fn diagnostics_texture(&self, gpu: &Gpu, frame: &Frame, method: Method) -> Result<(Drawn, f64), GpuError> {
+        let p = self.prepare_counting(gpu, frame, method_id(frame, method)?, true)?;
+        let ms = timing::time_once(gpu, timing::Clock::of(gpu), |qs| self.encode(gpu, &p, qs))?;
+        Ok((Drawn(p), ms))
+    }
+
     /// The supersampled reference (MATH.md §7) over `kernel`: `spp`
     /// passes whose sample points are stratified on a ⌈√spp⌉² grid (one
     /// seeded random point per stratum, strata taken in a seeded order),
@@ -170,49 +192,40 @@ impl MeshRenderer {
         kernel: Kernel,
         mut progress: impl FnMut(u32, u32),
     ) -> Result<(Image, Image), GpuError> {
-        let (w, h) = frame.size;
-        let m = (spp as f64).sqrt().ceil().max(1.0) as u32;
+        let mut p = self.progressive(gpu, frame, spp, seed, kernel)?;
+        while p.passes() < spp {
+            // Wait now and then, so progress means finished passes.
+            let n = 16 - p.passes() % 16;
+            p.step(gpu, self, n.min(spp - p.passes()))?;
+            progress(p.passes(), spp);
+        }
+        p.read(gpu)
+    }
+
+    /// A supersampled reference that accumulates a few passes at a time
+    /// ([`Progressive::step`]), as a viewer draws it while the camera
+    /// rests: [`MeshRenderer::supersample`]'s sample pattern, whose strata
+    /// are laid out for `planned` passes (more may follow; any count up to
+    /// `planned` covers them evenly).
+    pub fn progressive(
+        &self,
+        gpu: &Gpu,
+        frame: &Frame,
+        planned: u32,
+        seed: u64,
+        kernel: Kernel,
+    ) -> Result<Progressive, GpuError> {
+        let m = (planned.max(1) as f64).sqrt().ceil().max(1.0) as u32;
         let mut rng = fiberlod::rng::SplitMix64::new(seed ^ 0xF1BE_5EED);
-        let mut next = move || rng.next_f64();
         // A seeded permutation of the strata, so any spp ≤ m² covers them evenly.
         let mut strata: Vec<u32> = (0..m * m).collect();
         for i in (1..strata.len()).rev() {
-            strata.swap(i, (next() * (i + 1) as f64) as usize % (i + 1));
+            strata.swap(i, (rng.next_f64() * (i + 1) as f64) as usize % (i + 1));
         }
-        let mut p = self.prepare(gpu, frame, kernel as u32)?;
-        let acc = Accumulation::new(gpu, once(&self.accumulate, || Accumulation::pipeline(gpu))?, p.frame());
-        let fail = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
-        for s in 0..spp {
-            let cell = strata[(s % (m * m)) as usize];
-            let (sx, sy) = (((cell % m) as f64 + next()) / m as f64, ((cell / m) as f64 + next()) / m as f64);
-            match kernel {
-                // Pixel offsets to clip units (clip y points up).
-                Kernel::Pixel => {
-                    p.uniforms.jitter = [(2.0 * (sx - 0.5) / w as f64) as f32, (-2.0 * (sy - 0.5) / h as f64) as f32]
-                }
-                // xi.w picks the footprint tap: in turn over the passes for a
-                // fixed count, at random where each pixel takes its own.
-                Kernel::Mip => {
-                    let taps = frame.scene.render.taps;
-                    let w = if frame.scene.render.anisotropy > 1 {
-                        next()
-                    } else {
-                        ((s % taps) as f64 + 0.5) / taps as f64
-                    };
-                    p.uniforms.xi = [sx as f32, sy as f32, next() as f32, w as f32]
-                }
-            }
-            gpu.queue.write_buffer(&p.ubuf, 0, bytemuck::bytes_of(&p.uniforms));
-            let mut enc = self.encode(gpu, &p, None);
-            acc.add(gpu, &mut enc, s + 1);
-            gpu.queue.submit([enc.finish()]);
-            // Wait now and then, so progress means finished passes.
-            if s % 16 == 15 || s + 1 == spp {
-                gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| fail(&e))?;
-            }
-            progress(s + 1, spp);
-        }
-        acc.read(gpu, spp)
+        let prepared = self.prepare(gpu, frame, kernel as u32)?;
+        let acc = Accumulation::new(gpu, once(&self.accumulate, || Accumulation::pipeline(gpu))?, prepared.frame());
+        let (taps, aniso) = (frame.scene.render.taps, frame.scene.render.anisotropy);
+        Ok(Progressive { prepared, acc, rng, strata, m, kernel, taps, aniso, passes: 0 })
     }
 
     /// The texture layers `method`'s shader fetches for `frame`, counted
@@ -446,6 +459,118 @@ impl Prepared {
     /// The finished frame: `target`, or its resolve.
     fn frame(&self) -> &wgpu::Texture {
         self.resolve.as_ref().map_or(&self.target, Resolve::frame)
+    }
+}
+
+/// A reference being accumulated pass by pass ([`MeshRenderer::progressive`]).
+pub struct Progressive {
+    prepared: Prepared,
+    acc: Accumulation,
+    rng: fiberlod::rng::SplitMix64,
+    strata: Vec<u32>,
+    m: u32,
+    kernel: Kernel,
+    taps: u32,
+    aniso: u16,
+    passes: u32,
+}
+
+impl Progressive {
+    /// Renders and accumulates `n` more passes, then waits for the device.
+    pub fn step(&mut self, gpu: &Gpu, renderer: &MeshRenderer, n: u32) -> Result<(), GpuError> {
+        self.step_with(gpu, renderer, n, false).map(|_| ())
+    }
+
+    /// [`Progressive::step`], each pass timed as
+    /// [`MeshRenderer::render_texture`] is: the milliseconds of the `n`
+    /// passes' draws (not their accumulation), summed.
+    pub fn step_timed(&mut self, gpu: &Gpu, renderer: &MeshRenderer, n: u32) -> Result<f64, GpuError> {
+        self.step_with(gpu, renderer, n, true)
+    }
+
+    fn step_with(&mut self, gpu: &Gpu, renderer: &MeshRenderer, n: u32, timed: bool) -> Result<f64, GpuError> {
+        let clock = timing::Clock::of(gpu);
+        let mut ms = 0.0;
+        let (w, h) = (self.prepared.frame().width() as f64, self.prepared.frame().height() as f64);
+        let m = self.m;
+        for _ in 0..n {
+            let s = self.passes;
+            let cell = self.strata[(s % (m * m)) as usize];
+            let (sx, sy) = (
+                ((cell % m) as f64 + self.rng.next_f64()) / m as f64,
+                ((cell / m) as f64 + self.rng.next_f64()) / m as f64,
+            );
+            let p = &mut self.prepared;
+            match self.kernel {
+                // Pixel offsets to clip units (clip y points up).
+                Kernel::Pixel => p.uniforms.jitter = [(2.0 * (sx - 0.5) / w) as f32, (-2.0 * (sy - 0.5) / h) as f32],
+                // xi.w picks the footprint tap: in turn over the passes for a
+                // fixed count, at random where each pixel takes its own.
+                Kernel::Mip => {
+                    // The tap's number is drawn before the level's, as always.
+                    let t = if self.aniso > 1 {
+                        self.rng.next_f64()
+                    } else {
+                        ((s % self.taps) as f64 + 0.5) / self.taps as f64
+                    };
+                    let z = self.rng.next_f64();
+                    p.uniforms.xi = [sx as f32, sy as f32, z as f32, t as f32]
+                }
+            }
+            gpu.queue.write_buffer(&p.ubuf, 0, bytemuck::bytes_of(&p.uniforms));
+            if timed {
+                ms += timing::time_once(gpu, clock, |qs| renderer.encode(gpu, p, qs))?;
+                let mut enc = gpu.device.create_command_encoder(&Default::default());
+                self.acc.add(gpu, &mut enc, s + 1);
+                gpu.queue.submit([enc.finish()]);
+            } else {
+                let mut enc = renderer.encode(gpu, p, None);
+                self.acc.add(gpu, &mut enc, s + 1);
+                gpu.queue.submit([enc.finish()]);
+            }
+            self.passes += 1;
+        }
+        gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Readback(e.to_string()))?;
+        Ok(ms)
+    }
+
+    /// Passes accumulated so far (samples per pixel).
+    pub fn passes(&self) -> u32 {
+        self.passes
+    }
+
+    /// The running mean and squared deviations, `vec4<f32>` per pixel,
+    /// row-major, for a pass that reads them in place.
+    pub fn buffers(&self) -> (&wgpu::Buffer, &wgpu::Buffer) {
+        self.acc.buffers()
+    }
+
+    /// The mean so far and its standard error ([`Accumulation::read`]).
+    pub fn read(&self, gpu: &Gpu) -> Result<(Image, Image), GpuError> {
+        self.acc.read(gpu, self.passes)
+    }
+}
+
+/// One frame drawn into a texture on the device, not read back
+/// ([`MeshRenderer::render_texture`]).
+pub struct Drawn(Prepared);
+
+impl Drawn {
+    /// The frame: linear radiance in [`pass::TARGET`], or with
+    /// [`MeshRenderer::diagnostics_texture`] the fetch count, coverage, LoD
+    /// and clusters read per pixel.
+    pub fn texture(&self) -> &wgpu::Texture {
+        self.0.frame()
+    }
+
+    /// The frame read back: linear radiance.
+    pub fn read(&self, gpu: &Gpu) -> Result<Image, GpuError> {
+        pass::finish_and_read(gpu, gpu.device.create_command_encoder(&Default::default()), self.texture())
+    }
+
+    /// The frame read back with all four channels, row-major, top row first.
+    pub fn read_texels(&self, gpu: &Gpu) -> Result<Vec<[f32; 4]>, GpuError> {
+        pass::finish_and_read_texels(gpu, gpu.device.create_command_encoder(&Default::default()), self.texture())
     }
 }
 
@@ -683,16 +808,28 @@ mod tests {
             let got = mr.layers_per_pixel(&gpu, &frame, m).unwrap();
             assert_eq!(got.pixels, f64::from(px * px), "the plane fills the view");
             let got = got.per_pixel;
+            let diagnostics = mr.diagnostics_texture(&gpu, &frame, m).unwrap().0.read_texels(&gpu).unwrap();
             let mut st = fiberlod::bake::Stats::default();
-            let mut want = 0.0;
+            let (mut want, mut clusters_got, mut clusters_want) = (0.0, 0.0, 0.0);
             for y in 0..px {
                 for x in 0..px {
                     let (u, v) = view.uv(x, y, 64);
                     bake.sample(u, v, l, fiberlod::bake::Channels::ALL, &mut st);
                     want += f64::from(layers_fetched(m, 16, &st, layout, l));
+                    // The overlays' LoD and clusters read (the image's rows run down, world y up).
+                    let d = diagnostics[((px - 1 - y) * px + x) as usize];
+                    assert!((d[2] - l).abs() < 1e-3, "{m}: LoD {} at ({x}, {y}), CPU {l}", d[2]);
+                    clusters_got += f64::from(d[3]);
+                    if matches!(m, Method::Vmf | Method::VmfPaper) {
+                        clusters_want += st.clusters.iter().filter(|c| c[3] > 0.0).count() as f64;
+                    }
                 }
             }
             want /= f64::from(px * px);
+            let n = f64::from(px * px);
+            let (clusters_got, clusters_want) = (clusters_got / n, clusters_want / n);
+            eprintln!("{layout} layout, {m}: {clusters_got:.3} clusters read per pixel, {clusters_want:.3} by the CPU");
+            assert!((clusters_got - clusters_want).abs() <= 5e-3 * clusters_want.max(1.0), "{m}");
             eprintln!("{layout} layout, LoD {l}, {m}: {got:.3} layers per pixel counted by the shader, {want:.3} by its CPU twin");
             if m == Method::Vmf {
                 assert!((got - want).abs() <= 5e-3 * want && want >= 16.0, "{m}: {got} vs {want}");

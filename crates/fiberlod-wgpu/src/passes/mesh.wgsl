@@ -14,9 +14,12 @@ override K: u32 = 16u;
 override FRAME: u32 = 1u;
 // vmf's swing nodes: `filter::SWING_SIGMAS` when `render.swing_nodes`, 0 (compiled out) otherwise.
 override SWING: f32 = 0.0;
-// `fiberlod bench`'s fetch count: 1 makes the fragment write, instead of
-// radiance, `(layers fetched, 1, 0)`: every `stat` call this fragment made,
-// over all its taps and clusters (0, the default, compiles the count out).
+// `fiberlod bench`'s fetch count and the viewer's overlays: 1 makes the
+// fragment write, instead of radiance, `(layers fetched, 1, mean LoD, clusters
+// read)`: every `stat` call this fragment made over all its taps and
+// clusters, the taps' mean LoD, and the clusters with weight per tap
+// (vmf-paper, vmf; 0 otherwise), averaged over the taps (0, the default,
+// compiles the count out).
 override COUNT: u32 = 0u;
 
 // The bake's layout (`GpuBake::layout`): 0 every level is in `stats`; 1
@@ -25,6 +28,8 @@ override COUNT: u32 = 0u;
 override COMPACT: u32 = 0u;
 
 var<private> fetched: u32 = 0u;
+// The clusters with weight that `shade` read, over all taps (COUNT).
+var<private> clusters_read: u32 = 0u;
 
 // One layer of the statistics over the footprint (tap): one trilinear
 // fetch. In the compact layout the levels start at DENSE_FROM, and between
@@ -154,11 +159,14 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     }
     let n = tap_count(fp);
     var out = vec3<f32>(0.0);
+    var lod = 0.0;
     for (var s = 0u; s < n; s++) {
-        out += shade(tap(fp, s, n), sp, in, to_local, wo);
+        let t = tap(fp, s, n);
+        lod += t.lod;
+        out += shade(t, sp, in, to_local, wo);
     }
     if (COUNT != 0u) {
-        return vec4<f32>(f32(fetched), 1.0, 0.0, 1.0);
+        return vec4<f32>(f32(fetched), 1.0, lod / f32(n), f32(clusters_read) / f32(n));
     }
     return vec4<f32>(out / f32(n), 1.0);
 }
@@ -235,6 +243,7 @@ fn shade(fp: Footprint, sp: FrameSpread, in: VsOut, to_local: mat3x3<f32>, wo: v
             if (raw.w <= 0.0) {
                 continue;
             }
+            clusters_read += 1u;
             let cl = turned_mean(sp, raw);
             var ca = vec4<f32>(0.0);
             var cb = vec2<f32>(0.0);

@@ -1,9 +1,9 @@
 // #import uniforms
+// #import display
 
 // The tonemapping pass: linear HDR to 8-bit sRGB display values, the GPU
-// twin of `fiberlod::image::tonemap` (exposure, clamp to [0, 1],
-// the sRGB OETF; NaN becomes 0). It writes a unorm target, whose
-// conversion rounds to nearest as `quantise8` does.
+// twin of `fiberlod::image::tonemap` (`display`'s encoding). It writes a
+// unorm target, whose conversion rounds to nearest as `quantise8` does.
 
 @group(0) @binding(0) var<uniform> tu: ToneUniforms;
 @group(0) @binding(1) var hdr: texture_2d<f32>;
@@ -14,27 +14,8 @@ fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
     return vec4<f32>(p * 2.0 - 1.0, 0.0, 1.0);
 }
 
-fn linear_to_srgb(x: f32) -> f32 {
-    if (x <= 0.0031308) {
-        return 12.92 * x;
-    }
-    if (x == 1.0) {
-        return 1.0;
-    }
-    return 1.055 * pow(x, 1.0 / 2.4) - 0.055;
-}
-
-fn tonemap_channel(x: f32) -> f32 {
-    let y = x * tu.exposure;
-    // NaN compares unequal to itself; the CPU twin maps it to 0.
-    if (!(y == y)) {
-        return 0.0;
-    }
-    return linear_to_srgb(clamp(y, 0.0, 1.0));
-}
-
 @fragment
 fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let v = textureLoad(hdr, vec2<i32>(pos.xy), 0).rgb;
-    return vec4<f32>(tonemap_channel(v.r), tonemap_channel(v.g), tonemap_channel(v.b), 1.0);
+    return vec4<f32>(tonemap_rgb(v, tu.exposure), 1.0);
 }

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 pub const K_MAX: usize = 64;
 
 /// How the K cluster directions are chosen (MATH.md §4).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ClusterMode {
     /// A spherical Fibonacci set, fixed, as in the paper.

@@ -1,0 +1,691 @@
+//! The viewer's core, without a window: the scene as the panel and the
+//! camera have it, its bakes (rebaked in the background when K or the
+//! cluster mode changes, the old bake drawn meanwhile), the methods and the
+//! progressive reference drawn on the GPU, the overlays, and the composite
+//! a window shows. [`crate::app`] puts it in a window; tests drive it
+//! headless.
+
+use crate::orbit::Orbit;
+use crate::source::Source;
+use fiberlod::bake::ClusterMode;
+use fiberlod::image::Image;
+use fiberlod::{Bake, Method};
+use fiberlod_scene::mesh::Mesh;
+use fiberlod_scene::scene_file::{RenderSpec, SceneFile};
+use fiberlod_scene::texture::SceneTexture;
+use fiberlod_wgpu::bake_texture::{GpuBake, Layout};
+use fiberlod_wgpu::passes::composite::{self, Compositor, Inputs, Overlay, Right, LUT_SIZE, VIEW_FORMAT};
+use fiberlod_wgpu::passes::mesh::{Drawn, Frame, Kernel, MeshRenderer, Progressive};
+use fiberlod_wgpu::timing::Clock;
+use fiberlod_wgpu::{Gpu, GpuError};
+use std::collections::HashMap;
+use std::sync::mpsc;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// The right side of a split view.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// No split: the left method fills the view.
+    None,
+    /// A second method.
+    Method(Method),
+    /// The progressive reference (the `pixel` kernel: what a camera sees).
+    Reference,
+}
+
+/// What the panel and the keys set, besides the scene itself.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// The method on the left (the whole view without a split).
+    pub left: Method,
+    pub right: Side,
+    /// The divider's place, as a fraction of the view's width.
+    pub split: f32,
+    pub overlay: Overlay,
+    /// The exposure; `None` takes it from the first full frame of each
+    /// scene (as `fiberlod render`'s PNG takes it from its image).
+    pub exposure: Option<f32>,
+}
+
+impl Settings {
+    /// The scene's method alone, no overlay.
+    pub fn of(scene: &SceneFile) -> Settings {
+        Settings {
+            left: scene.render.method.parse().unwrap_or(Method::Vmf),
+            right: Side::None,
+            split: 0.5,
+            overlay: Overlay::None,
+            exposure: None,
+        }
+    }
+
+    /// The two sides swapped (a reference cannot go on the left, so with
+    /// one on the right the method moves nowhere).
+    pub fn swap(&mut self) {
+        if let Side::Method(m) = self.right {
+            self.right = Side::Method(self.left);
+            self.left = m;
+        }
+    }
+}
+
+/// Which bake a method shades: the map clustered at K with a mode and
+/// with or without second moments (vmf-paper's bakes have none).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct BakeKey {
+    k: usize,
+    mode: ClusterMode,
+    covariance: bool,
+}
+
+/// A bake being made on another thread.
+struct Job {
+    key: BakeKey,
+    started: Instant,
+    expected: Duration,
+    done: mpsc::Receiver<Result<Bake, String>>,
+}
+
+/// Milliseconds of each of the last frame's passes.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Timings {
+    pub left_ms: f64,
+    pub right_ms: f64,
+    pub overlay_ms: f64,
+    /// The reference passes drawn this frame, their total.
+    pub reference_ms: f64,
+    /// The composite and its upload, fenced.
+    pub composite_ms: f64,
+    /// How the passes were timed.
+    pub clock: Option<Clock>,
+}
+
+impl Timings {
+    pub fn total_ms(&self) -> f64 {
+        self.left_ms + self.right_ms + self.overlay_ms + self.reference_ms + self.composite_ms
+    }
+}
+
+/// What one [`Viewer::draw`] did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Drew {
+    /// The methods were drawn at 1/`divisor` of the view's size per axis.
+    pub divisor: u32,
+    pub timings: Timings,
+}
+
+/// The progress of a background bake, for the panel's bar.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Baking {
+    pub k: usize,
+    pub mode: ClusterMode,
+    pub elapsed: Duration,
+    /// The time the last bake of this map took, scaled by K.
+    pub expected: Duration,
+}
+
+/// The reference being accumulated, and the view it belongs to.
+struct Reference {
+    key: String,
+    progressive: Progressive,
+}
+
+/// ꟻLIP of the left method against the reference, once computed.
+struct FlipMap {
+    key: String,
+    spp: u32,
+    texture: wgpu::Texture,
+    mean: f32,
+}
+
+pub struct Viewer {
+    pub source: Source,
+    /// The scene as the panel has it (its camera is the orbit's at draw time).
+    pub scene: SceneFile,
+    pub orbit: Orbit,
+    pub settings: Settings,
+    texture: Arc<SceneTexture>,
+    mesh: Mesh,
+    bakes: HashMap<BakeKey, Arc<Bake>>,
+    gpu_bakes: HashMap<(BakeKey, Layout), GpuBake>,
+    /// The bake drawn for each key asked for but not yet made.
+    fallback: HashMap<BakeKey, BakeKey>,
+    job: Option<Job>,
+    last_bake: Option<(BakeKey, Duration)>,
+    scene_pass: MeshRenderer,
+    reference_pass: MeshRenderer,
+    compositor: Compositor,
+    reference: Option<Reference>,
+    flip: Option<FlipMap>,
+    exposure: Option<(String, f32)>,
+    view: Option<wgpu::Texture>,
+    /// The drawings of the last frame, by what they show.
+    drawn: HashMap<String, Drawn>,
+    used: Vec<String>,
+    /// The key of the last full-resolution drawing of the left method.
+    left_full: Option<String>,
+    pub last: Option<Drew>,
+}
+
+/// The colour maps the composite reads: ꟻLIP's magma, then turbo.
+fn luts() -> Vec<[f32; 4]> {
+    let magma = nv_flip::magma_lut();
+    let bytes = magma.to_vec();
+    let mut out: Vec<[f32; 4]> =
+        bytes.chunks_exact(3).map(|c| [c[0] as f32 / 255.0, c[1] as f32 / 255.0, c[2] as f32 / 255.0, 1.0]).collect();
+    out.extend((0..LUT_SIZE).map(|i| {
+        let c = composite::turbo(i as f32 / (LUT_SIZE - 1) as f32);
+        [c[0], c[1], c[2], 1.0]
+    }));
+    out
+}
+
+impl Viewer {
+    /// Loads `source`'s texture and mesh and bakes the scene's method.
+    pub fn new(gpu: &Gpu, source: Source) -> Result<Viewer, String> {
+        let scene = source.scene.clone();
+        let texture = SceneTexture::load(&source.path, &scene)?;
+        let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", source.path.display()))?;
+        let settings = Settings::of(&scene);
+        let e = |e: GpuError| e.to_string();
+        let mut v = Viewer {
+            orbit: Orbit::of(&scene.camera),
+            scene,
+            source,
+            settings,
+            texture: Arc::new(texture),
+            mesh,
+            bakes: HashMap::new(),
+            gpu_bakes: HashMap::new(),
+            fallback: HashMap::new(),
+            job: None,
+            last_bake: None,
+            scene_pass: MeshRenderer::new(gpu).map_err(e)?,
+            reference_pass: MeshRenderer::reference(gpu).map_err(e)?,
+            compositor: Compositor::new(gpu, &luts()).map_err(e)?,
+            reference: None,
+            flip: None,
+            exposure: None,
+            view: None,
+            drawn: HashMap::new(),
+            used: Vec::new(),
+            left_full: None,
+            last: None,
+        };
+        // The first bake is made before the window opens.
+        let key = v.key_for(v.settings.left);
+        let t0 = Instant::now();
+        let bake = v.texture.bake_for(v.settings.left, &v.scene.texture)?.into_owned();
+        v.last_bake = Some((key, t0.elapsed()));
+        v.bakes.insert(key, Arc::new(bake));
+        Ok(v)
+    }
+
+    fn key_for(&self, method: Method) -> BakeKey {
+        let o = method.bake_options(self.scene.texture.k, 1);
+        BakeKey { k: o.k, mode: self.scene.texture.clusters.unwrap_or(o.mode), covariance: o.covariance }
+    }
+
+    /// A `.flbake` is shaded as baked: K and the cluster mode are its own.
+    pub fn is_fixed_bake(&self) -> bool {
+        matches!(*self.texture, SceneTexture::Bake(_))
+    }
+
+    /// The bake `method` is drawn with now: its own when made, else the
+    /// one drawn before, while its own is made in the background.
+    fn bake_key(&mut self, method: Method) -> BakeKey {
+        let key = self.key_for(method);
+        if self.is_fixed_bake() {
+            return *self.bakes.keys().next().expect("the file's bake");
+        }
+        if self.bakes.contains_key(&key) {
+            return key;
+        }
+        if self.job.is_none() {
+            self.start_bake(key);
+        }
+        // The bake of the same kind (vmf-paper's or the others') drawn last, else any.
+        let fallback = self.fallback.get(&key).copied().filter(|k| self.bakes.contains_key(k));
+        let fallback = fallback.unwrap_or_else(|| {
+            let same = self.bakes.keys().find(|k| k.covariance == key.covariance);
+            *same.or_else(|| self.bakes.keys().next()).expect("one bake at least")
+        });
+        self.fallback.insert(key, fallback);
+        fallback
+    }
+
+    fn start_bake(&mut self, key: BakeKey) {
+        let (tx, rx) = mpsc::channel();
+        let texture = Arc::clone(&self.texture);
+        let (method, mut tex) =
+            (if key.covariance { Method::Vmf } else { Method::VmfPaper }, self.scene.texture.clone());
+        tex.k = key.k;
+        tex.clusters = Some(key.mode);
+        std::thread::spawn(move || {
+            let _ = tx.send(texture.bake_for(method, &tex).map(|b| b.into_owned()));
+        });
+        let expected = self.last_bake.map_or(Duration::from_secs(1), |(k, d)| d.mul_f64(key.k as f64 / k.k as f64));
+        self.job = Some(Job { key, started: Instant::now(), expected, done: rx });
+    }
+
+    /// Takes a finished background bake; an error stops it and is returned
+    /// for the panel to show (the old bake stays).
+    pub fn poll_bake(&mut self) -> Result<bool, String> {
+        let Some(job) = &self.job else { return Ok(false) };
+        match job.done.try_recv() {
+            Ok(r) => {
+                let job = self.job.take().expect("a job");
+                let bake = r?;
+                self.last_bake = Some((job.key, job.started.elapsed()));
+                self.bakes.insert(job.key, Arc::new(bake));
+                Ok(true)
+            }
+            Err(mpsc::TryRecvError::Empty) => Ok(false),
+            Err(mpsc::TryRecvError::Disconnected) => {
+                self.job = None;
+                Err("the background bake stopped without a result".into())
+            }
+        }
+    }
+
+    /// The background bake in progress, if any.
+    pub fn baking(&self) -> Option<Baking> {
+        self.job.as_ref().map(|j| Baking {
+            k: j.key.k,
+            mode: j.key.mode,
+            elapsed: j.started.elapsed(),
+            expected: j.expected,
+        })
+    }
+
+    /// Waits for the background bake, if any (scripted runs and tests).
+    pub fn finish_bake(&mut self) -> Result<(), String> {
+        while self.job.is_some() {
+            if !self.poll_bake()? {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+        Ok(())
+    }
+
+    /// Uploads bake `key` in `method`'s layout, once; the key of the upload.
+    fn gpu_bake(&mut self, gpu: &Gpu, key: BakeKey, method: Method) -> Result<(BakeKey, Layout), String> {
+        let bake = Arc::clone(&self.bakes[&key]);
+        let layout = Layout::default_for(method, &bake);
+        if let std::collections::hash_map::Entry::Vacant(e) = self.gpu_bakes.entry((key, layout)) {
+            e.insert(GpuBake::with_layout(gpu, &bake, Default::default(), layout).map_err(|e| e.to_string())?);
+        }
+        Ok((key, layout))
+    }
+
+    /// The scene drawn now: the panel's, through the orbit's camera, at
+    /// `size` pixels.
+    pub fn scene_at(&self, size: (u32, u32)) -> SceneFile {
+        let mut s = self.scene.clone();
+        s.camera = self.orbit.camera();
+        s.render.size = [size.0, size.1];
+        s.render.method = self.settings.left.name().to_string();
+        s
+    }
+
+    /// What a drawing of the view depends on, less the method: when it
+    /// changes, the reference starts again.
+    fn view_key(&self, size: (u32, u32)) -> String {
+        let mut s = self.scene_at(size);
+        s.render.method.clear();
+        serde_json::to_string(&s).expect("a scene serialises")
+    }
+
+    /// `method`'s radiance (or diagnostics) of `scene`, drawn unless this
+    /// frame's or the last frame's drawings hold it: its key and the
+    /// milliseconds it took (0 when reused).
+    fn drawing(
+        &mut self,
+        gpu: &Gpu,
+        scene: &SceneFile,
+        method: Method,
+        diagnostics: bool,
+    ) -> Result<(String, f64), String> {
+        let bake_key = self.bake_key(method);
+        let mut view = scene.clone();
+        view.render.method.clear();
+        let key = format!("{}|{method}|{bake_key:?}|{diagnostics}", serde_json::to_string(&view).expect("serialises"));
+        self.used.push(key.clone());
+        if self.drawn.contains_key(&key) {
+            return Ok((key, 0.0));
+        }
+        let upload = self.gpu_bake(gpu, bake_key, method)?;
+        let size = (scene.render.size[0], scene.render.size[1]);
+        let frame = Frame { scene, mesh: &self.mesh, bake: &self.gpu_bakes[&upload], size };
+        let r = if diagnostics {
+            self.scene_pass.diagnostics_texture(gpu, &frame, method)
+        } else {
+            self.scene_pass.render_texture(gpu, &frame, method)
+        };
+        let (d, ms) = r.map_err(|e| e.to_string())?;
+        self.drawn.insert(key.clone(), d);
+        Ok((key, ms))
+    }
+
+    /// Draws the view at `size` pixels into the view texture: the methods
+    /// at 1/`divisor` of it per axis (1 at rest); at rest, `reference_ms`
+    /// of reference passes (one at least) when the reference is shown or
+    /// the ꟻLIP overlay needs it. A drawing whose inputs did not change is
+    /// reused, so a view at rest costs only its reference passes.
+    pub fn draw(&mut self, gpu: &Gpu, size: (u32, u32), divisor: u32, reference_ms: f64) -> Result<Drew, String> {
+        let divisor = divisor.max(1);
+        let small = (size.0.div_ceil(divisor).max(1), size.1.div_ceil(divisor).max(1));
+        RenderSpec::check_size(size, self.scene.render.ssaa).map_err(|e| format!("the window: {e}"))?;
+        let view_key = self.view_key(size);
+        let scene = self.scene_at(small);
+        let mut t = Timings { clock: Some(Clock::of(gpu)), ..Default::default() };
+        self.used.clear();
+
+        let (left, ms) = self.drawing(gpu, &scene, self.settings.left, false)?;
+        t.left_ms = ms;
+        if divisor == 1 {
+            self.left_full = Some(left.clone());
+        }
+        let exposure = match self.settings.exposure {
+            Some(e) => e,
+            None => self.auto_exposure(gpu, &view_key)?,
+        };
+        let right = match self.settings.right {
+            Side::Method(m) => {
+                let (k, ms) = self.drawing(gpu, &scene, m, false)?;
+                t.right_ms = ms;
+                Some(k)
+            }
+            _ => None,
+        };
+        let wants_reference = self.settings.right == Side::Reference || self.settings.overlay == Overlay::Flip;
+        if wants_reference && divisor == 1 {
+            t.reference_ms = self.accumulate(gpu, size, &view_key, reference_ms)?;
+        }
+        let reference_ready = self.reference.as_ref().is_some_and(|r| r.key == view_key && r.progressive.passes() > 0);
+        let overlay = match self.settings.overlay {
+            Overlay::Lod | Overlay::Clusters => {
+                let (k, ms) = self.drawing(gpu, &scene, self.settings.left, true)?;
+                t.overlay_ms = ms;
+                let max =
+                    if self.settings.overlay == Overlay::Lod { self.max_lod() } else { self.scene.texture.k as f32 };
+                Some((k, max))
+            }
+            Overlay::Flip if divisor == 1 && reference_ready => {
+                let t0 = Instant::now();
+                self.update_flip(gpu, &left, exposure)?;
+                t.overlay_ms = t0.elapsed().as_secs_f64() * 1e3;
+                None
+            }
+            _ => None,
+        };
+        // Only this frame's drawings are kept.
+        let used = std::mem::take(&mut self.used);
+        self.drawn.retain(|k, _| used.contains(k));
+        self.used = used;
+
+        let t0 = Instant::now();
+        let view = self.view_texture(gpu, size);
+        let left_tex = self.drawn[&left].texture();
+        let right = match (&right, self.settings.right) {
+            (Some(k), _) => Some(Right::Method(self.drawn[k].texture())),
+            (None, Side::Reference) if reference_ready && divisor == 1 => {
+                Some(Right::Reference(self.reference.as_ref().expect("ready").progressive.buffers().0))
+            }
+            // Until the reference has a pass (or while moving), its side shows the method.
+            (None, Side::Reference) => Some(Right::Method(left_tex)),
+            _ => None,
+        };
+        let flip =
+            self.flip.as_ref().filter(|f| f.key == left && divisor == 1 && self.settings.overlay == Overlay::Flip);
+        let overlay = match (&overlay, flip) {
+            (Some((k, max)), _) => Some((self.settings.overlay, self.drawn[k].texture(), *max)),
+            (None, Some(f)) => Some((Overlay::Flip, &f.texture, 1.0)),
+            _ => None,
+        };
+        let inputs = Inputs { left: left_tex, right, split: self.settings.split * size.0 as f32, overlay, exposure };
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        self.compositor.encode(gpu, &mut enc, &view, &inputs);
+        gpu.queue.submit([enc.finish()]);
+        gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| e.to_string())?;
+        t.composite_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let drew = Drew { divisor, timings: t };
+        self.last = Some(drew.clone());
+        Ok(drew)
+    }
+
+    /// The largest LoD of the bake the left method reads, for the LoD colour map.
+    pub fn max_lod(&self) -> f32 {
+        let key =
+            self.fallback.get(&self.key_for(self.settings.left)).copied().unwrap_or(self.key_for(self.settings.left));
+        self.bakes.get(&key).or_else(|| self.bakes.values().next()).map_or(1.0, |b| b.max_lod().max(1.0))
+    }
+
+    fn auto_exposure(&mut self, gpu: &Gpu, view_key: &str) -> Result<f32, String> {
+        // One exposure per scene and panel setting, not per camera: moving must not pump the image.
+        let scene_key = {
+            let mut s = self.scene.clone();
+            s.render.method.clear();
+            serde_json::to_string(&s).expect("a scene serialises")
+        };
+        if let Some((k, e)) = &self.exposure {
+            if *k == scene_key {
+                return Ok(*e);
+            }
+        }
+        let Some(d) = self.left_full.as_ref().filter(|k| k.starts_with(view_key)).and_then(|k| self.drawn.get(k))
+        else {
+            return Ok(self.exposure.as_ref().map_or(1.0, |(_, e)| *e));
+        };
+        let img = d.read(gpu).map_err(|e| e.to_string())?;
+        let e = fiberlod::metrics::exposure_for(&img);
+        self.exposure = Some((scene_key, e));
+        Ok(e)
+    }
+
+    /// The exposure in use (after the first frame).
+    pub fn exposure(&self) -> f32 {
+        self.settings.exposure.or(self.exposure.as_ref().map(|(_, e)| *e)).unwrap_or(1.0)
+    }
+
+    /// Reference passes for about `budget_ms` (one at least), restarted
+    /// when the view changed; their drawing time.
+    fn accumulate(&mut self, gpu: &Gpu, size: (u32, u32), view_key: &str, budget_ms: f64) -> Result<f64, String> {
+        if self.reference.as_ref().is_none_or(|r| r.key != view_key) {
+            self.reference = None;
+            self.flip = None;
+            let scene = self.scene_at(size);
+            // The reference reads only level 0: the left method's bake will do.
+            let key = self.bake_key(self.settings.left);
+            let upload = self.gpu_bake(gpu, key, Method::Naive)?;
+            let frame = Frame { scene: &scene, mesh: &self.mesh, bake: &self.gpu_bakes[&upload], size };
+            let p =
+                self.reference_pass.progressive(gpu, &frame, 1 << 16, 1, Kernel::Pixel).map_err(|e| e.to_string())?;
+            self.reference = Some(Reference { key: view_key.to_string(), progressive: p });
+        }
+        let r = self.reference.as_mut().expect("made above");
+        let t0 = Instant::now();
+        let mut ms = 0.0;
+        while r.progressive.passes() < 1 << 16 {
+            ms += r.progressive.step_timed(gpu, &self.reference_pass, 1).map_err(|e| e.to_string())?;
+            if t0.elapsed().as_secs_f64() * 1e3 >= budget_ms {
+                break;
+            }
+        }
+        Ok(ms)
+    }
+
+    /// The reference's passes so far (0 when none is being drawn).
+    pub fn reference_spp(&self) -> u32 {
+        self.reference.as_ref().map_or(0, |r| r.progressive.passes())
+    }
+
+    /// The reference's mean relative standard error over the pixels it
+    /// covers, read back (call it now and then, not every frame).
+    pub fn reference_error(&self, gpu: &Gpu) -> Result<Option<f64>, String> {
+        let Some(r) = &self.reference else { return Ok(None) };
+        if r.progressive.passes() < 2 {
+            return Ok(None);
+        }
+        let (mean, se) = r.progressive.read(gpu).map_err(|e| e.to_string())?;
+        let (mut s, mut n) = (0.0f64, 0usize);
+        for (m, e) in mean.data.iter().zip(&se.data) {
+            let l = m.element_sum() as f64;
+            if l > 0.0 {
+                s += e.element_sum() as f64 / l;
+                n += 1;
+            }
+        }
+        Ok((n > 0).then(|| s / n as f64))
+    }
+
+    /// Recomputes ꟻLIP of the left method against the reference when the
+    /// reference has doubled its passes since the last time (at 4, 8, 16 …).
+    fn update_flip(&mut self, gpu: &Gpu, left_key: &str, exposure: f32) -> Result<(), String> {
+        let spp = self.reference_spp();
+        let due = match &self.flip {
+            Some(f) if f.key == left_key => spp >= 2 * f.spp,
+            _ => spp >= 1,
+        };
+        if !due {
+            return Ok(());
+        }
+        let test = self.drawn[left_key].read(gpu).map_err(|e| e.to_string())?;
+        let (reference, _) =
+            self.reference.as_ref().expect("ready").progressive.read(gpu).map_err(|e| e.to_string())?;
+        let f = fiberlod_eval::metrics::flip(&test, &reference, exposure, fiberlod_eval::metrics::DEFAULT_PPD)
+            .map_err(|e| e.to_string())?;
+        let mask = fiberlod_eval::metrics::covered(&test, &reference);
+        let texels: Vec<[f32; 4]> = f.error_map.iter().map(|&e| [e, 0.0, 0.0, 1.0]).collect();
+        let texture = upload(gpu, (f.width, f.height), &texels);
+        self.flip = Some(FlipMap { key: left_key.to_string(), spp, texture, mean: f.mean_over(&mask) });
+        Ok(())
+    }
+
+    /// The ꟻLIP overlay's mean over the cloth, and the reference spp it was taken at.
+    pub fn flip_mean(&self) -> Option<(f32, u32)> {
+        self.flip.as_ref().map(|f| (f.mean, f.spp))
+    }
+
+    fn view_texture(&mut self, gpu: &Gpu, size: (u32, u32)) -> wgpu::Texture {
+        if self.view.as_ref().is_none_or(|v| (v.width(), v.height()) != size) {
+            self.view = Some(gpu.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("view"),
+                size: wgpu::Extent3d { width: size.0, height: size.1, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: VIEW_FORMAT,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            }));
+        }
+        self.view.clone().expect("made above")
+    }
+
+    /// The composited view of the last [`Viewer::draw`].
+    pub fn view(&self) -> Option<&wgpu::Texture> {
+        self.view.as_ref()
+    }
+
+    /// Copies the view onto a window's surface texture.
+    pub fn blit(
+        &self,
+        gpu: &Gpu,
+        enc: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        format: wgpu::TextureFormat,
+    ) {
+        if let Some(v) = &self.view {
+            self.compositor.blit(gpu, enc, v, target, format);
+        }
+    }
+
+    /// The view's pixels, RGB8, top row first.
+    pub fn read_view(&self, gpu: &Gpu) -> Result<(u32, u32, Vec<u8>), String> {
+        let v = self.view.as_ref().ok_or("nothing drawn yet")?;
+        let enc = gpu.device.create_command_encoder(&Default::default());
+        let rgba = fiberlod_wgpu::pass::finish_and_read_bytes(gpu, enc, v, 4).map_err(|e| e.to_string())?;
+        Ok((v.width(), v.height(), rgba.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect()))
+    }
+
+    /// The left method's last full-resolution radiance.
+    pub fn read_left(&self, gpu: &Gpu) -> Result<Image, String> {
+        let d = self.left_full.as_ref().and_then(|k| self.drawn.get(k)).ok_or("no full-resolution frame drawn yet")?;
+        d.read(gpu).map_err(|e| e.to_string())
+    }
+
+    /// Opens another source in place, keeping the settings that still apply.
+    pub fn open(&mut self, gpu: &Gpu, source: Source) -> Result<(), String> {
+        let settings = self.settings.clone();
+        *self = Viewer::new(gpu, source)?;
+        self.settings = Settings { left: self.settings.left, exposure: None, ..settings };
+        Ok(())
+    }
+}
+
+fn upload(gpu: &Gpu, size: (u32, u32), texels: &[[f32; 4]]) -> wgpu::Texture {
+    use wgpu::util::DeviceExt;
+    gpu.device.create_texture_with_data(
+        &gpu.queue,
+        &wgpu::TextureDescriptor {
+            label: Some("overlay"),
+            size: wgpu::Extent3d { width: size.0, height: size.1, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: fiberlod_wgpu::pass::TARGET,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        bytemuck::cast_slice(texels),
+    )
+}
+
+/// The divisor of the view's size per axis that the methods are drawn at
+/// while the camera moves: the smallest whose predicted frame, at
+/// `ms_per_pixel` as last measured, fits `budget_ms`; 1 at rest. The
+/// divisors run 1 to 8.
+pub fn divisor_for(moving: bool, ms_per_pixel: f64, pixels: u64, budget_ms: f64) -> u32 {
+    if !(moving && ms_per_pixel.is_finite() && ms_per_pixel > 0.0) {
+        return 1;
+    }
+    (1..=8).find(|&d| ms_per_pixel * pixels as f64 / f64::from(d * d) <= budget_ms).unwrap_or(8)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// At rest the view is drawn whole; moving, at the finest size that
+    /// fits the budget, at most 8 times smaller per axis.
+    #[test]
+    fn the_view_shrinks_only_while_moving() {
+        let px = 640 * 360;
+        assert_eq!(divisor_for(false, 1e-3, px, 50.0), 1);
+        // 230 ms a full frame: a quarter of the pixels is 58 ms, a ninth 26 ms.
+        assert_eq!(divisor_for(true, 230.0 / px as f64, px, 50.0), 3);
+        assert_eq!(divisor_for(true, 10.0 / px as f64, px, 50.0), 1);
+        assert_eq!(divisor_for(true, 1.0, px, 50.0), 8);
+        assert_eq!(divisor_for(true, f64::NAN, px, 50.0), 1);
+    }
+
+    /// Swapping exchanges two methods, and leaves a reference on the right.
+    #[test]
+    fn swapping_sides() {
+        let mut s = Settings { left: Method::Vmf, right: Side::Method(Method::Naive), ..Settings::of(&plane()) };
+        s.swap();
+        assert_eq!((s.left, s.right), (Method::Naive, Side::Method(Method::Vmf)));
+        s.right = Side::Reference;
+        s.swap();
+        assert_eq!((s.left, s.right), (Method::Naive, Side::Reference));
+    }
+
+    fn plane() -> SceneFile {
+        SceneFile::parse(include_str!("../../../scenes/plane-persp.toml")).unwrap()
+    }
+}
