@@ -96,7 +96,6 @@ struct App {
     /// The first input event since the last presented frame.
     pending_input: Option<Instant>,
     last_frame: Option<Instant>,
-    ms_per_pixel: f64,
     panel: bool,
     fps: f64,
     reports: Vec<FrameReport>,
@@ -129,7 +128,6 @@ pub fn run(options: Options) -> Result<(), String> {
         last_input: None,
         pending_input: None,
         last_frame: None,
-        ms_per_pixel: 0.0,
         fps: 0.0,
         reports: Vec::new(),
         last_error_read: None,
@@ -358,17 +356,12 @@ impl App {
         }
         let size = (r.config.width, r.config.height);
         let pixels = u64::from(size.0) * u64::from(size.1);
-        let divisor = if scripted && self.frame + 1 >= self.options.frames.unwrap_or(0) {
-            1
-        } else {
-            divisor_for(moving, self.ms_per_pixel, pixels, self.options.budget_ms)
-        };
-        let drew = r.viewer.draw(&r.gpu, size, divisor, REFERENCE_MS)?;
-        let drawn_ms = drew.timings.left_ms + drew.timings.right_ms + drew.timings.overlay_ms;
-        if drawn_ms > 0.0 {
-            let px = pixels as f64 / f64::from(drew.divisor * drew.divisor);
-            self.ms_per_pixel = drawn_ms / px;
-        }
+        let last = scripted && self.frame + 1 >= self.options.frames.unwrap_or(0);
+        // Each side's drawing is costed on its own: a split view draws two.
+        let sides = 1 + u64::from(r.viewer.settings.right != Side::None) + u64::from(r.viewer.settings.overlay.draws());
+        let divisor = divisor_for(moving && !last, r.viewer.ms_per_pixel(), sides * pixels, self.options.budget_ms);
+        let band_ms = self.options.budget_ms / sides as f64;
+        let drew = r.viewer.draw(&r.gpu, size, divisor, band_ms, REFERENCE_MS)?;
         if self.last_error_read.is_none_or(|t| t.elapsed() > Duration::from_secs(1)) && r.viewer.reference_spp() > 1 {
             self.status.reference_error = r.viewer.reference_error(&r.gpu)?;
             self.last_error_read = Some(Instant::now());
@@ -431,7 +424,7 @@ impl App {
             r.egui_renderer.free_texture(id);
         }
         // The whole window, panel included, is saved beside a scripted screenshot.
-        let last_scripted = scripted && self.frame + 1 >= self.options.frames.unwrap_or(0) && drew.divisor == 1;
+        let last_scripted = last && drew.complete;
         let window_png =
             self.options.screenshot.as_ref().filter(|_| last_scripted).map(|p| p.with_extension("window.png"));
         let readback = window_png
@@ -472,7 +465,7 @@ impl App {
         if scripted {
             self.frame += 1;
             let frames = self.options.frames.unwrap_or(0);
-            if self.frame >= frames && drew.divisor == 1 && !self.settled {
+            if self.frame >= frames && drew.complete && !self.settled {
                 // The last frame is whole; with a bake still running, wait for it.
                 let r = self.running.as_mut().expect("running");
                 r.viewer.finish_bake()?;
@@ -495,7 +488,7 @@ impl App {
         }
         let r = self.running.as_ref().expect("running");
         let accumulating = r.viewer.settings.right == Side::Reference || r.viewer.settings.overlay == Overlay::Flip;
-        if scripted || self.moving() || accumulating || r.viewer.baking().is_some() || drew.divisor > 1 {
+        if scripted || self.moving() || accumulating || r.viewer.baking().is_some() || !drew.complete {
             r.window.request_redraw();
         }
         Ok(())

@@ -15,7 +15,7 @@ use fiberlod_scene::scene_file::{RenderSpec, SceneFile};
 use fiberlod_scene::texture::SceneTexture;
 use fiberlod_wgpu::bake_texture::{GpuBake, Layout};
 use fiberlod_wgpu::passes::composite::{self, Compositor, Inputs, Overlay, Right, LUT_SIZE, VIEW_FORMAT};
-use fiberlod_wgpu::passes::mesh::{Drawn, Frame, Kernel, MeshRenderer, Progressive};
+use fiberlod_wgpu::passes::mesh::{Banded, Drawn, Frame, Kernel, MeshRenderer, Progressive};
 use fiberlod_wgpu::timing::Clock;
 use fiberlod_wgpu::{Gpu, GpuError};
 use std::collections::HashMap;
@@ -107,11 +107,21 @@ impl Timings {
     }
 }
 
+/// The parts of the view that show a drawing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Slot {
+    Left,
+    Right,
+    Overlay,
+}
+
 /// What one [`Viewer::draw`] did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Drew {
     /// The methods were drawn at 1/`divisor` of the view's size per axis.
     pub divisor: u32,
+    /// Every part of the view shows its full-size drawing of this view.
+    pub complete: bool,
     pub timings: Timings,
 }
 
@@ -160,9 +170,13 @@ pub struct Viewer {
     flip: Option<FlipMap>,
     exposure: Option<(String, f32)>,
     view: Option<wgpu::Texture>,
-    /// The drawings of the last frame, by what they show.
+    /// The drawings shown, by what they show.
     drawn: HashMap<String, Drawn>,
-    used: Vec<String>,
+    /// The drawing each part of the view shows.
+    shown: HashMap<Slot, String>,
+    /// Full-size drawings being made band by band.
+    pending: HashMap<String, Banded>,
+    ms_per_pixel: f64,
     /// The key of the last full-resolution drawing of the left method.
     left_full: Option<String>,
     pub last: Option<Drew>,
@@ -209,7 +223,9 @@ impl Viewer {
             exposure: None,
             view: None,
             drawn: HashMap::new(),
-            used: Vec::new(),
+            shown: HashMap::new(),
+            pending: HashMap::new(),
+            ms_per_pixel: 0.0,
             left_full: None,
             last: None,
         };
@@ -337,55 +353,114 @@ impl Viewer {
         serde_json::to_string(&s).expect("a scene serialises")
     }
 
-    /// `method`'s radiance (or diagnostics) of `scene`, drawn unless this
-    /// frame's or the last frame's drawings hold it: its key and the
-    /// milliseconds it took (0 when reused).
+    /// `method`'s radiance (or diagnostics) of `scene` for `slot`: reused
+    /// when the last frame drew it; drawn whole when `band_ms` is `None`,
+    /// else the next rows of it that fit `band_ms` at the cost per pixel
+    /// measured so far. Returns the key of the drawing `slot` shows now
+    /// (this one once complete, else the last one shown there, if any) and
+    /// the milliseconds drawn.
     fn drawing(
         &mut self,
         gpu: &Gpu,
         scene: &SceneFile,
-        method: Method,
-        diagnostics: bool,
-    ) -> Result<(String, f64), String> {
+        (method, diagnostics): (Method, bool),
+        slot: Slot,
+        band_ms: Option<f64>,
+    ) -> Result<(Option<String>, f64), String> {
         let bake_key = self.bake_key(method);
         let mut view = scene.clone();
         view.render.method.clear();
         let key = format!("{}|{method}|{bake_key:?}|{diagnostics}", serde_json::to_string(&view).expect("serialises"));
-        self.used.push(key.clone());
         if self.drawn.contains_key(&key) {
-            return Ok((key, 0.0));
+            self.shown.insert(slot, key.clone());
+            return Ok((Some(key), 0.0));
         }
         let upload = self.gpu_bake(gpu, bake_key, method)?;
         let size = (scene.render.size[0], scene.render.size[1]);
         let frame = Frame { scene, mesh: &self.mesh, bake: &self.gpu_bakes[&upload], size };
-        let r = if diagnostics {
-            self.scene_pass.diagnostics_texture(gpu, &frame, method)
-        } else {
-            self.scene_pass.render_texture(gpu, &frame, method)
+        let e = |e: GpuError| e.to_string();
+        let pixels = f64::from(size.0) * f64::from(size.1);
+        let (drawn, ms) = match band_ms.filter(|_| self.ms_per_pixel > 0.0) {
+            None => {
+                let (d, ms) = self.scene_pass.render_texture_with(gpu, &frame, method, diagnostics).map_err(e)?;
+                (Some(d), ms)
+            }
+            Some(budget) => {
+                if !self.pending.contains_key(&key) {
+                    let b = self.scene_pass.banded(gpu, &frame, method, diagnostics).map_err(e)?;
+                    self.pending.insert(key.clone(), b);
+                }
+                let b = self.pending.get_mut(&key).expect("made above");
+                let row_ms = self.ms_per_pixel * f64::from(size.0);
+                let rows = (budget / row_ms).floor().clamp(1.0, f64::from(size.1)) as u32;
+                let ms = b.step(gpu, &self.scene_pass, rows).map_err(e)?;
+                let done = b.done();
+                self.measured(ms, f64::from(rows.min(size.1)) * f64::from(size.0));
+                if done {
+                    (Some(self.pending.remove(&key).expect("pending").finish()), ms)
+                } else {
+                    (None, ms)
+                }
+            }
         };
-        let (d, ms) = r.map_err(|e| e.to_string())?;
-        self.drawn.insert(key.clone(), d);
-        Ok((key, ms))
+        if band_ms.is_none() || self.ms_per_pixel == 0.0 {
+            self.measured(ms, pixels);
+        }
+        match drawn {
+            Some(d) => {
+                self.drawn.insert(key.clone(), d);
+                self.shown.insert(slot, key.clone());
+                Ok((Some(key), ms))
+            }
+            None => Ok((self.shown.get(&slot).filter(|k| self.drawn.contains_key(*k)).cloned(), ms)),
+        }
     }
 
-    /// Draws the view at `size` pixels into the view texture: the methods
-    /// at 1/`divisor` of it per axis (1 at rest); at rest, `reference_ms`
-    /// of reference passes (one at least) when the reference is shown or
-    /// the ꟻLIP overlay needs it. A drawing whose inputs did not change is
-    /// reused, so a view at rest costs only its reference passes.
-    pub fn draw(&mut self, gpu: &Gpu, size: (u32, u32), divisor: u32, reference_ms: f64) -> Result<Drew, String> {
+    /// Folds a drawing of `pixels` in `ms` into the cost per pixel.
+    fn measured(&mut self, ms: f64, pixels: f64) {
+        if ms > 0.0 && pixels > 0.0 {
+            let x = ms / pixels;
+            self.ms_per_pixel = if self.ms_per_pixel > 0.0 { 0.5 * (self.ms_per_pixel + x) } else { x };
+        }
+    }
+
+    /// The cost of a drawn pixel, as measured so far (0 before the first).
+    pub fn ms_per_pixel(&self) -> f64 {
+        self.ms_per_pixel
+    }
+
+    /// Draws the view at `size` pixels into the view texture. While the
+    /// camera moves (`divisor` > 1) the methods are drawn whole at
+    /// 1/`divisor` of the size per axis; at rest at full size, in bands of
+    /// rows that fit `budget_ms` per drawing, the last drawings shown
+    /// until they are complete; then, at rest, `reference_ms` of reference
+    /// passes (one at least) when the reference is shown or the ꟻLIP
+    /// overlay needs it. A drawing whose inputs did not change is reused,
+    /// so a view at rest costs only its reference passes.
+    pub fn draw(
+        &mut self,
+        gpu: &Gpu,
+        size: (u32, u32),
+        divisor: u32,
+        budget_ms: f64,
+        reference_ms: f64,
+    ) -> Result<Drew, String> {
         let divisor = divisor.max(1);
         let small = (size.0.div_ceil(divisor).max(1), size.1.div_ceil(divisor).max(1));
         RenderSpec::check_size(size, self.scene.render.ssaa).map_err(|e| format!("the window: {e}"))?;
         let view_key = self.view_key(size);
         let scene = self.scene_at(small);
         let mut t = Timings { clock: Some(Clock::of(gpu)), ..Default::default() };
-        self.used.clear();
+        let band = (divisor == 1).then_some(budget_ms);
+        let mut complete = true;
 
-        let (left, ms) = self.drawing(gpu, &scene, self.settings.left, false)?;
+        let left_method = self.settings.left;
+        let (left, ms) = self.drawing(gpu, &scene, (left_method, false), Slot::Left, band)?;
         t.left_ms = ms;
-        if divisor == 1 {
-            self.left_full = Some(left.clone());
+        let left_full = format!("{view_key}|{left_method}|");
+        complete &= left.as_ref().is_some_and(|k| k.starts_with(&left_full));
+        if let Some(k) = left.as_ref().filter(|k| k.starts_with(&left_full) && divisor == 1) {
+            self.left_full = Some(k.clone());
         }
         let exposure = match self.settings.exposure {
             Some(e) => e,
@@ -393,40 +468,48 @@ impl Viewer {
         };
         let right = match self.settings.right {
             Side::Method(m) => {
-                let (k, ms) = self.drawing(gpu, &scene, m, false)?;
+                let (k, ms) = self.drawing(gpu, &scene, (m, false), Slot::Right, band)?;
                 t.right_ms = ms;
-                Some(k)
+                complete &= k.as_ref().is_some_and(|k| k.starts_with(&format!("{view_key}|{m}|")));
+                k
             }
             _ => None,
         };
         let wants_reference = self.settings.right == Side::Reference || self.settings.overlay == Overlay::Flip;
-        if wants_reference && divisor == 1 {
+        if wants_reference && divisor == 1 && complete {
             t.reference_ms = self.accumulate(gpu, size, &view_key, reference_ms)?;
         }
         let reference_ready = self.reference.as_ref().is_some_and(|r| r.key == view_key && r.progressive.passes() > 0);
         let overlay = match self.settings.overlay {
             Overlay::Lod | Overlay::Clusters => {
-                let (k, ms) = self.drawing(gpu, &scene, self.settings.left, true)?;
+                let (k, ms) = self.drawing(gpu, &scene, (left_method, true), Slot::Overlay, band)?;
                 t.overlay_ms = ms;
+                complete &= k.as_ref().is_some_and(|k| k.starts_with(&left_full));
                 let max =
                     if self.settings.overlay == Overlay::Lod { self.max_lod() } else { self.scene.texture.k as f32 };
-                Some((k, max))
+                k.map(|k| (k, max))
             }
-            Overlay::Flip if divisor == 1 && reference_ready => {
+            Overlay::Flip if divisor == 1 && reference_ready && complete => {
                 let t0 = Instant::now();
-                self.update_flip(gpu, &left, exposure)?;
+                if let Some(k) = &self.left_full.clone() {
+                    self.update_flip(gpu, k, exposure)?;
+                }
                 t.overlay_ms = t0.elapsed().as_secs_f64() * 1e3;
                 None
             }
             _ => None,
         };
-        // Only this frame's drawings are kept.
-        let used = std::mem::take(&mut self.used);
-        self.drawn.retain(|k, _| used.contains(k));
-        self.used = used;
+        // The drawings shown, or being drawn, are kept; the rest go.
+        let shown: Vec<String> = self.shown.values().cloned().collect();
+        self.drawn.retain(|k, _| shown.contains(k));
+        let keep = [&left, &right].into_iter().flatten().cloned().collect::<Vec<_>>();
+        self.pending.retain(|k, _| !keep.contains(k));
 
         let t0 = Instant::now();
         let view = self.view_texture(gpu, size);
+        let Some(left) = left else {
+            return Err("nothing to show yet".into());
+        };
         let left_tex = self.drawn[&left].texture();
         let right = match (&right, self.settings.right) {
             (Some(k), _) => Some(Right::Method(self.drawn[k].texture())),
@@ -434,11 +517,14 @@ impl Viewer {
                 Some(Right::Reference(self.reference.as_ref().expect("ready").progressive.buffers().0))
             }
             // Until the reference has a pass (or while moving), its side shows the method.
-            (None, Side::Reference) => Some(Right::Method(left_tex)),
+            (None, Side::Reference | Side::Method(_)) => Some(Right::Method(left_tex)),
             _ => None,
         };
-        let flip =
-            self.flip.as_ref().filter(|f| f.key == left && divisor == 1 && self.settings.overlay == Overlay::Flip);
+        let flip = self
+            .flip
+            .as_ref()
+            .filter(|f| Some(&f.key) == self.left_full.as_ref() && divisor == 1 && complete)
+            .filter(|_| self.settings.overlay == Overlay::Flip);
         let overlay = match (&overlay, flip) {
             (Some((k, max)), _) => Some((self.settings.overlay, self.drawn[k].texture(), *max)),
             (None, Some(f)) => Some((Overlay::Flip, &f.texture, 1.0)),
@@ -450,7 +536,7 @@ impl Viewer {
         gpu.queue.submit([enc.finish()]);
         gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| e.to_string())?;
         t.composite_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let drew = Drew { divisor, timings: t };
+        let drew = Drew { divisor, complete: complete && divisor == 1, timings: t };
         self.last = Some(drew.clone());
         Ok(drew)
     }

@@ -235,17 +235,35 @@ pub fn begin_pass_resolving<'e>(
     depth: Option<&wgpu::TextureView>,
     timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>,
 ) -> wgpu::RenderPass<'e> {
+    begin_pass_with(enc, target, resolve, depth, timestamps, true)
+}
+
+/// [`begin_pass_resolving`] that clears only when `clear`, else keeps the
+/// targets' contents (a frame drawn in bands under a scissor).
+pub fn begin_pass_with<'e>(
+    enc: &'e mut wgpu::CommandEncoder,
+    target: &wgpu::TextureView,
+    resolve: Option<&wgpu::TextureView>,
+    depth: Option<&wgpu::TextureView>,
+    timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>,
+    clear: bool,
+) -> wgpu::RenderPass<'e> {
+    let (colour_load, depth_load) = if clear {
+        (wgpu::LoadOp::Clear(wgpu::Color::BLACK), wgpu::LoadOp::Clear(1.0))
+    } else {
+        (wgpu::LoadOp::Load, wgpu::LoadOp::Load)
+    };
     enc.begin_render_pass(&wgpu::RenderPassDescriptor {
         label: Some("pass"),
         color_attachments: &[Some(wgpu::RenderPassColorAttachment {
             view: target,
             depth_slice: None,
             resolve_target: resolve,
-            ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+            ops: wgpu::Operations { load: colour_load, store: wgpu::StoreOp::Store },
         })],
         depth_stencil_attachment: depth.map(|view| wgpu::RenderPassDepthStencilAttachment {
             view,
-            depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+            depth_ops: Some(wgpu::Operations { load: depth_load, store: wgpu::StoreOp::Store }),
             stencil_ops: None,
         }),
         timestamp_writes: timestamps,

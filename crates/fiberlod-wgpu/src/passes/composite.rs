@@ -48,6 +48,12 @@ impl Overlay {
         })
     }
 
+    /// The overlay is a drawing of its own (the LoD and the clusters are
+    /// the method's shader run again; ꟻLIP is computed from the frames).
+    pub fn draws(self) -> bool {
+        matches!(self, Overlay::Lod | Overlay::Clusters)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Overlay::None => "none",

@@ -155,9 +155,7 @@ impl MeshRenderer {
     /// frame's passes where the device has them, else fenced): the frame
     /// and its milliseconds.
     pub fn render_texture(&self, gpu: &Gpu, frame: &Frame, method: Method) -> Result<(Drawn, f64), GpuError> {
-        let p = self.prepare(gpu, frame, method_id(frame, method)?)?;
-        let ms = timing::time_once(gpu, timing::Clock::of(gpu), |qs| self.encode(gpu, &p, qs))?;
-        Ok((Drawn(p), ms))
+        self.render_texture_with(gpu, frame, method, false)
     }
 
     /// What `method`'s shader does per pixel, drawn instead of radiance
@@ -167,9 +165,7 @@ impl MeshRenderer {
     /// a tap (vmf-paper, vmf), averaged over the taps; 0 for the other
     /// methods. Timed as [`MeshRenderer::render_texture`].
     pub fn diagnostics_texture(&self, gpu: &Gpu, frame: &Frame, method: Method) -> Result<(Drawn, f64), GpuError> {
-        let p = self.prepare_counting(gpu, frame, method_id(frame, method)?, true)?;
-        let ms = timing::time_once(gpu, timing::Clock::of(gpu), |qs| self.encode(gpu, &p, qs))?;
-        Ok((Drawn(p), ms))
+        self.render_texture_with(gpu, frame, method, true)
     }
 
     /// The supersampled reference (MATH.md §7) over `kernel`: `spp`
@@ -295,27 +291,70 @@ impl MeshRenderer {
     /// The frame's commands: the draw, and `render.ssaa`'s resolve if any,
     /// with `timestamps` at the start of the one and the end of the other.
     fn encode(&self, gpu: &Gpu, p: &Prepared, timestamps: Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder {
+        self.encode_band(gpu, p, timestamps, None)
+    }
+
+    /// [`MeshRenderer::encode`] of the drawn frame's rows `band` only (a
+    /// scissor; the first band clears, the others keep what is drawn, and
+    /// the resolve follows the last band).
+    fn encode_band(
+        &self,
+        gpu: &Gpu,
+        p: &Prepared,
+        timestamps: Option<&wgpu::QuerySet>,
+        band: Option<std::ops::Range<u32>>,
+    ) -> wgpu::CommandEncoder {
         let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("scene") });
-        let (draw_writes, resolve_writes) = match p.resolve {
-            Some(_) => timing::split_writes(timestamps),
-            None => (timing::pass_writes(timestamps), None),
+        let (w, h) = (p.target.width(), p.target.height());
+        let rows = band.clone().unwrap_or(0..h);
+        let resolve_now = p.resolve.is_some() && rows.end >= h;
+        let (draw_writes, resolve_writes) = match resolve_now {
+            true => timing::split_writes(timestamps),
+            false => (timing::pass_writes(timestamps), None),
         };
         {
             let (view, resolve) = match &p.msaa_view {
                 Some(m) => (m, Some(&p.target_view)),
                 None => (&p.target_view, None),
             };
-            let mut rp = pass::begin_pass_resolving(&mut enc, view, resolve, Some(&p.depth_view), draw_writes);
+            let clear = rows.start == 0;
+            let mut rp = pass::begin_pass_with(&mut enc, view, resolve, Some(&p.depth_view), draw_writes, clear);
+            if band.is_some() {
+                rp.set_scissor_rect(0, rows.start, w, rows.end - rows.start);
+            }
             rp.set_pipeline(&p.pipeline);
             rp.set_bind_group(0, &p.bind, &[]);
             rp.set_vertex_buffer(0, p.vbuf.slice(..));
             rp.set_index_buffer(p.ibuf.slice(..), wgpu::IndexFormat::Uint32);
             rp.draw_indexed(0..p.n_indices, 0, 0..1);
         }
-        if let Some(r) = &p.resolve {
+        if let (Some(r), true) = (&p.resolve, resolve_now) {
             r.encode(&mut enc, resolve_writes);
         }
         enc
+    }
+
+    /// `method`'s frame drawn in bands of rows ([`Banded::step`]), so that
+    /// a slow device is never held by one long submission: what a viewer
+    /// draws while its input must stay live. The finished frame is
+    /// [`MeshRenderer::render_texture`]'s.
+    /// With `diagnostics`, [`MeshRenderer::diagnostics_texture`]'s frame.
+    pub fn banded(&self, gpu: &Gpu, frame: &Frame, method: Method, diagnostics: bool) -> Result<Banded, GpuError> {
+        Ok(Banded { prepared: self.prepare_counting(gpu, frame, method_id(frame, method)?, diagnostics)?, next: 0 })
+    }
+
+    /// [`MeshRenderer::render_texture`], or with `diagnostics`
+    /// [`MeshRenderer::diagnostics_texture`].
+    pub fn render_texture_with(
+        &self,
+        gpu: &Gpu,
+        frame: &Frame,
+        method: Method,
+        diagnostics: bool,
+    ) -> Result<(Drawn, f64), GpuError> {
+        let p = self.prepare_counting(gpu, frame, method_id(frame, method)?, diagnostics)?;
+        let ms = timing::time_once(gpu, timing::Clock::of(gpu), |qs| self.encode(gpu, &p, qs))?;
+        Ok((Drawn(p), ms))
     }
 
     fn prepare(&self, gpu: &Gpu, frame: &Frame, method: u32) -> Result<Prepared, GpuError> {
@@ -551,6 +590,44 @@ impl Progressive {
     }
 }
 
+/// A frame being drawn band by band ([`MeshRenderer::banded`]).
+pub struct Banded {
+    prepared: Prepared,
+    /// The next row of the drawn frame (`size × ssaa`) to draw.
+    next: u32,
+}
+
+impl Banded {
+    /// Draws the next `rows` rows of the frame (rows of its size; each is
+    /// `render.ssaa` rows drawn), timed as [`MeshRenderer::render_texture`]
+    /// is; its milliseconds.
+    pub fn step(&mut self, gpu: &Gpu, renderer: &MeshRenderer, rows: u32) -> Result<f64, GpuError> {
+        let h = self.prepared.target.height();
+        let ssaa = h / self.rows().max(1);
+        let band = self.next..(self.next + rows.max(1) * ssaa).min(h);
+        let p = &self.prepared;
+        let ms =
+            timing::time_once(gpu, timing::Clock::of(gpu), |qs| renderer.encode_band(gpu, p, qs, Some(band.clone())))?;
+        self.next = band.end;
+        Ok(ms)
+    }
+
+    /// The frame's rows (its size, not the drawn size).
+    pub fn rows(&self) -> u32 {
+        self.prepared.frame().height()
+    }
+
+    /// Every row is drawn (and resolved).
+    pub fn done(&self) -> bool {
+        self.next >= self.prepared.target.height()
+    }
+
+    /// The finished frame.
+    pub fn finish(self) -> Drawn {
+        Drawn(self.prepared)
+    }
+}
+
 /// One frame drawn into a texture on the device, not read back
 /// ([`MeshRenderer::render_texture`]).
 pub struct Drawn(Prepared);
@@ -724,6 +801,40 @@ mod tests {
         let (e_mip, e_box) = (rel_mse(&vmf, &exact_mip).unwrap(), rel_mse(&vmf, &exact_box).unwrap());
         eprintln!("vmf at LoD 2.5, B2: relative MSE {e_mip:.2e} against the MIP kernel, {e_box:.2e} against the box");
         assert!(e_mip * 100.0 < e_box, "{e_mip} vs {e_box}");
+    }
+
+    /// A frame drawn in bands of rows (a scissor each, the first clearing)
+    /// is the frame drawn whole, bit for bit, with and without MSAA and
+    /// extra shading points: derivatives are taken in the same 2 × 2 quads
+    /// whatever the scissor.
+    #[test]
+    fn a_frame_drawn_in_bands_is_the_whole_frame() {
+        let gpu = crate::device::test_gpu();
+        let mr = MeshRenderer::new(&gpu).unwrap();
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+        let mut scene = SceneFile::load(&dir.join("plane-persp.toml")).unwrap();
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let bake = Bake::new(&map, Method::Vmf.bake_options(8, 1)).unwrap();
+        let gb = GpuBake::with_layout(&gpu, &bake, Storage::F16, Layout::Compact).unwrap();
+        let mesh = scene.mesh().unwrap();
+        for (msaa, ssaa) in [(1, 1), (4, 1), (1, 2), (4, 2)] {
+            scene.render.msaa = msaa;
+            scene.render.ssaa = ssaa;
+            let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (96, 54) };
+            let whole = mr.render_texture(&gpu, &frame, Method::Vmf).unwrap().0.read_texels(&gpu).unwrap();
+            let mut b = mr.banded(&gpu, &frame, Method::Vmf, false).unwrap();
+            let mut steps = 0;
+            while !b.done() {
+                b.step(&gpu, &mr, 7).unwrap();
+                steps += 1;
+            }
+            assert_eq!(steps, 54usize.div_ceil(7), "bands of 7 rows");
+            let banded = b.finish().read_texels(&gpu).unwrap();
+            assert!(whole.iter().any(|t| t[0] > 0.0), "the frame is not black");
+            assert!(whole == banded, "msaa {msaa}, ssaa {ssaa}: the banded frame differs");
+        }
     }
 
     /// vmf without per-cluster second moments is refused with the reason,
