@@ -66,7 +66,12 @@ struct FrameReport {
     frame_ms: f64,
     /// The longest an input event waited for the frame after it to present.
     input_wait_ms: Option<f64>,
+    /// The viewer's drawing of the view, fenced (the methods, the reference, the composite).
+    draw_ms: f64,
+    /// Of which the left method's drawing.
     left_ms: f64,
+    /// The panel and the present after it.
+    panel_ms: f64,
     reference_spp: u32,
 }
 
@@ -361,7 +366,10 @@ impl App {
         let sides = 1 + u64::from(r.viewer.settings.right != Side::None) + u64::from(r.viewer.settings.overlay.draws());
         let divisor = divisor_for(moving && !last, r.viewer.ms_per_pixel(), sides * pixels, self.options.budget_ms);
         let band_ms = self.options.budget_ms / sides as f64;
+        let t_draw = Instant::now();
         let drew = r.viewer.draw(&r.gpu, size, divisor, band_ms, REFERENCE_MS)?;
+        let draw_ms = t_draw.elapsed().as_secs_f64() * 1e3;
+        let t_panel = Instant::now();
         if self.last_error_read.is_none_or(|t| t.elapsed() > Duration::from_secs(1)) && r.viewer.reference_spp() > 1 {
             self.status.reference_error = r.viewer.reference_error(&r.gpu)?;
             self.last_error_read = Some(Instant::now());
@@ -435,6 +443,7 @@ impl App {
         r.window.pre_present_notify();
         r.gpu.queue.present(frame);
         let frame_ms = now.elapsed().as_secs_f64() * 1e3;
+        let panel_ms = t_panel.elapsed().as_secs_f64() * 1e3;
         self.fps = if self.fps == 0.0 { 1e3 / frame_ms } else { 0.8 * self.fps + 0.2 * 1e3 / frame_ms };
         let input_wait_ms = self.pending_input.take().map(|t| t.elapsed().as_secs_f64() * 1e3);
         self.reports.push(FrameReport {
@@ -442,7 +451,9 @@ impl App {
             divisor: drew.divisor,
             frame_ms,
             input_wait_ms,
+            draw_ms,
             left_ms: drew.timings.left_ms,
+            panel_ms,
             reference_spp: r.viewer.reference_spp(),
         });
         if let (Some(png), Some(buf)) = (&window_png, readback) {

@@ -357,8 +357,8 @@ impl Viewer {
     /// when the last frame drew it; drawn whole when `band_ms` is `None`,
     /// else the next rows of it that fit `band_ms` at the cost per pixel
     /// measured so far. Returns the key of the drawing `slot` shows now
-    /// (this one once complete, else the last one shown there, if any) and
-    /// the milliseconds drawn.
+    /// (this one once complete, else the last one shown there, if any),
+    /// whether it is this one, and the milliseconds drawn.
     fn drawing(
         &mut self,
         gpu: &Gpu,
@@ -366,14 +366,14 @@ impl Viewer {
         (method, diagnostics): (Method, bool),
         slot: Slot,
         band_ms: Option<f64>,
-    ) -> Result<(Option<String>, f64), String> {
+    ) -> Result<(Option<String>, bool, f64), String> {
         let bake_key = self.bake_key(method);
         let mut view = scene.clone();
         view.render.method.clear();
         let key = format!("{}|{method}|{bake_key:?}|{diagnostics}", serde_json::to_string(&view).expect("serialises"));
         if self.drawn.contains_key(&key) {
             self.shown.insert(slot, key.clone());
-            return Ok((Some(key), 0.0));
+            return Ok((Some(key), true, 0.0));
         }
         let upload = self.gpu_bake(gpu, bake_key, method)?;
         let size = (scene.render.size[0], scene.render.size[1]);
@@ -410,9 +410,9 @@ impl Viewer {
             Some(d) => {
                 self.drawn.insert(key.clone(), d);
                 self.shown.insert(slot, key.clone());
-                Ok((Some(key), ms))
+                Ok((Some(key), true, ms))
             }
-            None => Ok((self.shown.get(&slot).filter(|k| self.drawn.contains_key(*k)).cloned(), ms)),
+            None => Ok((self.shown.get(&slot).filter(|k| self.drawn.contains_key(*k)).cloned(), false, ms)),
         }
     }
 
@@ -455,11 +455,10 @@ impl Viewer {
         let mut complete = true;
 
         let left_method = self.settings.left;
-        let (left, ms) = self.drawing(gpu, &scene, (left_method, false), Slot::Left, band)?;
+        let (left, fresh, ms) = self.drawing(gpu, &scene, (left_method, false), Slot::Left, band)?;
         t.left_ms = ms;
-        let left_full = format!("{view_key}|{left_method}|");
-        complete &= left.as_ref().is_some_and(|k| k.starts_with(&left_full));
-        if let Some(k) = left.as_ref().filter(|k| k.starts_with(&left_full) && divisor == 1) {
+        complete &= fresh;
+        if let Some(k) = left.as_ref().filter(|_| fresh && divisor == 1) {
             self.left_full = Some(k.clone());
         }
         let exposure = match self.settings.exposure {
@@ -468,9 +467,9 @@ impl Viewer {
         };
         let right = match self.settings.right {
             Side::Method(m) => {
-                let (k, ms) = self.drawing(gpu, &scene, (m, false), Slot::Right, band)?;
+                let (k, fresh, ms) = self.drawing(gpu, &scene, (m, false), Slot::Right, band)?;
                 t.right_ms = ms;
-                complete &= k.as_ref().is_some_and(|k| k.starts_with(&format!("{view_key}|{m}|")));
+                complete &= fresh;
                 k
             }
             _ => None,
@@ -482,9 +481,9 @@ impl Viewer {
         let reference_ready = self.reference.as_ref().is_some_and(|r| r.key == view_key && r.progressive.passes() > 0);
         let overlay = match self.settings.overlay {
             Overlay::Lod | Overlay::Clusters => {
-                let (k, ms) = self.drawing(gpu, &scene, (left_method, true), Slot::Overlay, band)?;
+                let (k, fresh, ms) = self.drawing(gpu, &scene, (left_method, true), Slot::Overlay, band)?;
                 t.overlay_ms = ms;
-                complete &= k.as_ref().is_some_and(|k| k.starts_with(&left_full));
+                complete &= fresh;
                 let max =
                     if self.settings.overlay == Overlay::Lod { self.max_lod() } else { self.scene.texture.k as f32 };
                 k.map(|k| (k, max))
@@ -773,5 +772,83 @@ mod tests {
 
     fn plane() -> SceneFile {
         SceneFile::parse(include_str!("../../../scenes/plane-persp.toml")).unwrap()
+    }
+
+    fn gpu() -> Gpu {
+        Gpu::new().unwrap_or_else(|e| panic!("the viewer's tests need a device: {e}"))
+    }
+
+    /// Draws until every part of the view is whole.
+    fn settle(v: &mut Viewer, gpu: &Gpu, size: (u32, u32)) -> Drew {
+        for _ in 0..200 {
+            let d = v.draw(gpu, size, 1, 5.0, 5.0).unwrap();
+            if d.complete {
+                return d;
+            }
+        }
+        panic!("the view never became whole");
+    }
+
+    /// Headless, the viewer's core: a settled view is `fiberlod render`'s
+    /// image (the same pass, same bits); a settled view at rest draws
+    /// nothing again; every panel change shows in the next frame; a new K
+    /// is baked in the background while the old bake is drawn, and then
+    /// drawn; another source opens in place.
+    #[test]
+    fn the_viewer_draws_the_scene_and_follows_the_panel() {
+        let gpu = gpu();
+        let size = (64, 36);
+        let mut v = Viewer::new(&gpu, crate::source::open("builtin:knit", None).unwrap()).unwrap();
+        let first = v.draw(&gpu, size, 1, 5.0, 5.0).unwrap();
+        assert!(first.complete && first.timings.left_ms > 0.0, "the first frame is drawn whole: {first:?}");
+        let left = v.read_left(&gpu).unwrap();
+        let scene = v.scene_at(size);
+        let bake = v.texture.bake_for(Method::Vmf, &scene.texture).unwrap();
+        let gb =
+            GpuBake::with_layout(&gpu, &bake, Default::default(), Layout::default_for(Method::Vmf, &bake)).unwrap();
+        let frame = Frame { scene: &scene, mesh: &v.mesh, bake: &gb, size };
+        let want = v.scene_pass.render(&gpu, &frame, Method::Vmf).unwrap();
+        assert!(left.data == want.data, "the viewer's drawing is the renderer's");
+        let again = v.draw(&gpu, size, 1, 5.0, 5.0).unwrap();
+        assert_eq!(again.timings.left_ms, 0.0, "a view at rest is not drawn again");
+
+        let view = |v: &Viewer| v.read_view(&gpu).unwrap().2;
+        let before = view(&v);
+        v.settings.left = Method::Naive;
+        settle(&mut v, &gpu, size);
+        assert_ne!(view(&v), before, "a method change shows");
+        v.scene.material.beta_r_deg = Some(20.0);
+        let d = v.draw(&gpu, size, 4, 5.0, 5.0).unwrap();
+        assert_eq!(d.divisor, 4);
+        settle(&mut v, &gpu, size);
+        let wide = view(&v);
+        v.scene.lights[0] =
+            fiberlod_scene::scene_file::Light::Directional { towards: [0.0, -0.6, 0.8], irradiance: 1.0 };
+        settle(&mut v, &gpu, size);
+        assert_ne!(view(&v), wide, "a light change shows");
+
+        // A new K: the old bake is drawn at once, the new one once baked.
+        v.settings.left = Method::Vmf;
+        settle(&mut v, &gpu, size);
+        let k16 = v.read_left(&gpu).unwrap();
+        v.scene.texture.k = 4;
+        let d = v.draw(&gpu, size, 1, 1e6, 5.0).unwrap();
+        assert!(v.baking().is_some_and(|b| b.k == 4), "K = 4 is baked in the background");
+        assert!(d.complete, "the old bake is drawn meanwhile");
+        assert!(v.read_left(&gpu).unwrap().data == k16.data, "… and it is the K = 16 image");
+        v.finish_bake().unwrap();
+        settle(&mut v, &gpu, size);
+        assert!(v.read_left(&gpu).unwrap().data != k16.data, "K = 4 is drawn once baked");
+
+        let dir = std::env::temp_dir().join(format!("fiberlod-viewer-open-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let flbake = dir.join("k.flbake");
+        let b = Bake::new(&fiberlod_scene::texture::load_map("builtin:plain").unwrap(), Method::Vmf.bake_options(8, 1))
+            .unwrap();
+        fiberlod::bake::file::save(&b, &flbake).unwrap();
+        v.open(&gpu, crate::source::open(&flbake.to_string_lossy(), None).unwrap()).unwrap();
+        assert!(v.is_fixed_bake());
+        settle(&mut v, &gpu, size);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
