@@ -395,7 +395,7 @@ impl App {
         let raw = r.egui_state.take_egui_input(&r.window);
         let show_panel = self.panel;
         let mut changed = false;
-        let out = r.egui_ctx.run_ui(raw, |ui| {
+        let mut out = r.egui_ctx.run_ui(raw, |ui| {
             if show_panel {
                 changed = panel::show(ui.ctx(), &mut r.viewer, &mut self.status);
             }
@@ -431,6 +431,8 @@ impl App {
         for id in &out.textures_delta.free {
             r.egui_renderer.free_texture(id);
         }
+        // Applied above (egui checks, in debug builds, that none is dropped unapplied).
+        out.textures_delta.clear();
         // The whole window, panel included, is saved beside a scripted screenshot.
         let last_scripted = last && drew.complete;
         let window_png =
