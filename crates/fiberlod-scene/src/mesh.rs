@@ -74,9 +74,16 @@ impl Mesh {
     /// of radius `r1` over `length`, with `folds` sinusoidal folds whose
     /// depth grows towards the hem. `tiles` map tiles around the hem.
     pub fn skirt(r0: f32, r1: f32, length: f32, folds: u32, tiles: f32) -> Mesh {
+        Mesh::skirt_coarse(r0, r1, length, folds, tiles, 1)
+    }
+
+    /// [`Mesh::skirt`] with `coarse` times fewer quads along each side (a
+    /// viewer's stand-in while its camera moves).
+    pub fn skirt_coarse(r0: f32, r1: f32, length: f32, folds: u32, tiles: f32, coarse: u32) -> Mesh {
         let circumference = std::f32::consts::TAU * r1;
         let v_tiles = tiles * length / circumference;
-        Mesh::grid(256, 64, tiles, v_tiles, move |s, t| {
+        let c = coarse.max(1);
+        Mesh::grid((256 / c).max(8), (64 / c).max(4), tiles, v_tiles, move |s, t| {
             let a = std::f32::consts::TAU * s;
             let fold = 0.12 * r1 * t * t * (folds as f32 * a).sin();
             let r = r0 + (r1 - r0) * t.powf(0.8) + fold;
@@ -88,8 +95,14 @@ impl Mesh {
     /// flat on top, then hanging along −z with `folds` folds. UVs are
     /// planar (the cloth is cut from a flat sheet), `tiles` across.
     pub fn tablecloth(table_r: f32, cloth_r: f32, folds: u32, tiles: f32) -> Mesh {
+        Mesh::tablecloth_coarse(table_r, cloth_r, folds, tiles, 1)
+    }
+
+    /// [`Mesh::tablecloth`] with `coarse` times fewer quads along each side.
+    pub fn tablecloth_coarse(table_r: f32, cloth_r: f32, folds: u32, tiles: f32, coarse: u32) -> Mesh {
         let drop = cloth_r - table_r;
-        Mesh::grid(256, 96, tiles, tiles, move |s, t| {
+        let c = coarse.max(1);
+        Mesh::grid((256 / c).max(8), (96 / c).max(4), tiles, tiles, move |s, t| {
             // (s, t) is a point of the flat sheet; polar coordinates on it.
             let (x, y) = ((s - 0.5) * 2.0 * cloth_r, (t - 0.5) * 2.0 * cloth_r);
             let rho = (x * x + y * y).sqrt().min(cloth_r * 1.5);

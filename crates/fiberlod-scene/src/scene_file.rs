@@ -458,15 +458,23 @@ impl SceneFile {
 
     /// The scene's mesh, with the texture's tiling.
     pub fn mesh(&self) -> Result<crate::mesh::Mesh, String> {
+        self.mesh_coarse(1)
+    }
+
+    /// [`SceneFile::mesh`], a procedural one with `coarse` times fewer
+    /// quads along each side (a file's mesh as it is): what a viewer draws
+    /// while its camera moves, where a software rasterizer's cost per
+    /// triangle would otherwise outweigh its pixels'.
+    pub fn mesh_coarse(&self, coarse: u32) -> Result<crate::mesh::Mesh, String> {
         use crate::mesh::Mesh;
         let tiles = self.texture.tiles;
         Ok(match &self.mesh {
             MeshSpec::Plane { size } => Mesh::plane(*size, tiles),
             MeshSpec::Skirt { waist_radius, hem_radius, length, folds } => {
-                Mesh::skirt(*waist_radius, *hem_radius, *length, *folds, tiles)
+                Mesh::skirt_coarse(*waist_radius, *hem_radius, *length, *folds, tiles, coarse)
             }
             MeshSpec::Tablecloth { table_radius, cloth_radius, folds } => {
-                Mesh::tablecloth(*table_radius, *cloth_radius, *folds, tiles)
+                Mesh::tablecloth_coarse(*table_radius, *cloth_radius, *folds, tiles, coarse)
             }
             MeshSpec::File { path } => {
                 let mut m = crate::mesh_io::load(&self.base.join(path))?;

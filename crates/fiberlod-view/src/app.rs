@@ -12,7 +12,7 @@ use crate::input::{action_of, motion_of, Action, Button, Event, Path3, Script};
 use crate::orbit::{DRAG_TURN, WHEEL_ZOOM};
 use crate::panel::{self, Status};
 use crate::source;
-use crate::viewer::{divisor_for, Side, Viewer};
+use crate::viewer::{DivisorCosts, Side, Viewer};
 use fiberlod::Method;
 use fiberlod_wgpu::passes::composite::Overlay;
 use fiberlod_wgpu::Gpu;
@@ -102,6 +102,8 @@ struct App {
     pending_input: Option<Instant>,
     last_frame: Option<Instant>,
     panel: bool,
+    /// What the view's drawing cost at each divisor while moving.
+    costs: DivisorCosts,
     fps: f64,
     reports: Vec<FrameReport>,
     last_error_read: Option<Instant>,
@@ -133,6 +135,7 @@ pub fn run(options: Options) -> Result<(), String> {
         last_input: None,
         pending_input: None,
         last_frame: None,
+        costs: DivisorCosts::default(),
         fps: 0.0,
         reports: Vec::new(),
         last_error_read: None,
@@ -360,15 +363,18 @@ impl App {
             self.status.message = Some(format!("bake failed: {e}"));
         }
         let size = (r.config.width, r.config.height);
-        let pixels = u64::from(size.0) * u64::from(size.1);
         let last = scripted && self.frame + 1 >= self.options.frames.unwrap_or(0);
         // Each side's drawing is costed on its own: a split view draws two.
         let sides = 1 + u64::from(r.viewer.settings.right != Side::None) + u64::from(r.viewer.settings.overlay.draws());
-        let divisor = divisor_for(moving && !last, r.viewer.ms_per_pixel(), sides * pixels, self.options.budget_ms);
+        let divisor = self.costs.divisor(moving && !last, self.options.budget_ms);
         let band_ms = self.options.budget_ms / sides as f64;
         let t_draw = Instant::now();
         let drew = r.viewer.draw(&r.gpu, size, divisor, band_ms, REFERENCE_MS)?;
         let draw_ms = t_draw.elapsed().as_secs_f64() * 1e3;
+        let t = &drew.timings;
+        if !drew.banded && t.left_ms + t.right_ms + t.overlay_ms > 0.0 {
+            self.costs.record(drew.divisor, draw_ms);
+        }
         let t_panel = Instant::now();
         if self.last_error_read.is_none_or(|t| t.elapsed() > Duration::from_secs(1)) && r.viewer.reference_spp() > 1 {
             self.status.reference_error = r.viewer.reference_error(&r.gpu)?;

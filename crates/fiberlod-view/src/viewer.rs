@@ -23,6 +23,10 @@ use std::sync::mpsc;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// The most a moving view's procedural mesh is coarsened, per side
+/// ([`SceneFile::mesh_coarse`]).
+pub const MAX_COARSE: u32 = 4;
+
 /// The right side of a split view.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Side {
@@ -122,6 +126,8 @@ pub struct Drew {
     pub divisor: u32,
     /// Every part of the view shows its full-size drawing of this view.
     pub complete: bool,
+    /// A drawing advanced by a band of rows only (its time is a band's).
+    pub banded: bool,
     pub timings: Timings,
 }
 
@@ -157,6 +163,12 @@ pub struct Viewer {
     pub settings: Settings,
     texture: Arc<SceneTexture>,
     mesh: Mesh,
+    /// The coarser mesh drawn while the camera moves, and its coarseness.
+    coarse_mesh: Option<(u32, Mesh)>,
+    /// The coarseness of this frame's drawings (1: the scene's mesh).
+    coarse: u32,
+    /// This frame advanced a drawing by a band.
+    banded: bool,
     bakes: HashMap<BakeKey, Arc<Bake>>,
     gpu_bakes: HashMap<(BakeKey, Layout), GpuBake>,
     /// The bake drawn for each key asked for but not yet made.
@@ -174,8 +186,8 @@ pub struct Viewer {
     drawn: HashMap<String, Drawn>,
     /// The drawing each part of the view shows.
     shown: HashMap<Slot, String>,
-    /// Full-size drawings being made band by band.
-    pending: HashMap<String, Banded>,
+    /// Full-size drawings being made band by band, and the rows of each one's next band.
+    pending: HashMap<String, (Banded, u32)>,
     ms_per_pixel: f64,
     /// The key of the last full-resolution drawing of the left method.
     left_full: Option<String>,
@@ -210,6 +222,9 @@ impl Viewer {
             settings,
             texture: Arc::new(texture),
             mesh,
+            coarse_mesh: None,
+            coarse: 1,
+            banded: false,
             bakes: HashMap::new(),
             gpu_bakes: HashMap::new(),
             fallback: HashMap::new(),
@@ -370,14 +385,26 @@ impl Viewer {
         let bake_key = self.bake_key(method);
         let mut view = scene.clone();
         view.render.method.clear();
-        let key = format!("{}|{method}|{bake_key:?}|{diagnostics}", serde_json::to_string(&view).expect("serialises"));
+        let coarse = self.coarse;
+        let key = format!(
+            "{}|{method}|{bake_key:?}|{diagnostics}|{coarse}",
+            serde_json::to_string(&view).expect("serialises")
+        );
         if self.drawn.contains_key(&key) {
             self.shown.insert(slot, key.clone());
             return Ok((Some(key), true, 0.0));
         }
         let upload = self.gpu_bake(gpu, bake_key, method)?;
+        if coarse > 1 && self.coarse_mesh.as_ref().is_none_or(|(c, _)| *c != coarse) {
+            let m = self.scene.mesh_coarse(coarse).map_err(|e| format!("{}: mesh: {e}", self.source.path.display()))?;
+            self.coarse_mesh = Some((coarse, m));
+        }
+        let mesh = match &self.coarse_mesh {
+            Some((c, m)) if *c == coarse => m,
+            _ => &self.mesh,
+        };
         let size = (scene.render.size[0], scene.render.size[1]);
-        let frame = Frame { scene, mesh: &self.mesh, bake: &self.gpu_bakes[&upload], size };
+        let frame = Frame { scene, mesh, bake: &self.gpu_bakes[&upload], size };
         let e = |e: GpuError| e.to_string();
         let pixels = f64::from(size.0) * f64::from(size.1);
         let (drawn, ms) = match band_ms.filter(|_| self.ms_per_pixel > 0.0) {
@@ -388,16 +415,21 @@ impl Viewer {
             Some(budget) => {
                 if !self.pending.contains_key(&key) {
                     let b = self.scene_pass.banded(gpu, &frame, method, diagnostics).map_err(e)?;
-                    self.pending.insert(key.clone(), b);
+                    // The first band from the cost per pixel measured so far.
+                    let row_ms = self.ms_per_pixel * f64::from(size.0);
+                    let rows = (budget / row_ms).floor().clamp(1.0, f64::from(size.1)) as u32;
+                    self.pending.insert(key.clone(), (b, rows));
                 }
-                let b = self.pending.get_mut(&key).expect("made above");
-                let row_ms = self.ms_per_pixel * f64::from(size.0);
-                let rows = (budget / row_ms).floor().clamp(1.0, f64::from(size.1)) as u32;
-                let ms = b.step(gpu, &self.scene_pass, rows).map_err(e)?;
+                self.banded = true;
+                let (b, rows) = self.pending.get_mut(&key).expect("made above");
+                let ms = b.step(gpu, &self.scene_pass, *rows).map_err(e)?;
+                // The next band from this one's cost, at most twice as tall: rows of empty
+                // background cost little, and the cloth below them much more.
+                let per_row = ms / f64::from(*rows);
+                *rows = ((budget / per_row.max(1e-6)).floor() as u32).clamp(1, 2 * *rows);
                 let done = b.done();
-                self.measured(ms, f64::from(rows.min(size.1)) * f64::from(size.0));
                 if done {
-                    (Some(self.pending.remove(&key).expect("pending").finish()), ms)
+                    (Some(self.pending.remove(&key).expect("pending").0.finish()), ms)
                 } else {
                     (None, ms)
                 }
@@ -452,6 +484,9 @@ impl Viewer {
         let scene = self.scene_at(small);
         let mut t = Timings { clock: Some(Clock::of(gpu)), ..Default::default() };
         let band = (divisor == 1).then_some(budget_ms);
+        // A moving view's stand-in mesh: a software rasterizer pays per triangle, whatever the pixels.
+        self.coarse = divisor.min(MAX_COARSE);
+        self.banded = false;
         let mut complete = true;
 
         let left_method = self.settings.left;
@@ -535,7 +570,7 @@ impl Viewer {
         gpu.queue.submit([enc.finish()]);
         gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| e.to_string())?;
         t.composite_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let drew = Drew { divisor, complete: complete && divisor == 1, timings: t };
+        let drew = Drew { divisor, complete: complete && divisor == 1, banded: self.banded, timings: t };
         self.last = Some(drew.clone());
         Ok(drew)
     }
@@ -731,32 +766,87 @@ fn upload(gpu: &Gpu, size: (u32, u32), texels: &[[f32; 4]]) -> wgpu::Texture {
     )
 }
 
-/// The divisor of the view's size per axis that the methods are drawn at
-/// while the camera moves: the smallest whose predicted frame, at
-/// `ms_per_pixel` as last measured, fits `budget_ms`; 1 at rest. The
-/// divisors run 1 to 8.
-pub fn divisor_for(moving: bool, ms_per_pixel: f64, pixels: u64, budget_ms: f64) -> u32 {
-    if !(moving && ms_per_pixel.is_finite() && ms_per_pixel > 0.0) {
-        return 1;
+/// The largest divisor of the view's size a moving view is drawn at.
+pub const MAX_DIVISOR: u32 = 8;
+
+/// What a moving view's drawings cost at each divisor of its size, as
+/// measured (an average of the last frames at that divisor).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DivisorCosts {
+    ms: [Option<f64>; MAX_DIVISOR as usize],
+}
+
+impl DivisorCosts {
+    /// Folds a frame's drawing time at `divisor` in.
+    pub fn record(&mut self, divisor: u32, ms: f64) {
+        if let Some(slot) = self.ms.get_mut(divisor.clamp(1, MAX_DIVISOR) as usize - 1) {
+            if ms.is_finite() && ms > 0.0 {
+                *slot = Some(slot.map_or(ms, |old| 0.5 * (old + ms)));
+            }
+        }
     }
-    (1..=8).find(|&d| ms_per_pixel * pixels as f64 / f64::from(d * d) <= budget_ms).unwrap_or(8)
+
+    /// The cost at `divisor`: measured, or else scaled by pixel count from
+    /// the nearest measured divisor; `None` before any measurement.
+    pub fn predict(&self, divisor: u32) -> Option<f64> {
+        let i = divisor as usize - 1;
+        if let Some(ms) = self.ms[i] {
+            return Some(ms);
+        }
+        let nearest = (0..self.ms.len()).filter(|&j| self.ms[j].is_some()).min_by_key(|&j| j.abs_diff(i))?;
+        let scale = ((nearest + 1) as f64 / divisor as f64).powi(2);
+        self.ms[nearest].map(|ms| ms * scale)
+    }
+
+    /// The divisor a moving view is drawn at: the smallest whose predicted
+    /// cost fits `budget_ms`, else the one predicted cheapest (shrinking a
+    /// view stops paying once the cost per pixel rises, as it does for vmf
+    /// at coarse LoDs); 1 at rest or before any measurement.
+    pub fn divisor(&self, moving: bool, budget_ms: f64) -> u32 {
+        if !moving {
+            return 1;
+        }
+        let predicted: Vec<(u32, f64)> = (1..=MAX_DIVISOR).filter_map(|d| self.predict(d).map(|ms| (d, ms))).collect();
+        if predicted.is_empty() {
+            return 1;
+        }
+        predicted
+            .iter()
+            .find(|(_, ms)| *ms <= budget_ms)
+            .or_else(|| predicted.iter().min_by(|a, b| a.1.total_cmp(&b.1)))
+            .map_or(1, |(d, _)| *d)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// At rest the view is drawn whole; moving, at the finest size that
-    /// fits the budget, at most 8 times smaller per axis.
+    /// At rest the view is drawn whole; moving, at the finest size predicted
+    /// to fit the budget; where shrinking stops paying, at the cheapest
+    /// size measured.
     #[test]
     fn the_view_shrinks_only_while_moving() {
-        let px = 640 * 360;
-        assert_eq!(divisor_for(false, 1e-3, px, 50.0), 1);
-        // 230 ms a full frame: a quarter of the pixels is 58 ms, a ninth 26 ms.
-        assert_eq!(divisor_for(true, 230.0 / px as f64, px, 50.0), 3);
-        assert_eq!(divisor_for(true, 10.0 / px as f64, px, 50.0), 1);
-        assert_eq!(divisor_for(true, 1.0, px, 50.0), 8);
-        assert_eq!(divisor_for(true, f64::NAN, px, 50.0), 1);
+        let mut c = DivisorCosts::default();
+        assert_eq!(c.divisor(true, 50.0), 1, "nothing measured yet");
+        c.record(1, 400.0);
+        assert_eq!(c.divisor(false, 50.0), 1);
+        // 400 ms whole: a ninth of the pixels is 44 ms.
+        assert_eq!(c.divisor(true, 50.0), 3);
+        // Measured at 3 it costs 90 ms: 4 is predicted at 51, 5 at 32.
+        c.record(3, 90.0);
+        assert_eq!(c.divisor(true, 50.0), 5);
+        // Where no size fits, the cheapest measured one.
+        c.record(5, 80.0);
+        c.record(8, 85.0);
+        c.record(6, 82.0);
+        c.record(7, 84.0);
+        c.record(4, 81.0);
+        assert_eq!(c.divisor(true, 50.0), 5);
+        let before = c.predict(2);
+        c.record(2, f64::NAN);
+        assert_eq!(c.predict(2), before, "a NaN is not recorded");
+        assert_eq!(before, Some(400.0 / 4.0), "from the nearest measured divisor, the smaller on a tie");
     }
 
     /// Swapping exchanges two methods, and leaves a reference on the right.
