@@ -148,8 +148,48 @@ pub fn run(options: Options) -> Result<(), String> {
     if let Some(path) = &app.options.report {
         let text = serde_json::to_string_pretty(&app.reports).expect("serialises") + "\n";
         fiberlod::fs::write_atomic(path, text.as_bytes()).map_err(|e| e.to_string())?;
+        fiberlod_eval::outln!("{}", summary(&app.reports));
+        fiberlod_eval::outln!("report: {}", path.display());
     }
     Ok(())
+}
+
+/// A scripted run's frames in a few numbers: the frames drawn smaller
+/// (the camera moving), their median and largest time, the longest any
+/// input waited for its frame, and how long the view took to be whole
+/// again after the last of them.
+fn summary(reports: &[FrameReport]) -> String {
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(0.0)
+    };
+    let moving: Vec<&FrameReport> = reports.iter().filter(|f| f.divisor > 1).collect();
+    let wait = reports.iter().filter_map(|f| f.input_wait_ms).fold(0.0, f64::max);
+    let mut s = format!("{} frames", reports.len());
+    if !moving.is_empty() {
+        let (lo, hi) = moving.iter().fold((u32::MAX, 0), |(a, b), f| (a.min(f.divisor), b.max(f.divisor)));
+        s += &format!(
+            "; {} while moving, drawn at 1/{lo}–1/{hi} size: median {:.0} ms ({:.1} fps), longest {:.0} ms",
+            moving.len(),
+            median(moving.iter().map(|f| f.frame_ms).collect()),
+            1e3 / median(moving.iter().map(|f| f.frame_ms).collect()),
+            moving.iter().map(|f| f.frame_ms).fold(0.0, f64::max)
+        );
+        let last = reports.iter().rposition(|f| f.divisor > 1).expect("one moving frame");
+        let after = &reports[last + 1..];
+        if let Some(whole) = after.iter().position(|f| f.left_ms == 0.0) {
+            let ms: f64 = after[..whole].iter().map(|f| f.frame_ms).sum();
+            s += &format!(
+                "; at rest, whole again after {whole} frames ({:.1} s, each at most {:.0} ms)",
+                ms / 1e3,
+                after[..whole].iter().map(|f| f.frame_ms).fold(0.0, f64::max)
+            );
+        }
+    }
+    if wait > 0.0 {
+        s += &format!("; the longest input waited {wait:.0} ms for its frame");
+    }
+    s
 }
 
 fn key_name(key: &Key) -> Option<String> {

@@ -423,9 +423,10 @@ impl Viewer {
                 self.banded = true;
                 let (b, rows) = self.pending.get_mut(&key).expect("made above");
                 let ms = b.step(gpu, &self.scene_pass, *rows).map_err(e)?;
-                // The next band from this one's cost, at most twice as tall: rows of empty
-                // background cost little, and the cloth below them much more.
-                let per_row = ms / f64::from(*rows);
+                // The next band from this one's cost, but never from less than a full frame's mean row,
+                // and at most twice as tall: rows of empty background cost little, and the cloth below
+                // them much more.
+                let per_row = (ms / f64::from(*rows)).max(self.ms_per_pixel * f64::from(size.0));
                 *rows = ((budget / per_row.max(1e-6)).floor() as u32).clamp(1, 2 * *rows);
                 let done = b.done();
                 if done {
@@ -435,7 +436,8 @@ impl Viewer {
                 }
             }
         };
-        if band_ms.is_none() || self.ms_per_pixel == 0.0 {
+        // The cost per pixel of a whole drawing at full size (a reduced one costs more per pixel).
+        if self.coarse == 1 && drawn.is_some() && !self.banded {
             self.measured(ms, pixels);
         }
         match drawn {
