@@ -680,7 +680,7 @@ impl Viewer {
             .map_err(|e| e.to_string())?;
         let mask = fiberlod_eval::metrics::covered(&test, &reference);
         let texels: Vec<[f32; 4]> = f.error_map.iter().map(|&e| [e, 0.0, 0.0, 1.0]).collect();
-        let texture = upload(gpu, (f.width, f.height), &texels);
+        let texture = fiberlod_wgpu::pass::texture_with(gpu, (f.width, f.height), &texels, "overlay");
         self.flip = Some(FlipMap { key: left_key.to_string(), spp, texture, mean: f.mean_over(&mask) });
         Ok(())
     }
@@ -747,25 +747,6 @@ impl Viewer {
         self.settings = Settings { left: self.settings.left, exposure: None, ..settings };
         Ok(())
     }
-}
-
-fn upload(gpu: &Gpu, size: (u32, u32), texels: &[[f32; 4]]) -> wgpu::Texture {
-    use wgpu::util::DeviceExt;
-    gpu.device.create_texture_with_data(
-        &gpu.queue,
-        &wgpu::TextureDescriptor {
-            label: Some("overlay"),
-            size: wgpu::Extent3d { width: size.0, height: size.1, depth_or_array_layers: 1 },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: fiberlod_wgpu::pass::TARGET,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        },
-        wgpu::util::TextureDataOrder::LayerMajor,
-        bytemuck::cast_slice(texels),
-    )
 }
 
 /// The largest divisor of the view's size a moving view is drawn at.

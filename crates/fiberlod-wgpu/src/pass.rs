@@ -322,6 +322,27 @@ pub fn colour_target_with(
     })
 }
 
+/// A [`TARGET`]-format texture holding `texels` (row-major, top row
+/// first), for a pass to read.
+pub fn texture_with(gpu: &Gpu, (w, h): (u32, u32), texels: &[[f32; 4]], label: &str) -> wgpu::Texture {
+    use wgpu::util::DeviceExt;
+    gpu.device.create_texture_with_data(
+        &gpu.queue,
+        &wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: TARGET,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        bytemuck::cast_slice(texels),
+    )
+}
+
 /// Submits `enc` after appending a copy of `target` ([`TARGET`] or
 /// [`MSAA_TARGET`] format), waits, and returns the linear image.
 pub fn finish_and_read(gpu: &Gpu, enc: wgpu::CommandEncoder, target: &wgpu::Texture) -> Result<Image, GpuError> {

@@ -347,21 +347,7 @@ mod tests {
     use super::*;
 
     fn texture_with(gpu: &Gpu, size: (u32, u32), texels: &[[f32; 4]]) -> wgpu::Texture {
-        gpu.device.create_texture_with_data(
-            &gpu.queue,
-            &wgpu::TextureDescriptor {
-                label: Some("input"),
-                size: wgpu::Extent3d { width: size.0, height: size.1, depth_or_array_layers: 1 },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: pass::TARGET,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            },
-            wgpu::util::TextureDataOrder::LayerMajor,
-            bytemuck::cast_slice(texels),
-        )
+        pass::texture_with(gpu, size, texels, "input")
     }
 
     /// The GPU composite against [`composite_pixel`] on random inputs at

@@ -105,22 +105,7 @@ mod tests {
     }
 
     fn upload(gpu: &Gpu, img: &Image) -> wgpu::Texture {
-        use wgpu::util::DeviceExt;
         let texels: Vec<[f32; 4]> = img.data.iter().map(|v| [v.x, v.y, v.z, 1.0]).collect();
-        gpu.device.create_texture_with_data(
-            &gpu.queue,
-            &wgpu::TextureDescriptor {
-                label: Some("fine"),
-                size: wgpu::Extent3d { width: img.width, height: img.height, depth_or_array_layers: 1 },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: pass::TARGET,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            },
-            wgpu::util::TextureDataOrder::LayerMajor,
-            bytemuck::cast_slice(&texels),
-        )
+        pass::texture_with(gpu, (img.width, img.height), &texels, "fine")
     }
 }

@@ -3,7 +3,6 @@
 
 use crate::{pass, Gpu, GpuError};
 use fiberlod::image::Image;
-use wgpu::util::DeviceExt;
 
 const LDR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
@@ -66,21 +65,7 @@ impl Tonemapper {
         let dev = &gpu.device;
         let size = wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 };
         let texels: Vec<[f32; 4]> = img.data.iter().map(|v| [v.x, v.y, v.z, 1.0]).collect();
-        let hdr = dev.create_texture_with_data(
-            &gpu.queue,
-            &wgpu::TextureDescriptor {
-                label: Some("tonemap input"),
-                size,
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: pass::TARGET,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            },
-            wgpu::util::TextureDataOrder::LayerMajor,
-            bytemuck::cast_slice(&texels),
-        );
+        let hdr = pass::texture_with(gpu, (w, h), &texels, "tonemap input");
         let target = dev.create_texture(&wgpu::TextureDescriptor {
             label: Some("tonemapped"),
             size,
