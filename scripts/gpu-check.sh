@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # fiberlod's check of a hardware GPU: builds what it needs, then
 #   1. the GPU/CPU agreement tests (every shader against its CPU twin), and
-#   2. `fiberlod bench --times-only` on the four scenes at 1920x1080,
+#   2. `fiberlod bench` on the four scenes at 1920x1080,
 # and prints the adapter, every method's ms per frame on every scene, and
 # vmf's ms against its texture-rate floor on this GPU (README, "GPU check").
 #
@@ -100,9 +100,9 @@ if [ "$tests" = 1 ]; then
 fi
 t_tested=$(date +%s)
 
-echo "== bench at $size, $frames frames (fiberlod bench --times-only)"
+echo "== bench at $size, $frames frames (fiberlod bench)"
 for scene in plane-ortho plane-persp dress tablecloth; do
-    if ! "$bin" bench "scenes/$scene.toml" --size "$size" --frames "$frames" --times-only \
+    if ! "$bin" bench "scenes/$scene.toml" --size "$size" --frames "$frames" \
         --json "$out/$scene.json" >"$out/$scene.log" 2>&1; then
         status=1
         echo "gpu-check: bench of $scene FAILED:"

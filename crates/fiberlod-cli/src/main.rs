@@ -45,7 +45,8 @@ enum Command {
     Diff(commands::diff::DiffArgs),
     /// Render a scene file (mesh, camera, lights, material, map) on the GPU; writes EXR and PNG.
     Render(commands::render::SceneRenderArgs),
-    /// GPU frame times of every method on a scene, their ratio to naive, and vmf's equal-error speedup.
+    /// GPU frame times of every method on a scene, their ratio to naive, the layers fetched per pixel, texture
+    /// memory and texture-rate floors.
     Bench(commands::bench::BenchArgs),
     /// The paper-style evaluation: every scene × lighting × level × method against its reference, with
     /// tables, images, figure sheets, plots and an HTML report. Resumable.

@@ -594,30 +594,16 @@ fn render_a_scene_from_a_bake_file_with_material_overrides() {
 }
 
 /// `fiberlod bench` at toy sizes: the timing table with the shader's layer
-/// counts and each method's texture memory, the texture-rate floors, both
-/// parts of the equal error for the chosen kernel, the same in `--json`,
-/// and its input checks.
+/// counts and each method's texture memory, the texture-rate floors, the
+/// same in `--json`, and its input checks. The still-frame equal-error
+/// comparison it used to print is gone (`fiberlod video`'s temporal table
+/// replaced it), and its flags with it.
 #[test]
-fn bench_reports_ratios_and_equal_error() {
+fn bench_reports_ratios_fetches_and_memory() {
     let tmp = Tmp::new("bench");
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml");
     let scene = scene.to_str().unwrap();
-    let args = [
-        "bench",
-        scene,
-        "--size",
-        "32x18",
-        "--frames",
-        "1",
-        "--eq-size",
-        "32x18",
-        "--truth-spp",
-        "16",
-        "--kernel",
-        "mip",
-        "--json",
-        "bench.json",
-    ];
+    let args = ["bench", scene, "--size", "32x18", "--frames", "1", "--json", "bench.json"];
     let out = succeeds(&tmp, &args);
     let text = stdout(&out);
     let wants = [
@@ -628,14 +614,11 @@ fn bench_reports_ratios_and_equal_error() {
         "| vmf, frame-aware off |",
         "frame-aware filtering (render.frame_aware): on",
         "ratio to naive",
-        "mip kernel reference",
-        "seeds:",
-        "equal-error speedup (mip)",
     ];
     for want in wants {
         assert!(text.contains(want), "expected {want:?} in:\n{text}");
     }
-    assert!(!text.contains("pixel kernel reference"), "{text}");
+    assert!(!text.contains("equal-error"), "{text}");
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(tmp.path("bench.json")).unwrap()).unwrap();
     let methods = json["methods"].as_array().unwrap();
     let names: Vec<&str> = methods.iter().map(|m| m["method"].as_str().unwrap()).collect();
@@ -649,21 +632,15 @@ fn bench_reports_ratios_and_equal_error() {
     // The built-in 256² knit at K = 16 in the compact layout: 40 rgba16float layers from 64² down, and level
     // 0 packed in 8 bytes per texel; in the full layout 40 layers from 256².
     assert_eq!(methods[4]["texture_bytes"].as_u64(), Some(40 * 5_461 * 8 + 256 * 256 * 8));
-    assert_eq!(json["equal_error"][0]["kernel"], "mip");
+    assert!(json.get("equal_error").is_none(), "{json}");
     let variants = json["variants"].as_array().unwrap();
     assert_eq!(variants.len(), 3);
     assert_eq!(variants[2]["variant"], "full layout");
     assert_eq!(variants[2]["texture_bytes"].as_u64(), Some(40 * 87_381 * 8));
-    let times_only = ["bench", scene, "--size", "32x18", "--frames", "1", "--times-only", "--json", "t.json"];
-    assert!(!stdout(&succeeds(&tmp, &times_only)).contains("equal-error"));
-    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(tmp.path("t.json")).unwrap()).unwrap();
-    assert_eq!(json["equal_error"].as_array().map(Vec::len), Some(0));
     let args = ["bench", scene, "--json", "no/such/dir/b.json"];
     assert_error(&tmp.run(&args), &args, &["--json", "no/such/dir"]);
-    let args = ["bench", scene, "--truth-spp", "4"];
-    assert_error(&tmp.run(&args), &args, &["--truth-spp"]);
-    let args = ["bench", scene, "--kernel", "box"];
-    assert_error(&tmp.run(&args), &args, &["box", "pixel or mip"]);
+    let args = ["bench", scene, "--frames", "0"];
+    assert_error(&tmp.run(&args), &args, &["--frames"]);
     let args = ["bench", scene, "--storage", "f8"];
     assert_error(&tmp.run(&args), &args, &["f8", "f16 or f32"]);
 }
@@ -685,6 +662,7 @@ fn all_options(tmp: &Tmp) -> Vec<(String, Option<char>, String)> {
         "bench",
         "eval",
         "video",
+        "view",
     ];
     let mut out = Vec::new();
     for sub in subcommands {

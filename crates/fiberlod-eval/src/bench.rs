@@ -2,24 +2,18 @@
 //! frame time and ratio to naive's in the same run, the texture layers its
 //! shader fetches per pixel (counted by the shader), its texture memory,
 //! and the least time those fetches take on named GPUs at their published
-//! texel rates ([`TexelRate`]); then vmf's equal-error speedup over the
-//! supersampled reference. `--json` writes the same as JSON.
+//! texel rates ([`TexelRate`]). `--json` writes the same as JSON.
 //!
-//! The equal-error estimate avoids comparing noisy images with a noisy
-//! truth. The truth is two independent halves `T₁`, `T₂`, so its own error
-//! is `mse(T₁, T₂)/4`; vmf's error is its MSE against `(T₁ + T₂)/2` less
-//! that. A reference of n spp errs by `mse(A, B)/2` for two independent
-//! n-spp images A and B, which needs no truth at all. Both are relative to
-//! `mean(truth²)`, as `metrics::rel_mse` is.
+//! How vmf compares with stochastic supersampling is `fiberlod video`'s
+//! temporal table (per-frame error and flicker at 1–64 spp,
+//! docs/EVALUATION.md "Temporal stability"), which replaced the
+//! still-frame "equal-error speedup" this command used to print.
 
-use crate::metrics;
-use crate::output::progress;
 use fiberlod::filter::Method;
-use fiberlod::image::Image;
 use fiberlod_scene::scene_file::{RenderSpec, SceneFile};
 use fiberlod_scene::texture::SceneTexture;
 use fiberlod_wgpu::bake_texture::{GpuBake, Layout, Storage};
-use fiberlod_wgpu::passes::mesh::{Fetches, Frame, Kernel, MeshRenderer};
+use fiberlod_wgpu::passes::mesh::{Fetches, Frame, MeshRenderer};
 use fiberlod_wgpu::Gpu;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -43,19 +37,11 @@ pub struct BenchArgs {
     pub size: (u32, u32),
     /// Timed frames per method, after one warm-up frame.
     pub frames: usize,
-    /// Image size of the equal-error comparison.
-    pub eq_size: (u32, u32),
-    /// Samples per pixel of the truth (two independent halves).
-    pub truth_spp: u32,
-    /// The reference kernel of the equal-error comparison (`None`: both).
-    pub kernel: Option<Kernel>,
     /// The bakes' texture storage.
     pub storage: Storage,
     /// The bakes' texture layout (vmf is also timed in the other one);
     /// `None`: each method's [`Layout::default_for`].
     pub layout: Option<Layout>,
-    /// Skip the equal-error comparison (frame times, fetches and memory only).
-    pub times_only: bool,
     /// Also write the results as JSON here.
     pub json: Option<PathBuf>,
 }
@@ -141,25 +127,6 @@ pub struct MethodRow {
     pub floor_ms: Vec<(String, f64)>,
 }
 
-/// One reference kernel's equal-error comparison.
-#[derive(Clone, Debug, Serialize)]
-pub struct EqualError {
-    /// The reference kernel.
-    pub kernel: String,
-    /// The truth's own relative MSE.
-    pub truth_rel_mse: f64,
-    /// Each method's relative MSE against the truth, less the truth's own.
-    pub rel_mse: Vec<(String, f64)>,
-    /// Reference spp matching vmf's error (`None`: vmf's error is below the truth's).
-    pub spp: Option<f64>,
-    /// ms per reference pass.
-    pub pass_ms: f64,
-    /// vmf's frame at the comparison's size, ms.
-    pub vmf_ms: f64,
-    /// `spp × pass_ms / vmf_ms`.
-    pub speedup: Option<f64>,
-}
-
 /// Everything `fiberlod bench --json` writes.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchReport {
@@ -176,7 +143,6 @@ pub struct BenchReport {
     pub methods: Vec<MethodRow>,
     /// vmf with each render switch flipped.
     pub variants: Vec<MethodRow>,
-    pub equal_error: Vec<EqualError>,
 }
 
 /// A render switch whose cost on vmf `fiberlod bench` times.
@@ -218,8 +184,8 @@ fn mib(bytes: u64) -> f64 {
 /// Times every method on the scene and prints the tables.
 pub fn run(a: BenchArgs) -> Res {
     let scene = SceneFile::load(&a.scene)?;
-    if a.frames == 0 || a.truth_spp < 16 {
-        return Err("--frames must be at least 1 and --truth-spp at least 16".into());
+    if a.frames == 0 {
+        return Err("--frames must be at least 1".into());
     }
     if let Some(dir) = a.json.as_ref().and_then(|p| p.parent()).filter(|d| !d.as_os_str().is_empty()) {
         if !dir.is_dir() {
@@ -363,7 +329,7 @@ covers ({:.0} of {})",
             rows[Method::Vmf.index()].frame_ms
         ),
     }
-    let mut report = BenchReport {
+    let report = BenchReport {
         scene: a.scene.display().to_string(),
         adapter: gpu.to_string(),
         size: a.size,
@@ -374,19 +340,7 @@ covers ({:.0} of {})",
         this_gpu: this_gpu.map(|g| g.name.to_string()),
         variants: rows.split_off(Method::ALL.len()),
         methods: rows,
-        equal_error: Vec::new(),
     };
-    if !a.times_only {
-        let reference = MeshRenderer::reference(&gpu).map_err(gpu_err)?;
-        let kernels = match a.kernel {
-            Some(k) => vec![k],
-            None => Kernel::ALL.to_vec(),
-        };
-        let ctx = Ctx { gpu: &gpu, renderer: &renderer, reference: &reference, scene: &scene, mesh: &mesh, a: &a };
-        for kernel in kernels {
-            report.equal_error.push(ctx.equal_error(&bakes, kernel)?);
-        }
-    }
     if let Some(path) = &a.json {
         let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
         fiberlod::fs::write_atomic(path, text.as_bytes()).map_err(core_err)?;
@@ -426,152 +380,9 @@ fn print_floors(rows: &[MethodRow], texel_bytes: u32) {
     }
 }
 
-struct Ctx<'a> {
-    gpu: &'a Gpu,
-    renderer: &'a MeshRenderer,
-    reference: &'a MeshRenderer,
-    scene: &'a SceneFile,
-    mesh: &'a fiberlod_scene::mesh::Mesh,
-    a: &'a BenchArgs,
-}
-
-impl Ctx<'_> {
-    fn frame<'b>(&'b self, bake: &'b GpuBake) -> Frame<'b> {
-        Frame { scene: self.scene, mesh: self.mesh, bake, size: self.a.eq_size }
-    }
-
-    fn supersample(&self, bake: &GpuBake, spp: u32, seed: u64, kernel: Kernel, bar: bool) -> Result<Image, String> {
-        let pb = bar.then(|| progress(spp as u64, "truth spp"));
-        let (img, _) = self
-            .reference
-            .supersample(self.gpu, &self.frame(bake), spp, seed, kernel, |d, _| {
-                if let Some(b) = &pb {
-                    b.set_position(d as u64)
-                }
-            })
-            .map_err(gpu_err)?;
-        if let Some(b) = pb {
-            b.finish_and_clear();
-        }
-        Ok(img)
-    }
-
-    /// Every method's error against one kernel's reference, and how many of
-    /// that reference's samples per pixel match vmf's error.
-    fn equal_error(&self, bakes: &[GpuBake], kernel: Kernel) -> Result<EqualError, String> {
-        let a = self.a;
-        let vmf_bake = bakes.last().expect("one bake per method");
-        let half = a.truth_spp / 2;
-        let t1 = self.supersample(vmf_bake, half, 1, kernel, true)?;
-        let t2 = self.supersample(vmf_bake, half, 2, kernel, true)?;
-        let truth = average(&t1, &t2);
-        let norm = metrics::mean_square(&truth).max(f64::MIN_POSITIVE);
-        let rel = |x: &Image, y: &Image| metrics::mse(x, y).map(|e| e / norm).map_err(core_err);
-        let e_truth = rel(&t1, &t2)? / 4.0;
-        crate::outln!(
-            "\n{} kernel reference at {}×{}, {} spp (its own relative MSE {e_truth:.2e}; seeds: the truth's halves 1 \
-and 2, an n-spp pair 100 + n and 200 + n):\n",
-            kernel,
-            a.eq_size.0,
-            a.eq_size.1,
-            a.truth_spp
-        );
-        crate::outln!("| method | relative MSE | less the reference's own |\n|---|---|---|");
-        let mut e_vmf = 0.0;
-        let mut rel_mse = Vec::new();
-        for (m, b) in Method::ALL.iter().zip(bakes) {
-            let img = self.renderer.render(self.gpu, &self.frame(b), *m).map_err(gpu_err)?;
-            let e = rel(&img, &truth)?;
-            crate::outln!("| {m} | {e:.2e} | {:.2e} |", e - e_truth);
-            e_vmf = e - e_truth;
-            rel_mse.push((m.to_string(), e_vmf));
-        }
-        let frame = self.frame(vmf_bake);
-        let t_vmf = self.renderer.time_frames(self.gpu, &frame, Method::Vmf, a.frames).map_err(gpu_err)?.median_ms;
-        let t_pass = self.reference.time_reference_pass(self.gpu, &frame, kernel, a.frames).map_err(gpu_err)?.median_ms;
-        let mut out = EqualError {
-            kernel: kernel.to_string(),
-            truth_rel_mse: e_truth,
-            rel_mse,
-            spp: None,
-            pass_ms: t_pass,
-            vmf_ms: t_vmf,
-            speedup: None,
-        };
-        if e_vmf < e_truth {
-            crate::outln!(
-                "equal-error speedup ({kernel}): unresolved — vmf's error ({e_vmf:.2e}) is below the truth's own \
-({e_truth:.2e}); raise --truth-spp"
-            );
-            return Ok(out);
-        }
-        // The reference's error at n spp, from pairs of independent images.
-        let mut curve = Vec::new();
-        let mut n = 1;
-        while n <= a.truth_spp / 8 {
-            let x = self.supersample(vmf_bake, n, 100 + n as u64, kernel, false)?;
-            let y = self.supersample(vmf_bake, n, 200 + n as u64, kernel, false)?;
-            let e = rel(&x, &y)? / 2.0;
-            crate::outln!("  reference {n:>5} spp: relative MSE {e:.2e}");
-            curve.push((n as f64, e));
-            if e <= e_vmf {
-                break;
-            }
-            n *= 2;
-        }
-        curve.push((half as f64, 2.0 * e_truth));
-        let (n_eq, how) = equal_error_spp(&curve, e_vmf);
-        let speedup = n_eq * t_pass / t_vmf;
-        crate::outln!(
-            "equal-error speedup ({kernel}): {n_eq:.0} spp ({how}) × {t_pass:.2} ms per pass / {t_vmf:.2} ms for vmf \
-= {speedup:.1}×"
-        );
-        out.spp = Some(n_eq);
-        out.speedup = Some(speedup);
-        Ok(out)
-    }
-}
-
-fn average(x: &Image, y: &Image) -> Image {
-    let mut out = x.clone();
-    for (o, v) in out.data.iter_mut().zip(&y.data) {
-        *o = 0.5 * (*o + *v);
-    }
-    out
-}
-
-/// The spp at which a reference's error curve `(spp, relative MSE)`
-/// (ascending spp) falls to `target`: log-log interpolation between the
-/// points around it, or extrapolation along the last two points' slope
-/// when the curve never gets there. Says which it did.
-pub fn equal_error_spp(curve: &[(f64, f64)], target: f64) -> (f64, &'static str) {
-    let ln = |(n, e): (f64, f64)| (n.ln(), e.max(f64::MIN_POSITIVE).ln());
-    if let Some(&(n0, e0)) = curve.first() {
-        if e0 <= target {
-            return (n0, "at most");
-        }
-    }
-    for w in curve.windows(2) {
-        if w[1].1 <= target {
-            let ((x0, y0), (x1, y1)) = (ln(w[0]), ln(w[1]));
-            let t = if y1 == y0 { 0.0 } else { (target.ln() - y0) / (y1 - y0) };
-            return ((x0 + t * (x1 - x0)).exp(), "interpolated");
-        }
-    }
-    match curve {
-        [.., p0, p1] => {
-            let ((x0, y0), (x1, y1)) = (ln(*p0), ln(*p1));
-            // Monte Carlo error never falls slower than 1/n once stratification's gain is spent.
-            let slope = ((y1 - y0) / (x1 - x0)).min(-1.0);
-            ((x1 + (target.ln() - y1) / slope).exp(), "extrapolated")
-        }
-        _ => (f64::NAN, "no data"),
-    }
-}
-
 #[cfg(test)]
 mod tests {
-    use super::{equal_error_spp, TexelRate, GPUS};
+    use super::{TexelRate, GPUS};
 
     /// The issue's arithmetic: 40 trilinear rgba16float fetches per pixel
     /// at 1920 × 1080 are 166 M bilinear taps, at least 0.71 ms on an RTX
@@ -594,20 +405,5 @@ mod tests {
         assert_eq!(of("llvmpipe (LLVM 15.0.6, 256 bits)"), None);
         let rtx4090 = GPUS[1];
         assert!((rtx4090.gtexels_per_s() - 1290.24).abs() < 1e-9);
-    }
-
-    #[test]
-    fn equal_error_spp_interpolates_and_extrapolates_in_log_log() {
-        let curve = [(1.0, 1e-1), (4.0, 2.5e-2), (16.0, 6.25e-3)];
-        let (n, how) = equal_error_spp(&curve, 5e-2);
-        assert_eq!(how, "interpolated");
-        assert!((n - 2.0).abs() < 1e-9, "{n}");
-        let (n, how) = equal_error_spp(&curve, 1e-4);
-        assert_eq!(how, "extrapolated");
-        assert!((n - 1000.0).abs() < 1e-6, "{n}");
-        assert_eq!(equal_error_spp(&curve, 0.5), (1.0, "at most"));
-        // A curve flatter than 1/n is extrapolated at 1/n.
-        let (n, _) = equal_error_spp(&[(1.0, 1e-1), (2.0, 0.08)], 0.008);
-        assert!((n - 20.0).abs() < 1e-6, "{n}");
     }
 }

@@ -7,7 +7,7 @@
 //! | [`record`] | the one record type of every sweep, its summary, CSV and Markdown |
 //! | [`sweep`] | the plane-ortho sweep of `compare`, `demo` and `ablate` |
 //! | [`lobes`] | the per-cluster integral F(μ, κ) against brute force (`check-lobes`) |
-//! | [`bench`] | GPU frame times and equal error (`bench`) |
+//! | [`bench`] | GPU frame times, fetches, memory and texture-rate floors (`bench`) |
 //! | [`eval`] | the paper-style study (`eval`): records, run, report |
 //! | [`temporal`] | per-frame error and flicker of moving images (`video`) |
 //! | [`video`] | MP4 (ffmpeg) or APNG videos, side-by-side grids |

@@ -1,7 +1,7 @@
 //! `fiberlod bench`: every method's GPU frame time on a scene and its ratio
 //! to naive, the layers its shader fetches per pixel, its texture memory
-//! and texture-rate floor on named GPUs, and vmf's equal-error speedup (run
-//! by `fiberlod_eval::bench`).
+//! and texture-rate floor on named GPUs (run by `fiberlod_eval::bench`).
+//! vmf against stochastic supersampling is `fiberlod video`'s temporal table.
 
 use super::common::{parse_size, OrMsg};
 use anyhow::Result;
@@ -18,17 +18,6 @@ pub struct BenchArgs {
     /// Timed frames per method (after one warm-up frame); the median is reported.
     #[arg(long, default_value_t = 10)]
     pub frames: usize,
-    /// Image size for the equal-error comparison (every reference sample is a full pass).
-    #[arg(long, default_value = "480x270", value_parser = parse_size)]
-    pub eq_size: (u32, u32),
-    /// Samples per pixel of the reference that stands in for the truth (two independent halves, so that its own
-    /// error is measured and taken off vmf's).
-    #[arg(long, default_value_t = 1024)]
-    pub truth_spp: u32,
-    /// Reference kernel for the equal-error comparison: pixel (each pixel's box on screen) or mip (the trilinear
-    /// lookup's kernel, which isolates the filter's error) [default: both].
-    #[arg(long)]
-    pub kernel: Option<fiberlod_wgpu::passes::mesh::Kernel>,
     /// Texture storage of the bakes: f16 (rgba16float) or f32 (rgba32float, needs FLOAT32_FILTERABLE).
     #[arg(long, default_value = "f16")]
     pub storage: fiberlod_wgpu::bake_texture::Storage,
@@ -37,10 +26,6 @@ pub struct BenchArgs {
     /// [default: compact for vmf-paper and vmf, full for the baselines and for maps under 4×4].
     #[arg(long)]
     pub layout: Option<fiberlod_wgpu::bake_texture::Layout>,
-    /// Only the frame times, fetches, memory and floors: skip the equal-error comparison (its 1024-spp
-    /// reference is most of the run).
-    #[arg(long)]
-    pub times_only: bool,
     /// Also write every table as JSON to this file (one object per method under "methods").
     #[arg(long, value_name = "OUT.json")]
     pub json: Option<PathBuf>,
@@ -51,12 +36,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         scene: a.scene,
         size: a.size,
         frames: a.frames,
-        eq_size: a.eq_size,
-        truth_spp: a.truth_spp,
-        kernel: a.kernel,
         storage: a.storage,
         layout: a.layout,
-        times_only: a.times_only,
         json: a.json,
     })
     .msg()
