@@ -322,6 +322,39 @@ pub fn colour_target_with(
     })
 }
 
+/// A pipeline of one full-screen triangle (`vs_main` of `module`) and the
+/// fragment entry `entry`, writing `format` without blending; `layout`
+/// `None` derives it from the shader.
+pub fn fullscreen_pipeline(
+    gpu: &Gpu,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+    format: wgpu::TextureFormat,
+    layout: Option<&wgpu::PipelineLayout>,
+) -> wgpu::RenderPipeline {
+    gpu.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(entry),
+        layout,
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("vs_main"),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        primitive: Default::default(),
+        depth_stencil: None,
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::ALL })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
 /// A [`TARGET`]-format texture holding `texels` (row-major, top row
 /// first), for a pass to read.
 pub fn texture_with(gpu: &Gpu, (w, h): (u32, u32), texels: &[[f32; 4]], label: &str) -> wgpu::Texture {

@@ -122,7 +122,7 @@ impl Compositor {
             )));
         }
         let module = pass::module(gpu, "composite")?;
-        let composite = fullscreen_pipeline(gpu, &module, "fs_main", VIEW_FORMAT);
+        let composite = pass::fullscreen_pipeline(gpu, &module, "fs_main", VIEW_FORMAT, None);
         let dev = &gpu.device;
         let lut = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("colour maps"),
@@ -216,7 +216,10 @@ impl Compositor {
     ) {
         let pipeline = {
             let mut cache = self.blits.lock().unwrap_or_else(|e| e.into_inner());
-            cache.entry(format).or_insert_with(|| fullscreen_pipeline(gpu, &self.module, "blit", format)).clone()
+            cache
+                .entry(format)
+                .or_insert_with(|| pass::fullscreen_pipeline(gpu, &self.module, "blit", format, None))
+                .clone()
         };
         let src = source.create_view(&Default::default());
         let bind = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -229,35 +232,6 @@ impl Compositor {
         rp.set_bind_group(0, &bind, &[]);
         rp.draw(0..3, 0..1);
     }
-}
-
-fn fullscreen_pipeline(
-    gpu: &Gpu,
-    module: &wgpu::ShaderModule,
-    entry: &str,
-    format: wgpu::TextureFormat,
-) -> wgpu::RenderPipeline {
-    gpu.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some(entry),
-        layout: None,
-        vertex: wgpu::VertexState {
-            module,
-            entry_point: Some("vs_main"),
-            compilation_options: Default::default(),
-            buffers: &[],
-        },
-        primitive: Default::default(),
-        depth_stencil: None,
-        multisample: Default::default(),
-        fragment: Some(wgpu::FragmentState {
-            module,
-            entry_point: Some(entry),
-            compilation_options: Default::default(),
-            targets: &[Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::ALL })],
-        }),
-        multiview_mask: None,
-        cache: None,
-    })
 }
 
 /// One input of [`composite_pixel`] on the CPU: texels row-major, top row
