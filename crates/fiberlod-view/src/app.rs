@@ -104,6 +104,8 @@ struct App {
     panel: bool,
     /// What the view's drawing cost at each divisor while moving.
     costs: DivisorCosts,
+    /// The scene and settings of the last frame drawn, restored when a change cannot be drawn.
+    good: Option<(fiberlod_scene::scene_file::SceneFile, crate::viewer::Settings)>,
     fps: f64,
     reports: Vec<FrameReport>,
     last_error_read: Option<Instant>,
@@ -136,6 +138,7 @@ pub fn run(options: Options) -> Result<(), String> {
         pending_input: None,
         last_frame: None,
         costs: DivisorCosts::default(),
+        good: None,
         fps: 0.0,
         reports: Vec::new(),
         last_error_read: None,
@@ -409,7 +412,24 @@ impl App {
         let divisor = self.costs.divisor(moving && !last, self.options.budget_ms);
         let band_ms = self.options.budget_ms / sides as f64;
         let t_draw = Instant::now();
-        let drew = r.viewer.draw(&r.gpu, size, divisor, band_ms, REFERENCE_MS)?;
+        let drew = match r.viewer.draw(&r.gpu, size, divisor, band_ms, REFERENCE_MS) {
+            Ok(d) => {
+                self.good = Some((r.viewer.scene.clone(), r.viewer.settings.clone()));
+                d
+            }
+            // Interactive, a setting the scene cannot draw (vmf on a bake without second moments, say) is
+            // refused in the panel and undone; a scripted run stops with it.
+            Err(e) => match self.good.clone().filter(|_| !scripted) {
+                Some((scene, settings)) => {
+                    self.status.message = Some(e);
+                    r.viewer.scene = scene;
+                    r.viewer.settings = settings;
+                    r.window.request_redraw();
+                    return Ok(());
+                }
+                None => return Err(e),
+            },
+        };
         let draw_ms = t_draw.elapsed().as_secs_f64() * 1e3;
         let t = &drew.timings;
         if !drew.banded && t.left_ms + t.right_ms + t.overlay_ms > 0.0 {
@@ -629,6 +649,8 @@ impl ApplicationHandler for App {
             WindowEvent::DroppedFile(path) => {
                 let p = path.to_string_lossy().into_owned();
                 let opened = source::open(&p, None).and_then(|s| r.viewer.open(&r.gpu, s));
+                // What the old scene could draw says nothing of the new one.
+                self.good = None;
                 window.set_title(&format!("fiberlod view: {}", r.viewer.source.label));
                 self.status.message = Some(match opened {
                     Ok(()) => format!("opened {p}"),

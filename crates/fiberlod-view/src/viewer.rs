@@ -213,7 +213,11 @@ impl Viewer {
         let scene = source.scene.clone();
         let texture = SceneTexture::load(&source.path, &scene)?;
         let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", source.path.display()))?;
-        let settings = Settings::of(&scene);
+        let mut settings = Settings::of(&scene);
+        // A bake without second moments (vmf-paper's) cannot be shaded by vmf.
+        if matches!(&texture, SceneTexture::Bake(b) if !b.has_covariance()) && settings.left == Method::Vmf {
+            settings.left = Method::VmfPaper;
+        }
         let e = |e: GpuError| e.to_string();
         let mut v = Viewer {
             orbit: Orbit::of(&scene.camera),
@@ -745,7 +749,16 @@ impl Viewer {
         let settings = self.settings.clone();
         *self = Viewer::new(gpu, source)?;
         self.settings = Settings { left: self.settings.left, exposure: None, ..settings };
+        if matches!(self.settings.right, Side::Method(m) if !self.can_shade(m)) {
+            self.settings.right = Side::None;
+        }
         Ok(())
+    }
+
+    /// Whether `method` can shade this scene's bake: all can, but vmf
+    /// needs second moments, which a vmf-paper `.flbake` lacks.
+    pub fn can_shade(&self, method: Method) -> bool {
+        method != Method::Vmf || !matches!(&*self.texture, SceneTexture::Bake(b) if !b.has_covariance())
     }
 }
 
@@ -919,9 +932,25 @@ mod tests {
         let b = Bake::new(&fiberlod_scene::texture::load_map("builtin:plain").unwrap(), Method::Vmf.bake_options(8, 1))
             .unwrap();
         fiberlod::bake::file::save(&b, &flbake).unwrap();
+        v.settings.right = Side::Method(Method::Vmf);
         v.open(&gpu, crate::source::open(&flbake.to_string_lossy(), None).unwrap()).unwrap();
         assert!(v.is_fixed_bake());
         settle(&mut v, &gpu, size);
+        // A vmf-paper bake (no second moments) opens with vmf-paper, and vmf leaves the split.
+        let paper = dir.join("paper.flbake");
+        let b = Bake::new(
+            &fiberlod_scene::texture::load_map("builtin:plain").unwrap(),
+            Method::VmfPaper.bake_options(8, 1),
+        )
+        .unwrap();
+        fiberlod::bake::file::save(&b, &paper).unwrap();
+        v.open(&gpu, crate::source::open(&paper.to_string_lossy(), None).unwrap()).unwrap();
+        assert_eq!((v.settings.left, v.settings.right), (Method::VmfPaper, Side::None));
+        assert!(!v.can_shade(Method::Vmf) && v.can_shade(Method::Moments));
+        settle(&mut v, &gpu, size);
+        v.settings.left = Method::Vmf;
+        let e = v.draw(&gpu, size, 1, 5.0, 5.0).unwrap_err();
+        assert!(e.contains("second moments"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
