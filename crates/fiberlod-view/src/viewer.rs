@@ -105,12 +105,6 @@ pub struct Timings {
     pub clock: Option<Clock>,
 }
 
-impl Timings {
-    pub fn total_ms(&self) -> f64 {
-        self.left_ms + self.right_ms + self.overlay_ms + self.reference_ms + self.composite_ms
-    }
-}
-
 /// The parts of the view that show a drawing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 enum Slot {
@@ -188,10 +182,21 @@ pub struct Viewer {
     shown: HashMap<Slot, String>,
     /// Full-size drawings being made band by band, and the rows of each one's next band.
     pending: HashMap<String, (Banded, u32)>,
+    /// The drawings this frame asked for.
+    requested: Vec<String>,
     ms_per_pixel: f64,
     /// The key of the last full-resolution drawing of the left method.
     left_full: Option<String>,
     pub last: Option<Drew>,
+}
+
+/// What a drawing of `scene` depends on, less the method: the scene as
+/// JSON with `render.method` cleared. When the view's changes, the
+/// reference starts again.
+fn scene_key(scene: &SceneFile) -> String {
+    let mut s = scene.clone();
+    s.render.method.clear();
+    serde_json::to_string(&s).expect("a scene serialises")
 }
 
 /// The colour maps the composite reads: ꟻLIP's magma, then turbo.
@@ -244,6 +249,7 @@ impl Viewer {
             drawn: HashMap::new(),
             shown: HashMap::new(),
             pending: HashMap::new(),
+            requested: Vec::new(),
             ms_per_pixel: 0.0,
             left_full: None,
             last: None,
@@ -364,15 +370,8 @@ impl Viewer {
         s
     }
 
-    /// What a drawing of the view depends on, less the method: when it
-    /// changes, the reference starts again.
-    fn view_key(&self, size: (u32, u32)) -> String {
-        let mut s = self.scene_at(size);
-        s.render.method.clear();
-        serde_json::to_string(&s).expect("a scene serialises")
-    }
-
-    /// `method`'s radiance (or diagnostics) of `scene` for `slot`: reused
+    /// `method`'s radiance (or diagnostics) of `scene` (whose
+    /// [`scene_key`] is `key_of_scene`) for `slot`: reused
     /// when the last frame drew it; drawn whole when `band_ms` is `None`,
     /// else the next rows of it that fit `band_ms` at the cost per pixel
     /// measured so far. Returns the key of the drawing `slot` shows now
@@ -381,19 +380,15 @@ impl Viewer {
     fn drawing(
         &mut self,
         gpu: &Gpu,
-        scene: &SceneFile,
+        (scene, key_of_scene): (&SceneFile, &str),
         (method, diagnostics): (Method, bool),
         slot: Slot,
         band_ms: Option<f64>,
     ) -> Result<(Option<String>, bool, f64), String> {
         let bake_key = self.bake_key(method);
-        let mut view = scene.clone();
-        view.render.method.clear();
         let coarse = self.coarse;
-        let key = format!(
-            "{}|{method}|{bake_key:?}|{diagnostics}|{coarse}",
-            serde_json::to_string(&view).expect("serialises")
-        );
+        let key = format!("{key_of_scene}|{method}|{bake_key:?}|{diagnostics}|{coarse}");
+        self.requested.push(key.clone());
         if self.drawn.contains_key(&key) {
             self.shown.insert(slot, key.clone());
             return Ok((Some(key), true, 0.0));
@@ -462,11 +457,6 @@ impl Viewer {
         }
     }
 
-    /// The cost of a drawn pixel, as measured so far (0 before the first).
-    pub fn ms_per_pixel(&self) -> f64 {
-        self.ms_per_pixel
-    }
-
     /// Draws the view at `size` pixels into the view texture. While the
     /// camera moves (`divisor` > 1) the methods are drawn whole at
     /// 1/`divisor` of the size per axis; at rest at full size, in bands of
@@ -486,8 +476,10 @@ impl Viewer {
         let divisor = divisor.max(1);
         let small = (size.0.div_ceil(divisor).max(1), size.1.div_ceil(divisor).max(1));
         RenderSpec::check_size(size, self.scene.render.ssaa).map_err(|e| format!("the window: {e}"))?;
-        let view_key = self.view_key(size);
+        let view_key = scene_key(&self.scene_at(size));
         let scene = self.scene_at(small);
+        let small_key = scene_key(&scene);
+        self.requested.clear();
         let mut t = Timings { clock: Some(Clock::of(gpu)), ..Default::default() };
         let band = (divisor == 1).then_some(budget_ms);
         // A moving view's stand-in mesh: a software rasterizer pays per triangle, whatever the pixels.
@@ -496,7 +488,7 @@ impl Viewer {
         let mut complete = true;
 
         let left_method = self.settings.left;
-        let (left, fresh, ms) = self.drawing(gpu, &scene, (left_method, false), Slot::Left, band)?;
+        let (left, fresh, ms) = self.drawing(gpu, (&scene, &small_key), (left_method, false), Slot::Left, band)?;
         t.left_ms = ms;
         complete &= fresh;
         if let Some(k) = left.as_ref().filter(|_| fresh && divisor == 1) {
@@ -508,7 +500,7 @@ impl Viewer {
         };
         let right = match self.settings.right {
             Side::Method(m) => {
-                let (k, fresh, ms) = self.drawing(gpu, &scene, (m, false), Slot::Right, band)?;
+                let (k, fresh, ms) = self.drawing(gpu, (&scene, &small_key), (m, false), Slot::Right, band)?;
                 t.right_ms = ms;
                 complete &= fresh;
                 k
@@ -522,7 +514,8 @@ impl Viewer {
         let reference_ready = self.reference.as_ref().is_some_and(|r| r.key == view_key && r.progressive.passes() > 0);
         let overlay = match self.settings.overlay {
             Overlay::Lod | Overlay::Clusters => {
-                let (k, fresh, ms) = self.drawing(gpu, &scene, (left_method, true), Slot::Overlay, band)?;
+                let (k, fresh, ms) =
+                    self.drawing(gpu, (&scene, &small_key), (left_method, true), Slot::Overlay, band)?;
                 t.overlay_ms = ms;
                 complete &= fresh;
                 let max =
@@ -539,11 +532,12 @@ impl Viewer {
             }
             _ => None,
         };
-        // The drawings shown, or being drawn, are kept; the rest go.
+        // The drawings shown are kept, and the ones still being drawn for this frame; the rest go.
         let shown: Vec<String> = self.shown.values().cloned().collect();
         self.drawn.retain(|k, _| shown.contains(k));
-        let keep = [&left, &right].into_iter().flatten().cloned().collect::<Vec<_>>();
-        self.pending.retain(|k, _| !keep.contains(k));
+        let requested = std::mem::take(&mut self.requested);
+        self.pending.retain(|k, _| requested.contains(k));
+        self.requested = requested;
 
         let t0 = Instant::now();
         let view = self.view_texture(gpu, size);
@@ -590,13 +584,9 @@ impl Viewer {
 
     fn auto_exposure(&mut self, gpu: &Gpu, view_key: &str) -> Result<f32, String> {
         // One exposure per scene and panel setting, not per camera: moving must not pump the image.
-        let scene_key = {
-            let mut s = self.scene.clone();
-            s.render.method.clear();
-            serde_json::to_string(&s).expect("a scene serialises")
-        };
+        let settings_key = scene_key(&self.scene);
         if let Some((k, e)) = &self.exposure {
-            if *k == scene_key {
+            if *k == settings_key {
                 return Ok(*e);
             }
         }
@@ -606,7 +596,7 @@ impl Viewer {
         };
         let img = d.read(gpu).map_err(|e| e.to_string())?;
         let e = fiberlod::metrics::exposure_for(&img);
-        self.exposure = Some((scene_key, e));
+        self.exposure = Some((settings_key, e));
         Ok(e)
     }
 
@@ -897,6 +887,15 @@ mod tests {
         assert!(left.data == want.data, "the viewer's drawing is the renderer's");
         let again = v.draw(&gpu, size, 1, 5.0, 5.0).unwrap();
         assert_eq!(again.timings.left_ms, 0.0, "a view at rest is not drawn again");
+        // A band at a time (a budget of one row): only this view's drawing is kept in progress.
+        for _ in 0..3 {
+            v.orbit.turn(0.1, 0.0);
+            let d = v.draw(&gpu, size, 1, 1e-6, 5.0).unwrap();
+            assert!(d.banded && !d.complete, "{d:?}");
+            assert_eq!(v.pending.len(), 1, "a drawing of a view left behind is dropped");
+        }
+        v.orbit.reset();
+        settle(&mut v, &gpu, size);
 
         let view = |v: &Viewer| v.read_view(&gpu).unwrap().2;
         let before = view(&v);
