@@ -5,13 +5,15 @@
 //! [`Viewer`]'s scene or settings, so the next frame shows it.
 
 use crate::input::KEYS;
+use crate::viewer::colour_maps;
 use crate::viewer::{Side, Viewer};
 use egui::{Color32, RichText, Ui};
 use fiberlod::bake::ClusterMode;
 use fiberlod::bsdf::Preset;
 use fiberlod::Method;
 use fiberlod_scene::scene_file::{Albedo, Light, RenderSpec};
-use fiberlod_wgpu::passes::composite::{turbo, Overlay};
+use fiberlod_wgpu::passes::composite::{lut_entry, Overlay};
+use fiberlod_wgpu::uniforms::composite_constant;
 
 /// What the window tells the panel, and what the panel asks of it.
 #[derive(Default)]
@@ -123,16 +125,18 @@ fn colour_bar(ui: &mut Ui, colour: impl Fn(f32) -> Color32, lo: &str, hi: &str) 
     });
 }
 
+/// Entry `x` of colour map `map`, as the view shows it.
+fn colour(map: &str, x: f32) -> Color32 {
+    let [r, g, b, _] = lut_entry(colour_maps(), composite_constant(map), x);
+    Color32::from_rgb(r, g, b)
+}
+
 fn magma(x: f32) -> Color32 {
-    let lut = nv_flip::magma_lut().to_vec();
-    let i = ((x.clamp(0.0, 1.0) * 255.0 + 0.5) as usize).min(255);
-    Color32::from_rgb(lut[3 * i], lut[3 * i + 1], lut[3 * i + 2])
+    colour("LUT_MAGMA", x)
 }
 
 fn turbo32(x: f32) -> Color32 {
-    let c = turbo(x);
-    let b = |v: f32| (v * 255.0).round() as u8;
-    Color32::from_rgb(b(c[0]), b(c[1]), b(c[2]))
+    colour("LUT_TURBO", x)
 }
 
 fn overlay(ui: &mut Ui, v: &mut Viewer) {

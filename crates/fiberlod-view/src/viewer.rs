@@ -199,17 +199,22 @@ fn scene_key(scene: &SceneFile) -> String {
     serde_json::to_string(&s).expect("a scene serialises")
 }
 
-/// The colour maps the composite reads: ꟻLIP's magma, then turbo.
-fn luts() -> Vec<[f32; 4]> {
-    let magma = nv_flip::magma_lut();
-    let bytes = magma.to_vec();
-    let mut out: Vec<[f32; 4]> =
-        bytes.chunks_exact(3).map(|c| [c[0] as f32 / 255.0, c[1] as f32 / 255.0, c[2] as f32 / 255.0, 1.0]).collect();
-    out.extend((0..LUT_SIZE).map(|i| {
-        let c = composite::turbo(i as f32 / (LUT_SIZE - 1) as f32);
-        [c[0], c[1], c[2], 1.0]
-    }));
-    out
+/// The colour maps the composite reads and the panel's colour bars show:
+/// ꟻLIP's magma, then turbo, [`LUT_SIZE`] entries each, made once.
+pub fn colour_maps() -> &'static [[f32; 4]] {
+    static MAPS: std::sync::OnceLock<Vec<[f32; 4]>> = std::sync::OnceLock::new();
+    MAPS.get_or_init(|| {
+        let magma = nv_flip::magma_lut().to_vec();
+        let mut out: Vec<[f32; 4]> = magma
+            .chunks_exact(3)
+            .map(|c| [c[0] as f32 / 255.0, c[1] as f32 / 255.0, c[2] as f32 / 255.0, 1.0])
+            .collect();
+        out.extend((0..LUT_SIZE).map(|i| {
+            let c = composite::turbo(i as f32 / (LUT_SIZE - 1) as f32);
+            [c[0], c[1], c[2], 1.0]
+        }));
+        out
+    })
 }
 
 impl Viewer {
@@ -241,7 +246,7 @@ impl Viewer {
             last_bake: None,
             scene_pass: MeshRenderer::new(gpu).map_err(e)?,
             reference_pass: MeshRenderer::reference(gpu).map_err(e)?,
-            compositor: Compositor::new(gpu, &luts()).map_err(e)?,
+            compositor: Compositor::new(gpu, colour_maps()).map_err(e)?,
             reference: None,
             flip: None,
             exposure: None,

@@ -254,6 +254,17 @@ impl CpuInput<'_> {
     }
 }
 
+/// The CPU twin of `composite.wgsl`'s `colour_map`: the 8-bit RGBA of `v`
+/// (in `[0, 1]`; NaN at the top) in colour map `map` (`LUT_MAGMA` or
+/// `LUT_TURBO`) of `luts` ([`Compositor::new`]'s).
+pub fn lut_entry(luts: &[[f32; 4]], map: u32, v: f32) -> [u8; 4] {
+    let byte = |x: f32| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
+    let x = if v.is_nan() { 1.0 } else { v };
+    let i = (x.clamp(0.0, 1.0) * (LUT_SIZE - 1) as f32 + 0.5) as usize;
+    let c = luts[map as usize * LUT_SIZE + i];
+    [byte(c[0]), byte(c[1]), byte(c[2]), 255]
+}
+
 /// The CPU twin of `composite.wgsl`'s `fs_main`: view pixel `p`'s 8-bit
 /// RGBA under uniforms `u`, from the left, right and overlay inputs, the
 /// reference's running mean (one entry per view pixel) and the colour maps.
@@ -271,12 +282,7 @@ pub fn composite_pixel(
         let t = fiberlod::image::tonemap(glam::Vec3::new(v[0], v[1], v[2]), u.exposure);
         [byte(t.x), byte(t.y), byte(t.z), 255]
     };
-    let colour_map = |map: u32, v: f32| {
-        let x = if v.is_nan() { 1.0 } else { v };
-        let i = (x.clamp(0.0, 1.0) * (LUT_SIZE - 1) as f32 + 0.5) as usize;
-        let c = lut[map as usize * LUT_SIZE + i];
-        [byte(c[0]), byte(c[1]), byte(c[2]), 255]
-    };
+    let colour_map = |map: u32, v: f32| lut_entry(lut, map, v);
     let x = p.0 as f32 + 0.5;
     if (x - u.split).abs() < 1.0 {
         return [255; 4];
