@@ -171,12 +171,13 @@ fn summary(reports: &[FrameReport]) -> String {
     let mut s = format!("{} frames", reports.len());
     if !moving.is_empty() {
         let (lo, hi) = moving.iter().fold((u32::MAX, 0), |(a, b), f| (a.min(f.divisor), b.max(f.divisor)));
+        let ms: Vec<f64> = moving.iter().map(|f| f.frame_ms).collect();
+        let longest = ms.iter().copied().fold(0.0, f64::max);
+        let median_ms = median(ms);
         s += &format!(
-            "; {} while moving, drawn at 1/{lo}–1/{hi} size: median {:.0} ms ({:.1} fps), longest {:.0} ms",
+            "; {} while moving, drawn at 1/{lo}–1/{hi} size: median {median_ms:.0} ms ({:.1} fps), longest {longest:.0} ms",
             moving.len(),
-            median(moving.iter().map(|f| f.frame_ms).collect()),
-            1e3 / median(moving.iter().map(|f| f.frame_ms).collect()),
-            moving.iter().map(|f| f.frame_ms).fold(0.0, f64::max)
+            1e3 / median_ms,
         );
         let last = reports.iter().rposition(|f| f.divisor > 1).expect("one moving frame");
         let after = &reports[last + 1..];
