@@ -21,6 +21,8 @@ pub const MSAA_TARGET: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 const PASS_MODULES: &[(&str, &str)] = &[
     ("harness", include_str!("harness.wgsl")),
     ("ortho", include_str!("passes/ortho.wgsl")),
+    ("shade", include_str!("passes/shade.wgsl")),
+    ("api", include_str!("passes/api.wgsl")),
     ("mesh_common", include_str!("passes/mesh_common.wgsl")),
     ("scene", include_str!("passes/mesh.wgsl")),
     ("reference", include_str!("passes/reference.wgsl")),
@@ -36,6 +38,7 @@ const PASS_MODULES: &[(&str, &str)] = &[
 pub fn modules() -> Vec<(&'static str, String)> {
     let mut m = shader::modules();
     m.push(("uniforms", crate::uniforms::wgsl()));
+    m.push(("shade_uniforms", crate::uniforms::shade_wgsl()));
     m.extend(PASS_MODULES.iter().map(|(n, s)| (*n, s.to_string())));
     m
 }
@@ -109,8 +112,9 @@ pub fn hdr_pipeline(
 }
 
 /// Binding 0: uniforms; 1: the bake's `texture_2d_array`; 2: its sampler;
-/// 3: the bake's unfiltered full-precision level 0 (`GpuBake::level0`);
-/// 4: the compact layout's packed level 0 (`GpuBake::base`).
+/// 3: the compact layout's packed level 0 (`GpuBake::base`); 4: the bake's
+/// unfiltered full-precision level 0 (`GpuBake::level0`). Bindings 1–3 are
+/// `shade.wgsl`'s, the ones the exported library declares too.
 pub fn stats_layout(gpu: &Gpu, stages: wgpu::ShaderStages) -> wgpu::BindGroupLayout {
     let frag = wgpu::ShaderStages::FRAGMENT;
     gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -124,9 +128,9 @@ pub fn stats_layout(gpu: &Gpu, stages: wgpu::ShaderStages) -> wgpu::BindGroupLay
                 ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
                 count: None,
             },
-            float_texture_entry(3, frag, false, wgpu::TextureViewDimension::D2),
+            float_texture_entry(4, frag, false, wgpu::TextureViewDimension::D2),
             wgpu::BindGroupLayoutEntry {
-                binding: 4,
+                binding: 3,
                 visibility: frag,
                 ty: wgpu::BindingType::Texture {
                     sample_type: wgpu::TextureSampleType::Uint,
@@ -209,8 +213,8 @@ pub fn bind_stats_with(
             wgpu::BindGroupEntry { binding: 0, resource: ubuf.as_entire_binding() },
             wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&bake.view) },
             wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(sampler) },
-            wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&bake.level0) },
-            wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&bake.base) },
+            wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&bake.base) },
+            wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&bake.level0) },
         ],
     })
 }

@@ -159,6 +159,31 @@ gpu_struct! {
     }
 }
 
+gpu_struct! {
+    /// The exported shading library's uniforms (`passes/api.wgsl`,
+    /// `fiberlod export`): the material and `vmf`'s node floor.
+    pub struct FiberlodUniforms {
+        /// The material.
+        pub params: BcsdfParams,
+        /// `vmf`'s node floor for the bake's storage (`Storage::node_floor`).
+        pub node_floor: f32,
+        /// Padding.
+        pub _pad0: f32,
+        /// Padding.
+        pub _pad1: [f32; 2],
+    }
+}
+
+/// The `shade_uniforms` module that `shade.wgsl` and the exported library
+/// import: [`FiberlodUniforms`] and [`MAX_LIGHTS`], and nothing of the
+/// passes', so that the export carries no uniform it does not use.
+pub fn shade_wgsl() -> String {
+    format!(
+        "// #import contract\n\n// Emitted from Rust by `fiberlod_wgpu::uniforms`: edit the Rust definitions,\n// not this text.\n\n{}\n// The most lights one call shades.\nconst MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n",
+        FiberlodUniforms::wgsl_declaration()
+    )
+}
+
 /// The ids and sizes `composite.wgsl` shares with `passes::composite`.
 pub const COMPOSITE_CONSTANTS: &[(&str, u32)] = &[
     ("OVERLAY_NONE", 0),
@@ -221,6 +246,12 @@ mod tests {
         check_layout::<AccUniforms>(&module).unwrap();
         check_layout::<HarnessUniforms>(&module).unwrap();
         check_layout::<CompositeUniforms>(&module).unwrap();
+        let src = crate::pass::compose("shade_uniforms").unwrap();
+        let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&src)));
+        check_layout::<FiberlodUniforms>(&module).unwrap();
+        let c = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some("MAX_LIGHTS")).unwrap().1;
+        assert!(matches!(module.global_expressions[c.init], naga::Expression::Literal(naga::Literal::U32(4))));
+        assert_eq!(MAX_LIGHTS, 4);
     }
 
     /// The composite pass's ids are the Rust ones, as the shader reads them.

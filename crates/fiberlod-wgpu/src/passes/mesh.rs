@@ -136,7 +136,7 @@ impl MeshRenderer {
                     ("COUNT", taps.count as u32 as f64),
                     ("COMPACT", taps.compact as u32 as f64),
                 ];
-                let reference_constants = [("KERNEL", id as f64), t, a];
+                let reference_constants = [("KERNEL", id as f64), t, a, ("COMPACT", taps.compact as u32 as f64)];
                 let constants: &[(&str, f64)] =
                     if self.shader == "reference" { &reference_constants } else { &scene_constants };
                 pass::hdr_pipeline(gpu, &self.module, &self.layout, &buffers, primitive, Some(depth), constants, samples)

@@ -1,152 +1,9 @@
-// #import filter
 // #import mesh_common
 
 // Meshes under directional and point lights: each fragment builds its
 // (T, B, N) frame, moves wi and wo into it, takes its LoD from the UV
 // derivatives (`footprint`, the rule the MIP-kernel reference shares), and
-// evaluates the chosen filter.
-
-// The method (`Method::index`) and the bake's K, compiled in per pipeline.
-override METHOD: u32 = 4u;
-override K: u32 = 16u;
-// Frame-aware filtering (`render.frame_aware`): 1 folds the frame's turn
-// across the pixel into every statistic read (`frame_spread`), 0 does not.
-override FRAME: u32 = 1u;
-// vmf's swing nodes: `filter::SWING_SIGMAS` when `render.swing_nodes`, 0 (compiled out) otherwise.
-override SWING: f32 = 0.0;
-// `fiberlod bench`'s fetch count and the viewer's overlays: 1 makes the
-// fragment write, instead of radiance, `(layers fetched, 1, mean LoD, clusters
-// read)`: every `stat` call this fragment made over all its taps and
-// clusters, the taps' mean LoD, and the clusters with weight per tap
-// (vmf-paper, vmf; 0 otherwise), averaged over the taps (0, the default,
-// compiles the count out).
-override COUNT: u32 = 0u;
-
-// The bake's layout (`GpuBake::layout`): 0 every level is in `stats`; 1
-// compact (MATH.md §4.5): `stats` holds the levels from DENSE_FROM, and a
-// lookup below it reads level 0's texels (`gather`).
-override COMPACT: u32 = 0u;
-
-var<private> fetched: u32 = 0u;
-// The clusters with weight that `shade` read, over all taps (COUNT).
-var<private> clusters_read: u32 = 0u;
-
-// One layer of the statistics over the footprint (tap): one trilinear
-// fetch. In the compact layout the levels start at DENSE_FROM, and between
-// DENSE_FROM − 1 and DENSE_FROM it is level DENSE_FROM's bilinear fetch
-// alone, weighted by `g_dense` (the rest is gathered).
-fn stat(f: Footprint, layer: u32) -> vec4<f32> {
-    fetched += 1u;
-    if (COMPACT == 0u) {
-        return textureSampleLevel(stats, samp, f.uv, layer, f.lod);
-    }
-    // One fetch either way, so that no SIMD lane pays for two.
-    let first = f32(DENSE_FROM);
-    let w = select(g_dense, 1.0, f.lod >= first);
-    return w * textureSampleLevel(stats, samp, f.uv, layer, max(f.lod - first, 0.0));
-}
-
-// The compact layout's lookup below level DENSE_FROM = 2 (MATH.md §4.5;
-// `Bake::sample` is the CPU twin): the 4 × 4 level-0 texels under the
-// level-1 bilinear footprint hold both levels 0 and 1 of the tap, each
-// with its trilinear weight; `g_dense` is level 2's weight.
-var<private> g_t: array<vec4<f32>, 16>;
-var<private> g_id: array<u32, 16>;
-var<private> g_w: array<f32, 16>;
-var<private> g_dense: f32 = 0.0;
-// The clusters with weight among the gathered texels: bit j of `.x` for
-// j < 32, of `.y` for j ≥ 32 (K_MAX = 64).
-var<private> g_mask: vec2<u32> = vec2<u32>(0u);
-
-fn gathered_has(j: u32) -> bool {
-    let word = select(g_mask.x, g_mask.y, j >= 32u);
-    return ((word >> (j & 31u)) & 1u) != 0u;
-}
-
-fn compact_fine(f: Footprint) -> bool {
-    return COMPACT != 0u && f.lod < f32(DENSE_FROM);
-}
-
-// The level-0 texels of footprint `f` (with `compact_fine(f)`).
-fn gather(f: Footprint) {
-    let size = map_size().x;
-    let sz = f32(size);
-    let level = floor(f.lod);
-    let fr = f.lod - level;
-    // The weights of level 0 and level 1 in the tap, and of level 2.
-    let w0 = select(0.0, 1.0 - fr, level == 0.0);
-    let w1 = select(1.0 - fr, fr, level == 0.0);
-    g_dense = select(0.0, fr, level == 1.0);
-    g_mask = vec2<u32>(0u);
-    let p0 = f.uv * sz - 0.5;
-    let x0 = floor(p0);
-    let f0 = p0 - x0;
-    let p1 = f.uv * (0.5 * sz) - 0.5;
-    let x1 = floor(p1);
-    let f1 = p1 - x1;
-    let origin = vec2<i32>(2.0 * x1);
-    let at0 = vec2<i32>(x0);
-    let mask = i32(size) - 1;
-    for (var i = 0u; i < 16u; i++) {
-        let a = vec2<i32>(i32(i & 3u), i32(i >> 2u));
-        let texel = origin + a;
-        // Level 0's bilinear weight of this texel, per axis.
-        let d = texel - at0;
-        let b0x = select(0.0, select(f0.x, 1.0 - f0.x, d.x == 0), d.x == 0 || d.x == 1);
-        let b0y = select(0.0, select(f0.y, 1.0 - f0.y, d.y == 0), d.y == 0 || d.y == 1);
-        // Level 1's, of its parent texel (a / 2), shared by its four texels.
-        let b1x = select(f1.x, 1.0 - f1.x, a.x < 2);
-        let b1y = select(f1.y, 1.0 - f1.y, a.y < 2);
-        let c = vec2<u32>(texel & vec2<i32>(mask));
-        g_w[i] = w0 * b0x * b0y + w1 * 0.25 * b1x * b1y;
-        let packed = textureLoad(base, c, 0).xy;
-        g_t[i] = unpack_base(packed);
-        g_id[i] = packed.y >> 16u;
-        if (g_w[i] * g_t[i].w > 0.0) {
-            let bit = 1u << (g_id[i] & 31u);
-            g_mask |= select(vec2<u32>(bit, 0u), vec2<u32>(0u, bit), g_id[i] >= 32u);
-        }
-    }
-    fetched += 16u;
-}
-
-// The gathered texels' (c t, c), (xx yy zz xy) and (xz yz) in cluster `j`,
-// or in every cluster (`j` = K_MAX).
-struct Gathered {
-    m: vec4<f32>,
-    a: vec4<f32>,
-    b: vec2<f32>,
-};
-
-fn gathered(j: u32) -> Gathered {
-    var g = Gathered(vec4<f32>(0.0), vec4<f32>(0.0), vec2<f32>(0.0));
-    for (var i = 0u; i < 16u; i++) {
-        let wc = g_w[i] * g_t[i].w;
-        if (wc > 0.0 && (j == K_MAX || g_id[i] == j)) {
-            let t = g_t[i].xyz;
-            g.m += vec4<f32>(t * wc, wc);
-            g.a += wc * vec4<f32>(t.x * t.x, t.y * t.y, t.z * t.z, t.x * t.y);
-            g.b += wc * vec2<f32>(t.x * t.z, t.y * t.z);
-        }
-    }
-    return g;
-}
-
-// A first moment (E[c t], E[c]) as the pixel's frames see it.
-fn turned_mean(sp: FrameSpread, m: vec4<f32>) -> vec4<f32> {
-    if (FRAME == 0u) {
-        return m;
-    }
-    return spread_mean(sp, m);
-}
-
-// A second moment as the pixel's frames see it.
-fn turned_m2(sp: FrameSpread, a: vec4<f32>, b: vec2<f32>) -> Sym3 {
-    if (FRAME == 0u) {
-        return Sym3(a, b);
-    }
-    return spread_m2(sp, Sym3(a, b));
-}
+// evaluates the chosen filter (`shade.wgsl`'s `shade_pixel`).
 
 @fragment
 fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
@@ -157,118 +14,18 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     if (FRAME != 0u) {
         sp = frame_spread(to_local);
     }
-    let n = tap_count(fp);
-    var out = vec3<f32>(0.0);
-    var lod = 0.0;
-    for (var s = 0u; s < n; s++) {
-        let t = tap(fp, s, n);
-        lod += t.lod;
-        out += shade(t, sp, in, to_local, wo);
+    // Each light's wi and irradiance, once for all taps and clusters.
+    var wis: array<vec3<f32>, MAX_LIGHTS>;
+    var irr: array<vec3<f32>, MAX_LIGHTS>;
+    for (var i = 0u; i < u.n_lights; i++) {
+        let l = light_at(i, in.world);
+        wis[i] = to_local * l[0].xyz;
+        irr[i] = l[1].rgb;
     }
+    let r = shade_pixel(fp, sp, u.params, u.node_floor, wis, irr, u.n_lights, wo);
     if (COUNT != 0u) {
-        return vec4<f32>(f32(fetched), 1.0, lod / f32(n), f32(clusters_read) / f32(n));
+        let n = f32(tap_count(fp));
+        return vec4<f32>(f32(fetched), 1.0, r.w, f32(clusters_read) / n);
     }
-    return vec4<f32>(out / f32(n), 1.0);
-}
-
-// The filter over one footprint (tap), its statistics turned by the
-// pixel's frame spread `sp`, under every light.
-fn shade(fp: Footprint, sp: FrameSpread, in: VsOut, to_local: mat3x3<f32>, wo: vec3<f32>) -> vec3<f32> {
-    var out = vec3<f32>(0.0);
-    let fine = compact_fine(fp);
-    var all = Gathered(vec4<f32>(0.0), vec4<f32>(0.0), vec2<f32>(0.0));
-    if (fine) {
-        gather(fp);
-        all = gathered(K_MAX);
-    }
-    // Level DENSE_FROM's share (`stat`) is read only where it has weight.
-    let dense = !fine || g_dense > 0.0;
-    if (METHOD <= METHOD_MOMENTS) {
-        var raw_mean = all.m;
-        if (dense) {
-            raw_mean += stat(fp, LAYER_MEAN);
-        }
-        let mean = turned_mean(sp, raw_mean);
-        // Only moments reads the second moments.
-        var m2a = vec4<f32>(0.0);
-        var m2b = vec2<f32>(0.0);
-        if (METHOD == METHOD_MOMENTS) {
-            var a = all.a;
-            var b = all.b;
-            if (dense) {
-                a += stat(fp, LAYER_M2A);
-                b += stat(fp, LAYER_M2B).xy;
-            }
-            let m2 = turned_m2(sp, a, b);
-            m2a = m2.a;
-            m2b = m2.b;
-        }
-        for (var i = 0u; i < u.n_lights; i++) {
-            let l = light_at(i, in.world);
-            let wi = to_local * l[0].xyz;
-            var f = vec3<f32>(0.0);
-            if (METHOD == METHOD_NAIVE) {
-                f = naive_eval(u.params, mean, wi, wo);
-            } else if (METHOD == METHOD_TOKSVIG) {
-                f = toksvig_eval(u.params, mean, wi, wo);
-            } else {
-                f = moments_eval(u.params, mean, m2a, m2b, wi, wo);
-            }
-            out += f * l[1].rgb;
-        }
-    } else {
-        // Each light's wi and irradiance, once for all clusters.
-        var wis: array<vec3<f32>, 4>;
-        var irr: array<vec3<f32>, 4>;
-        for (var i = 0u; i < u.n_lights; i++) {
-            let l = light_at(i, in.world);
-            wis[i] = to_local * l[0].xyz;
-            irr[i] = l[1].rgb;
-        }
-        for (var j = 0u; j < K; j++) {
-            var g = Gathered(vec4<f32>(0.0), vec4<f32>(0.0), vec2<f32>(0.0));
-            if (fine) {
-                // Below level 1 a cluster no gathered texel holds has no weight.
-                if (!dense && !gathered_has(j)) {
-                    continue;
-                }
-                g = gathered(j);
-            }
-            var raw = g.m;
-            if (dense) {
-                raw += stat(fp, layer_cluster(K, j));
-            }
-            // A cluster absent from every tap contributes nothing (both
-            // cluster functions return 0 for it): skip its reads too.
-            if (raw.w <= 0.0) {
-                continue;
-            }
-            clusters_read += 1u;
-            let cl = turned_mean(sp, raw);
-            var ca = vec4<f32>(0.0);
-            var cb = vec2<f32>(0.0);
-            // vmf-paper bakes carry no second moments.
-            if (METHOD == METHOD_VMF) {
-                var a = g.a;
-                var b = g.b;
-                if (dense) {
-                    a += stat(fp, layer_cluster_m2a(K, j));
-                    b += pair_half(stat(fp, layer_cluster_m2b(K, j)), j);
-                }
-                let m2 = turned_m2(sp, a, b);
-                ca = m2.a;
-                cb = m2.b;
-            }
-            for (var i = 0u; i < u.n_lights; i++) {
-                var f = vec3<f32>(0.0);
-                if (METHOD == METHOD_VMF_PAPER) {
-                    f = vmf_paper_cluster(u.params, cl, wis[i], wo);
-                } else {
-                    f = vmf_cluster(u.params, cl, ca, cb, wis[i], wo, u.node_floor, SWING);
-                }
-                out += f * irr[i];
-            }
-        }
-    }
-    return out;
+    return vec4<f32>(r.rgb, 1.0);
 }
