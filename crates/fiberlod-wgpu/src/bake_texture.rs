@@ -191,6 +191,20 @@ fn stored_bytes(values: &[[f32; 4]], storage: Storage) -> Vec<u8> {
     }
 }
 
+/// The bytes of every level the statistics texture holds in `layout`
+/// (from [`Layout::first_level`]), each layer-major in `storage`: what
+/// [`GpuBake::with_layout`] uploads and `fiberlod export` writes.
+pub fn stats_level_bytes(b: &Bake, storage: Storage, layout: Layout) -> Vec<Vec<u8>> {
+    let l = LayerLayout::of(b);
+    (layout.first_level()..b.levels.len()).map(|li| stored_bytes(&l.level_texels(b, li), storage)).collect()
+}
+
+/// The compact layout's level 0, packed ([`gpu_layout::pack_base`]): what
+/// [`GpuBake::base`] holds in that layout.
+pub fn packed_base(b: &Bake) -> Vec<[u32; 2]> {
+    b.base.iter().zip(&b.ids).map(|(t, &id)| gpu_layout::pack_base(glam::Vec3::new(t[0], t[1], t[2]), t[3], id)).collect()
+}
+
 /// How many layers `b` takes on the GPU ([`LayerLayout::count`]).
 pub fn layer_count(b: &Bake) -> u32 {
     LayerLayout::of(b).count()
@@ -299,8 +313,7 @@ impl GpuBake {
             view_formats: &[],
         });
         let texel = storage.texel_bytes();
-        for (li, l) in b.levels.iter().enumerate().skip(first) {
-            let bytes = stored_bytes(&LayerLayout::of(b).level_texels(b, li), storage);
+        for ((li, l), bytes) in b.levels.iter().enumerate().skip(first).zip(stats_level_bytes(b, storage, layout)) {
             gpu.queue.write_texture(
                 wgpu::TexelCopyTextureInfo {
                     texture: &texture,
@@ -322,12 +335,7 @@ impl GpuBake {
             ..Default::default()
         });
         let packed: Vec<[u32; 2]> = match layout {
-            Layout::Compact => b
-                .base
-                .iter()
-                .zip(&b.ids)
-                .map(|(t, &id)| gpu_layout::pack_base(glam::Vec3::new(t[0], t[1], t[2]), t[3], id))
-                .collect(),
+            Layout::Compact => packed_base(b),
             Layout::Full => vec![[0; 2]],
         };
         let width = if layout == Layout::Compact { size } else { 1 };

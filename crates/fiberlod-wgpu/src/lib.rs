@@ -10,10 +10,12 @@
 //! | [`bake_texture`] | a bake as one `texture_2d_array` with full mips |
 //! | [`passes`] | plane-ortho, meshes, the supersampled references, SSAA resolve, tonemapping, accumulation |
 //! | [`uniforms`] | the uniform structs the passes share with their WGSL |
+//! | [`export`] | `fiberlod export`: the bake as KTX2, the manifest, the shading library in five languages |
 //! | [`timing`] | frame clocks: timestamp queries, or fenced wall-clock |
 
 pub mod bake_texture;
 pub mod device;
+pub mod export;
 #[cfg(test)]
 mod harness;
 pub mod pass;

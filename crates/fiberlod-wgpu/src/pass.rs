@@ -23,6 +23,7 @@ const PASS_MODULES: &[(&str, &str)] = &[
     ("ortho", include_str!("passes/ortho.wgsl")),
     ("shade", include_str!("passes/shade.wgsl")),
     ("api", include_str!("passes/api.wgsl")),
+    ("api_fragment", include_str!("passes/api_fragment.wgsl")),
     ("mesh_common", include_str!("passes/mesh_common.wgsl")),
     ("scene", include_str!("passes/mesh.wgsl")),
     ("reference", include_str!("passes/reference.wgsl")),

@@ -1,0 +1,20 @@
+// #import api
+
+// A whole fragment stage around `fiberlod_shade`, for the languages whose
+// files cannot be included (`fiberlod export`'s `fiberlod.spv`): every
+// input a varying, the frame and directions in world space.
+struct FiberlodVaryings {
+    @location(0) uv: vec2<f32>,
+    @location(1) t: vec3<f32>,
+    @location(2) b: vec3<f32>,
+    @location(3) n: vec3<f32>,
+    @location(4) wi: vec3<f32>,
+    @location(5) wo: vec3<f32>,
+    @location(6) light_radiance: vec3<f32>,
+};
+
+@fragment
+fn fiberlod_fragment(v: FiberlodVaryings) -> @location(0) vec4<f32> {
+    let rgb = fiberlod_shade(v.uv, dpdx(v.uv), dpdy(v.uv), v.t, v.b, v.n, normalize(v.wi), normalize(v.wo), v.light_radiance);
+    return vec4<f32>(rgb, 1.0);
+}
