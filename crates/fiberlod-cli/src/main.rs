@@ -60,6 +60,10 @@ enum Command {
     /// material and render settings, timings, screenshots; scripted runs for tests.
     #[command(long_about = commands::view::VIEW_ABOUT)]
     View(commands::view::ViewArgs),
+    /// Export a bake for an engine: KTX2 texture, manifest, and the shading library in WGSL, GLSL, HLSL, MSL and
+    /// SPIR-V.
+    #[command(long_about = commands::export::EXPORT_ABOUT)]
+    Export(commands::export::ExportArgs),
 }
 
 fn main() -> ExitCode {
@@ -89,6 +93,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => commands::bench::run(a),
         Command::Video(a) => commands::video::run(a),
         Command::View(a) => commands::view::run(a),
+        Command::Export(a) => commands::export::run(a),
         Command::Eval(a) => commands::eval::run(a),
     };
     match result {

@@ -663,6 +663,7 @@ fn all_options(tmp: &Tmp) -> Vec<(String, Option<char>, String)> {
         "eval",
         "video",
         "view",
+        "export",
     ];
     let mut out = Vec::new();
     for sub in subcommands {

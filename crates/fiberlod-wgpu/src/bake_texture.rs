@@ -202,7 +202,11 @@ pub fn stats_level_bytes(b: &Bake, storage: Storage, layout: Layout) -> Vec<Vec<
 /// The compact layout's level 0, packed ([`gpu_layout::pack_base`]): what
 /// [`GpuBake::base`] holds in that layout.
 pub fn packed_base(b: &Bake) -> Vec<[u32; 2]> {
-    b.base.iter().zip(&b.ids).map(|(t, &id)| gpu_layout::pack_base(glam::Vec3::new(t[0], t[1], t[2]), t[3], id)).collect()
+    b.base
+        .iter()
+        .zip(&b.ids)
+        .map(|(t, &id)| gpu_layout::pack_base(glam::Vec3::new(t[0], t[1], t[2]), t[3], id))
+        .collect()
 }
 
 /// How many layers `b` takes on the GPU ([`LayerLayout::count`]).

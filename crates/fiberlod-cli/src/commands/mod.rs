@@ -6,6 +6,7 @@ pub mod check_lobes;
 pub mod common;
 pub mod diff;
 pub mod eval;
+pub mod export;
 pub mod inspect;
 pub mod pattern;
 pub mod render;

@@ -46,7 +46,9 @@ impl TexelFormat {
 
     /// The format with `VkFormat` `v`, if fiberlod stores it.
     pub fn from_vk_format(v: u32) -> Option<TexelFormat> {
-        [TexelFormat::Rgba16Float, TexelFormat::Rgba32Float, TexelFormat::Rg32Uint].into_iter().find(|f| f.vk_format() == v)
+        [TexelFormat::Rgba16Float, TexelFormat::Rgba32Float, TexelFormat::Rg32Uint]
+            .into_iter()
+            .find(|f| f.vk_format() == v)
     }
 
     /// Its WebGPU / wgpu name.
@@ -178,8 +180,17 @@ pub fn write(t: &Texture, writer: &str) -> Vec<u8> {
     let mut out = Vec::with_capacity(at);
     out.extend_from_slice(&IDENTIFIER);
     let (_, bytes, _) = t.format.shape();
-    for v in [t.format.vk_format(), bytes, t.width, t.height, 0, if t.layers > 1 { t.layers } else { 0 }, 1, levels as u32, 0]
-    {
+    for v in [
+        t.format.vk_format(),
+        bytes,
+        t.width,
+        t.height,
+        0,
+        if t.layers > 1 { t.layers } else { 0 },
+        1,
+        levels as u32,
+        0,
+    ] {
         push_u32(&mut out, v);
     }
     for v in [dfd_at as u32, dfd.len() as u32, kvd_at as u32, kvd.len() as u32] {
@@ -187,9 +198,9 @@ pub fn write(t: &Texture, writer: &str) -> Vec<u8> {
     }
     push_u64(&mut out, 0);
     push_u64(&mut out, 0);
-    for i in 0..levels {
-        let n = t.levels[i].len() as u64;
-        push_u64(&mut out, offsets[i] as u64);
+    for (level, &offset) in t.levels.iter().zip(&offsets) {
+        let n = level.len() as u64;
+        push_u64(&mut out, offset as u64);
         push_u64(&mut out, n);
         push_u64(&mut out, n);
     }
@@ -208,8 +219,9 @@ pub fn read(bytes: &[u8]) -> Result<Texture, String> {
     let r = ::ktx2::Reader::new(bytes).map_err(|e| format!("not a valid KTX2 file ({e:?})"))?;
     let h = r.header();
     let vk = h.format.map(|f| f.value()).unwrap_or(0);
-    let format = TexelFormat::from_vk_format(vk)
-        .ok_or_else(|| format!("vkFormat {vk} is not one fiberlod stores (97 rgba16float, 109 rgba32float, 101 rg32uint)"))?;
+    let format = TexelFormat::from_vk_format(vk).ok_or_else(|| {
+        format!("vkFormat {vk} is not one fiberlod stores (97 rgba16float, 109 rgba32float, 101 rg32uint)")
+    })?;
     if h.supercompression_scheme.is_some() {
         return Err("supercompressed KTX2 files are not read".into());
     }
@@ -270,7 +282,9 @@ mod tests {
     /// key/value data and every level, byte for byte, for each format.
     #[test]
     fn written_files_read_back_with_the_ktx2_crate() {
-        for (format, layers) in [(TexelFormat::Rgba16Float, 5), (TexelFormat::Rgba32Float, 3), (TexelFormat::Rg32Uint, 1)] {
+        for (format, layers) in
+            [(TexelFormat::Rgba16Float, 5), (TexelFormat::Rgba32Float, 3), (TexelFormat::Rg32Uint, 1)]
+        {
             let t = sample(format, layers);
             let bytes = write(&t, "fiberlod test");
             let r = ::ktx2::Reader::new(&bytes[..]).unwrap();

@@ -124,7 +124,11 @@ fn channel_names(l: &LayerLayout, layer: u32) -> [String; 4] {
         m2a(&format!(" 1_{}", layer - l.cluster_m2a(0))).to_vec()
     } else {
         let p = 2 * (layer - l.cluster_m2b(0).0);
-        let second = if p + 1 < l.k { [format!("E[c t.xz 1_{}]", p + 1), format!("E[c t.yz 1_{}]", p + 1)] } else { ["0".into(), "0".into()] };
+        let second = if p + 1 < l.k {
+            [format!("E[c t.xz 1_{}]", p + 1), format!("E[c t.yz 1_{}]", p + 1)]
+        } else {
+            ["0".into(), "0".into()]
+        };
         vec![format!("E[c t.xz 1_{p}]"), format!("E[c t.yz 1_{p}]"), second[0].clone(), second[1].clone()]
     };
     [v[0].clone(), v[1].clone(), v[2].clone(), v[3].clone()]
@@ -307,10 +311,10 @@ impl Export {
     }
 
     fn readme(opts: &ExportOptions, compact: bool) -> String {
-        let base = if compact { " and `fiberlod_base.ktx2` (`rg32uint`, level 0)" } else { "" };
+        let base = if compact { "; load `fiberlod_base.ktx2` (`rg32uint`, one level) as a 2D texture" } else { "" };
         format!(
             "# fiberlod export ({method}, {layout} layout, {storage})\n\n\
-             1. Load `fiberlod.ktx2`{base} as a 2D array texture with every mip level (`manifest.json` → `texture`).\n\
+             1. Load `fiberlod.ktx2` as a 2D array texture with every mip level (`manifest.json` → `texture`){base}.\n\
              2. Create the sampler `manifest.json` → `sampler` names: linear min/mag/mip, repeat, no anisotropy.\n\
              3. Fill a uniform buffer with the floats in `manifest.json` → `uniforms.f32` (the material; struct `FiberlodUniforms`).\n\
              4. Bind group 0: 0 the uniforms, 1 the texture, 2 the sampler, 3 the base texture (a 1×1 `rg32uint` one in the full layout).\n\
@@ -341,7 +345,8 @@ impl Export {
             if !empty && !dir.join("manifest.json").exists() {
                 return Err(ExportError::File {
                     path: dir.into(),
-                    msg: "holds files and is not an earlier fiberlod export (no manifest.json): choose another folder".into(),
+                    msg: "holds files and is not an earlier fiberlod export (no manifest.json): choose another folder"
+                        .into(),
                 });
             }
         }

@@ -231,11 +231,8 @@ fn hlsl_for_glslang(src: &str) -> Result<String, String> {
 
 fn hlsl(m: &naga::Module, i: &naga::valid::ModuleInfo, overrides: &Overrides) -> Result<String, ExportError> {
     use naga::back::hlsl;
-    let options = hlsl::Options {
-        shader_model: hlsl::ShaderModel::V6_0,
-        fake_missing_bindings: true,
-        ..Default::default()
-    };
+    let options =
+        hlsl::Options { shader_model: hlsl::ShaderModel::V6_0, fake_missing_bindings: true, ..Default::default() };
     let po = hlsl::PipelineOptions { entry_point: None };
     let mut out = String::new();
     hlsl::Writer::new(&mut out, &options, &po).write(m, i, None).map_err(|e| shader_err("HLSL", e))?;
@@ -258,7 +255,10 @@ fn hlsl(m: &naga::Module, i: &naga::valid::ModuleInfo, overrides: &Overrides) ->
 fn msl(m: &naga::Module, i: &naga::valid::ModuleInfo, overrides: &Overrides) -> Result<String, ExportError> {
     use naga::back::msl;
     let options = msl::Options { fake_missing_bindings: true, ..Default::default() };
-    let po = msl::PipelineOptions { entry_point: Some((naga::ShaderStage::Fragment, FRAGMENT_ENTRY.into())), ..Default::default() };
+    let po = msl::PipelineOptions {
+        entry_point: Some((naga::ShaderStage::Fragment, FRAGMENT_ENTRY.into())),
+        ..Default::default()
+    };
     let (out, _) = msl::write_string(m, i, &options, &po).map_err(|e| shader_err("MSL", e))?;
     let bind = "Metal Shading Language. Metal has no global resources: naga passes the\n\
         uniforms (`constant FiberlodUniforms& fiberlod`), the textures `stats` and `base`,\n\
@@ -269,15 +269,25 @@ fn msl(m: &naga::Module, i: &naga::valid::ModuleInfo, overrides: &Overrides) -> 
 }
 
 fn spv(m: &naga::Module, i: &naga::valid::ModuleInfo) -> Result<Vec<u8>, ExportError> {
-    let po = naga::back::spv::PipelineOptions { shader_stage: naga::ShaderStage::Fragment, entry_point: FRAGMENT_ENTRY.into() };
-    let words = naga::back::spv::write_vec(m, i, &Default::default(), Some(&po)).map_err(|e| shader_err("SPIR-V", e))?;
+    let po = naga::back::spv::PipelineOptions {
+        shader_stage: naga::ShaderStage::Fragment,
+        entry_point: FRAGMENT_ENTRY.into(),
+    };
+    let words =
+        naga::back::spv::write_vec(m, i, &Default::default(), Some(&po)).map_err(|e| shader_err("SPIR-V", e))?;
     Ok(bytemuck::cast_slice(&words).to_vec())
 }
 
 /// The library in every language, for `overrides`.
 pub fn generate(overrides: &Overrides) -> Result<Shaders, ExportError> {
     let (m, i) = specialised(overrides)?;
-    Ok(Shaders { wgsl: wgsl(overrides)?, glsl: glsl(&m, &i, overrides)?, hlsl: hlsl(&m, &i, overrides)?, msl: msl(&m, &i, overrides)?, spv: spv(&m, &i)? })
+    Ok(Shaders {
+        wgsl: wgsl(overrides)?,
+        glsl: glsl(&m, &i, overrides)?,
+        hlsl: hlsl(&m, &i, overrides)?,
+        msl: msl(&m, &i, overrides)?,
+        spv: spv(&m, &i)?,
+    })
 }
 
 #[cfg(test)]
@@ -286,7 +296,16 @@ mod tests {
     use std::process::Command;
 
     fn defaults() -> Overrides {
-        vec![("METHOD", 4.0), ("K", 8.0), ("COMPACT", 1.0), ("FRAME", 1.0), ("SWING", 0.0), ("TAPS", 1.0), ("ANISO", 1.0), ("COUNT", 0.0)]
+        vec![
+            ("METHOD", 4.0),
+            ("K", 8.0),
+            ("COMPACT", 1.0),
+            ("FRAME", 1.0),
+            ("SWING", 0.0),
+            ("TAPS", 1.0),
+            ("ANISO", 1.0),
+            ("COUNT", 0.0),
+        ]
     }
 
     /// Runs `tool` (a Debian package's, which `.ci/run` installs) or fails
@@ -353,7 +372,10 @@ mod tests {
             let spv = d.join("glsl.spv");
             run("glslangValidator", "glslang-tools", &["-V", f, "-o", spv.to_str().unwrap()]);
             run("spirv-val", "spirv-tools", &[spv.to_str().unwrap()]);
-            assert!(!s.glsl.lines().any(|l| l.starts_with("void main") || l.starts_with("#version")), "an include, not a shader");
+            assert!(
+                !s.glsl.lines().any(|l| l.starts_with("void main") || l.starts_with("#version")),
+                "an include, not a shader"
+            );
         }
     }
 
@@ -372,7 +394,11 @@ mod tests {
         let f = d.join("wrapper.hlsl");
         std::fs::write(&f, wrapper).unwrap();
         let spv = d.join("hlsl.spv");
-        run("glslangValidator", "glslang-tools", &["-D", "-V", "-S", "frag", "-e", "main", f.to_str().unwrap(), "-o", spv.to_str().unwrap()]);
+        run(
+            "glslangValidator",
+            "glslang-tools",
+            &["-D", "-V", "-S", "frag", "-e", "main", f.to_str().unwrap(), "-o", spv.to_str().unwrap()],
+        );
         run("spirv-val", "spirv-tools", &[spv.to_str().unwrap()]);
         assert!(!s.hlsl.contains(FRAGMENT_ENTRY), "an include, not a shader");
     }
@@ -387,10 +413,21 @@ mod tests {
         std::fs::write(&f, &s.spv).unwrap();
         run("spirv-val", "spirv-tools", &[f.to_str().unwrap()]);
         let dis = run("spirv-dis", "spirv-tools", &[f.to_str().unwrap()]);
-        assert!(dis.contains(&format!("OpEntryPoint Fragment %{FRAGMENT_ENTRY}")) || dis.contains(&format!("\"{FRAGMENT_ENTRY}\"")), "{}", &dis[..400]);
-        assert!(s.msl.contains(&format!("{ENTRY}(")) && s.msl.contains(&format!("fragment {FRAGMENT_ENTRY}Output {FRAGMENT_ENTRY}(")));
+        assert!(
+            dis.contains(&format!("OpEntryPoint Fragment %{FRAGMENT_ENTRY}"))
+                || dis.contains(&format!("\"{FRAGMENT_ENTRY}\"")),
+            "{}",
+            &dis[..400]
+        );
+        assert!(
+            s.msl.contains(&format!("{ENTRY}("))
+                && s.msl.contains(&format!("fragment {FRAGMENT_ENTRY}Output {FRAGMENT_ENTRY}("))
+        );
         for text in [&s.wgsl, &s.glsl, &s.hlsl, &s.msl] {
-            assert!(text.starts_with("// fiberlod shading library") && text.contains("Settings compiled in: METHOD = 4, K = 8"));
+            assert!(
+                text.starts_with("// fiberlod shading library")
+                    && text.contains("Settings compiled in: METHOD = 4, K = 8")
+            );
         }
     }
 

@@ -1,0 +1,422 @@
+//! `fiberlod export` as an engine uses it: the folder's KTX2 files are
+//! parsed with the `ktx2` crate, the textures, sampler and uniforms are
+//! made as `manifest.json` says, and plane-persp is drawn with the
+//! exported `fiberlod.wgsl` and this file's own vertex and fragment stage,
+//! through wgpu alone: none of the renderer's pipeline code. The image must
+//! be `fiberlod render`'s.
+
+mod common;
+
+use common::{fails, stdout, Tmp};
+use fiberlod::image::Image;
+use fiberlod_scene::scene_file::{Light, SceneFile};
+use serde_json::Value;
+use std::path::Path;
+use wgpu::util::DeviceExt;
+
+const SCENE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/plane-persp.toml");
+const SIZE: (u32, u32) = (320, 180);
+
+/// The engine side: this test's own stages around the exported library.
+const ENGINE_WGSL: &str = "
+struct EngineCamera {
+    view_proj: mat4x4<f32>,
+    eye: vec4<f32>,
+    towards_light: vec4<f32>,
+    light_radiance: vec4<f32>,
+};
+@group(1) @binding(0) var<uniform> camera: EngineCamera;
+
+struct Varyings {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) uv: vec2<f32>,
+    @location(2) t: vec3<f32>,
+    @location(3) b: vec3<f32>,
+    @location(4) n: vec3<f32>,
+};
+
+@vertex
+fn engine_vs(@location(0) pos: vec3<f32>, @location(1) uv: vec2<f32>, @location(2) t: vec3<f32>,
+             @location(3) b: vec3<f32>, @location(4) n: vec3<f32>) -> Varyings {
+    return Varyings(camera.view_proj * vec4<f32>(pos, 1.0), pos, uv, t, b, n);
+}
+
+@fragment
+fn engine_fs(v: Varyings) -> @location(0) vec4<f32> {
+    let wo = normalize(camera.eye.xyz - v.world);
+    let wi = normalize(camera.towards_light.xyz);
+    let rgb = fiberlod_shade(v.uv, dpdx(v.uv), dpdy(v.uv), v.t, v.b, v.n, wi, wo, camera.light_radiance.rgb);
+    return vec4<f32>(rgb, 1.0);
+}
+";
+
+fn vk_format(v: u64) -> wgpu::TextureFormat {
+    match v {
+        97 => wgpu::TextureFormat::Rgba16Float,
+        109 => wgpu::TextureFormat::Rgba32Float,
+        101 => wgpu::TextureFormat::Rg32Uint,
+        _ => panic!("the manifest names vkFormat {v}, which this engine does not load"),
+    }
+}
+
+/// A KTX2 file as a wgpu texture, every level uploaded as the file holds it.
+fn load_ktx2(device: &wgpu::Device, queue: &wgpu::Queue, path: &Path, entry: &Value) -> wgpu::Texture {
+    let bytes = std::fs::read(path).unwrap();
+    let r = ktx2::Reader::new(&bytes[..]).unwrap();
+    let h = r.header();
+    let format = vk_format(u64::from(h.format.unwrap().value()));
+    assert_eq!(u64::from(h.format.unwrap().value()), entry["vk_format"].as_u64().unwrap());
+    let layers = h.layer_count.max(1);
+    assert_eq!(u64::from(layers), entry["layers"].as_u64().unwrap());
+    let texel = format.block_copy_size(None).unwrap();
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(entry["file"].as_str().unwrap()),
+        size: wgpu::Extent3d { width: h.pixel_width, height: h.pixel_height, depth_or_array_layers: layers },
+        mip_level_count: h.level_count,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    for (i, level) in r.levels().enumerate() {
+        let (w, hh) = ((h.pixel_width >> i).max(1), (h.pixel_height >> i).max(1));
+        queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: i as u32,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            level.data,
+            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(texel * w), rows_per_image: Some(hh) },
+            wgpu::Extent3d { width: w, height: hh, depth_or_array_layers: layers },
+        );
+    }
+    texture
+}
+
+fn filter(s: &Value) -> wgpu::FilterMode {
+    match s.as_str().unwrap() {
+        "linear" => wgpu::FilterMode::Linear,
+        "nearest" => wgpu::FilterMode::Nearest,
+        other => panic!("filter {other}"),
+    }
+}
+
+/// Draws plane-persp from the export in `dir` as an engine would.
+fn engine_render(dir: &Path) -> Image {
+    let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let library = std::fs::read_to_string(dir.join(manifest["shader"]["files"]["wgsl"].as_str().unwrap())).unwrap();
+    let gpu = fiberlod_wgpu::Gpu::new().unwrap();
+    let (device, queue) = (&gpu.device, &gpu.queue);
+    let stats = load_ktx2(device, queue, &dir.join("fiberlod.ktx2"), &manifest["texture"]);
+    let base = match manifest["base"].as_object() {
+        Some(_) => load_ktx2(device, queue, &dir.join("fiberlod_base.ktx2"), &manifest["base"]),
+        None => device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("1×1 base"),
+            size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rg32Uint,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        }),
+    };
+    let s = &manifest["sampler"];
+    assert_eq!(s["address_mode_u"], "repeat");
+    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        address_mode_u: wgpu::AddressMode::Repeat,
+        address_mode_v: wgpu::AddressMode::Repeat,
+        mag_filter: filter(&s["mag_filter"]),
+        min_filter: filter(&s["min_filter"]),
+        mipmap_filter: match s["mipmap_filter"].as_str().unwrap() {
+            "linear" => wgpu::MipmapFilterMode::Linear,
+            _ => wgpu::MipmapFilterMode::Nearest,
+        },
+        ..Default::default()
+    });
+    let floats: Vec<f32> =
+        manifest["uniforms"]["f32"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap() as f32).collect();
+    assert_eq!(floats.len() * 4, manifest["uniforms"]["bytes"].as_u64().unwrap() as usize);
+    let ubuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("fiberlod uniforms"),
+        contents: bytemuck::cast_slice(&floats),
+        usage: wgpu::BufferUsages::UNIFORM,
+    });
+
+    let scene = SceneFile::load(Path::new(SCENE)).unwrap();
+    let mesh = scene.mesh().unwrap();
+    let (eye, _, _) = scene.camera.frame();
+    let Light::Directional { towards, irradiance } = scene.lights[0] else {
+        panic!("plane-persp has a directional light")
+    };
+    let mut camera: Vec<f32> = scene.camera.view_proj(SIZE.0 as f32 / SIZE.1 as f32).to_cols_array().to_vec();
+    camera.extend([eye.x, eye.y, eye.z, 1.0]);
+    camera.extend([towards[0], towards[1], towards[2], 0.0]);
+    camera.extend([irradiance, irradiance, irradiance, 0.0]);
+    let cbuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("engine camera"),
+        contents: bytemuck::cast_slice(&camera),
+        usage: wgpu::BufferUsages::UNIFORM,
+    });
+    let vertices: Vec<f32> = mesh
+        .vertices
+        .iter()
+        .flat_map(|v| v.position.into_iter().chain(v.uv).chain(v.tangent).chain(v.bitangent).chain(v.normal))
+        .collect();
+    let vbuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("plane"),
+        contents: bytemuck::cast_slice(&vertices),
+        usage: wgpu::BufferUsages::VERTEX,
+    });
+    let ibuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("plane indices"),
+        contents: bytemuck::cast_slice(&mesh.indices),
+        usage: wgpu::BufferUsages::INDEX,
+    });
+
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("engine + fiberlod.wgsl"),
+        source: wgpu::ShaderSource::Wgsl(format!("{library}\n{ENGINE_WGSL}").into()),
+    });
+    let target_format = wgpu::TextureFormat::Rgba32Float;
+    let attributes =
+        wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x2, 2 => Float32x3, 3 => Float32x3, 4 => Float32x3];
+    let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("engine"),
+        layout: None,
+        vertex: wgpu::VertexState {
+            module: &module,
+            entry_point: Some("engine_vs"),
+            compilation_options: Default::default(),
+            buffers: &[Some(wgpu::VertexBufferLayout {
+                array_stride: 14 * 4,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &attributes,
+            })],
+        },
+        primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: wgpu::TextureFormat::Depth32Float,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            stencil: Default::default(),
+            bias: Default::default(),
+        }),
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module: &module,
+            entry_point: Some("engine_fs"),
+            compilation_options: Default::default(),
+            targets: &[Some(target_format.into())],
+        }),
+        multiview_mask: None,
+        cache: None,
+    });
+    let view = |t: &wgpu::Texture, d: wgpu::TextureViewDimension| {
+        t.create_view(&wgpu::TextureViewDescriptor { dimension: Some(d), ..Default::default() })
+    };
+    let (stats_view, base_view) =
+        (view(&stats, wgpu::TextureViewDimension::D2Array), view(&base, wgpu::TextureViewDimension::D2));
+    let group0 = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("fiberlod"),
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &[
+            wgpu::BindGroupEntry { binding: 0, resource: ubuf.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&stats_view) },
+            wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&sampler) },
+            wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&base_view) },
+        ],
+    });
+    let group1 = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("engine"),
+        layout: &pipeline.get_bind_group_layout(1),
+        entries: &[wgpu::BindGroupEntry { binding: 0, resource: cbuf.as_entire_binding() }],
+    });
+    let extent = wgpu::Extent3d { width: SIZE.0, height: SIZE.1, depth_or_array_layers: 1 };
+    let target = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("engine target"),
+        size: extent,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: target_format,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    });
+    let depth = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("engine depth"),
+        size: extent,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Depth32Float,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+        view_formats: &[],
+    });
+    let (tv, dv) = (target.create_view(&Default::default()), depth.create_view(&Default::default()));
+    let row = (SIZE.0 * 16).div_ceil(256) * 256;
+    let readback = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: u64::from(row * SIZE.1),
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut enc = device.create_command_encoder(&Default::default());
+    {
+        let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("engine"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &tv,
+                resolve_target: None,
+                depth_slice: None,
+                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &dv,
+                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &group0, &[]);
+        pass.set_bind_group(1, &group1, &[]);
+        pass.set_vertex_buffer(0, vbuf.slice(..));
+        pass.set_index_buffer(ibuf.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..mesh.indices.len() as u32, 0, 0..1);
+    }
+    enc.copy_texture_to_buffer(
+        target.as_image_copy(),
+        wgpu::TexelCopyBufferInfo {
+            buffer: &readback,
+            layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(SIZE.1) },
+        },
+        extent,
+    );
+    queue.submit([enc.finish()]);
+    let slice = readback.slice(..);
+    slice.map_async(wgpu::MapMode::Read, |r| r.unwrap());
+    device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+    let data = slice.get_mapped_range().unwrap();
+    let mut img = Image::new(SIZE.0, SIZE.1);
+    for y in 0..SIZE.1 {
+        let line: &[f32] = bytemuck::cast_slice(&data[(y * row) as usize..(y * row + SIZE.0 * 16) as usize]);
+        for x in 0..SIZE.0 {
+            let p = &line[(x * 4) as usize..];
+            img.set(x, y, glam::Vec3::new(p[0], p[1], p[2]));
+        }
+    }
+    img
+}
+
+/// The export of plane-persp, drawn through the exported WGSL alone,
+/// is `fiberlod render`'s image within relative MSE 1e-5 (f32 arithmetic
+/// in the same order on the same device: they differ only if the export
+/// changed a texel, a uniform or the shading; measured 0), in the compact
+/// layout vmf uses and in the full layout with a baseline.
+#[test]
+fn exported_wgsl_renders_what_render_renders() {
+    let tmp = Tmp::new("export-render");
+    let size = format!("{}x{}", SIZE.0, SIZE.1);
+    for (method, layout) in [("vmf", "compact"), ("moments", "full")] {
+        let dir = tmp.path(&format!("export-{method}"));
+        let out = tmp.run(&["export", SCENE, "-o", dir.to_str().unwrap(), "--method", method, "--layout", layout]);
+        assert!(out.status.success(), "{}", common::stderr(&out));
+        assert!(stdout(&out).contains(&format!("{layout} layout")), "{}", stdout(&out));
+        let exr = tmp.path(&format!("render-{method}.exr"));
+        let out = tmp.run(&[
+            "render",
+            SCENE,
+            "--method",
+            method,
+            "--layout",
+            layout,
+            "--size",
+            &size,
+            "-o",
+            exr.to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "{}", common::stderr(&out));
+        let reference = Image::load_exr(&exr).unwrap();
+        let engine = engine_render(&dir);
+        let e = fiberlod::metrics::rel_mse(&engine, &reference).unwrap();
+        let mean = (0..SIZE.1)
+            .flat_map(|y| (0..SIZE.0).map(move |x| (x, y)))
+            .map(|(x, y)| reference.get(x, y).max_element())
+            .sum::<f32>()
+            / (SIZE.0 * SIZE.1) as f32;
+        assert!(mean > 1e-3, "the reference image is not black");
+        assert!(e <= 1e-5, "{method} ({layout}): relative MSE {e:e} against fiberlod render");
+        common::say(&format!("export {method} ({layout}): relative MSE {e:e} against fiberlod render"));
+    }
+}
+
+/// The folder holds every file the manifest names, the KTX2 files are the
+/// bake's levels bit for bit (`fiberlod_wgpu::export::read_texture`
+/// against the upload bytes of the same bake), and bad input is refused
+/// before anything is written.
+#[test]
+fn export_writes_the_folder_and_refuses_bad_input() {
+    let tmp = Tmp::new("export-files");
+    let dir = tmp.path("knit");
+    let out = tmp.run(&["export", "builtin:knit", "-o", "knit", "-k", "8", "--layout", "full"]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    for f in [
+        "fiberlod.ktx2",
+        "manifest.json",
+        "README.md",
+        "shaders/fiberlod.wgsl",
+        "shaders/fiberlod.glsl",
+        "shaders/fiberlod.hlsl",
+        "shaders/fiberlod.metal",
+        "shaders/fiberlod.spv",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} is missing");
+    }
+    assert!(!dir.join("fiberlod_base.ktx2").exists(), "the full layout has no base texture");
+    let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["bake"]["k"], 8);
+    assert_eq!(manifest["layers"].as_array().unwrap().len() as u64, manifest["texture"]["layers"].as_u64().unwrap());
+    assert_eq!(manifest["shader"]["overrides"]["K"], 8.0);
+
+    let map = fiberlod_scene::texture::load_map("builtin:knit").unwrap();
+    let bake = fiberlod::Bake::new(&map, fiberlod::Method::Vmf.bake_options(8, 1)).unwrap();
+    let (t, layout) = fiberlod_wgpu::export::read_texture(&dir.join("fiberlod.ktx2")).unwrap();
+    let levels = fiberlod_wgpu::bake_texture::stats_level_bytes(&bake, Default::default(), Default::default());
+    assert_eq!(t.levels, levels, "the KTX2 levels are the bake's upload bytes");
+    assert_eq!(layout["k"], 8);
+
+    // An earlier export is replaced; a folder of other files is refused, untouched.
+    let again = tmp.run(&["export", "builtin:knit", "-o", "knit", "-k", "4"]);
+    assert!(again.status.success(), "{}", common::stderr(&again));
+    std::fs::create_dir_all(tmp.path("mine")).unwrap();
+    std::fs::write(tmp.path("mine/notes.txt"), "keep").unwrap();
+    fails(&tmp, &["export", "builtin:knit", "-o", "mine"], &["mine", "not an earlier fiberlod export"]);
+    assert_eq!(std::fs::read_to_string(tmp.path("mine/notes.txt")).unwrap(), "keep");
+    fails(&tmp, &["export", "builtin:knit", "-o", "x", "-k", "0"], &["-k", "K = 0"]);
+    fails(&tmp, &["export", "nope.png", "-o", "x"], &["nope.png"]);
+    fails(&tmp, &["export", "builtin:knit", "-o", "x", "--taps", "3"], &["--taps 3"]);
+    fails(&tmp, &["export", "builtin:knit", "-o", "x", "--method", "nope"], &["nope"]);
+    assert!(!tmp.path("x").exists(), "nothing is written for bad input");
+    let bake_file = tmp.path("k.flbake");
+    assert!(tmp.run(&["bake", "builtin:plain", "-k", "4", "-o", bake_file.to_str().unwrap()]).status.success());
+    fails(&tmp, &["export", "k.flbake", "-o", "x", "-k", "8"], &["-k", "exported as baked"]);
+    let ok = tmp.run(&["export", "k.flbake", "-o", "plain"]);
+    assert!(ok.status.success(), "{}", common::stderr(&ok));
+
+    // A file of another layout version is refused, by name.
+    let mut bytes = std::fs::read(dir.join("fiberlod.ktx2")).unwrap();
+    let key = b"\"version\":1";
+    let at = bytes.windows(key.len()).position(|w| w == key).expect("the layout key");
+    bytes[at + key.len() - 1] = b'7';
+    let bad = tmp.path("v7.ktx2");
+    std::fs::write(&bad, &bytes).unwrap();
+    let e = fiberlod_wgpu::export::read_texture(&bad).unwrap_err().to_string();
+    assert!(e.contains("v7.ktx2") && e.contains("version 7"), "{e}");
+}
