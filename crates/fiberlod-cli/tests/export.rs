@@ -46,7 +46,7 @@ fn engine_vs(@location(0) pos: vec3<f32>, @location(1) uv: vec2<f32>, @location(
 fn engine_fs(v: Varyings) -> @location(0) vec4<f32> {
     let wo = normalize(camera.eye.xyz - v.world);
     let wi = normalize(camera.towards_light.xyz);
-    let rgb = fiberlod_shade(v.uv, dpdx(v.uv), dpdy(v.uv), v.t, v.b, v.n, wi, wo, camera.light_radiance.rgb);
+    let rgb = fiberlod_shade(v.uv, dpdxFine(v.uv), dpdyFine(v.uv), v.t, v.b, v.n, wi, wo, camera.light_radiance.rgb);
     return vec4<f32>(rgb, 1.0);
 }
 ";

@@ -25,7 +25,12 @@ The input is a tangent map (.png/.exr or builtin:NAME, baked here with -k, --clu
 material, method and render settings, so the export renders what `fiberlod render` renders). Flags override \
 a scene's values.
 
-Example: fiberlod export builtin:knit -o knit-export";
+With --web DIR it also writes the standalone WebGPU page (examples/webgpu: plain JavaScript, no build step) \
+into DIR, the export into DIR/export and the demo scenes (plane-persp, dress) into DIR/scenes; serve it with \
+`python3 -m http.server -d DIR` and open http://localhost:8000 in a browser with WebGPU.
+
+Examples: fiberlod export builtin:knit -o knit-export
+          fiberlod export scenes/dress.toml --web site && python3 -m http.server -d site";
 
 #[derive(Args)]
 pub struct ExportArgs {
@@ -33,8 +38,12 @@ pub struct ExportArgs {
     #[arg(value_name = "MAP_OR_BAKE")]
     pub input: String,
     /// The folder to write (created; an earlier export there is replaced, any other non-empty folder refused).
-    #[arg(short, long, value_name = "DIR")]
-    pub output: PathBuf,
+    #[arg(short, long, value_name = "DIR", required_unless_present = "web")]
+    pub output: Option<PathBuf>,
+    /// Also write the standalone WebGPU page into DIR, with this export in DIR/export and the demo scenes in
+    /// DIR/scenes: `python3 -m http.server -d DIR` then serves it (open it in a browser with WebGPU).
+    #[arg(long, value_name = "DIR")]
+    pub web: Option<PathBuf>,
     /// Clusters K (1..=64) when baking a map [default: 16, or the scene's texture.k].
     #[arg(short, long = "k", allow_negative_numbers = true)]
     pub k: Option<usize>,
@@ -154,7 +163,13 @@ pub fn run(a: ExportArgs) -> Result<()> {
         source: a.input.clone(),
     };
     let export = Export::new(&bake, &opts)?;
-    export.write(&a.output)?;
+    if let Some(dir) = &a.output {
+        export.write(dir)?;
+    }
+    if let Some(dir) = &a.web {
+        export.write_web(dir)?;
+    }
+    let wrote: Vec<String> = a.output.iter().chain(&a.web).map(|d| d.display().to_string()).collect();
     let bytes: usize = export.files.iter().map(|(_, b)| b.len()).sum();
     let tex = &export.manifest["texture"];
     fiberlod_eval::outln!(
@@ -167,7 +182,7 @@ pub fn run(a: ExportArgs) -> Result<()> {
         tex["levels"],
         tex["width"],
         method.name(),
-        a.output.display(),
+        wrote.join(" and "),
         export.files.len(),
         bytes as f64 / 1e6
     );

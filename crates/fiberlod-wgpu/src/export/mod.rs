@@ -16,6 +16,7 @@
 
 pub mod ktx2;
 pub mod shaders;
+pub mod web;
 
 use crate::bake_texture::{packed_base, stats_level_bytes, Layout, Storage};
 use crate::uniforms::{BcsdfParams, FiberlodUniforms};
@@ -319,7 +320,7 @@ impl Export {
              3. Fill a uniform buffer with the floats in `manifest.json` → `uniforms.f32` (the material; struct `FiberlodUniforms`).\n\
              4. Bind group 0: 0 the uniforms, 1 the texture, 2 the sampler, 3 the base texture (a 1×1 `rg32uint` one in the full layout).\n\
              5. Include `shaders/fiberlod.wgsl`, `.glsl` (after `#version 450`) or `.hlsl`; in Metal use `fiberlod.metal`; in Vulkan `fiberlod.spv` is a whole fragment shader (entry `fiberlod_fragment`, varyings in the manifest).\n\
-             6. In your fragment shader, per light: `rgb = fiberlod_shade(uv, dpdx(uv), dpdy(uv), T, B, N, wi, wo, light_radiance)` (world space, unit wi and wo).\n\
+             6. In your fragment shader, per light: `rgb = fiberlod_shade(uv, dpdxFine(uv), dpdyFine(uv), T, B, N, wi, wo, light_radiance)` (world space, unit wi and wo; fine derivatives, as the renderer takes them).\n\
              7. Call it in uniform control flow: it takes the screen derivatives of T, B, N.\n\
              8. The WGSL's overrides (METHOD 0 naive … 4 vmf, K, COMPACT, …) are set to this export's values; the other languages have them compiled in.\n\
              9. Each file's header comment names its bindings; `manifest.json` names every layer's channels.\n\
@@ -336,41 +337,56 @@ impl Export {
     /// `dir` that exists must be empty or an earlier export (it has a
     /// `manifest.json`); anything else is refused, not overwritten.
     pub fn write(&self, dir: &Path) -> Result<(), ExportError> {
-        let err = |path: &Path, e: std::io::Error| ExportError::File { path: path.to_path_buf(), msg: e.to_string() };
-        if dir.exists() {
-            if !dir.is_dir() {
-                return Err(ExportError::File { path: dir.into(), msg: "exists and is not a folder".into() });
-            }
-            let empty = std::fs::read_dir(dir).map_err(|e| err(dir, e))?.next().is_none();
-            if !empty && !dir.join("manifest.json").exists() {
-                return Err(ExportError::File {
-                    path: dir.into(),
-                    msg: "holds files and is not an earlier fiberlod export (no manifest.json): choose another folder"
-                        .into(),
-                });
-            }
-        }
-        let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "export".into());
-        let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        std::fs::create_dir_all(parent).map_err(|e| err(parent, e))?;
-        let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
-        let result = (|| {
-            let _ = std::fs::remove_dir_all(&tmp);
-            for (rel, bytes) in &self.files {
-                let p = tmp.join(rel);
-                std::fs::create_dir_all(p.parent().unwrap()).map_err(|e| err(&p, e))?;
-                std::fs::write(&p, bytes).map_err(|e| err(&p, e))?;
-            }
-            if dir.exists() {
-                std::fs::remove_dir_all(dir).map_err(|e| err(dir, e))?;
-            }
-            std::fs::rename(&tmp, dir).map_err(|e| err(dir, e))
-        })();
-        if result.is_err() {
-            let _ = std::fs::remove_dir_all(&tmp);
-        }
-        result
+        write_folder(&self.files, dir, "manifest.json")
     }
+
+    /// Writes the WebGPU page ([`web`]) into `dir` with this export in
+    /// `dir/export/`, whole or not at all, as [`Export::write`] does (an
+    /// earlier page folder has `export/manifest.json`).
+    pub fn write_web(&self, dir: &Path) -> Result<(), ExportError> {
+        let mut files = web::files()?;
+        files.extend(self.files.iter().map(|(p, b)| (format!("export/{p}"), b.clone())));
+        write_folder(&files, dir, "export/manifest.json")
+    }
+}
+
+/// Writes `files` into folder `dir`, whole or not at all (see
+/// [`Export::write`]); `marker` is the file an earlier folder of the same
+/// kind has.
+fn write_folder(files: &[(String, Vec<u8>)], dir: &Path, marker: &str) -> Result<(), ExportError> {
+    let err = |path: &Path, e: std::io::Error| ExportError::File { path: path.to_path_buf(), msg: e.to_string() };
+    if dir.exists() {
+        if !dir.is_dir() {
+            return Err(ExportError::File { path: dir.into(), msg: "exists and is not a folder".into() });
+        }
+        let empty = std::fs::read_dir(dir).map_err(|e| err(dir, e))?.next().is_none();
+        if !empty && !dir.join(marker).exists() {
+            return Err(ExportError::File {
+                path: dir.into(),
+                msg: format!("holds files and is not an earlier fiberlod export (no {marker}): choose another folder"),
+            });
+        }
+    }
+    let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "export".into());
+    let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent).map_err(|e| err(parent, e))?;
+    let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
+    let result = (|| {
+        let _ = std::fs::remove_dir_all(&tmp);
+        for (rel, bytes) in files {
+            let p = tmp.join(rel);
+            std::fs::create_dir_all(p.parent().unwrap()).map_err(|e| err(&p, e))?;
+            std::fs::write(&p, bytes).map_err(|e| err(&p, e))?;
+        }
+        if dir.exists() {
+            std::fs::remove_dir_all(dir).map_err(|e| err(dir, e))?;
+        }
+        std::fs::rename(&tmp, dir).map_err(|e| err(dir, e))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    result
 }
 
 /// An exported statistics or base texture read back: its KTX2 contents

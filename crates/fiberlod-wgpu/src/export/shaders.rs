@@ -107,7 +107,7 @@ const CALL: &str = "Call, per light, in a fragment shader (uniform control flow:
     screen derivatives of T, B and N):\n\
     rgb = fiberlod_shade(uv, duv_dx, duv_dy, T, B, N, wi, wo, light_radiance)\n\
     uv: texture coordinates; duv_dx, duv_dy: their change per pixel along screen\n\
-    x and y; T, B, N: the tangent frame (the map's +u, +v and the normal) in world\n\
+    x and y (fine derivatives, per pixel, as the renderer takes them); T, B, N: the tangent frame (the map's +u, +v and the normal) in world\n\
     space; wi, wo: unit directions towards the light and the eye, world space;\n\
     light_radiance: a directional light's radiance, or a point light's intensity\n\
     over distance squared. Returns the reflected radiance (linear RGB).";

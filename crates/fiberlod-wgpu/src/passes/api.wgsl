@@ -19,7 +19,7 @@
 // unit of the light's `light_radiance` arriving from `wi` (a directional
 // light's radiance, a point light's intensity / distance²).
 // - `uv`: the point's texture coordinates; `duv_dx`, `duv_dy`: their
-//   change per pixel along the screen's x and y (`dpdx(uv)`, `dpdy(uv)` in
+//   change per pixel along the screen's x and y (`dpdxFine(uv)`, `dpdyFine(uv)` in
 //   a fragment shader; a ray cone's footprint elsewhere).
 // - `t`, `b`, `n`: the surface's tangent frame in world space (the map's
 //   +u, +v and the normal; they need not be orthonormal).

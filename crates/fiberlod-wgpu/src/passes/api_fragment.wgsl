@@ -15,6 +15,6 @@ struct FiberlodVaryings {
 
 @fragment
 fn fiberlod_fragment(v: FiberlodVaryings) -> @location(0) vec4<f32> {
-    let rgb = fiberlod_shade(v.uv, dpdx(v.uv), dpdy(v.uv), v.t, v.b, v.n, normalize(v.wi), normalize(v.wo), v.light_radiance);
+    let rgb = fiberlod_shade(v.uv, dpdxFine(v.uv), dpdyFine(v.uv), v.t, v.b, v.n, normalize(v.wi), normalize(v.wo), v.light_radiance);
     return vec4<f32>(rgb, 1.0);
 }

@@ -60,5 +60,5 @@ fn to_eye(p: vec3<f32>) -> vec3<f32> {
 // The fragment's footprint from its UV's screen derivatives. Takes
 // derivatives: call it in uniform control flow.
 fn footprint(uv: vec2<f32>) -> Footprint {
-    return footprint_of(uv, dpdx(uv), dpdy(uv));
+    return footprint_of(uv, dpdxFine(uv), dpdyFine(uv));
 }

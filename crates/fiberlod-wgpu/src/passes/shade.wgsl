@@ -194,8 +194,8 @@ fn local_frame(t_in: vec3<f32>, b_in: vec3<f32>, n_in: vec3<f32>) -> mat3x3<f32>
 // derivatives: call it in uniform control flow.
 fn frame_spread(to_local: mat3x3<f32>) -> FrameSpread {
     let f = transpose(to_local);
-    let wx = frame_rotation(f[0], f[1], f[2], dpdx(f[0]), dpdx(f[1]), dpdx(f[2]));
-    let wy = frame_rotation(f[0], f[1], f[2], dpdy(f[0]), dpdy(f[1]), dpdy(f[2]));
+    let wx = frame_rotation(f[0], f[1], f[2], dpdxFine(f[0]), dpdxFine(f[1]), dpdxFine(f[2]));
+    let wy = frame_rotation(f[0], f[1], f[2], dpdyFine(f[0]), dpdyFine(f[1]), dpdyFine(f[2]));
     return frame_spread_over_pixel(wx, wy);
 }
 
