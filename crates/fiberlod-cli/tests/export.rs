@@ -1,9 +1,9 @@
 //! `fiberlod export` as an engine uses it: the folder's KTX2 files are
 //! parsed with the `ktx2` crate, the textures, sampler and uniforms are
 //! made as `manifest.json` says, and plane-persp is drawn with the
-//! exported `fiberlod.wgsl` and this file's own vertex and fragment stage,
-//! through wgpu alone: none of the renderer's pipeline code. The image must
-//! be `fiberlod render`'s.
+//! exported `fiberlod.wgsl` and the WebGPU page's vertex and fragment
+//! stages (`page.wgsl`), through wgpu alone: none of the renderer's
+//! pipeline code. The image must be `fiberlod render`'s.
 
 mod common;
 
@@ -14,42 +14,12 @@ use serde_json::Value;
 use std::path::Path;
 use wgpu::util::DeviceExt;
 
-const SCENE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/plane-persp.toml");
-const SIZE: (u32, u32) = (320, 180);
+const SCENES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes");
 
-/// The engine side: this test's own stages around the exported library.
-const ENGINE_WGSL: &str = "
-struct EngineCamera {
-    view_proj: mat4x4<f32>,
-    eye: vec4<f32>,
-    towards_light: vec4<f32>,
-    light_radiance: vec4<f32>,
-};
-@group(1) @binding(0) var<uniform> camera: EngineCamera;
-
-struct Varyings {
-    @builtin(position) clip: vec4<f32>,
-    @location(0) world: vec3<f32>,
-    @location(1) uv: vec2<f32>,
-    @location(2) t: vec3<f32>,
-    @location(3) b: vec3<f32>,
-    @location(4) n: vec3<f32>,
-};
-
-@vertex
-fn engine_vs(@location(0) pos: vec3<f32>, @location(1) uv: vec2<f32>, @location(2) t: vec3<f32>,
-             @location(3) b: vec3<f32>, @location(4) n: vec3<f32>) -> Varyings {
-    return Varyings(camera.view_proj * vec4<f32>(pos, 1.0), pos, uv, t, b, n);
-}
-
-@fragment
-fn engine_fs(v: Varyings) -> @location(0) vec4<f32> {
-    let wo = normalize(camera.eye.xyz - v.world);
-    let wi = normalize(camera.towards_light.xyz);
-    let rgb = fiberlod_shade(v.uv, dpdxFine(v.uv), dpdyFine(v.uv), v.t, v.b, v.n, wi, wo, camera.light_radiance.rgb);
-    return vec4<f32>(rgb, 1.0);
-}
-";
+/// The engine side: the WebGPU page's own stages (`examples/webgpu/
+/// page.wgsl`, what an engine writes around the library: a vertex stage and
+/// a fragment stage that sums `fiberlod_shade` over the lights), group 1.
+const ENGINE_WGSL: &str = include_str!("../../../examples/webgpu/page.wgsl");
 
 fn vk_format(v: u64) -> wgpu::TextureFormat {
     match v {
@@ -105,8 +75,8 @@ fn filter(s: &Value) -> wgpu::FilterMode {
     }
 }
 
-/// Draws plane-persp from the export in `dir` as an engine would.
-fn engine_render(dir: &Path) -> Image {
+/// Draws the scene file `scene` at `size` from the export in `dir` as an engine would.
+fn engine_render(dir: &Path, scene: &Path, size: (u32, u32)) -> Image {
     let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
     let library = std::fs::read_to_string(dir.join(manifest["shader"]["files"]["wgsl"].as_str().unwrap())).unwrap();
     let gpu = fiberlod_wgpu::Gpu::new().unwrap();
@@ -147,16 +117,25 @@ fn engine_render(dir: &Path) -> Image {
         usage: wgpu::BufferUsages::UNIFORM,
     });
 
-    let scene = SceneFile::load(Path::new(SCENE)).unwrap();
+    let scene = SceneFile::load(scene).unwrap();
     let mesh = scene.mesh().unwrap();
     let (eye, _, _) = scene.camera.frame();
-    let Light::Directional { towards, irradiance } = scene.lights[0] else {
-        panic!("plane-persp has a directional light")
-    };
-    let mut camera: Vec<f32> = scene.camera.view_proj(SIZE.0 as f32 / SIZE.1 as f32).to_cols_array().to_vec();
+    // `PageUniforms`: view_proj, eye, 4 × (pos_or_dir, radiance), n_lights, 3 × padding.
+    let mut camera: Vec<f32> = scene.camera.view_proj(size.0 as f32 / size.1 as f32).to_cols_array().to_vec();
     camera.extend([eye.x, eye.y, eye.z, 1.0]);
-    camera.extend([towards[0], towards[1], towards[2], 0.0]);
-    camera.extend([irradiance, irradiance, irradiance, 0.0]);
+    for i in 0..4 {
+        camera.extend(match scene.lights.get(i) {
+            Some(Light::Directional { towards, irradiance }) => {
+                [towards[0], towards[1], towards[2], 0.0, *irradiance, *irradiance, *irradiance, 0.0]
+            }
+            Some(Light::Point { position, intensity }) => {
+                [position[0], position[1], position[2], 1.0, *intensity, *intensity, *intensity, 0.0]
+            }
+            None => [0.0; 8],
+        });
+    }
+    camera.extend([f32::from_bits(scene.lights.len() as u32), 0.0, 0.0, 0.0]);
+    assert_eq!(camera.len() * 4, 224);
     let cbuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("engine camera"),
         contents: bytemuck::cast_slice(&camera),
@@ -190,7 +169,7 @@ fn engine_render(dir: &Path) -> Image {
         layout: None,
         vertex: wgpu::VertexState {
             module: &module,
-            entry_point: Some("engine_vs"),
+            entry_point: Some("page_vs"),
             compilation_options: Default::default(),
             buffers: &[Some(wgpu::VertexBufferLayout {
                 array_stride: 14 * 4,
@@ -209,7 +188,7 @@ fn engine_render(dir: &Path) -> Image {
         multisample: Default::default(),
         fragment: Some(wgpu::FragmentState {
             module: &module,
-            entry_point: Some("engine_fs"),
+            entry_point: Some("page_fs"),
             compilation_options: Default::default(),
             targets: &[Some(target_format.into())],
         }),
@@ -236,7 +215,7 @@ fn engine_render(dir: &Path) -> Image {
         layout: &pipeline.get_bind_group_layout(1),
         entries: &[wgpu::BindGroupEntry { binding: 0, resource: cbuf.as_entire_binding() }],
     });
-    let extent = wgpu::Extent3d { width: SIZE.0, height: SIZE.1, depth_or_array_layers: 1 };
+    let extent = wgpu::Extent3d { width: size.0, height: size.1, depth_or_array_layers: 1 };
     let target = device.create_texture(&wgpu::TextureDescriptor {
         label: Some("engine target"),
         size: extent,
@@ -258,10 +237,10 @@ fn engine_render(dir: &Path) -> Image {
         view_formats: &[],
     });
     let (tv, dv) = (target.create_view(&Default::default()), depth.create_view(&Default::default()));
-    let row = (SIZE.0 * 16).div_ceil(256) * 256;
+    let row = (size.0 * 16).div_ceil(256) * 256;
     let readback = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback"),
-        size: u64::from(row * SIZE.1),
+        size: u64::from(row * size.1),
         usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         mapped_at_creation: false,
     });
@@ -295,7 +274,7 @@ fn engine_render(dir: &Path) -> Image {
         target.as_image_copy(),
         wgpu::TexelCopyBufferInfo {
             buffer: &readback,
-            layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(SIZE.1) },
+            layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(size.1) },
         },
         extent,
     );
@@ -304,10 +283,10 @@ fn engine_render(dir: &Path) -> Image {
     slice.map_async(wgpu::MapMode::Read, |r| r.unwrap());
     device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
     let data = slice.get_mapped_range().unwrap();
-    let mut img = Image::new(SIZE.0, SIZE.1);
-    for y in 0..SIZE.1 {
-        let line: &[f32] = bytemuck::cast_slice(&data[(y * row) as usize..(y * row + SIZE.0 * 16) as usize]);
-        for x in 0..SIZE.0 {
+    let mut img = Image::new(size.0, size.1);
+    for y in 0..size.1 {
+        let line: &[f32] = bytemuck::cast_slice(&data[(y * row) as usize..(y * row + size.0 * 16) as usize]);
+        for x in 0..size.0 {
             let p = &line[(x * 4) as usize..];
             img.set(x, y, glam::Vec3::new(p[0], p[1], p[2]));
         }
@@ -315,24 +294,30 @@ fn engine_render(dir: &Path) -> Image {
     img
 }
 
-/// The export of plane-persp, drawn through the exported WGSL alone,
-/// is `fiberlod render`'s image within relative MSE 1e-5 (f32 arithmetic
-/// in the same order on the same device: they differ only if the export
-/// changed a texel, a uniform or the shading; measured 0), in the compact
-/// layout vmf uses and in the full layout with a baseline.
+/// The export of a scene, drawn through the exported WGSL alone, is
+/// `fiberlod render`'s image within relative MSE 1e-5: f32 arithmetic on
+/// the same device, in the same order for one light (measured 0 on
+/// plane-persp, in the compact layout vmf uses and in the full layout with
+/// a baseline); the dress's two lights are summed per call here and inside
+/// one call by the renderer, which rounds differently.
 #[test]
 fn exported_wgsl_renders_what_render_renders() {
     let tmp = Tmp::new("export-render");
-    let size = format!("{}x{}", SIZE.0, SIZE.1);
-    for (method, layout) in [("vmf", "compact"), ("moments", "full")] {
-        let dir = tmp.path(&format!("export-{method}"));
-        let out = tmp.run(&["export", SCENE, "-o", dir.to_str().unwrap(), "--method", method, "--layout", layout]);
+    for (scene, method, layout, (w, h)) in [
+        ("plane-persp", "vmf", "compact", (320, 180)),
+        ("plane-persp", "moments", "full", (320, 180)),
+        ("dress", "vmf", "compact", (200, 200)),
+    ] {
+        let path = format!("{SCENES}/{scene}.toml");
+        let dir = tmp.path(&format!("export-{scene}-{method}"));
+        let out = tmp.run(&["export", &path, "-o", dir.to_str().unwrap(), "--method", method, "--layout", layout]);
         assert!(out.status.success(), "{}", common::stderr(&out));
         assert!(stdout(&out).contains(&format!("{layout} layout")), "{}", stdout(&out));
-        let exr = tmp.path(&format!("render-{method}.exr"));
+        let exr = tmp.path(&format!("render-{scene}-{method}.exr"));
+        let size = format!("{w}x{h}");
         let out = tmp.run(&[
             "render",
-            SCENE,
+            &path,
             "--method",
             method,
             "--layout",
@@ -344,16 +329,15 @@ fn exported_wgsl_renders_what_render_renders() {
         ]);
         assert!(out.status.success(), "{}", common::stderr(&out));
         let reference = Image::load_exr(&exr).unwrap();
-        let engine = engine_render(&dir);
+        let engine = engine_render(&dir, Path::new(&path), (w, h));
         let e = fiberlod::metrics::rel_mse(&engine, &reference).unwrap();
-        let mean = (0..SIZE.1)
-            .flat_map(|y| (0..SIZE.0).map(move |x| (x, y)))
-            .map(|(x, y)| reference.get(x, y).max_element())
-            .sum::<f32>()
-            / (SIZE.0 * SIZE.1) as f32;
-        assert!(mean > 1e-3, "the reference image is not black");
-        assert!(e <= 1e-5, "{method} ({layout}): relative MSE {e:e} against fiberlod render");
-        common::say(&format!("export {method} ({layout}): relative MSE {e:e} against fiberlod render"));
+        let lit = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| reference.get(x, y).max_element() > 1e-3)
+            .count();
+        assert!(lit > (w * h / 10) as usize, "{scene}: the reference image is mostly black");
+        assert!(e <= 1e-5, "{scene} {method} ({layout}): relative MSE {e:e} against fiberlod render");
+        common::say(&format!("export {scene} {method} ({layout}): relative MSE {e:e} against fiberlod render"));
     }
 }
 

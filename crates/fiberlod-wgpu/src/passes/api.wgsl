@@ -2,7 +2,7 @@
 
 // fiberlod's shading library, as `fiberlod export` writes it for engines
 // (`shaders/fiberlod.wgsl`, and through naga GLSL, HLSL, MSL and SPIR-V):
-// the filtered far-field BCSDF of a baked tangent map (MATH.md §4–§6,
+// the filtered far-field BCSDF of a baked tangent map (MATH.md §4, §5, §6,
 // §10), the same `shade_pixel` the renderer's mesh pass runs.
 //
 // Bind (group 0): 0 `fiberlod`, the uniforms below; 1 `stats`, the bake's

@@ -3,7 +3,7 @@
 // #import frame
 // #import footprint
 
-// The filtered shading of one pixel from a bake (MATH.md §4–§6, §10): its
+// The filtered shading of one pixel from a bake (MATH.md §4, §5, §6 and §10): its
 // bindings, its footprint and taps, the statistics' lookups in the full
 // and the compact layouts, and the filters under up to MAX_LIGHTS lights.
 // The mesh pass (`mesh.wgsl`) and the exported library (`api.wgsl`,
