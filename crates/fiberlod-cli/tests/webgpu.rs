@@ -175,9 +175,10 @@ fn base64_decode(s: &str) -> Vec<u8> {
 /// different devices (SwiftShader, lavapipe). vmf is held to the issue's
 /// relative MSE 1e-3 (measured 1.7e-5 on plane-persp, 6.2e-4 on the
 /// dress). The baselines' single sharp lobe per pixel magnifies the two
-/// devices' differences: measured 2.0e-3 (toksvig) to 2.6e-3 (moments,
-/// naive) on plane-persp in either layout, so moments is held to 5e-3
-/// (docs/DESIGN.md "The WebGPU page"; the cause is not isolated).
+/// devices' differences (their footprints' LoD differs by a mean of
+/// 0.006): measured 2.0e-3 (toksvig) to 2.6e-3 (moments, naive) on
+/// plane-persp in either layout, so moments is held to 5e-3 (docs/DESIGN.md
+/// "Export and the WebGPU page").
 /// The page draws the plane in 64 × 64 quads (`web::PLANE_QUADS`): as two
 /// triangles, SwiftShader's UVs are off by a mean of 11 texels.
 #[test]
