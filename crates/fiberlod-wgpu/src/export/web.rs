@@ -37,7 +37,7 @@ pub const SCENES: &[(&str, &str)] = &[
 /// across triangles that large, part behind the camera, with errors of
 /// 0.005–0.2 in UV (a mean of 11 texels of the 256² map at 160 tiles on
 /// plane-persp, where lavapipe is within 1e-5 of the exact ray–plane UV;
-/// docs/DESIGN.md "The WebGPU page"). The same plane in 64 × 64 quads has
+/// docs/DESIGN.md "Export and the WebGPU page"). The same plane in 64 × 64 quads has
 /// the same UVs, exactly, and small triangles.
 pub const PLANE_QUADS: u32 = 64;
 
