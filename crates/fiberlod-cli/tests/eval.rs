@@ -5,7 +5,7 @@
 mod common;
 
 use common::{fails, say, succeeds, Tmp};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -34,23 +34,6 @@ fn geomean(rows: &[serde_json::Value], scene: &str, lighting: &str, level: f64, 
     (v.iter().sum::<f64>() / v.len() as f64).exp()
 }
 
-/// Chromium's path, or a failure naming the Debian package.
-fn chromium() -> PathBuf {
-    let path = std::env::var_os("PATH").unwrap_or_default();
-    for dir in std::env::split_paths(&path) {
-        for name in ["chromium", "chromium-browser"] {
-            let p = dir.join(name);
-            if p.is_file() {
-                return p;
-            }
-        }
-    }
-    panic!(
-        "chromium not found on PATH: the HTML report check needs headless Chromium; install the Debian package \
-`chromium` (apt-get install -y chromium; .ci/run installs it when missing)"
-    );
-}
-
 /// Runs headless Chromium on `page` with `args`, killing it after `limit`.
 /// Its output goes to files beside the profile (a dumped DOM of several
 /// megabytes would fill a pipe that is read only at the end).
@@ -62,7 +45,7 @@ fn run_chromium(profile: &Path, page: &Path, args: &[&str], limit: Duration) -> 
 fn run_chromium_url(profile: &Path, url: &str, args: &[&str], limit: Duration) -> Output {
     let (so, se) = (profile.with_extension("stdout"), profile.with_extension("stderr"));
     let file = |p: &Path| std::fs::File::create(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    let mut child = Command::new(chromium())
+    let mut child = Command::new(common::chromium("the HTML report check"))
         .args(["--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run"])
         .arg("--virtual-time-budget=10000")
         .arg(format!("--user-data-dir={}", profile.display()))
@@ -100,12 +83,7 @@ fn page_check(profile: &Path, page: &Path) -> (String, Vec<String>) {
         .and_then(|s| s.split('"').next())
         .unwrap_or("(no status marker in the DOM)")
         .to_string();
-    let console: Vec<String> = text(&out.stderr)
-        .lines()
-        .filter(|l| l.contains("CONSOLE") && (l.contains("Uncaught") || l.to_lowercase().contains("error")))
-        .map(String::from)
-        .collect();
-    (status, console)
+    (status, common::console_errors(&text(&out.stderr)))
 }
 
 /// Luminance standard deviation and distinct colours of a screenshot.

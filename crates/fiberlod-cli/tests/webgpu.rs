@@ -114,18 +114,10 @@ impl Server {
     }
 }
 
-fn chromium() -> PathBuf {
-    let path = std::env::var_os("PATH").unwrap_or_default();
-    std::env::split_paths(&path)
-        .flat_map(|d| ["chromium", "chromium-browser"].map(|n| d.join(n)))
-        .find(|p| p.is_file())
-        .expect("chromium not found on PATH: the WebGPU page test needs the Debian package `chromium` (apt-get install -y chromium; .ci/run installs it)")
-}
-
 /// Headless Chromium with WebGPU on `url`; its log (console lines
 /// included) goes to `log`.
 fn browser(profile: &Path, log: &Path, url: &str) -> Child {
-    Command::new(chromium())
+    Command::new(common::chromium("the WebGPU page test"))
         .args(["--headless", "--no-sandbox", "--disable-dev-shm-usage", "--no-first-run", "--enable-unsafe-webgpu"])
         .args(["--enable-logging=stderr", "--v=0", "--window-size=1300,900"])
         .arg(format!("--user-data-dir={}", profile.display()))
@@ -141,14 +133,9 @@ fn stop(mut child: Child) {
     let _ = child.wait();
 }
 
-/// Console lines Chromium logged that are errors.
+/// Console lines Chromium logged to `log` that are errors.
 fn console_errors(log: &Path) -> Vec<String> {
-    std::fs::read_to_string(log)
-        .unwrap_or_default()
-        .lines()
-        .filter(|l| l.contains("CONSOLE") && (l.contains("Uncaught") || l.to_lowercase().contains("error")))
-        .map(String::from)
-        .collect()
+    common::console_errors(&std::fs::read_to_string(log).unwrap_or_default())
 }
 
 fn base64_decode(s: &str) -> Vec<u8> {

@@ -84,3 +84,30 @@ pub fn succeeds(tmp: &Tmp, args: &[&str]) -> Output {
     assert!(out.status.success(), "{args:?} failed:\n{err}");
     out
 }
+
+/// Chromium's path (Debian package `chromium`), or a failure naming the
+/// package; `what` says which check needs it.
+pub fn chromium(what: &str) -> PathBuf {
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    for dir in std::env::split_paths(&path) {
+        for name in ["chromium", "chromium-browser"] {
+            let p = dir.join(name);
+            if p.is_file() {
+                return p;
+            }
+        }
+    }
+    panic!(
+        "chromium not found on PATH: {what} needs headless Chromium; install the Debian package `chromium` \
+(apt-get install -y chromium; .ci/run installs it when missing)"
+    );
+}
+
+/// The console lines in a Chromium log (`--enable-logging=stderr`) that
+/// report an error: an uncaught exception or a line saying "error".
+pub fn console_errors(log: &str) -> Vec<String> {
+    log.lines()
+        .filter(|l| l.contains("CONSOLE") && (l.contains("Uncaught") || l.to_lowercase().contains("error")))
+        .map(String::from)
+        .collect()
+}
