@@ -67,7 +67,13 @@ impl Mesh {
     /// A `size × size` plane at z = 0 facing +z, `tiles` map tiles across:
     /// x is u, y is v, as in the plane-ortho scene.
     pub fn plane(size: f32, tiles: f32) -> Mesh {
-        Mesh::grid(1, 1, tiles, tiles, |s, t| Vec3::new((s - 0.5) * size, (t - 0.5) * size, 0.0))
+        Mesh::plane_quads(size, tiles, 1)
+    }
+
+    /// [`Mesh::plane`] in `quads × quads` quads: the same surface and the
+    /// same (affine) UVs, in smaller triangles.
+    pub fn plane_quads(size: f32, tiles: f32, quads: u32) -> Mesh {
+        Mesh::grid(quads, quads, tiles, tiles, |s, t| Vec3::new((s - 0.5) * size, (t - 0.5) * size, 0.0))
     }
 
     /// A flared skirt hanging along −z from a waist of radius `r0` to a hem

@@ -19,6 +19,7 @@ pub mod shaders;
 pub mod web;
 
 use crate::bake_texture::{packed_base, stats_level_bytes, Layout, Storage};
+use crate::passes::mesh::Taps;
 use crate::uniforms::{BcsdfParams, FiberlodUniforms};
 use fiberlod::bake::gpu_layout::LayerLayout;
 use fiberlod::bake::Bake;
@@ -85,17 +86,15 @@ impl ExportOptions {
     /// The library's override values for these options and a bake of `k`
     /// clusters.
     pub fn overrides(&self, k: u32) -> shaders::Overrides {
-        let swing = if self.swing_nodes { fiberlod::filter::SWING_SIGMAS as f64 } else { 0.0 };
-        vec![
-            ("METHOD", self.method.index() as f64),
-            ("K", k as f64),
-            ("COMPACT", (self.layout == Layout::Compact) as u32 as f64),
-            ("FRAME", self.frame_aware as u32 as f64),
-            ("SWING", swing),
-            ("TAPS", self.taps as f64),
-            ("ANISO", self.anisotropy as f64),
-            ("COUNT", 0.0),
-        ]
+        let settings = Taps {
+            taps: self.taps,
+            aniso: self.anisotropy,
+            frame: self.frame_aware,
+            swing: self.swing_nodes,
+            count: false,
+            compact: self.layout == Layout::Compact,
+        };
+        settings.overrides(self.method.index() as u32, k).to_vec()
     }
 }
 

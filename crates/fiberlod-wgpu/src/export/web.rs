@@ -13,7 +13,7 @@
 
 use super::ExportError;
 use fiberlod_scene::mesh::Mesh;
-use fiberlod_scene::scene_file::{Camera, Light, MeshSpec, SceneFile};
+use fiberlod_scene::scene_file::{Camera, MeshSpec, SceneFile};
 use serde_json::json;
 
 /// The page's files: path in the folder, text.
@@ -44,12 +44,7 @@ pub const PLANE_QUADS: u32 = 64;
 /// Scene `name`'s two files: `scenes/NAME.json` and `scenes/NAME.bin`.
 pub fn scene_files(name: &str, scene: &SceneFile) -> Result<Vec<(String, Vec<u8>)>, ExportError> {
     let mesh = match scene.mesh {
-        MeshSpec::Plane { size } => {
-            let tiles = scene.texture.tiles;
-            Mesh::grid(PLANE_QUADS, PLANE_QUADS, tiles, tiles, |s, t| {
-                glam::Vec3::new((s - 0.5) * size, (t - 0.5) * size, 0.0)
-            })
-        }
+        MeshSpec::Plane { size } => Mesh::plane_quads(size, scene.texture.tiles, PLANE_QUADS),
         _ => scene.mesh().map_err(|e| ExportError::Options(format!("scene {name}: mesh: {e}")))?,
     };
     let mut bin: Vec<u8> = Vec::with_capacity(mesh.vertices.len() * 56 + mesh.indices.len() * 4);
@@ -67,13 +62,9 @@ pub fn scene_files(name: &str, scene: &SceneFile) -> Result<Vec<(String, Vec<u8>
     let lights: Vec<_> = scene
         .lights
         .iter()
-        .map(|l| match *l {
-            Light::Directional { towards, irradiance } => {
-                json!({"pos_or_dir": [towards[0], towards[1], towards[2], 0.0], "radiance": [irradiance, irradiance, irradiance]})
-            }
-            Light::Point { position, intensity } => {
-                json!({"pos_or_dir": [position[0], position[1], position[2], 1.0], "radiance": [intensity, intensity, intensity]})
-            }
+        .map(|l| {
+            let g = crate::passes::mesh::gpu_light(l);
+            json!({"pos_or_dir": g.pos_or_dir, "radiance": &g.radiance[..3]})
         })
         .collect();
     let meta = json!({

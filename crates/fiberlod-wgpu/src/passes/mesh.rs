@@ -22,28 +22,60 @@ fn method_id(frame: &Frame, method: Method) -> Result<u32, GpuError> {
     Ok(method.index() as u32)
 }
 
-/// The footprint lookups a pipeline compiles in (`mesh_common.wgsl`'s
-/// TAPS and ANISO): `taps` fixed ones (1, or 4 quarters), or, with `aniso`
-/// above 1, up to `aniso` along each pixel's major axis; whether the
-/// scene shader turns them by the pixel's frame spread (`mesh.wgsl`'s
-/// FRAME, `render.frame_aware`); whether vmf compiles in its swing nodes
-/// (SWING, `render.swing_nodes`); whether it writes its fetch count instead
-/// of radiance (COUNT, [`MeshRenderer::layers_per_pixel`]); and whether it
-/// reads the compact layout (COMPACT, [`GpuBake::layout`]).
+/// What `shade.wgsl` compiles in besides the method and K, as its
+/// pipeline-overridable constants: the footprint lookups (TAPS and ANISO):
+/// `taps` fixed ones (1, or 4 quarters), or, with `aniso` above 1, up to
+/// `aniso` along each pixel's major axis; whether it turns them by the
+/// pixel's frame spread (FRAME, `render.frame_aware`); whether vmf compiles
+/// in its swing nodes (SWING, `render.swing_nodes`); whether it writes its
+/// fetch count instead of radiance (COUNT,
+/// [`MeshRenderer::layers_per_pixel`]); and whether it reads the compact
+/// layout (COMPACT, [`GpuBake::layout`]). The mesh pass and `fiberlod
+/// export` both set them through [`Taps::overrides`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-struct Taps {
-    taps: u32,
-    aniso: u32,
-    frame: bool,
-    swing: bool,
-    count: bool,
-    compact: bool,
+pub struct Taps {
+    pub taps: u32,
+    pub aniso: u32,
+    pub frame: bool,
+    pub swing: bool,
+    pub count: bool,
+    pub compact: bool,
 }
 
 impl Taps {
     fn of(r: &RenderSpec, count: bool, bake: &GpuBake) -> Taps {
         let compact = bake.layout == Layout::Compact;
         Taps { taps: r.taps, aniso: r.anisotropy as u32, frame: r.frame_aware, swing: r.swing_nodes, count, compact }
+    }
+
+    /// `shade.wgsl`'s override values for method id `method`
+    /// ([`Method::index`]) at `k` clusters with these settings.
+    pub fn overrides(&self, method: u32, k: u32) -> [(&'static str, f64); 8] {
+        let swing = if self.swing { fiberlod::filter::SWING_SIGMAS as f64 } else { 0.0 };
+        [
+            ("METHOD", method as f64),
+            ("K", k as f64),
+            ("TAPS", self.taps as f64),
+            ("ANISO", self.aniso as f64),
+            ("FRAME", self.frame as u32 as f64),
+            ("SWING", swing),
+            ("COUNT", self.count as u32 as f64),
+            ("COMPACT", self.compact as u32 as f64),
+        ]
+    }
+}
+
+/// A scene file's light as the shaders take it: `pos_or_dir.w` 0 for a
+/// direction towards the light, 1 for a position; the irradiance or
+/// intensity in `radiance`.
+pub fn gpu_light(l: &Light) -> GpuLight {
+    match *l {
+        Light::Directional { towards, irradiance } => {
+            GpuLight { pos_or_dir: [towards[0], towards[1], towards[2], 0.0], radiance: [irradiance; 4] }
+        }
+        Light::Point { position, intensity } => {
+            GpuLight { pos_or_dir: [position[0], position[1], position[2], 1.0], radiance: [intensity; 4] }
+        }
     }
 }
 
@@ -124,19 +156,9 @@ impl MeshRenderer {
                 };
                 // Cloth is seen from both sides; nothing is culled.
                 let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
-                let (t, a) = (("TAPS", taps.taps as f64), ("ANISO", taps.aniso as f64));
-                let swing = if taps.swing { fiberlod::filter::SWING_SIGMAS as f64 } else { 0.0 };
-                let scene_constants = [
-                    ("METHOD", id as f64),
-                    ("K", k as f64),
-                    t,
-                    a,
-                    ("FRAME", taps.frame as u32 as f64),
-                    ("SWING", swing),
-                    ("COUNT", taps.count as u32 as f64),
-                    ("COMPACT", taps.compact as u32 as f64),
-                ];
-                let reference_constants = [("KERNEL", id as f64), t, a, ("COMPACT", taps.compact as u32 as f64)];
+                let scene_constants = taps.overrides(id, k);
+                let [_, _, t, a, _, _, _, compact] = scene_constants;
+                let reference_constants = [("KERNEL", id as f64), t, a, compact];
                 let constants: &[(&str, f64)] =
                     if self.shader == "reference" { &reference_constants } else { &scene_constants };
                 pass::hdr_pipeline(gpu, &self.module, &self.layout, &buffers, primitive, Some(depth), constants, samples)
@@ -373,14 +395,7 @@ impl MeshRenderer {
         let (w, h) = (size.0 * ssaa, size.1 * ssaa);
         let mut lights = [GpuLight::zeroed(); 4];
         for (g, l) in lights.iter_mut().zip(&scene.lights) {
-            *g = match *l {
-                Light::Directional { towards, irradiance } => {
-                    GpuLight { pos_or_dir: [towards[0], towards[1], towards[2], 0.0], radiance: [irradiance; 4] }
-                }
-                Light::Point { position, intensity } => {
-                    GpuLight { pos_or_dir: [position[0], position[1], position[2], 1.0], radiance: [intensity; 4] }
-                }
-            };
+            *g = gpu_light(l);
         }
         let (eye, target, _) = scene.camera.frame();
         let eye = match scene.camera {
