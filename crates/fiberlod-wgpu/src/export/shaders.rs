@@ -273,8 +273,16 @@ fn spv(m: &naga::Module, i: &naga::valid::ModuleInfo) -> Result<Vec<u8>, ExportE
         shader_stage: naga::ShaderStage::Fragment,
         entry_point: FRAGMENT_ENTRY.into(),
     };
-    let words =
-        naga::back::spv::write_vec(m, i, &Default::default(), Some(&po)).map_err(|e| shader_err("SPIR-V", e))?;
+    // naga's default flags add debug names only in debug builds; name them
+    // always, so that the file does not depend on how fiberlod was built
+    // and a reflecting engine or debugger sees the WGSL's names.
+    use naga::back::spv::WriterFlags;
+    let flags = WriterFlags::ADJUST_COORDINATE_SPACE
+        | WriterFlags::LABEL_VARYINGS
+        | WriterFlags::CLAMP_FRAG_DEPTH
+        | WriterFlags::DEBUG;
+    let options = naga::back::spv::Options { flags, ..Default::default() };
+    let words = naga::back::spv::write_vec(m, i, &options, Some(&po)).map_err(|e| shader_err("SPIR-V", e))?;
     Ok(bytemuck::cast_slice(&words).to_vec())
 }
 
@@ -419,6 +427,7 @@ mod tests {
             "{}",
             &dis[..400]
         );
+        assert!(dis.contains("OpName %fiberlod_shade \"fiberlod_shade\""), "the SPIR-V carries the WGSL's names");
         assert!(
             s.msl.contains(&format!("{ENTRY}("))
                 && s.msl.contains(&format!("fragment {FRAGMENT_ENTRY}Output {FRAGMENT_ENTRY}("))
