@@ -94,6 +94,20 @@ impl Layout {
         }
     }
 
+    /// Whether `b` can be laid out this way: the compact layout needs level
+    /// [`fiberlod::bake::DENSE_FROM`], so a map of at least 4².
+    pub fn check(self, b: &Bake) -> Result<(), String> {
+        let first = self.first_level();
+        if first >= b.levels.len() {
+            return Err(format!(
+                "the compact layout needs a map of at least {0}×{0} texels; this one is {1}×{1}",
+                1 << first,
+                b.size()
+            ));
+        }
+        Ok(())
+    }
+
     /// What `fiberlod render` and `bench` upload for `method` unless told:
     /// compact for the cluster methods (vmf-paper and vmf, a twelfth of
     /// their memory), full for the baselines (their one to three layers
@@ -278,16 +292,7 @@ impl GpuBake {
     /// is refused in the compact layout.
     pub fn with_layout(gpu: &Gpu, b: &Bake, storage: Storage, layout: Layout) -> Result<GpuBake, GpuError> {
         let first = layout.first_level();
-        if first >= b.levels.len() {
-            return Err(GpuError::Device {
-                adapter: gpu.info.name.clone(),
-                msg: format!(
-                    "the compact layout needs a map of at least {0}×{0} texels; this one is {1}×{1}",
-                    1 << first,
-                    b.size()
-                ),
-            });
-        }
+        layout.check(b).map_err(|msg| GpuError::Device { adapter: gpu.info.name.clone(), msg })?;
         if storage == Storage::F32 && !gpu.device.features().contains(wgpu::Features::FLOAT32_FILTERABLE) {
             return Err(GpuError::Device {
                 adapter: gpu.info.name.clone(),

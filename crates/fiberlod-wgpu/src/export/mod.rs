@@ -147,14 +147,8 @@ impl Export {
                 "--method vmf needs a bake with per-cluster second moments (bake without --no-covariance)".into(),
             ));
         }
-        if opts.layout == Layout::Compact && bake.levels.len() <= fiberlod::bake::DENSE_FROM {
-            return Err(ExportError::Options(format!(
-                "the compact layout needs a map of at least {0}×{0} texels; this one is {1}×{1} (use --layout full)",
-                1 << fiberlod::bake::DENSE_FROM,
-                bake.size()
-            )));
-        }
-        if ![1, 4].contains(&opts.taps) {
+        opts.layout.check(bake).map_err(|e| ExportError::Options(format!("{e} (use --layout full)")))?;
+        if !fiberlod_scene::scene_file::RenderSpec::TAPS.contains(&opts.taps) {
             return Err(ExportError::Options(format!("--taps {}: expected 1 or 4", opts.taps)));
         }
         let first = opts.layout.first_level();
@@ -397,4 +391,42 @@ pub fn read_texture(path: &Path) -> Result<(ktx2::Texture, serde_json::Value), E
     let t = ktx2::read(&bytes).map_err(file)?;
     let layout = ktx2::layout_of(&t).map_err(file)?;
     Ok((t, layout))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fiberlod::bake::BakeOptions;
+    use fiberlod::texture::{TangentMap, Texel};
+
+    fn options(layout: Layout) -> ExportOptions {
+        ExportOptions {
+            method: Method::Vmf,
+            layout,
+            storage: Storage::F16,
+            material: Params::default(),
+            material_name: "demo".into(),
+            frame_aware: true,
+            swing_nodes: false,
+            taps: 1,
+            anisotropy: 1,
+            source: "test".into(),
+        }
+    }
+
+    /// A 2² map has no level 2: the compact layout is refused with the
+    /// layout check the GPU upload makes, and the flag that avoids it; the
+    /// full layout exports it.
+    #[test]
+    fn a_map_too_small_for_the_compact_layout_is_refused() {
+        let texel = Texel { t: glam::Vec3::X, c: 1.0 };
+        let map = TangentMap::new(2, 2, vec![texel; 4]).unwrap();
+        let bake = Bake::new(&map, BakeOptions { k: 1, ..BakeOptions::default() }).unwrap();
+        let e = Export::new(&bake, &options(Layout::Compact)).err().expect("refused").to_string();
+        assert!(e.contains("at least 4×4") && e.contains("2×2") && e.contains("--layout full"), "{e}");
+        assert!(Export::new(&bake, &options(Layout::Full)).is_ok());
+        let mut bad = options(Layout::Full);
+        bad.taps = 3;
+        assert!(Export::new(&bake, &bad).err().unwrap().to_string().contains("--taps 3"));
+    }
 }
