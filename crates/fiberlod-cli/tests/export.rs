@@ -394,6 +394,17 @@ fn export_writes_the_folder_and_refuses_bad_input() {
     let ok = tmp.run(&["export", "k.flbake", "-o", "plain"]);
     assert!(ok.status.success(), "{}", common::stderr(&ok));
 
+    // A scene's map is baked as `fiberlod render` bakes it: its K and cluster mode.
+    let scene = std::fs::read_to_string(format!("{SCENES}/plane-persp.toml"))
+        .unwrap()
+        .replace("k = 16", "k = 6\nclusters = \"fixed\"");
+    std::fs::write(tmp.path("fixed.toml"), scene).unwrap();
+    let ok = tmp.run(&["export", "fixed.toml", "-o", "fixed"]);
+    assert!(ok.status.success(), "{}", common::stderr(&ok));
+    let m: Value = serde_json::from_str(&std::fs::read_to_string(tmp.path("fixed/manifest.json")).unwrap()).unwrap();
+    assert_eq!((m["bake"]["k"].as_u64(), m["bake"]["clusters"].as_str()), (Some(6), Some("fixed")));
+    fails(&tmp, &["export", "fixed.toml", "-o", "x", "--seed", "2"], &["--seed", "fixed.toml", "scene"]);
+
     // A file of another layout version is refused, by name.
     let mut bytes = std::fs::read(dir.join("fiberlod.ktx2")).unwrap();
     let key = b"\"version\":1";

@@ -50,9 +50,10 @@ pub struct ExportArgs {
     /// Cluster directions when baking a map: adaptive or fixed [default: the method's].
     #[arg(long)]
     pub clusters: Option<ClusterMode>,
-    /// Seed of the k-means initialisation when baking a map.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// Seed of the k-means initialisation when baking a map file [default: 1; a scene's map is baked as
+    /// `fiberlod render` bakes it, with seed 1].
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Material preset written into the uniforms [default: demo, or the scene's].
     #[arg(long)]
     pub material: Option<Preset>,
@@ -110,7 +111,7 @@ pub fn run(a: ExportArgs) -> Result<()> {
     };
     let bake_map = |map: &fiberlod::TangentMap, source: &str, k: usize| -> Result<Bake> {
         map.require_pow2_square(Path::new(source))?;
-        let mut opts: BakeOptions = method.bake_options(k, a.seed);
+        let mut opts: BakeOptions = method.bake_options(k, a.seed.unwrap_or(1));
         if let Some(c) = a.clusters {
             opts.mode = c;
         }
@@ -126,8 +127,16 @@ pub fn run(a: ExportArgs) -> Result<()> {
             if let Some(c) = a.clusters {
                 texture.clusters = Some(c);
             }
+            if a.seed.is_some() {
+                bail!("--seed applies when baking a map file; {} is a scene, whose map is baked as `fiberlod render` bakes it", a.input);
+            }
             match SceneTexture::load(Path::new(&a.input), s).msg()? {
-                SceneTexture::Map(map) => bake_map(&map, &a.input, texture.k)?,
+                // As `fiberlod render` bakes it: K, the method's options and
+                // the scene's cluster mode (`SceneTexture::bake_for`).
+                map @ SceneTexture::Map(_) => {
+                    method.bake_options(texture.k, 1).validate().map_err(err_opt(K_FLAG))?;
+                    map.bake_for(method, &texture).msg()?.into_owned()
+                }
                 SceneTexture::Bake(b) => {
                     if a.k.is_some() || a.clusters.is_some() {
                         bail!(
@@ -140,8 +149,8 @@ pub fn run(a: ExportArgs) -> Result<()> {
             }
         }
         (None, "flbake") => {
-            if a.k.is_some() || a.clusters.is_some() {
-                bail!("-k and --clusters apply when baking a map; {} is a bake, exported as baked", a.input);
+            if a.k.is_some() || a.clusters.is_some() || a.seed.is_some() {
+                bail!("-k, --clusters and --seed apply when baking a map; {} is a bake, exported as baked", a.input);
             }
             bakefile::load(Path::new(&a.input))?
         }
