@@ -327,7 +327,8 @@ async function interactive() {
   };
   const load = async () => {
     scene = await demo.scene(ui.scene.value);
-    orbit = new Orbit(scene.meta.camera);
+    if (orbit) orbit.setCamera(scene.meta.camera);
+    else orbit = new Orbit(scene.meta.camera);
     exposure = null;
     redraw();
   };
@@ -347,9 +348,8 @@ async function interactive() {
     if (e.key === ' ') { [ui.left.value, ui.right.value] = [ui.right.value, ui.left.value]; e.preventDefault(); redraw(); }
   });
   await load();
-  // The orbit is attached once; it reads the current scene's orbit.
-  const proxy = { turn: (dx, dy) => orbit.turn(dx, dy), zoom: (f) => orbit.zoom(f), reset: () => orbit.reset() };
-  Orbit.prototype.attach.call(proxy, canvas, redraw, (e) => dragging || nearDivider(e));
+  // One orbit, attached once; a new scene gives it its camera.
+  orbit.attach(canvas, redraw, (e) => dragging || nearDivider(e));
   status('ready: drag to orbit, wheel to zoom, R to reset; drag the divider; keys 1–5 pick the left method, S splits, Space swaps');
   if (params.get('shot')) {
     await firstFrame;

@@ -32,6 +32,11 @@ export function multiply(a, b) {
 // the distance; `eye()` is the scene's eye until the first move.
 export class Orbit {
   constructor(camera) {
+    this.setCamera(camera);
+  }
+
+  // Orbits about `camera` (a scene's), from its eye.
+  setCamera(camera) {
     this.camera = camera;
     this.reset();
   }
