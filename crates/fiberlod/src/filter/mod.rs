@@ -15,8 +15,8 @@ pub use moments::Moments;
 pub use naive::Naive;
 pub use toksvig::Toksvig;
 pub use vmf::{
-    conditioned_lobes, conditioned_nodes, near_swing_at, principal_axes, ClusterPlane, Nodes, Spread, Tilt, Vmf,
-    VmfOptions, HEX_RULE, NODE_VAR_FLOOR, SWING_SIGMAS, TILT_MAX_SIGMA,
+    conditioned_lobes, conditioned_nodes, gauss_hermite, near_swing_at, principal_axes, ClusterPlane, Nodes, Spread,
+    Tilt, Vmf, VmfOptions, HERMITE_MAX, HEX_RULE, NODE_VAR_FLOOR, SWING_SIGMAS, TILT_MAX_SIGMA,
 };
 pub use vmf_paper::{sg_longitudinal, VmfPaper};
 
@@ -122,7 +122,8 @@ impl std::str::FromStr for Method {
 /// ablation lists them; and two later ones, `vmf:near` (R and TT at seven
 /// lobe-conditioned nodes for the clusters near the azimuth's swing, D at
 /// μ; on the GPU `render.swing_nodes`) and `vmf:hex7` (the seven nodes for
-/// every cluster; CPU only).
+/// every cluster; CPU only); and `vmf:gh2` … `vmf:gh40`, the seven nodes'
+/// convergence study (n × n Gauss–Hermite nodes, [`Nodes::Hermite`]).
 ///
 /// [`Error::Param`](crate::Error::Param) named `method` for any other name,
 /// listing the valid ones.
@@ -140,18 +141,28 @@ pub fn by_name(name: &str, params: Params) -> crate::Result<Box<dyn Filter>> {
         "vmf:tt-mu" => vmf(Spread::Covariance, false, true, Tilt::R),
         "vmf:hex7" => variant(Spread::Covariance, false, true, Tilt::R, Nodes::Conditioned),
         "vmf:near" => variant(Spread::Covariance, false, true, Tilt::R, Nodes::NearSwing),
+        _ if hermite_order(name).is_some() => {
+            let n = hermite_order(name).unwrap_or_default();
+            variant(Spread::Covariance, false, true, Tilt::R, Nodes::Hermite(n))
+        }
         _ => name
             .parse::<Method>()
             .map_err(|e| {
                 crate::Error::param(
                     "method",
                     format!(
-                        "{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu, vmf:near, vmf:hex7"
+                        "{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu, vmf:near, vmf:hex7, vmf:gh2 … vmf:gh{HERMITE_MAX}"
                     ),
                 )
             })?
             .filter(params),
     })
+}
+
+/// n of a name `vmf:gh<n>` with 2 ≤ n ≤ [`HERMITE_MAX`].
+fn hermite_order(name: &str) -> Option<u8> {
+    let n: u8 = name.strip_prefix("vmf:gh")?.parse().ok()?;
+    (2..=HERMITE_MAX).contains(&n).then_some(n)
 }
 
 /// Shading the BCSDF at a single tangent with (possibly widened) longitudinal
@@ -250,6 +261,37 @@ mod tests {
     use crate::bake::{sym3_outer, Bake, BakeOptions, ClusterMode};
     use crate::bsdf::response;
     use crate::texture::{generate, Pattern, PatternParams};
+
+    /// `by_name` takes every method and variant it lists, `vmf:gh<n>` for
+    /// n in 2..=HERMITE_MAX only, and refuses anything else naming the
+    /// field and the valid names; a one-texel footprint, where every node
+    /// rule collapses onto the texel, gives the texel's response for every
+    /// variant with nodes (the rule's weights sum to 1).
+    #[test]
+    fn filters_by_name() {
+        let p = Params::default();
+        for name in ["vmf", "moments", "vmf:near", "vmf:hex7", "vmf:gh2", "vmf:gh17", "vmf:gh40"] {
+            assert!(by_name(name, p).is_ok(), "{name}");
+        }
+        for name in ["vmf:gh1", "vmf:gh41", "vmf:gh", "vmf:ghx", "vmf:hex", "vmf:gh-3"] {
+            let e = by_name(name, p).err().map(|e| e.to_string()).unwrap_or_default();
+            assert!(e.contains("method") && e.contains("vmf:gh2 … vmf:gh40") && e.contains(name), "{name}: {e}");
+        }
+        let (t, wi, wo, c) = (Vec3::new(0.6, 0.0, 0.8), Vec3::new(0.0, 0.6, -0.8), Vec3::new(0.0, -0.85, 0.53), 0.7);
+        let ct = t * c;
+        let s = Stats {
+            mean: [ct.x, ct.y, ct.z, c],
+            m2: sym3_outer(t, c),
+            clusters: vec![[ct.x, ct.y, ct.z, c]],
+            cluster_m2: vec![sym3_outer(t, c)],
+            ..Stats::default()
+        };
+        let want = response(&p, t, c, wi, wo.normalize());
+        for name in ["vmf:hex7", "vmf:gh3", "vmf:gh12"] {
+            let got = by_name(name, p).unwrap().eval(&s, wi, wo.normalize());
+            assert!((got - want).abs().max_element() <= 2e-4 * want.max_element(), "{name}: {got} vs {want}");
+        }
+    }
 
     /// A footprint of one texel: every method but vmf-paper is exact, and
     /// vmf-paper's SG is exact in the limit up to κ_max's spread (1e-3).

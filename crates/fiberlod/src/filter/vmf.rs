@@ -59,7 +59,17 @@ pub enum Nodes {
     /// (`vmf:near`; on the GPU `render.swing_nodes`). Not the default: on
     /// lavapipe its code costs vmf's frame about +65 % (docs/DESIGN.md).
     NearSwing,
+    /// [`Nodes::Conditioned`] with the n × n tensor Gauss–Hermite rule
+    /// ([`gauss_hermite`]) in place of the seven nodes, for every cluster
+    /// (`vmf:gh<n>`, 2 ≤ n ≤ [`HERMITE_MAX`]): how far the lobe-conditioned
+    /// model goes as its quadrature converges (docs/DESIGN.md, "How many
+    /// nodes B3 needs"). A study, CPU only: n² slow-factor evaluations per
+    /// lobe and cluster.
+    Hermite(u8),
 }
+
+/// The largest n of [`Nodes::Hermite`].
+pub const HERMITE_MAX: u8 = 40;
 
 /// See [`VmfOptions::tilt`]. Tilting TT as well is an ablation only: at B4
 /// its `N_TT(φ)` changes too fast across a cluster for a first-order shift
@@ -192,19 +202,20 @@ impl Vmf {
                     (Some(m2), nodes) if nodes != Nodes::None && self.options.widen => {
                         let axes = principal_axes(m2, g.weight, g.mu);
                         let co = (1.0 - g.mu.dot(wo).powi(2)).max(0.0).sqrt();
-                        let seven = match nodes {
-                            Nodes::Conditioned => true,
-                            Nodes::NearSwing => near_swing_at(ci, co, axes.1),
-                            _ => false,
+                        let rule = match nodes {
+                            Nodes::Conditioned => Some(&HEX_RULE[..]),
+                            Nodes::NearSwing if near_swing_at(ci, co, axes.1) => Some(&HEX_RULE[..]),
+                            Nodes::Hermite(n) => Some(hermite_rule(n)),
+                            _ => None,
                         };
-                        if seven {
+                        if let Some(rule) = rule {
                             let (u1, l1, u2, l2) = axes;
                             let plane = ClusterPlane::from_axes(u1, l1, u2, l2, g.grad, floor);
                             let at = |d: Vec3| {
                                 let (sr, stt, _) = slow_factors(p, &Angles::new(exp_map(g.mu, d), wi, wo));
                                 (sr, stt)
                             };
-                            let (r, tt) = conditioned_lobes(p, &plane, g.a.theta_h, at);
+                            let (r, tt) = conditioned_lobes_by(p, &plane, g.a.theta_h, rule, at);
                             [r, tt, ci]
                         } else {
                             let (tt, d) = tt_d_at_nodes(p, axes, &g, wi, wo, floor);
@@ -277,6 +288,38 @@ pub const HEX_RULE: [(f32, f32, f32); 7] = [
 /// do is follow a slow factor that turns within a node spacing (B3's φ
 /// swing in a wide cluster) or a cluster that is not Gaussian.
 pub fn conditioned_nodes(pl: &ClusterPlane, beta: f32, x: f32) -> (f32, [Vec3; 7]) {
+    let (v, frame) = conditioned_frame(pl, beta, x);
+    (v, HEX_RULE.map(|(c, s, _)| frame.offset(pl, c, s)))
+}
+
+/// The cluster conditioned on one lobe, `N(m, Σ′)` of [`conditioned_nodes`]
+/// in Σ′'s principal frame: a rule's standard-normal node `(c, s)` is the
+/// offset `m + c·σ1′ e1′ + s·σ2′ e2′` ([`ConditionedFrame::offset`]).
+#[derive(Clone, Copy, Debug)]
+struct ConditionedFrame {
+    m: (f32, f32),
+    e: (f32, f32),
+    r: (f32, f32),
+}
+
+impl ConditionedFrame {
+    /// The tangent-plane offset (⊥ μ, at most π/2 long) of the standard
+    /// node `(c, s)`.
+    fn offset(&self, pl: &ClusterPlane, c: f32, s: f32) -> Vec3 {
+        let ((m1, m2), (ex, ey)) = (self.m, self.e);
+        let (a, b) = (c * self.r.0, s * self.r.1);
+        let d = pl.u1 * (m1 + a * ex - b * ey) + pl.u2 * (m2 + a * ey + b * ex);
+        let l = d.length();
+        if l > PI / 2.0 {
+            d * (PI / 2.0 / l)
+        } else {
+            d
+        }
+    }
+}
+
+/// `v` and the conditioned cluster's frame: see [`conditioned_nodes`].
+fn conditioned_frame(pl: &ClusterPlane, beta: f32, x: f32) -> (f32, ConditionedFrame) {
     let (s1, s2) = (pl.a1 * pl.g1, pl.a2 * pl.g2);
     let spread = s1 * pl.g1 + s2 * pl.g2;
     let v = beta * beta + pl.widen + spread;
@@ -288,31 +331,103 @@ pub fn conditioned_nodes(pl: &ClusterPlane, beta: f32, x: f32) -> (f32, [Vec3; 7
     let (m1, m2) = (-s1 * k, -s2 * k);
     // Σ′'s principal frame and deviations.
     let (p11, p12, p22) = ((pl.a1 - s1 * s1 / v).max(0.0), -s1 * s2 / v, (pl.a2 - s2 * s2 / v).max(0.0));
-    let ((ex, ey), q1, q2) = sym2_eigen(p11, p22, p12);
-    let (r1, r2) = (q1.sqrt(), q2.sqrt());
-    let nodes = HEX_RULE.map(|(c, s, _)| {
-        let (a, b) = (c * r1, s * r2);
-        let d = pl.u1 * (m1 + a * ex - b * ey) + pl.u2 * (m2 + a * ey + b * ex);
-        let l = d.length();
-        if l > PI / 2.0 {
-            d * (PI / 2.0 / l)
-        } else {
-            d
-        }
-    });
-    (v, nodes)
+    let (e, q1, q2) = sym2_eigen(p11, p22, p12);
+    (v, ConditionedFrame { m: (m1, m2), e, r: (q1.sqrt(), q2.sqrt()) })
 }
 
 /// R and TT of one cluster (without `A_R`, `A_TT`) by [`conditioned_nodes`]:
 /// `at(δ)` gives `(S_R, S_TT)`, the slow factors at `exp_μ(δ)`.
 pub fn conditioned_lobes(p: &Params, pl: &ClusterPlane, theta_h: f32, at: impl Fn(Vec3) -> (f32, f32)) -> (f32, f32) {
+    conditioned_lobes_by(p, pl, theta_h, &HEX_RULE, at)
+}
+
+/// [`conditioned_lobes`] by any rule for the standard bivariate normal,
+/// `(x, y, weight)` triples.
+fn conditioned_lobes_by(
+    p: &Params,
+    pl: &ClusterPlane,
+    theta_h: f32,
+    rule: &[(f32, f32, f32)],
+    at: impl Fn(Vec3) -> (f32, f32),
+) -> (f32, f32) {
     let lobe = |beta: f32, alpha: f32, pick: fn((f32, f32)) -> f32| {
         let x = theta_h - alpha;
-        let (v, nodes) = conditioned_nodes(pl, beta, x);
-        let mean: f32 = nodes.iter().zip(HEX_RULE).map(|(&d, (_, _, w))| w * pick(at(d))).sum();
+        let (v, frame) = conditioned_frame(pl, beta, x);
+        let mean: f32 = rule.iter().map(|&(c, s, w)| w * pick(at(frame.offset(pl, c, s)))).sum();
         0.5 * gaussian(v.sqrt(), x) * mean
     };
     (lobe(p.beta_r, p.alpha_r, |f| f.0), lobe(p.beta_tt, p.alpha_tt, |f| f.1))
+}
+
+/// The n-point Gauss–Hermite rule for the standard normal: nodes `x_i` and
+/// weights `w_i` with `Σ w_i f(x_i) = E[f(X)]`, `X ~ N(0, 1)`, exactly for
+/// polynomials of degree ≤ 2n − 1. The nodes are the roots of the
+/// probabilists' Hermite polynomial `He_n`, each bracketed by a sign change
+/// on a grid finer than their spacing and polished by Newton's method, in
+/// `f64`; `w_i = n! / (n He_{n−1}(x_i))²`.
+pub fn gauss_hermite(n: usize) -> Vec<(f64, f64)> {
+    // (He_n(x), He_{n−1}(x)) by the three-term recurrence.
+    let he = |x: f64| {
+        let (mut prev, mut cur) = (1.0f64, x);
+        for k in 1..n {
+            (prev, cur) = (cur, x * cur - k as f64 * prev);
+        }
+        if n == 0 {
+            (1.0, 0.0)
+        } else {
+            (cur, prev)
+        }
+    };
+    // Every root lies within ±√(4n + 2) and adjacent roots are at least
+    // π / √(4n + 2) apart, so a grid of 8n cells per unit isolates each.
+    let bound = (4.0 * n as f64 + 2.0).sqrt();
+    let cells = (2.0 * bound * 8.0 * n as f64).ceil() as usize;
+    let mut roots = Vec::with_capacity(n);
+    let mut lo = -bound;
+    for i in 1..=cells {
+        let hi = -bound + 2.0 * bound * i as f64 / cells as f64;
+        if he(lo).0 * he(hi).0 <= 0.0 && roots.len() < n {
+            let mut x = 0.5 * (lo + hi);
+            for _ in 0..60 {
+                let (f, fm1) = he(x);
+                // He_n' = n He_{n−1}.
+                let step = f / (n as f64 * fm1);
+                x = (x - step).clamp(lo, hi);
+                if step.abs() < 1e-15 {
+                    break;
+                }
+            }
+            if roots.last().is_none_or(|&r: &f64| (x - r).abs() > 1e-9) {
+                roots.push(x);
+            }
+        }
+        lo = hi;
+    }
+    let factorial: f64 = (1..=n).map(|k| k as f64).product();
+    roots
+        .into_iter()
+        .map(|x| {
+            let d = n as f64 * he(x).1;
+            (x, factorial / (d * d))
+        })
+        .collect()
+}
+
+/// The n × n tensor rule of [`gauss_hermite`] for the standard bivariate
+/// normal, `(x, y, weight)`, built once per n.
+fn hermite_rule(n: u8) -> &'static [(f32, f32, f32)] {
+    static RULES: std::sync::OnceLock<Vec<Vec<(f32, f32, f32)>>> = std::sync::OnceLock::new();
+    let rules = RULES.get_or_init(|| {
+        (0..=HERMITE_MAX as usize)
+            .map(|n| {
+                let g = gauss_hermite(n);
+                g.iter()
+                    .flat_map(|&(x, wx)| g.iter().map(move |&(y, wy)| (x as f32, y as f32, (wx * wy) as f32)))
+                    .collect()
+            })
+            .collect()
+    });
+    &rules[n.min(HERMITE_MAX) as usize]
 }
 
 /// Whether a cluster reaches where the fibre azimuth swings (MATH.md
@@ -465,6 +580,35 @@ mod tests {
         }
     }
 
+    /// [`gauss_hermite`] is the Gauss–Hermite rule: n distinct nodes,
+    /// weights summing to 1, and every moment `E[Xᵏ]` of the standard normal
+    /// (`(k−1)!!` for even k, 0 for odd) exact for k ≤ 2n − 1, to 1e-9 of
+    /// `Σ wᵢ |xᵢ|ᵏ` (f64 rounding of a sum whose terms grow to 1e60 at
+    /// n = 40); and the degree-2n moment misses by exactly n!, as a rule
+    /// whose nodes are He_n's roots must.
+    #[test]
+    fn gauss_hermite_is_exact_to_degree_2n_minus_1() {
+        let moment = |k: usize| if k % 2 == 1 { 0.0 } else { (1..k).step_by(2).map(|j| j as f64).product() };
+        for n in 1..=HERMITE_MAX as usize {
+            let rule = gauss_hermite(n);
+            assert_eq!(rule.len(), n, "n = {n}");
+            for k in 0..=2 * n {
+                let got: f64 = rule.iter().map(|&(x, w)| w * x.powi(k as i32)).sum();
+                // The scale of the sum's rounding: Σ w |x|ᵏ (the even moment itself).
+                let scale: f64 = rule.iter().map(|&(x, w)| w * x.abs().powi(k as i32)).sum();
+                let want = moment(k);
+                let err = (got - want).abs();
+                if k < 2 * n {
+                    assert!(err <= 1e-9 * scale.max(1.0), "n = {n}, E[X^{k}]: {got} vs {want}");
+                } else {
+                    // x²ⁿ = He_n² + lower terms, He_n vanishes at the nodes and E[He_n²] = n!.
+                    let defect: f64 = (1..=n).map(|j| j as f64).product();
+                    assert!((want - got - defect).abs() <= 1e-9 * scale, "n = {n}: E[X^{k}] − rule {}", want - got);
+                }
+            }
+        }
+    }
+
     /// The conditioned nodes are the exact product of a lobe and a cluster
     /// when θh is linear in the offset: over a dense 64 × 64 grid of the
     /// tangent plane (out to ±6σ per axis), `g(β; x + g·δ)·N(δ; 0, Σ)` has the
@@ -537,7 +681,9 @@ mod tests {
     /// (`vmf:hex7`) 2.7e-3, 5.5e-3, 2.3e-3; `vmf:near`, with the seven only
     /// near the swing, the same as `vmf:hex7` to 1 %. Each held to 1.25× its
     /// measured value (room for platform `libm`, not for a regression), and
-    /// `vmf:near` within 5 % of `vmf:hex7`.
+    /// `vmf:near` within 5 % of `vmf:hex7`; at LoD 3, the lobe-conditioned
+    /// model by 30 × 30 Gauss–Hermite nodes (`vmf:gh30`) likewise, and below
+    /// a third of the seven nodes' error.
     #[test]
     fn grazing_back_light_on_the_knit() {
         use crate::ortho::{self, OrthoView};
@@ -558,6 +704,13 @@ mod tests {
             assert!(a < 1.25 * three_at, "LoD {lod}: vmf {a:.2e}, measured {three_at:.2e}");
             assert!(b < 1.25 * seven_at, "LoD {lod}: vmf:hex7 {b:.2e}, measured {seven_at:.2e}");
             assert!(c < 1.05 * b, "LoD {lod}: vmf:near {c:.2e} against vmf:hex7 {b:.2e}");
+            if lod == 3 {
+                // The same model by 30 × 30 nodes instead of 7 (`--example
+                // node_convergence`: 6.90e-4), below the exact Gaussian
+                // model's 7.21e-4 and a third of the seven nodes' error.
+                let d = err(filter("vmf:gh30").as_ref());
+                assert!(d < 1.25 * 6.90e-4 && d < b / 3.0, "LoD 3: vmf:gh30 {d:.2e} against vmf:hex7 {b:.2e}");
+            }
         }
     }
 
