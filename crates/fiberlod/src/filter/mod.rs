@@ -284,7 +284,6 @@ mod tests {
             m2: sym3_outer(t, c),
             clusters: vec![[ct.x, ct.y, ct.z, c]],
             cluster_m2: vec![sym3_outer(t, c)],
-            ..Stats::default()
         };
         let want = response(&p, t, c, wi, wo.normalize());
         for name in ["vmf:hex7", "vmf:gh3", "vmf:gh12"] {
