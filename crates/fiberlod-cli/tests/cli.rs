@@ -531,6 +531,17 @@ fn render_a_shipped_scene() {
     let load = |f: &str| fiberlod::Image::load_exr(&tmp.path(f)).unwrap();
     let (on, off) = (load("dress.exr"), load("dress-flat.exr"));
     assert_ne!(on.data, off.data, "frame-aware filtering changes a folded mesh");
+    // f32 storage: vmf's statistics without f16 rounding (and without its
+    // node floor) change the image, by little.
+    let args = ["render", scene, "--size", "48x40", "--storage", "f32", "-o", "dress-f32.exr"];
+    let out = tmp.run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let f32 = load("dress-f32.exr");
+    assert_ne!(on.data, f32.data, "f32 storage changes the image");
+    let err = fiberlod::metrics::rel_mse(&f32, &on).unwrap();
+    assert!(err < 1e-2, "f32 against f16 storage: relative MSE {err:.2e}");
+    let args = ["render", scene, "--storage", "f8"];
+    assert_error(&tmp.run(&args), &args, &["f8", "f16 or f32"]);
     let args = ["render", scene, "--frame-aware", "maybe"];
     assert_error(&tmp.run(&args), &args, &["--frame-aware", "maybe"]);
     let args = ["render", scene, "--size", "3000x20", "--ssaa", "3"];

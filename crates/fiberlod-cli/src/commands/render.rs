@@ -64,6 +64,10 @@ pub struct SceneRenderArgs {
     /// vmf-paper and vmf, full for the baselines and for maps under 4×4].
     #[arg(long)]
     pub layout: Option<fiberlod_wgpu::bake_texture::Layout>,
+    /// Texture storage of the bake on the GPU: f16 (rgba16float) or f32 (rgba32float, twice the memory, needs
+    /// FLOAT32_FILTERABLE; vmf's node floor is then 0, docs/MATH.md §5.4).
+    #[arg(long, default_value = "f16")]
+    pub storage: fiberlod_wgpu::bake_texture::Storage,
     /// The PNG's exposure (linear scale before the sRGB encoding) [default: from the image, as docs/MATH.md §8
     /// says; a `fiberlod view` sidecar's `reproduce` line gives the view's].
     #[arg(long)]
@@ -119,7 +123,7 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
     let gpu = Gpu::new()?;
     fiberlod_eval::outln!("GPU: {gpu}");
     let layout = a.layout.unwrap_or_else(|| Layout::default_for(method.unwrap_or(Method::Vmf), &bake));
-    let gbake = GpuBake::with_layout(&gpu, &bake, Default::default(), layout)?;
+    let gbake = GpuBake::with_layout(&gpu, &bake, a.storage, layout)?;
     let frame = Frame { scene: &scene, mesh: &mesh, bake: &gbake, size: (w, h) };
     let t0 = std::time::Instant::now();
     let mut stderr = None;
