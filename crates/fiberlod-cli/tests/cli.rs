@@ -52,6 +52,8 @@ fn missing_file() {
     let tmp = Tmp::new("missing");
     fails(&tmp, &["inspect", "/nonexistent.png"], &["/nonexistent.png", "No such file"]);
     fails(&tmp, &["inspect", "/nonexistent.flbake"], &["/nonexistent.flbake", "No such file"]);
+    // `fails` also refuses a cause written twice, as these two once did.
+    fails(&tmp, &["diff", "/nonexistent.exr", "/nonexistent.exr"], &["/nonexistent.exr", "No such file"]);
     fails(&tmp, &["bake", "missing.exr", "-o", "x.flbake"], &["missing.exr", "No such file"]);
     fails(&tmp, &["render-ortho", "missing.png", "--size", "8"], &["missing.png", "No such file"]);
     assert!(!tmp.path("x.flbake").exists());

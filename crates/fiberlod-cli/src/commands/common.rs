@@ -122,6 +122,25 @@ pub fn parse_lods(s: &str) -> Result<Vec<f32>, String> {
 /// A clap usage error as one line: the message, its indented list items
 /// (joined with commas) and tips (after semicolons), without the usage
 /// synopsis and the "For more information" footer.
+/// An error and its causes on one line, `outer: cause: …`, as anyhow's
+/// `{:#}` writes them, but without a cause whose text the line already
+/// ends with: the library's errors print their source themselves (`path:
+/// os error`), so `{:#}` would write it twice.
+pub fn error_line(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.ends_with(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
 pub fn one_line(e: &clap::Error) -> String {
     let text = e.render().to_string();
     let mut out = String::new();

@@ -68,6 +68,13 @@ pub fn assert_error(out: &Output, args: &[&str], needles: &[&str]) -> String {
     for n in needles {
         assert!(line.contains(n), "{args:?}: expected {n:?} in: {line}");
     }
+    // No cause written twice in a row (`…: No such file (os error 2): No such file (os error 2)`).
+    let parts: Vec<&str> = line.split(": ").collect();
+    for n in 1..=parts.len() / 2 {
+        for w in parts.windows(2 * n) {
+            assert!(w[..n] != w[n..], "{args:?}: {:?} is repeated in: {line}", w[..n].join(": "));
+        }
+    }
     line.to_string()
 }
 
