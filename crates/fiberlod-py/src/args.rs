@@ -3,9 +3,9 @@
 //! images, sizes and seeds. Every error names the argument, and where the
 //! command line has the same check, words it as the command line does.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use fiberlod::texture::{generate, unit, Pattern, PatternParams, Texel};
+use fiberlod::texture::{unit, Texel};
 use fiberlod::{Image, TangentMap};
 use glam::Vec3;
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
@@ -137,27 +137,14 @@ pub fn tangents_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<TangentMap> 
     })
 }
 
-/// Length errors up to this come from quantisation alone; the same
-/// threshold as `fiberlod_scene::texture::load_map`'s warning.
-const QUANTISATION_LENGTH_ERROR: f32 = 0.015;
-
-/// `builtin:<pattern>` or a .png/.exr file, as `fiberlod_scene::texture::load_map`
-/// loads a `MAP` argument of the command line (that crate is not a
-/// dependency here: this is its body, with its stderr warning about
-/// renormalised tangents raised as a Python `UserWarning` instead).
+/// `builtin:<pattern>` or a .png/.exr file, as the command line loads a
+/// `MAP` argument ([`fiberlod::texture::load_source`]), with its warning
+/// about renormalised tangents raised as a Python `UserWarning`.
 pub fn load_map_source(py: Python<'_>, source: &str) -> PyResult<TangentMap> {
-    if let Some(name) = source.strip_prefix("builtin:") {
-        let p: Pattern = name.parse().map_err(|e| value_err(format!("{source}: {e}")))?;
-        return generate(p, &PatternParams::default_for(p)).py();
-    }
-    let (map, report) = py.detach(|| TangentMap::load_with_report(Path::new(source))).py()?;
-    if report.renormalised > 0 && report.max_length_error > QUANTISATION_LENGTH_ERROR {
-        let msg = format!(
-            "{source}: renormalised {} tangents (largest length error {:.4})",
-            report.renormalised, report.max_length_error
-        );
-        let warning = py.get_type::<pyo3::exceptions::PyUserWarning>();
-        PyErr::warn(py, warning.as_any(), &std::ffi::CString::new(msg).unwrap_or_default(), 1)?;
+    let (map, warning) = py.detach(|| fiberlod::texture::load_source(source)).py()?;
+    if let Some(msg) = warning {
+        let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+        PyErr::warn(py, category.as_any(), &std::ffi::CString::new(msg).unwrap_or_default(), 1)?;
     }
     Ok(map)
 }

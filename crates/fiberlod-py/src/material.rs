@@ -1,7 +1,8 @@
 //! `fiberlod.Material`: a named preset ([`fiberlod::Preset`]) with optional
 //! overrides, angles in degrees and albedos as one grey value or RGB, as a
-//! scene file's `[material]` table gives them (`fiberlod_scene`'s
-//! `scene_file::Material`, whose ranges and wording its checks follow).
+//! scene file's `[material]` table gives them, checked by the same
+//! functions (`fiberlod::bsdf::width_from_deg`, `tilt_from_deg`,
+//! `check_albedo`).
 
 use fiberlod::{Params, Preset};
 use glam::Vec3;
@@ -31,11 +32,6 @@ pub struct Material {
     pub params: Params,
 }
 
-/// `scene_file::Material::validate`'s range for widths, degrees.
-const WIDTH_DEG: std::ops::RangeInclusive<f32> = 0.5..=90.0;
-/// `scene_file::Material::validate`'s bound on tilts, degrees.
-const TILT_DEG: f32 = 30.0;
-
 fn albedo(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec3> {
     let rgb = if let Ok(g) = obj.extract::<f32>() {
         Vec3::splat(g)
@@ -49,10 +45,7 @@ fn albedo(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec3> {
     } else {
         return Err(value_err(format!("{name}: expected one grey value or three RGB values")));
     };
-    if !(rgb.is_finite() && rgb.min_element() >= 0.0) {
-        return Err(value_err(format!("{name} = {rgb} must be finite and non-negative")));
-    }
-    Ok(rgb)
+    fiberlod::bsdf::check_albedo(name, rgb).map_err(value_err)
 }
 
 /// Degrees for display: rounded to 1e-6, so that a preset's 6° reads 6.0
@@ -103,18 +96,12 @@ impl Material {
             ("gamma_tt", gamma_tt, &mut p.gamma_tt),
         ] {
             if let Some(v) = v {
-                if !(v.is_finite() && WIDTH_DEG.contains(&v)) {
-                    return Err(value_err(format!("{name} = {v} must be within 0.5..=90 degrees")));
-                }
-                *field = v.to_radians();
+                *field = fiberlod::bsdf::width_from_deg(name, v).map_err(value_err)?;
             }
         }
         for (name, v, field) in [("alpha_r", alpha_r, &mut p.alpha_r), ("alpha_tt", alpha_tt, &mut p.alpha_tt)] {
             if let Some(v) = v {
-                if !(v.is_finite() && v.abs() <= TILT_DEG) {
-                    return Err(value_err(format!("{name} = {v} must be within -30..=30 degrees")));
-                }
-                *field = v.to_radians();
+                *field = fiberlod::bsdf::tilt_from_deg(name, v).map_err(value_err)?;
             }
         }
         for (name, v, field) in [("a_r", a_r, &mut p.a_r), ("a_tt", a_tt, &mut p.a_tt), ("a_d", a_d, &mut p.a_d)] {

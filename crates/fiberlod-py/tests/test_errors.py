@@ -101,11 +101,7 @@ def test_unknown_method_and_preset_names(cli: Cli, tmp_path: Path) -> None:
 
 
 def test_missing_files_match_cli(cli: Cli, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """A missing file is a ``FileNotFoundError`` naming it, with the CLI's message and ``errno`` set.
-
-    ``fiberlod inspect``/``diff`` print the reason twice (``anyhow``'s chain of the library's I/O
-    error); the Python message is that line up to the repeat.
-    """
+    """A missing file is a ``FileNotFoundError`` naming it, with the CLI's message and ``errno`` set."""
     monkeypatch.chdir(tmp_path)
     expected = cli.error("bake", "nope.png", "-o", "x.flbake", cwd=tmp_path)
     assert expected == "nope.png: No such file or directory (os error 2)"
@@ -119,11 +115,11 @@ def test_missing_files_match_cli(cli: Cli, tmp_path: Path, monkeypatch: pytest.M
     inspect = cli.error("inspect", "nope.flbake", cwd=tmp_path)
     msg = raises(FileNotFoundError, fiberlod.load_bake, "nope.flbake")
     assert msg == "nope.flbake: No such file or directory (os error 2)"
-    assert inspect in (msg, msg + ": No such file or directory (os error 2)")
+    assert inspect == msg
 
     diff = cli.error("diff", "nope.exr", "r.exr", cwd=tmp_path)
     msg = raises(FileNotFoundError, fiberlod.load_image, "nope.exr")
-    assert diff in (msg, msg + ": No such file or directory (os error 2)")
+    assert diff == msg
 
 
 def test_nan_tangents_match_cli(cli: Cli, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -151,24 +151,17 @@ impl Material {
             ("material.gamma_tt_deg", self.gamma_tt_deg),
         ] {
             if let Some(v) = v {
-                if !(v.is_finite() && (0.5..=90.0).contains(&v)) {
-                    return Err(format!("{name} = {v} must be within 0.5..=90 degrees"));
-                }
+                fiberlod::bsdf::width_from_deg(name, v)?;
             }
         }
         for (name, v) in [("material.alpha_r_deg", self.alpha_r_deg), ("material.alpha_tt_deg", self.alpha_tt_deg)] {
             if let Some(v) = v {
-                if !(v.is_finite() && v.abs() <= 30.0) {
-                    return Err(format!("{name} = {v} must be within -30..=30 degrees"));
-                }
+                fiberlod::bsdf::tilt_from_deg(name, v)?;
             }
         }
         for (name, a) in [("material.a_r", self.a_r), ("material.a_tt", self.a_tt), ("material.a_d", self.a_d)] {
             if let Some(a) = a {
-                let c = a.rgb();
-                if !(c.is_finite() && c.min_element() >= 0.0) {
-                    return Err(format!("{name} = {c} must be finite and non-negative"));
-                }
+                fiberlod::bsdf::check_albedo(name, a.rgb())?;
             }
         }
         Ok(())

@@ -4,30 +4,18 @@
 
 use crate::scene_file::{SceneFile, Texture};
 use fiberlod::bake::file as bakefile;
-use fiberlod::texture::{generate, Pattern, PatternParams};
+use fiberlod::texture::load_source;
 use fiberlod::{Bake, Method, TangentMap};
 use std::borrow::Cow;
 use std::path::Path;
 
-/// Length errors up to this come from quantisation alone (8-bit PNG gives
-/// `| |t| − 1 | ≲ 0.014`, 16-bit ≲ 6e-5), so renormalising them is not
-/// worth a warning.
-const QUANTISATION_LENGTH_ERROR: f32 = 0.015;
-
-/// Loads `builtin:<pattern>` or a .png/.exr file, warning on stderr about
-/// tangents that were renormalised by more than quantisation explains.
+/// Loads `builtin:<pattern>` or a .png/.exr file
+/// ([`fiberlod::texture::load_source`]), warning on stderr about tangents
+/// that were renormalised by more than quantisation explains.
 pub fn load_map(source: &str) -> Result<TangentMap, String> {
-    if let Some(name) = source.strip_prefix("builtin:") {
-        let p: Pattern = name.parse().map_err(|e| format!("{source}: {e}"))?;
-        return generate(p, &PatternParams::default_for(p)).map_err(|e| e.to_string());
-    }
-    let path = Path::new(source);
-    let (map, report) = TangentMap::load_with_report(path).map_err(|e| e.to_string())?;
-    if report.renormalised > 0 && report.max_length_error > QUANTISATION_LENGTH_ERROR {
-        eprintln!(
-            "warning: {source}: renormalised {} tangents (largest length error {:.4})",
-            report.renormalised, report.max_length_error
-        );
+    let (map, warning) = load_source(source).map_err(|e| e.to_string())?;
+    if let Some(w) = warning {
+        eprintln!("warning: {w}");
     }
     Ok(map)
 }

@@ -63,6 +63,45 @@ impl Default for Params {
     }
 }
 
+/// The lobe widths (β_R, β_TT, γ_TT) a material given by a user (a scene
+/// file, the Python package) may take, in degrees.
+pub const WIDTH_RANGE_DEG: std::ops::RangeInclusive<f32> = 0.5..=90.0;
+
+/// The largest tilt |α_R|, |α_TT| a material given by a user may take, in
+/// degrees.
+pub const TILT_MAX_DEG: f32 = 30.0;
+
+/// A lobe width given in degrees by the user, as radians, or why not:
+/// `"{name} = {v} must be within 0.5..=90 degrees"` ([`WIDTH_RANGE_DEG`]).
+/// The scene files and the Python package check their materials with it.
+pub fn width_from_deg(name: &str, v: f32) -> Result<f32, String> {
+    if v.is_finite() && WIDTH_RANGE_DEG.contains(&v) {
+        Ok(v.to_radians())
+    } else {
+        Err(format!("{name} = {v} must be within 0.5..=90 degrees"))
+    }
+}
+
+/// A tilt given in degrees by the user, as radians, or why not:
+/// `"{name} = {v} must be within -30..=30 degrees"` ([`TILT_MAX_DEG`]).
+pub fn tilt_from_deg(name: &str, v: f32) -> Result<f32, String> {
+    if v.is_finite() && v.abs() <= TILT_MAX_DEG {
+        Ok(v.to_radians())
+    } else {
+        Err(format!("{name} = {v} must be within -30..=30 degrees"))
+    }
+}
+
+/// An albedo given by the user, or why not: `"{name} = {c} must be finite
+/// and non-negative"`.
+pub fn check_albedo(name: &str, c: Rgb) -> Result<Rgb, String> {
+    if c.is_finite() && c.min_element() >= 0.0 {
+        Ok(c)
+    } else {
+        Err(format!("{name} = {c} must be finite and non-negative"))
+    }
+}
+
 impl Params {
     /// A one-line description in degrees, for reports.
     pub fn describe(&self) -> String {
@@ -253,6 +292,25 @@ pub fn dir_from_deg(theta: f32, phi: f32) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The user-facing material checks: the edges of each range pass (as
+    /// radians), anything outside or not finite is refused naming the field
+    /// and the range.
+    #[test]
+    fn material_checks_name_the_field_and_the_range() {
+        assert_eq!(width_from_deg("beta_r", 0.5), Ok(0.5f32.to_radians()));
+        assert_eq!(width_from_deg("beta_r", 90.0), Ok(90f32.to_radians()));
+        for v in [0.49, 90.5, f32::NAN, -1.0] {
+            assert_eq!(width_from_deg("beta_r", v), Err(format!("beta_r = {v} must be within 0.5..=90 degrees")));
+        }
+        assert_eq!(tilt_from_deg("alpha_tt", -30.0), Ok((-30f32).to_radians()));
+        for v in [30.5, -31.0, f32::INFINITY] {
+            assert_eq!(tilt_from_deg("alpha_tt", v), Err(format!("alpha_tt = {v} must be within -30..=30 degrees")));
+        }
+        assert_eq!(check_albedo("a_d", Vec3::ZERO), Ok(Vec3::ZERO));
+        let bad = Vec3::new(0.1, -0.1, 0.0);
+        assert_eq!(check_albedo("a_d", bad), Err(format!("a_d = {bad} must be finite and non-negative")));
+    }
 
     use crate::rng::SplitMix64 as Rng;
 

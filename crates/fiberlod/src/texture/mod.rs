@@ -56,10 +56,12 @@
 mod io;
 mod map;
 pub mod patterns;
+mod source;
 mod validate;
 
 pub use map::{TangentMap, Texel};
 pub use patterns::{generate, Pattern, PatternParams};
+pub use source::{load_source, QUANTISATION_LENGTH_ERROR};
 pub use validate::{unit, LoadReport, LOAD_LENGTH_TOLERANCE, NEW_LENGTH_TOLERANCE, ZERO_LENGTH};
 
 /// What the texture tests share: temp paths, the default maps and the

@@ -1,0 +1,66 @@
+//! A map named as the command line and the Python package name one:
+//! `builtin:<pattern>` (the pattern at its default parameters) or a
+//! .png/.exr file.
+
+use super::{generate, LoadReport, Pattern, PatternParams, TangentMap};
+use crate::{Error, Result};
+use std::path::Path;
+
+/// Length errors up to this come from quantisation alone (8-bit PNG gives
+/// `| |t| − 1 | ≲ 0.014`, 16-bit ≲ 6e-5), so renormalising them is not
+/// worth a warning.
+pub const QUANTISATION_LENGTH_ERROR: f32 = 0.015;
+
+/// Loads `builtin:<pattern>` or a .png/.exr file. Also returns a warning
+/// when tangents were renormalised by more than quantisation explains
+/// (`"<source>: renormalised N tangents (largest length error E)"`), for
+/// the caller to show as it shows warnings. An unknown pattern is an
+/// [`Error::Param`] named by the source.
+pub fn load_source(source: &str) -> Result<(TangentMap, Option<String>)> {
+    if let Some(name) = source.strip_prefix("builtin:") {
+        let p: Pattern = name.parse().map_err(|e: Error| Error::param(source, e.to_string()))?;
+        return Ok((generate(p, &PatternParams::default_for(p))?, None));
+    }
+    let (map, report) = TangentMap::load_with_report(Path::new(source))?;
+    Ok((map, renormalised_warning(source, &report)))
+}
+
+fn renormalised_warning(source: &str, report: &LoadReport) -> Option<String> {
+    (report.renormalised > 0 && report.max_length_error > QUANTISATION_LENGTH_ERROR).then(|| {
+        format!(
+            "{source}: renormalised {} tangents (largest length error {:.4})",
+            report.renormalised, report.max_length_error
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A built-in pattern is the generator's at its defaults, with no
+    /// warning; an unknown one names the source; a missing file names it.
+    #[test]
+    fn sources_load_or_say_what_is_wrong() {
+        let (map, warning) = load_source("builtin:twill").unwrap();
+        let want = generate(Pattern::Twill, &PatternParams::default_for(Pattern::Twill)).unwrap();
+        assert_eq!((map.width(), map.height(), warning), (want.width(), want.height(), None));
+        assert_eq!(map.texels(), want.texels());
+        let e = load_source("builtin:tweed").unwrap_err().to_string();
+        assert!(e.starts_with("builtin:tweed: ") && e.contains("tweed"), "{e}");
+        let e = load_source("/no/such/map.png").unwrap_err().to_string();
+        assert!(e.starts_with("/no/such/map.png: "), "{e}");
+    }
+
+    /// The warning appears only above quantisation's length error.
+    #[test]
+    fn renormalising_more_than_quantisation_warns() {
+        let report = |renormalised, max_length_error| LoadReport { renormalised, max_length_error };
+        assert_eq!(renormalised_warning("m.png", &report(10, 0.014)), None);
+        assert_eq!(renormalised_warning("m.png", &report(0, 0.05)), None);
+        assert_eq!(
+            renormalised_warning("m.png", &report(3, 0.05)).as_deref(),
+            Some("m.png: renormalised 3 tangents (largest length error 0.0500)")
+        );
+    }
+}
