@@ -132,6 +132,9 @@ pub fn by_name(name: &str, params: Params) -> crate::Result<Box<dyn Filter>> {
         Box::new(Vmf { params, options: VmfOptions { spread, sigma_points, widen, tilt, nodes, node_floor: 0.0 } })
     };
     let vmf = |spread, sigma_points, widen, tilt| variant(spread, sigma_points, widen, tilt, Nodes::None);
+    if let Some(n) = hermite_order(name) {
+        return Ok(variant(Spread::Covariance, false, true, Tilt::R, Nodes::Hermite(n)));
+    }
     Ok(match name {
         "vmf:none" => vmf(Spread::Covariance, false, false, Tilt::None),
         "vmf:iso" => vmf(Spread::Isotropic, false, true, Tilt::None),
@@ -141,10 +144,6 @@ pub fn by_name(name: &str, params: Params) -> crate::Result<Box<dyn Filter>> {
         "vmf:tt-mu" => vmf(Spread::Covariance, false, true, Tilt::R),
         "vmf:hex7" => variant(Spread::Covariance, false, true, Tilt::R, Nodes::Conditioned),
         "vmf:near" => variant(Spread::Covariance, false, true, Tilt::R, Nodes::NearSwing),
-        _ if hermite_order(name).is_some() => {
-            let n = hermite_order(name).unwrap_or_default();
-            variant(Spread::Covariance, false, true, Tilt::R, Nodes::Hermite(n))
-        }
         _ => name
             .parse::<Method>()
             .map_err(|e| {
