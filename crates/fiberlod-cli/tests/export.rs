@@ -414,4 +414,42 @@ fn export_writes_the_folder_and_refuses_bad_input() {
     std::fs::write(&bad, &bytes).unwrap();
     let e = fiberlod_wgpu::export::read_texture(&bad).unwrap_err().to_string();
     assert!(e.contains("v7.ktx2") && e.contains("version 7"), "{e}");
+
+    // `fiberlod inspect` reads what the export wrote (here K = 4, compact):
+    // the format, the layers with the manifest's channel names, no value
+    // that is not finite; a NaN put into a level is found at its texel.
+    let m: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let layers = m["texture"]["layers"].as_u64().unwrap();
+    let text = common::stdout(&common::succeeds(&tmp, &["inspect", "knit/fiberlod.ktx2"]));
+    for needle in [
+        "rgba16float (vkFormat 97)".to_string(),
+        format!("{layers} layers"),
+        "non-finite      none".into(),
+        "E[c t.x 1_3], E[c t.y 1_3], E[c t.z 1_3], E[c 1_3]".into(),
+        "\"k\":4".into(),
+    ] {
+        assert!(text.contains(&needle), "{needle:?} not in:\n{text}");
+    }
+    assert_eq!(
+        text.lines().filter(|l| l.trim_start().starts_with(|c: char| c.is_ascii_digit())).count() as u64,
+        layers
+    );
+    let text = common::stdout(&common::succeeds(&tmp, &["inspect", "knit/fiberlod_base.ktx2"]));
+    assert!(text.contains("rg32uint (vkFormat 101)") && text.contains("packed"), "{text}");
+    let (mut t, _) = fiberlod_wgpu::export::read_texture(&dir.join("fiberlod.ktx2")).unwrap();
+    let w = t.width as usize;
+    // Layer 2, level 1, texel (3, 1), channel y: f16 NaN.
+    let at = ((2 * (w / 2) * (w / 2) + w / 2 + 3) * 4 + 1) * 2;
+    t.levels[1][at..at + 2].copy_from_slice(&half_nan());
+    std::fs::write(tmp.path("nan.ktx2"), fiberlod_wgpu::export::ktx2::write(&t, "test")).unwrap();
+    let text = common::stdout(&common::succeeds(&tmp, &["inspect", "nan.ktx2"]));
+    assert!(text.contains("non-finite      1 channel value (its layer below)"), "{text}");
+    let line = text.lines().find(|l| l.trim_start().starts_with("2 ")).unwrap();
+    assert!(line.contains("(1 non-finite; first at level 1, texel (3, 1))"), "{line}");
+    fails(&tmp, &["inspect", "v7.ktx2"], &["v7.ktx2", "version 7"]);
+}
+
+/// An f16 quiet NaN, little-endian.
+fn half_nan() -> [u8; 2] {
+    0x7e00u16.to_le_bytes()
 }

@@ -1,4 +1,5 @@
-//! `fiberlod inspect`: what a tangent map or a bake file holds.
+//! `fiberlod inspect`: what a tangent map, a bake file or an exported
+//! texture holds.
 
 use anyhow::{anyhow, Result};
 use clap::Args;
@@ -8,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 #[derive(Args)]
 pub struct InspectArgs {
-    /// A tangent map (.png/.exr) or bake file (.flbake).
+    /// A tangent map (.png/.exr), bake file (.flbake) or exported texture (.ktx2, from `fiberlod export`).
     pub file: PathBuf,
 }
 
@@ -17,12 +18,13 @@ pub fn run(a: InspectArgs) -> Result<()> {
     match ext.as_str() {
         "flbake" => inspect_bake(&a.file),
         "png" | "exr" => inspect_map(&a.file),
+        "ktx2" => inspect_ktx2(&a.file),
         "" => Err(anyhow!(
-            "{}: the file has no extension (expected a tangent map .png/.exr or a bake .flbake)",
+            "{}: the file has no extension (expected a tangent map .png/.exr, a bake .flbake or an exported texture .ktx2)",
             a.file.display()
         )),
         _ => Err(anyhow!(
-            "{}: unknown file type '.{ext}' (expected a tangent map .png/.exr or a bake .flbake)",
+            "{}: unknown file type '.{ext}' (expected a tangent map .png/.exr, a bake .flbake or an exported texture .ktx2)",
             a.file.display()
         )),
     }
@@ -130,4 +132,95 @@ fn print_layouts(b: &fiberlod::bake::Bake) {
     let per_method: Vec<String> =
         Method::ALL.iter().map(|&m| format!("{m} {}", mib(u64::from(layout.method_layers(m)) * texels * 8))).collect();
     fiberlod_eval::outln!("  GPU per method  {} (rgba16float, the layers each reads)", per_method.join(", "));
+}
+
+/// An exported texture: its format, size, mip chain and layout key, and per
+/// layer the range of each channel over every level and the texels that are
+/// not finite, with each layer's channels when `manifest.json` lies beside
+/// the file.
+fn inspect_ktx2(path: &Path) -> Result<()> {
+    let (t, layout) = fiberlod_wgpu::export::read_texture(path)?;
+    let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    fiberlod_eval::outln!("KTX2 texture {}", path.display());
+    fiberlod_eval::outln!("  format          {} (vkFormat {})", t.format.name(), t.format.vk_format());
+    let (n, last) = (t.levels.len(), t.levels.len().saturating_sub(1));
+    let chain = if n > 1 {
+        format!(" ({}×{} … {}×{})", t.width, t.height, (t.width >> last).max(1), (t.height >> last).max(1))
+    } else {
+        String::new()
+    };
+    fiberlod_eval::outln!(
+        "  size            {}×{}, {} layer{}, {n} level{}{chain}",
+        t.width,
+        t.height,
+        t.layers,
+        if t.layers == 1 { "" } else { "s" },
+        if n == 1 { "" } else { "s" },
+    );
+    fiberlod_eval::outln!("  file            {bytes} bytes ({})", mib(bytes));
+    fiberlod_eval::outln!("  fiberlod.layout {layout}");
+    // The manifest names each layer's channels.
+    let manifest = path.with_file_name("manifest.json");
+    let names: Vec<String> = std::fs::read_to_string(&manifest)
+        .ok()
+        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+        .and_then(|m| m.get("layers").and_then(|l| l.as_array()).cloned())
+        .map(|layers| {
+            let channels = |l: &serde_json::Value| -> Option<String> {
+                let c: Vec<&str> = l.get("channels")?.as_array()?.iter().filter_map(|c| c.as_str()).collect();
+                Some(c.join(", "))
+            };
+            layers.iter().map(|l| channels(l).unwrap_or_default()).collect()
+        })
+        .unwrap_or_default();
+    if t.float_level(0).is_none() {
+        fiberlod_eval::outln!(
+            "  texels          level 0 packed per texel: an octahedral tangent, coverage and cluster id (MATH.md §4.5)"
+        );
+        return Ok(());
+    }
+    let channels = 4usize;
+    let layers = t.layers as usize;
+    // Per layer and channel: (min, max) over the finite values, and the first non-finite texel.
+    let mut range = vec![[(f32::INFINITY, f32::NEG_INFINITY); 4]; layers];
+    let mut bad = vec![(0usize, None::<(usize, u32, u32)>); layers];
+    for level in 0..t.levels.len() {
+        let values = t.float_level(level).ok_or_else(|| anyhow!("{}: level {level} is not whole", path.display()))?;
+        let (w, h) = ((t.width >> level).max(1) as usize, (t.height >> level).max(1) as usize);
+        for (i, texel) in values.chunks_exact(channels).enumerate() {
+            let layer = i / (w * h);
+            let (x, y) = ((i % w) as u32, ((i / w) % h) as u32);
+            for (c, &v) in texel.iter().enumerate() {
+                if v.is_finite() {
+                    let r = &mut range[layer][c];
+                    *r = (r.0.min(v), r.1.max(v));
+                } else {
+                    bad[layer].0 += 1;
+                    bad[layer].1.get_or_insert((level, x, y));
+                }
+            }
+        }
+    }
+    let total_bad: usize = bad.iter().map(|b| b.0).sum();
+    fiberlod_eval::outln!(
+        "  non-finite      {}",
+        match total_bad {
+            0 => "none".to_string(),
+            1 => "1 channel value (its layer below)".to_string(),
+            n => format!("{n} channel values (per layer below)"),
+        }
+    );
+    let named = if names.is_empty() { "" } else { "channels (manifest.json)" };
+    fiberlod_eval::outln!("  layer  channel ranges over every level (x, y, z, w)                       {named}");
+    for (layer, r) in range.iter().enumerate() {
+        let cells: Vec<String> =
+            r.iter().map(|&(lo, hi)| if lo <= hi { format!("[{lo:.3}, {hi:.3}]") } else { "—".into() }).collect();
+        let name = names.get(layer).map_or("", String::as_str);
+        let mut line = format!("  {layer:>5}  {:<68} {name}", cells.join(" "));
+        if let (n, Some((level, x, y))) = bad[layer] {
+            line += &format!("  ({n} non-finite; first at level {level}, texel ({x}, {y}))");
+        }
+        fiberlod_eval::outln!("{}", line.trim_end());
+    }
+    Ok(())
 }

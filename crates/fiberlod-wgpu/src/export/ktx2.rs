@@ -104,6 +104,22 @@ impl Texture {
     pub fn value(&self, key: &str) -> Option<&[u8]> {
         self.key_values.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_slice())
     }
+
+    /// Level `i`'s channels as `f32`, layer-major, for the float formats
+    /// (`None` for `rg32uint`, or a level that is absent or of the wrong
+    /// length).
+    pub fn float_level(&self, i: usize) -> Option<Vec<f32>> {
+        let bytes = self.levels.get(i).filter(|b| b.len() == self.level_len(i))?;
+        match self.format {
+            TexelFormat::Rgba16Float => {
+                Some(bytes.chunks_exact(2).map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32()).collect())
+            }
+            TexelFormat::Rgba32Float => {
+                Some(bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+            }
+            TexelFormat::Rg32Uint => None,
+        }
+    }
 }
 
 fn push_u32(out: &mut Vec<u8>, v: u32) {
@@ -303,6 +319,27 @@ mod tests {
             let back = read(&bytes).unwrap();
             assert_eq!(back, t);
         }
+    }
+
+    /// `float_level` decodes the float formats' channels exactly (values
+    /// f16 holds exactly), refuses the packed format, and a level of the
+    /// wrong length.
+    #[test]
+    fn float_levels_decode_the_channels() {
+        let values = [0.0f32, 1.0, -2.5, 65504.0, f32::INFINITY, 0.125, -0.0, 3.0];
+        for format in [TexelFormat::Rgba16Float, TexelFormat::Rgba32Float] {
+            let bytes: Vec<u8> = if format == TexelFormat::Rgba16Float {
+                values.iter().flat_map(|&v| half::f16::from_f32(v).to_le_bytes()).collect()
+            } else {
+                values.iter().flat_map(|&v| v.to_le_bytes()).collect()
+            };
+            let mut t = Texture { format, width: 2, height: 1, layers: 1, levels: vec![bytes], key_values: vec![] };
+            assert_eq!(t.float_level(0).unwrap(), values, "{format:?}");
+            assert_eq!(t.float_level(1), None);
+            t.levels[0].pop();
+            assert_eq!(t.float_level(0), None, "{format:?}: a short level");
+        }
+        assert_eq!(sample(TexelFormat::Rg32Uint, 1).float_level(0), None);
     }
 
     /// A file of another layout version, or none, is refused by name.
