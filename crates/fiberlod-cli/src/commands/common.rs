@@ -119,9 +119,6 @@ pub fn parse_lods(s: &str) -> Result<Vec<f32>, String> {
     Ok(out)
 }
 
-/// A clap usage error as one line: the message, its indented list items
-/// (joined with commas) and tips (after semicolons), without the usage
-/// synopsis and the "For more information" footer.
 /// An error and its causes on one line, `outer: cause: …`, as anyhow's
 /// `{:#}` writes them, but without a cause whose text the line already
 /// ends with: the library's errors print their source themselves (`path:
@@ -141,6 +138,9 @@ pub fn error_line(e: &anyhow::Error) -> String {
     out
 }
 
+/// A clap usage error as one line: the message, its indented list items
+/// (joined with commas) and tips (after semicolons), without the usage
+/// synopsis and the "For more information" footer.
 pub fn one_line(e: &clap::Error) -> String {
     let text = e.render().to_string();
     let mut out = String::new();

@@ -173,7 +173,7 @@ fn inspect_ktx2(path: &Path) -> Result<()> {
             layers.iter().map(|l| channels(l).unwrap_or_default()).collect()
         })
         .unwrap_or_default();
-    if t.float_level(0).is_none() {
+    if !t.format.is_float() {
         fiberlod_eval::outln!(
             "  texels          level 0 packed per texel: an octahedral tangent, coverage and cluster id (MATH.md §4.5)"
         );

@@ -69,6 +69,11 @@ impl TexelFormat {
         }
     }
 
+    /// Whether its channels are floats (`rgba16float`, `rgba32float`).
+    pub fn is_float(self) -> bool {
+        self.shape().2
+    }
+
     /// Bytes per texel.
     pub fn texel_bytes(self) -> u32 {
         let (c, b, _) = self.shape();
@@ -334,11 +339,13 @@ mod tests {
                 values.iter().flat_map(|&v| v.to_le_bytes()).collect()
             };
             let mut t = Texture { format, width: 2, height: 1, layers: 1, levels: vec![bytes], key_values: vec![] };
+            assert!(format.is_float());
             assert_eq!(t.float_level(0).unwrap(), values, "{format:?}");
             assert_eq!(t.float_level(1), None);
             t.levels[0].pop();
             assert_eq!(t.float_level(0), None, "{format:?}: a short level");
         }
+        assert!(!TexelFormat::Rg32Uint.is_float());
         assert_eq!(sample(TexelFormat::Rg32Uint, 1).float_level(0), None);
     }
 
