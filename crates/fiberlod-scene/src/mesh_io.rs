@@ -30,11 +30,47 @@ struct Raw {
     indices: Vec<u32>,
 }
 
+/// The largest mesh file read (OBJ, glTF, GLB, or a glTF buffer): 4 GiB.
+const MAX_MESH: u64 = fiberlod::fs::MAX_INPUT;
+
+/// The bytes of `path`, a bounded regular file ([`fiberlod::fs::read_regular`]).
+fn read_bounded(path: &Path) -> Result<Vec<u8>, String> {
+    fiberlod::fs::read_regular(path, MAX_MESH).map_err(|e| e.to_string())
+}
+
+/// The triangles of one face of `n` corners, as offsets into the face, in
+/// a zigzag strip (0, 1, n−1), (1, n−2, n−1), (1, 2, n−2), …: the same
+/// surface as a fan for a convex face, but no corner is shared by more
+/// than four triangles. A fan gives its first corner n − 2 of them, which
+/// makes MikkTSpace's tangent generation quadratic in n (an OBJ face of
+/// 200,000 corners ran past 120 s).
+fn strip(n: usize, out: &mut Vec<[usize; 3]>) {
+    let (mut lo, mut hi) = (0usize, n - 1);
+    let mut left = true;
+    while hi - lo >= 2 {
+        if left {
+            out.push([lo, lo + 1, hi]);
+            lo += 1;
+        } else {
+            out.push([lo, hi - 1, hi]);
+            hi -= 1;
+        }
+        left = !left;
+    }
+}
+
+/// An OBJ's triangles. Faces of any size are split by [`strip`]; the
+/// material library (`mtllib`) is not read: fiberlod takes its material
+/// from the scene file.
 fn load_obj(path: &Path) -> Result<Raw, String> {
-    let opts = tobj::LoadOptions { single_index: true, triangulate: true, ..Default::default() };
-    let (models, _) = tobj::load_obj(path, &opts).map_err(|e| e.to_string())?;
+    let bytes = read_bounded(path)?;
+    let opts = tobj::LoadOptions { single_index: true, triangulate: false, ..Default::default() };
+    let no_materials = |_: &Path| -> tobj::MTLLoadResult { Ok(Default::default()) };
+    let (models, _) =
+        tobj::load_obj_buf(&mut std::io::Cursor::new(&bytes[..]), &opts, no_materials).map_err(|e| e.to_string())?;
     let mut raw = Raw::default();
     let mut all_normals = true;
+    let mut tris = Vec::new();
     for m in &models {
         let m = &m.mesh;
         let n = m.positions.len() / 3;
@@ -47,7 +83,22 @@ fn load_obj(path: &Path) -> Result<Raw, String> {
         raw.normals.extend(m.normals.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
         // OBJ's v points up; the tangent map's rows (and glTF's v) point down.
         raw.uvs.extend(m.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], 1.0 - t[1])));
-        raw.indices.extend(m.indices.iter().map(|i| i + base));
+        // Without face arities every face is a triangle.
+        let arities: Vec<usize> = if m.face_arities.is_empty() {
+            vec![3; m.indices.len() / 3]
+        } else {
+            m.face_arities.iter().map(|&a| a as usize).collect()
+        };
+        let mut at = 0;
+        for a in arities {
+            let face = m.indices.get(at..at + a).ok_or("a face runs past the mesh's indices")?;
+            tris.clear();
+            if a >= 3 {
+                strip(a, &mut tris);
+            }
+            raw.indices.extend(tris.iter().flat_map(|t| t.map(|k| face[k] + base)));
+            at += a;
+        }
     }
     if !all_normals {
         raw.normals.clear();
@@ -55,8 +106,126 @@ fn load_obj(path: &Path) -> Result<Raw, String> {
     Ok(raw)
 }
 
+/// Standard base64 (RFC 4648 §4, padding optional), as glTF's `data:` URIs
+/// hold buffers.
+fn base64_decode(text: &str) -> Result<Vec<u8>, String> {
+    let value = |c: u8| -> Option<u32> {
+        Some(match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' => 62,
+            b'/' => 63,
+            _ => return None,
+        } as u32)
+    };
+    let body = text.trim_end_matches('=').as_bytes();
+    let mut out = Vec::with_capacity(body.len() * 3 / 4);
+    for chunk in body.chunks(4) {
+        if chunk.len() == 1 {
+            return Err("the base64 data ends in a lone character".into());
+        }
+        let mut v = 0u32;
+        for (i, &c) in chunk.iter().enumerate() {
+            let d = value(c).ok_or_else(|| format!("'{}' is not a base64 character", c as char))?;
+            v |= d << (18 - 6 * i);
+        }
+        out.extend_from_slice(&v.to_be_bytes()[1..chunk.len()]);
+    }
+    Ok(out)
+}
+
+/// A relative URI with its `%XX` escapes decoded (glTF's URIs are RFC 3986).
+fn percent_decode(uri: &str) -> Result<String, String> {
+    let b = uri.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = uri.get(i + 1..i + 3).and_then(|h| u8::from_str_radix(h, 16).ok());
+            out.push(hex.ok_or_else(|| format!("uri '{uri}': a '%' not followed by two hex digits"))?);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).map_err(|_| format!("uri '{uri}' is not UTF-8 once decoded"))
+}
+
+/// Every buffer of `doc`: the GLB's binary chunk, a `data:` URI, or a file
+/// beside the glTF (a bounded regular file). Images are not read.
+fn gltf_buffers(doc: &gltf::Document, blob: Option<Vec<u8>>, base: &Path) -> Result<Vec<Vec<u8>>, String> {
+    let mut blob = blob;
+    let mut out = Vec::new();
+    for b in doc.buffers() {
+        let at = format!("buffer {}", b.index());
+        let data = match b.source() {
+            gltf::buffer::Source::Bin => blob.take().ok_or(format!("{at}: the file has no binary chunk"))?,
+            gltf::buffer::Source::Uri(uri) => {
+                if let Some(rest) = uri.strip_prefix("data:") {
+                    let (_, data) = rest.split_once(";base64,").ok_or(format!("{at}: a data URI that is not base64"))?;
+                    base64_decode(data).map_err(|e| format!("{at}: {e}"))?
+                } else if uri.contains("://") {
+                    return Err(format!("{at}: uri '{uri}': only files beside the glTF and data URIs are read"));
+                } else {
+                    let file = base.join(percent_decode(uri).map_err(|e| format!("{at}: {e}"))?);
+                    read_bounded(&file).map_err(|e| format!("{at}: {e}"))?
+                }
+            }
+        };
+        if data.len() < b.length() {
+            return Err(format!("{at}: byteLength is {}, but its data has {} bytes", b.length(), data.len()));
+        }
+        out.push(data);
+    }
+    Ok(out)
+}
+
+/// Refuses an accessor whose elements run past its buffer view, or a view
+/// that runs past its buffer: the reader would otherwise read nothing and
+/// the primitive be drawn as if the attribute (or its indices) were absent.
+fn check_accessor(a: &gltf::Accessor, buffers: &[Vec<u8>], at: &str, what: &str) -> Result<(), String> {
+    let Some(view) = a.view() else {
+        return Err(format!(
+            "{at}: the {what} accessor {} has no buffer view (sparse-only accessors are not read)",
+            a.index()
+        ));
+    };
+    let buffer = view.buffer();
+    let data = buffers.get(buffer.index()).map_or(0, |d| d.len()) as u64;
+    let view_end = view.offset() as u64 + view.length() as u64;
+    if view_end > (buffer.length() as u64).min(data) {
+        return Err(format!(
+            "{at}: buffer view {} (bytes {}..{view_end}) runs past buffer {} ({} bytes)",
+            view.index(),
+            view.offset(),
+            buffer.index(),
+            (buffer.length() as u64).min(data)
+        ));
+    }
+    let elem = a.size() as u64;
+    let stride = view.stride().map_or(elem, |s| s as u64);
+    let count = a.count() as u64;
+    let need = if count == 0 { 0 } else { a.offset() as u64 + stride * (count - 1) + elem };
+    if need > view.length() as u64 {
+        return Err(format!(
+            "{at}: the {what} accessor {} ({count} elements of {elem} bytes from offset {}) needs {need} bytes of \
+buffer view {}, which has {}",
+            a.index(),
+            a.offset(),
+            view.index(),
+            view.length()
+        ));
+    }
+    Ok(())
+}
+
 fn load_gltf(path: &Path) -> Result<Raw, String> {
-    let (doc, buffers, _) = gltf::import(path).map_err(|e| e.to_string())?;
+    let bytes = read_bounded(path)?;
+    let gltf::Gltf { document: doc, blob } = gltf::Gltf::from_slice(&bytes).map_err(|e| e.to_string())?;
+    drop(bytes);
+    let buffers = gltf_buffers(&doc, blob, path.parent().unwrap_or(Path::new("")))?;
     let mut raw = Raw::default();
     let mut missing_normals = false;
     let mut missing_tangents = false;
@@ -84,7 +253,22 @@ fn load_gltf(path: &Path) -> Result<Raw, String> {
                 continue;
             }
             let at = format!("mesh {} primitive {}", mesh.index(), prim.index());
-            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+            // Every accessor read is checked against its view and buffer
+            // first: the reader returns nothing for one that runs past them.
+            for (semantic, a) in prim.attributes() {
+                let what = match semantic {
+                    gltf::Semantic::Positions => "POSITION",
+                    gltf::Semantic::Normals => "NORMAL",
+                    gltf::Semantic::Tangents => "TANGENT",
+                    gltf::Semantic::TexCoords(0) => "TEXCOORD_0",
+                    _ => continue,
+                };
+                check_accessor(&a, &buffers, &at, what)?;
+            }
+            if let Some(a) = prim.indices() {
+                check_accessor(&a, &buffers, &at, "index")?;
+            }
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
             let pos: Vec<Vec3> =
                 reader.read_positions().ok_or(format!("{at} has no POSITION"))?.map(Vec3::from).collect();
             let count = |what: &str, n: usize| {
@@ -129,6 +313,7 @@ fn load_gltf(path: &Path) -> Result<Raw, String> {
                     }
                     raw.indices.extend(i.iter().map(|i| i + base));
                 }
+                None if prim.indices().is_some() => return Err(format!("{at}: its indices could not be read")),
                 None => raw.indices.extend(base..base + pos.len() as u32),
             }
         }
@@ -414,6 +599,127 @@ mod tests {
         let e = load(&obj).unwrap_err();
         std::fs::remove_file(&obj).ok();
         assert!(e.contains("flat.obj") && e.contains("zero area"), "{e}");
+    }
+
+    /// An accessor that runs past its buffer view is refused naming it (an
+    /// index accessor used to be read as "no indices" and drawn), and so is
+    /// a view past its buffer.
+    #[test]
+    fn gltf_accessors_past_their_views_are_refused() {
+        let p = write_gltf("longidx", &QUAD_UVS, None, r#"[{"mesh":0}]"#);
+        let json = std::fs::read_to_string(&p).unwrap();
+        std::fs::write(&p, json.replace(r#""componentType":5123,"count":6"#, r#""componentType":5123,"count":12"#))
+            .unwrap();
+        let e = load(&p).unwrap_err();
+        assert!(
+            e.contains("longidx.gltf")
+                && e.contains("mesh 0 primitive 0: the index accessor 2 (12 elements of 2 bytes from offset 0) needs 24 bytes of buffer view 2, which has 12"),
+            "{e}"
+        );
+        std::fs::write(&p, json.replace(r#""byteOffset":0,"byteLength":48"#, r#""byteOffset":0,"byteLength":4800"#))
+            .unwrap();
+        let e = load(&p).unwrap_err();
+        std::fs::remove_dir_all(p.parent().unwrap()).ok();
+        assert!(e.contains("buffer view 0 (bytes 0..4800) runs past buffer 0"), "{e}");
+    }
+
+    /// Buffers are bounded regular files beside the glTF, or data URIs:
+    /// one that is a link to a device is refused, not read until memory
+    /// runs out; a data URI holds the same bytes as a file.
+    #[cfg(unix)]
+    #[test]
+    fn gltf_buffers_are_bounded_files_or_data_uris() {
+        let p = write_gltf("devbuf", &QUAD_UVS, None, r#"[{"mesh":0}]"#);
+        let bin = p.with_extension("bin");
+        let bytes = std::fs::read(&bin).unwrap();
+        let good = load(&p).unwrap();
+        let json = std::fs::read_to_string(&p).unwrap();
+        // The same bytes as base64 in a data URI.
+        let b64: String = bytes
+            .chunks(3)
+            .flat_map(|c| {
+                const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+                let v = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+                (0..4).map(move |i| if i <= c.len() { A[(v >> (18 - 6 * i) & 63) as usize] as char } else { '=' })
+            })
+            .collect();
+        let data = json.replace(r#""uri":"devbuf.bin""#, &format!(r#""uri":"data:application/octet-stream;base64,{b64}""#));
+        std::fs::write(&p, &data).unwrap();
+        assert_eq!(load(&p).unwrap(), good, "a data URI reads as the file does");
+        std::fs::write(&p, &json).unwrap();
+        std::fs::remove_file(&bin).unwrap();
+        std::os::unix::fs::symlink("/dev/zero", &bin).unwrap();
+        let e = load(&p).unwrap_err();
+        std::fs::remove_dir_all(p.parent().unwrap()).ok();
+        assert!(e.contains("devbuf.gltf: buffer 0: ") && e.contains("devbuf.bin: is a character device"), "{e}");
+    }
+
+    /// The mesh file itself must be a regular file; an OBJ's `mtllib` is not
+    /// read at all (fiberlod's material comes from the scene), so one that
+    /// names a FIFO or `/dev/zero` neither hangs nor eats memory.
+    #[cfg(unix)]
+    #[test]
+    fn special_mesh_files_are_refused_and_mtllib_is_not_read() {
+        let dir = tmp("special");
+        std::fs::create_dir_all(&dir).unwrap();
+        let obj = dir.join("m.obj");
+        std::fs::write(&obj, "mtllib zero.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 3/3\n")
+            .unwrap();
+        std::os::unix::fs::symlink("/dev/zero", dir.join("zero.mtl")).unwrap();
+        assert_eq!(load(&obj).unwrap().indices.len(), 3);
+        let link = dir.join("z.obj");
+        std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+        let e = load(&link).unwrap_err();
+        assert!(e.contains("z.obj") && e.contains("character device"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// A face of n corners becomes n − 2 triangles covering the same area,
+    /// no corner in more than four of them (a fan puts the first corner in
+    /// all n − 2, and MikkTSpace's cost grows with the square of that:
+    /// 200,000 corners ran past 120 s). The 200,000-corner disc loads.
+    #[test]
+    fn large_faces_are_split_into_strips() {
+        for n in [3usize, 4, 5, 6, 7, 100, 2001] {
+            let mut tris = Vec::new();
+            strip(n, &mut tris);
+            assert_eq!(tris.len(), n - 2, "n = {n}");
+            let mut uses = vec![0; n];
+            tris.iter().flatten().for_each(|&k| uses[k] += 1);
+            assert!(uses.iter().all(|&u| (1..=4).contains(&u)), "n = {n}: {uses:?}");
+            // The triangles of a regular n-gon keep its orientation and area.
+            let corner = |k: usize| {
+                let a = std::f64::consts::TAU * k as f64 / n as f64;
+                (a.cos(), a.sin())
+            };
+            let area: f64 = tris
+                .iter()
+                .map(|t| {
+                    let (a, b, c) = (corner(t[0]), corner(t[1]), corner(t[2]));
+                    let signed = ((b.0 - a.0) * (c.1 - a.1) - (c.0 - a.0) * (b.1 - a.1)) / 2.0;
+                    assert!(signed > 0.0, "n = {n}: triangle {t:?} is flipped");
+                    signed
+                })
+                .sum();
+            let want = n as f64 / 2.0 * (std::f64::consts::TAU / n as f64).sin();
+            assert!((area - want).abs() < 1e-9 * want, "n = {n}: area {area}, the polygon's {want}");
+        }
+        let n = 200_000;
+        let mut text = String::new();
+        for k in 0..n {
+            let a = std::f64::consts::TAU * k as f64 / n as f64;
+            text += &format!("v {} {} 0\nvt {} {}\n", a.cos(), a.sin(), 0.5 + 0.5 * a.cos(), 0.5 + 0.5 * a.sin());
+        }
+        text += "f";
+        for k in 1..=n {
+            text += &format!(" {k}/{k}");
+        }
+        text.push('\n');
+        let p = tmp("disc.obj");
+        std::fs::write(&p, text).unwrap();
+        let m = load(&p).unwrap();
+        std::fs::remove_file(&p).ok();
+        assert_eq!(m.indices.len(), 3 * (n - 2));
     }
 
     #[test]

@@ -297,7 +297,7 @@ impl SceneFile {
     /// A scene file (TOML), or the JSON sidecar of a `fiberlod view`
     /// screenshot, whose `scene` object is a scene file's tables.
     pub fn load(path: &Path) -> Result<SceneFile, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = fiberlod::fs::read_text(path, fiberlod::fs::MAX_TEXT).map_err(|e| e.to_string())?;
         let json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
         let parsed = if json { Self::parse_sidecar(&text) } else { Self::parse(&text) };
         let mut s = parsed.map_err(|e| format!("{}: {e}", path.display()))?;

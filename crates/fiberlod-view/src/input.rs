@@ -149,7 +149,7 @@ pub struct Script {
 impl Script {
     /// Reads a script file; errors name the file and the event.
     pub fn load(path: &Path) -> Result<Script, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = fiberlod::fs::read_text(path, fiberlod::fs::MAX_TEXT).map_err(|e| e.to_string())?;
         Script::parse(&text, path.parent().unwrap_or(Path::new(""))).map_err(|e| format!("{}: {e}", path.display()))
     }
 
@@ -233,8 +233,8 @@ impl Path3 {
         if let Ok(p) = arg.parse::<CameraPath>() {
             return Ok(Path3::Builtin(p));
         }
-        let text = std::fs::read_to_string(arg)
-            .map_err(|e| format!("--camera-path {arg}: {e} (give dolly, orbit or a TOML file of [[camera]] keys)"))?;
+        let text = fiberlod::fs::read_text(Path::new(arg), fiberlod::fs::MAX_TEXT)
+            .map_err(|e| format!("--camera-path {e} (give dolly, orbit or a TOML file of [[camera]] keys)"))?;
         Path3::parse(&text).map_err(|e| format!("{arg}: {e}"))
     }
 

@@ -161,7 +161,7 @@ fn inspect_ktx2(path: &Path) -> Result<()> {
     fiberlod_eval::outln!("  fiberlod.layout {layout}");
     // The manifest names each layer's channels.
     let manifest = path.with_file_name("manifest.json");
-    let names: Vec<String> = std::fs::read_to_string(&manifest)
+    let names: Vec<String> = fiberlod::fs::read_text(&manifest, fiberlod::fs::MAX_TEXT)
         .ok()
         .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
         .and_then(|m| m.get("layers").and_then(|l| l.as_array()).cloned())

@@ -81,7 +81,7 @@ impl FolderLock {
                     return Ok(FolderLock { path });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let holder = std::fs::read_to_string(&path).ok().and_then(|s| s.trim().parse::<u32>().ok());
+                    let holder = fiberlod::fs::read_text(&path, 64).ok().and_then(|s| s.trim().parse::<u32>().ok());
                     match holder {
                         Some(pid) if process_alive(pid) => {
                             return Err(format!(
@@ -116,7 +116,7 @@ fn process_alive(pid: u32) -> bool {
 }
 
 pub(super) fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Option<T> {
-    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+    serde_json::from_str(&fiberlod::fs::read_text(path, fiberlod::fs::MAX_TEXT).ok()?).ok()
 }
 
 /// Checks `params.json` against `spec`: a new folder gets one; a folder
@@ -137,7 +137,7 @@ pub(super) fn prepare_folder(spec: &EvalSpec, lay: &Layout, fresh: bool) -> Resu
             let _ = std::fs::remove_file(dir.join(f));
         }
     } else if params.exists() {
-        let text = std::fs::read_to_string(&params).map_err(|e| format!("{}: {e}", params.display()))?;
+        let text = fiberlod::fs::read_text(&params, fiberlod::fs::MAX_TEXT).map_err(|e| e.to_string())?;
         let old: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| format!("{}: not a parameter record: {e}", params.display()))?;
         let new = serde_json::to_value(spec).map_err(|e| e.to_string())?;
