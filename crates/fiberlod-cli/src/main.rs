@@ -97,7 +97,12 @@ fn main() -> ExitCode {
         Command::Eval(a) => commands::eval::run(a),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        // The results are written; a standard output that failed on the way
+        // is reported now (quietly for a closed pipe).
+        Ok(()) => match fiberlod_eval::output::stdout_failure() {
+            Some(e) => fiberlod_eval::output::exit_for_stdout(e),
+            None => ExitCode::SUCCESS,
+        },
         Err(e) => {
             eprintln!("error: {}", commands::common::error_line(&e));
             ExitCode::FAILURE

@@ -360,6 +360,7 @@ fn export_writes_the_folder_and_refuses_bad_input() {
         "shaders/fiberlod.hlsl",
         "shaders/fiberlod.metal",
         "shaders/fiberlod.spv",
+        "fiberlod-files.txt",
     ] {
         assert!(dir.join(f).is_file(), "{f} is missing");
     }
@@ -381,7 +382,7 @@ fn export_writes_the_folder_and_refuses_bad_input() {
     assert!(again.status.success(), "{}", common::stderr(&again));
     std::fs::create_dir_all(tmp.path("mine")).unwrap();
     std::fs::write(tmp.path("mine/notes.txt"), "keep").unwrap();
-    fails(&tmp, &["export", "builtin:knit", "-o", "mine"], &["mine", "not an earlier fiberlod export"]);
+    fails(&tmp, &["export", "builtin:knit", "-o", "mine"], &["mine: holds notes.txt and no fiberlod-files.txt"]);
     assert_eq!(std::fs::read_to_string(tmp.path("mine/notes.txt")).unwrap(), "keep");
     fails(&tmp, &["export", "builtin:knit", "-o", "x", "-k", "0"], &["-k", "K = 0"]);
     fails(&tmp, &["export", "nope.png", "-o", "x"], &["nope.png"]);

@@ -15,10 +15,13 @@ pub fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), String>
 }
 
 /// One line of the program's output on stdout, as `crate::outln!` prints it,
-/// but the way Unix tools treat stdout: when the reader has gone (a closed
-/// pipe, `fiberlod inspect x | head -1`) the process ends quietly with
-/// status 0, and any other write error (a full disk, `> /dev/full`) ends
-/// it with a one-line error and status 1, instead of a panic.
+/// but the way Unix tools treat stdout, and without losing results: when
+/// standard output fails (a closed pipe, `fiberlod eval … | head -1`, or a
+/// full disk, `> /dev/full`), printing stops and the command goes on to
+/// write its result files; at the end [`stdout_failure`] tells the caller
+/// (a closed pipe ends with status 0, any other failure with a one-line
+/// error and status 1). A command whose only output is what it prints
+/// ([`printing_only`]) ends at once instead: nothing is left to save.
 #[macro_export]
 macro_rules! outln {
     () => {
@@ -29,18 +32,54 @@ macro_rules! outln {
     };
 }
 
+/// The first failure of standard output, once there was one.
+static STDOUT_FAILED: std::sync::OnceLock<std::io::Error> = std::sync::OnceLock::new();
+
+/// Whether the running command writes nothing but standard output.
+static PRINTING_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Declares that the running command writes nothing but standard output
+/// (`inspect`, `diff` without `--map`, …): when stdout fails it ends at
+/// once, quietly for a closed pipe and with a one-line error otherwise.
+pub fn printing_only(yes: bool) {
+    PRINTING_ONLY.store(yes, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// How standard output failed, if it did: a command that writes files
+/// finishes them first, then its caller reports this.
+pub fn stdout_failure() -> Option<&'static std::io::Error> {
+    STDOUT_FAILED.get()
+}
+
+/// Ends the process for a failed standard output: status 0 for a closed
+/// pipe, status 1 with one error line otherwise.
+pub fn exit_for_stdout(e: &std::io::Error) -> ! {
+    if e.kind() == std::io::ErrorKind::BrokenPipe {
+        std::process::exit(0);
+    }
+    eprintln!("error: cannot write to standard output: {e}");
+    std::process::exit(1);
+}
+
 /// What [`outln!`] does with one formatted line.
 pub fn write_stdout(args: std::fmt::Arguments) {
     use std::io::Write;
+    if STDOUT_FAILED.get().is_some() {
+        return;
+    }
     let mut out = std::io::stdout().lock();
     let result = out.write_fmt(args).and_then(|()| out.write_all(b"\n")).and_then(|()| out.flush());
     if let Err(e) = result {
-        if e.kind() == std::io::ErrorKind::BrokenPipe {
-            std::process::exit(0);
+        if PRINTING_ONLY.load(std::sync::atomic::Ordering::Relaxed) {
+            exit_for_stdout(&e);
         }
-        eprintln!("error: cannot write to standard output: {e}");
-        std::process::exit(1);
+        let _ = STDOUT_FAILED.set(e);
     }
+}
+
+/// [`outln!`] of a block of text that ends in its own newline.
+pub fn write_stdout_block(text: &str) {
+    write_stdout(format_args!("{}", text.strip_suffix('\n').unwrap_or(text)));
 }
 
 pub fn create_dir(path: &Path) -> Result<(), String> {

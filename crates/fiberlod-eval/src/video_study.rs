@@ -149,7 +149,7 @@ pub fn run(spec: &VideoSpec) -> Result<VideoReport, String> {
     }
     RenderSpec::check_size(spec.size, scene.render.ssaa).map_err(|e| format!("--{e}"))?;
     let out = &spec.output;
-    check_output(out)?;
+    fiberlod::fs::check_replaceable(out).map_err(|e| e.to_string())?;
     let texture = SceneTexture::load(&spec.scene_path, &scene)?;
     let gpu = Gpu::new().map_err(|e| e.to_string())?;
     crate::outln!("GPU: {gpu}");
@@ -165,7 +165,7 @@ pub fn run(spec: &VideoSpec) -> Result<VideoReport, String> {
     let renderer = MeshRenderer::new(&gpu).map_err(|e| e.to_string())?;
     let reference = MeshRenderer::reference(&gpu).map_err(|e| e.to_string())?;
 
-    let staging = Staging::new(out)?;
+    let staging = Staging(fiberlod::fs::StagedFolder::new(out, "fiberlod video").map_err(|e| e.to_string())?);
     let mut tracks = vec![Track {
         name: "reference".into(),
         label: format!("reference {} spp", spec.spp),
@@ -344,91 +344,32 @@ fn grid_columns(tiles: usize) -> u32 {
     }
 }
 
-/// An existing output folder is replaced only if it is empty or an
-/// earlier `fiberlod video` output (it holds `temporal.json`).
-fn check_output(out: &Path) -> Result<(), String> {
-    if !out.exists() {
-        return Ok(());
-    }
-    if !out.is_dir() {
-        return Err(format!("{}: exists and is not a folder", out.display()));
-    }
-    let empty = std::fs::read_dir(out).map_err(|e| format!("{}: {e}", out.display()))?.next().is_none();
-    if !empty && !out.join("temporal.json").is_file() {
-        return Err(format!(
-            "{}: exists and is not an earlier `fiberlod video` output (no temporal.json); choose another -o",
-            out.display()
-        ));
-    }
-    Ok(())
-}
-
-/// A staging folder beside the output, renamed into its place on
-/// [`Staging::commit`] and removed if dropped before.
-struct Staging {
-    dir: PathBuf,
-    out: PathBuf,
-    committed: bool,
-}
+/// The output folder, staged beside its target
+/// ([`fiberlod::fs::StagedFolder`]), with the PNG writer and the
+/// `String` errors of this module.
+struct Staging(fiberlod::fs::StagedFolder);
 
 impl Staging {
-    fn new(out: &Path) -> Result<Staging, String> {
-        let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "video".into());
-        let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        std::fs::create_dir_all(parent).map_err(|e| format!("{}: cannot create it: {e}", parent.display()))?;
-        let dir = parent.join(format!(".{name}.partial-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-        Ok(Staging { dir, out: out.to_path_buf(), committed: false })
-    }
-
     fn path(&self) -> &Path {
-        &self.dir
+        self.0.path()
     }
 
     fn mkdir(&self, rel: &Path) -> Result<(), String> {
-        let p = self.dir.join(rel);
-        std::fs::create_dir_all(&p).map_err(|e| format!("{}: {e}", p.display()))
+        self.0.mkdir(rel).map_err(|e| e.to_string())
     }
 
     fn write(&self, rel: &str, bytes: &[u8]) -> Result<(), String> {
-        let p = self.dir.join(rel);
-        std::fs::write(&p, bytes).map_err(|e| format!("{}: {e}", p.display()))
+        self.0.write(Path::new(rel), bytes).map_err(|e| e.to_string())
     }
 
     fn write_png(&self, rel: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), String> {
-        let p = self.dir.join(rel);
+        let p = self.0.path().join(rel);
         let bytes = fiberlod::image::encode_rgb8_png(&p, w, h, rgb).map_err(|e| e.to_string())?;
-        std::fs::write(&p, bytes).map_err(|e| format!("{}: {e}", p.display()))
+        self.0.write(rel, &bytes).map_err(|e| e.to_string())
     }
 
-    /// Moves an earlier output aside, renames the staging folder into its
-    /// place, then removes the earlier one.
-    fn commit(mut self) -> Result<(), String> {
-        let old = self.dir.with_extension("old");
-        let had = self.out.exists();
-        if had {
-            std::fs::rename(&self.out, &old).map_err(|e| format!("{}: cannot replace it: {e}", self.out.display()))?;
-        }
-        if let Err(e) = std::fs::rename(&self.dir, &self.out) {
-            if had {
-                let _ = std::fs::rename(&old, &self.out);
-            }
-            return Err(format!("{}: {e}", self.out.display()));
-        }
-        self.committed = true;
-        if had {
-            let _ = std::fs::remove_dir_all(&old);
-        }
-        Ok(())
-    }
-}
-
-impl Drop for Staging {
-    fn drop(&mut self) {
-        if !self.committed {
-            let _ = std::fs::remove_dir_all(&self.dir);
-        }
+    fn commit(self) -> Result<(), String> {
+        self.0.commit().map_err(|e| e.to_string())
     }
 }
 

@@ -164,7 +164,8 @@ fn gltf_buffers(doc: &gltf::Document, blob: Option<Vec<u8>>, base: &Path) -> Res
             gltf::buffer::Source::Bin => blob.take().ok_or(format!("{at}: the file has no binary chunk"))?,
             gltf::buffer::Source::Uri(uri) => {
                 if let Some(rest) = uri.strip_prefix("data:") {
-                    let (_, data) = rest.split_once(";base64,").ok_or(format!("{at}: a data URI that is not base64"))?;
+                    let (_, data) =
+                        rest.split_once(";base64,").ok_or(format!("{at}: a data URI that is not base64"))?;
                     base64_decode(data).map_err(|e| format!("{at}: {e}"))?
                 } else if uri.contains("://") {
                     return Err(format!("{at}: uri '{uri}': only files beside the glTF and data URIs are read"));
@@ -643,7 +644,8 @@ mod tests {
                 (0..4).map(move |i| if i <= c.len() { A[(v >> (18 - 6 * i) & 63) as usize] as char } else { '=' })
             })
             .collect();
-        let data = json.replace(r#""uri":"devbuf.bin""#, &format!(r#""uri":"data:application/octet-stream;base64,{b64}""#));
+        let data =
+            json.replace(r#""uri":"devbuf.bin""#, &format!(r#""uri":"data:application/octet-stream;base64,{b64}""#));
         std::fs::write(&p, &data).unwrap();
         assert_eq!(load(&p).unwrap(), good, "a data URI reads as the file does");
         std::fs::write(&p, &json).unwrap();

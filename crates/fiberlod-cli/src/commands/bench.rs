@@ -32,6 +32,7 @@ pub struct BenchArgs {
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {
+    fiberlod_eval::output::printing_only(a.json.is_none());
     fiberlod_eval::bench::run(fiberlod_eval::bench::BenchArgs {
         scene: a.scene,
         size: a.size,

@@ -28,6 +28,7 @@ pub struct CheckLobesArgs {
 }
 
 pub fn run(a: CheckLobesArgs) -> Result<()> {
+    fiberlod_eval::output::printing_only(a.json.is_none());
     if let Some(path) = &a.json {
         prepare_output(path)?;
     }

@@ -26,6 +26,7 @@ pub struct DiffArgs {
 /// given over the whole image and over the lit pixels (what `eval` reports
 /// for the mesh scenes, whose cloth covers only part of the frame).
 pub fn run(a: DiffArgs) -> Result<()> {
+    fiberlod_eval::output::printing_only(a.map.is_none());
     if let Some(map) = &a.map {
         prepare_output(map)?;
     }

@@ -37,7 +37,8 @@ pub struct ExportArgs {
     /// A tangent map (.png/.exr, builtin:knit|plain|twill|satin), a bake (.flbake) or a scene file (.toml/.json).
     #[arg(value_name = "MAP_OR_BAKE")]
     pub input: String,
-    /// The folder to write (created; an earlier export there is replaced, any other non-empty folder refused).
+    /// The folder to write (created; an earlier output of fiberlod there is replaced while every file in it is
+    /// one fiberlod wrote, listed unchanged in its fiberlod-files.txt; any other non-empty folder is refused).
     #[arg(short, long, value_name = "DIR", required_unless_present = "web")]
     pub output: Option<PathBuf>,
     /// Also write the standalone WebGPU page into DIR, with this export in DIR/export and the demo scenes in
@@ -86,6 +87,22 @@ fn extension(s: &str) -> String {
 }
 
 pub fn run(a: ExportArgs) -> Result<()> {
+    // The output folders are checked before any work: each may be replaced
+    // only if every file in it is fiberlod's, and they must not nest.
+    for dir in a.output.iter().chain(&a.web) {
+        fiberlod::fs::check_replaceable(dir)?;
+    }
+    if let (Some(o), Some(w)) = (&a.output, &a.web) {
+        let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+        let (o, w) = (abs(o), abs(w));
+        if o.starts_with(&w) || w.starts_with(&o) {
+            bail!(
+                "-o {} and --web {}: one folder lies inside the other; give two separate folders",
+                o.display(),
+                w.display()
+            );
+        }
+    }
     let ext = extension(&a.input);
     let scene = match ext.as_str() {
         "toml" | "json" => Some(SceneFile::load(Path::new(&a.input)).msg()?),

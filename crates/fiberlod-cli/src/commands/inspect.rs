@@ -14,6 +14,7 @@ pub struct InspectArgs {
 }
 
 pub fn run(a: InspectArgs) -> Result<()> {
+    fiberlod_eval::output::printing_only(true);
     let ext = a.file.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     match ext.as_str() {
         "flbake" => inspect_bake(&a.file),

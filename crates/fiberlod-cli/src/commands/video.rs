@@ -86,7 +86,7 @@ pub fn run(a: VideoArgs) -> Result<()> {
         command: std::env::args().collect::<Vec<_>>().join(" "),
     };
     let report = video_study::run(&spec).map_err(anyhow::Error::msg)?;
-    print!("{}", video_study::markdown(&report));
+    fiberlod_eval::output::write_stdout_block(&video_study::markdown(&report));
     fiberlod_eval::outln!(
         "wrote {} (videos: {}, side by side: {})",
         a.output.display(),

@@ -83,7 +83,7 @@ impl FolderLock {
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
                     let holder = fiberlod::fs::read_text(&path, 64).ok().and_then(|s| s.trim().parse::<u32>().ok());
                     match holder {
-                        Some(pid) if process_alive(pid) => {
+                        Some(pid) if fiberlod::fs::process_alive(pid) => {
                             return Err(format!(
                                 "{}: another fiberlod eval (pid {pid}) is writing into this folder; wait for it to \
 finish, or remove {} if that process is gone",
@@ -106,13 +106,6 @@ impl Drop for FolderLock {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.path);
     }
-}
-
-/// Whether process `pid` runs, where the system says (`/proc`); elsewhere
-/// every holder counts as running, and the message says how to clear it.
-fn process_alive(pid: u32) -> bool {
-    let proc = Path::new("/proc");
-    !proc.is_dir() || proc.join(pid.to_string()).exists()
 }
 
 pub(super) fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Option<T> {

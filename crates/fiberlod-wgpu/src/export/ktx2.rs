@@ -3,9 +3,12 @@
 //! in the storage format the renderer uploads, and key/value data naming
 //! the layer layout's version ([`LAYOUT_KEY`]).
 //!
-//! [`write`] writes the container; [`read`] parses one with the `ktx2`
-//! crate (an implementation independent of [`write`]) and refuses a file
-//! whose layout version this fiberlod does not read.
+//! [`write`] writes the container; [`read`] parses one, trusting nothing
+//! in its header (every size checked in `u64` against the file, no
+//! overlapping regions), and [`layout_of`] refuses a file whose layout
+//! version this fiberlod does not read. The tests read what [`write`]
+//! writes with the `ktx2` crate, an independent implementation, and feed
+//! [`read`] thousands of seeded mutations of a valid file.
 //!
 //! What it cannot do: supercompression (Basis, Zstandard) or block
 //! compression; the statistics are linear data that a block codec would
@@ -101,8 +104,10 @@ pub struct Texture {
 impl Texture {
     /// The bytes level `i` must have.
     pub fn level_len(&self, i: usize) -> usize {
-        let (w, h) = ((self.width >> i).max(1), (self.height >> i).max(1));
-        (w * h * self.layers * self.format.texel_bytes()) as usize
+        let side = |s: u32| u64::from(s.checked_shr(i as u32).unwrap_or(0).max(1));
+        let (w, h) = (side(self.width), side(self.height));
+        let n = w * h * u64::from(self.layers) * u64::from(self.format.texel_bytes());
+        usize::try_from(n).unwrap_or(usize::MAX)
     }
 
     /// The value of key `key`, if present.
@@ -234,38 +239,149 @@ pub fn write(t: &Texture, writer: &str) -> Vec<u8> {
     out
 }
 
+/// A little-endian reader over a KTX2 file's bytes, every read bounded.
+struct Fields<'a>(&'a [u8]);
+
+impl Fields<'_> {
+    fn u32(&self, at: usize) -> u32 {
+        u32::from_le_bytes(self.0[at..at + 4].try_into().unwrap())
+    }
+    fn u64(&self, at: usize) -> u64 {
+        u64::from_le_bytes(self.0[at..at + 8].try_into().unwrap())
+    }
+}
+
+/// The largest level 0 side [`read`] accepts (WebGPU's and Vulkan's
+/// common maximum 2D size is 8192; 65536 leaves room).
+pub const MAX_SIDE: u32 = 1 << 16;
+
+/// The most array layers [`read`] accepts (Vulkan's guaranteed
+/// `maxImageArrayLayers`; fiberlod's layouts have at most a few hundred).
+pub const MAX_LAYERS: u32 = 2048;
+
 /// Parses a KTX2 file of a format fiberlod stores. Errors say what is
 /// wrong; the caller adds the file's name.
+///
+/// Nothing in the header is trusted: every size is computed in `u64` and
+/// checked against the file's length before anything is allocated, each
+/// level must hold exactly the bytes its size needs, at an offset aligned
+/// as the specification requires (§3.9.7), and no two of the header, the
+/// level index, the data format descriptor, the key/value data, the
+/// supercompression data and the levels may overlap. Key/value entries are
+/// read within their block. (The tests check [`write`] against the `ktx2`
+/// crate, an independent reader.)
 pub fn read(bytes: &[u8]) -> Result<Texture, String> {
-    let r = ::ktx2::Reader::new(bytes).map_err(|e| format!("not a valid KTX2 file ({e:?})"))?;
-    let h = r.header();
-    let vk = h.format.map(|f| f.value()).unwrap_or(0);
+    let len = bytes.len() as u64;
+    if bytes.len() < 80 || bytes[..12] != IDENTIFIER {
+        return Err("not a KTX2 file (it does not start with the KTX 2.0 identifier and an 80-byte header)".into());
+    }
+    let f = Fields(bytes);
+    let vk = f.u32(12);
     let format = TexelFormat::from_vk_format(vk).ok_or_else(|| {
         format!("vkFormat {vk} is not one fiberlod stores (97 rgba16float, 109 rgba32float, 101 rg32uint)")
     })?;
-    if h.supercompression_scheme.is_some() {
-        return Err("supercompressed KTX2 files are not read".into());
+    let (_, channel_bytes, _) = format.shape();
+    let [type_size, width, height, depth, layer_count, faces, level_count, scheme] =
+        [16, 20, 24, 28, 32, 36, 40, 44].map(|at| f.u32(at));
+    if type_size != channel_bytes {
+        return Err(format!("typeSize is {type_size}; {} has {channel_bytes}-byte channels", format.name()));
     }
-    if h.pixel_depth > 1 || h.face_count != 1 {
-        return Err(format!("a {}-deep, {}-face texture is not a 2D array", h.pixel_depth, h.face_count));
+    if scheme != 0 {
+        return Err(format!("supercompressed KTX2 files (scheme {scheme}) are not read"));
     }
-    let key_values: Vec<(String, Vec<u8>)> =
-        r.key_value_data().filter(|(k, _)| *k != "KTXwriter").map(|(k, v)| (k.to_string(), v.to_vec())).collect();
-    let mut t = Texture {
-        format,
-        width: h.pixel_width,
-        height: h.pixel_height.max(1),
-        layers: h.layer_count.max(1),
-        levels: r.levels().map(|l| l.data.to_vec()).collect(),
-        key_values,
+    if depth > 1 || faces != 1 {
+        return Err(format!("a {depth}-deep, {faces}-face texture is not a 2D array"));
+    }
+    if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
+        return Err(format!("a {width}×{height} texture: each side must be 1 to {MAX_SIDE}"));
+    }
+    let layers = layer_count.max(1);
+    if layers > MAX_LAYERS {
+        return Err(format!("layerCount is {layer_count}; fiberlod reads at most {MAX_LAYERS} layers"));
+    }
+    let full_chain = 32 - width.max(height).leading_zeros();
+    if level_count == 0 || level_count > full_chain {
+        return Err(format!("levelCount is {level_count}; a {width}×{height} texture has 1 to {full_chain} levels"));
+    }
+    let levels = level_count as usize;
+    let index_end = 80 + 24 * levels as u64;
+    if index_end > len {
+        return Err(format!("the level index of {levels} levels runs past the file's end ({len} bytes)"));
+    }
+    // Every region: (start, length, what).
+    let mut regions: Vec<(u64, u64, String)> = vec![(0, index_end, "the header and level index".into())];
+    let region = |name: &str, offset: u64, length: u64| -> Result<(u64, u64, String), String> {
+        match offset.checked_add(length) {
+            Some(end) if end <= len => Ok((offset, length, name.to_string())),
+            _ => Err(format!("{name} (bytes {offset} + {length}) runs past the file's end ({len} bytes)")),
+        }
     };
-    for i in 0..t.levels.len() {
-        if t.levels[i].len() != t.level_len(i) {
-            return Err(format!("level {i} holds {} bytes; its size needs {}", t.levels[i].len(), t.level_len(i)));
+    let [dfd_at, dfd_len, kvd_at, kvd_len] = [48, 52, 56, 60].map(|at| u64::from(f.u32(at)));
+    let (sgd_at, sgd_len) = (f.u64(64), f.u64(72));
+    if dfd_len < 4 {
+        return Err(format!("the data format descriptor has {dfd_len} bytes; it needs at least 4"));
+    }
+    regions.push(region("the data format descriptor", dfd_at, dfd_len)?);
+    if u64::from(f.u32(dfd_at as usize)) != dfd_len {
+        return Err(format!("the data format descriptor's dfdTotalSize is not its dfdByteLength ({dfd_len})"));
+    }
+    if kvd_len > 0 {
+        regions.push(region("the key/value data", kvd_at, kvd_len)?);
+    }
+    if sgd_len > 0 {
+        return Err(format!("{sgd_len} bytes of supercompression global data in a file that is not supercompressed"));
+    }
+    let _ = sgd_at;
+    let texel = u64::from(format.texel_bytes());
+    let align = if texel % 4 == 0 { texel } else { texel * 4 };
+    let mut spans = Vec::with_capacity(levels);
+    for i in 0..levels {
+        let at = 80 + 24 * i;
+        let (offset, length, uncompressed) = (f.u64(at), f.u64(at + 8), f.u64(at + 16));
+        let (w, h) = (u64::from((width >> i).max(1)), u64::from((height >> i).max(1)));
+        // At most 2^16 · 2^16 · 2^11 · 16 = 2^47: no overflow.
+        let need = w * h * u64::from(layers) * texel;
+        if length != need || uncompressed != need {
+            return Err(format!(
+                "level {i} holds {length} bytes ({uncompressed} uncompressed); {w}×{h} × {layers} layers of {} needs {need}",
+                format.name()
+            ));
+        }
+        if offset % align != 0 {
+            return Err(format!("level {i}'s offset {offset} is not a multiple of {align}"));
+        }
+        regions.push(region(&format!("level {i}"), offset, length)?);
+        spans.push((offset as usize, length as usize));
+    }
+    regions.sort();
+    for w in regions.windows(2) {
+        let ((a, al, an), (b, _, bn)) = (&w[0], &w[1]);
+        if a + al > *b {
+            return Err(format!("{an} (bytes {a}..{}) overlaps {bn} (from byte {b})", a + al));
         }
     }
-    t.levels.shrink_to_fit();
-    Ok(t)
+    let mut key_values = Vec::new();
+    let (mut at, kvd_end) = (kvd_at as usize, (kvd_at + kvd_len) as usize);
+    while at < kvd_end {
+        if at + 4 > kvd_end {
+            return Err(format!("the key/value data ends inside an entry's length (byte {at})"));
+        }
+        let n = f.u32(at) as usize;
+        let entry = bytes.get(at + 4..at + 4 + n).filter(|_| at + 4 + n <= kvd_end).ok_or_else(|| {
+            format!("a key/value entry of {n} bytes at byte {at} runs past the key/value data's end ({kvd_end})")
+        })?;
+        let nul = entry
+            .iter()
+            .position(|&b| b == 0)
+            .ok_or(format!("the key/value entry at byte {at} has no NUL after its key"))?;
+        let key = std::str::from_utf8(&entry[..nul]).map_err(|_| format!("the key at byte {} is not UTF-8", at + 4))?;
+        if key != "KTXwriter" {
+            key_values.push((key.to_string(), entry[nul + 1..].to_vec()));
+        }
+        at += 4 + n.div_ceil(4) * 4;
+    }
+    let levels = spans.iter().map(|&(o, n)| bytes[o..o + n].to_vec()).collect();
+    Ok(Texture { format, width, height, layers, levels, key_values })
 }
 
 /// The layout description in `t`'s [`LAYOUT_KEY`], refusing a missing key,
@@ -349,6 +465,144 @@ mod tests {
         assert_eq!(sample(TexelFormat::Rg32Uint, 1).float_level(0), None);
     }
 
+    /// Headers that lie are refused before anything is allocated: sizes
+    /// whose product wrapped in `u32` (536870920 × 8 pixels, 2²⁹ layers, in
+    /// a file of a few kB: both used to be accepted), a level at offset 0
+    /// (it would read texels out of the header), levels that overlap, a
+    /// misaligned level, a level count larger than the chain, key/value
+    /// entries past their block.
+    #[test]
+    fn lying_headers_are_refused() {
+        let good = write(&sample(TexelFormat::Rgba16Float, 5), "w");
+        assert!(read(&good).is_ok());
+        let set32 = |at: usize, v: u32| {
+            let mut b = good.clone();
+            b[at..at + 4].copy_from_slice(&v.to_le_bytes());
+            b
+        };
+        let set64 = |b: &mut Vec<u8>, at: usize, v: u64| b[at..at + 8].copy_from_slice(&v.to_le_bytes());
+        let cases: Vec<(Vec<u8>, &str)> = vec![
+            (set32(20, 536870920), "each side must be 1 to 65536"),
+            (set32(32, 1 << 29), "layerCount is 536870912"),
+            (set32(32, 0xFFFF_FFFF), "layerCount is 4294967295"),
+            (set32(32, 6), "level 0 holds 2560 bytes (2560 uncompressed); 8×8 × 6 layers of rgba16float needs 3072"),
+            (set32(40, 0), "levelCount is 0"),
+            (set32(40, 5), "levelCount is 5; a 8×8 texture has 1 to 4 levels"),
+            (set32(40, 0x0FFF_FFFF), "levelCount is 268435455"),
+            (set32(16, 4), "typeSize is 4"),
+            (set32(44, 2), "supercompressed"),
+            (set32(28, 2), "2-deep"),
+            (set32(36, 6), "6-face"),
+            (set32(52, 0), "descriptor has 0 bytes"),
+            (set32(48, 0xFFFF_FFF0), "the data format descriptor (bytes 4294967280 + "),
+            (set32(60, 0xFFFF), "the key/value data (bytes"),
+            (good[..good.len() - 1].to_vec(), "runs past the file's end"),
+            (good[..79].to_vec(), "not a KTX2 file"),
+        ];
+        let mut cases = cases;
+        let mut zero = good.clone();
+        set64(&mut zero, 80, 0);
+        cases.push((zero, "overlaps"));
+        let mut same = good.clone();
+        let l1 = u64::from_le_bytes(good[104..112].try_into().unwrap());
+        set64(&mut same, 80, l1);
+        cases.push((same, "overlaps level"));
+        let mut odd = good.clone();
+        let l0 = u64::from_le_bytes(good[80..88].try_into().unwrap());
+        set64(&mut odd, 80, l0 + 4);
+        cases.push((odd, "is not a multiple of 8"));
+        let mut sgd = good.clone();
+        set64(&mut sgd, 72, 8);
+        cases.push((sgd, "supercompression global data"));
+        // A key/value entry whose length runs past the block.
+        let kvd_at = u32::from_le_bytes(good[56..60].try_into().unwrap()) as usize;
+        let mut kv = good.clone();
+        kv[kvd_at..kvd_at + 4].copy_from_slice(&0xFFFF_FF00u32.to_le_bytes());
+        cases.push((kv, "runs past the key/value data's end"));
+        for (i, (bytes, want)) in cases.iter().enumerate() {
+            let e = read(bytes).err().unwrap_or_else(|| panic!("case {i} ({want}) was accepted"));
+            assert!(e.contains(want), "case {i}: expected {want:?} in: {e}");
+        }
+    }
+
+    /// Seeded mutation fuzzing of [`read`]: 3000 damaged copies of a valid
+    /// file (bits flipped; header fields, level offsets and lengths set to
+    /// edge values; cut; extended; chunks moved). None may panic or
+    /// allocate past the file; every texture accepted has levels of the
+    /// sizes its header implies, decodes, and reads its layout key without
+    /// panicking.
+    #[test]
+    fn mutated_ktx2_files_never_panic() {
+        use fiberlod::rng::SplitMix64;
+        let mut rng = SplitMix64::new(0x4B54_5832);
+        let goods: Vec<Vec<u8>> =
+            [(TexelFormat::Rgba16Float, 5), (TexelFormat::Rgba32Float, 1), (TexelFormat::Rg32Uint, 1)]
+                .into_iter()
+                .map(|(f, l)| write(&sample(f, l), "fiberlod fuzz"))
+                .collect();
+        let edge = [0u64, 1, 2, 3, 4, 7, 8, 80, 0xFF, 1 << 16, 1 << 29, 536870920, 0x7FFF_FFFF, 0xFFFF_FFFF, u64::MAX];
+        let (mut accepted, mut refused) = (0, 0);
+        for case in 0..3000 {
+            let good = &goods[case % goods.len()];
+            let mut bytes = good.clone();
+            let at = |rng: &mut SplitMix64, n: usize| (rng.next_u64() % n.max(1) as u64) as usize;
+            match (case / goods.len()) % 6 {
+                0 => {
+                    for _ in 0..1 + rng.next_u64() % 4 {
+                        let i = at(&mut rng, bytes.len());
+                        bytes[i] ^= 1 << (rng.next_u64() % 8);
+                    }
+                }
+                1 => {
+                    // A header u32 field.
+                    let field = 12 + 4 * at(&mut rng, 13);
+                    let v = edge[at(&mut rng, edge.len())] as u32;
+                    bytes[field..field + 4].copy_from_slice(&v.to_le_bytes());
+                }
+                2 => {
+                    // A u64 of the supercompression index or the level index.
+                    let n = (bytes.len().min(80 + 24 * 4) - 64) / 8;
+                    let field = 64 + 8 * at(&mut rng, n);
+                    let v = edge[at(&mut rng, edge.len())];
+                    bytes[field..field + 8].copy_from_slice(&v.to_le_bytes());
+                }
+                3 => bytes.truncate(at(&mut rng, bytes.len())),
+                4 => bytes.extend((0..1 + rng.next_u64() % 64).map(|_| rng.next_u64() as u8)),
+                _ => {
+                    let (i, j) = (at(&mut rng, bytes.len() - 32), at(&mut rng, bytes.len() - 32));
+                    let chunk: Vec<u8> = bytes[i..i + 32].to_vec();
+                    bytes[j..j + 32].copy_from_slice(&chunk);
+                }
+            }
+            match std::panic::catch_unwind(|| read(&bytes)) {
+                Err(_) => panic!("case {case}: read panicked"),
+                Ok(Err(e)) => {
+                    assert!(!e.is_empty());
+                    refused += 1;
+                }
+                Ok(Ok(t)) => {
+                    accepted += 1;
+                    let total: usize = t.levels.iter().map(Vec::len).sum();
+                    assert!(
+                        total <= bytes.len(),
+                        "case {case}: {total} bytes of levels from a {}-byte file",
+                        bytes.len()
+                    );
+                    for i in 0..t.levels.len() {
+                        assert_eq!(t.levels[i].len(), t.level_len(i), "case {case}: level {i}");
+                        if t.format.is_float() {
+                            assert!(t.float_level(i).is_some(), "case {case}: level {i} decodes");
+                        }
+                    }
+                    let _ = layout_of(&t);
+                }
+            }
+        }
+        // Both outcomes are reached, so the test sees the reader's checks
+        // and its accepted path (bit flips in texels are accepted).
+        assert!(accepted > 100 && refused > 1000, "accepted {accepted}, refused {refused}");
+    }
+
     /// A file of another layout version, or none, is refused by name.
     #[test]
     fn unknown_layout_versions_are_refused() {
@@ -360,7 +614,7 @@ mod tests {
         t.key_values.clear();
         assert!(layout_of(&read(&write(&t, "w")).unwrap()).unwrap_err().contains("not a fiberlod export"));
         let bytes = write(&sample(TexelFormat::Rgba16Float, 2), "w");
-        assert!(read(&bytes[..100]).unwrap_err().contains("not a valid KTX2"));
+        assert!(read(&bytes[..100]).unwrap_err().contains("runs past the file's end"));
         let mut other = bytes.clone();
         other[12..16].copy_from_slice(&37u32.to_le_bytes()); // VK_FORMAT_R8G8B8A8_UNORM
         assert!(read(&other).unwrap_err().contains("vkFormat 37"));

@@ -46,6 +46,9 @@ pub enum ExportError {
         /// What went wrong.
         msg: String,
     },
+    /// An output folder could not be written, or may not be replaced.
+    #[error(transparent)]
+    Folder(#[from] fiberlod::Error),
     /// A file could not be written or read.
     #[error("{}: {msg}", path.display())]
     File {
@@ -326,60 +329,34 @@ impl Export {
     }
 
     /// Writes the export into folder `dir`, whole or not at all: the files
-    /// go to a sibling folder first, which then takes `dir`'s place. A
-    /// `dir` that exists must be empty or an earlier export (it has a
-    /// `manifest.json`); anything else is refused, not overwritten.
+    /// go to a sibling folder first, which then takes `dir`'s place, with
+    /// `fiberlod-files.txt` listing them. A `dir` that exists must be
+    /// empty or hold only the files of an earlier output, unchanged;
+    /// anything else is refused untouched, naming one foreign file.
     pub fn write(&self, dir: &Path) -> Result<(), ExportError> {
-        write_folder(&self.files, dir, "manifest.json")
+        write_folder(&self.files, dir, "fiberlod export")
     }
 
     /// Writes the WebGPU page ([`web`]) into `dir` with this export in
-    /// `dir/export/`, whole or not at all, as [`Export::write`] does (an
-    /// earlier page folder has `export/manifest.json`).
+    /// `dir/export/`, whole or not at all, as [`Export::write`] does.
     pub fn write_web(&self, dir: &Path) -> Result<(), ExportError> {
         let mut files = web::files()?;
         files.extend(self.files.iter().map(|(p, b)| (format!("export/{p}"), b.clone())));
-        write_folder(&files, dir, "export/manifest.json")
+        write_folder(&files, dir, "fiberlod export --web")
     }
 }
 
-/// Writes `files` into folder `dir`, whole or not at all (see
-/// [`Export::write`]); `marker` is the file an earlier folder of the same
-/// kind has.
-fn write_folder(files: &[(String, Vec<u8>)], dir: &Path, marker: &str) -> Result<(), ExportError> {
-    let err = |path: &Path, e: std::io::Error| ExportError::File { path: path.to_path_buf(), msg: e.to_string() };
-    if dir.exists() {
-        if !dir.is_dir() {
-            return Err(ExportError::File { path: dir.into(), msg: "exists and is not a folder".into() });
-        }
-        let empty = std::fs::read_dir(dir).map_err(|e| err(dir, e))?.next().is_none();
-        if !empty && !dir.join(marker).exists() {
-            return Err(ExportError::File {
-                path: dir.into(),
-                msg: format!("holds files and is not an earlier fiberlod export (no {marker}): choose another folder"),
-            });
-        }
+/// Writes `files` into folder `dir`, whole or not at all, through a
+/// [`StagedFolder`](fiberlod::fs::StagedFolder): an existing `dir` is
+/// replaced only when every file in it is one that fiberlod wrote there
+/// (listed unchanged in its `fiberlod-files.txt`); the current folder and
+/// those above it are refused.
+fn write_folder(files: &[(String, Vec<u8>)], dir: &Path, what: &str) -> Result<(), ExportError> {
+    let staged = fiberlod::fs::StagedFolder::new(dir, what)?;
+    for (rel, bytes) in files {
+        staged.write(Path::new(rel), bytes)?;
     }
-    let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "export".into());
-    let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(|e| err(parent, e))?;
-    let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
-    let result = (|| {
-        let _ = std::fs::remove_dir_all(&tmp);
-        for (rel, bytes) in files {
-            let p = tmp.join(rel);
-            std::fs::create_dir_all(p.parent().unwrap()).map_err(|e| err(&p, e))?;
-            std::fs::write(&p, bytes).map_err(|e| err(&p, e))?;
-        }
-        if dir.exists() {
-            std::fs::remove_dir_all(dir).map_err(|e| err(dir, e))?;
-        }
-        std::fs::rename(&tmp, dir).map_err(|e| err(dir, e))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_dir_all(&tmp);
-    }
-    result
+    Ok(staged.commit()?)
 }
 
 /// An exported statistics or base texture read back: its KTX2 contents

@@ -16,6 +16,13 @@
 //! refuses directories, devices and pipes (a symlink to `/dev/zero` would
 //! otherwise be read until memory runs out, a FIFO would hang) and files
 //! larger than the caller's bound.
+//!
+//! Output folders are [`folder`]'s: staged, listed, and replaced only when
+//! every file in them is fiberlod's.
+
+pub mod folder;
+
+pub use folder::{check_replaceable, StagedFolder};
 
 use crate::{Error, Result};
 use std::fs::File;
@@ -41,11 +48,13 @@ enum Target {
     Direct(File),
 }
 
-/// What kind of thing `meta` describes, in words, when it is not a regular
-/// file.
+/// What kind of thing `meta` describes, in words.
 fn kind_of(meta: &std::fs::Metadata) -> &'static str {
     if meta.is_dir() {
         return "a folder";
+    }
+    if meta.is_file() {
+        return "a regular file";
     }
     #[cfg(unix)]
     {
@@ -93,12 +102,13 @@ fn target(path: &Path) -> Result<Target> {
             // Opened without blocking, so that a pipe nobody reads is an
             // error (ENXIO) rather than a wait for ever; then blocking again
             // for the writes.
-            let f = std::fs::OpenOptions::new().write(true).custom_flags(libc::O_NONBLOCK).open(path).map_err(
-                |e| match e.raw_os_error() {
-                    Some(libc::ENXIO) => Error::format(path, "is a pipe that no process is reading"),
-                    _ => Error::io(path, e),
-                },
-            )?;
+            let f =
+                std::fs::OpenOptions::new().write(true).custom_flags(libc::O_NONBLOCK).open(path).map_err(
+                    |e| match e.raw_os_error() {
+                        Some(libc::ENXIO) => Error::format(path, "is a pipe that no process is reading"),
+                        _ => Error::io(path, e),
+                    },
+                )?;
             use std::os::fd::AsRawFd;
             let fd = f.as_raw_fd();
             // SAFETY: `fd` is an open descriptor owned by `f` for the
@@ -214,7 +224,8 @@ impl Batch {
     /// again, so that the batch's outputs exist all together or not at all.
     pub fn commit(mut self) -> Result<()> {
         let staged = std::mem::take(&mut self.staged);
-        let (files, direct): (Vec<Staged>, Vec<Staged>) = staged.into_iter().partition(|s| matches!(s, Staged::File { .. }));
+        let (files, direct): (Vec<Staged>, Vec<Staged>) =
+            staged.into_iter().partition(|s| matches!(s, Staged::File { .. }));
         let pairs: Vec<(PathBuf, PathBuf)> = files
             .into_iter()
             .filter_map(|s| match s {
@@ -293,9 +304,8 @@ pub fn open_regular(path: &Path, max_len: u64) -> Result<(File, u64)> {
 /// [`read_regular`] of a UTF-8 text file; a file that is not UTF-8 is
 /// refused naming the byte where it stops being text.
 pub fn read_text(path: &Path, max_len: u64) -> Result<String> {
-    String::from_utf8(read_regular(path, max_len)?).map_err(|e| {
-        Error::format(path, format!("is not UTF-8 text (byte {} is not)", e.utf8_error().valid_up_to()))
-    })
+    String::from_utf8(read_regular(path, max_len)?)
+        .map_err(|e| Error::format(path, format!("is not UTF-8 text (byte {} is not)", e.utf8_error().valid_up_to())))
 }
 
 /// `n` bytes in words: "4 GiB", "64 MiB", "100 bytes".
@@ -319,6 +329,24 @@ pub fn check_regular(path: &Path, meta: &std::fs::Metadata) -> Result<()> {
         return Err(Error::io(path, e));
     }
     Err(Error::format(path, format!("is {}, not a regular file", kind_of(meta))))
+}
+
+/// Whether process `pid` runs. On Unix a signal-0 `kill` asks the system;
+/// elsewhere every process counts as running, so nothing of another run is
+/// taken for stale.
+pub fn process_alive(pid: u32) -> bool {
+    #[cfg(unix)]
+    {
+        let Ok(pid) = libc::pid_t::try_from(pid) else { return false };
+        // SAFETY: signal 0 sends nothing; it only checks that `pid` exists.
+        let r = unsafe { libc::kill(pid, 0) };
+        r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = pid;
+        true
+    }
 }
 
 /// The largest input file any reader accepts: 4 GiB.
