@@ -181,11 +181,15 @@ fn mib(bytes: u64) -> f64 {
     bytes as f64 / f64::from(1u32 << 20)
 }
 
+/// The most frames `bench` times per method (the median of 10,000 is as
+/// steady as it gets; more only takes longer).
+pub const MAX_FRAMES: usize = 10_000;
+
 /// Times every method on the scene and prints the tables.
 pub fn run(a: BenchArgs) -> Res {
     let scene = SceneFile::load(&a.scene)?;
-    if a.frames == 0 {
-        return Err("--frames must be at least 1".into());
+    if !(1..=MAX_FRAMES).contains(&a.frames) {
+        return Err(format!("--frames {}: time 1 to {MAX_FRAMES} frames per method", a.frames));
     }
     if let Some(dir) = a.json.as_ref().and_then(|p| p.parent()).filter(|d| !d.as_os_str().is_empty()) {
         if !dir.is_dir() {

@@ -32,6 +32,22 @@ pub fn frame(dpdu: Vec3, dpdv: Vec3) -> (Vec3, Vec3, Vec3) {
 }
 
 impl Mesh {
+    /// A sphere holding every vertex: the centre of their bounding box and
+    /// the distance to its farthest corner; `(0, 0)` for no vertices.
+    pub fn bounds(&self) -> (Vec3, f32) {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for v in &self.vertices {
+            lo = lo.min(Vec3::from(v.position));
+            hi = hi.max(Vec3::from(v.position));
+        }
+        if self.vertices.is_empty() {
+            return (Vec3::ZERO, 0.0);
+        }
+        let c = 0.5 * (lo + hi);
+        (c, (hi - c).length())
+    }
+
     /// A grid over `(s, t) ∈ [0,1]²` of `nu × nv` quads: `p(s, t)` gives the
     /// position, and the UV is `(s·u_scale, t·v_scale)`. The frame comes from
     /// central differences of `p`.

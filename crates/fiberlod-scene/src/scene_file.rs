@@ -372,17 +372,7 @@ impl SceneFile {
                 }
             }
         }
-        let (eye, target, up) = match self.camera {
-            Camera::Perspective { eye, target, up, .. } | Camera::Orthographic { eye, target, up, .. } => {
-                (point("camera.eye", eye)?, point("camera.target", target)?, direction("camera.up", up)?)
-            }
-        };
-        if (target - eye).length() < 1e-6 {
-            return Err("camera.eye and camera.target must be distinct points".into());
-        }
-        if up.normalize().cross((target - eye).normalize()).length() < 1e-3 {
-            return Err("camera.up must not be parallel to the view direction".into());
-        }
+        self.camera.validate()?;
         match self.camera {
             Camera::Perspective { fov_deg, .. } if !(fov_deg > 0.5 && fov_deg < 170.0) => {
                 return Err(format!("camera.fov_deg = {fov_deg} is outside (0.5, 170)"))
@@ -481,6 +471,32 @@ impl SceneFile {
 }
 
 impl Camera {
+    /// Refuses a camera that cannot be drawn, naming the field: eye and
+    /// target finite and within ±[`MAX_COORDINATE`] (farther, `f32` cannot
+    /// place the scene's vertices relative to the eye), at least 1e-6
+    /// apart, and an up direction not parallel to the view.
+    pub fn validate(&self) -> Result<(), String> {
+        let (eye, target, up) = self.frame();
+        for (name, p) in [("camera.eye", eye), ("camera.target", target), ("camera.up", up)] {
+            if !p.is_finite() || p.abs().max_element() > MAX_COORDINATE {
+                return Err(format!(
+                    "{name} = {:?} must be three finite numbers within ±{MAX_COORDINATE:e}",
+                    p.to_array()
+                ));
+            }
+        }
+        if up.length() < 1e-6 {
+            return Err(format!("camera.up = {:?} must not be zero", up.to_array()));
+        }
+        if (target - eye).length() < 1e-6 {
+            return Err("camera.eye and camera.target must be distinct points".into());
+        }
+        if up.normalize().cross((target - eye).normalize()).length() < 1e-3 {
+            return Err("camera.up must not be parallel to the view direction".into());
+        }
+        Ok(())
+    }
+
     pub fn frame(&self) -> (Vec3, Vec3, Vec3) {
         match *self {
             Camera::Perspective { eye, target, up, .. } | Camera::Orthographic { eye, target, up, .. } => {
@@ -489,21 +505,41 @@ impl Camera {
         }
     }
 
-    /// The view-projection matrix (wgpu clip space, depth in [0, 1]).
+    /// The view-projection matrix (wgpu clip space, depth in [0, 1]), with
+    /// its near and far planes at 0.01 and 100 times the eye's distance to
+    /// the target.
     pub fn view_proj(&self, aspect: f32) -> glam::Mat4 {
+        self.view_proj_bounded(aspect, None)
+    }
+
+    /// [`Camera::view_proj`], its depth range moved where it cannot show
+    /// the scene whose bounding sphere is `bounds` (centre, radius): the
+    /// default planes follow the distance to the target, which may be
+    /// anything (a target 2.5 µm from the eye gave a far plane at 0.25 mm
+    /// and a blank image). When the far plane falls short of 1 % of the
+    /// scene's farthest distance, or the near plane lies beyond all of it,
+    /// or the scene lies wholly beyond the far plane, the planes are set
+    /// to hold the sphere instead, the near one no nearer than 1e-5 of the
+    /// far one (depth precision). Otherwise, and for every shipped scene,
+    /// the matrix is [`Camera::view_proj`]'s exactly.
+    pub fn view_proj_bounded(&self, aspect: f32, bounds: Option<(Vec3, f32)>) -> glam::Mat4 {
         let (eye, target, up) = self.frame();
         let view = glam::Mat4::look_at_rh(eye, target, up);
+        let d = (target - eye).length();
+        let (mut near, mut far) = (0.01 * d, 100.0 * d);
+        if let Some((centre, radius)) = bounds {
+            let dist = (centre - eye).length();
+            let (closest, farthest) = ((dist - radius).max(0.0), dist + radius);
+            if far < 0.01 * farthest || near > farthest || closest > far {
+                far = farthest * 1.01;
+                near = (closest * 0.99).max(far * 1e-5);
+            }
+        }
         let proj = match *self {
-            Camera::Perspective { fov_deg, .. } => glam::Mat4::perspective_rh(
-                fov_deg.to_radians(),
-                aspect,
-                0.01 * (target - eye).length(),
-                100.0 * (target - eye).length(),
-            ),
+            Camera::Perspective { fov_deg, .. } => glam::Mat4::perspective_rh(fov_deg.to_radians(), aspect, near, far),
             Camera::Orthographic { height, .. } => {
                 let (h, w) = (0.5 * height, 0.5 * height * aspect);
-                let d = (target - eye).length();
-                glam::Mat4::orthographic_rh(-w, w, -h, h, 0.01 * d, 100.0 * d)
+                glam::Mat4::orthographic_rh(-w, w, -h, h, near, far)
             }
         };
         proj * view
@@ -732,5 +768,43 @@ tiles = 16
             }
         }
         assert!(accepted > 100, "{accepted} of 5000 edits accepted");
+    }
+
+    /// The shipped scenes keep the default depth range exactly; a target
+    /// 2.5 µm from the eye (its default far plane at 0.25 mm) gets planes
+    /// that hold the whole mesh, so the image is not blank.
+    #[test]
+    fn depth_planes_hold_the_scene() {
+        for text in [
+            include_str!("../../../scenes/plane-ortho.toml"),
+            include_str!("../../../scenes/plane-persp.toml"),
+            include_str!("../../../scenes/dress.toml"),
+            include_str!("../../../scenes/tablecloth.toml"),
+        ] {
+            let s = SceneFile::parse(text).unwrap();
+            let bounds = s.mesh().unwrap().bounds();
+            assert_eq!(s.camera.view_proj_bounded(1.5, Some(bounds)), s.camera.view_proj(1.5));
+        }
+        let mut s = SceneFile::parse(include_str!("../../../scenes/plane-persp.toml")).unwrap();
+        let (eye, target, _) = s.camera.frame();
+        if let Camera::Perspective { target: t, .. } = &mut s.camera {
+            *t = (eye + (target - eye).normalize() * 2.5e-6).to_array();
+        }
+        s.validate().unwrap();
+        let mesh = s.mesh().unwrap();
+        let m = s.camera.view_proj_bounded(1.5, Some(mesh.bounds()));
+        let depth = |p: [f32; 3]| {
+            let c = m * Vec3::from(p).extend(1.0);
+            c.z / c.w
+        };
+        let in_front: Vec<[f32; 3]> =
+            mesh.vertices.iter().map(|v| v.position).filter(|&p| (m * Vec3::from(p).extend(1.0)).w > 0.0).collect();
+        assert!(!in_front.is_empty());
+        for p in in_front {
+            assert!((0.0..=1.0).contains(&depth(p)), "{p:?} in front of the camera lies between the planes");
+        }
+        let old = s.camera.view_proj(1.5);
+        let c = old * target.extend(1.0);
+        assert!(c.z / c.w > 1.0, "the default far plane cuts the scene away");
     }
 }

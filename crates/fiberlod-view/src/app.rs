@@ -368,7 +368,16 @@ impl App {
         if let (Some(path), Some(r)) = (&self.options.camera_path, self.running.as_mut()) {
             let frames = self.options.frames.unwrap_or(1);
             let cam = path.camera_at(&r.viewer.source.scene, self.frame, frames);
-            r.viewer.orbit.place(&cam);
+            // A camera the scene cannot be drawn from (its up along the
+            // view) is an error, not a blank frame.
+            if let Err(e) = cam.validate() {
+                let frame = self.frame;
+                self.fail(event_loop, format!("--camera-path: frame {frame}: {e}"));
+                return;
+            }
+            if let Some(r) = self.running.as_mut() {
+                r.viewer.orbit.place(&cam);
+            }
         }
     }
 

@@ -243,16 +243,36 @@ impl Path3 {
         if f.camera.is_empty() {
             return Err("no [[camera]] keys".into());
         }
-        let mut keys = Vec::new();
+        let mut keys: Vec<(u32, [f32; 3], [f32; 3])> = Vec::new();
+        let max = fiberlod_scene::scene_file::MAX_COORDINATE;
         for (i, k) in f.camera.into_iter().enumerate() {
-            if !k.eye.iter().chain(&k.target).all(|v| v.is_finite()) {
-                return Err(format!("camera[{i}]: eye and target must be finite"));
+            // Beyond ±1e6 f32 cannot place the scene's vertices relative to
+            // the eye (a path at 1e20 drew a blank image).
+            if !k.eye.iter().chain(&k.target).all(|v| v.is_finite() && v.abs() <= max) {
+                return Err(format!("camera[{i}]: eye and target must be finite and within ±{max:e}"));
             }
             if glam::Vec3::from(k.eye).distance(glam::Vec3::from(k.target)) < 1e-6 {
                 return Err(format!("camera[{i}]: eye and target must be distinct points"));
             }
             if keys.last().is_some_and(|&(f, _, _)| f >= k.frame) {
                 return Err(format!("camera[{i}]: frame {} must come after the previous key's", k.frame));
+            }
+            // Between two keys the eye-to-target vector runs linearly from
+            // u to v: its shortest length, where the eye would meet the
+            // target and nothing could be drawn.
+            if let Some(&(f0, e0, t0)) = keys.last() {
+                let u = glam::Vec3::from(t0) - glam::Vec3::from(e0);
+                let v = glam::Vec3::from(k.target) - glam::Vec3::from(k.eye);
+                let dv = v - u;
+                let s =
+                    if dv.length_squared() > 0.0 { (-u.dot(dv) / dv.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
+                if (u + s * dv).length() < 1e-6 {
+                    let frame = f0 as f32 + s * (k.frame - f0) as f32;
+                    return Err(format!(
+                        "camera[{}] → camera[{i}]: the eye meets the target at frame {frame:.1}, between the keys",
+                        i - 1
+                    ));
+                }
             }
             keys.push((k.frame, k.eye, k.target));
         }
@@ -365,5 +385,25 @@ screenshot = "out.png"
         .unwrap_err();
         assert!(e.contains("camera[1]"), "{e}");
         assert_eq!(Path3::load("dolly").unwrap(), Path3::Builtin(CameraPath::Dolly));
+    }
+
+    /// A path that cannot be drawn is refused, naming the key: coordinates
+    /// beyond ±1e6 (a path at 1e20 wrote a blank EXR, exit 0), and keys
+    /// between which the eye passes through the target (there the camera
+    /// has no direction).
+    #[test]
+    fn camera_keys_that_cannot_be_drawn_are_refused() {
+        let e = Path3::parse("[[camera]]\nframe = 0\neye = [1e20, 0, 1]\ntarget = [0, 0, 0]\n").unwrap_err();
+        assert!(e.contains("camera[0]") && e.contains("within ±1e6"), "{e}");
+        let e = Path3::parse(
+            "[[camera]]\nframe = 0\neye = [0, -1, 1]\ntarget = [0, 1, 1]\n[[camera]]\nframe = 10\neye = [0, 1, 1]\ntarget = [0, -1, 1]\n",
+        )
+        .unwrap_err();
+        assert!(e.contains("camera[0] → camera[1]") && e.contains("frame 5.0"), "{e}");
+        // Passing close by is fine.
+        assert!(Path3::parse(
+            "[[camera]]\nframe = 0\neye = [0, -1, 1]\ntarget = [0, 1, 1]\n[[camera]]\nframe = 10\neye = [0, 1, 1.5]\ntarget = [0, -1, 1]\n",
+        )
+        .is_ok());
     }
 }

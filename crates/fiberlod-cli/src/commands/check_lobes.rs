@@ -41,6 +41,13 @@ pub fn run(a: CheckLobesArgs) -> Result<()> {
     if a.samples < 1024 {
         bail!("--samples {}: use at least 1024 for a meaningful brute force", a.samples);
     }
+    // 2²⁴ is 128 times the default; the sweep's time grows with samples × angles.
+    if a.samples > 1 << 24 {
+        bail!("--samples {}: at most 16777216 (2^24, 128 times the default) per integral", a.samples);
+    }
+    if a.angles > 4096 {
+        bail!("--angles {}: at most 4096 angle triples per (κ, β) pair", a.angles);
+    }
     let spec = lobes::LobeSpec {
         samples: a.samples,
         angles: a.angles,

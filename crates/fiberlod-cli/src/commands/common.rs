@@ -95,6 +95,13 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((num(w)?, num(h)?))
 }
 
+/// The largest LoD a list may name: level 16 is a 1×1 level of a 65536²
+/// map, more than any map fiberlod bakes; each command then holds the list
+/// to its own maps' pyramids.
+pub const LOD_LIMIT: u32 = 16;
+
+/// A list of LoDs, `0-7` or `0,2.5,4`: ranges of whole levels and single
+/// levels, each checked against [`LOD_LIMIT`] before a range is expanded.
 pub fn parse_lods(s: &str) -> Result<Vec<f32>, String> {
     let mut out = Vec::new();
     for part in s.split(',') {
@@ -107,11 +114,17 @@ pub fn parse_lods(s: &str) -> Result<Vec<f32>, String> {
             if a > b {
                 return Err(format!("empty LoD range '{part}'"));
             }
+            if b > LOD_LIMIT {
+                return Err(format!("LoD range '{part}' runs past LoD {LOD_LIMIT}, more levels than any map has"));
+            }
             out.extend((a..=b).map(|l| l as f32));
         } else {
             let l = part.parse::<f32>().map_err(|_| format!("'{part}' is not a LoD"))?;
             if l.is_nan() || l < 0.0 {
                 return Err(format!("LoD {l} is below 0"));
+            }
+            if l > LOD_LIMIT as f32 {
+                return Err(format!("LoD {l} is past LoD {LOD_LIMIT}, more levels than any map has"));
             }
             out.push(l);
         }

@@ -406,7 +406,7 @@ impl MeshRenderer {
             }
         };
         let u = SceneUniforms {
-            view_proj: scene.camera.view_proj(w as f32 / h as f32).to_cols_array_2d(),
+            view_proj: scene.camera.view_proj_bounded(w as f32 / h as f32, Some(mesh.bounds())).to_cols_array_2d(),
             eye,
             params: (&scene.params()).into(),
             lights,

@@ -6,6 +6,7 @@
 
 pub mod file;
 pub mod gpu_layout;
+pub mod memory;
 
 use crate::texture::{TangentMap, Texel};
 use crate::{Error, Result};
@@ -65,11 +66,6 @@ impl Default for BakeOptions {
     }
 }
 
-/// The most memory a bake may take, in bytes, unless the environment
-/// variable `FIBERLOD_BAKE_MEMORY_GIB` says otherwise: 8 GiB, a third of a
-/// 24 GiB machine.
-pub const BAKE_MEMORY_LIMIT: u64 = 8 << 30;
-
 impl BakeOptions {
     /// The bytes a bake of a `size × size` map with these options holds
     /// (MATH.md §4.5): level 0's tangents, coverage and cluster ids (17
@@ -83,16 +79,6 @@ impl BakeOptions {
         let n = u64::from(size) * u64::from(size);
         let dense = n >> (2 * DENSE_FROM);
         n * (16 + 1 + 16) + n / 4 * 16 + dense * per_texel * 4 / 3
-    }
-
-    /// The memory limit of a bake: [`BAKE_MEMORY_LIMIT`], or
-    /// `FIBERLOD_BAKE_MEMORY_GIB` GiB.
-    pub fn memory_limit() -> u64 {
-        std::env::var("FIBERLOD_BAKE_MEMORY_GIB")
-            .ok()
-            .and_then(|v| v.trim().parse::<f64>().ok())
-            .filter(|g| g.is_finite() && *g > 0.0)
-            .map_or(BAKE_MEMORY_LIMIT, |g| (g * (1u64 << 30) as f64) as u64)
     }
 
     /// Refuses options the bake cannot take, naming the field.
@@ -383,14 +369,23 @@ impl DenseTexel {
 }
 
 impl Bake {
-    /// Bakes every pyramid. The map must be a square power of two.
+    /// Bakes every pyramid. The map must be a square power of two, and the
+    /// bake must fit the memory the machine and the process allow
+    /// ([`memory::limits`]): one that does not is refused before anything
+    /// is allocated, saying what it needs and what limits it.
     pub fn new(map: &TangentMap, options: BakeOptions) -> Result<Bake> {
-        Bake::with_memory_limit(map, options, BakeOptions::memory_limit())
+        Bake::with_limits(map, options, &memory::limits())
     }
 
     /// [`Bake::new`] refusing bakes whose [`BakeOptions::memory_estimate`]
-    /// exceeds `limit` bytes.
+    /// exceeds `limit` bytes (and no other limit).
     pub fn with_memory_limit(map: &TangentMap, options: BakeOptions, limit: u64) -> Result<Bake> {
+        let l = memory::Limit { bytes: limit, address_space: false, why: "allowed".into() };
+        Bake::with_limits(map, options, &[l])
+    }
+
+    /// [`Bake::new`] held to `limits`.
+    pub fn with_limits(map: &TangentMap, options: BakeOptions, limits: &[memory::Limit]) -> Result<Bake> {
         options.validate()?;
         let (w, h) = (map.width() as usize, map.height() as usize);
         if w != h || !w.is_power_of_two() {
@@ -399,20 +394,7 @@ impl Bake {
                 format!("{w}×{h} is not a square power of two; the MIP pyramid needs one"),
             ));
         }
-        let need = options.memory_estimate(w as u32);
-        if need > limit {
-            let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
-            return Err(Error::param(
-                "tangent map",
-                format!(
-                    "baking a {w}×{h} map at K = {} needs {:.1} GiB, more than the {:.1} GiB allowed (set \
-FIBERLOD_BAKE_MEMORY_GIB to allow more, or bake a smaller map or fewer clusters)",
-                    options.k,
-                    gib(need),
-                    gib(limit)
-                ),
-            ));
-        }
+        memory::check(&options, w as u32, limits).map_err(|e| Error::param("tangent map", e))?;
         let texels = map.texels();
         let k = options.k;
         let dirs = match options.mode {
@@ -929,7 +911,7 @@ mod tests {
         let map = knit(256);
         let need = o.memory_estimate(256);
         let e = Bake::with_memory_limit(&map, o, need - 1).unwrap_err().to_string();
-        assert!(e.contains("256×256") && e.contains("GiB") && e.contains("FIBERLOD_BAKE_MEMORY_GIB"), "{e}");
+        assert!(e.contains("256×256") && e.contains("needs about 6 MiB") && e.contains("allowed"), "{e}");
         assert!(Bake::with_memory_limit(&map, o, need).is_ok());
     }
 

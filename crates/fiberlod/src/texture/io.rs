@@ -68,6 +68,20 @@ impl TangentMap {
             FileKind::Png => ImageFormat::Png,
             FileKind::Exr => ImageFormat::OpenExr,
         };
+        // The decoded image (8 bytes a texel for 16-bit PNG, 16 for float
+        // EXR) and two texel arrays (16 bytes each) are held at once, with
+        // the file: refused up front when that does not fit, not aborted.
+        let (w, h) = ImageReader::with_format(Cursor::new(&bytes), format)
+            .into_dimensions()
+            .map_err(|e| Error::format(path, format!("cannot decode {format:?}: {e}")))?;
+        let per_texel = match kind {
+            FileKind::Png => 8 + 32,
+            FileKind::Exr => 16 + 32,
+        };
+        let need = bytes.len() as u64 + u64::from(w) * u64::from(h) * per_texel;
+        let what = format!("decoding a {w}×{h} map");
+        crate::bake::memory::check_need(&what, need, &crate::bake::memory::limits())
+            .map_err(|e| Error::format(path, e))?;
         let img = ImageReader::with_format(Cursor::new(bytes), format)
             .decode()
             .map_err(|e| Error::format(path, format!("cannot decode {format:?}: {e}")))?;
