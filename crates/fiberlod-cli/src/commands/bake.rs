@@ -1,7 +1,7 @@
 //! `fiberlod bake`: a tangent map baked into cluster, mean and moment pyramids (a `.flbake` file).
 
 use super::common::OrMsg;
-use super::common::{err_opt, prepare_output, MapSource, K_FLAG};
+use super::common::{err_opt, prepare_output_as, MapSource, K_FLAG};
 use anyhow::Result;
 use clap::Args;
 use fiberlod::bake::{file as bakefile, Bake, BakeOptions, ClusterMode};
@@ -30,7 +30,7 @@ pub struct BakeArgs {
 }
 
 pub fn run(a: BakeArgs) -> Result<()> {
-    prepare_output(&a.output)?;
+    prepare_output_as("-o", &a.output, &["flbake"])?;
     let map = load_map(&a.source.map).msg()?;
     let opts = BakeOptions { k: a.k, mode: a.clusters, covariance: !a.no_covariance, seed: a.seed };
     opts.validate().map_err(err_opt(K_FLAG))?;

@@ -33,6 +33,9 @@ pub struct BenchArgs {
 
 pub fn run(a: BenchArgs) -> Result<()> {
     fiberlod_eval::output::printing_only(a.json.is_none());
+    if let Some(path) = &a.json {
+        super::common::require_extension("--json", path, &["json"])?;
+    }
     fiberlod_eval::bench::run(fiberlod_eval::bench::BenchArgs {
         scene: a.scene,
         size: a.size,

@@ -1,6 +1,6 @@
 //! `fiberlod check-lobes`: the per-cluster integral F(μ, κ) of vmf and vmf-paper against brute-force quadrature.
 
-use super::common::{err_opt, prepare_output, OrMsg};
+use super::common::{err_opt, prepare_output_as, OrMsg};
 use anyhow::{bail, Result};
 use clap::Args;
 use fiberlod::filter;
@@ -30,7 +30,7 @@ pub struct CheckLobesArgs {
 pub fn run(a: CheckLobesArgs) -> Result<()> {
     fiberlod_eval::output::printing_only(a.json.is_none());
     if let Some(path) = &a.json {
-        prepare_output(path)?;
+        prepare_output_as("--json", path, &["json"])?;
     }
     for m in &a.methods {
         filter::by_name(m, Default::default()).map_err(err_opt(&[("method", "--methods")]))?;

@@ -1,7 +1,7 @@
 //! What the commands share: argument parsers, the one-line form of clap's
 //! errors, option names for library errors, and output paths.
 
-use anyhow::anyhow;
+use anyhow::{anyhow, bail};
 use clap::Args;
 use std::path::{Path, PathBuf};
 
@@ -49,6 +49,25 @@ pub fn prepare_output(path: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// [`prepare_output`] of an output that `flag` names, which must end in
+/// one of `extensions` (`bake -o x.png` used to write a bake into a file
+/// named `.png`).
+pub fn prepare_output_as(flag: &str, path: &Path, extensions: &[&str]) -> anyhow::Result<()> {
+    require_extension(flag, path, extensions)?;
+    prepare_output(path)
+}
+
+/// Refuses an output path `flag` names unless it ends in one of
+/// `extensions` (compared without case).
+pub fn require_extension(flag: &str, path: &Path, extensions: &[&str]) -> anyhow::Result<()> {
+    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    if !extensions.contains(&ext.as_str()) {
+        let want: Vec<String> = extensions.iter().map(|e| format!(".{e}")).collect();
+        bail!("{flag} {}: this output is written as {}; name it *{}", path.display(), want.join(" or "), want[0]);
+    }
+    Ok(())
+}
+
 /// `-k` names the cluster count.
 pub const K_FLAG: &[(&str, &str)] = &[("k", "-k")];
 /// The options of `fiberlod pattern`.
@@ -86,6 +105,17 @@ pub fn parse_angles(s: &str) -> Result<(f32, f32), String> {
     Ok((t, p))
 }
 
+/// A square image's side, written as every `--size` is (`256` or
+/// `256x256`); a `WxH` that is not square is refused saying why.
+pub fn parse_square_size(s: &str) -> Result<u32, String> {
+    let (w, h) = parse_size(s)?;
+    if w != h {
+        return Err(format!("{w}x{h}: the plane-ortho sweeps' images are square; give one number or NxN"));
+    }
+    Ok(w)
+}
+
+/// `--size`: `W` (a square) or `WxH`, each 1..=16384.
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s.split_once(['x', 'X']).unwrap_or((s, s));
     let num = |x: &str| match x.trim().parse::<u32>() {

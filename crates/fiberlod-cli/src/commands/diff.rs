@@ -1,6 +1,6 @@
 //! `fiberlod diff`: MSE, relative MSE and mean ꟻLIP of one linear EXR against another.
 
-use super::common::prepare_output;
+use super::common::prepare_output_as;
 use anyhow::{bail, Result};
 use clap::Args;
 use fiberlod::Image;
@@ -28,7 +28,7 @@ pub struct DiffArgs {
 pub fn run(a: DiffArgs) -> Result<()> {
     fiberlod_eval::output::printing_only(a.map.is_none());
     if let Some(map) = &a.map {
-        prepare_output(map)?;
+        prepare_output_as("--map", map, &["png"])?;
     }
     if !metrics::PPD_RANGE.contains(&a.ppd) {
         bail!("--ppd {}: must be within {:?} pixels per degree", a.ppd, metrics::PPD_RANGE);

@@ -1,15 +1,18 @@
 //! `fiberlod inspect`: what a tangent map, a bake file or an exported
 //! texture holds.
 
+use super::common::OrMsg;
 use anyhow::{anyhow, Result};
 use clap::Args;
 use fiberlod::bake::file as bakefile;
 use fiberlod::TangentMap;
+use fiberlod_scene::texture::load_map;
 use std::path::{Path, PathBuf};
 
 #[derive(Args)]
 pub struct InspectArgs {
-    /// A tangent map (.png/.exr), bake file (.flbake) or exported texture (.ktx2, from `fiberlod export`).
+    /// A tangent map (.png/.exr, or builtin:knit|plain|twill|satin), bake file (.flbake) or exported texture
+    /// (.ktx2, from `fiberlod export`).
     pub file: PathBuf,
 }
 
@@ -20,6 +23,10 @@ pub fn run(a: InspectArgs) -> Result<()> {
         "flbake" => inspect_bake(&a.file),
         "png" | "exr" => inspect_map(&a.file),
         "ktx2" => inspect_ktx2(&a.file),
+        // A built-in pattern, `builtin:knit` or `knit`, as every map argument takes it.
+        "" if a.file.to_str().is_some_and(|s| s.parse::<fiberlod::texture::Pattern>().is_ok()) => {
+            inspect_map(&a.file)
+        }
         "" => Err(anyhow!(
             "{}: the file has no extension (expected a tangent map .png/.exr, a bake .flbake or an exported texture .ktx2)",
             a.file.display()
@@ -32,7 +39,10 @@ pub fn run(a: InspectArgs) -> Result<()> {
 }
 
 fn inspect_map(path: &Path) -> Result<()> {
-    let (map, report) = TangentMap::load_with_report(path)?;
+    let (map, report) = match path.extension() {
+        None => (load_map(&path.to_string_lossy()).msg()?, Default::default()),
+        Some(_) => TangentMap::load_with_report(path)?,
+    };
     let n = map.texels().len() as f32;
     let covered: Vec<_> = map.texels().iter().filter(|t| t.c > 0.0).collect();
     let out_of_plane = covered.iter().filter(|t| t.t.z.abs() > 0.2).count() as f32 / covered.len().max(1) as f32;

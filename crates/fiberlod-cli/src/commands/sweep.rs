@@ -1,7 +1,7 @@
 //! The plane-ortho sweep commands: `compare`, `demo` and `ablate` (one sweep, three sets of columns).
 
 use super::common::OrMsg;
-use super::common::{err_opt, parse_lods, SWEEP_FLAGS};
+use super::common::{err_opt, parse_lods, parse_square_size, SWEEP_FLAGS};
 use anyhow::Result;
 use clap::Args;
 use fiberlod::texture::Pattern;
@@ -21,8 +21,8 @@ pub struct SweepArgs {
     /// LoDs, comma-separated; ranges like 0-7 allowed.
     #[arg(long, default_value = "0-7", value_parser = parse_lods)]
     pub lods: std::vec::Vec<f32>,
-    /// Image size in pixels (square).
-    #[arg(long, default_value_t = 256)]
+    /// Image size in pixels (square: N or NxN).
+    #[arg(long, default_value = "256", value_parser = parse_square_size)]
     pub size: u32,
     /// Clusters K for vmf (adaptive) and vmf-paper (fixed).
     #[arg(short, long = "k", default_value_t = 16, allow_negative_numbers = true)]
@@ -55,8 +55,8 @@ pub struct DemoArgs {
     /// Output folder.
     #[arg(short, long, default_value = "fiberlod-out/demo")]
     pub output: PathBuf,
-    /// Image size in pixels (square).
-    #[arg(long, default_value_t = 256)]
+    /// Image size in pixels (square: N or NxN).
+    #[arg(long, default_value = "256", value_parser = parse_square_size)]
     pub size: u32,
 }
 

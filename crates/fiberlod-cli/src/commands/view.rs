@@ -86,6 +86,9 @@ pub fn run(a: ViewArgs) -> Result<()> {
     if !(a.budget_ms.is_finite() && a.budget_ms > 0.0) {
         bail!("--budget-ms {}: give a positive number of milliseconds", a.budget_ms);
     }
+    if let Some(p) = &a.report {
+        super::common::require_extension("--report", p, &["json"])?;
+    }
     if let Some(p) = &a.screenshot {
         fiberlod_view::shot::paths(p).map_err(|e| anyhow!("--screenshot {e}"))?;
     }

@@ -11,14 +11,16 @@ use std::path::Path;
 /// worth a warning.
 pub const QUANTISATION_LENGTH_ERROR: f32 = 0.015;
 
-/// Loads `builtin:<pattern>` or a .png/.exr file. Also returns a warning
+/// Loads `builtin:<pattern>` (or the bare pattern name: a map file always
+/// has an extension) or a .png/.exr file. Also returns a warning
 /// when tangents were renormalised by more than quantisation explains
 /// (`"<source>: renormalised N tangents (largest length error E)"`), for
 /// the caller to show as it shows warnings. An unknown pattern is an
 /// [`Error::Param`] named by the source.
 pub fn load_source(source: &str) -> Result<(TangentMap, Option<String>)> {
-    if let Some(name) = source.strip_prefix("builtin:") {
-        let p: Pattern = name.parse().map_err(|e: Error| Error::param(source, e.to_string()))?;
+    let bare = Path::new(source).extension().is_none() && source.parse::<Pattern>().is_ok();
+    if source.starts_with("builtin:") || bare {
+        let p: Pattern = source.parse().map_err(|e: Error| Error::param(source, e.to_string()))?;
         return Ok((generate(p, &PatternParams::default_for(p))?, None));
     }
     let (map, report) = TangentMap::load_with_report(Path::new(source))?;
@@ -46,6 +48,8 @@ mod tests {
         let want = generate(Pattern::Twill, &PatternParams::default_for(Pattern::Twill)).unwrap();
         assert_eq!((map.width(), map.height(), warning), (want.width(), want.height(), None));
         assert_eq!(map.texels(), want.texels());
+        let (bare, _) = load_source("twill").unwrap();
+        assert_eq!(bare.texels(), want.texels(), "the bare name is the built-in pattern");
         let e = load_source("builtin:tweed").unwrap_err().to_string();
         assert!(e.starts_with("builtin:tweed: ") && e.contains("tweed"), "{e}");
         let e = load_source("/no/such/map.png").unwrap_err().to_string();

@@ -63,10 +63,15 @@ impl fmt::Display for Pattern {
 
 impl FromStr for Pattern {
     type Err = Error;
+    /// `knit` or `builtin:knit` (the spelling map arguments use), any case.
     fn from_str(s: &str) -> Result<Self> {
         let s = s.trim();
-        Pattern::ALL.into_iter().find(|p| p.name().eq_ignore_ascii_case(s)).ok_or_else(|| {
-            Error::param("pattern", format!("unknown pattern '{s}' (expected knit, plain, twill or satin)"))
+        let name = s.strip_prefix("builtin:").unwrap_or(s);
+        Pattern::ALL.into_iter().find(|p| p.name().eq_ignore_ascii_case(name)).ok_or_else(|| {
+            Error::param(
+                "pattern",
+                format!("unknown pattern '{name}' (expected knit, plain, twill or satin, or builtin:knit …)"),
+            )
         })
     }
 }
