@@ -3,7 +3,7 @@
 #   1. the GPU/CPU agreement tests (every shader against its CPU twin), and
 #   2. `fiberlod bench` on the four scenes at 1920x1080,
 # and prints the adapter, every method's ms per frame on every scene, and
-# vmf's ms against its texture-rate floor on this GPU (README, "GPU check").
+# vmf's ms against its texture-rate floor on this GPU (README, "Checking a hardware GPU").
 #
 #   scripts/gpu-check.sh [--size WxH] [--frames N] [--out DIR] [--no-tests] [--profile P]
 #
