@@ -207,7 +207,7 @@ fn every_cited_section_of_design_history_results_and_readme_exists() {
                 Cite::Title(title) if !titles.iter().any(|h| heading_named(h, &title)) => {
                     broken.push(format!("{}: {name} has no section \"{title}\"", path.display()))
                 }
-                Cite::Number(n) if !numbers.iter().any(|h| *h == n) => {
+                Cite::Number(n) if !numbers.contains(&n) => {
                     broken.push(format!("{}: {name} §{n} is not a numbered section of it", path.display()))
                 }
                 _ => {}
