@@ -15,7 +15,8 @@ pub fn load(path: &Path) -> Result<Mesh, String> {
         "gltf" | "glb" => load_gltf(path),
         _ => Err(format!("unknown mesh format '.{ext}' (expected .obj, .gltf or .glb)")),
     }
-    .map_err(|e| format!("{name}: {e}"))?;
+    // The file readers' errors name the file already.
+    .map_err(|e| if e.starts_with(&format!("{name}: ")) { e } else { format!("{name}: {e}") })?;
     raw.into_mesh().map_err(|e| format!("{name}: {e}"))
 }
 

@@ -473,8 +473,11 @@ impl SceneFile {
 impl Camera {
     /// Refuses a camera that cannot be drawn, naming the field: eye and
     /// target finite and within ±[`MAX_COORDINATE`] (farther, `f32` cannot
-    /// place the scene's vertices relative to the eye), at least 1e-6
-    /// apart, and an up direction not parallel to the view.
+    /// place the scene's vertices relative to the eye), apart by at least
+    /// [`Camera::min_separation`] (closer, `f32` rounding turns the view's
+    /// direction by more than a third of a degree: a target 2.5 µm from an
+    /// eye 6 units from the origin turned it by about 11°), and an up
+    /// direction not parallel to the view.
     pub fn validate(&self) -> Result<(), String> {
         let (eye, target, up) = self.frame();
         for (name, p) in [("camera.eye", eye), ("camera.target", target), ("camera.up", up)] {
@@ -488,13 +491,24 @@ impl Camera {
         if up.length() < 1e-6 {
             return Err(format!("camera.up = {:?} must not be zero", up.to_array()));
         }
-        if (target - eye).length() < 1e-6 {
-            return Err("camera.eye and camera.target must be distinct points".into());
+        let (d, min) = ((target - eye).length(), Camera::min_separation(eye, target));
+        if d < min {
+            return Err(format!(
+                "camera.eye and camera.target must be distinct points at least {min:.1e} apart (they are {d:.1e}): \
+closer, f32 cannot give the view's direction"
+            ));
         }
         if up.normalize().cross((target - eye).normalize()).length() < 1e-3 {
             return Err("camera.up must not be parallel to the view direction".into());
         }
         Ok(())
+    }
+
+    /// The least distance between an eye and a target for `f32` to give
+    /// the view's direction within 0.35°: 1e-5 of their largest coordinate,
+    /// and at least 1e-5.
+    pub fn min_separation(eye: Vec3, target: Vec3) -> f32 {
+        1e-5 * eye.abs().max_element().max(target.abs().max_element()).max(1.0)
     }
 
     pub fn frame(&self) -> (Vec3, Vec3, Vec3) {
@@ -771,8 +785,9 @@ tiles = 16
     }
 
     /// The shipped scenes keep the default depth range exactly; a target
-    /// 2.5 µm from the eye (its default far plane at 0.25 mm) gets planes
-    /// that hold the whole mesh, so the image is not blank.
+    /// 1 mm from the eye (its default far plane at 0.1, the plane 6 away)
+    /// gets planes that hold the whole mesh, so the image is not blank; a
+    /// target 2.5 µm from it is refused (f32 cannot give its direction).
     #[test]
     fn depth_planes_hold_the_scene() {
         for text in [
@@ -790,6 +805,11 @@ tiles = 16
         if let Camera::Perspective { target: t, .. } = &mut s.camera {
             *t = (eye + (target - eye).normalize() * 2.5e-6).to_array();
         }
+        let e = s.validate().unwrap_err();
+        assert!(e.contains("at least 6.0e-5 apart"), "{e}");
+        if let Camera::Perspective { target: t, .. } = &mut s.camera {
+            *t = (eye + (target - eye).normalize() * 1e-3).to_array();
+        }
         s.validate().unwrap();
         let mesh = s.mesh().unwrap();
         let m = s.camera.view_proj_bounded(1.5, Some(mesh.bounds()));
@@ -804,7 +824,7 @@ tiles = 16
             assert!((0.0..=1.0).contains(&depth(p)), "{p:?} in front of the camera lies between the planes");
         }
         let old = s.camera.view_proj(1.5);
-        let c = old * target.extend(1.0);
+        let c = old * Vec3::new(0.0, 0.0, 0.0).extend(1.0);
         assert!(c.z / c.w > 1.0, "the default far plane cuts the scene away");
     }
 }

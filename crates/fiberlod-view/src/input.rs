@@ -251,8 +251,10 @@ impl Path3 {
             if !k.eye.iter().chain(&k.target).all(|v| v.is_finite() && v.abs() <= max) {
                 return Err(format!("camera[{i}]: eye and target must be finite and within ±{max:e}"));
             }
-            if glam::Vec3::from(k.eye).distance(glam::Vec3::from(k.target)) < 1e-6 {
-                return Err(format!("camera[{i}]: eye and target must be distinct points"));
+            let (eye, target) = (glam::Vec3::from(k.eye), glam::Vec3::from(k.target));
+            let min = Camera::min_separation(eye, target);
+            if eye.distance(target) < min {
+                return Err(format!("camera[{i}]: eye and target must be distinct points at least {min:.1e} apart"));
             }
             if keys.last().is_some_and(|&(f, _, _)| f >= k.frame) {
                 return Err(format!("camera[{i}]: frame {} must come after the previous key's", k.frame));
@@ -266,7 +268,7 @@ impl Path3 {
                 let dv = v - u;
                 let s =
                     if dv.length_squared() > 0.0 { (-u.dot(dv) / dv.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
-                if (u + s * dv).length() < 1e-6 {
+                if (u + s * dv).length() < min {
                     let frame = f0 as f32 + s * (k.frame - f0) as f32;
                     return Err(format!(
                         "camera[{}] → camera[{i}]: the eye meets the target at frame {frame:.1}, between the keys",

@@ -58,8 +58,12 @@ pub fn prepare_output_as(flag: &str, path: &Path, extensions: &[&str]) -> anyhow
 }
 
 /// Refuses an output path `flag` names unless it ends in one of
-/// `extensions` (compared without case).
+/// `extensions` (compared without case). A device or pipe that exists
+/// (`-o /dev/null`, `-o /dev/stdout`) is taken as it is.
 pub fn require_extension(flag: &str, path: &Path, extensions: &[&str]) -> anyhow::Result<()> {
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
+        return Ok(());
+    }
     let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     if !extensions.contains(&ext.as_str()) {
         let want: Vec<String> = extensions.iter().map(|e| format!(".{e}")).collect();

@@ -118,3 +118,51 @@ pub fn console_errors(log: &str) -> Vec<String> {
         .map(String::from)
         .collect()
 }
+
+/// Runs `fiberlod args…` in `tmp` with its standard output a pipe whose
+/// reading end is closed before the command starts printing (`… | head
+/// -0`).
+pub fn run_with_closed_stdout(tmp: &Tmp, args: &[&str]) -> Output {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fiberlod"))
+        .args(args)
+        .current_dir(&tmp.0)
+        .env_remove("RUST_BACKTRACE")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run fiberlod");
+    drop(child.stdout.take());
+    child.wait_with_output().expect("wait for fiberlod")
+}
+
+/// Runs `fiberlod args…` in `tmp`, killing it after `secs` seconds: `None`
+/// when it had to be killed (it hung).
+pub fn run_with_timeout(tmp: &Tmp, args: &[&str], secs: u64) -> Option<Output> {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fiberlod"))
+        .args(args)
+        .current_dir(&tmp.0)
+        .env_remove("RUST_BACKTRACE")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run fiberlod");
+    let t0 = std::time::Instant::now();
+    while t0.elapsed().as_secs() < secs {
+        if child.try_wait().expect("wait").is_some() {
+            return Some(child.wait_with_output().expect("output"));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    None
+}
+
+/// A named pipe at `path` (`mkfifo`).
+#[cfg(unix)]
+pub fn mkfifo(path: &std::path::Path) {
+    let ok = Command::new("mkfifo").arg(path).status().expect("run mkfifo").success();
+    assert!(ok, "mkfifo {}", path.display());
+}
