@@ -15,6 +15,7 @@
 //! `RLIMIT_AS`/`RLIMIT_DATA` (elsewhere only the explicit cap applies).
 
 use super::BakeOptions;
+use crate::fs::describe_bytes as amount;
 
 /// Peak address space over peak resident memory of a bake (measured; see
 /// the module).
@@ -64,7 +65,9 @@ pub fn limits() -> Vec<Limit> {
                 continue;
             }
             let used = status(field).unwrap_or(0);
-            let cap = r.rlim_cur as u64;
+            // rlim_t is u64 on 64-bit Linux, a C long on some 32-bit targets.
+            #[allow(clippy::useless_conversion)]
+            let cap = u64::from(r.rlim_cur);
             out.push(Limit {
                 bytes: cap.saturating_sub(used),
                 address_space: true,
@@ -73,15 +76,6 @@ pub fn limits() -> Vec<Limit> {
         }
     }
     out
-}
-
-/// Bytes in words: "1.5 GiB", "94 MiB".
-fn amount(b: u64) -> String {
-    if b >= 1 << 30 {
-        format!("{:.1} GiB", b as f64 / (1u64 << 30) as f64)
-    } else {
-        format!("{:.0} MiB", b as f64 / (1u64 << 20) as f64)
-    }
 }
 
 /// `FIBERLOD_BAKE_MEMORY_GIB` in bytes, when it holds a positive number.

@@ -308,12 +308,12 @@ pub fn read_text(path: &Path, max_len: u64) -> Result<String> {
         .map_err(|e| Error::format(path, format!("is not UTF-8 text (byte {} is not)", e.utf8_error().valid_up_to())))
 }
 
-/// `n` bytes in words: "4 GiB", "64 MiB", "100 bytes".
-fn describe_bytes(n: u64) -> String {
-    if n >= 1 << 30 && n % (1 << 30) == 0 {
-        format!("{} GiB", n >> 30)
-    } else if n >= 1 << 20 && n % (1 << 20) == 0 {
-        format!("{} MiB", n >> 20)
+/// `n` bytes in words: "1.5 GiB", "94 MiB", "100 bytes".
+pub fn describe_bytes(n: u64) -> String {
+    if n >= 1 << 30 {
+        format!("{:.1} GiB", n as f64 / (1u64 << 30) as f64)
+    } else if n >= 1 << 20 {
+        format!("{:.0} MiB", n as f64 / (1u64 << 20) as f64)
     } else {
         format!("{n} bytes")
     }
