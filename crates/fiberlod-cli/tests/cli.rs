@@ -736,6 +736,39 @@ fn flags_are_spelled_the_same_everywhere() {
     }
 }
 
+/// Values that mean the same thing are written the same in every
+/// subcommand (issue 27, 9): every `--size` takes `N` and `NxN` (compare
+/// took `128` but refused `128x128`), and a pattern is `knit` or
+/// `builtin:knit` wherever one is named (`pattern` refused the second).
+/// Each value is parsed and the command stopped by a flag that does not
+/// exist, so the test runs nothing.
+#[test]
+fn values_are_spelled_the_same_everywhere() {
+    let tmp = Tmp::new("values");
+    let opts = all_options(&tmp);
+    let parses = |args: &[&str]| {
+        let mut a = args.to_vec();
+        a.push("--no-such-flag");
+        let err = stderr(&tmp.run(&a));
+        assert!(err.contains("unexpected argument '--no-such-flag'"), "{args:?} did not parse: {err}");
+    };
+    let sized: Vec<&String> = opts.iter().filter(|(_, _, long)| long == "size").map(|(s, _, _)| s).collect();
+    assert!(sized.len() >= 7, "{sized:?}");
+    for sub in sized {
+        for v in ["16", "16x16", "16X16"] {
+            parses(&[sub, "--size", v]);
+        }
+    }
+    for v in ["knit", "builtin:knit", "Knit"] {
+        parses(&["pattern", v]);
+    }
+    let patterned: Vec<&String> = opts.iter().filter(|(_, _, long)| long == "patterns").map(|(s, _, _)| s).collect();
+    assert_eq!(patterned, ["compare", "ablate"]);
+    for sub in patterned {
+        parses(&[sub, "--patterns", "builtin:knit,plain,builtin:satin"]);
+    }
+}
+
 /// `fiberlod video` on plane-persp, tiny: every sequence's video, frames
 /// and scores; stochastic supersampling at 1 spp flickers far more than at
 /// 16 (its noise variance is 16 times larger: held to 8×, for the

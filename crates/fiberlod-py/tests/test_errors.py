@@ -173,6 +173,11 @@ def test_bad_files_match_cli(cli: Cli, tmp_path: Path) -> None:
     assert raises(ValueError, fiberlod.save_map, "map.txt", fiberlod.pattern("knit", 32)) == expected
     assert raises(ValueError, fiberlod.bake, "builtin:tweed").startswith("builtin:tweed: pattern: unknown pattern 'tweed'")
     assert cli.error("bake", "builtin:tweed", "-o", "x.flbake", cwd=tmp_path) == raises(ValueError, fiberlod.load_map, "builtin:tweed")
+    # A bake is saved under a .flbake name only, as `fiberlod bake -o` takes it.
+    b = fiberlod.bake("builtin:knit", k=2)
+    assert raises(ValueError, b.save, tmp_path / "b.png") == f"{tmp_path / 'b.png'}: a bake is written as .flbake; name it *.flbake"
+    assert not (tmp_path / "b.png").exists()
+    assert "name it *.flbake" in cli.error("bake", "builtin:knit", "-k", "2", "-o", "b.png", cwd=tmp_path)
 
 
 def test_diff_errors_match_cli(cli: Cli, tmp_path: Path) -> None:

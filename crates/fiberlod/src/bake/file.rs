@@ -105,8 +105,15 @@ pub fn to_bytes(b: &Bake) -> Vec<u8> {
 }
 
 /// Writes `b` to `path` in the format above, whole or not at all, streamed
-/// (a 4096² bake is 1.3 GB).
+/// (a 4096² bake is 1.3 GB). The path must end in `.flbake` (or be a
+/// device or pipe that exists, `/dev/null`): a bake written to `x.png`
+/// would be taken for an image.
 pub fn save(b: &Bake, path: &Path) -> Result<()> {
+    let special = std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir());
+    let flbake = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("flbake"));
+    if !special && !flbake {
+        return Err(Error::format(path, "a bake is written as .flbake; name it *.flbake"));
+    }
     crate::fs::write_atomic_with(path, |w| write_to(b, w))
 }
 
@@ -459,6 +466,21 @@ mod tests {
         std::fs::write(&long, bytes).unwrap();
         let e = load(&long).unwrap_err().to_string();
         assert!(e.contains("long.flbake") && e.contains("bytes"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// A bake is saved only under a `.flbake` name (or into a device):
+    /// `x.png` would be taken for an image.
+    #[test]
+    fn bakes_are_saved_as_flbake_only() {
+        let dir = std::env::temp_dir().join(format!("fiberlod-bakesave-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let b = small_bake();
+        let e = save(&b, &dir.join("x.png")).unwrap_err().to_string();
+        assert!(e.contains("x.png: a bake is written as .flbake"), "{e}");
+        assert!(!dir.join("x.png").exists());
+        save(&b, &dir.join("x.FLBAKE")).unwrap();
+        save(&b, Path::new("/dev/null")).unwrap();
         std::fs::remove_dir_all(&dir).ok();
     }
 
