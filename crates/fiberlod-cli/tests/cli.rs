@@ -300,8 +300,9 @@ fn unknown_names_and_bad_sizes() {
     fails(&tmp, &with_sweep("compare", &["--configs", "Z9"]), &["--configs: unknown configuration 'Z9'"]);
     fails(&tmp, &with_sweep("compare", &["--configs", "B1", "-k", "0"]), &["-k: K = 0"]);
     fails(&tmp, &with_sweep("ablate", &["--configs", "B1", "-k", "65"]), &["-k: K = 65"]);
-    fails(&tmp, &["compare", "--size", "0", "-o", "out"], &["--size: image size 0", "1..=4096"]);
-    fails(&tmp, &["demo", "--size", "0", "-o", "out"], &["--size: image size 0"]);
+    fails(&tmp, &["compare", "--size", "0", "-o", "out"], &["--size", "'0' is not a size in 1..=16384"]);
+    fails(&tmp, &["compare", "--size", "5000", "-o", "out"], &["--size: image size 5000", "1..=4096"]);
+    fails(&tmp, &["demo", "--size", "0", "-o", "out"], &["--size", "'0' is not a size"]);
     fails(&tmp, &["check-lobes", "--methods", "foo"], &["--methods", "unknown method 'foo'"]);
     fails(&tmp, &["check-lobes", "--samples", "10"], &["--samples 10", "1024"]);
     fails(&tmp, &["frob"], &["unrecognized subcommand 'frob'"]);
@@ -836,7 +837,7 @@ fn video_writes_videos_frames_and_the_temporal_table() {
     std::fs::create_dir(tmp.path("mine")).unwrap();
     std::fs::write(tmp.path("mine/notes.txt"), "keep").unwrap();
     let bad = ["video", scene, "--frames", "2", "--size", "16x9", "-o", "mine"];
-    assert_error(&tmp.run(&bad), &bad, &["mine", "not an earlier `fiberlod video` output"]);
+    assert_error(&tmp.run(&bad), &bad, &["mine: holds ", "and no fiberlod-files.txt"]);
     assert_eq!(std::fs::read_to_string(tmp.path("mine/notes.txt")).unwrap(), "keep");
     assert!(!tmp.path("w").exists());
 }

@@ -59,7 +59,8 @@ impl Encoder {
                 let mut size = (0, 0);
                 for i in 0..count {
                     let p = frames.join(frame_name(i));
-                    let img = image::open(&p).map_err(|e| format!("{}: {e}", p.display()))?.to_rgb8();
+                    let bytes = fiberlod::fs::read_regular(&p, fiberlod::fs::MAX_INPUT).map_err(|e| e.to_string())?;
+                    let img = image::load_from_memory(&bytes).map_err(|e| format!("{}: {e}", p.display()))?.to_rgb8();
                     size = img.dimensions();
                     rgb.push(img.into_raw());
                 }

@@ -119,19 +119,25 @@ pub fn console_errors(log: &str) -> Vec<String> {
         .collect()
 }
 
-/// Runs `fiberlod args…` in `tmp` with its standard output a pipe whose
-/// reading end is closed before the command starts printing (`… | head
-/// -0`).
-pub fn run_with_closed_stdout(tmp: &Tmp, args: &[&str]) -> Output {
+/// `fiberlod args…` started in `tmp` with its standard output and error
+/// piped.
+fn spawn(tmp: &Tmp, args: &[&str]) -> std::process::Child {
     use std::process::Stdio;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_fiberlod"))
+    Command::new(env!("CARGO_BIN_EXE_fiberlod"))
         .args(args)
         .current_dir(&tmp.0)
         .env_remove("RUST_BACKTRACE")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .expect("run fiberlod");
+        .expect("run fiberlod")
+}
+
+/// Runs `fiberlod args…` in `tmp` with its standard output a pipe whose
+/// reading end is closed before the command starts printing (`… | head
+/// -0`).
+pub fn run_with_closed_stdout(tmp: &Tmp, args: &[&str]) -> Output {
+    let mut child = spawn(tmp, args);
     drop(child.stdout.take());
     child.wait_with_output().expect("wait for fiberlod")
 }
@@ -139,15 +145,7 @@ pub fn run_with_closed_stdout(tmp: &Tmp, args: &[&str]) -> Output {
 /// Runs `fiberlod args…` in `tmp`, killing it after `secs` seconds: `None`
 /// when it had to be killed (it hung).
 pub fn run_with_timeout(tmp: &Tmp, args: &[&str], secs: u64) -> Option<Output> {
-    use std::process::Stdio;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_fiberlod"))
-        .args(args)
-        .current_dir(&tmp.0)
-        .env_remove("RUST_BACKTRACE")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run fiberlod");
+    let mut child = spawn(tmp, args);
     let t0 = std::time::Instant::now();
     while t0.elapsed().as_secs() < secs {
         if child.try_wait().expect("wait").is_some() {

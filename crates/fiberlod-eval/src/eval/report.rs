@@ -282,7 +282,8 @@ fn rows_markdown(rows: &[Row]) -> String {
 }
 
 fn load_rgb8(path: &Path) -> Result<(u32, u32, Vec<u8>), String> {
-    let img = image::open(path).map_err(|e| format!("{}: {e}", path.display()))?.into_rgb8();
+    let bytes = fiberlod::fs::read_regular(path, fiberlod::fs::MAX_INPUT).map_err(|e| e.to_string())?;
+    let img = image::load_from_memory(&bytes).map_err(|e| format!("{}: {e}", path.display()))?.into_rgb8();
     Ok((img.width(), img.height(), img.into_raw()))
 }
 
@@ -454,7 +455,7 @@ pub const EMBED_MB: f64 = 24.0;
 fn src(dir: &Path, rel: &str, embed: bool) -> Result<String, String> {
     if embed {
         let p = dir.join(rel);
-        let bytes = std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        let bytes = fiberlod::fs::read_regular(&p, fiberlod::fs::MAX_INPUT).map_err(|e| e.to_string())?;
         Ok(format!("data:image/png;base64,{}", base64(&bytes)))
     } else {
         Ok(rel.to_string())

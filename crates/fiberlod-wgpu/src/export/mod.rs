@@ -364,11 +364,7 @@ fn write_folder(files: &[(String, Vec<u8>)], dir: &Path, what: &str) -> Result<(
 /// of an unknown layout version.
 pub fn read_texture(path: &Path) -> Result<(ktx2::Texture, serde_json::Value), ExportError> {
     let file = |msg: String| ExportError::File { path: path.into(), msg };
-    let bytes = fiberlod::fs::read_regular(path, fiberlod::fs::MAX_INPUT).map_err(|e| match e {
-        fiberlod::Error::Io { source, .. } => file(source.to_string()),
-        fiberlod::Error::Format { msg, .. } => file(msg),
-        e => file(e.to_string()),
-    })?;
+    let bytes = fiberlod::fs::read_regular(path, fiberlod::fs::MAX_INPUT)?;
     let t = ktx2::read(&bytes).map_err(file)?;
     let layout = ktx2::layout_of(&t).map_err(file)?;
     Ok((t, layout))

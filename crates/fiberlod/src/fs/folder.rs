@@ -150,10 +150,13 @@ pub fn check_replaceable(out: &Path) -> Result<()> {
         // Empty, or empty folders only: nothing to lose.
         return Ok(());
     }
-    let refuse = |why: String| {
+    let refuse = |rel: &str, why: String| {
         Err(Error::format(
             out,
-            format!("{why}; fiberlod replaces a folder only when every file in it is one it wrote there (listed unchanged in {LISTING}): choose another folder, or move that out"),
+            format!(
+                "holds {rel}, {why}; fiberlod replaces a folder only when every file in it is one it wrote there (listed \
+unchanged in {LISTING}): choose another folder, or move {rel} out of this one"
+            ),
         ))
     };
     let listed = match found.get(LISTING) {
@@ -165,7 +168,13 @@ pub fn check_replaceable(out: &Path) -> Result<()> {
             let first = found.keys().next().cloned().unwrap_or_default();
             let more = found.len().saturating_sub(1);
             let more = if more > 0 { format!(" (and {more} more)") } else { String::new() };
-            return refuse(format!("holds {first}{more} and no {LISTING}, so it is not a folder fiberlod wrote"));
+            return Err(Error::format(
+                out,
+                format!(
+                    "holds {first}{more} and no {LISTING}, so it is not a folder fiberlod wrote, and fiberlod replaces only \
+its own: choose another folder, or empty this one"
+                ),
+            ));
         }
     };
     for (rel, entry) in &found {
@@ -173,10 +182,10 @@ pub fn check_replaceable(out: &Path) -> Result<()> {
             continue;
         }
         match (entry, listed.get(rel)) {
-            (Entry::Other(kind), _) => return refuse(format!("holds {rel}, {kind} that fiberlod did not write")),
-            (Entry::File(..), None) => return refuse(format!("holds {rel}, which fiberlod did not write there")),
+            (Entry::Other(kind), _) => return refuse(rel, format!("{kind} that fiberlod did not write")),
+            (Entry::File(..), None) => return refuse(rel, "which fiberlod did not write there".into()),
             (Entry::File(n, h), Some(&(ln, lh))) if (*n, *h) != (ln, lh) => {
-                return refuse(format!("holds {rel}, which was changed since fiberlod wrote it"))
+                return refuse(rel, "which was changed since fiberlod wrote it".into())
             }
             _ => {}
         }

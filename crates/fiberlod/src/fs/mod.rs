@@ -223,16 +223,13 @@ impl Batch {
     /// targets. If one step fails, the files already renamed are removed
     /// again, so that the batch's outputs exist all together or not at all.
     pub fn commit(mut self) -> Result<()> {
-        let staged = std::mem::take(&mut self.staged);
-        let (files, direct): (Vec<Staged>, Vec<Staged>) =
-            staged.into_iter().partition(|s| matches!(s, Staged::File { .. }));
-        let pairs: Vec<(PathBuf, PathBuf)> = files
-            .into_iter()
-            .filter_map(|s| match s {
-                Staged::File { tmp, path } => Some((tmp, path)),
-                Staged::Direct { .. } => None,
-            })
-            .collect();
+        let (mut pairs, mut direct) = (Vec::new(), Vec::new());
+        for s in std::mem::take(&mut self.staged) {
+            match s {
+                Staged::File { tmp, path } => pairs.push((tmp, path)),
+                Staged::Direct { file, path, bytes } => direct.push((file, path, bytes)),
+            }
+        }
         let mut placed: Vec<&Path> = Vec::new();
         let undo = |placed: &[&Path], rest: &[(PathBuf, PathBuf)]| {
             for p in placed {
@@ -249,12 +246,10 @@ impl Batch {
             }
             placed.push(path);
         }
-        for s in direct {
-            if let Staged::Direct { mut file, path, bytes } = s {
-                if let Err(e) = file.write_all(&bytes).and_then(|()| file.flush()) {
-                    undo(&placed, &[]);
-                    return Err(Error::io(path, e));
-                }
+        for (mut file, path, bytes) in direct {
+            if let Err(e) = file.write_all(&bytes).and_then(|()| file.flush()) {
+                undo(&placed, &[]);
+                return Err(Error::io(path, e));
             }
         }
         Ok(())
@@ -353,7 +348,7 @@ pub fn process_alive(pid: u32) -> bool {
 pub const MAX_INPUT: u64 = 4 << 30;
 
 /// The largest text input (a scene, a script, a camera path, a manifest,
-/// an OBJ's material library): 64 MiB.
+/// a folder's listing): 64 MiB.
 pub const MAX_TEXT: u64 = 64 << 20;
 
 #[cfg(test)]
