@@ -16,6 +16,7 @@
 
 pub mod bench;
 pub mod eval;
+pub mod isa;
 pub mod lobes;
 pub mod metrics;
 pub mod output;

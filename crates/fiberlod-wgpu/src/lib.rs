@@ -18,6 +18,7 @@ pub mod device;
 pub mod export;
 #[cfg(test)]
 mod harness;
+pub mod isa;
 pub mod pass;
 pub mod passes;
 pub mod timing;

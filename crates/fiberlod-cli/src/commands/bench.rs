@@ -10,8 +10,15 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Scene file (TOML), e.g. scenes/plane-persp.toml.
-    pub scene: PathBuf,
+    /// Scene file (TOML), e.g. scenes/plane-persp.toml (with --isa: optional, for its K and render settings).
+    #[arg(required_unless_present = "isa")]
+    pub scene: Option<PathBuf>,
+    /// Instead of timing frames: compile every method's mesh-pass and exported fragment shader with AMD's
+    /// production compiler (ACO) on RADV null devices for gfx1100, navi21, navi10, vega10 and polaris10, and
+    /// print instructions, registers, spills, scratch, waves per SIMD and ACO's latency and throughput
+    /// estimates, with ratios to naive (needs Mesa's RADV: apt-get install mesa-vulkan-drivers; no GPU).
+    #[arg(long)]
+    pub isa: bool,
     /// Frame size for the frame times, WxH.
     #[arg(long, default_value = "1920x1080", value_parser = parse_size)]
     pub size: (u32, u32),
@@ -36,8 +43,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if let Some(path) = &a.json {
         super::common::require_extension("--json", path, &["json"])?;
     }
+    if a.isa {
+        return fiberlod_eval::isa::run(fiberlod_eval::isa::IsaArgs { scene: a.scene, json: a.json }).msg();
+    }
+    let scene = a.scene.expect("clap requires SCENE without --isa");
     fiberlod_eval::bench::run(fiberlod_eval::bench::BenchArgs {
-        scene: a.scene,
+        scene,
         size: a.size,
         frames: a.frames,
         storage: a.storage,
