@@ -7,6 +7,7 @@ mod common;
 use common::{assert_error, fails, stderr, stdout, succeeds, Tmp};
 use image::{ImageBuffer, Luma, Rgba};
 use std::path::Path;
+use std::process::Command;
 
 // ---------------------------------------------------------------------------
 // Writing test maps.
@@ -657,6 +658,49 @@ fn bench_reports_ratios_fetches_and_memory() {
     assert_error(&tmp.run(&args), &args, &["--frames"]);
     let args = ["bench", scene, "--storage", "f8"];
     assert_error(&tmp.run(&args), &args, &["f8", "f16 or f32"]);
+}
+
+/// `fiberlod bench --isa`: every method's mesh-pass and exported fragment
+/// shader compiled by ACO on the five RADV null devices, with its figures
+/// and ratios to naive, in a table and in `--json`; naive is the cheapest
+/// by instructions on every chip, and vmf the dearest. Without RADV it says
+/// so in one line and fails.
+#[test]
+fn bench_isa_compiles_every_method_on_five_chips() {
+    let tmp = Tmp::new("isa");
+    let out = succeeds(&tmp, &["bench", "--isa", "--json", "isa.json"]);
+    let text = stdout(&out);
+    for chip in ["gfx1100 (RDNA3)", "navi21 (RDNA2)", "navi10 (RDNA1)", "vega10 (GCN5)", "polaris10 (GCN4)"] {
+        assert!(text.contains(chip), "{chip} missing:\n{text}");
+    }
+    assert!(text.contains("| export | vmf |") && text.contains("| mesh | naive |"), "{text}");
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(tmp.path("isa.json")).unwrap()).unwrap();
+    let chips = json["chips"].as_array().unwrap();
+    assert_eq!(chips.len(), 5);
+    for c in chips {
+        let rows = c["rows"].as_array().unwrap();
+        assert_eq!(rows.len(), 10, "{}", c["chip"]);
+        for shader in ["mesh", "export"] {
+            let of = |m: &str| rows.iter().find(|r| r["shader"] == shader && r["method"] == m).unwrap();
+            let instr = |m: &str| of(m)["stats"]["instructions"].as_f64().unwrap();
+            assert_eq!(of("naive")["instructions_x_naive"].as_f64(), Some(1.0));
+            for m in ["toksvig", "moments", "vmf-paper", "vmf"] {
+                assert!(instr(m) >= instr("naive"), "{} {shader}: {m} below naive", c["chip"]);
+            }
+            assert!(instr("vmf") > 2.0 * instr("naive"), "{} {shader}", c["chip"]);
+            let s = &of("vmf")["stats"];
+            assert!(s["vgprs"].as_f64().unwrap() > 0.0 && s["waves_per_simd"].as_f64().unwrap() >= 1.0, "{s}");
+        }
+    }
+    // No Vulkan driver at all: one line naming what to install.
+    let out = Command::new(env!("CARGO_BIN_EXE_fiberlod"))
+        .args(["bench", "--isa"])
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .current_dir(&tmp.0)
+        .output()
+        .unwrap();
+    assert_error(&out, &["bench", "--isa"], &["no RADV null device for gfx1100", "mesa-vulkan-drivers"]);
 }
 
 /// Every option of every subcommand, as `--help` lists it: `(subcommand,
