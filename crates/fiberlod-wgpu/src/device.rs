@@ -121,6 +121,15 @@ impl Gpu {
         }))
         .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
         let info = adapter.get_info();
+        // RADV's null device (RADV_FORCE_FAMILY set, `fiberlod bench --isa`'s
+        // compiler) compiles but cannot render.
+        if info.name.starts_with("Null hardware") {
+            return Err(GpuError::NoAdapter(format!(
+                "the adapter is {}, RADV's null device, which compiles shaders but cannot render: unset \
+RADV_FORCE_FAMILY",
+                info.name
+            )));
+        }
         // A GL adapter below WebGPU's downlevel limits cannot render to the
         // float targets the passes use; say so instead of failing on the first pass.
         let down = adapter.get_downlevel_capabilities();

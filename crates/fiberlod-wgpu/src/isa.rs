@@ -260,13 +260,23 @@ pub struct Compiler {
 
 impl Compiler {
     /// Opens the RADV null device of `chip` (a `RADV_FORCE_FAMILY` name).
-    /// Sets `RADV_FORCE_FAMILY` in this process's environment, so call it
-    /// before other threads read the environment.
+    /// Sets `RADV_FORCE_FAMILY` in this process's environment while the
+    /// instance enumerates its devices, and restores it after: call it
+    /// where no other thread opens a Vulkan device meanwhile (one that did
+    /// would get the null device, which cannot render).
     pub fn new(chip: &str) -> Result<Compiler, IsaError> {
-        // The environment is written from the command's main
-        // thread before it starts any other; the Vulkan loader and RADV
-        // read the variable when the instance enumerates devices, below.
+        let before = std::env::var_os("RADV_FORCE_FAMILY");
         std::env::set_var("RADV_FORCE_FAMILY", chip);
+        let restore = || match &before {
+            Some(v) => std::env::set_var("RADV_FORCE_FAMILY", v),
+            None => std::env::remove_var("RADV_FORCE_FAMILY"),
+        };
+        let opened = Compiler::open(chip);
+        restore();
+        opened
+    }
+
+    fn open(chip: &str) -> Result<Compiler, IsaError> {
         let missing = |why: &str| {
             IsaError::NoRadv(format!(
                 "no RADV null device for {chip}: {why} (install Mesa's Vulkan drivers: apt-get install mesa-vulkan-drivers)"
@@ -525,32 +535,26 @@ pub fn methods() -> Vec<(u32, &'static str)> {
 mod tests {
     use super::*;
 
-    /// On navi21 the mesh pass compiles for every method, with naive the
-    /// cheapest and vmf the dearest by instructions, and the exported
-    /// fragment within a few per cent of the mesh pass's for vmf (the same
-    /// shading code). Skipped, saying so, where RADV is absent.
+    /// The pipeline around the mesh pass is what its shader declares:
+    /// group 0's uniform buffer, the statistics array, the sampler and the
+    /// packed base (the references' level 0 at binding 4 is not in the
+    /// specialised pass), and the five vertex attributes
+    /// (position, UV, T, B, N); the exported fragment binds the export's
+    /// four (`manifest.json`'s bindings). Opening a null device is tested
+    /// through the binary (`bench_isa_compiles_every_method_on_five_chips`),
+    /// in a process of its own: the device follows an environment variable.
     #[test]
-    fn radv_compiles_the_passes() {
-        let c = match Compiler::new("navi21") {
-            Ok(c) => c,
-            Err(IsaError::NoRadv(why)) => {
-                eprintln!("skipped: {why}");
-                return;
-            }
-            Err(e) => panic!("{e}"),
-        };
-        assert!(c.name.contains("NAVI21"), "{}", c.name);
+    fn pipelines_declare_what_the_shaders_bind() {
         let taps = Taps { taps: 1, aniso: 1, frame: true, swing: false, count: false, compact: true };
-        let mut instructions = Vec::new();
-        for (id, name) in methods() {
-            let s = c.compile(&mesh_pass(id, 16, &taps).unwrap()).unwrap();
-            assert!(s.instructions > 50.0 && s.vgprs > 0.0 && s.waves_per_simd >= 1.0, "{name}: {s:?}");
-            instructions.push(s.instructions);
-        }
-        assert!(instructions[0] < instructions[4], "{instructions:?}");
-        assert!(instructions.iter().all(|&i| i >= instructions[0]), "{instructions:?}");
-        let overrides: Overrides = taps.overrides(4, 16).to_vec();
-        let e = c.compile(&exported(&overrides).unwrap()).unwrap();
-        assert!(e.instructions > 0.5 * instructions[4] && e.instructions < 2.0 * instructions[4], "{e:?}");
+        let m = mesh_pass(4, 16, &taps).unwrap();
+        use vk::DescriptorType as D;
+        assert_eq!(m.bindings, [(0, D::UNIFORM_BUFFER), (1, D::SAMPLED_IMAGE), (2, D::SAMPLER), (3, D::SAMPLED_IMAGE)]);
+        let inputs: Vec<(u32, u32)> = m.inputs.iter().map(|&(l, _, b)| (l, b)).collect();
+        assert_eq!(inputs, [(0, 12), (1, 8), (2, 12), (3, 12), (4, 12)]);
+        assert_eq!(&m.fragment[..1], &[0x0723_0203], "SPIR-V magic");
+        let e = exported(&taps.overrides(4, 16).to_vec()).unwrap();
+        assert_eq!(e.bindings, [(0, D::UNIFORM_BUFFER), (1, D::SAMPLED_IMAGE), (2, D::SAMPLER), (3, D::SAMPLED_IMAGE)]);
+        assert_eq!(e.fragment_entry, shaders::FRAGMENT_ENTRY);
+        assert_eq!(methods().len(), 5);
     }
 }
