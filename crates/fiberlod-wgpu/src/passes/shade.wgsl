@@ -63,9 +63,13 @@ fn stat(f: Footprint, layer: u32) -> vec4<f32> {
 // `Bake::sample` is the CPU twin): the 4 × 4 level-0 texels under the
 // level-1 bilinear footprint hold both levels 0 and 1 of the tap, each
 // with its trilinear weight; `g_dense` is level 2's weight.
-var<private> g_t: array<vec4<f32>, 16>;
+// Per texel: its packed tangent (`base`'s `.x`, unpacked where it is
+// summed), its trilinear weight times its coverage, and its cluster id:
+// three registers a texel where the unpacked tangent, coverage and weight
+// took six, across the whole cluster loop.
+var<private> g_pk: array<u32, 16>;
+var<private> g_wc: array<f32, 16>;
 var<private> g_id: array<u32, 16>;
-var<private> g_w: array<f32, 16>;
 var<private> g_dense: f32 = 0.0;
 // The clusters with weight among the gathered texels: bit j of `.x` for
 // j < 32, of `.y` for j ≥ 32 (K_MAX = 64).
@@ -111,11 +115,12 @@ fn gather(f: Footprint) {
         let b1x = select(f1.x, 1.0 - f1.x, a.x < 2);
         let b1y = select(f1.y, 1.0 - f1.y, a.y < 2);
         let c = vec2<u32>(texel & vec2<i32>(mask));
-        g_w[i] = w0 * b0x * b0y + w1 * 0.25 * b1x * b1y;
+        let w = w0 * b0x * b0y + w1 * 0.25 * b1x * b1y;
         let packed = textureLoad(base, c, 0).xy;
-        g_t[i] = unpack_base(packed);
+        g_pk[i] = packed.x;
+        g_wc[i] = w * unpack2x16unorm(packed.y).x;
         g_id[i] = packed.y >> 16u;
-        if (g_w[i] * g_t[i].w > 0.0) {
+        if (g_wc[i] > 0.0) {
             let bit = 1u << (g_id[i] & 31u);
             g_mask |= select(vec2<u32>(bit, 0u), vec2<u32>(0u, bit), g_id[i] >= 32u);
         }
@@ -134,9 +139,9 @@ struct Gathered {
 fn gathered(j: u32) -> Gathered {
     var g = Gathered(vec4<f32>(0.0), vec4<f32>(0.0), vec2<f32>(0.0));
     for (var i = 0u; i < 16u; i++) {
-        let wc = g_w[i] * g_t[i].w;
+        let wc = g_wc[i];
         if (wc > 0.0 && (j == K_MAX || g_id[i] == j)) {
-            let t = g_t[i].xyz;
+            let t = unpack_base(vec2<u32>(g_pk[i], 0u)).xyz;
             g.m += vec4<f32>(t * wc, wc);
             g.a += wc * vec4<f32>(t.x * t.x, t.y * t.y, t.z * t.z, t.x * t.y);
             g.b += wc * vec2<f32>(t.x * t.z, t.y * t.z);
