@@ -63,13 +63,26 @@ fn stat(f: Footprint, layer: u32) -> vec4<f32> {
 // `Bake::sample` is the CPU twin): the 4 × 4 level-0 texels under the
 // level-1 bilinear footprint hold both levels 0 and 1 of the tap, each
 // with its trilinear weight; `g_dense` is level 2's weight.
-// Per texel: its packed tangent (`base`'s `.x`, unpacked where it is
-// summed), its trilinear weight times its coverage, and its cluster id:
-// three registers a texel where the unpacked tangent, coverage and weight
-// took six, across the whole cluster loop.
+// Per texel, two registers across the whole cluster loop (the unpacked
+// tangent, coverage, weight and id took six): its packed tangent (`base`'s
+// `.x`, unpacked where it is summed), and its trilinear weight times its
+// coverage with the cluster id (< 64) in the six lowest bits of the
+// float's mantissa (`with_id`), a relative change of the weight below
+// 2^-17 = 7.6e-6 (the f16 statistics round by up to 4.9e-4).
 var<private> g_pk: array<u32, 16>;
 var<private> g_wc: array<f32, 16>;
-var<private> g_id: array<u32, 16>;
+
+// `w` (≥ 0) with `id` in its six lowest mantissa bits; 0 stays 0.
+fn with_id(w: f32, id: u32) -> f32 {
+    if (w <= 0.0) {
+        return 0.0;
+    }
+    return bitcast<f32>((bitcast<u32>(w) & ~63u) | (id & 63u));
+}
+
+fn id_of(w: f32) -> u32 {
+    return bitcast<u32>(w) & 63u;
+}
 var<private> g_dense: f32 = 0.0;
 // The clusters with weight among the gathered texels: bit j of `.x` for
 // j < 32, of `.y` for j ≥ 32 (K_MAX = 64).
@@ -117,12 +130,12 @@ fn gather(f: Footprint) {
         let c = vec2<u32>(texel & vec2<i32>(mask));
         let w = w0 * b0x * b0y + w1 * 0.25 * b1x * b1y;
         let packed = textureLoad(base, c, 0).xy;
+        let id = packed.y >> 16u;
         g_pk[i] = packed.x;
-        g_wc[i] = w * unpack2x16unorm(packed.y).x;
-        g_id[i] = packed.y >> 16u;
+        g_wc[i] = with_id(w * unpack2x16unorm(packed.y).x, id);
         if (g_wc[i] > 0.0) {
-            let bit = 1u << (g_id[i] & 31u);
-            g_mask |= select(vec2<u32>(bit, 0u), vec2<u32>(0u, bit), g_id[i] >= 32u);
+            let bit = 1u << (id & 31u);
+            g_mask |= select(vec2<u32>(bit, 0u), vec2<u32>(0u, bit), id >= 32u);
         }
     }
     fetched += 16u;
@@ -140,7 +153,7 @@ fn gathered(j: u32) -> Gathered {
     var g = Gathered(vec4<f32>(0.0), vec4<f32>(0.0), vec2<f32>(0.0));
     for (var i = 0u; i < 16u; i++) {
         let wc = g_wc[i];
-        if (wc > 0.0 && (j == K_MAX || g_id[i] == j)) {
+        if (wc > 0.0 && (j == K_MAX || id_of(wc) == j)) {
             let t = unpack_base(vec2<u32>(g_pk[i], 0u)).xyz;
             g.m += vec4<f32>(t * wc, wc);
             g.a += wc * vec4<f32>(t.x * t.x, t.y * t.y, t.z * t.z, t.x * t.y);
