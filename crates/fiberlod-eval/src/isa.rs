@@ -80,18 +80,20 @@ pub struct IsaReport {
     pub anisotropy: u32,
     pub frame_aware: bool,
     pub swing_nodes: bool,
+    /// The scene's light count, compiled into the mesh pass (1 by default).
+    pub lights: u32,
     pub chips: Vec<IsaChip>,
 }
 
 /// The shaders' settings: the scene's K and render settings, or the
 /// defaults.
-fn settings(scene: Option<&Path>) -> Result<(String, u32, RenderSpec), String> {
+fn settings(scene: Option<&Path>) -> Result<(String, u32, RenderSpec, u32), String> {
     match scene {
         Some(p) => {
             let s = SceneFile::load(p)?;
-            Ok((p.display().to_string(), s.texture.k as u32, s.render))
+            Ok((p.display().to_string(), s.texture.k as u32, s.render, s.lights.len() as u32))
         }
-        None => Ok(("defaults".into(), 16, RenderSpec::default())),
+        None => Ok(("defaults".into(), 16, RenderSpec::default(), 1)),
     }
 }
 
@@ -111,7 +113,7 @@ fn taps_for(m: Method, r: &RenderSpec) -> Taps {
 
 /// Compiles every method's shaders on every chip.
 pub fn measure(a: &IsaArgs) -> Result<IsaReport, String> {
-    let (source, k, render) = settings(a.scene.as_deref())?;
+    let (source, k, render, lights) = settings(a.scene.as_deref())?;
     let mut chips = Vec::new();
     for chip in CHIPS {
         let c = Compiler::new(chip).map_err(|e| match e {
@@ -124,7 +126,7 @@ pub fn measure(a: &IsaArgs) -> Result<IsaReport, String> {
             for m in Method::ALL {
                 let taps = taps_for(m, &render);
                 let pair = match shader {
-                    "mesh" => isa::mesh_pass(m.index() as u32, k, &taps),
+                    "mesh" => isa::mesh_pass(m.index() as u32, k, &taps, lights),
                     _ => isa::exported(&taps.overrides(m.index() as u32, k).to_vec()),
                 }
                 .map_err(|e| format!("{shader} shader, {m}: {e}"))?;
@@ -156,6 +158,7 @@ pub fn measure(a: &IsaArgs) -> Result<IsaReport, String> {
         anisotropy: render.anisotropy as u32,
         frame_aware: render.frame_aware,
         swing_nodes: render.swing_nodes,
+        lights,
         chips,
     })
 }
@@ -164,13 +167,15 @@ pub fn measure(a: &IsaArgs) -> Result<IsaReport, String> {
 pub fn markdown(r: &IsaReport) -> String {
     use std::fmt::Write as _;
     let mut s = format!(
-        "Fragment shaders on RADV null devices (ACO), K = {}, taps {}, anisotropy {}, frame-aware {}, swing nodes {} \
-({}); × naive: instructions, latency, inverse throughput over naive's on the same chip and shader.\n",
+        "Fragment shaders on RADV null devices (ACO), K = {}, taps {}, anisotropy {}, frame-aware {}, swing nodes {}, \
+{} light(s) in the mesh pass ({}); × naive: instructions, latency, inverse throughput over naive's on the same chip \
+and shader.\n",
         r.k,
         r.taps,
         r.anisotropy,
         if r.frame_aware { "on" } else { "off" },
         if r.swing_nodes { "on" } else { "off" },
+        r.lights,
         r.source
     );
     for c in &r.chips {

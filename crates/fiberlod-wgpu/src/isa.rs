@@ -193,10 +193,11 @@ fn vertex_inputs(m: &naga::Module, entry: &str) -> Result<Vec<(u32, vk::Format, 
 }
 
 /// The renderer's mesh pass (`passes/mesh.wgsl`) as `fiberlod render`
-/// specialises it for method `method` (its id), `k` clusters and `taps`.
-pub fn mesh_pass(method: u32, k: u32, taps: &Taps) -> Result<ShaderPair, IsaError> {
+/// specialises it for method `method` (its id), `k` clusters, `taps` and
+/// `lights` lights.
+pub fn mesh_pass(method: u32, k: u32, taps: &Taps, lights: u32) -> Result<ShaderPair, IsaError> {
     let src = pass::compose("scene").map_err(|e| IsaError::Shader(e.to_string()))?;
-    let (m, i) = specialise(&src, &taps.overrides(method, k))?;
+    let (m, i) = specialise(&src, &crate::passes::mesh::scene_overrides(taps, method, k, lights))?;
     Ok(ShaderPair {
         vertex: spirv(&m, &i, naga::ShaderStage::Vertex, "vs_main")?,
         vertex_entry: "vs_main".into(),
@@ -546,7 +547,7 @@ mod tests {
     #[test]
     fn pipelines_declare_what_the_shaders_bind() {
         let taps = Taps { taps: 1, aniso: 1, frame: true, swing: false, count: false, compact: true };
-        let m = mesh_pass(4, 16, &taps).unwrap();
+        let m = mesh_pass(4, 16, &taps, 1).unwrap();
         use vk::DescriptorType as D;
         assert_eq!(m.bindings, [(0, D::UNIFORM_BUFFER), (1, D::SAMPLED_IMAGE), (2, D::SAMPLER), (3, D::SAMPLED_IMAGE)]);
         let inputs: Vec<(u32, u32)> = m.inputs.iter().map(|&(l, _, b)| (l, b)).collect();

@@ -65,6 +65,17 @@ impl Taps {
     }
 }
 
+/// The scene pass's override values (`passes/mesh.wgsl`): `shade.wgsl`'s
+/// ([`Taps::overrides`]) and LIGHTS, the scene's light count, so that the
+/// loops over lights have a compiled-in length: with one light the other
+/// three slots' registers are not held (the exported library's call
+/// shades one light as well).
+pub fn scene_overrides(taps: &Taps, method: u32, k: u32, lights: u32) -> Vec<(&'static str, f64)> {
+    let mut v = taps.overrides(method, k).to_vec();
+    v.push(("LIGHTS", f64::from(lights)));
+    v
+}
+
 /// A scene file's light as the shaders take it: `pos_or_dir.w` 0 for a
 /// direction towards the light, 1 for a position; the irradiance or
 /// intensity in `radiance`.
@@ -90,6 +101,9 @@ pub struct Frame<'a> {
     pub size: (u32, u32),
 }
 
+/// A pipeline's settings: shader id, K, [`Taps`], samples per pixel, lights.
+type PipelineKey = (u32, u32, Taps, u32, u32);
+
 /// Draws meshes with one fragment program: `scene` (a filter method) or
 /// `reference` (one supersampling pass). Each method (or kernel), K and
 /// number of footprint taps gets its own pipeline, made on first use, with
@@ -102,7 +116,7 @@ pub struct MeshRenderer {
     module: wgpu::ShaderModule,
     layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
-    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32, Taps, u32), wgpu::RenderPipeline>>,
+    pipelines: std::sync::Mutex<std::collections::HashMap<PipelineKey, wgpu::RenderPipeline>>,
     /// The references' accumulation pass, compiled on first use.
     accumulate: std::sync::OnceLock<wgpu::ComputePipeline>,
     /// `render.ssaa`'s resolve pass, compiled on first use.
@@ -135,11 +149,12 @@ impl MeshRenderer {
     }
 
     /// The pipeline of shader id `id` (a method's index, or a kernel) at `k`
-    /// clusters, `taps` footprint taps and `samples` per pixel.
-    fn pipeline(&self, gpu: &Gpu, id: u32, k: u32, taps: Taps, samples: u32) -> wgpu::RenderPipeline {
+    /// clusters, `taps` footprint taps, `samples` per pixel and (the scene
+    /// pass) `lights` lights.
+    fn pipeline(&self, gpu: &Gpu, id: u32, k: u32, taps: Taps, samples: u32, lights: u32) -> wgpu::RenderPipeline {
         let mut cache = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
         cache
-            .entry((id, k, taps, samples))
+            .entry((id, k, taps, samples, lights))
             .or_insert_with(|| {
                 let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x2, 2 => Float32x3, 3 => Float32x3, 4 => Float32x3];
                 let buffers = [Some(wgpu::VertexBufferLayout {
@@ -156,9 +171,10 @@ impl MeshRenderer {
                 };
                 // Cloth is seen from both sides; nothing is culled.
                 let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
-                let scene_constants = taps.overrides(id, k);
-                let [_, _, t, a, _, _, _, compact] = scene_constants;
+                let shade_constants = taps.overrides(id, k);
+                let [_, _, t, a, _, _, _, compact] = shade_constants;
                 let reference_constants = [("KERNEL", id as f64), t, a, compact];
+                let scene_constants = scene_overrides(&taps, id, k, lights);
                 let constants: &[(&str, f64)] =
                     if self.shader == "reference" { &reference_constants } else { &scene_constants };
                 pass::hdr_pipeline(gpu, &self.module, &self.layout, &buffers, primitive, Some(depth), constants, samples)
@@ -463,7 +479,14 @@ impl MeshRenderer {
             s => Some(Resolve::new(gpu, once(&self.resolve, || Resolve::pipeline(gpu))?, &target, s)),
         };
         Ok(Prepared {
-            pipeline: self.pipeline(gpu, method, bake.k, Taps::of(&scene.render, count, bake), samples),
+            pipeline: self.pipeline(
+                gpu,
+                method,
+                bake.k,
+                Taps::of(&scene.render, count, bake),
+                samples,
+                scene.lights.len() as u32,
+            ),
             uniforms: u,
             ubuf,
             bind,

@@ -5,6 +5,10 @@
 // derivatives (`footprint`, the rule the MIP-kernel reference shares), and
 // evaluates the chosen filter (`shade.wgsl`'s `shade_pixel`).
 
+// The scene's light count (1 to MAX_LIGHTS), compiled in: the loops over
+// lights get a fixed length (`mesh::scene_overrides`).
+override LIGHTS: u32 = 4u;
+
 @fragment
 fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     let to_local = to_local_frame(in);
@@ -17,12 +21,12 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     // Each light's wi and irradiance, once for all taps and clusters.
     var wis: array<vec3<f32>, MAX_LIGHTS>;
     var irr: array<vec3<f32>, MAX_LIGHTS>;
-    for (var i = 0u; i < u.n_lights; i++) {
+    for (var i = 0u; i < LIGHTS; i++) {
         let l = light_at(i, in.world);
         wis[i] = to_local * l[0].xyz;
         irr[i] = l[1].rgb;
     }
-    let r = shade_pixel(fp, sp, u.params, u.node_floor, wis, irr, u.n_lights, wo);
+    let r = shade_pixel(fp, sp, u.params, u.node_floor, wis, irr, LIGHTS, wo);
     if (COUNT != 0u) {
         let n = f32(tap_count(fp));
         return vec4<f32>(f32(fetched), 1.0, r.w, f32(clusters_read) / n);
