@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # fiberlod's check of a hardware GPU: builds what it needs, then
 #   1. the GPU/CPU agreement tests (every shader against its CPU twin), and
-#   2. `fiberlod bench` on the four scenes at 1920x1080,
-# and prints the adapter, every method's ms per frame on every scene, and
-# vmf's ms against its texture-rate floor on this GPU (README, "Checking a hardware GPU").
+#   2. `fiberlod bench` on the four scenes at 1920x1080, and
+#   3. `fiberlod bench --isa` on the same scenes (ACO on RADV null devices,
+#      where Mesa's RADV is installed),
+# and prints the adapter, every method's ms per frame on every scene, each
+# measured ratio to naive beside ACO's predicted ratio, and vmf's ms
+# against its texture-rate floor on this GPU (README, "Checking a hardware GPU").
 #
 #   scripts/gpu-check.sh [--size WxH] [--frames N] [--out DIR] [--no-tests] [--profile P]
 #
@@ -33,7 +36,7 @@ while [ $# -gt 0 ]; do
         --out) out=${2:?--out needs a folder}; shift 2 ;;
         --no-tests) tests=0; shift ;;
         --profile) profile=${2:?--profile needs a cargo profile}; shift 2 ;;
-        -h|--help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h|--help) sed -n '2,25p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) echo "gpu-check: unknown argument '$1' (see --help)" >&2; exit 2 ;;
     esac
 done
@@ -111,6 +114,18 @@ for scene in plane-ortho plane-persp dress tablecloth; do
 done
 t_bench=$(date +%s)
 
+# ACO's prediction of the same shaders (the mesh pass as each scene compiles
+# it). Without RADV the step says so and the check goes on: the model is
+# what is being checked, not this machine.
+isa_ok=1
+for scene in plane-ortho plane-persp dress tablecloth; do
+    if ! "$bin" bench --isa "scenes/$scene.toml" --json "$out/isa-$scene.json" >"$out/isa-$scene.log" 2>&1; then
+        isa_ok=0
+        echo "gpu-check: no ACO prediction: $(tail -n 1 "$out/isa-$scene.log")"
+        break
+    fi
+done
+
 echo
 grep -m 1 '^GPU: ' "$out/plane-persp.log" || grep -h -m 1 '^GPU: ' "$out"/*.log | head -n 1 || true
 echo
@@ -126,6 +141,31 @@ for method in naive toksvig moments vmf-paper vmf; do
     done
     echo
 done
+if [ "$isa_ok" = 1 ]; then
+    # The mesh pass's inverse throughput over naive's, per chip, from the
+    # Markdown that `bench --isa` prints (its last column's third ratio).
+    predicted() { # log, chip, method
+        awk -v chip="$2" -v m="$3" '
+            /^[a-z0-9]+ \(/ { here = ($1 == chip) }
+            here && $0 ~ "^\\| mesh \\| " m " \\|" { n = split($0, c, "|"); split(c[n - 1], r, ","); gsub(/[ ×]/, "", r[3]); print r[3]; exit }
+        ' "$1"
+    }
+    echo
+    echo "measured ratio to naive here, beside ACO's predicted one (mesh pass, inverse throughput; navi21 / vega10):"
+    printf '%-12s' "method"
+    for scene in plane-ortho plane-persp dress tablecloth; do printf ' %26s' "$scene"; done
+    echo
+    for method in naive toksvig moments vmf-paper vmf; do
+        printf '%-12s' "$method"
+        for scene in plane-ortho plane-persp dress tablecloth; do
+            got=$(sed -n "s/^| $method | [0-9.]* ms | \([0-9.]*\)× |.*/\1/p" "$out/$scene.log" 2>/dev/null)
+            n21=$(predicted "$out/isa-$scene.log" navi21 "$method")
+            v10=$(predicted "$out/isa-$scene.log" vega10 "$method")
+            printf ' %26s' "${got:--}× vs ${n21:--}× / ${v10:--}×"
+        done
+        echo
+    done
+fi
 echo
 echo "vmf against its texture-rate floor:"
 for scene in plane-ortho plane-persp dress tablecloth; do
@@ -134,6 +174,7 @@ for scene in plane-ortho plane-persp dress tablecloth; do
     echo "  $scene (${layers:-?} layers per pixel): ${line:-no result}"
 done
 echo
-echo "build $((t_built - t_start)) s, tests $((t_tested - t_built)) s, bench $((t_bench - t_tested)) s;" \
+echo "build $((t_built - t_start)) s, tests $((t_tested - t_built)) s, bench $((t_bench - t_tested)) s," \
+    "ACO $(($(date +%s) - t_bench)) s;" \
     "JSON and logs in $out/"
 exit $status

@@ -48,6 +48,10 @@ enum Command {
     /// GPU frame times of every method on a scene, their ratio to naive, the layers fetched per pixel, texture
     /// memory and texture-rate floors.
     Bench(commands::bench::BenchArgs),
+    /// The budget ladder (vmf, desktop, mobile tiers, naive and moments): accuracy, memory, fetches, frame time and
+    /// registers on real GPU compilers, in one table.
+    #[command(long_about = commands::tiers::TIERS_ABOUT)]
+    Tiers(commands::tiers::TiersArgs),
     /// The paper-style evaluation: every scene × lighting × level × method against its reference, with
     /// tables, images, figure sheets, plots and an HTML report. Resumable.
     #[command(long_about = commands::eval::EVAL_ABOUT)]
@@ -91,6 +95,7 @@ fn main() -> ExitCode {
         Command::Diff(a) => commands::diff::run(a),
         Command::Render(a) => commands::render::run(a),
         Command::Bench(a) => commands::bench::run(a),
+        Command::Tiers(a) => commands::tiers::run(a),
         Command::Video(a) => commands::video::run(a),
         Command::View(a) => commands::view::run(a),
         Command::Export(a) => commands::export::run(a),

@@ -703,6 +703,73 @@ fn bench_isa_compiles_every_method_on_five_chips() {
     assert_error(&out, &["bench", "--isa"], &["no RADV null device for gfx1100", "mesa-vulkan-drivers"]);
 }
 
+/// `fiberlod tiers`, small: every tier and both baselines, each tier's
+/// accuracy on the demo's sweep against the vmf tier's (desktop reads the
+/// same bake, so the same numbers; mobile's K = 4 loses), the mobile
+/// tier's 12 layers counted by the shader, ACO's figures on five chips,
+/// and the budget check in the table.
+#[test]
+fn tiers_measures_every_rung_of_the_ladder() {
+    let tmp = Tmp::new("tiers");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml");
+    let scene = scene.to_str().unwrap();
+    let args = ["tiers", scene, "--size", "64x36", "--frames", "1", "--sweep-size", "16", "--json", "t.json"];
+    let out = succeeds(&tmp, &args);
+    let text = stdout(&out);
+    assert!(text.contains("| mobile | vmf, K = 4, full layout") && text.contains("The mobile tier's budget"), "{text}");
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(tmp.path("t.json")).unwrap()).unwrap();
+    let rungs = json["rungs"].as_array().unwrap();
+    let names: Vec<&str> = rungs.iter().map(|r| r["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["vmf", "desktop", "mobile", "moments", "naive"]);
+    let rung = |n: &str| rungs.iter().find(|r| r["name"] == n).unwrap();
+    let rel = |n: &str, i: usize| rung(n)["accuracy"][i]["rel_mse"].as_f64().unwrap();
+    for i in 0..2 {
+        assert_eq!(rung("vmf")["accuracy"][i]["x_vmf"].as_f64(), Some(1.0));
+        assert_eq!(rel("desktop", i), rel("vmf", i));
+        assert!(rel("vmf", i) < rel("mobile", i) && rel("mobile", i) < rel("moments", i), "pattern {i}");
+    }
+    let mobile = rung("mobile");
+    assert_eq!((mobile["k"].as_u64(), mobile["layout"].as_str()), (Some(4), Some("full")));
+    assert_eq!(mobile["max_layers_per_lookup"].as_u64(), Some(12));
+    let layers = mobile["layers_per_pixel"].as_f64().unwrap();
+    assert!(layers > 4.0 && layers <= 12.0, "{layers}");
+    assert_eq!(rung("naive")["layers_per_pixel"].as_f64(), Some(1.0));
+    for r in rungs {
+        let chips = r["chips"].as_array().unwrap();
+        assert_eq!(chips.len(), 5, "{}: {:?}", r["name"], json["notes"]);
+        for c in chips {
+            assert!(
+                c["export"]["vgprs"].as_f64().unwrap() > 0.0 && c["mesh"]["waves_per_simd"].as_f64().unwrap() >= 1.0
+            );
+        }
+    }
+    // desktop drops the compact gather: fewer registers than vmf on navi21.
+    let vgprs = |n: &str| rung(n)["chips"][1]["export"]["vgprs"].as_f64().unwrap();
+    assert_eq!(rung("vmf")["chips"][1]["chip"], "navi21");
+    assert!(vgprs("desktop") < vgprs("vmf"), "{} vs {}", vgprs("desktop"), vgprs("vmf"));
+    let bad = ["tiers", scene, "--frames", "0"];
+    assert_error(&tmp.run(&bad), &bad, &["--frames 0", "1 to"]);
+    let bad = ["tiers", "nowhere.toml", "--sweep-size", "8"];
+    assert_error(&tmp.run(&bad), &bad, &["nowhere.toml"]);
+}
+
+/// `fiberlod export --tier`: the tier's method, K and layout, written; the
+/// flags it sets cannot be given beside it.
+#[test]
+fn export_writes_a_tier() {
+    let tmp = Tmp::new("export-tier");
+    let out = succeeds(&tmp, &["export", "builtin:knit", "--tier", "mobile", "-o", "m"]);
+    assert!(stdout(&out).contains("at tier mobile (K = 4, full layout"), "{}", stdout(&out));
+    let manifest = std::fs::read_to_string(tmp.path("m/manifest.json")).unwrap();
+    let manifest: serde_json::Value = serde_json::from_str(&manifest).unwrap();
+    assert_eq!((manifest["layout"].as_str(), manifest["bake"]["k"].as_u64()), (Some("full"), Some(4)), "{manifest}");
+    let bad = ["export", "builtin:knit", "--tier", "mobile", "-k", "8", "-o", "x"];
+    assert_error(&tmp.run(&bad), &bad, &["--tier", "--k"]);
+    let bad = ["export", "builtin:knit", "--tier", "phone", "-o", "x"];
+    assert_error(&tmp.run(&bad), &bad, &["phone", "vmf, desktop, mobile"]);
+    assert!(!tmp.path("x").exists());
+}
+
 /// Every option of every subcommand, as `--help` lists it: `(subcommand,
 /// short letter if any, long name)`.
 fn all_options(tmp: &Tmp) -> Vec<(String, Option<char>, String)> {
@@ -718,6 +785,7 @@ fn all_options(tmp: &Tmp) -> Vec<(String, Option<char>, String)> {
         "diff",
         "render",
         "bench",
+        "tiers",
         "eval",
         "video",
         "view",
@@ -846,7 +914,21 @@ fn video_writes_videos_frames_and_the_temporal_table() {
         serde_json::from_str(&std::fs::read_to_string(tmp.path("v/temporal.json")).unwrap()).unwrap();
     let seqs = json["sequences"].as_array().unwrap();
     let names: Vec<&str> = seqs.iter().map(|s| s["name"].as_str().unwrap()).collect();
-    assert_eq!(names, ["reference", "naive", "vmf", "ss1", "ss16"]);
+    assert_eq!(names[..5], ["reference", "naive", "vmf", "ss1", "ss16"]);
+    // vmf's cost over naive's, measured twice in the run (lavapipe's frame
+    // time, ACO's throughput estimate on navi21), each with the stochastic
+    // baseline of that many samples per pixel, and the table comparing them.
+    let costs = json["equal_cost"].as_array().unwrap();
+    assert_eq!(costs.len(), 2, "{:?}", json["equal_cost_notes"]);
+    for c in costs {
+        let (ratio, spp) = (c["ratio"].as_f64().unwrap(), c["spp"].as_u64().unwrap());
+        assert!(ratio > 1.0 && spp == ratio.ceil() as u64, "{c}");
+        assert!(names.contains(&format!("ss{spp}").as_str()), "{names:?} lacks ss{spp}");
+    }
+    let added: Vec<String> = costs.iter().map(|c| format!("ss{}", c["spp"])).collect();
+    assert!(names[5..].iter().all(|n| added.iter().any(|a| a == n)), "{names:?}: only the equal-cost tracks follow");
+    let md = std::fs::read_to_string(tmp.path("v/temporal.md")).unwrap();
+    assert!(md.contains("At equal cost") && md.contains("| vmf lower on both |"), "{md}");
     assert_eq!(json["frames"], 6);
     assert_eq!(json["seed"], 1);
     let flicker = |i: usize| seqs[i]["flicker"].as_f64().unwrap();

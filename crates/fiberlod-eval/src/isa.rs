@@ -100,7 +100,7 @@ fn settings(scene: Option<&Path>) -> Result<(String, u32, RenderSpec, u32), Stri
 /// The render-setting overrides of method `m` as `fiberlod render` sets
 /// them: vmf and vmf-paper read the compact layout (their default for maps
 /// of 4×4 and more), the baselines the full one.
-fn taps_for(m: Method, r: &RenderSpec) -> Taps {
+pub(crate) fn taps_for(m: Method, r: &RenderSpec) -> Taps {
     Taps {
         taps: r.taps,
         aniso: r.anisotropy as u32,
@@ -109,6 +109,25 @@ fn taps_for(m: Method, r: &RenderSpec) -> Taps {
         count: false,
         compact: matches!(m, Method::Vmf | Method::VmfPaper),
     }
+}
+
+/// vmf's mesh pass over naive's, ACO's inverse throughput on `chip`, each
+/// compiled as `fiberlod render` specialises it: `k` clusters, `render`'s
+/// settings, `lights` lights, vmf in the compact layout if `compact`
+/// (naive always reads the full one).
+pub fn mesh_pass_ratio(chip: &str, k: u32, render: &RenderSpec, lights: u32, compact: bool) -> Result<f64, String> {
+    let c = Compiler::new(chip).map_err(|e| match e {
+        IsaError::NoRadv(why) => why,
+        e => e.to_string(),
+    })?;
+    let cost = |m: Method, compact: bool| {
+        let taps = Taps { compact, ..taps_for(m, render) };
+        let pair = isa::mesh_pass(m.index() as u32, k, &taps, lights).map_err(|e| format!("mesh shader, {m}: {e}"))?;
+        c.compile(&pair).map(|s| s.inverse_throughput).map_err(|e| format!("{chip}: mesh shader, {m}: {e}"))
+    };
+    let naive = cost(Method::Naive, false)?;
+    let vmf = cost(Method::Vmf, compact)?;
+    Ok(vmf / naive)
 }
 
 /// Compiles every method's shaders on every chip.

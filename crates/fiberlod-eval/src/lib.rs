@@ -8,6 +8,8 @@
 //! | [`sweep`] | the plane-ortho sweep of `compare`, `demo` and `ablate` |
 //! | [`lobes`] | the per-cluster integral F(μ, κ) against brute force (`check-lobes`) |
 //! | [`bench`] | GPU frame times, fetches, memory and texture-rate floors (`bench`) |
+//! | [`isa`] | every method's shaders compiled by ACO on RADV null devices (`bench --isa`) |
+//! | [`tiers`] | the budget ladder's accuracy and cost (`tiers`) |
 //! | [`eval`] | the paper-style study (`eval`): records, run, report |
 //! | [`temporal`] | per-frame error and flicker of moving images (`video`) |
 //! | [`video`] | MP4 (ffmpeg) or APNG videos, side-by-side grids |
@@ -24,5 +26,6 @@ pub mod plot;
 pub mod record;
 pub mod sweep;
 pub mod temporal;
+pub mod tiers;
 pub mod video;
 pub mod video_study;

@@ -126,6 +126,87 @@ pub struct VideoReport {
     pub sequences: Vec<SequenceReport>,
     /// The side-by-side video, relative to the output folder.
     pub side_by_side: String,
+    /// vmf's cost over naive's, measured in this run, each with the
+    /// stochastic baseline of that cost ([`EqualCost`]).
+    #[serde(default)]
+    pub equal_cost: Vec<EqualCost>,
+    /// Why a measure of [`VideoReport::equal_cost`] is missing.
+    #[serde(default)]
+    pub equal_cost_notes: Vec<String>,
+}
+
+/// vmf's cost over naive's, measured in the run, and the stochastic
+/// supersampling of the unfiltered material at that cost: one sample
+/// costs about one naive frame, so ⌈ratio⌉ samples per pixel cost what
+/// vmf's one shading point does (docs/EVALUATION.md, "At equal cost").
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EqualCost {
+    /// What measured the cost.
+    pub measure: String,
+    /// vmf's cost over naive's.
+    pub ratio: f64,
+    /// The stochastic baseline's samples per pixel: ⌈ratio⌉.
+    pub spp: u32,
+}
+
+/// Timed frames of each method for [`EqualCost`]'s frame-time ratio.
+pub const EQUAL_COST_FRAMES: usize = 5;
+
+/// The chip whose ACO estimate gives [`EqualCost`]'s second ratio.
+pub const EQUAL_COST_CHIP: &str = "navi21";
+
+/// The largest stochastic baseline an equal cost adds.
+pub const EQUAL_COST_MAX_SPP: u32 = 4096;
+
+/// vmf's cost over naive's on the path's first frame: the frame-time
+/// ratio on this run's device, and ACO's inverse-throughput ratio of the
+/// two mesh passes as this run compiles them (on [`EQUAL_COST_CHIP`]'s RADV
+/// null device, where Mesa has one); with a note for each that is missing.
+fn measure_equal_cost(
+    spec: &VideoSpec,
+    scene: &SceneFile,
+    gpu: &Gpu,
+    renderer: &MeshRenderer,
+    bakes: &[GpuBake],
+) -> Result<(Vec<EqualCost>, Vec<String>), String> {
+    let mut costs = Vec::new();
+    let mut notes = Vec::new();
+    let at = |m: Method| spec.methods.iter().position(|&x| x == m);
+    let (Some(ni), Some(vi)) = (at(Method::Naive), at(Method::Vmf)) else {
+        notes.push("no equal-cost comparison: it needs naive and vmf among --methods".into());
+        return Ok((costs, notes));
+    };
+    let sc = spec.path.scene_at(scene, CameraPath::times(spec.frames)[0]);
+    let mesh = sc.mesh().map_err(|e| format!("{}: mesh: {e}", spec.scene_path.display()))?;
+    let frame = |bake| Frame { scene: &sc, mesh: &mesh, bake, size: spec.size };
+    let jobs = [(frame(&bakes[ni]), Method::Naive), (frame(&bakes[vi]), Method::Vmf)];
+    let t = renderer.time_methods(gpu, &jobs, EQUAL_COST_FRAMES).map_err(|e| e.to_string())?;
+    let clock = fiberlod_wgpu::timing::Clock::of(gpu);
+    let mut push = |measure: String, ratio: f64| {
+        if !(ratio.is_finite() && ratio > 0.0) {
+            notes.push(format!("{measure}: no ratio ({ratio})"));
+        } else if ratio > EQUAL_COST_MAX_SPP as f64 {
+            notes.push(format!("{measure}: {ratio:.1}×, above the {EQUAL_COST_MAX_SPP} spp this run renders"));
+        } else {
+            costs.push(EqualCost { measure, ratio, spp: (ratio.ceil() as u32).max(1) });
+        }
+    };
+    push(
+        format!(
+            "frame time on {gpu} ({clock}, median of {EQUAL_COST_FRAMES} frames at {}×{}, the path's first frame)",
+            spec.size.0, spec.size.1
+        ),
+        t[1].median_ms / t[0].median_ms,
+    );
+    let lights = sc.lights.len().max(1) as u32;
+    let compact = bakes[vi].layout == Layout::Compact;
+    match crate::isa::mesh_pass_ratio(EQUAL_COST_CHIP, bakes[vi].k, &sc.render, lights, compact) {
+        Ok(r) => {
+            push(format!("ACO's inverse throughput of the mesh passes on {EQUAL_COST_CHIP} (RADV null device)"), r)
+        }
+        Err(e) => notes.push(format!("no ACO ratio: {e}")),
+    }
+    Ok((costs, notes))
 }
 
 struct Track {
@@ -164,6 +245,14 @@ pub fn run(spec: &VideoSpec) -> Result<VideoReport, String> {
     let ref_bake = bakes.last().expect("vmf's bake");
     let renderer = MeshRenderer::new(&gpu).map_err(|e| e.to_string())?;
     let reference = MeshRenderer::reference(&gpu).map_err(|e| e.to_string())?;
+    let (equal_cost, equal_cost_notes) = measure_equal_cost(spec, &scene, &gpu, &renderer, &bakes)?;
+    // The stochastic baselines: the listed ones, then those of equal cost.
+    let mut stochastic = spec.stochastic.clone();
+    for e in &equal_cost {
+        if !stochastic.contains(&e.spp) {
+            stochastic.push(e.spp);
+        }
+    }
 
     let staging = Staging(fiberlod::fs::StagedFolder::new(out, "fiberlod video").map_err(|e| e.to_string())?);
     let mut tracks = vec![Track {
@@ -182,7 +271,7 @@ pub fn run(spec: &VideoSpec) -> Result<VideoReport, String> {
             seq: Sequence::new(),
         });
     }
-    for &n in &spec.stochastic {
+    for &n in &stochastic {
         tracks.push(Track {
             name: format!("ss{n}"),
             label: format!("stochastic {n} spp"),
@@ -222,7 +311,7 @@ pub fn run(spec: &VideoSpec) -> Result<VideoReport, String> {
             images.push(renderer.render(&gpu, &frame(bake), *m).map_err(g)?);
             bar.inc(1);
         }
-        for &n in &spec.stochastic {
+        for &n in &stochastic {
             let seed = stochastic_seed(spec.seed, i as u32, n);
             images.push(reference.supersample(&gpu, &frame(ref_bake), n, seed, Kernel::Pixel, |_, _| {}).map_err(g)?.0);
             bar.inc(1);
@@ -290,6 +379,8 @@ pub fn run(spec: &VideoSpec) -> Result<VideoReport, String> {
         flip_floor: flip_floor / spec.frames as f64,
         sequences,
         side_by_side: video_name("side-by-side"),
+        equal_cost,
+        equal_cost_notes,
     };
     let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     staging.write("temporal.json", json.as_bytes())?;
@@ -443,11 +534,59 @@ pub fn markdown(r: &VideoReport) -> String {
             let _ = writeln!(s, "\nvmf's flicker is {}.", parts.join("; "));
         }
     }
+    s += &equal_cost_markdown(r);
     let _ = writeln!(
         s,
         "\nflicker = mean over steps of mean_px |ΔX − ΔR|² / mean_t mean_px |R|², the relative MSE of the \
          frame-to-frame change against the reference's (docs/EVALUATION.md, \"Temporal stability\")."
     );
+    s
+}
+
+/// The equal-cost comparison of `temporal.md`: vmf at one shading point
+/// against stochastic supersampling of the unfiltered material at vmf's
+/// cost, for each measure of that cost.
+fn equal_cost_markdown(r: &VideoReport) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let vmf = r.sequences.iter().find(|q| q.name == "vmf");
+    if r.equal_cost.is_empty() && r.equal_cost_notes.is_empty() {
+        return s;
+    }
+    let _ = writeln!(
+        s,
+        "\nAt equal cost: vmf at one shading point against stochastic supersampling of the unfiltered material \
+         with as many samples per pixel as vmf costs naive frames (docs/EVALUATION.md, \"At equal cost\"):\n"
+    );
+    if let Some(v) = vmf.filter(|_| !r.equal_cost.is_empty()) {
+        let _ = writeln!(
+            s,
+            "| vmf's cost measured by | vmf / naive | stochastic at | its flicker | vmf's flicker | its mean rel. MSE | \
+             vmf's | vmf lower on both |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+        for e in &r.equal_cost {
+            let Some(o) = r.sequences.iter().find(|q| q.kind == "stochastic" && q.spp == Some(e.spp)) else {
+                continue;
+            };
+            let wins = v.scores.flicker < o.scores.flicker && v.scores.mean_rel_mse < o.scores.mean_rel_mse;
+            let _ = writeln!(
+                s,
+                "| {} | {:.1}× | {} spp | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {} |",
+                e.measure,
+                e.ratio,
+                e.spp,
+                o.scores.flicker,
+                v.scores.flicker,
+                o.scores.mean_rel_mse,
+                v.scores.mean_rel_mse,
+                if wins { "yes" } else { "**no**" }
+            );
+        }
+    }
+    for n in &r.equal_cost_notes {
+        let _ = writeln!(s, "\n- {n}");
+    }
     s
 }
 

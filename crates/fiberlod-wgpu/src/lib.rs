@@ -11,6 +11,7 @@
 //! | [`passes`] | plane-ortho, meshes, the supersampled references, SSAA resolve, tonemapping, accumulation |
 //! | [`uniforms`] | the uniform structs the passes share with their WGSL |
 //! | [`export`] | `fiberlod export`: the bake as KTX2, the manifest, the shading library in five languages |
+//! | [`tier`] | the budget ladder: named shader configurations per platform |
 //! | [`timing`] | frame clocks: timestamp queries, or fenced wall-clock |
 
 pub mod bake_texture;
@@ -21,6 +22,7 @@ mod harness;
 pub mod isa;
 pub mod pass;
 pub mod passes;
+pub mod tier;
 pub mod timing;
 pub mod uniforms;
 

@@ -12,6 +12,7 @@ use fiberlod_scene::scene_file::{anisotropy_flag, one_of, RenderSpec, SceneFile}
 use fiberlod_scene::texture::{load_map, SceneTexture};
 use fiberlod_wgpu::bake_texture::{Layout, Storage};
 use fiberlod_wgpu::export::{Export, ExportOptions};
+use fiberlod_wgpu::tier::Tier;
 use std::path::{Path, PathBuf};
 
 pub const EXPORT_ABOUT: &str = "\
@@ -45,6 +46,11 @@ pub struct ExportArgs {
     /// DIR/scenes: `python3 -m http.server -d DIR` then serves it (open it in a browser with WebGPU).
     #[arg(long, value_name = "DIR")]
     pub web: Option<PathBuf>,
+    /// A tier of the budget ladder: vmf (K = 16, compact), desktop (K = 16, full layout: fewer registers) or
+    /// mobile (K = 4, full layout: at most 12 layers per pixel); sets the method, K and layout (`fiberlod tiers`
+    /// measures each).
+    #[arg(long, conflicts_with_all = ["method", "k", "layout"])]
+    pub tier: Option<Tier>,
     /// Clusters K (1..=64) when baking a map [default: 16, or the scene's texture.k].
     #[arg(short, long = "k", allow_negative_numbers = true)]
     pub k: Option<usize>,
@@ -86,7 +92,12 @@ fn extension(s: &str) -> String {
     Path::new(s).extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default()
 }
 
-pub fn run(a: ExportArgs) -> Result<()> {
+pub fn run(mut a: ExportArgs) -> Result<()> {
+    if let Some(t) = a.tier {
+        a.method = Some(t.method());
+        a.k = Some(t.k());
+        a.layout = Some(t.layout());
+    }
     // The output folders are checked before any work: each may be replaced
     // only if every file in it is fiberlod's, and they must not nest.
     for dir in a.output.iter().chain(&a.web) {
@@ -154,6 +165,11 @@ pub fn run(a: ExportArgs) -> Result<()> {
                     method.bake_options(texture.k, 1).validate().map_err(err_opt(K_FLAG))?;
                     map.bake_for(method, &texture).msg()?.into_owned()
                 }
+                SceneTexture::Bake(b) if a.tier.is_some_and(|t| b.k() != t.k()) => {
+                    let t = a.tier.expect("matched");
+                    bail!("--tier {t} needs K = {}; {} names a bake of K = {}", t.k(), a.input, b.k());
+                }
+                SceneTexture::Bake(b) if a.tier.is_some() => *b,
                 SceneTexture::Bake(b) => {
                     if a.k.is_some() || a.clusters.is_some() {
                         bail!(
@@ -164,6 +180,21 @@ pub fn run(a: ExportArgs) -> Result<()> {
                     *b
                 }
             }
+        }
+        (None, "flbake") if a.tier.is_some() => {
+            let b = bakefile::load(Path::new(&a.input))?;
+            let t = a.tier.expect("matched");
+            if b.k() != t.k() {
+                bail!(
+                    "--tier {t} needs K = {}; {} was baked with K = {}: export it without --tier, or bake its map \
+with -k {}",
+                    t.k(),
+                    a.input,
+                    b.k(),
+                    t.k()
+                );
+            }
+            b
         }
         (None, "flbake") => {
             if a.k.is_some() || a.clusters.is_some() || a.seed.is_some() {
@@ -199,8 +230,9 @@ pub fn run(a: ExportArgs) -> Result<()> {
     let bytes: usize = export.files.iter().map(|(_, b)| b.len()).sum();
     let tex = &export.manifest["texture"];
     fiberlod_eval::outln!(
-        "exported {} (K = {}, {} layout, {}, {} layers × {} levels of {}², method {}) → {} ({} files, {:.1} MB)",
+        "exported {}{} (K = {}, {} layout, {}, {} layers × {} levels of {}², method {}) → {} ({} files, {:.1} MB)",
         a.input,
+        a.tier.map(|t| format!(" at tier {t}")).unwrap_or_default(),
         bake.k(),
         opts.layout,
         opts.storage,

@@ -12,5 +12,6 @@ pub mod pattern;
 pub mod render;
 pub mod render_ortho;
 pub mod sweep;
+pub mod tiers;
 pub mod video;
 pub mod view;

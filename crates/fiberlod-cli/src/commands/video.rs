@@ -18,7 +18,9 @@ folder: one video per sequence and a side-by-side video (H.264 MP4 through ffmpe
 animated PNG), every frame as PNG (frames/<sequence>/), temporal.json and temporal.md (per sequence the mean \
 per-frame relative MSE and ꟻLIP against the reference, and the flicker: the relative MSE of the frame-to-frame \
 change against the reference's, docs/EVALUATION.md) and flicker.svg/.png (flicker against time). The folder is \
-written whole or not at all.\n\nExample: fiberlod video scenes/dress.toml --path dolly --light back -o dress-dolly (the dress: 5 min on lavapipe)";
+written whole or not at all.\n\nAt equal cost: before the path, the run measures vmf's cost over naive's (frame time \
+on this device, and ACO's throughput estimate of the two mesh passes on navi21 where Mesa's RADV is installed) and \
+adds stochastic supersampling at that many samples per pixel; temporal.md ends with vmf against it.\n\nExample: fiberlod video scenes/dress.toml --path dolly --light back -o dress-dolly (the dress: 5 min on lavapipe)";
 
 #[derive(Args)]
 pub struct VideoArgs {
