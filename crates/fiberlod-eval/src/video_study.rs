@@ -138,7 +138,7 @@ pub struct VideoReport {
 /// vmf's cost over naive's, measured in the run, and the stochastic
 /// supersampling of the unfiltered material at that cost: one sample
 /// costs about one naive frame, so ⌈ratio⌉ samples per pixel cost what
-/// vmf's one shading point does (docs/EVALUATION.md, "At equal cost").
+/// vmf's one shading point does (docs/EVALUATION.md, "Temporal stability", at equal cost).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct EqualCost {
     /// What measured the cost.
@@ -193,8 +193,8 @@ fn measure_equal_cost(
     };
     push(
         format!(
-            "frame time on {gpu} ({clock}, median of {EQUAL_COST_FRAMES} frames at {}×{}, the path's first frame)",
-            spec.size.0, spec.size.1
+            "frame time on {} ({clock}, median of {EQUAL_COST_FRAMES} frames at {}×{}, the path's first frame)",
+            gpu.info.name, spec.size.0, spec.size.1
         ),
         t[1].median_ms / t[0].median_ms,
     );
@@ -556,7 +556,7 @@ fn equal_cost_markdown(r: &VideoReport) -> String {
     let _ = writeln!(
         s,
         "\nAt equal cost: vmf at one shading point against stochastic supersampling of the unfiltered material \
-         with as many samples per pixel as vmf costs naive frames (docs/EVALUATION.md, \"At equal cost\"):\n"
+         with as many samples per pixel as vmf costs naive frames (docs/EVALUATION.md, \"Temporal stability\"):\n"
     );
     if let Some(v) = vmf.filter(|_| !r.equal_cost.is_empty()) {
         let _ = writeln!(
