@@ -191,11 +191,7 @@ pub fn run(a: BenchArgs) -> Res {
     if !(1..=MAX_FRAMES).contains(&a.frames) {
         return Err(format!("--frames {}: time 1 to {MAX_FRAMES} frames per method", a.frames));
     }
-    if let Some(dir) = a.json.as_ref().and_then(|p| p.parent()).filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            return Err(format!("--json: the folder {} does not exist", dir.display()));
-        }
-    }
+    crate::output::check_json_folder(a.json.as_deref())?;
     let texture = SceneTexture::load(&a.scene, &scene)?;
     let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display()))?;
     let gpu = Gpu::new().map_err(gpu_err)?;

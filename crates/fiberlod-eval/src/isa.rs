@@ -228,16 +228,11 @@ and shader.\n",
 
 /// Compiles, prints the tables and writes the JSON.
 pub fn run(a: IsaArgs) -> Result<(), String> {
-    if let Some(dir) = a.json.as_ref().and_then(|p| p.parent()).filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            return Err(format!("--json: the folder {} does not exist", dir.display()));
-        }
-    }
+    crate::output::check_json_folder(a.json.as_deref())?;
     let report = measure(&a)?;
     crate::output::write_stdout_block(&markdown(&report));
     if let Some(path) = &a.json {
-        let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())? + "\n";
-        crate::output::write_file(path, text)?;
+        crate::output::write_json(path, &report)?;
     }
     Ok(())
 }

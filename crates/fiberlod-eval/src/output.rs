@@ -14,6 +14,20 @@ pub fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), String>
     fiberlod::fs::write_atomic(path, contents.as_ref()).map_err(|e| e.to_string())
 }
 
+/// Refuses a `--json` file whose folder does not exist, before any work.
+pub fn check_json_folder(json: Option<&Path>) -> Result<(), String> {
+    match json.and_then(|p| p.parent()).filter(|d| !d.as_os_str().is_empty()) {
+        Some(dir) if !dir.is_dir() => Err(format!("--json: the folder {} does not exist", dir.display())),
+        _ => Ok(()),
+    }
+}
+
+/// Writes `value` as pretty JSON with a closing newline, whole or not at all.
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), String> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())? + "\n";
+    write_file(path, text)
+}
+
 /// One line of the program's output on stdout, as `crate::outln!` prints it,
 /// but the way Unix tools treat stdout, and without losing results: when
 /// standard output fails (a closed pipe, `fiberlod eval … | head -1`, or a
