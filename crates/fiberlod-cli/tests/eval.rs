@@ -209,7 +209,20 @@ fn eval_report_resume_and_browser_check() {
     )
     .unwrap();
     assert_eq!((t["frames"].as_u64(), t["reference_spp"].as_u64(), t["msaa"].as_u64()), (Some(3), Some(8), Some(4)));
-    assert_eq!(t["sequences"].as_array().unwrap().len(), 1 + 5 + 4, "reference, five methods, four stochastic");
+    // The reference, five methods, four stochastic baselines, and one more
+    // at each equal cost the run measured (lavapipe's frame time, ACO's
+    // throughput) that is not among them.
+    let costs = t["equal_cost"].as_array().unwrap();
+    assert_eq!(costs.len(), 2, "{:?}", t["equal_cost_notes"]);
+    let mut extra: Vec<u64> =
+        costs.iter().map(|c| c["spp"].as_u64().unwrap()).filter(|n| ![1, 4, 16, 64].contains(n)).collect();
+    extra.dedup();
+    assert_eq!(
+        t["sequences"].as_array().unwrap().len(),
+        1 + 5 + 4 + extra.len(),
+        "reference, five methods, stochastic"
+    );
+    assert!(md.contains("At equal cost: vmf at one shading point"), "the temporal section's equal-cost table");
     let sheets = std::fs::read_dir(dir.join("sheets")).unwrap().count();
     assert_eq!(sheets, 2 + 3 * 2, "one sheet per plane-ortho configuration and per mesh scene × lighting");
     // The filtering claim on plane-ortho, with margin for the test's sizes.

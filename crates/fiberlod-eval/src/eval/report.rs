@@ -631,9 +631,24 @@ type=\"{mime}\"></video>",
         } else {
             let _ = writeln!(h, "<img class=\"temporal\" alt=\"{0}\" src=\"{1}\">", esc(id), esc(&video));
         }
+        // Each of the run's tables (the sequences, then the equal-cost
+        // comparison) as its own HTML table.
         let md = video_study::markdown(r);
-        let table: Vec<&str> = md.lines().filter(|l| l.starts_with('|')).collect();
-        h += &markdown_html(&table.join("\n"));
+        let mut tables: Vec<Vec<&str>> = Vec::new();
+        let mut in_table = false;
+        for l in md.lines() {
+            let row = l.starts_with('|');
+            if row && !in_table {
+                tables.push(Vec::new());
+            }
+            if row {
+                tables.last_mut().expect("pushed above").push(l);
+            }
+            in_table = row;
+        }
+        for t in &tables {
+            h += &markdown_html(&t.join("\n"));
+        }
         let _ = writeln!(
             h,
             "<figure><img alt=\"flicker of {0}\" src=\"{1}\"><figcaption>flicker per frame step, {0}</figcaption></figure>",
