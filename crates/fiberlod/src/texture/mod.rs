@@ -53,14 +53,16 @@
 //! Any size ≥ 1×1 loads. The MIP pyramid needs a square power of two; the bake
 //! checks that with [`TangentMap::require_pow2_square`].
 
+mod drawdown;
 mod io;
 mod map;
 pub mod patterns;
 mod source;
 mod validate;
 
+pub use drawdown::{Drawdown, MAX_THREADS};
 pub use map::{TangentMap, Texel};
-pub use patterns::{generate, Pattern, PatternParams};
+pub use patterns::{generate, generate_weave, Pattern, PatternParams, Top};
 pub use source::{load_source, QUANTISATION_LENGTH_ERROR};
 pub use validate::{unit, LoadReport, LOAD_LENGTH_TOLERANCE, NEW_LENGTH_TOLERANCE, ZERO_LENGTH};
 

@@ -1,12 +1,16 @@
 //! The procedural patterns of the evaluation (EVALUATION.md, "Patterns"):
-//! a stockinette knit and three weaves, generated as seamless tiles.
+//! a stockinette knit and three weaves, generated as seamless tiles; and
+//! the woven tile of any drawdown (a WIF draft's, DESIGN.md, "Weave drafts
+//! (WIF)").
 
 mod knit;
 mod woven;
 
 use knit::knit_texel;
 use woven::woven_texel;
+pub use woven::Top;
 
+use super::drawdown::Drawdown;
 use super::map::{TangentMap, Texel};
 use crate::error::{Error, Result};
 use crate::rng::mix64;
@@ -113,7 +117,22 @@ impl PatternParams {
         }
     }
 
-    fn validate(&self, pattern: Pattern) -> Result<()> {
+    /// The woven defaults for a drawdown on a `resolution` tile: the most
+    /// repeats, a power of two up to the built-ins' 8, that leave at least
+    /// 2 texels per yarn (at least 1 repeat; [`generate_weave`] refuses a
+    /// tile too small for even that).
+    pub fn for_weave(weave: &Drawdown, resolution: u32) -> Self {
+        let yarns = weave.width().max(weave.height());
+        let mut repeats = 8;
+        while repeats > 1 && (!resolution.is_multiple_of(repeats) || resolution / repeats < 2 * yarns) {
+            repeats /= 2;
+        }
+        Self { resolution, repeats, ..Self::default_for(Pattern::Plain) }
+    }
+
+    /// Checks the parameters for the knit (`yarns` None) or a weave of
+    /// `yarns` yarns each way (the larger of a drawdown's two counts).
+    fn validate(&self, yarns: Option<u32>) -> Result<()> {
         let r = self.resolution;
         if !(8..=MAX_RESOLUTION).contains(&r) || !r.is_power_of_two() {
             return Err(Error::param("resolution", format!("{r} is not a power of two in 8..={MAX_RESOLUTION}")));
@@ -122,17 +141,16 @@ impl PatternParams {
             return Err(Error::param("repeats", format!("{} does not divide the resolution {r}", self.repeats)));
         }
         let period = r / self.repeats;
-        let yarns = harness(pattern).unwrap_or(1);
         // Knit: a stitch of at least 8 texels; woven: a yarn pitch of at
         // least 2 texels.
-        let min_period = if pattern.is_woven() { 2 * yarns } else { 8 };
+        let min_period = yarns.map_or(8, |y| 2 * y);
         if period < min_period {
             return Err(Error::param(
                 "repeats",
                 format!(
                     "{} repeats leave {period} texels per {}; at least {min_period} are needed",
                     self.repeats,
-                    if pattern.is_woven() { "weave repeat" } else { "stitch" }
+                    if yarns.is_some() { "weave repeat" } else { "stitch" }
                 ),
             ));
         }
@@ -162,33 +180,48 @@ impl PatternParams {
 /// Directions keep one sign along a yarn. The source documents each model in
 /// detail.
 pub fn generate(pattern: Pattern, params: &PatternParams) -> Result<TangentMap> {
-    params.validate(pattern)?;
-    let n = params.resolution as usize;
-    let mut texels = vec![Texel { t: Vec3::Y, c: 0.0 }; n * n];
-    texels.par_chunks_mut(n).enumerate().for_each(|(y, row)| {
-        for (x, texel) in row.iter_mut().enumerate() {
-            *texel = pattern_texel(pattern, params, x as u32, y as u32);
+    match Drawdown::builtin(pattern) {
+        Some(weave) => generate_weave(&weave, params).map(|(map, _)| map),
+        None => {
+            params.validate(None)?;
+            tile(params, |x, y| (knit_texel(params, x, y), ())).map(|(map, _)| map)
         }
-    });
-    TangentMap::new(params.resolution, params.resolution, texels)
+    }
+}
+
+/// Generates the woven tile of any drawdown, as [`generate`] does for the
+/// built-in weaves (their drawdowns, [`Drawdown::builtin`], give the same
+/// maps bit for bit), and says which yarn is on top at each texel
+/// (row-major; in a gap, the nearer yarn, whose tangent the gap carries).
+///
+/// The weave repeat is `resolution / repeats` texels square and holds the
+/// drawdown's `width` warps and `height` wefts, so each yarn pitch is at
+/// least 2 texels on both axes or the parameters are refused (`repeats`).
+pub fn generate_weave(weave: &Drawdown, params: &PatternParams) -> Result<(TangentMap, Vec<Top>)> {
+    params.validate(Some(weave.width().max(weave.height())))?;
+    tile(params, |x, y| woven_texel(weave, params, x, y))
+}
+
+/// The `resolution²` tile of `texel` (row-major, rows in parallel) and
+/// what it says of each texel besides.
+fn tile<T: Copy + Send>(
+    params: &PatternParams,
+    texel: impl Fn(u32, u32) -> (Texel, T) + Sync,
+) -> Result<(TangentMap, Vec<T>)> {
+    let n = params.resolution as usize;
+    let rows: Vec<Vec<(Texel, T)>> =
+        (0..n).into_par_iter().map(|y| (0..n).map(|x| texel(x as u32, y as u32)).collect()).collect();
+    let (texels, extra): (Vec<Texel>, Vec<T>) = rows.into_iter().flatten().unzip();
+    Ok((TangentMap::new(params.resolution, params.resolution, texels)?, extra))
 }
 
 /// The texel at (x, y) of the (infinitely tiled) pattern: the pattern
 /// function is periodic in x and y with the period `resolution`.
+#[cfg(test)]
 fn pattern_texel(pattern: Pattern, params: &PatternParams, x: u32, y: u32) -> Texel {
-    match harness(pattern) {
+    match Drawdown::builtin(pattern) {
         None => knit_texel(params, x, y),
-        Some(h) => woven_texel(pattern, h, params, x, y),
-    }
-}
-
-/// The number of yarns in one weave repeat (None for the knit).
-fn harness(p: Pattern) -> Option<u32> {
-    match p {
-        Pattern::Knit => None,
-        Pattern::Plain => Some(2),
-        Pattern::Twill => Some(4),
-        Pattern::Satin => Some(5),
+        Some(weave) => woven_texel(&weave, params, x, y).0,
     }
 }
 
@@ -239,6 +272,64 @@ mod tests {
     use crate::texture::test_util::*;
     use crate::texture::unit;
 
+    /// The built-in maps' bits at the defaults, hashed (FNV-1a of the
+    /// little-endian t.x, t.y, t.z, c of every texel): the values the
+    /// generator gave before it took drawdowns. The whole project's results
+    /// rest on these maps; a change here must be deliberate.
+    #[test]
+    fn builtin_maps_are_pinned() {
+        let pins = [
+            (Pattern::Knit, 0x1c14609e133301de_u64),
+            (Pattern::Plain, 0xd3e2d9f4a352419c),
+            (Pattern::Twill, 0x498c9213d75ae0b9),
+            (Pattern::Satin, 0x73b492a6c97522f7),
+        ];
+        for (p, pin) in pins {
+            let m = gen(p);
+            let bytes: Vec<u8> =
+                m.texels().iter().flat_map(|t| [t.t.x, t.t.y, t.t.z, t.c]).flat_map(f32::to_le_bytes).collect();
+            assert_eq!(crate::hash::fnv1a64(&bytes), pin, "{p}: the map moved");
+        }
+    }
+    /// A built-in weave and its drawdown give the same map, and the yarn
+    /// said to be on top is the one whose direction the texel has.
+    #[test]
+    fn builtin_weaves_are_their_drawdowns() {
+        for p in [Pattern::Plain, Pattern::Twill, Pattern::Satin] {
+            let params = PatternParams::default_for(p);
+            let (m, tops) = generate_weave(&Drawdown::builtin(p).unwrap(), &params).unwrap();
+            assert_eq!(m, gen(p), "{p}");
+            let h = Drawdown::builtin(p).unwrap().width();
+            for (t, top) in m.texels().iter().zip(&tops) {
+                match *top {
+                    Top::Warp(i) => assert!(t.t.y > t.t.x && i < h, "{p}: {t:?} {top:?}"),
+                    Top::Weft(j) => assert!(t.t.x > t.t.y && j < h, "{p}: {t:?} {top:?}"),
+                }
+            }
+        }
+    }
+    /// A drawdown that is not square: 3 warps × 2 wefts per repeat, each
+    /// axis with its own pitch; the defaults fit the repeats to the tile.
+    #[test]
+    fn rectangular_drawdowns_tile() {
+        let weave = Drawdown::from_fn(3, 2, |i, j| (i + j) % 2 == 0).unwrap();
+        let params = PatternParams::for_weave(&weave, 64);
+        assert_eq!(params.repeats, 8);
+        let (m, tops) = generate_weave(&weave, &params).unwrap();
+        // 8 texels a repeat: warps 8/3 texels apart along u, wefts 4 along v.
+        let warps_in_first_row: std::collections::BTreeSet<u32> =
+            tops[..8].iter().filter_map(|t| if let Top::Warp(i) = t { Some(*i) } else { None }).collect();
+        assert_eq!(warps_in_first_row.into_iter().collect::<Vec<_>>(), vec![0, 2]);
+        assert_eq!(m.width(), 64);
+        // Too many yarns for the tile: refused naming the repeats.
+        let wide = Drawdown::from_fn(40, 4, |i, _| i % 2 == 0).unwrap();
+        let p = PatternParams::for_weave(&wide, 64);
+        assert_eq!(p.repeats, 1);
+        let (name, msg) = param_error(generate_weave(&wide, &p).unwrap_err());
+        assert_eq!(name, "repeats");
+        assert!(msg.contains("at least 80 are needed"), "{msg}");
+        assert!(generate_weave(&wide, &PatternParams::for_weave(&wide, 128)).is_ok());
+    }
     #[test]
     fn generate_is_deterministic() {
         for p in Pattern::ALL {

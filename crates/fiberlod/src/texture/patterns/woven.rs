@@ -1,13 +1,16 @@
-//! The weaves: plain, twill and satin.
+//! The weaves: plain, twill, satin and any drawdown (a WIF draft's).
 
 use super::*;
+use crate::texture::Drawdown;
 
 // --- woven ------------------------------------------------------------------
 //
-// Warp yarns run along +v, weft yarns along +u, `harness` of each per weave
-// repeat. At a crossing the weave decides which is on top (plain: (i + j)
-// even → warp; 2/2 twill: (i − j) mod 4 < 2 → warp; satin: weft only where
-// (i − 2j) mod 5 = 0). Between crossings each yarn is visible where it is not
+// Warp yarns run along +v, weft yarns along +u: a drawdown's `width` warps
+// and `height` wefts per weave repeat, the repeat `resolution / repeats`
+// texels square (so a drawdown that is not square has different warp and
+// weft pitches). At a crossing the drawdown decides which is on top (the
+// built-ins, `Drawdown::builtin`: plain: (i + j) even → warp; 2/2 twill:
+// (i − j) mod 4 < 2 → warp; satin: weft only where (i − 2j) mod 5 = 0). Between crossings each yarn is visible where it is not
 // covered. Crimp: with the states σ_k = ±1 (over / under) at the crossing
 // centres along a yarn, the yarn tilts by dip·(σ_{k+1} − σ_k)/2·sin(πf) at
 // fraction f between crossings k and k+1 (height ∝ a cosine blend of the
@@ -17,16 +20,6 @@ use super::*;
 
 /// Largest per-yarn shift of the yarn centre (in pitches).
 const WOVEN_SHIFT: f32 = 0.03;
-
-/// Whether warp `i` lies over weft `j`.
-fn warp_up(pattern: Pattern, i: i64, j: i64) -> bool {
-    match pattern {
-        Pattern::Plain => (i + j).rem_euclid(2) == 0,
-        Pattern::Twill => (i - j).rem_euclid(4) < 2,
-        Pattern::Satin => (i - 2 * j).rem_euclid(5) != 0,
-        Pattern::Knit => true,
-    }
-}
 
 /// Per-yarn jitter: (centre shift, twist scale, dip scale). `axis` 0 = warp,
 /// 1 = weft; `index` is taken modulo the yarns per tile.
@@ -57,22 +50,33 @@ fn nearest_yarn(params: &PatternParams, axis: u64, base: i64, g: f32, yarns: i64
     best
 }
 
-pub(super) fn woven_texel(pattern: Pattern, harness: u32, params: &PatternParams, x: u32, y: u32) -> Texel {
-    let period = params.resolution / params.repeats;
-    let h = i64::from(harness);
-    let yarns = i64::from(params.repeats) * h;
-    let scale = harness as f32 / period as f32;
-    // Local positions in pitches inside the repeat, and the repeat's first yarn.
-    let gu = ((x % period) as f32 + 0.5) * scale;
-    let gv = ((y % period) as f32 + 0.5) * scale;
-    let (base_u, base_v) = (i64::from(x / period) * h, i64::from(y / period) * h);
+/// The yarn on top at a texel (in a gap, the nearer yarn): a warp or a
+/// weft, and its index in the drawdown's repeat.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Top {
+    /// Warp `i` of the repeat (`0..width`).
+    Warp(u32),
+    /// Weft `j` of the repeat (`0..height`).
+    Weft(u32),
+}
 
-    let (warp, s_warp) = nearest_yarn(params, 0, base_u, gu, yarns);
-    let (weft, s_weft) = nearest_yarn(params, 1, base_v, gv, yarns);
+pub(super) fn woven_texel(weave: &Drawdown, params: &PatternParams, x: u32, y: u32) -> (Texel, Top) {
+    let period = params.resolution / params.repeats;
+    let (w, h) = (i64::from(weave.width()), i64::from(weave.height()));
+    let (yarns_u, yarns_v) = (i64::from(params.repeats) * w, i64::from(params.repeats) * h);
+    let scale_u = weave.width() as f32 / period as f32;
+    let scale_v = weave.height() as f32 / period as f32;
+    // Local positions in pitches inside the repeat, and the repeat's first yarn.
+    let gu = ((x % period) as f32 + 0.5) * scale_u;
+    let gv = ((y % period) as f32 + 0.5) * scale_v;
+    let (base_u, base_v) = (i64::from(x / period) * w, i64::from(y / period) * h);
+
+    let (warp, s_warp) = nearest_yarn(params, 0, base_u, gu, yarns_u);
+    let (weft, s_weft) = nearest_yarn(params, 1, base_v, gv, yarns_v);
     let in_warp = s_warp.abs() <= 1.0;
     let in_weft = s_weft.abs() <= 1.0;
     let warp_on_top = match (in_warp, in_weft) {
-        (true, true) => warp_up(pattern, warp, weft),
+        (true, true) => weave.warp_up(warp, weft),
         (true, false) => true,
         (false, true) => false,
         // Gap: the nearer yarn lends its tangent.
@@ -81,11 +85,10 @@ pub(super) fn woven_texel(pattern: Pattern, harness: u32, params: &PatternParams
     let c = if in_warp || in_weft { 1.0 } else { 0.0 };
 
     // Crimp of the visible yarn along its own length.
-    let (index, s, along, along_base, axis) =
-        if warp_on_top { (warp, s_warp, gv, base_v, 0) } else { (weft, s_weft, gu, base_u, 1) };
+    let (index, s, along, along_base, axis, yarns) =
+        if warp_on_top { (warp, s_warp, gv, base_v, 0, yarns_u) } else { (weft, s_weft, gu, base_u, 1, yarns_v) };
     let state = |k: i64| -> f32 {
-        let over =
-            if axis == 0 { warp_up(pattern, index, along_base + k) } else { !warp_up(pattern, along_base + k, index) };
+        let over = if axis == 0 { weave.warp_up(index, along_base + k) } else { !weave.warp_up(along_base + k, index) };
         if over {
             1.0
         } else {
@@ -101,5 +104,6 @@ pub(super) fn woven_texel(pattern: Pattern, harness: u32, params: &PatternParams
     let (d, cross) = if axis == 0 { (Vec2::Y, Vec3::X) } else { (Vec2::X, Vec3::Y) };
     let a = tilted_axis(d, theta);
     let t = ply_fiber(a, cross, s, params.ply_twist_deg.to_radians() * twist_scale);
-    Texel { t, c }
+    let top = if axis == 0 { Top::Warp(index.rem_euclid(w) as u32) } else { Top::Weft(index.rem_euclid(h) as u32) };
+    (Texel { t, c }, top)
 }
