@@ -59,6 +59,7 @@ mod map;
 pub mod patterns;
 mod source;
 mod validate;
+pub mod wif;
 
 pub use drawdown::{Drawdown, MAX_THREADS};
 pub use map::{TangentMap, Texel};
