@@ -328,6 +328,59 @@ fn pattern_writes_map_and_preview() {
     assert!(stdout(&out).contains("bakeable        yes"), "{}", stdout(&out));
 }
 
+/// A 4-shaft 2/2 twill in two colours (navy warps, cream wefts), as a WIF
+/// file with CRLF line ends and yes/no booleans.
+const TWILL_WIF: &str = "[WIF]\r\nVersion=1.1\r\nSource Program=fiberlod tests\r\n\r\n\
+    [COLOR PALETTE]\r\nEntries=2\r\nRange=0,255\r\n[COLOR TABLE]\r\n1=30,50,120\r\n2=240,235,220\r\n\
+    [WEAVING]\r\nShafts=4\r\nTreadles=4\r\nRising Shed=yes\r\n\
+    [WARP]\r\nThreads=4\r\nColor=1\r\n[WEFT]\r\nThreads=4\r\nColor=2\r\n\
+    [THREADING]\r\n1=1\r\n2=2\r\n3=3\r\n4=4\r\n[TIEUP]\r\n1=1,2\r\n2=2,3\r\n3=3,4\r\n4=4,1\r\n\
+    [TREADLING]\r\n1=1\r\n2=2\r\n3=3\r\n4=4\r\n";
+
+#[test]
+fn pattern_weaves_a_wif_draft_with_its_colours() {
+    let tmp = Tmp::new("wif");
+    std::fs::write(tmp.path("twill.wif"), TWILL_WIF).unwrap();
+    let out = succeeds(&tmp, &["pattern", "--wif", "twill.wif", "--resolution", "64", "-o", "t.png"]);
+    assert!(stdout(&out).contains("colour map t.colour.png (a 4×4 draft, 8 repeats)"), "{}", stdout(&out));
+    let map = image::open(tmp.path("t.png")).unwrap();
+    assert_eq!((map.width(), map.height()), (64, 64));
+    assert!(tmp.path("t.preview.png").is_file());
+    let colours = image::open(tmp.path("t.colour.png")).unwrap();
+    assert_eq!(colours.color(), image::ColorType::Rgb8);
+    assert_eq!((colours.width(), colours.height()), (64, 64));
+    // The draft is the built-in twill: the same tangent map, and each texel
+    // has the colour of the family whose direction it has (t = 2·rgb − 1).
+    succeeds(&tmp, &["pattern", "twill", "--resolution", "64", "-o", "b.png"]);
+    assert_eq!(std::fs::read(tmp.path("t.png")).unwrap(), std::fs::read(tmp.path("b.png")).unwrap());
+    let (map, colours) = (map.to_rgba16(), colours.to_rgb8());
+    for (t, c) in map.pixels().zip(colours.pixels()) {
+        let warp = t.0[1] > t.0[0];
+        assert_eq!(c.0, if warp { [30, 50, 120] } else { [240, 235, 220] });
+    }
+    // A broken draft: one line naming the file, the section and the key,
+    // and nothing written.
+    std::fs::write(tmp.path("bad.wif"), TWILL_WIF.replace("3=3\r\n4=4\r\n[TIEUP]", "3=9\r\n4=4\r\n[TIEUP]")).unwrap();
+    fails(
+        &tmp,
+        &["pattern", "--wif", "bad.wif", "-o", "x.png"],
+        &["bad.wif: [THREADING] 3: shaft 9 is above Shafts = 4"],
+    );
+    fails(&tmp, &["pattern", "--wif", "missing.wif", "-o", "x.png"], &["missing.wif", "No such file"]);
+    // A tile too small for the draft names the option.
+    fails(
+        &tmp,
+        &["pattern", "--wif", "twill.wif", "--resolution", "8", "--repeats", "2", "-o", "x.png"],
+        &["--repeats", "at least 8"],
+    );
+    // A pattern and a draft, or neither: refused.
+    fails(&tmp, &["pattern", "twill", "--wif", "twill.wif", "-o", "x.png"], &["cannot be used with"]);
+    fails(&tmp, &["pattern", "-o", "x.png"], &["required", "<PATTERN>"]);
+    for f in ["x.png", "x.preview.png", "x.colour.png"] {
+        assert!(!tmp.path(f).exists(), "{f} was written");
+    }
+}
+
 #[test]
 fn bake_then_inspect() {
     let tmp = Tmp::new("bake");

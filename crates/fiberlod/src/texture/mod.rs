@@ -53,6 +53,7 @@
 //! Any size ≥ 1×1 loads. The MIP pyramid needs a square power of two; the bake
 //! checks that with [`TangentMap::require_pow2_square`].
 
+mod colour;
 mod drawdown;
 mod io;
 mod map;
@@ -61,6 +62,7 @@ mod source;
 mod validate;
 pub mod wif;
 
+pub use colour::ColourMap;
 pub use drawdown::{Drawdown, MAX_THREADS};
 pub use map::{TangentMap, Texel};
 pub use patterns::{generate, generate_weave, Pattern, PatternParams, Top};

@@ -739,6 +739,27 @@ mod tests {
         assert_eq!(d.drawdown().to_text(), "##..##..\n.##..##.\n..##..##\n#..##..#\n".repeat(2));
     }
 
+    /// The draft given in full in DESIGN.md, "Weave drafts (WIF)", reads
+    /// and weaves as the text says.
+    #[test]
+    fn the_design_notes_draft_weaves() {
+        let design = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/DESIGN.md")).unwrap();
+        let section = &design[design.find("## Weave drafts (WIF)").expect("the section")..];
+        let start = section.find("```ini\n").expect("an ini block") + "```ini\n".len();
+        let text = &section[start..start + section[start..].find("```").unwrap()];
+        let d = parse(text).unwrap();
+        assert_eq!((d.shafts, d.ends(), d.picks()), (4, 8, 8));
+        let (navy, ochre, cream) = ([30, 50, 120], [200, 170, 90], [240, 235, 220]);
+        assert_eq!(d.warp.colour, [navy, navy, navy, navy, ochre, ochre, ochre, ochre]);
+        assert_eq!(d.weft.colour, vec![cream; 8]);
+        let twill = Drawdown::builtin(Pattern::Twill).unwrap();
+        let dd = d.drawdown();
+        assert_eq!(dd, Drawdown::from_fn(8, 8, |i, j| twill.warp_up(i64::from(i), i64::from(j))).unwrap());
+        let params = PatternParams::for_weave(&dd, 256);
+        assert_eq!(params.repeats, 8);
+        assert!(generate_weave(&dd, &params).is_ok());
+    }
+
     #[test]
     fn drawdowns_are_the_brute_force() {
         let mut drafts: Vec<(String, Draft)> =

@@ -1,0 +1,103 @@
+//! The colour map of a weave: at each texel of a woven tile, the colour of
+//! the yarn on top (DESIGN.md, "Weave drafts (WIF)").
+//!
+//! It is written beside a draft's tangent map as an 8-bit sRGB PNG; the
+//! colours are the draft's own 8-bit values, taken as sRGB. A gap (coverage
+//! 0) has the colour of the nearer yarn, whose tangent it carries. Nothing in
+//! the renderer reads it yet.
+
+use super::patterns::Top;
+use crate::error::{Error, Result};
+use image::{ImageBuffer, ImageFormat, Rgb};
+use std::io::Cursor;
+use std::path::Path;
+
+/// A `size × size` grid of 8-bit sRGB colours, row-major.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ColourMap {
+    size: u32,
+    rgb: Vec<[u8; 3]>,
+}
+
+impl ColourMap {
+    /// The colours of a woven tile from the yarns on top at its texels
+    /// ([`crate::texture::generate_weave`]'s second output) and the colour
+    /// of each warp and weft of the repeat. Refuses a count of texels other
+    /// than `size²` and a yarn without a colour.
+    pub fn of_weave(size: u32, tops: &[Top], warp: &[[u8; 3]], weft: &[[u8; 3]]) -> Result<Self> {
+        if tops.len() as u64 != u64::from(size) * u64::from(size) {
+            return Err(Error::param("colour map", format!("{size}² texels, but {} yarns on top", tops.len())));
+        }
+        let rgb = tops
+            .iter()
+            .map(|top| match *top {
+                Top::Warp(i) => warp.get(i as usize).copied().ok_or(("warp", i)),
+                Top::Weft(j) => weft.get(j as usize).copied().ok_or(("weft", j)),
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|(family, k)| Error::param("colour map", format!("{family} {k} has no colour")))?;
+        Ok(Self { size, rgb })
+    }
+
+    /// The side in texels.
+    pub fn size(&self) -> u32 {
+        self.size
+    }
+
+    /// The colour at texel (x, y) (inside the tile).
+    pub fn at(&self, x: u32, y: u32) -> [u8; 3] {
+        self.rgb[y as usize * self.size as usize + x as usize]
+    }
+
+    /// The bytes of an 8-bit RGB PNG of the map (`path` names it in errors
+    /// and must end in `.png`).
+    pub fn encode_png(&self, path: &Path) -> Result<Vec<u8>> {
+        let png = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("png"));
+        if !png {
+            return Err(Error::format(path, "a colour map is always PNG; name it *.png"));
+        }
+        let data = self.rgb.iter().flatten().copied().collect();
+        let img = ImageBuffer::<Rgb<u8>, Vec<u8>>::from_raw(self.size, self.size, data)
+            .ok_or_else(|| Error::format(path, "colour buffer does not match the size"))?;
+        let mut bytes = Cursor::new(Vec::new());
+        img.write_to(&mut bytes, ImageFormat::Png)
+            .map_err(|e| Error::format(path, format!("cannot encode PNG: {e}")))?;
+        Ok(bytes.into_inner())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::texture::{generate_weave, Drawdown, Pattern, PatternParams};
+
+    /// Red warps and blue wefts on a 2/2 twill: each texel has the colour
+    /// of the yarn whose direction it has, half of each, and the PNG reads
+    /// back the same.
+    #[test]
+    fn the_colour_is_the_yarn_on_top() {
+        let (red, blue) = ([200, 10, 10], [10, 10, 200]);
+        let weave = Drawdown::builtin(Pattern::Twill).unwrap();
+        let params = PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Twill) };
+        let (map, tops) = generate_weave(&weave, &params).unwrap();
+        let colours = ColourMap::of_weave(64, &tops, &[red; 4], &[blue; 4]).unwrap();
+        let mut reds = 0;
+        for y in 0..64 {
+            for x in 0..64 {
+                let t = map.at(i64::from(x), i64::from(y)).t;
+                let want = if t.y > t.x { red } else { blue };
+                assert_eq!(colours.at(x, y), want, "({x}, {y})");
+                reds += usize::from(want == red);
+            }
+        }
+        assert!((0.4..0.6).contains(&(reds as f32 / 4096.0)), "{reds}");
+        let bytes = colours.encode_png(Path::new("c.PNG")).unwrap();
+        let back = image::load_from_memory(&bytes).unwrap().to_rgb8();
+        assert_eq!((back.width(), back.height()), (64, 64));
+        assert_eq!(back.get_pixel(5, 7).0, colours.at(5, 7));
+        assert!(colours.encode_png(Path::new("c.exr")).is_err());
+        // A yarn without a colour is refused.
+        let e = ColourMap::of_weave(64, &tops, &[red; 3], &[blue; 4]).unwrap_err().to_string();
+        assert!(e.contains("warp 3 has no colour"), "{e}");
+    }
+}
