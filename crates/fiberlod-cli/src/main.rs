@@ -25,7 +25,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Generate a procedural tangent map (knit, plain, twill or satin) and a false-colour preview.
+    /// Generate a procedural tangent map (knit, plain, twill or satin, or a WIF weave draft's) and a false-colour preview.
     Pattern(commands::pattern::PatternArgs),
     /// Bake a tangent map into cluster, mean and moment pyramids (a .flbake file).
     Bake(commands::bake::BakeArgs),

@@ -466,7 +466,9 @@ fn help_of_every_subcommand() {
         (
             "pattern",
             &[
-                "<PATTERN>",
+                "[PATTERN]",
+                "--wif",
+                ".colour.png",
                 "--output",
                 "--resolution",
                 "--repeats",

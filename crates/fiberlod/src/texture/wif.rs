@@ -337,9 +337,12 @@ impl Reader<'_> {
         }
     }
 
-    /// A required count in `1..=max`.
+    /// A required count in `1..=max` (`key` canonical: `SHAFTS`; messages
+    /// spell it as the specification does: `Shafts`).
     fn count(&self, section: &str, key: &str, max: i64) -> Result<u32> {
-        let e = self.get(section, key).ok_or_else(|| {
+        let name: String = key.chars().take(1).chain(key.chars().skip(1).map(|c| c.to_ascii_lowercase())).collect();
+        let key = name.as_str();
+        let e = self.get(section, &key.to_ascii_uppercase()).ok_or_else(|| {
             if self.section(section).is_some() {
                 self.err(section, key, "missing")
             } else {
@@ -877,7 +880,7 @@ mod tests {
             (base.replace("[TIEUP]\n1=1", "[TIEUP]\n1=1,9"), "[TIEUP] 1: shaft 9 is above Shafts = 8"),
             (base.replace("[TIEUP]\n1=1", "[TIEUP]\n3=1"), "[TIEUP] 3: treadle 3 is not in 1..=2"),
             (base.replace("[TREADLING]\n1=1", "[TREADLING]\n1=3"), "[TREADLING] 1: treadle 3 is above Treadles = 2"),
-            (base.replace("Treadles=2\n", ""), "[WEAVING] TREADLES: missing"),
+            (base.replace("Treadles=2\n", ""), "[WEAVING] Treadles: missing"),
             (base.replace("Shafts=8", "Shafts=0"), "[WEAVING] Shafts: 0 is not in 1..=4096"),
             (
                 base.replace("Shafts=8", "Shafts=99999999999999999999"),
@@ -885,7 +888,7 @@ mod tests {
             ),
             (base.replace("Rising Shed=1", "Rising Shed=maybe"), "[WEAVING] Rising Shed: \"maybe\" is not true/false"),
             (base.replace("[WARP]\nThreads=8", "[WARP]\nThreads=5000"), "[WARP] Threads: 5000 is not in 1..=4096"),
-            (base.replace("[WEFT]\nThreads=2\n", "[WEFT]\n"), "[WEFT]: missing (it gives THREADS)"),
+            (base.replace("[WEFT]\nThreads=2\n", "[WEFT]\n"), "[WEFT]: missing (it gives Threads)"),
             (base.replace("[WIF]", "[WIF"), "line 1: the section header \"[WIF\" has no ']'"),
             (base.replace("[WIF]\nVersion=1.1", "[WIF]\nVersion=2.0"), "[WIF] Version: \"2.0\" is not a version 1.x"),
             (base.replace("[WIF]", "[TEXT]"), "[WIF]: missing: this is not a WIF file"),

@@ -184,7 +184,7 @@ pub fn generate(pattern: Pattern, params: &PatternParams) -> Result<TangentMap> 
         Some(weave) => generate_weave(&weave, params).map(|(map, _)| map),
         None => {
             params.validate(None)?;
-            tile(params, |x, y| (knit_texel(params, x, y), ())).map(|(map, _)| map)
+            tile(params, (), |x, y| (knit_texel(params, x, y), ())).map(|(map, _)| map)
         }
     }
 }
@@ -199,19 +199,24 @@ pub fn generate(pattern: Pattern, params: &PatternParams) -> Result<TangentMap> 
 /// least 2 texels on both axes or the parameters are refused (`repeats`).
 pub fn generate_weave(weave: &Drawdown, params: &PatternParams) -> Result<(TangentMap, Vec<Top>)> {
     params.validate(Some(weave.width().max(weave.height())))?;
-    tile(params, |x, y| woven_texel(weave, params, x, y))
+    tile(params, Top::Warp(0), |x, y| woven_texel(weave, params, x, y))
 }
 
-/// The `resolution²` tile of `texel` (row-major, rows in parallel) and
-/// what it says of each texel besides.
-fn tile<T: Copy + Send>(
+/// The `resolution²` tile of `texel` (row-major, rows in parallel, written
+/// in place) and what it says of each texel besides (`init` until then).
+fn tile<T: Copy + Send + Sync>(
     params: &PatternParams,
+    init: T,
     texel: impl Fn(u32, u32) -> (Texel, T) + Sync,
 ) -> Result<(TangentMap, Vec<T>)> {
     let n = params.resolution as usize;
-    let rows: Vec<Vec<(Texel, T)>> =
-        (0..n).into_par_iter().map(|y| (0..n).map(|x| texel(x as u32, y as u32)).collect()).collect();
-    let (texels, extra): (Vec<Texel>, Vec<T>) = rows.into_iter().flatten().unzip();
+    let mut texels = vec![Texel { t: Vec3::Y, c: 0.0 }; n * n];
+    let mut extra = vec![init; n * n];
+    texels.par_chunks_mut(n).zip(extra.par_chunks_mut(n)).enumerate().for_each(|(y, (row, row_extra))| {
+        for (x, (t, e)) in row.iter_mut().zip(row_extra).enumerate() {
+            (*t, *e) = texel(x as u32, y as u32);
+        }
+    });
     Ok((TangentMap::new(params.resolution, params.resolution, texels)?, extra))
 }
 
