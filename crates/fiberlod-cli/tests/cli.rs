@@ -373,6 +373,11 @@ fn pattern_weaves_a_wif_draft_with_its_colours() {
         &["pattern", "--wif", "twill.wif", "--resolution", "8", "--repeats", "2", "-o", "x.png"],
         &["--repeats", "at least 8"],
     );
+    // A colour map that cannot be written: the map and preview are not
+    // left behind either.
+    std::fs::create_dir(tmp.path("blocked.colour.png")).unwrap();
+    fails(&tmp, &["pattern", "--wif", "twill.wif", "--resolution", "64", "-o", "blocked.png"], &["blocked.colour.png"]);
+    assert!(!tmp.path("blocked.png").exists() && !tmp.path("blocked.preview.png").exists());
     // A pattern and a draft, or neither: refused.
     fails(&tmp, &["pattern", "twill", "--wif", "twill.wif", "-o", "x.png"], &["cannot be used with"]);
     fails(&tmp, &["pattern", "-o", "x.png"], &["required", "<PATTERN>"]);

@@ -147,11 +147,14 @@ impl PatternParams {
         if period < min_period {
             return Err(Error::param(
                 "repeats",
-                format!(
-                    "{} repeats leave {period} texels per {}; at least {min_period} are needed",
-                    self.repeats,
-                    if yarns.is_some() { "weave repeat" } else { "stitch" }
-                ),
+                match yarns {
+                    Some(y) => format!(
+                        "{} repeats leave {period} texels per weave repeat; at least {min_period} are needed \
+                         (2 per yarn of the {y}-yarn repeat: raise the resolution or lower the repeats)",
+                        self.repeats
+                    ),
+                    None => format!("{} repeats leave {period} texels per stitch; at least 8 are needed", self.repeats),
+                },
             ));
         }
         if !(self.yarn_width > 0.0 && self.yarn_width <= 1.0) {
