@@ -288,7 +288,10 @@ struct Reader<'a> {
 }
 
 impl Reader<'_> {
+    /// `file: [SECTION] key: msg`, one line (a control character in the key
+    /// is shown as `?`).
     fn err(&self, section: &str, key: &str, msg: impl std::fmt::Display) -> Error {
+        let key: String = key.chars().map(|c| if c.is_control() { '?' } else { c }).collect();
         Error::format(PathBuf::from(self.path), format!("[{section}] {key}: {msg}"))
     }
 
@@ -915,6 +918,9 @@ mod tests {
             assert!(e.starts_with("draft.wif: ") && e.contains(want), "expected {want:?} in {e:?}");
             assert!(!e.contains('\n'), "{e}");
         }
+        // A control character in a key is not printed as such.
+        let e = error(&base.replace("7=7", "7\u{8}=7"));
+        assert!(e.contains("[THREADING] 7?: the key is not end number"), "{e}");
     }
 
     /// Seeded mutation fuzzing of the reader: 3000 damaged copies of two
