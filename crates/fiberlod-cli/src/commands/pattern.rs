@@ -15,10 +15,11 @@ pub struct PatternArgs {
     /// Which pattern: knit (stockinette), plain, twill or satin (not with --wif).
     #[arg(required_unless_present = "wif", conflicts_with = "wif")]
     pub pattern: Option<Pattern>,
-    /// A weave draft (WIF 1.1) to weave instead of a built-in pattern: its whole draft is one repeat
-    /// (ends along u, picks along v), repeated --repeats times across the tile [default: the most of
-    /// 8, 4, 2, 1 leaving 2 texels per yarn]. Also writes the colour of the yarn on top at each texel,
-    /// as an 8-bit sRGB PNG named OUTPUT with .colour.png (e.g. map.colour.png).
+    /// A weave draft (WIF 1.1, or 1.2) to weave instead of a built-in pattern: its whole draft is one
+    /// repeat (ends along u, picks along v), repeated --repeats times across the tile [default: the
+    /// most of 8, 4, 2, 1 leaving 2 texels per yarn]. Also writes the colour of the yarn on top at each
+    /// texel, as an 8-bit sRGB PNG named OUTPUT with .colour.png (e.g. map.colour.png; the renderer
+    /// does not read it yet).
     #[arg(long, value_name = "FILE")]
     pub wif: Option<PathBuf>,
     /// Output tangent map: .png (16-bit, t = 2·rgb − 1, coverage in alpha) or .exr (float).
