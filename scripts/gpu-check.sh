@@ -153,7 +153,7 @@ if [ "$isa_ok" = 1 ]; then
     echo
     echo "measured ratio to naive here, beside ACO's predicted one (mesh pass, inverse throughput; navi21 / vega10):"
     printf '%-12s' "method"
-    for scene in plane-ortho plane-persp dress tablecloth; do printf ' %26s' "$scene"; done
+    for scene in plane-ortho plane-persp dress tablecloth; do printf ' %28s' "$scene"; done
     echo
     for method in naive toksvig moments vmf-paper vmf; do
         printf '%-12s' "$method"
@@ -161,7 +161,7 @@ if [ "$isa_ok" = 1 ]; then
             got=$(sed -n "s/^| $method | [0-9.]* ms | \([0-9.]*\)× |.*/\1/p" "$out/$scene.log" 2>/dev/null)
             n21=$(predicted "$out/isa-$scene.log" navi21 "$method")
             v10=$(predicted "$out/isa-$scene.log" vega10 "$method")
-            printf ' %26s' "${got:--}× vs ${n21:--}× / ${v10:--}×"
+            printf ' %28s' "${got:--}× vs ${n21:--}× / ${v10:--}×"
         done
         echo
     done
