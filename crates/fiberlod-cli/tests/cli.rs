@@ -827,6 +827,10 @@ fn export_writes_a_tier() {
     assert_error(&tmp.run(&bad), &bad, &["--tier", "--k"]);
     let bad = ["export", "builtin:knit", "--tier", "phone", "-o", "x"];
     assert_error(&tmp.run(&bad), &bad, &["phone", "vmf, desktop, mobile"]);
+    // A bake keeps its K: one of another K than the tier's is refused.
+    succeeds(&tmp, &["bake", "builtin:knit", "-k", "16", "-o", "k16.flbake"]);
+    let bad = ["export", "k16.flbake", "--tier", "mobile", "-o", "x"];
+    assert_error(&tmp.run(&bad), &bad, &["--tier mobile needs K = 4", "k16.flbake", "K = 16"]);
     assert!(!tmp.path("x").exists());
 }
 

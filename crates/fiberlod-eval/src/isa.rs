@@ -111,15 +111,20 @@ pub(crate) fn taps_for(m: Method, r: &RenderSpec) -> Taps {
     }
 }
 
+/// `chip`'s null device; without RADV, the one line saying what to install.
+fn open(chip: &str) -> Result<Compiler, String> {
+    Compiler::new(chip).map_err(|e| match e {
+        IsaError::NoRadv(why) => why,
+        e => e.to_string(),
+    })
+}
+
 /// vmf's mesh pass over naive's, ACO's inverse throughput on `chip`, each
 /// compiled as `fiberlod render` specialises it: `k` clusters, `render`'s
 /// settings, `lights` lights, vmf in the compact layout if `compact`
 /// (naive always reads the full one).
 pub fn mesh_pass_ratio(chip: &str, k: u32, render: &RenderSpec, lights: u32, compact: bool) -> Result<f64, String> {
-    let c = Compiler::new(chip).map_err(|e| match e {
-        IsaError::NoRadv(why) => why,
-        e => e.to_string(),
-    })?;
+    let c = open(chip)?;
     let cost = |m: Method, compact: bool| {
         let taps = Taps { compact, ..taps_for(m, render) };
         let pair = isa::mesh_pass(m.index() as u32, k, &taps, lights).map_err(|e| format!("mesh shader, {m}: {e}"))?;
@@ -135,10 +140,7 @@ pub fn measure(a: &IsaArgs) -> Result<IsaReport, String> {
     let (source, k, render, lights) = settings(a.scene.as_deref())?;
     let mut chips = Vec::new();
     for chip in CHIPS {
-        let c = Compiler::new(chip).map_err(|e| match e {
-            IsaError::NoRadv(why) => why,
-            e => e.to_string(),
-        })?;
+        let c = open(chip)?;
         let mut rows: Vec<IsaRow> = Vec::new();
         for shader in ["mesh", "export"] {
             let first = rows.len();

@@ -231,9 +231,10 @@ pub fn measure(a: &TiersArgs) -> Result<TiersReport, String> {
             let p = c.compile(&p).map_err(|e| format!("{chip}: {}: mesh pass: {e}", cfg.name))?;
             Ok((e, p))
         };
-        let naive = compile(configs.iter().find(|c| c.method == Method::Naive).expect("naive is a rung"))?.0;
-        for (i, cfg) in configs.iter().enumerate() {
-            let (export, mesh) = compile(cfg)?;
+        let compiled = configs.iter().map(compile).collect::<Result<Vec<_>, String>>()?;
+        let naive =
+            compiled[configs.iter().position(|c| c.method == Method::Naive).expect("naive is a rung")].0.clone();
+        for (i, (export, mesh)) in compiled.into_iter().enumerate() {
             chips[i].push(ChipCost {
                 chip: chip.to_string(),
                 export_throughput_x_naive: export.inverse_throughput / naive.inverse_throughput,

@@ -93,11 +93,13 @@ fn extension(s: &str) -> String {
 }
 
 pub fn run(mut a: ExportArgs) -> Result<()> {
+    // A tier sets the method and layout, and the K of a map baked here; a
+    // bake's own K is checked against it below.
     if let Some(t) = a.tier {
         a.method = Some(t.method());
-        a.k = Some(t.k());
         a.layout = Some(t.layout());
     }
+    let k = a.k.or(a.tier.map(Tier::k));
     // The output folders are checked before any work: each may be replaced
     // only if every file in it is fiberlod's, and they must not nest.
     for dir in a.output.iter().chain(&a.web) {
@@ -149,7 +151,7 @@ pub fn run(mut a: ExportArgs) -> Result<()> {
     let bake: Bake = match (&scene, ext.as_str()) {
         (Some(s), _) => {
             let mut texture = s.texture.clone();
-            if let Some(k) = a.k {
+            if let Some(k) = k {
                 texture.k = k;
             }
             if let Some(c) = a.clusters {
@@ -165,11 +167,6 @@ pub fn run(mut a: ExportArgs) -> Result<()> {
                     method.bake_options(texture.k, 1).validate().map_err(err_opt(K_FLAG))?;
                     map.bake_for(method, &texture).msg()?.into_owned()
                 }
-                SceneTexture::Bake(b) if a.tier.is_some_and(|t| b.k() != t.k()) => {
-                    let t = a.tier.expect("matched");
-                    bail!("--tier {t} needs K = {}; {} names a bake of K = {}", t.k(), a.input, b.k());
-                }
-                SceneTexture::Bake(b) if a.tier.is_some() => *b,
                 SceneTexture::Bake(b) => {
                     if a.k.is_some() || a.clusters.is_some() {
                         bail!(
@@ -181,21 +178,6 @@ pub fn run(mut a: ExportArgs) -> Result<()> {
                 }
             }
         }
-        (None, "flbake") if a.tier.is_some() => {
-            let b = bakefile::load(Path::new(&a.input))?;
-            let t = a.tier.expect("matched");
-            if b.k() != t.k() {
-                bail!(
-                    "--tier {t} needs K = {}; {} was baked with K = {}: export it without --tier, or bake its map \
-with -k {}",
-                    t.k(),
-                    a.input,
-                    b.k(),
-                    t.k()
-                );
-            }
-            b
-        }
         (None, "flbake") => {
             if a.k.is_some() || a.clusters.is_some() || a.seed.is_some() {
                 bail!("-k, --clusters and --seed apply when baking a map; {} is a bake, exported as baked", a.input);
@@ -204,9 +186,18 @@ with -k {}",
         }
         (None, _) => {
             let map = load_map(&a.input).msg()?;
-            bake_map(&map, &a.input, a.k.unwrap_or(16))?
+            bake_map(&map, &a.input, k.unwrap_or(16))?
         }
     };
+    if let Some(t) = a.tier.filter(|t| bake.k() != t.k()) {
+        bail!(
+            "--tier {t} needs K = {}; {} holds a bake of K = {}: export it without --tier, or bake its map with -k {}",
+            t.k(),
+            a.input,
+            bake.k(),
+            t.k()
+        );
+    }
     let opts = ExportOptions {
         method,
         layout: a.layout.unwrap_or_else(|| Layout::default_for(method, &bake)),
