@@ -26,7 +26,7 @@ pub fn vmf_stats(mu: Vec3, kappa: f32) -> Stats {
     ];
     let r = mu * a;
     let cl = [r.x, r.y, r.z, 1.0];
-    Stats { mean: cl, m2: m, clusters: vec![cl], cluster_m2: vec![m] }
+    Stats { mean: cl, m2: m, clusters: vec![cl], cluster_m2: vec![m], colour: None }
 }
 
 /// `∫ vMF ρ` by a rank-1 (Fibonacci) lattice of `n` points pushed through

@@ -163,6 +163,7 @@ impl FrameSpread {
             m2: self.apply_m2(&s.m2),
             clusters: s.clusters.iter().map(|c| self.apply_mean(*c)).collect(),
             cluster_m2: s.cluster_m2.iter().map(|m| self.apply_m2(m)).collect(),
+            colour: s.colour.clone(),
         }
     }
 }
@@ -287,6 +288,7 @@ mod tests {
             m2: [0.1, 0.2, 0.2, 0.01, 0.02, 0.03],
             clusters: vec![[0.0, 0.1, 0.0, 0.1]],
             cluster_m2: vec![[0.0, 0.1, 0.0, 0.0, 0.0, 0.0]],
+            colour: None,
         };
         assert_eq!(FrameSpread::NONE.apply(&s), s);
     }

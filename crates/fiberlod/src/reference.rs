@@ -2,7 +2,7 @@
 //! average of the texel response ρ over its footprint, with fractional
 //! weights for texels the footprint only partly covers.
 
-use crate::bsdf::{response, Params};
+use crate::bsdf::{response, response_coloured, Params};
 use crate::footprint::MipPyramid;
 use crate::image::Image;
 use crate::ortho::OrthoView;
@@ -64,9 +64,18 @@ impl PeriodicSat {
     }
 }
 
-/// The texel responses `ρ(t_k; wi, wo)` of a whole map.
+/// The texel responses `ρ(t_k, c_k, rgb_k; wi, wo)` of a whole map, with
+/// each texel's yarn colour when the map has one (MATH.md §2.6).
 pub fn texel_responses(map: &TangentMap, params: &Params, wi: Vec3, wo: Vec3) -> Vec<DVec3> {
-    map.texels().par_iter().map(|x| response(params, x.t, x.c, wi, wo).as_dvec3()).collect()
+    match map.colour() {
+        None => map.texels().par_iter().map(|x| response(params, x.t, x.c, wi, wo).as_dvec3()).collect(),
+        Some(rgb) => map
+            .texels()
+            .par_iter()
+            .zip(rgb)
+            .map(|(x, rgb)| response_coloured(params, x.t, x.c, *rgb, wi, wo).as_dvec3())
+            .collect(),
+    }
 }
 
 /// The periodic integral of `ρ(·; wi, wo)` over a whole map: build it once

@@ -6,7 +6,8 @@
 //! 8       4   u32     version (= 2)
 //! 12      4   u32     K, number of clusters (1..=64)
 //! 16      4   u32     cluster mode: 0 = fixed (Fibonacci), 1 = adaptive (k-means)
-//! 20      4   u32     flags: bit 0 = per-cluster second moments present
+//! 20      4   u32     flags: bit 0 = per-cluster second moments present,
+//!                            bit 1 = yarn colour present (MATH.md §4.6)
 //! 24      8   u64     k-means seed
 //! 32      4   u32     level-0 width  (power of two)
 //! 36      4   u32     level-0 height (= width)
@@ -15,18 +16,24 @@
 //! ...                 level 0, row-major:
 //!                       base        w·h × 4 f32  (t, c): unit tangent, coverage
 //!                       ids         w·h × u8     cluster of each texel, zero-padded to a multiple of 4
+//!                       colour      w·h × 3 f32  linear RGB in [0, 1], only if flag bit 1
 //!                     level 1 (if the map is wider than 1):
 //!                       mean        w·h × 4 f32  (mean c·t, mean c)
+//!                       mean_colour w·h × 3 f32  mean c·rgb, only if flag bit 1
 //!                     per level from 2 (`bake::DENSE_FROM`), finest first:
 //!                       mean        w·h × 4   (mean c·t, mean c)
 //!                       m2          w·h × 6   mean c·t·tᵀ as xx yy zz xy xz yz
 //!                       clusters    w·h·K × 4 per cluster (mean c·t·1_j, mean c·1_j)
 //!                       cluster_m2  w·h·K × 6 only if flag bit 0
+//!                       mean_colour w·h × 3   mean c·rgb, only if flag bit 1
+//!                       colour      w·h·K × 3 per cluster mean c·rgb·1_j, only if flag bit 1
 //! end−8   8   u64     FNV-1a 64 of every byte before it
 //! ```
 //!
 //! Version 1 stored every statistic of every level, 16 times the bytes of
 //! version 2's; its files are refused with a message that says to re-bake.
+//! A version-2 file without flag bit 1 (every file before colour) reads
+//! as an uncoloured bake.
 
 use super::{Bake, BakeOptions, ClusterMode, Level, Sym3, DENSE_FROM, K_MAX};
 use crate::{Error, Result};
@@ -75,7 +82,8 @@ pub fn write_to(b: &Bake, w: &mut dyn std::io::Write) -> std::io::Result<()> {
         ClusterMode::Fixed => 0u32,
         ClusterMode::Adaptive => 1,
     };
-    for v in [VERSION, b.k() as u32, mode, b.options.covariance as u32] {
+    let flags = b.options.covariance as u32 | (b.has_colour() as u32) << 1;
+    for v in [VERSION, b.k() as u32, mode, flags] {
         out.write_all(&v.to_le_bytes())?;
     }
     out.write_all(&b.options.seed.to_le_bytes())?;
@@ -87,11 +95,14 @@ pub fn write_to(b: &Bake, w: &mut dyn std::io::Write) -> std::io::Result<()> {
     put_f32s(&mut out, &b.base)?;
     out.write_all(&b.ids)?;
     out.write_all(&[0u8; 3][..b.ids.len().next_multiple_of(4) - b.ids.len()])?;
+    put_f32s(&mut out, &b.base_colour)?;
     for l in &b.levels {
         put_f32s(&mut out, &l.mean)?;
         put_f32s(&mut out, &l.m2)?;
         put_f32s(&mut out, &l.clusters)?;
         put_f32s(&mut out, &l.cluster_m2)?;
+        put_f32s(&mut out, &l.mean_colour)?;
+        put_f32s(&mut out, &l.colour)?;
     }
     let sum = out.hash;
     out.inner.write_all(&sum.to_le_bytes())
@@ -140,7 +151,7 @@ pub fn load(path: &Path) -> Result<Bake> {
     // The header's own checks (magic, version, sizes) run on what was read;
     // a valid header bounds the read.
     let h = parse_header(&header[..n], path)?;
-    let want = expected_len(h.k, h.cov, h.width, h.levels);
+    let want = expected_len(&h);
     if meta.len() != want as u64 {
         return Err(Error::format(path, length_mismatch(&h, want, meta.len())));
     }
@@ -148,13 +159,16 @@ pub fn load(path: &Path) -> Result<Bake> {
     from_bytes(&bytes, path)
 }
 
-/// The size in bytes of a version-2 file with these dimensions.
-fn expected_len(k: usize, cov: bool, width: usize, levels: usize) -> usize {
-    let per_texel = 4 + 6 + k * 4 + if cov { k * 6 } else { 0 };
+/// The size in bytes of a version-2 file with this header.
+fn expected_len(h: &Header) -> usize {
+    let (k, width, levels) = (h.k, h.width, h.levels);
+    let colour = if h.colour { 3 + 3 * k } else { 0 };
+    let per_texel = 4 + 6 + k * 4 + if h.cov { k * 6 } else { 0 } + colour;
     let n0 = width * width;
-    let level1 = if levels > 1 { 16 * n0 / 4 } else { 0 };
+    let level1 = if levels > 1 { (16 + if h.colour { 12 } else { 0 }) * n0 / 4 } else { 0 };
     let dense: usize = (DENSE_FROM..levels).map(|i| (width >> i).max(1).pow(2)).sum();
-    HEADER + 12 * k + 16 * n0 + n0.next_multiple_of(4) + level1 + 4 * per_texel * dense + 8
+    let base = 16 * n0 + n0.next_multiple_of(4) + if h.colour { 12 * n0 } else { 0 };
+    HEADER + 12 * k + base + level1 + 4 * per_texel * dense + 8
 }
 
 /// The header's fields.
@@ -162,6 +176,7 @@ struct Header {
     k: usize,
     mode: ClusterMode,
     cov: bool,
+    colour: bool,
     seed: u64,
     width: usize,
     levels: usize,
@@ -203,10 +218,10 @@ fn parse_header(bytes: &[u8], path: &Path) -> Result<Header> {
         m => return Err(bad(format!("unknown cluster mode {m}"))),
     };
     let flags = u32_at(20);
-    if flags > 1 {
+    if flags > 3 {
         return Err(bad(format!("unknown flags {flags:#x}")));
     }
-    let cov = flags & 1 == 1;
+    let (cov, colour) = (flags & 1 == 1, flags & 2 == 2);
     let seed = u64::from_le_bytes(bytes[24..32].try_into().expect("8 bytes"));
     let (width, height, levels) = (u32_at(32) as usize, u32_at(36) as usize, u32_at(40) as usize);
     if width == 0 || width != height || !width.is_power_of_two() || width > 1 << 15 {
@@ -218,7 +233,7 @@ fn parse_header(bytes: &[u8], path: &Path) -> Result<Header> {
             width.trailing_zeros() + 1
         )));
     }
-    Ok(Header { k, mode, cov, seed, width, levels })
+    Ok(Header { k, mode, cov, colour, seed, width, levels })
 }
 
 /// The error of a file of `found` bytes whose header says `want`.
@@ -230,12 +245,12 @@ fn length_mismatch(h: &Header, want: usize, found: u64) -> String {
 /// Parses and validates a bake file; `path` only names it in errors.
 pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
     let bad = |msg: String| Error::format(path, msg);
-    let Header { k, mode, cov, seed, width, levels } = parse_header(bytes, path)?;
-    let want = expected_len(k, cov, width, levels);
+    let h = parse_header(bytes, path)?;
+    let want = expected_len(&h);
     if bytes.len() != want {
-        let h = Header { k, mode, cov, seed, width, levels };
         return Err(bad(length_mismatch(&h, want, bytes.len() as u64)));
     }
+    let Header { k, mode, cov, colour, seed, width, levels } = h;
     let stored = u64::from_le_bytes(bytes[want - 8..].try_into().expect("8 bytes"));
     if stored != crate::hash::fnv1a64(&bytes[..want - 8]) {
         return Err(bad("checksum mismatch: the file is corrupted".into()));
@@ -260,6 +275,15 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
             return Err(bad(format!("{}: cluster id {id} is out of range 0..{k}", at())));
         }
     }
+    let base_colour = if colour { r.arrays::<3>(n0) } else { vec![] };
+    if let Some(t) = base_colour.iter().position(|c| !c.iter().all(|v| (0.0..=1.0).contains(v))) {
+        return Err(bad(format!(
+            "level 0, texel ({}, {}): colour {:?} is not a linear colour in [0, 1]",
+            t % width,
+            t / width,
+            base_colour[t]
+        )));
+    }
     let mut out = Vec::with_capacity(levels);
     out.push(Level::empty(width));
     for i in 1..levels {
@@ -273,7 +297,20 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
             m2: if dense { r.arrays(n) } else { vec![] },
             clusters: if dense { r.arrays(n * k) } else { vec![] },
             cluster_m2: if dense && cov { r.arrays(n * k) } else { vec![] },
+            mean_colour: if colour { r.arrays(n) } else { vec![] },
+            colour: if dense && colour { r.arrays(n * k) } else { vec![] },
         };
+        let tints = level.mean_colour.iter().chain(&level.colour);
+        if let Some(t) = tints.clone().position(|c| !c.iter().all(|v| v.is_finite() && *v >= -1e-6 && *v <= 1.0 + 1e-5))
+        {
+            let (per, what) = if t < n { (1, "mean colour") } else { (k, "cluster colour") };
+            let t = if t < n { t } else { t - n };
+            return Err(bad(format!(
+                "level {i}, texel ({}, {}): {what} is not a weighted colour in [0, 1]",
+                t / per % w,
+                t / per / w
+            )));
+        }
         if dense {
             check_level(&level, i, k).map_err(bad)?;
         } else if let Some((t, e)) =
@@ -283,7 +320,7 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Bake> {
         }
         out.push(level);
     }
-    Ok(Bake { options: BakeOptions { k, mode, covariance: cov, seed }, dirs, base, ids, levels: out })
+    Ok(Bake { options: BakeOptions { k, mode, covariance: cov, seed }, dirs, base, ids, base_colour, levels: out })
 }
 
 /// The file's bytes read in order, after the header (whose length checks
@@ -394,6 +431,44 @@ mod tests {
         Bake::new(&generate(Pattern::Knit, &p).unwrap(), BakeOptions { k: 4, ..BakeOptions::default() }).unwrap()
     }
 
+    /// [`small_bake`]'s map with a yarn colour per texel.
+    fn small_coloured_bake() -> Bake {
+        let p = PatternParams { resolution: 16, repeats: 2, ..PatternParams::default_for(Pattern::Knit) };
+        let map = generate(Pattern::Knit, &p).unwrap();
+        let rgb = (0..256).map(|i| glam::Vec3::new((i % 7) as f32 / 6.0, 0.5, (i % 3) as f32 / 2.0)).collect();
+        let map = map.with_colour(rgb).unwrap();
+        Bake::new(&map, BakeOptions { k: 4, ..BakeOptions::default() }).unwrap()
+    }
+
+    /// A coloured bake (flag bit 1) reads back equal, its length is what
+    /// the header says, and a colour out of range is refused naming the
+    /// texel: level 0's colour, a level's mean colour, a cluster's.
+    #[test]
+    fn coloured_bakes_round_trip_and_refuse_bad_colours() {
+        let b = small_coloured_bake();
+        let path = Path::new("c.flbake");
+        let bytes = to_bytes(&b);
+        assert_eq!(u32::from_le_bytes(bytes[20..24].try_into().unwrap()), 3, "covariance and colour flags");
+        assert_eq!(from_bytes(&bytes, path).unwrap(), b);
+        assert_eq!(bytes.len() as u64, b.bytes() + HEADER as u64 + 12 * 4 + 8);
+        let k = b.k();
+        let n = 16 * 16;
+        let colour = HEADER + 12 * k + 16 * n + n;
+        let level1_colour = colour + 12 * n + 16 * n / 4;
+        let level2 = level1_colour + 12 * n / 4;
+        let level2_colour = level2 + 4 * (4 + 6 + 10 * k) * 16;
+        let cases: [(usize, f32, &str); 4] = [
+            (colour + 4 * (3 * 5 + 1), 1.5, "level 0, texel (5, 0): colour"),
+            (colour + 4 * (3 * 5), f32::NAN, "level 0, texel (5, 0): colour"),
+            (level1_colour + 4 * (3 * 3), -0.5, "level 1, texel (3, 0): mean colour"),
+            (level2_colour + 4 * (3 * 16 + 3 * (5 * k + 2)), f32::INFINITY, "level 2, texel (1, 1): cluster colour"),
+        ];
+        for (offset, v, want) in cases {
+            let e = from_bytes(&with_value(&b, offset, v), path).unwrap_err().to_string();
+            assert!(e.contains(want) && e.contains("c.flbake"), "{v} at {offset}: {e}");
+        }
+    }
+
     /// The bytes of `b`, with the f32 at byte `offset` replaced by `v` and
     /// the checksum recomputed: a file whose checksum is valid but whose
     /// statistics are not.
@@ -491,12 +566,16 @@ mod tests {
     /// accepted shades finite, non-negative radiance with every method.
     #[test]
     fn mutated_bake_files_never_panic() {
+        fuzz(&small_bake(), 0xF022);
+        fuzz(&small_coloured_bake(), 0xC010);
+    }
+
+    fn fuzz(b: &Bake, seed: u64) {
         use crate::filter::Method;
         use crate::rng::SplitMix64;
-        let b = small_bake();
-        let good = to_bytes(&b);
+        let good = to_bytes(b);
         let path = Path::new("fuzz.flbake");
-        let mut rng = SplitMix64::new(0xF022);
+        let mut rng = SplitMix64::new(seed);
         let (mut accepted, mut refused) = (0, 0);
         for case in 0..3000 {
             let mut bytes = good.clone();
@@ -538,12 +617,12 @@ mod tests {
                 Ok(m) => {
                     accepted += 1;
                     let (wi, wo) = (crate::bsdf::dir_from_deg(150.0, 0.0), crate::bsdf::dir_from_deg(25.0, 180.0));
-                    for method in Method::ALL {
-                        let f = method.filter(crate::Params::default());
+                    for name in Method::ALL.iter().map(|m| m.name()).chain([crate::filter::SEPARATE]) {
+                        let f = crate::filter::by_name(name, crate::Params::default()).unwrap();
                         for (u, v, lod) in [(0.1, 0.2, 0.0), (0.7, 0.4, 1.5), (0.3, 0.9, 4.0)] {
                             let s = m.stats_at(u, v, lod, f.channels()).unwrap();
                             let r = f.eval(&s, wi, wo);
-                            assert!(r.is_finite() && r.min_element() >= 0.0, "case {case}, {method}: {r}");
+                            assert!(r.is_finite() && r.min_element() >= 0.0, "case {case}, {name}: {r}");
                         }
                     }
                 }

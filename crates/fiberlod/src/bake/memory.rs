@@ -108,10 +108,10 @@ fn kb_field(text: &str, field: &str) -> Option<u64> {
 
 /// Refuses a bake of a `size`² map with `options` that does not fit
 /// `limits`, saying what it needs and what limits it.
-pub fn check(options: &BakeOptions, size: u32, limits: &[Limit]) -> Result<(), String> {
+pub fn check(options: &BakeOptions, size: u32, colour: bool, limits: &[Limit]) -> Result<(), String> {
     let what = format!("baking a {size}×{size} map at K = {}", options.k);
-    check_need(&what, options.memory_estimate(size), limits)
-        .map_err(|e| format!("{e}: bake a smaller map or fewer clusters{}", raise_hint(&e)))
+    let need = options.memory_estimate(size) + if colour { options.colour_estimate(size) } else { 0 };
+    check_need(&what, need, limits).map_err(|e| format!("{e}: bake a smaller map or fewer clusters{}", raise_hint(&e)))
 }
 
 /// Refuses work (`what`: "baking a …", "decoding a …") whose peak resident
@@ -155,14 +155,14 @@ mod tests {
         let need = o.memory_estimate(1024);
         let resident = |bytes| Limit { bytes, address_space: false, why: "of memory available".into() };
         let space = |bytes| Limit { bytes, address_space: true, why: "the limit leaves".into() };
-        assert!(check(&o, 1024, &[resident(need), space(need * 3 / 2 + 1)]).is_ok());
-        let e = check(&o, 1024, &[resident(need - 1)]).unwrap_err();
+        assert!(check(&o, 1024, false, &[resident(need), space(need * 3 / 2 + 1)]).is_ok());
+        let e = check(&o, 1024, false, &[resident(need - 1)]).unwrap_err();
         assert!(
             e.starts_with("baking a 1024×1024 map at K = 16 needs about 94 MiB of memory (140 MiB of address space)")
                 && e.contains("of memory available"),
             "{e}"
         );
-        let e = check(&o, 1024, &[resident(need), space(need)]).unwrap_err();
+        let e = check(&o, 1024, false, &[resident(need), space(need)]).unwrap_err();
         assert!(e.contains("the limit leaves"), "{e}");
     }
 

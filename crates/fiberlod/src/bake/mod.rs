@@ -81,6 +81,16 @@ impl BakeOptions {
         n * (16 + 1 + 16) + n / 4 * 16 + dense * per_texel * 4 / 3
     }
 
+    /// What a colour map adds to [`BakeOptions::memory_estimate`] (MATH.md
+    /// §4.6): level 0's colour (12 bytes per texel), level 1's mean colour
+    /// (12 per texel of it), and from level [`DENSE_FROM`] on the mean and
+    /// per-cluster colours (12 + 12 K), times 4/3; plus the map's own 12.
+    pub fn colour_estimate(&self, size: u32) -> u64 {
+        let n = u64::from(size) * u64::from(size);
+        let dense = n >> (2 * DENSE_FROM);
+        n * (12 + 12) + n / 4 * 12 + dense * (12 + 12 * self.k as u64) * 4 / 3
+    }
+
     /// Refuses options the bake cannot take, naming the field.
     pub fn validate(&self) -> Result<()> {
         if self.k == 0 || self.k > K_MAX {
@@ -92,6 +102,9 @@ impl BakeOptions {
         Ok(())
     }
 }
+
+/// A coverage-weighted linear colour `c·rgb` (MATH.md §4.6).
+pub type Tint = [f32; 3];
 
 /// Symmetric 3×3 second moment, stored as `xx yy zz xy xz yz`.
 pub type Sym3 = [f32; 6];
@@ -158,17 +171,24 @@ pub struct Level {
     /// Per cluster `mean(c t tᵀ 1_j)`; empty without covariance and below
     /// [`DENSE_FROM`].
     pub cluster_m2: Vec<Sym3>,
+    /// `mean(c·rgb)`: the footprint's colour (MATH.md §4.6); empty for an
+    /// uncoloured bake and at level 0.
+    pub mean_colour: Vec<Tint>,
+    /// Per cluster `mean(c·rgb·1_j)`; empty for an uncoloured bake and below
+    /// [`DENSE_FROM`].
+    pub colour: Vec<Tint>,
 }
 
 impl Level {
     /// A `width²` level with no statistics (level 0 stores none of its own).
     pub(crate) fn empty(width: usize) -> Level {
-        Level::with_capacity(width, 0, false)
+        Level::with_capacity(width, 0, false, false)
     }
 
     /// A `width²` level with room for every statistic of `k` clusters.
-    fn with_capacity(width: usize, k: usize, covariance: bool) -> Level {
+    fn with_capacity(width: usize, k: usize, covariance: bool, colour: bool) -> Level {
         let n = width * width;
+        let c = if colour { n } else { 0 };
         Level {
             width: width as u32,
             height: width as u32,
@@ -176,6 +196,8 @@ impl Level {
             m2: Vec::with_capacity(n),
             clusters: Vec::with_capacity(n * k),
             cluster_m2: Vec::with_capacity(if covariance { n * k } else { 0 }),
+            mean_colour: Vec::with_capacity(c),
+            colour: Vec::with_capacity(c * k),
         }
     }
 
@@ -185,6 +207,10 @@ impl Level {
         self.m2.push(t.m2);
         self.clusters.extend_from_slice(&t.clusters);
         self.cluster_m2.extend_from_slice(&t.cluster_m2);
+        if let Some(c) = &t.colour {
+            self.mean_colour.push(c.mean);
+            self.colour.extend_from_slice(&c.clusters);
+        }
     }
 
     /// The next coarser level: every array's 2×2 box average (`k` clusters
@@ -198,6 +224,8 @@ impl Level {
             m2: downsample(&self.m2, w, 1),
             clusters: downsample(&self.clusters, w, k),
             cluster_m2: downsample(&self.cluster_m2, w, k),
+            mean_colour: downsample(&self.mean_colour, w, 1),
+            colour: downsample(&self.colour, w, k),
         }
     }
 }
@@ -215,6 +243,9 @@ pub struct Bake {
     /// Level 0's cluster per texel, `nearest(dirs, t)` (0 where `c = 0`,
     /// which weighs nothing).
     pub ids: Vec<u8>,
+    /// Level 0's linear yarn colour per texel (not weighted by coverage);
+    /// empty for an uncoloured map (MATH.md §4.6).
+    pub base_colour: Vec<[f32; 3]>,
     /// Level 0 is the map itself; the last level is 1×1.
     pub levels: Vec<Level>,
 }
@@ -336,15 +367,26 @@ struct DenseTexel {
     m2: Sym3,
     clusters: Vec<[f32; 4]>,
     cluster_m2: Vec<Sym3>,
+    colour: Option<Colours>,
+}
+
+/// A coloured texel's `mean(c·rgb)` and per-cluster `mean(c·rgb·1_j)`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Colours {
+    /// `mean(c·rgb)`.
+    pub mean: Tint,
+    /// Per cluster `mean(c·rgb·1_j)`; they sum to `mean`.
+    pub clusters: Vec<Tint>,
 }
 
 impl DenseTexel {
-    fn zero(k: usize, covariance: bool) -> DenseTexel {
+    fn zero(k: usize, covariance: bool, colour: bool) -> DenseTexel {
         DenseTexel {
             mean: [0.0; 4],
             m2: [0.0; 6],
             clusters: vec![[0.0; 4]; k],
             cluster_m2: if covariance { vec![[0.0; 6]; k] } else { Vec::new() },
+            colour: colour.then(|| Colours { mean: [0.0; 3], clusters: vec![[0.0; 3]; k] }),
         }
     }
 
@@ -353,6 +395,10 @@ impl DenseTexel {
         self.m2 = [0.0; 6];
         self.clusters.fill([0.0; 4]);
         self.cluster_m2.fill([0.0; 6]);
+        if let Some(c) = &mut self.colour {
+            c.mean = [0.0; 3];
+            c.clusters.fill([0.0; 3]);
+        }
     }
 
     /// `self += w · o`, channel by channel, as [`downsample`] sums.
@@ -364,6 +410,12 @@ impl DenseTexel {
         }
         for (a, b) in self.cluster_m2.iter_mut().zip(&o.cluster_m2) {
             add(a, b, w);
+        }
+        if let (Some(a), Some(b)) = (&mut self.colour, &o.colour) {
+            add(&mut a.mean, &b.mean, w);
+            for (a, b) in a.clusters.iter_mut().zip(&b.clusters) {
+                add(a, b, w);
+            }
         }
     }
 }
@@ -394,7 +446,8 @@ impl Bake {
                 format!("{w}×{h} is not a square power of two; the MIP pyramid needs one"),
             ));
         }
-        memory::check(&options, w as u32, limits).map_err(|e| Error::param("tangent map", e))?;
+        let coloured = map.colour().is_some();
+        memory::check(&options, w as u32, coloured, limits).map_err(|e| Error::param("tangent map", e))?;
         let texels = map.texels();
         let k = options.k;
         let dirs = match options.mode {
@@ -403,10 +456,14 @@ impl Bake {
         };
         let base: Vec<[f32; 4]> = texels.iter().map(|x| [x.t.x, x.t.y, x.t.z, x.c]).collect();
         let ids: Vec<u8> = texels.iter().map(|x| if x.c > 0.0 { nearest(&dirs, x.t) as u8 } else { 0 }).collect();
-        let mut bake = Bake { options, dirs, base, ids, levels: vec![Level::empty(w)] };
+        let base_colour = map.colour().map_or_else(Vec::new, |c| c.iter().map(|c| c.to_array()).collect());
+        let mut bake = Bake { options, dirs, base, ids, base_colour, levels: vec![Level::empty(w)] };
         if w > 1 {
             let mut l1 = Level::empty(w / 2);
             l1.mean = downsample(&bake.level0_mean(), w, 1);
+            if coloured {
+                l1.mean_colour = downsample(&bake.level0_tint(), w, 1);
+            }
             bake.levels.push(l1);
         }
         if w >= 1 << DENSE_FROM {
@@ -431,12 +488,25 @@ impl Bake {
             .collect()
     }
 
+    /// Level 0's `c·rgb` per texel; empty for an uncoloured bake.
+    pub fn level0_tint(&self) -> Vec<Tint> {
+        self.base_colour.iter().zip(&self.base).map(|(rgb, b)| rgb.map(|v| v * b[3])).collect()
+    }
+
+    /// Whether the bake carries yarn colour (MATH.md §4.6).
+    pub fn has_colour(&self) -> bool {
+        !self.base_colour.is_empty()
+    }
+
     /// Level-0 texel `i`'s statistics added to `o` with weight `w`, as a
     /// full level 0 would hold them: `(c·t, c)` and `c t tᵀ` in the mean,
     /// the second moment and its cluster. A texel with `c = 0` adds nothing.
     fn add_base(&self, i: usize, w: f32, o: &mut DenseTexel) {
         if let Some(s) = self.base_stats(i) {
             add_texel(&mut o.mean, &mut o.m2, &mut o.clusters, &mut o.cluster_m2, s, w);
+            if let Some(c) = &mut o.colour {
+                add_tint(&mut c.mean, &mut c.clusters, self.base_tint(i), s.2, w);
+            }
         }
     }
 
@@ -453,7 +523,7 @@ impl Bake {
     /// Level [`DENSE_FROM`] = 2, from level 0 through level 1's texels, one
     /// at a time.
     fn level2(&self) -> Level {
-        let mut child = DenseTexel::zero(self.k(), self.has_covariance());
+        let mut child = DenseTexel::zero(self.k(), self.has_covariance(), self.has_colour());
         self.derived_level(self.levels[0].width as usize / 4, |x, y, o| {
             for (dy, dx) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
                 child.reset();
@@ -466,9 +536,9 @@ impl Bake {
     /// A `width²` level whose every texel `texel(x, y, o)` adds into a
     /// zeroed `o`.
     fn derived_level(&self, width: usize, mut texel: impl FnMut(usize, usize, &mut DenseTexel)) -> Level {
-        let (k, cov) = (self.k(), self.has_covariance());
-        let mut l = Level::with_capacity(width, k, cov);
-        let mut o = DenseTexel::zero(k, cov);
+        let (k, cov, col) = (self.k(), self.has_covariance(), self.has_colour());
+        let mut l = Level::with_capacity(width, k, cov, col);
+        let mut o = DenseTexel::zero(k, cov, col);
         for y in 0..width {
             for x in 0..width {
                 o.reset();
@@ -501,15 +571,22 @@ impl Bake {
         let levels: usize = self
             .levels
             .iter()
-            .map(|l| 16 * l.mean.len() + 24 * l.m2.len() + 16 * l.clusters.len() + 24 * l.cluster_m2.len())
+            .map(|l| {
+                16 * l.mean.len()
+                    + 24 * l.m2.len()
+                    + 16 * l.clusters.len()
+                    + 24 * l.cluster_m2.len()
+                    + 12 * (l.mean_colour.len() + l.colour.len())
+            })
             .sum();
-        (16 * self.base.len() + self.ids.len() + levels) as u64
+        (16 * self.base.len() + self.ids.len() + 12 * self.base_colour.len() + levels) as u64
     }
 
     /// The bytes of the full pyramid this bake stands for: every statistic
     /// of every level (MATH.md §4.4).
     pub fn full_bytes(&self) -> u64 {
-        let per_texel = 16 + 24 + self.k() as u64 * if self.has_covariance() { 40 } else { 16 };
+        let colour = if self.has_colour() { 12 + 12 * self.k() as u64 } else { 0 };
+        let per_texel = 16 + 24 + self.k() as u64 * if self.has_covariance() { 40 } else { 16 } + colour;
         self.levels.iter().map(|l| u64::from(l.width * l.height) * per_texel).sum()
     }
 
@@ -558,7 +635,7 @@ impl Bake {
     /// [`Bake::check_lod`], exactly as a GPU sampler with repeat addressing
     /// and linear mip filtering would. Taps of zero weight are skipped.
     pub fn sample(&self, u: f32, v: f32, lod: f32, channels: Channels, out: &mut Stats) {
-        out.reset(self.k(), channels, self.has_covariance());
+        out.reset(self.k(), channels, self.has_covariance(), self.has_colour());
         let l0 = lod.floor().max(0.0) as usize;
         let frac = lod - l0 as f32;
         let l0 = l0.min(self.levels.len() - 1);
@@ -607,6 +684,12 @@ impl Bake {
                         add(o, s, wt);
                     }
                 }
+                if let Some(c) = &mut out.colour {
+                    add(&mut c.mean, &l.mean_colour[i], wt);
+                    for (o, s) in c.clusters.iter_mut().zip(&l.colour[i * k..(i + 1) * k]) {
+                        add(o, s, wt);
+                    }
+                }
             }
         }
     }
@@ -631,6 +714,18 @@ impl Bake {
     fn add_base_tap(&self, i: usize, wt: f32, out: &mut Stats) {
         if let Some(s) = self.base_stats(i) {
             add_texel(&mut out.mean, &mut out.m2, &mut out.clusters, &mut out.cluster_m2, s, wt);
+            if let Some(c) = &mut out.colour {
+                add_tint(&mut c.mean, &mut c.clusters, self.base_tint(i), s.2, wt);
+            }
+        }
+    }
+
+    /// Level-0 texel `i`'s `c·rgb` (zero for an uncoloured bake).
+    #[inline]
+    fn base_tint(&self, i: usize) -> Tint {
+        match self.base_colour.get(i) {
+            Some(rgb) => rgb.map(|v| v * self.base[i][3]),
+            None => [0.0; 3],
         }
     }
 
@@ -642,8 +737,10 @@ impl Bake {
         let mut m2 = [0.0; 6];
         // The texel's clusters (at most four) and their sums.
         let (mut ids, mut cm, mut cm2, mut n) = ([0usize; 4], [[0.0f32; 4]; 4], [[0.0f32; 6]; 4], 0);
+        let mut tint = [[0.0f32; 3]; 4];
         for (dy, dx) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-            let Some((m, s2, j)) = self.base_stats((2 * y + dy) * w0 + 2 * x + dx) else { continue };
+            let i = (2 * y + dy) * w0 + 2 * x + dx;
+            let Some((m, s2, j)) = self.base_stats(i) else { continue };
             add(&mut m2, &s2, 0.25);
             let slot = ids[..n].iter().position(|&i| i == j).unwrap_or_else(|| {
                 ids[n] = j;
@@ -652,8 +749,17 @@ impl Bake {
             });
             add(&mut cm[slot], &m, 0.25);
             add(&mut cm2[slot], &s2, 0.25);
+            add(&mut tint[slot], &self.base_tint(i), 0.25);
         }
         add(&mut out.mean, &self.levels[1].mean[y * (w0 / 2) + x], wt);
+        if let Some(c) = &mut out.colour {
+            add(&mut c.mean, &self.levels[1].mean_colour[y * (w0 / 2) + x], wt);
+            for s in 0..n {
+                if let Some(o) = c.clusters.get_mut(ids[s]) {
+                    add(o, &tint[s], wt);
+                }
+            }
+        }
         add(&mut out.m2, &m2, wt);
         for s in 0..n {
             if let Some(o) = out.clusters.get_mut(ids[s]) {
@@ -687,6 +793,15 @@ fn add_texel(
     }
 }
 
+/// `c·rgb` of a texel in cluster `j` added to a mean colour and its
+/// cluster's, with weight `w`.
+fn add_tint(mean: &mut Tint, clusters: &mut [Tint], tint: Tint, j: usize, w: f32) {
+    add(mean, &tint, w);
+    if let Some(c) = clusters.get_mut(j) {
+        add(c, &tint, w);
+    }
+}
+
 #[inline]
 fn add<const N: usize>(o: &mut [f32; N], s: &[f32; N], w: f32) {
     for c in 0..N {
@@ -705,10 +820,41 @@ pub struct Stats {
     pub clusters: Vec<[f32; 4]>,
     /// Empty when the bake has no covariance.
     pub cluster_m2: Vec<Sym3>,
+    /// The footprint's `mean(c·rgb)` and, when clusters are read, each
+    /// cluster's `mean(c·rgb·1_j)`; `None` for an uncoloured bake, whose
+    /// yarn is white (MATH.md §4.6).
+    pub colour: Option<Colours>,
 }
 
 impl Stats {
-    fn reset(&mut self, k: usize, channels: Channels, covariance: bool) {
+    /// `mean(c·rgb)`: the footprint's coverage-weighted colour (`(c, c, c)`
+    /// for white yarn).
+    pub fn tint(&self) -> glam::Vec3 {
+        match &self.colour {
+            Some(c) => c.mean.into(),
+            None => glam::Vec3::splat(self.mean[3]),
+        }
+    }
+
+    /// Cluster `j`'s `mean(c·rgb·1_j) = W_j·colour_j` (`W_j` for white yarn).
+    #[inline]
+    pub fn cluster_tint(&self, j: usize) -> glam::Vec3 {
+        match self.colour.as_ref().and_then(|c| c.clusters.get(j)) {
+            Some(c) => (*c).into(),
+            None => glam::Vec3::splat(self.clusters[j][3]),
+        }
+    }
+
+    fn reset(&mut self, k: usize, channels: Channels, covariance: bool, colour: bool) {
+        self.colour = colour.then(|| {
+            let mut c = self.colour.take().unwrap_or_default();
+            c.mean = [0.0; 3];
+            c.clusters.clear();
+            if channels.clusters {
+                c.clusters.resize(k, [0.0; 3]);
+            }
+            c
+        });
         self.mean = [0.0; 4];
         self.m2 = [0.0; 6];
         self.clusters.clear();
@@ -926,16 +1072,25 @@ mod tests {
             m2: vec![],
             clusters: vec![[0.0; 4]; w * w * k],
             cluster_m2: if b.has_covariance() { vec![[0.0; 6]; w * w * k] } else { vec![] },
+            mean_colour: vec![],
+            colour: if b.has_colour() { vec![[0.0; 3]; w * w * k] } else { vec![] },
         };
         for (i, x) in map.texels().iter().enumerate() {
             let ct = x.t * x.c;
             l0.mean.push([ct.x, ct.y, ct.z, x.c]);
             l0.m2.push(sym3_outer(x.t, x.c));
+            let tint = map.colour().map(|c| (c[i] * x.c).to_array());
+            if let Some(tint) = tint {
+                l0.mean_colour.push(tint);
+            }
             if x.c > 0.0 {
                 let j = nearest(&b.dirs, x.t);
                 l0.clusters[i * k + j] = [ct.x, ct.y, ct.z, x.c];
                 if let Some(m) = l0.cluster_m2.get_mut(i * k + j) {
                     *m = sym3_outer(x.t, x.c);
+                }
+                if let (Some(c), Some(tint)) = (l0.colour.get_mut(i * k + j), tint) {
+                    *c = tint;
                 }
             }
         }
@@ -956,17 +1111,27 @@ mod tests {
     /// every level [`Bake::dense_level`] derives or stores equals the full
     /// one's, and every trilinear lookup [`Bake::sample`] makes equals the
     /// same lookup of the full pyramid, at LoDs in and between levels 0–2
-    /// and above, with and without covariance. Its memory is 1/10 of it.
+    /// and above, with and without covariance, with and without yarn colour
+    /// (MATH.md §4.6). Its memory is 1/10 of it.
     #[test]
     fn the_compact_bake_is_the_full_pyramid_bit_for_bit() {
-        let map = knit(32);
-        for cov in [true, false] {
-            let b = Bake::new(&map, BakeOptions { k: 6, covariance: cov, ..BakeOptions::default() }).unwrap();
-            let full = full_pyramid(&map, &b);
+        let plain = knit(32);
+        let mut rng = crate::rng::SplitMix64::new(3);
+        let rgb = (0..32 * 32).map(|_| Vec3::new(rng.next_f64() as f32, rng.next_f64() as f32, 0.25)).collect();
+        let coloured = plain.clone().with_colour(rgb).unwrap();
+        for (cov, map) in [(true, &plain), (false, &plain), (true, &coloured), (false, &coloured)] {
+            let colour = map.colour().is_some();
+            let b = Bake::new(map, BakeOptions { k: 6, covariance: cov, ..BakeOptions::default() }).unwrap();
+            assert_eq!(b.has_colour(), colour);
+            let full = full_pyramid(map, &b);
             for (li, f) in full.iter().enumerate() {
                 let d = b.dense_level(li);
                 assert!(same(&d.mean, &f.mean) && same(&d.m2, &f.m2), "level {li}");
                 assert!(same(&d.clusters, &f.clusters) && same(&d.cluster_m2, &f.cluster_m2), "level {li}");
+                if li > 0 {
+                    assert!(same(&d.mean_colour, &f.mean_colour), "level {li}'s mean colour");
+                }
+                assert!(same(&d.colour, &f.colour), "level {li}'s cluster colours");
             }
             let mut rng = crate::rng::SplitMix64::new(7);
             let mut s = Stats::default();
@@ -975,7 +1140,7 @@ mod tests {
                 let lod = [0.0, 0.3, 1.0, 1.6, 2.0, 2.5, 4.2][(rng.next_u64() % 7) as usize];
                 b.sample(u, v, lod, ALL, &mut s);
                 let mut want = Stats::default();
-                want.reset(b.k(), ALL, cov);
+                want.reset(b.k(), ALL, cov, colour);
                 let l0 = lod.floor() as usize;
                 for (li, wl) in [(l0, 1.0 - lod.fract()), (l0 + 1, lod.fract())] {
                     if wl == 0.0 || li >= full.len() {
@@ -1000,11 +1165,19 @@ mod tests {
                                     add(&mut want.cluster_m2[j], &l.cluster_m2[i * b.k() + j], wt);
                                 }
                             }
+                            if let Some(c) = &mut want.colour {
+                                add(&mut c.mean, &l.mean_colour[i], wt);
+                                for j in 0..b.k() {
+                                    add(&mut c.clusters[j], &l.colour[i * b.k() + j], wt);
+                                }
+                            }
                         }
                     }
                 }
                 assert!(same(&[s.mean], &[want.mean]) && same(&[s.m2], &[want.m2]), "({u}, {v}) LoD {lod}");
                 assert!(same(&s.clusters, &want.clusters) && same(&s.cluster_m2, &want.cluster_m2), "LoD {lod}");
+                let (got, want) = (s.colour.clone().unwrap_or_default(), want.colour.clone().unwrap_or_default());
+                assert!(same(&[got.mean], &[want.mean]) && same(&got.clusters, &want.clusters), "colour, LoD {lod}");
             }
         }
         let o = BakeOptions::default();

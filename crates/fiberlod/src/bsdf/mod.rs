@@ -281,6 +281,15 @@ pub fn response(p: &Params, t: Vec3, c: f32, wi: Vec3, wo: Vec3) -> Rgb {
     (eval_r(p, &a) + eval_tt(p, &a) + eval_d(p)) * (c * a.cos_theta_i)
 }
 
+/// The texel response of yarn of linear colour `rgb` (MATH.md §2.6):
+/// `c · (S_R + rgb ⊙ (S_TT + S_D)) · cos θi`. R is reflected at the fibre's
+/// surface and stays white; TT and D cross the fibre and take its colour.
+/// `rgb = 1` is [`response`].
+pub fn response_coloured(p: &Params, t: Vec3, c: f32, rgb: Rgb, wi: Vec3, wo: Vec3) -> Rgb {
+    let a = Angles::new(t, wi, wo);
+    (eval_r(p, &a) + (eval_tt(p, &a) + eval_d(p)) * rgb) * (c * a.cos_theta_i)
+}
+
 /// Direction from (θ from the normal, φ azimuth), degrees, in a frame with
 /// `z` the normal (EVALUATION.md's convention).
 pub fn dir_from_deg(theta: f32, phi: f32) -> Vec3 {

@@ -255,6 +255,10 @@ fn eval_covariance_body<const N: usize>(p: &Params, s: &Stats, wi: Vec3, wo: Vec
     let inv_g2h = 0.5 / (p.gamma_tt * p.gamma_tt);
     let ntt_norm = crate::bsdf::INV_SQRT_2PI / p.gamma_tt;
     let (mut sum_r, mut sum_tt, mut sum_d) = (0.0f32, 0.0f32, 0.0f32);
+    // With yarn colour, TT and D are weighed by each cluster's tint
+    // (MATH.md §2.6) instead of summed in lanes.
+    let colour = s.colour.as_ref().filter(|c| !c.clusters.is_empty());
+    let (mut tint_tt, mut tint_d) = (Vec3::ZERO, Vec3::ZERO);
     for chunk in idx[..n].chunks(N) {
         // Gather r̄ = c·t/W and M₂/W of this chunk into lane arrays.
         let (mut rx, mut ry, mut rz, mut w) = ([0.0f32; N], [0.0f32; N], [0.0f32; N], [0.0f32; N]);
@@ -336,8 +340,22 @@ fn eval_covariance_body<const N: usize>(p: &Params, s: &Stats, wi: Vec3, wo: Vec
             let (tp, dp) = tt_at(p, &cp, theta_h(&cp), vtt, inv_g2h, ntt_norm);
             let (tm, dm) = tt_at(p, &cm, theta_h(&cm), vtt, inv_g2h, ntt_norm);
             lr[l] = w[l] * 0.5 * mr * slow_r;
-            ltt[l] = w[l] * 0.5 * ((2.0 / 3.0) * t0 + (1.0 / 6.0) * (tp + tm));
-            ld[l] = w[l] * ((2.0 / 3.0) * d0 + (1.0 / 6.0) * (dp + dm));
+            ltt[l] = 0.5 * ((2.0 / 3.0) * t0 + (1.0 / 6.0) * (tp + tm));
+            ld[l] = (2.0 / 3.0) * d0 + (1.0 / 6.0) * (dp + dm);
+        }
+        if let Some(c) = colour {
+            for (l, &j) in chunk.iter().enumerate() {
+                let tint = Vec3::from(c.clusters[j as usize]);
+                tint_tt += tint * ltt[l];
+                tint_d += tint * ld[l];
+            }
+            ltt = [0.0; N];
+            ld = [0.0; N];
+        } else {
+            for l in 0..N {
+                ltt[l] *= w[l];
+                ld[l] *= w[l];
+            }
         }
         for g in 0..N / LANES {
             let group = g * LANES..(g + 1) * LANES;
@@ -346,7 +364,7 @@ fn eval_covariance_body<const N: usize>(p: &Params, s: &Stats, wi: Vec3, wo: Vec
             sum_d += ld[group].iter().sum::<f32>();
         }
     }
-    p.a_r * sum_r + p.a_tt * sum_tt + crate::bsdf::eval_d(p) * sum_d
+    p.a_r * sum_r + p.a_tt * (tint_tt + Vec3::splat(sum_tt)) + crate::bsdf::eval_d(p) * (tint_d + Vec3::splat(sum_d))
 }
 
 #[cfg(test)]

@@ -6,6 +6,7 @@
 mod lanes;
 mod moments;
 mod naive;
+mod separate;
 mod toksvig;
 mod vmf;
 mod vmf_paper;
@@ -13,6 +14,7 @@ mod vmf_paper;
 pub use lanes::{simd, Simd};
 pub use moments::Moments;
 pub use naive::Naive;
+pub use separate::Separate;
 pub use toksvig::Toksvig;
 pub use vmf::{
     conditioned_lobes, conditioned_nodes, gauss_hermite, near_swing_at, principal_axes, ClusterPlane, Nodes, Spread,
@@ -115,7 +117,7 @@ impl std::str::FromStr for Method {
     }
 }
 
-/// A filter by name: a [`Method`] id, or one of `vmf`'s ablation variants:
+/// A filter by name: a [`Method`] id, the baseline [`SEPARATE`], or one of `vmf`'s ablation variants:
 /// `vmf:none` (no widening, no tilt), `vmf:iso` (isotropic vMF spread),
 /// `vmf:sigma` (sigma points), `vmf:no-tilt`, `vmf:tilt-tt` (tilt R and TT),
 /// `vmf:tt-mu` (R tilted, TT and D at μ): vmf's earlier stages, as the
@@ -144,19 +146,25 @@ pub fn by_name(name: &str, params: Params) -> crate::Result<Box<dyn Filter>> {
         "vmf:tt-mu" => vmf(Spread::Covariance, false, true, Tilt::R),
         "vmf:hex7" => variant(Spread::Covariance, false, true, Tilt::R, Nodes::Conditioned),
         "vmf:near" => variant(Spread::Covariance, false, true, Tilt::R, Nodes::NearSwing),
+        SEPARATE => Box::new(Separate(Vmf { params, options: VmfOptions::default() })),
         _ => name
             .parse::<Method>()
             .map_err(|e| {
                 crate::Error::param(
                     "method",
                     format!(
-                        "{e}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu, vmf:near, vmf:hex7, vmf:gh2 … vmf:gh{HERMITE_MAX}"
+                        "{e}, the baseline {SEPARATE}, or a variant vmf:none, vmf:iso, vmf:sigma, vmf:no-tilt, vmf:tilt-tt, vmf:tt-mu, vmf:near, vmf:hex7, vmf:gh2 … vmf:gh{HERMITE_MAX}"
                     ),
                 )
             })?
             .filter(params),
     })
 }
+
+/// The name of the [`Separate`] baseline (MATH.md §6.1): a filter name, not
+/// a [`Method`], since the GPU renderer runs it as `vmf` with its colour
+/// flattened.
+pub const SEPARATE: &str = "separate";
 
 /// n of a name `vmf:gh<n>` with 2 ≤ n ≤ [`HERMITE_MAX`].
 fn hermite_order(name: &str) -> Option<u8> {
@@ -165,11 +173,21 @@ fn hermite_order(name: &str) -> Option<u8> {
 }
 
 /// Shading the BCSDF at a single tangent with (possibly widened) longitudinal
-/// widths: `c · S · cos θi`, the shared core of the three baselines.
-fn shade_single(p: &Params, c: f32, t: Vec3, wi: Vec3, wo: Vec3, beta_r: f32, beta_tt: f32) -> Rgb {
+/// widths: `c · S · cos θi`, the shared core of the three baselines, with
+/// TT and D coloured by the footprint's `tint = mean(c·rgb)` (MATH.md §2.6).
+fn shade_single(p: &Params, c: f32, tint: Rgb, t: Vec3, wi: Vec3, wo: Vec3, beta_r: f32, beta_tt: f32) -> Rgb {
     let q = Params { beta_r, beta_tt, ..*p };
     let a = Angles::new(t, wi, wo);
-    (bsdf::eval_r(&q, &a) + bsdf::eval_tt(&q, &a) + bsdf::eval_d(&q)) * (c * a.cos_theta_i)
+    (bsdf::eval_r(&q, &a) * c + (bsdf::eval_tt(&q, &a) + bsdf::eval_d(&q)) * tint) * a.cos_theta_i
+}
+
+/// One cluster's lobes put together with its yarn's colour (MATH.md §2.6):
+/// `r`, `tt`, `d` are the unit-albedo R, TT and D integrals; R, reflected
+/// at the fibre's surface, is weighed by the cluster's weight `w`, and TT
+/// and D, which cross the fibre, by its `tint = w·colour`.
+#[inline]
+fn coloured_lobes(p: &Params, r: f32, tt: f32, d: f32, w: f32, tint: Rgb) -> Rgb {
+    p.a_r * (r * w) + (p.a_tt * tt + bsdf::eval_d(p) * d) * tint
 }
 
 /// Normalised mean tangent and its coverage-normalised length `|t̄|`.
@@ -283,6 +301,7 @@ mod tests {
             m2: sym3_outer(t, c),
             clusters: vec![[ct.x, ct.y, ct.z, c]],
             cluster_m2: vec![sym3_outer(t, c)],
+            colour: None,
         };
         let want = response(&p, t, c, wi, wo.normalize());
         for name in ["vmf:hex7", "vmf:gh3", "vmf:gh12"] {
@@ -316,6 +335,72 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A footprint of one coloured texel: TT and D take its colour and R
+    /// does not, in every method and in `separate` (MATH.md §2.6).
+    #[test]
+    fn one_coloured_texel_footprints_reproduce_the_texel() {
+        let p = Params::default();
+        let mut u = rng(6);
+        for _ in 0..2000 {
+            let (t, wi, wo, c) = (dir(&mut u), dir(&mut u), dir(&mut u), 0.2 + 0.8 * u());
+            let rgb = Vec3::new(u(), u(), u());
+            let ct = t * c;
+            let mut s = Stats { mean: [ct.x, ct.y, ct.z, c], m2: sym3_outer(t, c), ..Stats::default() };
+            s.clusters = vec![[0.0; 4]; 3];
+            s.clusters[2] = s.mean;
+            s.cluster_m2 = vec![[0.0; 6]; 3];
+            s.cluster_m2[2] = s.m2;
+            let tint = (rgb * c).to_array();
+            s.colour = Some(crate::bake::Colours { mean: tint, clusters: vec![[0.0; 3], [0.0; 3], tint] });
+            let want = crate::bsdf::response_coloured(&p, t, c, rgb, wi, wo);
+            assert!(want.abs_diff_eq(response(&p, t, c, wi, wo), 1e-6) || rgb != Vec3::ONE);
+            let scale = want.max_element().max(1e-3);
+            for name in Method::ALL.iter().map(|m| m.name()).chain([SEPARATE]) {
+                let got = by_name(name, p).unwrap().eval(&s, wi, wo);
+                let tol = if name == "vmf-paper" { 2e-3 } else { 2e-4 };
+                assert!((got - want).abs().max_element() <= tol * scale, "{name}: {got} vs {want}");
+            }
+        }
+    }
+
+    /// A red-warp, blue-weft twill seen whole (its top LoD): `vmf` keeps
+    /// each yarn's colour with its direction, within 5 % of the exact
+    /// footprint mean (RGB relative error) in every light and view;
+    /// `separate`, the mean colour times uncoloured `vmf`, loses it where
+    /// warp and weft shine differently, and is at least 5× worse over the
+    /// eight configurations (the study: RESULTS.md §11).
+    #[test]
+    fn vmf_keeps_colour_with_direction_where_separate_loses_it() {
+        let weave = crate::texture::Drawdown::builtin(Pattern::Twill).unwrap();
+        let params = PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Twill) };
+        let (map, tops) = crate::texture::generate_weave(&weave, &params).unwrap();
+        let colours = crate::texture::ColourMap::of_weave(64, &tops, &[[200, 30, 20]; 4], &[[20, 40, 210]; 4]).unwrap();
+        let map = map.with_colour(colours.to_linear()).unwrap();
+        let bake = Bake::new(&map, BakeOptions::default()).unwrap();
+        let p = Params::default();
+        let mut s = Stats::default();
+        bake.sample(0.5, 0.5, bake.max_lod(), Channels::ALL, &mut s);
+        let rgb = map.colour().unwrap();
+        let (mut sum_v, mut sum_s) = (0.0, 0.0);
+        for cfg in crate::ortho::CONFIGS {
+            let (wi, wo) = (cfg.wi(), cfg.wo());
+            let want: Vec3 = map
+                .texels()
+                .iter()
+                .zip(rgb)
+                .map(|(x, c)| crate::bsdf::response_coloured(&p, x.t, x.c, *c, wi, wo))
+                .sum::<Vec3>()
+                / map.texels().len() as f32;
+            let err =
+                |name: &str| ((by_name(name, p).unwrap().eval(&s, wi, wo) - want).length() / want.length()) as f64;
+            let (v, sep) = (err("vmf"), err(SEPARATE));
+            eprintln!("{}: vmf {v:.2e}, separate {sep:.2e}", cfg.id);
+            assert!(v < 0.05, "{}: vmf relative error {v}", cfg.id);
+            (sum_v, sum_s) = (sum_v + v, sum_s + sep);
+        }
+        assert!(sum_s > 5.0 * sum_v, "separate {sum_s} vs vmf {sum_v}");
     }
 
     #[test]

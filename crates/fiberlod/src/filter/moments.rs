@@ -25,6 +25,6 @@ impl Filter for Moments {
         let var = (sym3_quad(&second, g) - e.dot(g).powi(2)).max(0.0);
         let p = &self.0;
         let (br, btt) = ((p.beta_r * p.beta_r + var).sqrt(), (p.beta_tt * p.beta_tt + var).sqrt());
-        shade_single(p, c, t, wi, wo, br, btt)
+        shade_single(p, c, s.tint(), t, wi, wo, br, btt)
     }
 }

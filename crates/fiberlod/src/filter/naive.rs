@@ -15,6 +15,6 @@ impl Filter for Naive {
 
     fn eval(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
         let (t, _) = mean_tangent(s);
-        shade_single(&self.0, s.mean[3], t, wi, wo, self.0.beta_r, self.0.beta_tt)
+        shade_single(&self.0, s.mean[3], s.tint(), t, wi, wo, self.0.beta_r, self.0.beta_tt)
     }
 }

@@ -19,6 +19,6 @@ impl Filter for Toksvig {
         let var = if len > 0.0 { (1.0 - len) / len } else { 1e4 };
         let p = &self.0;
         let (br, btt) = ((p.beta_r * p.beta_r + var).sqrt(), (p.beta_tt * p.beta_tt + var).sqrt());
-        shade_single(p, s.mean[3], t, wi, wo, br, btt)
+        shade_single(p, s.mean[3], s.tint(), t, wi, wo, br, btt)
     }
 }

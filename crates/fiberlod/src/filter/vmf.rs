@@ -177,7 +177,6 @@ impl Vmf {
     /// through here, and the default one also has a vectorised twin.
     pub fn eval_scalar(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
         let p = &self.params;
-        let d = bsdf::eval_d(p);
         let (br2, btt2) = (p.beta_r * p.beta_r, p.beta_tt * p.beta_tt);
         let mut sum = Rgb::ZERO;
         for (j, cl) in s.clusters.iter().enumerate() {
@@ -225,7 +224,7 @@ impl Vmf {
                     _ => [r, 0.5 * gaussian(vtt.sqrt(), xtt) * stt, ci],
                 }
             };
-            sum += (p.a_r * lobe[0] + p.a_tt * lobe[1] + d * lobe[2]) * g.weight;
+            sum += super::coloured_lobes(p, lobe[0], lobe[1], lobe[2], g.weight, s.cluster_tint(j));
         }
         sum
     }

@@ -39,15 +39,14 @@ impl Filter for VmfPaper {
 
     fn eval(&self, s: &Stats, wi: Vec3, wo: Vec3) -> Rgb {
         let p = &self.0;
-        let d = bsdf::eval_d(p);
         let mut sum = Rgb::ZERO;
-        for cl in &s.clusters {
+        for (j, cl) in s.clusters.iter().enumerate() {
             let Some(g) = cluster_geom(cl, wi, wo) else { continue };
             let gl = g.a.cos_half_phi;
             let (sr, stt, ci) = slow_factors(p, &g.a);
             let mr = sg_longitudinal(p.beta_r, p.alpha_r, g.a.theta_h, gl, g.kappa);
             let mtt = sg_longitudinal(p.beta_tt, p.alpha_tt, g.a.theta_h, gl, g.kappa);
-            sum += (p.a_r * (0.5 * mr * sr) + p.a_tt * (0.5 * mtt * stt) + d * ci) * g.weight;
+            sum += super::coloured_lobes(p, 0.5 * mr * sr, 0.5 * mtt * stt, ci, g.weight, s.cluster_tint(j));
         }
         sum
     }

@@ -3,14 +3,76 @@
 //!
 //! It is written beside a draft's tangent map as an 8-bit sRGB PNG; the
 //! colours are the draft's own 8-bit values, taken as sRGB. A gap (coverage
-//! 0) has the colour of the nearer yarn, whose tangent it carries. Nothing in
-//! the renderer reads it yet.
+//! 0) has the colour of the nearer yarn, whose tangent it carries.
+//!
+//! Any colour map loads beside a tangent map ([`load_linear`]): a PNG is
+//! sRGB (8 or 16 bits), an EXR linear. The renderer works in linear RGB
+//! (MATH.md §2.6).
 
 use super::patterns::Top;
 use crate::error::{Error, Result};
+use glam::Vec3;
 use image::{ImageBuffer, ImageFormat, Rgb};
 use std::io::Cursor;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The sRGB transfer function's inverse (IEC 61966-2-1): an encoded value
+/// in `[0, 1]` to linear.
+pub fn srgb_to_linear(v: f32) -> f32 {
+    if v <= 0.04045 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// The colour map a tangent map file has beside it: `map.png` →
+/// `map.colour.png` (what `fiberlod pattern --wif` writes), or
+/// `map.colour.exr` when only that exists. `None` when neither does.
+pub fn sidecar(map: &Path) -> Option<PathBuf> {
+    let stem = map.file_stem()?.to_string_lossy().into_owned();
+    ["png", "exr"].into_iter().map(|ext| map.with_file_name(format!("{stem}.colour.{ext}"))).find(|p| p.is_file())
+}
+
+/// Reads a colour map of `width × height` texels as linear RGB, row-major:
+/// a PNG (8 or 16 bits, RGB or RGBA, alpha ignored) is sRGB-decoded, an
+/// EXR is taken as linear and must lie in `[0, 1]`. Refuses another size,
+/// extension or a channel out of range, naming the file (and texel).
+pub fn load_linear(path: &Path, width: u32, height: u32) -> Result<Vec<Vec3>> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let (format, srgb) = match ext.as_deref() {
+        Some("png") => (ImageFormat::Png, true),
+        Some("exr") => (ImageFormat::OpenExr, false),
+        _ => return Err(Error::format(path, "a colour map must be .png (sRGB) or .exr (linear)")),
+    };
+    let bytes = crate::fs::read_regular(path, crate::fs::MAX_INPUT)?;
+    let img = image::load_from_memory_with_format(&bytes, format)
+        .map_err(|e| Error::format(path, format!("cannot decode the colour map: {e}")))?;
+    if (img.width(), img.height()) != (width, height) {
+        return Err(Error::format(
+            path,
+            format!(
+                "the colour map is {}×{} but its tangent map is {width}×{height}; they must match",
+                img.width(),
+                img.height()
+            ),
+        ));
+    }
+    let rgb = img.to_rgb32f();
+    let mut out = Vec::with_capacity(rgb.len() / 3);
+    for (i, px) in rgb.pixels().enumerate() {
+        let c = Vec3::from_array(px.0);
+        if !c.to_array().iter().all(|v| (0.0..=1.0).contains(v)) {
+            let (x, y) = (i as u32 % width, i as u32 / width);
+            return Err(Error::format(
+                path,
+                format!("texel ({x}, {y}) has colour {:?}; a linear colour must lie in [0, 1]", px.0),
+            ));
+        }
+        out.push(if srgb { c.to_array().map(srgb_to_linear).into() } else { c });
+    }
+    Ok(out)
+}
 
 /// A `size × size` grid of 8-bit sRGB colours, row-major.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -47,6 +109,11 @@ impl ColourMap {
     /// The colour at texel (x, y) (inside the tile).
     pub fn at(&self, x: u32, y: u32) -> [u8; 3] {
         self.rgb[y as usize * self.size as usize + x as usize]
+    }
+
+    /// The map as linear RGB, row-major (each 8-bit value sRGB-decoded).
+    pub fn to_linear(&self) -> Vec<Vec3> {
+        self.rgb.iter().map(|c| c.map(|v| srgb_to_linear(f32::from(v) / 255.0)).into()).collect()
     }
 
     /// The bytes of an 8-bit RGB PNG of the map (`path` names it in errors

@@ -91,7 +91,7 @@ impl TangentMap {
         }
         let raw = decode_texels(path, img)?;
         let (texels, report) = check_all(path, width, &raw, LOAD_LENGTH_TOLERANCE)?;
-        Ok((Self { width, height, texels }, report))
+        Ok((Self { width, height, texels, colour: Vec::new() }, report))
     }
 
     /// Saves by extension, whole or not at all: `.png` as 16-bit RGBA,

@@ -20,6 +20,9 @@ pub struct TangentMap {
     pub(super) width: u32,
     pub(super) height: u32,
     pub(super) texels: Vec<Texel>,
+    /// Each texel's linear RGB yarn colour in `[0, 1]`, row-major; empty
+    /// for an uncoloured (white) map (MATH.md §2.6).
+    pub(super) colour: Vec<Vec3>,
 }
 
 impl TangentMap {
@@ -39,7 +42,7 @@ impl TangentMap {
         }
         let raw: Vec<RawTexel> = texels.iter().map(|x| RawTexel { t: x.t.as_dvec3(), c: x.c }).collect();
         let (texels, _) = check_all(Path::new("<memory>"), width, &raw, NEW_LENGTH_TOLERANCE)?;
-        Ok(Self { width, height, texels })
+        Ok(Self { width, height, texels, colour: Vec::new() })
     }
 
     /// Width in texels.
@@ -63,6 +66,44 @@ impl TangentMap {
         let xi = x.rem_euclid(i64::from(self.width)) as usize;
         let yi = y.rem_euclid(i64::from(self.height)) as usize;
         &self.texels[yi * self.width as usize + xi]
+    }
+
+    /// The map with a yarn colour per texel: linear RGB, row-major, each
+    /// channel in `[0, 1]` (MATH.md §2.6). Refuses a count other than the
+    /// texels' and a channel outside `[0, 1]` or NaN, naming the texel.
+    pub fn with_colour(mut self, colour: Vec<Vec3>) -> Result<Self> {
+        if colour.len() != self.texels.len() {
+            return Err(Error::param(
+                "colour map",
+                format!("{} colours for a {}×{} tangent map", colour.len(), self.width, self.height),
+            ));
+        }
+        if let Some(i) = colour.iter().position(|c| !c.to_array().iter().all(|v| (0.0..=1.0).contains(v))) {
+            let (x, y) = (i as u32 % self.width, i as u32 / self.width);
+            return Err(Error::param(
+                "colour map",
+                format!("texel ({x}, {y}) has colour {:?}; every channel must be in [0, 1]", colour[i].to_array()),
+            ));
+        }
+        self.colour = colour;
+        Ok(self)
+    }
+
+    /// The linear RGB yarn colour per texel, row-major; `None` for an
+    /// uncoloured map, whose yarn is white.
+    pub fn colour(&self) -> Option<&[Vec3]> {
+        (!self.colour.is_empty()).then_some(&self.colour[..])
+    }
+
+    /// The colour at `(x, y)`, wrapped like [`TangentMap::at`]; white for an
+    /// uncoloured map.
+    pub fn colour_at(&self, x: i64, y: i64) -> Vec3 {
+        if self.colour.is_empty() {
+            return Vec3::ONE;
+        }
+        let xi = x.rem_euclid(i64::from(self.width)) as usize;
+        let yi = y.rem_euclid(i64::from(self.height)) as usize;
+        self.colour[yi * self.width as usize + xi]
     }
 
     /// Mean coverage over the tile.

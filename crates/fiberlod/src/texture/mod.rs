@@ -62,11 +62,11 @@ mod source;
 mod validate;
 pub mod wif;
 
-pub use colour::ColourMap;
+pub use colour::{load_linear as load_colour, sidecar as colour_sidecar, srgb_to_linear, ColourMap};
 pub use drawdown::{Drawdown, MAX_THREADS};
 pub use map::{TangentMap, Texel};
 pub use patterns::{generate, generate_weave, Pattern, PatternParams, Top};
-pub use source::{load_source, QUANTISATION_LENGTH_ERROR};
+pub use source::{load_source, weave_draft, QUANTISATION_LENGTH_ERROR, WIF_RESOLUTION};
 pub use validate::{unit, LoadReport, LOAD_LENGTH_TOLERANCE, NEW_LENGTH_TOLERANCE, ZERO_LENGTH};
 
 /// What the texture tests share: temp paths, the default maps and the

@@ -1,8 +1,9 @@
 //! A map named as the command line and the Python package name one:
-//! `builtin:<pattern>` (the pattern at its default parameters) or a
-//! .png/.exr file.
+//! `builtin:<pattern>` (the pattern at its default parameters), a .png/.exr
+//! file (with the colour map beside it, if there is one), or a WIF weave
+//! draft (woven at 256², with its yarn colours).
 
-use super::{generate, LoadReport, Pattern, PatternParams, TangentMap};
+use super::{generate, generate_weave, wif::Draft, ColourMap, LoadReport, Pattern, PatternParams, TangentMap};
 use crate::{Error, Result};
 use std::path::Path;
 
@@ -11,8 +12,16 @@ use std::path::Path;
 /// worth a warning.
 pub const QUANTISATION_LENGTH_ERROR: f32 = 0.015;
 
+/// The side of the tile a `.wif` source is woven at (`fiberlod pattern
+/// --wif`'s default).
+pub const WIF_RESOLUTION: u32 = 256;
+
 /// Loads `builtin:<pattern>` (or the bare pattern name: a map file always
-/// has an extension) or a .png/.exr file. Also returns a warning
+/// has an extension), a .png/.exr file with its colour map
+/// `<stem>.colour.png` (or `.exr`) when one is beside it
+/// ([`super::colour_sidecar`]), or a `.wif` draft, woven at
+/// [`WIF_RESOLUTION`]² with [`PatternParams::for_weave`] and coloured by
+/// its yarns. Also returns a warning
 /// when tangents were renormalised by more than quantisation explains
 /// (`"<source>: renormalised N tangents (largest length error E)"`), for
 /// the caller to show as it shows warnings. An unknown pattern is an
@@ -23,8 +32,30 @@ pub fn load_source(source: &str) -> Result<(TangentMap, Option<String>)> {
         let p: Pattern = source.parse().map_err(|e: Error| Error::param(source, e.to_string()))?;
         return Ok((generate(p, &PatternParams::default_for(p))?, None));
     }
-    let (map, report) = TangentMap::load_with_report(Path::new(source))?;
+    let path = Path::new(source);
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("wif")) {
+        return Ok((weave_draft(path, WIF_RESOLUTION)?, None));
+    }
+    let (map, report) = TangentMap::load_with_report(path)?;
+    let map = match super::colour_sidecar(path) {
+        Some(colour) => {
+            let rgb = super::load_colour(&colour, map.width(), map.height())?;
+            map.with_colour(rgb).map_err(|e| Error::format(&colour, e.to_string()))?
+        }
+        None => map,
+    };
     Ok((map, renormalised_warning(source, &report)))
+}
+
+/// A WIF draft woven on a `resolution²` tile with its yarn colours.
+pub fn weave_draft(path: &Path, resolution: u32) -> Result<TangentMap> {
+    let draft = Draft::load(path)?;
+    let weave = draft.drawdown();
+    let params = PatternParams::for_weave(&weave, resolution);
+    let (map, tops) = generate_weave(&weave, &params).map_err(|e| Error::format(path, e.to_string()))?;
+    let colours = ColourMap::of_weave(resolution, &tops, &draft.warp.colour, &draft.weft.colour)
+        .map_err(|e| Error::format(path, e.to_string()))?;
+    map.with_colour(colours.to_linear())
 }
 
 fn renormalised_warning(source: &str, report: &LoadReport) -> Option<String> {
