@@ -55,6 +55,7 @@
 
 mod colour;
 mod drawdown;
+pub mod fabrics;
 mod io;
 mod map;
 pub mod patterns;
