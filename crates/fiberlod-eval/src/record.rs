@@ -238,7 +238,8 @@ pub fn summary_table(summary: &[SummaryRow], t: &Table) -> String {
         summary.iter().find(|s| s.panel == t.panel && s.method == m && level_key(s.level) == level_key(l))
     };
     let has = |m: &str| t.methods.iter().any(|x| x == m);
-    let baselines: Vec<&str> = ["toksvig", "moments"].into_iter().filter(|b| has(b) && has("vmf")).collect();
+    let baselines: Vec<&str> =
+        ["toksvig", "moments", "separate"].into_iter().filter(|b| has(b) && has("vmf")).collect();
     let mut out = String::new();
     let over = if t.configs.len() > 1 {
         format!(", geometric mean over {} (worst)", t.configs.join(", "))

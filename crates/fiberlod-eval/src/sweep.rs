@@ -17,6 +17,12 @@ use std::time::Instant;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CompareSpec {
     pub patterns: Vec<Pattern>,
+    /// Coloured maps, by source (`builtin:shot-silk`, a `.wif` draft, a map
+    /// with its colour map beside it; [`fiberlod::texture::load_source`]),
+    /// swept after the patterns. Their panels are named by the source's
+    /// name (`shot-silk`) or file stem.
+    #[serde(default)]
+    pub fabrics: Vec<String>,
     pub configs: Vec<String>,
     pub lods: Vec<f32>,
     /// What is compared: a filter and the bake it reads.
@@ -32,6 +38,7 @@ impl Default for CompareSpec {
     fn default() -> Self {
         CompareSpec {
             patterns: vec![Pattern::Knit, Pattern::Plain],
+            fabrics: Vec::new(),
             configs: ortho::CONFIGS.iter().map(|c| c.id.to_string()).collect(),
             lods: (0..8).map(|l| l as f32).collect(),
             entries: Method::ALL.iter().map(|&m| Entry::method(m, 16)).collect(),
@@ -62,6 +69,18 @@ impl Entry {
     pub fn method(m: Method, k: usize) -> Entry {
         let o = m.bake_options(k, 0);
         Entry { name: m.name().into(), filter: m.name().into(), k, clusters: o.mode, covariance: o.covariance }
+    }
+
+    /// The `separate` baseline (MATH.md §6.1) on vmf's bake.
+    pub fn separate(k: usize) -> Entry {
+        let o = Method::Vmf.bake_options(k, 0);
+        Entry {
+            name: filter::SEPARATE.into(),
+            filter: filter::SEPARATE.into(),
+            k,
+            clusters: o.mode,
+            covariance: o.covariance,
+        }
     }
 
     fn bake_options(&self, seed: u64) -> BakeOptions {
@@ -101,7 +120,8 @@ pub fn ablation_entries(k: usize) -> Vec<Entry> {
 /// The images of one (pattern, configuration, LoD) cell, for callers that
 /// save or lay them out.
 pub struct CellImages<'a> {
-    pub pattern: Pattern,
+    /// The pattern's or fabric's name.
+    pub pattern: &'a str,
     pub config: &'a LightView,
     pub lod: f32,
     pub reference: &'a Image,
@@ -115,7 +135,7 @@ pub struct CellImages<'a> {
 /// cell with its images (for progress and for writing pictures).
 pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()>) -> Result<Vec<Record>> {
     let configs: Vec<LightView> = spec.configs.iter().map(|c| ortho::config(c)).collect::<Result<_>>()?;
-    if spec.entries.is_empty() || spec.patterns.is_empty() || configs.is_empty() || spec.lods.is_empty() {
+    if spec.entries.is_empty() || spec.map_count() == 0 || configs.is_empty() || spec.lods.is_empty() {
         return Err(fiberlod::Error::param("sweep", "needs at least one pattern, configuration, LoD and method"));
     }
     if spec.size == 0 || spec.size > 4096 {
@@ -128,10 +148,19 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
     }
     let device = format!("CPU, {} threads", rayon::current_num_threads());
     let mut rows = Vec::new();
-    for &pattern in &spec.patterns {
+    // Fabrics are loaded (and refused) before any work.
+    let mut fabrics = Vec::with_capacity(spec.fabrics.len());
+    for f in &spec.fabrics {
+        fabrics.push((fabric_name(f), fiberlod::texture::load_source(f)?.0));
+    }
+    let patterns = spec.patterns.iter().map(|&pattern| -> Result<(String, fiberlod::TangentMap)> {
         let mut pp = PatternParams::default_for(pattern);
         pp.seed = spec.seed;
-        let map = generate(pattern, &pp)?;
+        Ok((pattern.to_string(), generate(pattern, &pp)?))
+    });
+    for item in patterns.chain(fabrics.into_iter().map(Ok)) {
+        let (pattern, map) = item?;
+        let pattern = pattern.as_str();
         // One bake per distinct bake option set, shared by the entries.
         let mut bakes: Vec<(BakeOptions, Bake)> = Vec::new();
         for e in &spec.entries {
@@ -193,7 +222,29 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
 
 /// How many (pattern, configuration, LoD, entry) cells the sweep scores.
 pub fn cell_count(spec: &CompareSpec) -> usize {
-    spec.patterns.len() * spec.configs.len() * spec.lods.len() * spec.entries.len()
+    spec.map_count() * spec.configs.len() * spec.lods.len() * spec.entries.len()
+}
+
+/// A fabric's panel name: a built-in's name, or a file's stem.
+pub fn fabric_name(source: &str) -> String {
+    match source.strip_prefix("builtin:") {
+        Some(name) => name.to_string(),
+        None => {
+            std::path::Path::new(source).file_stem().map_or(source.to_string(), |s| s.to_string_lossy().into_owned())
+        }
+    }
+}
+
+impl CompareSpec {
+    /// The maps swept: patterns and fabrics.
+    pub fn map_count(&self) -> usize {
+        self.patterns.len() + self.fabrics.len()
+    }
+
+    /// The panels' names, patterns first.
+    pub fn panels(&self) -> Vec<String> {
+        self.patterns.iter().map(|p| p.to_string()).chain(self.fabrics.iter().map(|f| fabric_name(f))).collect()
+    }
 }
 
 /// The sweep's summary: one table per pattern ([`record::summary_table`]),
@@ -204,11 +255,11 @@ pub fn summary_markdown(spec: &CompareSpec, records: &[Record]) -> String {
     let levels: Vec<(f32, String)> = spec.lods.iter().map(|&l| (l, format!("LoD {l}"))).collect();
     let none: &dyn Fn(f32) -> Vec<String> = &|_| Vec::new();
     let mut out = String::new();
-    for p in &spec.patterns {
+    for p in spec.panels() {
         out += &record::summary_table(
             &summary,
             &record::Table {
-                panel: p.name(),
+                panel: &p,
                 title: ": relative MSE",
                 methods: &methods,
                 levels: &levels,
@@ -253,6 +304,37 @@ mod tests {
         }
         let md = summary_markdown(&spec, &rows);
         assert!(md.contains("### knit: relative MSE") && md.contains("both < 1e-6"), "{md}");
+    }
+
+    /// A coloured fabric in the sweep: its panel is named by the fabric, it
+    /// gets the `separate` column, and where the correlation of colour with
+    /// direction shows (back-lit B1, LoD 3) `vmf` is within 1e-3 of the
+    /// exact reference and at least 30× below `separate` (the full sweep:
+    /// `fiberlod demo`, RESULTS.md §11). An unknown fabric is refused by
+    /// name before any work.
+    #[test]
+    fn coloured_fabrics_are_swept_with_the_separate_baseline() {
+        let spec = CompareSpec {
+            patterns: vec![],
+            fabrics: vec!["builtin:shot-silk".into()],
+            configs: vec!["B1".into()],
+            lods: vec![3.0],
+            size: 32,
+            entries: vec![Entry::method(Method::Vmf, 16), Entry::separate(16)],
+            ..CompareSpec::default()
+        };
+        let rows = run(&spec, |c| {
+            assert_eq!(c.pattern, "shot-silk");
+            Ok(())
+        })
+        .unwrap();
+        let get = |m: &str| rows.iter().find(|r| r.method == m).unwrap().rel_mse;
+        assert!(get("vmf") < 1e-3, "vmf {}", get("vmf"));
+        assert!(get("separate") > 30.0 * get("vmf"), "separate {} vs vmf {}", get("separate"), get("vmf"));
+        assert!(summary_markdown(&spec, &rows).contains("### shot-silk: relative MSE"));
+        let bad = CompareSpec { fabrics: vec!["builtin:tweed".into()], ..spec };
+        let e = run(&bad, |_| panic!("no cell before the fabrics load")).unwrap_err().to_string();
+        assert!(e.contains("builtin:tweed"), "{e}");
     }
 
     #[test]

@@ -15,6 +15,11 @@ pub struct SweepArgs {
     /// Patterns, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "knit,plain")]
     pub patterns: Vec<Pattern>,
+    /// Coloured maps, comma-separated, swept after the patterns, with the `separate` baseline (mean colour
+    /// times vmf) added to the columns: built-in fabrics (shot-silk, tartan), .wif drafts, or maps with a
+    /// <stem>.colour.png beside them [default: none; `demo` sweeps shot-silk and tartan].
+    #[arg(long, value_delimiter = ',')]
+    pub fabrics: Vec<String>,
     /// Configurations, comma-separated (F1–F4, B1–B4).
     #[arg(long, value_delimiter = ',', default_value = "F1,F2,F3,F4,B1,B2,B3,B4")]
     pub configs: Vec<String>,
@@ -69,9 +74,13 @@ pub struct AblateArgs {
     pub output: PathBuf,
 }
 
-fn spec_from(s: &SweepArgs, entries: Vec<Entry>) -> CompareSpec {
+fn spec_from(s: &SweepArgs, mut entries: Vec<Entry>) -> CompareSpec {
+    if !s.fabrics.is_empty() && !entries.iter().any(|e| e.filter == fiberlod::filter::SEPARATE) {
+        entries.push(Entry::separate(s.k));
+    }
     CompareSpec {
         patterns: s.patterns.clone(),
+        fabrics: s.fabrics.clone(),
         configs: s.configs.clone(),
         lods: s.lods.clone(),
         entries,
@@ -104,7 +113,7 @@ fn sweep_into(spec: &CompareSpec, dir: &Path, images_dir: &Path, images: bool, t
     if images {
         create_dir(images_dir).msg()?;
     }
-    let cells = spec.patterns.len() * spec.configs.len() * spec.lods.len();
+    let cells = spec.map_count() * spec.configs.len() * spec.lods.len();
     let bar = progress(cells as u64, "cells");
     let mut sheets = Sheets::default();
     let rows = sweep::run(spec, |cell| {
@@ -132,10 +141,16 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     Ok(())
 }
 
+/// The coloured fabrics `fiberlod demo` sweeps.
+pub const DEMO_FABRICS: [&str; 2] = ["builtin:shot-silk", "builtin:tartan"];
+
 pub fn demo(a: DemoArgs) -> Result<()> {
-    let spec = CompareSpec { size: a.size, ..CompareSpec::default() };
+    let mut spec =
+        CompareSpec { size: a.size, fabrics: DEMO_FABRICS.map(String::from).to_vec(), ..CompareSpec::default() };
+    spec.entries.push(Entry::separate(16));
     fiberlod_eval::outln!(
-        "fiberlod demo: knit and plain weave, 8 light/view configurations × LoD 0–7 × 5 methods, {}² images",
+        "fiberlod demo: knit and plain weave, shot silk and tartan in colour, 8 light/view configurations × LoD 0–7 × \
+5 methods and the separate baseline, {}² images",
         a.size
     );
     let md = run_sweep(&spec, &a.output, false, "fiberlod demo: plane-ortho")?;
