@@ -1061,6 +1061,24 @@ mod tests {
         assert!(Bake::with_memory_limit(&map, o, need).is_ok());
     }
 
+    /// Colour adds at most half to the compact bake's bytes (issue target;
+    /// MATH.md §4.6 counts 32 bytes on 91 per level-0 texel at K = 16), and
+    /// the estimates that guard memory count it.
+    #[test]
+    fn colour_adds_at_most_half_the_compact_bytes() {
+        let map = knit(64);
+        let rgb = vec![Vec3::new(0.2, 0.5, 0.9); 64 * 64];
+        let coloured = map.clone().with_colour(rgb).unwrap();
+        let o = BakeOptions::default();
+        let (plain, col) = (Bake::new(&map, o).unwrap(), Bake::new(&coloured, o).unwrap());
+        let ratio = col.bytes() as f64 / plain.bytes() as f64;
+        assert!((1.3..=1.5).contains(&ratio), "colour adds {:.1} %", 100.0 * (ratio - 1.0));
+        let extra = col.bytes() - plain.bytes();
+        assert!(o.colour_estimate(64) >= extra, "{} < {extra}", o.colour_estimate(64));
+        let over = o.colour_estimate(64) as f64 / (extra + 64 * 64 * 12) as f64;
+        assert!(over <= 1.02, "the map's own 12 bytes a texel and 2 % more at most: {over}");
+    }
+
     /// The pyramid a bake would hold in full: level 0 from the map, each
     /// level the 2×2 box average of the one below.
     fn full_pyramid(map: &TangentMap, b: &Bake) -> Vec<Level> {
