@@ -632,7 +632,7 @@ tiles = 16
     #[test]
     fn shipped_scenes_parse() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
-        for name in ["plane-ortho", "plane-persp", "dress", "tablecloth"] {
+        for name in ["plane-ortho", "plane-persp", "dress", "tablecloth", "shot-silk", "tartan"] {
             let s = SceneFile::load(&dir.join(format!("{name}.toml"))).unwrap_or_else(|e| panic!("{e}"));
             assert!(!s.mesh().unwrap().indices.is_empty());
         }
