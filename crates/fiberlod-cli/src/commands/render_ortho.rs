@@ -91,6 +91,10 @@ pub fn run(a: RenderArgs) -> Result<()> {
                 if b.levels[0].width != map.width() {
                     bail!("{}: bake is {}² but the map is {}²", path.display(), b.levels[0].width, map.width());
                 }
+                if b.has_colour() != map.colour().is_some() {
+                    let (has, map_has) = if b.has_colour() { ("has", "has none") } else { ("has no", "has one") };
+                    bail!("{}: the bake {has} yarn colour but the map {map_has}; bake the map again", path.display());
+                }
                 b
             }
             None => {
