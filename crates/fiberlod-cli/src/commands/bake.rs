@@ -43,11 +43,12 @@ pub fn run(a: BakeArgs) -> Result<()> {
     drop(map);
     bakefile::save(&b, &a.output)?;
     fiberlod_eval::outln!(
-        "baked {} ({w}×{h}, K = {}, {} clusters, covariance {}) in {ms:.1} ms → {}",
+        "baked {} ({w}×{h}, K = {}, {} clusters, covariance {}, yarn colour {}) in {ms:.1} ms → {}",
         a.source.map,
         b.k(),
         b.options.mode.name(),
         if b.has_covariance() { "yes" } else { "no" },
+        if b.has_colour() { "yes" } else { "no" },
         a.output.display()
     );
     Ok(())

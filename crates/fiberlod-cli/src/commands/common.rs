@@ -20,7 +20,9 @@ impl<T> OrMsg<T> for Result<T, String> {
 /// Where a tangent map comes from.
 #[derive(Args, Clone)]
 pub struct MapSource {
-    /// Tangent map: a .png/.exr file, or `builtin:knit|plain|twill|satin` for a default procedural map.
+    /// Tangent map: a .png/.exr file (with its yarn colour from MAP's <stem>.colour.png beside it, if there is
+    /// one), a .wif weave draft (woven at 256² with its thread colours), `builtin:knit|plain|twill|satin` for a
+    /// default procedural map, or `builtin:shot-silk|tartan` for a coloured fabric.
     #[arg(value_name = "MAP")]
     pub map: String,
 }

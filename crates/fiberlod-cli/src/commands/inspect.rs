@@ -79,6 +79,17 @@ fn inspect_bake(path: &Path) -> Result<()> {
     fiberlod_eval::outln!("  clusters        K = {}, {} (seed {})", b.k(), b.options.mode.name(), b.options.seed);
     fiberlod_eval::outln!("  covariance      {}", if b.has_covariance() { "yes" } else { "no" });
     fiberlod_eval::outln!("  coverage        mean {:.4}", top.mean[0][3]);
+    if let Some(c) = top.mean_colour.first() {
+        let mean = c.map(|v| v / top.mean[0][3].max(1e-30));
+        fiberlod_eval::outln!(
+            "  yarn colour     yes: mean and per-cluster c·rgb (MATH.md §4.6); mean linear rgb ({:.3}, {:.3}, {:.3})",
+            mean[0],
+            mean[1],
+            mean[2]
+        );
+    } else {
+        fiberlod_eval::outln!("  yarn colour     no (white yarn)");
+    }
     print_layouts(&b);
     fiberlod_eval::outln!("  cluster  direction (x, y, z)          occupancy   mean |r̄| (κ)");
     let total = top.mean[0][3].max(1e-30);
@@ -91,8 +102,12 @@ fn inspect_bake(path: &Path) -> Result<()> {
         } else {
             (0.0, 0.0)
         };
+        let colour = match top.colour.get(j) {
+            Some(c) if cl[3] > 0.0 => format!("   rgb ({:.3}, {:.3}, {:.3})", c[0] / cl[3], c[1] / cl[3], c[2] / cl[3]),
+            _ => String::new(),
+        };
         fiberlod_eval::outln!(
-            "  {j:>7}  ({:>6.3}, {:>6.3}, {:>6.3})   {:>8.2}%   {rlen:.4} ({kappa:.1})",
+            "  {j:>7}  ({:>6.3}, {:>6.3}, {:>6.3})   {:>8.2}%   {rlen:.4} ({kappa:.1}){colour}",
             d.x,
             d.y,
             d.z,
