@@ -73,6 +73,12 @@ pub struct Record {
     /// The mean ꟻLIP of that comparison.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub footprint_flip: Option<f32>,
+    /// Coloured plane-ortho cells: the relative MSE of the exact image with
+    /// colour decorrelated from direction against the exact one
+    /// (`reference::render_decorrelated`): how much of the cell the
+    /// correlation holds, the floor of `separate`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub colour_correlation: Option<f64>,
 }
 
 impl Record {
@@ -326,6 +332,7 @@ mod tests {
             ref_flip_floor: None,
             footprint_rel_mse: None,
             footprint_flip: None,
+            colour_correlation: None,
         }
     }
 

@@ -179,6 +179,10 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
                 bakes[0].1.check_lod(lod)?;
                 let refimg = reference::render_from(&sat, &view);
                 let exposure = metrics::exposure_for(&refimg);
+                let correlation = match reference::render_decorrelated(&map, &spec.params, &view, wi, wo) {
+                    Some(flat) => Some(metrics::rel_mse(&flat, &refimg)?),
+                    None => None,
+                };
                 let mut images = Vec::with_capacity(spec.entries.len());
                 for (e, filter) in spec.entries.iter().zip(&filters) {
                     let t0 = Instant::now();
@@ -210,6 +214,7 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
                         ref_flip_floor: None,
                         footprint_rel_mse: None,
                         footprint_flip: None,
+                        colour_correlation: correlation,
                     });
                     images.push((e.name.clone(), img, flip));
                 }
@@ -223,6 +228,59 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
 /// How many (pattern, configuration, LoD, entry) cells the sweep scores.
 pub fn cell_count(spec: &CompareSpec) -> usize {
     spec.map_count() * spec.configs.len() * spec.lods.len() * spec.entries.len()
+}
+
+/// Where a cell's colour correlation (`Record::colour_correlation`) is at
+/// least this, the correlation of colour with direction *shows*: an exact
+/// BCSDF filter fed the footprint's mean colour is off by at least this
+/// relative MSE.
+pub const CORRELATION_SHOWS: f64 = 1e-3;
+
+/// A coloured panel's table of `separate` against `vmf` where the
+/// correlation shows: per LoD, the configurations whose colour correlation
+/// is at least [`CORRELATION_SHOWS`], and over them the geometric means of
+/// each one's relative MSE and their ratio.
+fn correlation_table(panel: &str, spec: &CompareSpec, records: &[Record]) -> String {
+    use std::fmt::Write;
+    let names = |m: &str| spec.entries.iter().any(|e| e.name == m);
+    if !names("vmf") || !names(filter::SEPARATE) {
+        return String::new();
+    }
+    let mut out = format!(
+        "\n### {panel}: where colour correlates with direction (decorrelated exact ≥ {CORRELATION_SHOWS:.0e} relative MSE)\n\n\
+| level | configurations | decorrelated exact | separate | vmf | separate / vmf |\n|---|---|---|---|---|---|\n"
+    );
+    for &lod in &spec.lods {
+        let cell = |m: &str, c: &str| {
+            records.iter().find(|r| r.pattern == panel && r.level == lod && r.config == c && r.method == m)
+        };
+        let shows: Vec<&String> = spec
+            .configs
+            .iter()
+            .filter(|c| cell("vmf", c).and_then(|r| r.colour_correlation).is_some_and(|x| x >= CORRELATION_SHOWS))
+            .collect();
+        if shows.is_empty() {
+            let _ = writeln!(out, "| LoD {lod} | none | – | – | – | – |");
+            continue;
+        }
+        let geo = |f: &dyn Fn(&Record) -> f64, m: &str| {
+            let logs: f64 = shows.iter().filter_map(|c| cell(m, c)).map(|r| f(r).max(1e-30).ln()).sum();
+            (logs / shows.len() as f64).exp()
+        };
+        let (corr, sep, vmf) = (
+            geo(&|r| r.colour_correlation.unwrap_or(0.0), "vmf"),
+            geo(&|r| r.rel_mse, filter::SEPARATE),
+            geo(&|r| r.rel_mse, "vmf"),
+        );
+        let list: Vec<&str> = shows.iter().map(|c| c.as_str()).collect();
+        let _ = writeln!(
+            out,
+            "| LoD {lod} | {} | {corr:.2e} | {sep:.2e} | {vmf:.2e} | {:.1}× |",
+            list.join(" "),
+            sep / vmf.max(1e-30)
+        );
+    }
+    out
 }
 
 /// A fabric's panel name: a built-in's name, or a file's stem.
@@ -255,7 +313,7 @@ pub fn summary_markdown(spec: &CompareSpec, records: &[Record]) -> String {
     let levels: Vec<(f32, String)> = spec.lods.iter().map(|&l| (l, format!("LoD {l}"))).collect();
     let none: &dyn Fn(f32) -> Vec<String> = &|_| Vec::new();
     let mut out = String::new();
-    for p in spec.panels() {
+    for (i, p) in spec.panels().into_iter().enumerate() {
         out += &record::summary_table(
             &summary,
             &record::Table {
@@ -267,6 +325,10 @@ pub fn summary_markdown(spec: &CompareSpec, records: &[Record]) -> String {
                 extra: (&[], none),
             },
         );
+        // Fabrics follow the patterns.
+        if i >= spec.patterns.len() {
+            out += &correlation_table(&p, spec, records);
+        }
     }
     out
 }
@@ -308,7 +370,7 @@ mod tests {
 
     /// A coloured fabric in the sweep: its panel is named by the fabric, it
     /// gets the `separate` column, and where the correlation of colour with
-    /// direction shows (back-lit B1, LoD 3) `vmf` is within 1e-3 of the
+    /// direction shows (grazing back light B3, LoD 3) `vmf` is within 1e-3 of the
     /// exact reference and at least 30× below `separate` (the full sweep:
     /// `fiberlod demo`, RESULTS.md §11). An unknown fabric is refused by
     /// name before any work.
@@ -317,7 +379,7 @@ mod tests {
         let spec = CompareSpec {
             patterns: vec![],
             fabrics: vec!["builtin:shot-silk".into()],
-            configs: vec!["B1".into()],
+            configs: vec!["B3".into()],
             lods: vec![3.0],
             size: 32,
             entries: vec![Entry::method(Method::Vmf, 16), Entry::separate(16)],
@@ -331,7 +393,9 @@ mod tests {
         let get = |m: &str| rows.iter().find(|r| r.method == m).unwrap().rel_mse;
         assert!(get("vmf") < 1e-3, "vmf {}", get("vmf"));
         assert!(get("separate") > 30.0 * get("vmf"), "separate {} vs vmf {}", get("separate"), get("vmf"));
-        assert!(summary_markdown(&spec, &rows).contains("### shot-silk: relative MSE"));
+        let md = summary_markdown(&spec, &rows);
+        assert!(md.contains("### shot-silk: relative MSE") && md.contains("| LoD 3 | B3 |"), "{md}");
+        assert!(rows.iter().all(|r| r.colour_correlation.is_some_and(|c| c >= CORRELATION_SHOWS)));
         let bad = CompareSpec { fabrics: vec!["builtin:tweed".into()], ..spec };
         let e = run(&bad, |_| panic!("no cell before the fabrics load")).unwrap_err().to_string();
         assert!(e.contains("builtin:tweed"), "{e}");

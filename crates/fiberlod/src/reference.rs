@@ -100,6 +100,42 @@ pub fn render(map: &TangentMap, params: &Params, view: &OrthoView, wi: Vec3, wo:
     render_from(&responses_sat(map, params, wi, wo), view)
 }
 
+/// The exact image of the map with its colour **decorrelated** from
+/// direction (MATH.md §7.1): each pixel's R, and its TT and D times the
+/// footprint's mean colour `box(c·rgb) / box(c)`, each box-averaged exactly
+/// as [`render`] averages ρ. It is what `separate` would give with an
+/// exact BCSDF filter, so its relative MSE against [`render`] measures how
+/// much of the image the correlation of colour with direction holds: the
+/// floor of any base-colour MIP chain. `None` for an uncoloured map.
+pub fn render_decorrelated(map: &TangentMap, params: &Params, view: &OrthoView, wi: Vec3, wo: Vec3) -> Option<Image> {
+    let rgb = map.colour()?;
+    let n = map.width() as usize;
+    let parts: Vec<[DVec3; 3]> = map
+        .texels()
+        .par_iter()
+        .zip(rgb)
+        .map(|(x, rgb)| {
+            let a = crate::bsdf::Angles::new(x.t, wi, wo);
+            let w = x.c * a.cos_theta_i;
+            let r = crate::bsdf::eval_r(params, &a) * w;
+            let td = (crate::bsdf::eval_tt(params, &a) + crate::bsdf::eval_d(params)) * w;
+            [r.as_dvec3(), td.as_dvec3(), (*rgb * x.c).as_dvec3()]
+        })
+        .collect();
+    let coverage: Vec<DVec3> = map.texels().iter().map(|x| DVec3::splat(f64::from(x.c))).collect();
+    let sat = |i: usize| PeriodicSat::new(n, &parts.iter().map(|p| p[i]).collect::<Vec<_>>());
+    let (r, td, tint, c) = (sat(0), sat(1), sat(2), PeriodicSat::new(n, &coverage));
+    let s = view.pixel_size();
+    let (ox, oy) = (f64::from(view.offset.0), f64::from(view.offset.1));
+    Some(Image::from_fn(view.width, view.height, |x, y| {
+        let (x0, y0) = (f64::from(x) * s + ox, f64::from(y) * s + oy);
+        let mean = |t: &PeriodicSat| t.box_mean(x0, y0, x0 + s, y0 + s);
+        let cov = mean(&c).x;
+        let colour = if cov > 0.0 { mean(&tint) / cov } else { DVec3::ZERO };
+        (mean(&r) + mean(&td) * colour).as_vec3()
+    }))
+}
+
 /// The plane-ortho image of the MIP-kernel reference: each pixel is the
 /// trilinear lookup, at its centre and LoD, of the texel responses' box
 /// pyramid — the effective BCSDF over the footprint the filters' texture
@@ -245,5 +281,47 @@ mod tests {
         std::fs::remove_dir_all(&dir).ok();
         eprintln!("worst error against f64: {:.2e} of the peak ({})", worst.0, worst.1);
         assert!(worst.0 <= 1e-5, "{:.2e} of the peak at {}", worst.0, worst.1);
+    }
+
+    /// The decorrelated reference (MATH.md §7.1) is the exact one where
+    /// colour cannot correlate with direction: at LoD 0 (one texel a pixel)
+    /// and on a map of one colour. On shot silk at grazing back light (B3) and LoD 3 it
+    /// differs from it by more than 1e-3 (relative MSE), and the `separate`
+    /// filter lands on it, within a tenth of that difference: `separate`'s
+    /// error is the correlation it drops, not its BCSDF filter's.
+    #[test]
+    fn the_decorrelated_reference_drops_only_the_correlation() {
+        use crate::bake::{Bake, BakeOptions};
+        use crate::metrics::rel_mse;
+        let (silk, _) = crate::texture::load_source("builtin:shot-silk").unwrap();
+        let cfg = crate::ortho::config("B3").unwrap();
+        let (wi, wo) = (cfg.wi(), cfg.wo());
+        let p = Params::default();
+        let view = |lod| OrthoView { width: 32, height: 32, lod, offset: (0.0, 0.0) };
+        assert!(render_decorrelated(
+            &TangentMap::new(1, 1, silk.texels()[..1].to_vec()).unwrap(),
+            &p,
+            &view(0.0),
+            wi,
+            wo
+        )
+        .is_none());
+        let exact0 = render(&silk, &p, &view(0.0), wi, wo);
+        assert!(rel_mse(&render_decorrelated(&silk, &p, &view(0.0), wi, wo).unwrap(), &exact0).unwrap() < 1e-12);
+        let grey = silk.clone().with_colour(vec![Vec3::new(0.3, 0.6, 0.2); 256 * 256]).unwrap();
+        let exact_grey = render(&grey, &p, &view(3.0), wi, wo);
+        assert!(rel_mse(&render_decorrelated(&grey, &p, &view(3.0), wi, wo).unwrap(), &exact_grey).unwrap() < 1e-12);
+        let exact = render(&silk, &p, &view(3.0), wi, wo);
+        let flat = render_decorrelated(&silk, &p, &view(3.0), wi, wo).unwrap();
+        let dropped = rel_mse(&flat, &exact).unwrap();
+        assert!(dropped > 1e-3, "{dropped}");
+        let bake = Bake::new(&silk, BakeOptions::default()).unwrap();
+        let separate = crate::filter::by_name(crate::filter::SEPARATE, p).unwrap();
+        let img = crate::ortho::render(&bake, separate.as_ref(), &view(3.0), wi, wo).unwrap();
+        let off = rel_mse(&img, &flat).unwrap();
+        assert!(
+            off < 0.1 * dropped,
+            "separate is {off} from the decorrelated reference, which is {dropped} from exact"
+        );
     }
 }

@@ -525,6 +525,7 @@ fn run_group(
             ref_flip_floor: floors.map(|f| f.flip_noise),
             footprint_rel_mse: floors.map(|f| f.footprint_rel_mse),
             footprint_flip: floors.map(|f| f.footprint_flip),
+            colour_correlation: None,
         };
         write_atomic(&lay.cell_json(&cid), &serde_json::to_string_pretty(&row).map_err(|e| e.to_string())?)?;
         bar.inc(16);
