@@ -31,7 +31,81 @@ pub fn frame(dpdu: Vec3, dpdv: Vec3) -> (Vec3, Vec3, Vec3) {
     (t, n.cross(t), n)
 }
 
+/// Per-vertex `dP/du` and `dP/dv` (v down, our convention), summed over
+/// the faces from their UV gradients (faces whose UVs are degenerate add
+/// nothing).
+pub(crate) fn vertex_uv_gradients(p: &[Vec3], uv: &[Vec2], idx: &[u32]) -> Vec<(Vec3, Vec3)> {
+    let mut out = vec![(Vec3::ZERO, Vec3::ZERO); p.len()];
+    for t in idx.chunks_exact(3) {
+        let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+        let (e1, e2) = (p[b] - p[a], p[c] - p[a]);
+        let (d1, d2) = (uv[b] - uv[a], uv[c] - uv[a]);
+        let det = d1.x * d2.y - d2.x * d1.y;
+        if det.abs() < 1e-20 {
+            continue;
+        }
+        let dpdu = (e1 * d2.y - e2 * d1.y) / det;
+        let dpdv = (e2 * d1.x - e1 * d2.x) / det;
+        for i in [a, b, c] {
+            out[i].0 += dpdu;
+            out[i].1 += dpdv;
+        }
+    }
+    out
+}
+
+/// The orthonormal `(T, B, N)` of a vertex whose normal is `n` (unit):
+/// T is `t` made orthogonal to N, B ⊥ both on `dpdv`'s side.
+pub(crate) fn frame_about_normal(t: Vec3, n: Vec3, dpdv: Vec3) -> (Vec3, Vec3, Vec3) {
+    let (tn, _, _) = frame(t - n * t.dot(n), n.cross(t));
+    let nrm = (n - tn * n.dot(tn)).normalize_or(n);
+    let b = nrm.cross(tn);
+    let bn = if b.dot(dpdv) < 0.0 { -b } else { b };
+    (tn, bn, nrm)
+}
+
+/// `uv` turned by `deg` degrees: `u' = u cos θ + v sin θ`,
+/// `v' = −u sin θ + v cos θ` (KHR_texture_transform's rotation), so that
+/// the map's +u, a tangent (1, 0), lies along `cos θ·dP/du + sin θ·dP/dv`
+/// on the surface: turned by θ from dP/du towards dP/dv.
+pub fn rotate_uv(uv: Vec2, deg: f32) -> Vec2 {
+    let (s, c) = deg.to_radians().sin_cos();
+    Vec2::new(c * uv.x + s * uv.y, -s * uv.x + c * uv.y)
+}
+
 impl Mesh {
+    /// Turns the map on the surface by `deg` degrees ([`rotate_uv`] on
+    /// every UV, about the UV origin), and rebuilds each vertex's T and B
+    /// from the new UVs' `dP/du` and `dP/dv` (the faces' UV gradients,
+    /// summed), its normal kept: the frame turns with the map, so the
+    /// fibres a tangent map gives turn with the pattern. A vertex whose
+    /// faces all have degenerate UVs keeps its frame turned by the angle.
+    /// `deg = 0` changes nothing.
+    pub fn rotate_map(&mut self, deg: f32) {
+        if deg == 0.0 {
+            return;
+        }
+        let (s, c) = deg.to_radians().sin_cos();
+        for v in &mut self.vertices {
+            v.uv = rotate_uv(Vec2::from(v.uv), deg).to_array();
+        }
+        let p: Vec<Vec3> = self.vertices.iter().map(|v| Vec3::from(v.position)).collect();
+        let uv: Vec<Vec2> = self.vertices.iter().map(|v| Vec2::from(v.uv)).collect();
+        let grads = vertex_uv_gradients(&p, &uv, &self.indices);
+        for (v, (dpdu, dpdv)) in self.vertices.iter_mut().zip(grads) {
+            let (t, b, n) = (Vec3::from(v.tangent), Vec3::from(v.bitangent), Vec3::from(v.normal));
+            let (dpdu, dpdv) = if dpdu.length_squared() > 0.0 && dpdv.length_squared() > 0.0 {
+                (dpdu, dpdv)
+            } else {
+                (c * t + s * b, -s * t + c * b)
+            };
+            let (tn, bn, nn) = frame_about_normal(dpdu, n, dpdv);
+            v.tangent = tn.to_array();
+            v.bitangent = bn.to_array();
+            v.normal = nn.to_array();
+        }
+    }
+
     /// A sphere holding every vertex: the centre of their bounding box and
     /// the distance to its farthest corner; `(0, 0)` for no vertices.
     pub fn bounds(&self) -> (Vec3, f32) {
@@ -157,6 +231,51 @@ mod tests {
                 assert!(v.position.iter().chain(&v.uv).all(|x| x.is_finite()));
             }
         }
+        let p = Mesh::plane(2.0, 4.0);
+        let v = p.vertices[0];
+        assert_eq!((v.tangent, v.bitangent, v.normal), ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]));
+    }
+
+    /// Turning the map by θ turns the frame's T (the fibre of a tangent
+    /// (1, 0)) by θ on the surface, from dP/du towards dP/dv, and B with
+    /// it; the normal stays; 0° changes nothing; the UVs turn as
+    /// [`rotate_uv`] says. On the skirt, too, T stays within the tangent
+    /// plane and the frame orthonormal.
+    #[test]
+    fn rotating_the_map_turns_the_fibres_by_the_angle() {
+        let flat = Mesh::plane_quads(2.0, 4.0, 3);
+        let mut same = flat.clone();
+        same.rotate_map(0.0);
+        assert_eq!(same, flat);
+        for deg in [30.0f32, 90.0, -45.0, 200.0] {
+            let mut m = flat.clone();
+            m.rotate_map(deg);
+            let (s, c) = deg.to_radians().sin_cos();
+            for (v, w) in m.vertices.iter().zip(&flat.vertices) {
+                let (t, b, n) = (Vec3::from(v.tangent), Vec3::from(v.bitangent), Vec3::from(v.normal));
+                // T was +x, B +y (dP/dv): T turns by θ from +x towards +y.
+                assert!((t - Vec3::new(c, s, 0.0)).length() < 1e-5, "{deg}°: T {t}");
+                assert!((b - Vec3::new(-s, c, 0.0)).length() < 1e-5, "{deg}°: B {b}");
+                assert!((n - Vec3::Z).length() < 1e-6);
+                let angle = Vec3::from(w.tangent).cross(t).z.atan2(Vec3::from(w.tangent).dot(t)).to_degrees();
+                let want = (deg + 180.0).rem_euclid(360.0) - 180.0;
+                assert!((angle - want).abs() < 1e-3, "{deg}°: turned by {angle}°");
+                let uv = rotate_uv(Vec2::from(w.uv), deg);
+                assert!((Vec2::from(v.uv) - uv).length() < 1e-6);
+            }
+        }
+        let mut skirt = Mesh::skirt(0.3, 0.8, 1.0, 9, 12.0);
+        let before = skirt.clone();
+        skirt.rotate_map(60.0);
+        for (v, w) in skirt.vertices.iter().zip(&before.vertices) {
+            let (t, b, n) = (Vec3::from(v.tangent), Vec3::from(v.bitangent), Vec3::from(v.normal));
+            assert!(t.dot(b).abs() < 1e-4 && t.dot(n).abs() < 1e-4 && (t.length() - 1.0).abs() < 1e-4);
+            assert!((n - Vec3::from(w.normal)).length() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn plane_frame_is_the_axes() {
         let p = Mesh::plane(2.0, 4.0);
         let v = p.vertices[0];
         assert_eq!((v.tangent, v.bitangent, v.normal), ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]));

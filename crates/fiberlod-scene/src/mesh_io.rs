@@ -2,22 +2,74 @@
 //! Files without tangents get MikkTSpace tangents; files without normals get
 //! area-weighted vertex normals. Every error names the file.
 
-use crate::mesh::{frame, Mesh, Vertex};
+use crate::mesh::{frame_about_normal, rotate_uv, vertex_uv_gradients, Mesh, Vertex};
 use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 use std::path::Path;
 
-/// Loads `.obj`, `.gltf` or `.glb` (by extension).
+/// How a scene maps its texture onto a mesh's UVs: `tiles · R(θ) · uv`
+/// ([`rotate_uv`], about the UV origin), applied before the frames are
+/// built, so that a turned map turns the fibres with it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UvMap {
+    /// Map tiles across the mesh's UV range (`texture.tiles`).
+    pub tiles: f32,
+    /// The map's turn in degrees (`texture.rotation_deg`).
+    pub rotation_deg: f32,
+}
+
+impl UvMap {
+    /// The file's UVs as they are.
+    pub const IDENTITY: UvMap = UvMap { tiles: 1.0, rotation_deg: 0.0 };
+}
+
+/// A loaded mesh, and what of the file was left out of it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Loaded {
+    pub mesh: Mesh,
+    /// One line for each object, group or primitive skipped because it
+    /// has no texture coordinates, naming the file and it: the caller
+    /// prints them as warnings.
+    pub skipped: Vec<String>,
+}
+
+/// Loads `.obj`, `.gltf` or `.glb` (by extension) with the UVs as the
+/// file gives them, printing a `warning:` line on stderr for each part
+/// skipped ([`load_mapped`]).
 pub fn load(path: &Path) -> Result<Mesh, String> {
+    let loaded = load_mapped(path, UvMap::IDENTITY)?;
+    for w in &loaded.skipped {
+        eprintln!("warning: {w}");
+    }
+    Ok(loaded.mesh)
+}
+
+/// Loads `.obj`, `.gltf` or `.glb` (by extension), its UVs mapped by `map`
+/// before the frames are built. Objects, groups and primitives without
+/// texture coordinates are left out and named in [`Loaded::skipped`]; a
+/// file none of whose parts has them is refused.
+pub fn load_mapped(path: &Path, map: UvMap) -> Result<Loaded, String> {
     let name = path.display();
     let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
-    let raw = match ext.as_str() {
+    let mut raw = match ext.as_str() {
         "obj" => load_obj(path),
         "gltf" | "glb" => load_gltf(path),
         _ => Err(format!("unknown mesh format '.{ext}' (expected .obj, .gltf or .glb)")),
     }
     // The file readers' errors name the file already.
     .map_err(|e| if e.starts_with(&format!("{name}: ")) { e } else { format!("{name}: {e}") })?;
-    raw.into_mesh().map_err(|e| format!("{name}: {e}"))
+    if map != UvMap::IDENTITY {
+        for uv in &mut raw.uvs {
+            *uv = map.tiles * rotate_uv(*uv, map.rotation_deg);
+        }
+        // The file's tangents follow its own UVs' dP/du: a turned map
+        // needs MikkTSpace's for the turned ones.
+        if map.rotation_deg != 0.0 {
+            raw.tangents.clear();
+        }
+    }
+    let skipped = std::mem::take(&mut raw.skipped).into_iter().map(|s| format!("{name}: skipped {s}")).collect();
+    let mesh = raw.into_mesh().map_err(|e| format!("{name}: {e}"))?;
+    Ok(Loaded { mesh, skipped })
 }
 
 /// Triangles with optional normals and tangents, before frames are built.
@@ -29,6 +81,8 @@ struct Raw {
     /// xyz and handedness, as glTF stores them.
     tangents: Vec<Vec4>,
     indices: Vec<u32>,
+    /// The parts left out for want of UVs, each with why.
+    skipped: Vec<String>,
 }
 
 /// The largest mesh file read (OBJ, glTF, GLB, or a glTF buffer): 4 GiB.
@@ -72,11 +126,15 @@ fn load_obj(path: &Path) -> Result<Raw, String> {
     let mut raw = Raw::default();
     let mut all_normals = true;
     let mut tris = Vec::new();
-    for m in &models {
-        let m = &m.mesh;
+    for model in &models {
+        let m = &model.mesh;
         let n = m.positions.len() / 3;
+        if m.indices.is_empty() {
+            continue;
+        }
         if m.texcoords.len() != 2 * n {
-            return Err("the mesh has no texture coordinates (vt); fiberlod maps tangents through UVs".into());
+            raw.skipped.push(format!("object '{}': it has no texture coordinates (vt)", model.name));
+            continue;
         }
         all_normals &= m.normals.len() == 3 * n;
         let base = raw.positions.len() as u32;
@@ -100,6 +158,14 @@ fn load_obj(path: &Path) -> Result<Raw, String> {
             raw.indices.extend(tris.iter().flat_map(|t| t.map(|k| face[k] + base)));
             at += a;
         }
+    }
+    if raw.positions.is_empty() && !raw.skipped.is_empty() {
+        let names: Vec<String> = models.iter().map(|m| format!("'{}'", m.name)).collect();
+        return Err(format!(
+            "no object has texture coordinates (vt) ({}); fiberlod maps tangents through UVs: unwrap the mesh \
+and export it with UVs",
+            names.join(", ")
+        ));
     }
     if !all_normals {
         raw.normals.clear();
@@ -223,14 +289,94 @@ buffer view {}, which has {}",
     Ok(())
 }
 
+/// The glTF extensions the loader honours when a file requires them.
+const HONOURED: &[&str] = &["KHR_texture_transform"];
+
+/// Draco mesh compression, which the loader cannot decode.
+const DRACO: &str = "KHR_draco_mesh_compression";
+
+/// Why a Draco-compressed file is refused, and what to do.
+fn draco_refusal() -> String {
+    format!(
+        "its meshes are compressed with {DRACO} (Draco), which fiberlod cannot decode: decompress it first \
+(`npx @gltf-transform/cli copy in.glb out.glb` writes it uncompressed) or re-export it without Draco compression"
+    )
+}
+
+/// Refuses, in one line, a file that requires an extension the loader
+/// cannot honour: Draco with what to do, any other naming it.
+fn check_required_extensions(doc: &gltf::Document) -> Result<(), String> {
+    if doc.extensions_required().any(|e| e == DRACO) {
+        return Err(draco_refusal());
+    }
+    let unknown: Vec<&str> = doc.extensions_required().filter(|e| !HONOURED.contains(e)).collect();
+    if !unknown.is_empty() {
+        return Err(format!(
+            "it requires the glTF extension{} {}, which fiberlod cannot read (of the required ones it honours {}): \
+re-export the file without {}",
+            if unknown.len() > 1 { "s" } else { "" },
+            unknown.join(", "),
+            HONOURED.join(", "),
+            if unknown.len() > 1 { "them" } else { "it" }
+        ));
+    }
+    Ok(())
+}
+
+/// `what` with its name after it where it has one, e.g. `mesh 0 'Belt'`.
+fn named(what: String, name: Option<&str>) -> String {
+    match name {
+        Some(n) if !n.is_empty() => format!("{what} '{n}'"),
+        _ => what,
+    }
+}
+
+/// The UV set a primitive's map follows and how to transform it: its
+/// material's base colour texture's `texCoord` (0 without one) and that
+/// texture's `KHR_texture_transform`, as `(matrix, offset)` with
+/// `uv' = matrix · uv + offset` (the extension's `T · R · S`).
+fn material_uv(prim: &gltf::Primitive, at: &str) -> Result<(u32, Option<(glam::Mat2, Vec2)>), String> {
+    let material = prim.material();
+    let Some(info) = material.pbr_metallic_roughness().base_color_texture() else { return Ok((0, None)) };
+    let Some(t) = info.texture_transform() else { return Ok((info.tex_coord(), None)) };
+    let (offset, rotation, scale) = (Vec2::from(t.offset()), t.rotation(), Vec2::from(t.scale()));
+    let (s, c) = rotation.sin_cos();
+    // Columns: R·S's images of (1, 0) and (0, 1), R = [[c, s], [−s, c]].
+    let m = glam::Mat2::from_cols(Vec2::new(c, -s) * scale.x, Vec2::new(s, c) * scale.y);
+    let material =
+        named(format!("material {}", material.index().map_or("default".into(), |i| i.to_string())), material.name());
+    if !(m.is_finite() && offset.is_finite()) {
+        return Err(format!("{at}: {material}: its KHR_texture_transform is not finite"));
+    }
+    if m.determinant().abs() < 1e-12 {
+        return Err(format!(
+            "{at}: {material}: its KHR_texture_transform's scale {:?} collapses the UVs",
+            scale.to_array()
+        ));
+    }
+    Ok((t.tex_coord().unwrap_or(info.tex_coord()), Some((m, offset))))
+}
+
 fn load_gltf(path: &Path) -> Result<Raw, String> {
     let bytes = read_bounded(path)?;
-    let gltf::Gltf { document: doc, blob } = gltf::Gltf::from_slice(&bytes).map_err(|e| e.to_string())?;
+    let gltf::Gltf { document: doc, blob } =
+        gltf::Gltf::from_slice_without_validation(&bytes).map_err(|e| e.to_string())?;
     drop(bytes);
+    // The extensions first: a required one the glTF crate does not know
+    // would otherwise be one of many validation errors.
+    check_required_extensions(&doc)?;
+    // Used but not required, Draco may come with uncompressed accessors to
+    // fall back on; an accessor without a view has its data only in the
+    // compressed buffer (and fails validation, once per accessor).
+    if doc.extensions_used().any(|e| e == DRACO) && doc.accessors().any(|a| a.view().is_none()) {
+        return Err(draco_refusal());
+    }
+    let doc = gltf::Document::from_json(doc.into_json()).map_err(|e| e.to_string())?;
     let buffers = gltf_buffers(&doc, blob, path.parent().unwrap_or(Path::new("")))?;
     let mut raw = Raw::default();
     let mut missing_normals = false;
     let mut missing_tangents = false;
+    let mut triangle_prims = 0usize;
     let scene = doc.default_scene().or_else(|| doc.scenes().next()).ok_or("the file has no scene")?;
     let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
     // glTF's nodes form trees: a node met twice is its own ancestor, or has
@@ -254,21 +400,29 @@ fn load_gltf(path: &Path) -> Result<Raw, String> {
             if prim.mode() != gltf::mesh::Mode::Triangles {
                 continue;
             }
-            let at = format!("mesh {} primitive {}", mesh.index(), prim.index());
+            triangle_prims += 1;
+            let at = format!("{} primitive {}", named(format!("mesh {}", mesh.index()), mesh.name()), prim.index());
+            let (set, transform) = material_uv(&prim, &at)?;
+            if prim.get(&gltf::Semantic::TexCoords(set)).is_none() {
+                raw.skipped.push(format!("{at}: it has no TEXCOORD_{set}"));
+                continue;
+            }
             // Every accessor read is checked against its view and buffer
             // first: the reader returns nothing for one that runs past them.
+            let mut accessors: Vec<(gltf::Accessor, String)> = Vec::new();
             for (semantic, a) in prim.attributes() {
                 let what = match semantic {
-                    gltf::Semantic::Positions => "POSITION",
-                    gltf::Semantic::Normals => "NORMAL",
-                    gltf::Semantic::Tangents => "TANGENT",
-                    gltf::Semantic::TexCoords(0) => "TEXCOORD_0",
+                    gltf::Semantic::Positions => "POSITION".to_string(),
+                    gltf::Semantic::Normals => "NORMAL".to_string(),
+                    gltf::Semantic::Tangents => "TANGENT".to_string(),
+                    gltf::Semantic::TexCoords(n) if n == set => format!("TEXCOORD_{n}"),
                     _ => continue,
                 };
-                check_accessor(&a, &buffers, &at, what)?;
+                accessors.push((a, what));
             }
-            if let Some(a) = prim.indices() {
-                check_accessor(&a, &buffers, &at, "index")?;
+            accessors.extend(prim.indices().map(|a| (a, "index".to_string())));
+            for (a, what) in &accessors {
+                check_accessor(a, &buffers, &at, what)?;
             }
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
             let pos: Vec<Vec3> =
@@ -280,13 +434,24 @@ fn load_gltf(path: &Path) -> Result<Raw, String> {
                     Err(format!("{at}: {what} has {n} elements but POSITION has {}", pos.len()))
                 }
             };
-            let uv: Vec<Vec2> = reader
-                .read_tex_coords(0)
-                .ok_or(format!("{at} has no TEXCOORD_0; fiberlod maps tangents through UVs"))?
+            let mut uv: Vec<Vec2> = reader
+                .read_tex_coords(set)
+                .ok_or(format!("{at}: its TEXCOORD_{set} could not be read"))?
                 .into_f32()
                 .map(Vec2::from)
                 .collect();
-            count("TEXCOORD_0", uv.len())?;
+            count(&format!("TEXCOORD_{set}"), uv.len())?;
+            if let Some((m, offset)) = transform {
+                uv.iter_mut().for_each(|t| *t = m * *t + offset);
+                // The file's tangents follow the untransformed UVs: only a
+                // uniform positive scale (and an offset) keeps dP/du's
+                // direction.
+                let uniform = (m.x_axis.x - m.y_axis.y).abs() <= 1e-6 * m.x_axis.x.abs()
+                    && m.x_axis.x > 0.0
+                    && m.x_axis.y == 0.0
+                    && m.y_axis.x == 0.0;
+                missing_tangents |= !uniform;
+            }
             let base = raw.positions.len() as u32;
             raw.positions.extend(pos.iter().map(|p| world.transform_point3(*p)));
             raw.uvs.extend(uv);
@@ -320,6 +485,13 @@ fn load_gltf(path: &Path) -> Result<Raw, String> {
             }
         }
     }
+    if raw.positions.is_empty() && triangle_prims > 0 && raw.skipped.len() == triangle_prims {
+        return Err(format!(
+            "no primitive has texture coordinates ({} skipped); fiberlod maps tangents through UVs: unwrap the \
+mesh and export it with UVs",
+            raw.skipped.join("; ")
+        ));
+    }
     if missing_normals {
         raw.normals.clear();
     }
@@ -340,27 +512,6 @@ fn vertex_normals(p: &[Vec3], idx: &[u32]) -> Vec<Vec3> {
         }
     }
     n.into_iter().map(|v| v.normalize_or(Vec3::Z)).collect()
-}
-
-/// Per-vertex `dP/dv` (v down, our convention), summed over the faces from
-/// their UV gradients: it fixes which side B points to, whatever sign
-/// convention the file's or MikkTSpace's tangents follow.
-fn vertex_dpdv(p: &[Vec3], uv: &[Vec2], idx: &[u32]) -> Vec<Vec3> {
-    let mut out = vec![Vec3::ZERO; p.len()];
-    for t in idx.chunks_exact(3) {
-        let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
-        let (e1, e2) = (p[b] - p[a], p[c] - p[a]);
-        let (d1, d2) = (uv[b] - uv[a], uv[c] - uv[a]);
-        let det = d1.x * d2.y - d2.x * d1.y;
-        if det.abs() < 1e-20 {
-            continue;
-        }
-        let dpdv = (e2 * d1.x - e1 * d2.x) / det;
-        for i in [a, b, c] {
-            out[i] += dpdv;
-        }
-    }
-    out
 }
 
 struct Mikk<'a> {
@@ -434,16 +585,13 @@ impl Raw {
             bevy_mikktspace::generate_tangents(&mut m).map_err(|e| format!("MikkTSpace failed: {e:?}"))?;
             self.tangents = m.out;
         }
-        let dpdv = vertex_dpdv(&self.positions, &self.uvs, &self.indices);
+        // dP/dv fixes which side B points to, whatever sign convention the
+        // file's or MikkTSpace's tangents follow.
+        let grads = vertex_uv_gradients(&self.positions, &self.uvs, &self.indices);
         let vertices = (0..n)
             .map(|i| {
-                let nn = self.normals[i];
-                let t = self.tangents[i].truncate();
                 // T from the tangent, N from the file, B ⊥ both on dP/dv's side.
-                let (tn, _, _) = frame(t - nn * t.dot(nn), nn.cross(t));
-                let nrm = (nn - tn * nn.dot(tn)).normalize_or(nn);
-                let b = nrm.cross(tn);
-                let bn = if b.dot(dpdv[i]) < 0.0 { -b } else { b };
+                let (tn, bn, nrm) = frame_about_normal(self.tangents[i].truncate(), self.normals[i], grads[i].1);
                 Vertex {
                     position: self.positions[i].to_array(),
                     uv: self.uvs[i].to_array(),
@@ -723,6 +871,189 @@ mod tests {
         let m = load(&p).unwrap();
         std::fs::remove_file(&p).ok();
         assert_eq!(m.indices.len(), 3 * (n - 2));
+    }
+
+    /// `json` (a glTF from [`write_gltf`]) with `top` added to its root
+    /// object and `prim` to its primitive.
+    fn with(json: &str, top: &str, prim: &str) -> String {
+        json.replacen(r#"{"asset":{"version":"2.0"},"#, &format!(r#"{{"asset":{{"version":"2.0"}},{top},"#), 1)
+            .replacen(r#""indices":2}"#, &format!(r#""indices":2{prim}}}"#), 1)
+    }
+
+    /// A material whose base colour texture carries `transform` (a
+    /// KHR_texture_transform object), the extension required.
+    fn transformed(json: &str, transform: &str) -> String {
+        with(
+            json,
+            &format!(
+                r#""extensionsUsed":["KHR_texture_transform"],"extensionsRequired":["KHR_texture_transform"],
+"materials":[{{"name":"Denim","pbrMetallicRoughness":{{"baseColorTexture":{{"index":0,
+"extensions":{{"KHR_texture_transform":{transform}}}}}}}}}],"textures":[{{"source":0}}],"images":[{{"uri":"unread.png"}}]"#
+            ),
+            r#","material":0"#,
+        )
+    }
+
+    /// A file that requires KHR_texture_transform loads, its UVs mapped
+    /// as the spec's `T · R · S` says, and its frames built from the mapped
+    /// UVs: with a quarter turn, T follows the old dP/dv.
+    #[test]
+    fn gltf_texture_transform_is_honoured() {
+        let p = write_gltf("ktt", &QUAD_UVS, None, r#"[{"mesh":0}]"#);
+        let json = std::fs::read_to_string(&p).unwrap();
+        let quarter = std::f32::consts::FRAC_PI_2;
+        std::fs::write(
+            &p,
+            transformed(&json, &format!(r#"{{"offset":[0.5,0.25],"rotation":{quarter},"scale":[2,3]}}"#)),
+        )
+        .unwrap();
+        let m = load(&p).unwrap();
+        for (v, uv) in m.vertices.iter().zip(QUAD_UVS) {
+            // u' = 2u cos r + 3v sin r + 0.5, v' = −2u sin r + 3v cos r + 0.25.
+            let want = Vec2::new(3.0 * uv[1] + 0.5, -2.0 * uv[0] + 0.25);
+            assert!((Vec2::from(v.uv) - want).length() < 1e-5, "{:?} for {uv:?}, want {want}", v.uv);
+            // u' grows along −y, v' along −x.
+            assert!((Vec3::from(v.tangent) + Vec3::Y).length() < 1e-4, "T {:?}", v.tangent);
+            assert!((Vec3::from(v.bitangent) + Vec3::X).length() < 1e-4, "B {:?}", v.bitangent);
+        }
+        // An offset alone moves the UVs and keeps the frame.
+        std::fs::write(&p, transformed(&json, r#"{"offset":[0.5,0.25]}"#)).unwrap();
+        let m = load(&p).unwrap();
+        for (v, uv) in m.vertices.iter().zip(QUAD_UVS) {
+            assert!((Vec2::from(v.uv) - Vec2::new(uv[0] + 0.5, uv[1] + 0.25)).length() < 1e-6);
+            assert!((Vec3::from(v.tangent) - Vec3::X).length() < 1e-4);
+        }
+        // A scale of zero would collapse the UVs: refused, naming the material.
+        std::fs::write(&p, transformed(&json, r#"{"scale":[0,1]}"#)).unwrap();
+        let e = load(&p).unwrap_err();
+        std::fs::remove_dir_all(p.parent().unwrap()).ok();
+        assert!(e.contains("ktt.gltf: mesh 0 primitive 0: material 0 'Denim'") && e.contains("collapses"), "{e}");
+    }
+
+    /// Any other required extension is refused in one line naming it (and
+    /// the file); Draco, required or used, in one line saying what to do.
+    #[test]
+    fn unreadable_gltf_extensions_are_refused_in_one_line() {
+        let p = write_gltf("ext", &QUAD_UVS, None, r#"[{"mesh":0}]"#);
+        let json = std::fs::read_to_string(&p).unwrap();
+        let required =
+            |exts: &str| with(&json, &format!(r#""extensionsUsed":[{exts}],"extensionsRequired":[{exts}]"#), "");
+        std::fs::write(&p, required(r#""KHR_mesh_quantization""#)).unwrap();
+        let e = load(&p).unwrap_err();
+        assert!(e.contains("ext.gltf: it requires the glTF extension KHR_mesh_quantization,"), "{e}");
+        assert!(!e.contains('\n'), "{e}");
+        std::fs::write(&p, required(r#""KHR_texture_transform","EXT_meshopt_compression","KHR_mesh_quantization""#))
+            .unwrap();
+        let e = load(&p).unwrap_err();
+        assert!(e.contains("extensions EXT_meshopt_compression, KHR_mesh_quantization,"), "{e}");
+        for draco in [required(r#""KHR_draco_mesh_compression""#), {
+            // Used but not required, its accessors without views: the
+            // data is only in Draco's buffer.
+            let j = with(
+                &json,
+                r#""extensionsUsed":["KHR_draco_mesh_compression"]"#,
+                r#","extensions":{"KHR_draco_mesh_compression":{"bufferView":0,"attributes":{"POSITION":0,"TEXCOORD_0":1}}}"#,
+            );
+            j.replace(r#"{"bufferView":0,"componentType":5126,"count":4"#, r#"{"componentType":5126,"count":4"#)
+        }] {
+            std::fs::write(&p, draco).unwrap();
+            let e = load(&p).unwrap_err();
+            assert!(
+                e.starts_with(&format!("{}: ", p.display()))
+                    && e.contains("KHR_draco_mesh_compression")
+                    && e.contains("gltf-transform")
+                    && !e.contains('\n'),
+                "{e}"
+            );
+        }
+        std::fs::remove_dir_all(p.parent().unwrap()).ok();
+    }
+
+    /// An OBJ whose hanger and belt have no UVs draws the cloth and names
+    /// the two it skipped; with no UVs anywhere it is refused, naming the
+    /// file and its objects.
+    #[test]
+    fn obj_objects_without_uvs_are_skipped_by_name() {
+        let p = tmp("garment.obj");
+        let text = "o cloth\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
+f 1/1 2/2 3/3 4/4\no hanger\nv 0 2 0\nv 1 2 0\nv 1 3 0\nf 5 6 7\ng belt\nv 0 -1 0\nv 1 -1 0\nv 1 -2 0\nf 8 9 10\n";
+        std::fs::write(&p, text).unwrap();
+        let loaded = load_mapped(&p, UvMap::IDENTITY).unwrap();
+        assert_eq!(loaded.mesh.vertices.len(), 4);
+        assert_eq!(loaded.mesh.indices.len(), 6);
+        assert!(loaded.mesh.vertices.iter().all(|v| (0.0..=1.0).contains(&v.position[1])));
+        let name = p.display();
+        assert_eq!(
+            loaded.skipped,
+            [
+                format!("{name}: skipped object 'hanger': it has no texture coordinates (vt)"),
+                format!("{name}: skipped object 'belt': it has no texture coordinates (vt)")
+            ]
+        );
+        std::fs::write(
+            &p,
+            "o hanger\nv 0 2 0\nv 1 2 0\nv 1 3 0\nf 1 2 3\ng belt\nv 0 -1 0\nv 1 -1 0\nv 1 -2 0\nf 4 5 6\n",
+        )
+        .unwrap();
+        let e = load(&p).unwrap_err();
+        std::fs::remove_file(&p).ok();
+        assert!(e.contains("garment.obj: no object has texture coordinates (vt) ('hanger', 'belt')"), "{e}");
+        assert!(!e.contains('\n'));
+    }
+
+    /// A glTF primitive without TEXCOORD_0 beside one with it is skipped,
+    /// named by its mesh's name and index; with none left, the file is
+    /// refused.
+    #[test]
+    fn gltf_primitives_without_uvs_are_skipped_by_name() {
+        let p = write_gltf("prims", &QUAD_UVS, None, r#"[{"mesh":0}]"#);
+        let json = std::fs::read_to_string(&p).unwrap();
+        let two = json.replacen(
+            r#""meshes":[{"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1},"indices":2}]}]"#,
+            r#""meshes":[{"name":"Coat","primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1},"indices":2},
+{"attributes":{"POSITION":0},"indices":2}]}]"#,
+            1,
+        );
+        assert_ne!(two, json);
+        std::fs::write(&p, &two).unwrap();
+        let loaded = load_mapped(&p, UvMap::IDENTITY).unwrap();
+        assert_eq!(loaded.mesh.indices.len(), 6);
+        assert_eq!(
+            loaded.skipped,
+            [format!("{}: skipped mesh 0 'Coat' primitive 1: it has no TEXCOORD_0", p.display())]
+        );
+        std::fs::write(&p, two.replace(r#""POSITION":0,"TEXCOORD_0":1"#, r#""POSITION":0"#)).unwrap();
+        let e = load(&p).unwrap_err();
+        std::fs::remove_dir_all(p.parent().unwrap()).ok();
+        assert!(e.contains("prims.gltf: no primitive has texture coordinates (mesh 0 'Coat' primitive 0"), "{e}");
+    }
+
+    /// A scene's map turned by θ turns a file mesh's frames with it: the
+    /// fibre of a tangent (1, 0) lies θ from the old T towards the old B,
+    /// whatever the file's tangents said; tiles multiply the turned UVs.
+    #[test]
+    fn turned_maps_turn_file_frames() {
+        let p = tmp("turn.obj");
+        std::fs::write(
+            &p,
+            "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\nf 1/1/1 2/2/1 3/3/1 4/4/1\n",
+        )
+        .unwrap();
+        let flat = load(&p).unwrap();
+        for deg in [30.0f32, 90.0, -120.0] {
+            let m = load_mapped(&p, UvMap { tiles: 2.0, rotation_deg: deg }).unwrap().mesh;
+            let (s, c) = deg.to_radians().sin_cos();
+            for (v, w) in m.vertices.iter().zip(&flat.vertices) {
+                let (t0, b0) = (Vec3::from(w.tangent), Vec3::from(w.bitangent));
+                let t = Vec3::from(v.tangent);
+                assert!((t - (c * t0 + s * b0)).length() < 1e-4, "{deg}°: T {t}, from {t0} and {b0}");
+                let turned = t0.cross(t).dot(t0.cross(b0).normalize()).atan2(t0.dot(t)).to_degrees();
+                assert!((turned - deg).abs() < 1e-2, "{deg}°: turned by {turned}°");
+                let uv = 2.0 * rotate_uv(Vec2::from(w.uv), deg);
+                assert!((Vec2::from(v.uv) - uv).length() < 1e-5);
+            }
+        }
+        std::fs::remove_file(&p).ok();
     }
 
     #[test]

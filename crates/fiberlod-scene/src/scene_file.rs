@@ -179,8 +179,15 @@ pub struct Texture {
     /// file), which every method then shades as it was baked.
     #[serde(default)]
     pub bake: Option<String>,
-    /// Map tiles across the mesh's UV range.
+    /// Map tiles across the mesh's UV range: UVs are multiplied by it.
     pub tiles: f32,
+    /// The map's turn on the surface in degrees (the wale or warp
+    /// direction), within ±360: UVs are turned about their origin
+    /// ([`crate::mesh::rotate_uv`]) before the shading frames are built, so
+    /// positive angles turn the map's +u from dP/du towards dP/dv, and the
+    /// fibres with it. 0 unless given.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub rotation_deg: f32,
     #[serde(default = "default_k")]
     pub k: usize,
     /// How a map is clustered when baked: `adaptive` (k-means directions)
@@ -192,6 +199,37 @@ pub struct Texture {
 
 fn default_k() -> usize {
     16
+}
+
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
+}
+
+impl Texture {
+    /// The largest `tiles` a scene or flag may give.
+    pub const MAX_TILES: f32 = MAX_COORDINATE;
+    /// The largest turn, either way, that `rotation_deg` may give.
+    pub const MAX_ROTATION_DEG: f32 = 360.0;
+
+    /// `tiles` if it is a positive number up to [`Texture::MAX_TILES`],
+    /// else the error naming `name` (`texture.tiles`, `--tiles`).
+    pub fn check_tiles(name: &str, tiles: f32) -> Result<f32, String> {
+        if tiles.is_finite() && tiles > 0.0 && tiles <= Self::MAX_TILES {
+            Ok(tiles)
+        } else {
+            Err(format!("{name} = {tiles} must be a positive number of map tiles up to {:e}", Self::MAX_TILES))
+        }
+    }
+
+    /// `deg` if it is finite and within ±[`Texture::MAX_ROTATION_DEG`],
+    /// else the error naming `name` (`texture.rotation_deg`, `--rotate`).
+    pub fn check_rotation(name: &str, deg: f32) -> Result<f32, String> {
+        if deg.is_finite() && deg.abs() <= Self::MAX_ROTATION_DEG {
+            Ok(deg)
+        } else {
+            Err(format!("{name} = {deg} must be an angle in degrees within ±{}", Self::MAX_ROTATION_DEG))
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
@@ -401,7 +439,8 @@ impl SceneFile {
             (None, None) => return Err("texture: give texture.map (a tangent map) or texture.bake (a .flbake)".into()),
             _ => {}
         }
-        pos("texture.tiles", self.texture.tiles)?;
+        Texture::check_tiles("texture.tiles", self.texture.tiles)?;
+        Texture::check_rotation("texture.rotation_deg", self.texture.rotation_deg)?;
         if !(1..=fiberlod::bake::K_MAX).contains(&self.texture.k) {
             return Err(format!("texture.k = {} must be within 1..={}", self.texture.k, fiberlod::bake::K_MAX));
         }
@@ -439,9 +478,17 @@ impl SceneFile {
         self.base.join(path)
     }
 
-    /// The scene's mesh, with the texture's tiling.
+    /// The scene's mesh, with the texture's tiling and rotation; a mesh
+    /// file's parts skipped for want of UVs are named in `warning:` lines
+    /// on stderr.
     pub fn mesh(&self) -> Result<crate::mesh::Mesh, String> {
         self.mesh_coarse(1)
+    }
+
+    /// How the texture maps onto the mesh's UVs (`texture.tiles` and
+    /// `texture.rotation_deg`).
+    pub fn uv_map(&self) -> crate::mesh_io::UvMap {
+        crate::mesh_io::UvMap { tiles: self.texture.tiles, rotation_deg: self.texture.rotation_deg }
     }
 
     /// [`SceneFile::mesh`], a procedural one with `coarse` times fewer
@@ -449,9 +496,19 @@ impl SceneFile {
     /// while its camera moves, where a software rasterizer's cost per
     /// triangle would otherwise outweigh its pixels'.
     pub fn mesh_coarse(&self, coarse: u32) -> Result<crate::mesh::Mesh, String> {
+        let loaded = self.mesh_loaded(coarse)?;
+        for w in &loaded.skipped {
+            eprintln!("warning: {w}");
+        }
+        Ok(loaded.mesh)
+    }
+
+    /// [`SceneFile::mesh_coarse`], with the parts of a mesh file that were
+    /// skipped returned rather than printed.
+    pub fn mesh_loaded(&self, coarse: u32) -> Result<crate::mesh_io::Loaded, String> {
         use crate::mesh::Mesh;
         let tiles = self.texture.tiles;
-        Ok(match &self.mesh {
+        let mut mesh = match &self.mesh {
             MeshSpec::Plane { size } => Mesh::plane(*size, tiles),
             MeshSpec::Skirt { waist_radius, hem_radius, length, folds } => {
                 Mesh::skirt_coarse(*waist_radius, *hem_radius, *length, *folds, tiles, coarse)
@@ -459,14 +516,11 @@ impl SceneFile {
             MeshSpec::Tablecloth { table_radius, cloth_radius, folds } => {
                 Mesh::tablecloth_coarse(*table_radius, *cloth_radius, *folds, tiles, coarse)
             }
-            MeshSpec::File { path } => {
-                let mut m = crate::mesh_io::load(&self.base.join(path))?;
-                for v in &mut m.vertices {
-                    v.uv = [v.uv[0] * tiles, v.uv[1] * tiles];
-                }
-                m
-            }
-        })
+            // The file's UVs are tiled and turned before its frames are built.
+            MeshSpec::File { path } => return crate::mesh_io::load_mapped(&self.base.join(path), self.uv_map()),
+        };
+        mesh.rotate_map(self.texture.rotation_deg);
+        Ok(crate::mesh_io::Loaded { mesh, skipped: Vec::new() })
     }
 }
 
@@ -701,6 +755,49 @@ tiles = 16
         }
         let e = SceneFile::load(Path::new("/nonexistent/scene.toml")).unwrap_err();
         assert!(e.contains("/nonexistent/scene.toml"), "{e}");
+    }
+
+    /// `texture.rotation_deg` turns the map (0 unless given, and then not
+    /// written back), finite and within ±360, named when it is not; the
+    /// plane's frames turn by it; a mesh file's UVs are tiled and turned
+    /// and its skipped parts come back with the mesh.
+    #[test]
+    fn map_rotation_turns_the_mesh_and_is_checked() {
+        let s = SceneFile::parse(GOOD).unwrap();
+        assert_eq!(s.texture.rotation_deg, 0.0);
+        assert!(!s.to_toml().contains("rotation_deg"));
+        let turned = SceneFile::parse(&GOOD.replace("tiles = 16", "tiles = 16\nrotation_deg = 90")).unwrap();
+        assert_eq!(turned.texture.rotation_deg, 90.0);
+        assert_eq!(SceneFile::parse(&turned.to_toml()).unwrap(), turned);
+        let v = turned.mesh().unwrap().vertices[0];
+        // The plane's T was +x and B +y: a quarter turn puts T on +y.
+        assert!((Vec3::from(v.tangent) - Vec3::Y).length() < 1e-5, "{:?}", v.tangent);
+        for bad in ["rotation_deg = nan", "rotation_deg = inf", "rotation_deg = 400", "rotation_deg = -361"] {
+            let e = SceneFile::parse(&GOOD.replace("tiles = 16", &format!("tiles = 16\n{bad}"))).unwrap_err();
+            assert!(e.contains("texture.rotation_deg") && e.contains("±360"), "{bad}: {e}");
+        }
+        assert!(Texture::check_tiles("--tiles", -2.0).unwrap_err().contains("--tiles = -2"));
+        assert!(Texture::check_rotation("--rotate", f32::NAN).unwrap_err().contains("--rotate = NaN"));
+
+        let dir = std::env::temp_dir().join(format!("fiberlod-scene-rot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(
+            dir.join("m.obj"),
+            "o cloth\nv 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 3/3\no belt\nv 0 -1 0\nv 1 -1 0\nv 1 -2 0\nf 4 5 6\n",
+        )
+        .unwrap();
+        let text = GOOD
+            .replace("kind = \"plane\"\nsize = 4.0", "kind = \"file\"\npath = \"m.obj\"")
+            .replace("tiles = 16", "tiles = 2\nrotation_deg = 90");
+        let mut s = SceneFile::parse(&text).unwrap();
+        s.base = dir.clone();
+        let loaded = s.mesh_loaded(1).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        assert_eq!(loaded.skipped.len(), 1);
+        assert!(loaded.skipped[0].ends_with("skipped object 'belt': it has no texture coordinates (vt)"));
+        // OBJ (1, 1) is our (1, 0); turned a quarter, (0, −1); tiled, (0, −2).
+        let uv = glam::Vec2::from(loaded.mesh.vertices[2].uv);
+        assert!((uv - glam::Vec2::new(0.0, -2.0)).length() < 1e-5, "{uv}");
     }
 
     /// Every value is checked: NaN and infinite numbers (TOML writes them

@@ -44,7 +44,11 @@ pub const PLANE_QUADS: u32 = 64;
 /// Scene `name`'s two files: `scenes/NAME.json` and `scenes/NAME.bin`.
 pub fn scene_files(name: &str, scene: &SceneFile) -> Result<Vec<(String, Vec<u8>)>, ExportError> {
     let mesh = match scene.mesh {
-        MeshSpec::Plane { size } => Mesh::plane_quads(size, scene.texture.tiles, PLANE_QUADS),
+        MeshSpec::Plane { size } => {
+            let mut m = Mesh::plane_quads(size, scene.texture.tiles, PLANE_QUADS);
+            m.rotate_map(scene.texture.rotation_deg);
+            m
+        }
         _ => scene.mesh().map_err(|e| ExportError::Options(format!("scene {name}: mesh: {e}")))?,
     };
     let mut bin: Vec<u8> = Vec::with_capacity(mesh.vertices.len() * 56 + mesh.indices.len() * 4);
