@@ -639,6 +639,82 @@ fn render_a_shipped_scene() {
     assert_error(&tmp.run(&args), &args, &["quad.toml", "quad.obj", "texture coordinates"]);
 }
 
+/// `render --tiles` and `--rotate` replace the scene's texture.tiles and
+/// texture.rotation_deg: each changes the image of a mesh file, `--rotate`
+/// draws exactly what the same turn in the scene file draws, and bad
+/// values are refused naming the flag or the field. A mesh whose
+/// belt has no UVs draws the rest with a warning naming it; a Draco file
+/// is refused in one line saying what to do.
+#[test]
+fn render_tiles_and_turns_the_map_and_reports_skipped_parts() {
+    let tmp = Tmp::new("render-map");
+    std::fs::write(
+        tmp.path("quad.obj"),
+        "o cloth\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n\
+o belt\nv -1 -2 0\nv 1 -2 0\nv 1 -1.5 0\nf 5 6 7\n",
+    )
+    .unwrap();
+    let plane =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml")).unwrap();
+    let quad = plane.replace("kind = \"plane\"\nsize = 40.0", "kind = \"file\"\npath = \"quad.obj\"");
+    assert_ne!(quad, plane);
+    std::fs::write(tmp.path("quad.toml"), &quad).unwrap();
+    let render = |args: &[&str]| {
+        let out = tmp.run(args);
+        assert!(out.status.success(), "{args:?}: {}", stderr(&out));
+        out
+    };
+    let out = render(&["render", "quad.toml", "--size", "32x18", "-o", "quad.exr"]);
+    let err = stderr(&out);
+    let warnings: Vec<&str> = err.lines().filter(|l| l.starts_with("warning: ")).collect();
+    assert!(
+        !warnings.is_empty()
+            && warnings
+                .iter()
+                .all(|l| l.ends_with("quad.obj: skipped object 'belt': it has no texture coordinates (vt)")),
+        "{err}"
+    );
+    render(&["render", "quad.toml", "--size", "32x18", "--tiles", "3", "-o", "tiled.exr"]);
+    render(&["render", "quad.toml", "--size", "32x18", "--rotate", "-30", "-o", "turned.exr"]);
+    let load = |f: &str| fiberlod::Image::load_exr(&tmp.path(f)).unwrap();
+    let base = load("quad.exr");
+    assert_ne!(base.data, load("tiled.exr").data, "--tiles changes the image");
+    assert_ne!(base.data, load("turned.exr").data, "--rotate changes the image");
+    let turned_in_file = quad.replace("tiles = ", "rotation_deg = -30.0\ntiles = ");
+    assert_ne!(turned_in_file, quad);
+    std::fs::write(tmp.path("turned.toml"), &turned_in_file).unwrap();
+    render(&["render", "turned.toml", "--size", "32x18", "-o", "turned-file.exr"]);
+    assert_eq!(load("turned.exr").data, load("turned-file.exr").data, "--rotate is texture.rotation_deg");
+    for (flag, value, needles) in [
+        ("--tiles", "0", ["--tiles = 0", "positive"]),
+        ("--tiles", "inf", ["--tiles = inf", "positive"]),
+        ("--rotate", "nan", ["--rotate = NaN", "±360"]),
+        ("--rotate", "400", ["--rotate = 400", "±360"]),
+    ] {
+        let args = ["render", "quad.toml", flag, value, "-o", "x.exr"];
+        assert_error(&tmp.run(&args), &args, &needles);
+    }
+    std::fs::write(tmp.path("bad.toml"), quad.replace("tiles = ", "rotation_deg = nan\ntiles = ")).unwrap();
+    let args = ["render", "bad.toml", "-o", "x.exr"];
+    assert_error(&tmp.run(&args), &args, &["bad.toml", "texture.rotation_deg"]);
+    // A Draco-compressed glTF: one line naming the file, the extension and a fix.
+    std::fs::write(
+        tmp.path("coat.gltf"),
+        r#"{"asset":{"version":"2.0"},"extensionsUsed":["KHR_draco_mesh_compression"],
+"extensionsRequired":["KHR_draco_mesh_compression"],"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+"meshes":[{"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1},"indices":2,"extensions":
+{"KHR_draco_mesh_compression":{"bufferView":0,"attributes":{"POSITION":0,"TEXCOORD_0":1}}}}]}],
+"buffers":[{"byteLength":4,"uri":"data:application/octet-stream;base64,AAAAAA=="}],
+"bufferViews":[{"buffer":0,"byteLength":4}],
+"accessors":[{"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+{"componentType":5126,"count":3,"type":"VEC2"},{"componentType":5123,"count":3,"type":"SCALAR"}]}"#,
+    )
+    .unwrap();
+    std::fs::write(tmp.path("coat.toml"), quad.replace("quad.obj", "coat.gltf")).unwrap();
+    let args = ["render", "coat.toml", "-o", "x.exr"];
+    assert_error(&tmp.run(&args), &args, &["coat.toml", "coat.gltf", "KHR_draco_mesh_compression", "gltf-transform"]);
+}
+
 /// A scene may name a `.flbake` (relative to itself) instead of a map, and
 /// replace material parameters; errors name the scene and the field.
 #[test]

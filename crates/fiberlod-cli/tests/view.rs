@@ -130,6 +130,31 @@ fn split_view_overlays_and_camera_paths() {
     assert!(dist > 13.0, "the dolly did not move the camera out: distance {dist}");
 }
 
+/// `view MESH --map M --tiles N --rotate DEG` tiles and turns the mesh's
+/// map: the view changes, its sidecar records both, and `fiberlod render`
+/// of the sidecar draws the same image.
+#[test]
+fn a_mesh_with_a_tiled_turned_map() {
+    let tmp = Tmp::new("view-tiles");
+    std::fs::write(
+        tmp.path("cloth.obj"),
+        "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\nf 1/1/1 2/2/1 3/3/1 4/4/1\n",
+    )
+    .unwrap();
+    let base = ["cloth.obj", "--map", "builtin:twill", "--size", "160x90", "--frames", "1", "--no-panel"];
+    view(&tmp, &[&base[..], &["--screenshot", "plain.png"]].concat());
+    view(&tmp, &[&base[..], &["--tiles", "6", "--rotate", "45", "--screenshot", "turned.png"]].concat());
+    let s = sidecar(&tmp.path("turned.json"));
+    assert_eq!(s["scene"]["texture"]["tiles"], 6.0, "{s}");
+    assert_eq!(s["scene"]["texture"]["rotation_deg"], 45.0, "{s}");
+    let (_, _, plain) = linear_png(&tmp.path("plain.png"));
+    let (_, _, turned) = linear_png(&tmp.path("turned.png"));
+    let e = rel_mse(&turned, &plain);
+    assert!(e > 1e-3, "--tiles and --rotate did not change the view (relative MSE {e})");
+    let e = against_render(&tmp, "turned");
+    assert!(e <= 1e-3, "the tiled, turned view against its render: relative MSE {e}");
+}
+
 /// Bad arguments are refused before a window opens, by name.
 #[test]
 fn bad_view_arguments_are_refused() {
@@ -142,4 +167,6 @@ fn bad_view_arguments_are_refused() {
     std::fs::write(tmp.path("bad.toml"), "[[event]]\nframe = 1\nkey = \"Z\"\n").unwrap();
     fails(&tmp, &["view", "builtin:knit", "--frames", "2", "--script", "bad.toml"], &["bad.toml", "event[0]", "'Z'"]);
     fails(&tmp, &["view", "builtin:knit", "--split", "best"], &["--split", "best"]);
+    fails(&tmp, &["view", "builtin:knit", "--tiles", "0"], &["--tiles = 0", "positive"]);
+    fails(&tmp, &["view", "builtin:knit", "--rotate", "-1000"], &["--rotate = -1000", "±360"]);
 }

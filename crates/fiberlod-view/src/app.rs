@@ -39,6 +39,10 @@ pub struct Options {
     pub source: String,
     /// The map of a mesh.
     pub map: Option<String>,
+    /// Replaces the scene's `texture.tiles` (`--tiles`).
+    pub tiles: Option<f32>,
+    /// Replaces the scene's `texture.rotation_deg` (`--rotate`).
+    pub rotate: Option<f32>,
     /// The window's inner size in physical pixels.
     pub size: (u32, u32),
     /// Scripted: draw this many frames, then exit.
@@ -116,7 +120,7 @@ struct App {
 /// Opens the window and runs until it is closed (or a scripted run ends).
 pub fn run(options: Options) -> Result<(), String> {
     // What to open is checked before a window is asked for.
-    let source = source::open(&options.source, options.map.as_deref())?;
+    let source = source::open(&options.source, options.map.as_deref())?.with_map(options.tiles, options.rotate)?;
     let event_loop = EventLoop::new().map_err(|e| {
         format!(
             "cannot open a window ({e}); on a machine without a display run it under Xvfb: xvfb-run -a fiberlod view …"

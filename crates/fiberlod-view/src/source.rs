@@ -5,7 +5,7 @@
 //! its bounds. Paths are made absolute, so a screenshot's sidecar
 //! reopens from anywhere.
 
-use fiberlod_scene::scene_file::{Camera, MeshSpec, SceneFile};
+use fiberlod_scene::scene_file::{Camera, MeshSpec, SceneFile, Texture};
 use std::path::{Path, PathBuf};
 
 /// The scene a map or bake is shown in (scenes/plane-persp.toml).
@@ -108,6 +108,22 @@ pub fn open(path: &str, map: Option<&str>) -> Result<Source, String> {
     Ok(Source { scene, path: PathBuf::from(path), label })
 }
 
+impl Source {
+    /// The source with its map tiled `tiles` times and turned by `rotate`
+    /// degrees where given (`--tiles`, `--rotate`), replacing the scene's
+    /// `texture.tiles` and `texture.rotation_deg`; a bad value is refused
+    /// naming the flag.
+    pub fn with_map(mut self, tiles: Option<f32>, rotate: Option<f32>) -> Result<Source, String> {
+        if let Some(t) = tiles {
+            self.scene.texture.tiles = Texture::check_tiles("--tiles", t)?;
+        }
+        if let Some(d) = rotate {
+            self.scene.texture.rotation_deg = Texture::check_rotation("--rotate", d)?;
+        }
+        Ok(self)
+    }
+}
+
 /// The scene's mesh and texture paths, resolved against its folder and
 /// made absolute; `base` is then irrelevant but kept.
 fn make_paths_absolute(scene: &mut SceneFile) -> Result<(), String> {
@@ -127,7 +143,8 @@ fn make_paths_absolute(scene: &mut SceneFile) -> Result<(), String> {
 /// A perspective camera at 2.5 bounding radii from the mesh's centre,
 /// above and in front (+y up, as glTF and most OBJ exporters have it).
 fn frame_the_mesh(scene: &mut SceneFile) -> Result<(), String> {
-    let mesh = scene.mesh()?;
+    // The parts skipped are named when the viewer loads the mesh to draw it.
+    let mesh = scene.mesh_loaded(1)?.mesh;
     if mesh.vertices.is_empty() {
         return Err("the mesh has no vertices".into());
     }

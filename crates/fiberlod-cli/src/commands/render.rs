@@ -7,7 +7,7 @@ use fiberlod::fs::Batch;
 use fiberlod::Method;
 use fiberlod_eval::metrics;
 use fiberlod_eval::output::progress;
-use fiberlod_scene::scene_file::{anisotropy_flag, one_of, RenderSpec, SceneFile};
+use fiberlod_scene::scene_file::{anisotropy_flag, one_of, RenderSpec, SceneFile, Texture};
 use fiberlod_scene::texture::SceneTexture;
 use fiberlod_wgpu::bake_texture::{GpuBake, Layout};
 use fiberlod_wgpu::passes::mesh::{Frame, Kernel, MeshRenderer};
@@ -59,6 +59,15 @@ pub struct SceneRenderArgs {
     /// unless it says otherwise].
     #[arg(long, action = clap::ArgAction::Set)]
     pub swing_nodes: Option<bool>,
+    /// Map tiles across the mesh's UV range: its UVs are multiplied by N, a positive number [default: the scene's
+    /// texture.tiles].
+    #[arg(long)]
+    pub tiles: Option<f32>,
+    /// Turn the map on the surface by DEG degrees, within ±360 (the wale or warp direction): the UVs are turned
+    /// before the shading frames are built, so the fibres turn with the pattern; positive turns the map's +u from
+    /// dP/du towards dP/dv [default: the scene's texture.rotation_deg, 0 unless it says otherwise].
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub rotate: Option<f32>,
     /// Texture layout of the bake on the GPU: compact (levels 0-1 read from level 0's tangents and cluster ids, a
     /// twelfth of the memory; docs/MATH.md §4.5) or full (every MIP level of every statistic) [default: compact for
     /// vmf-paper and vmf, full for the baselines and for maps under 4×4].
@@ -96,6 +105,12 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
     }
     if let Some(s) = a.swing_nodes {
         scene.render.swing_nodes = s;
+    }
+    if let Some(t) = a.tiles {
+        scene.texture.tiles = Texture::check_tiles("--tiles", t).msg()?;
+    }
+    if let Some(d) = a.rotate {
+        scene.texture.rotation_deg = Texture::check_rotation("--rotate", d).msg()?;
     }
     let name = a.method.clone().unwrap_or_else(|| scene.render.method.clone());
     let method = match name.as_str() {

@@ -30,6 +30,15 @@ pub struct ViewArgs {
     /// The tangent map of a mesh [default: builtin:knit].
     #[arg(long)]
     pub map: Option<String>,
+    /// Map tiles across the mesh's UV range: its UVs are multiplied by N, a positive number [default: the scene's
+    /// texture.tiles; 1 for a mesh, its UVs as they are].
+    #[arg(long)]
+    pub tiles: Option<f32>,
+    /// Turn the map on the surface by DEG degrees, within ±360 (the wale or warp direction): the UVs are turned
+    /// before the shading frames are built, so the fibres turn with the pattern [default: the scene's
+    /// texture.rotation_deg, 0 unless it says otherwise].
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub rotate: Option<f32>,
     /// The window's size WxH in pixels.
     #[arg(long, value_parser = parse_size, default_value = "640x360")]
     pub size: (u32, u32),
@@ -110,6 +119,8 @@ pub fn run(a: ViewArgs) -> Result<()> {
     fiberlod_view::run(fiberlod_view::Options {
         source: a.source,
         map: a.map,
+        tiles: a.tiles,
+        rotate: a.rotate,
         size: a.size,
         frames: a.frames,
         screenshot: a.screenshot,
