@@ -386,6 +386,106 @@ fn pattern_weaves_a_wif_draft_with_its_colours() {
     }
 }
 
+/// An 8-bit RGB PNG of `w × h` row-major pixels.
+fn png_bytes(w: u32, h: u32, px: &[[u8; 3]]) -> Vec<u8> {
+    let img = image::RgbImage::from_raw(w, h, px.concat()).unwrap();
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, image::ImageFormat::Png).unwrap();
+    bytes.into_inner()
+}
+
+/// A GLB whose images (PNG bytes) lie in buffer views of its binary chunk,
+/// texture i showing image i, with `materials` (JSON).
+fn glb(materials: &str, images: &[Vec<u8>]) -> Vec<u8> {
+    let mut bin = Vec::new();
+    let mut views = Vec::new();
+    for img in images {
+        views.push(format!(r#"{{"buffer":0,"byteOffset":{},"byteLength":{}}}"#, bin.len(), img.len()));
+        bin.extend_from_slice(img);
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+    }
+    let textures: Vec<String> = (0..images.len()).map(|i| format!(r#"{{"source":{i}}}"#)).collect();
+    let imgs: Vec<String> =
+        (0..images.len()).map(|i| format!(r#"{{"bufferView":{i},"mimeType":"image/png"}}"#)).collect();
+    let mut json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"extensionsUsed":["KHR_materials_anisotropy"],"materials":{materials},
+"textures":[{}],"images":[{}],"bufferViews":[{}],"buffers":[{{"byteLength":{}}}]}}"#,
+        textures.join(","),
+        imgs.join(","),
+        views.join(","),
+        bin.len()
+    )
+    .into_bytes();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let mut out = Vec::new();
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&((12 + 8 + json.len() + 8 + bin.len()) as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    out
+}
+
+/// `pattern --gltf` reads a GLB material's KHR_materials_anisotropy into
+/// the tangent map (each fibre the texture's across-the-grooves direction
+/// turned by 90°, in the map's v-down frame; mid-grey a gap) and its base
+/// colour into `.colour.png`; the material is chosen by --material; bad
+/// choices are one line and write nothing.
+#[test]
+fn pattern_reads_a_gltf_materials_anisotropy() {
+    let tmp = Tmp::new("gltf-pattern");
+    // Directions (1, 0), (0, 1); none; (−1, 0): blue is the strength.
+    let aniso = png_bytes(2, 2, &[[255, 128, 255], [128, 255, 255], [128, 128, 0], [0, 128, 255]]);
+    let colour = png_bytes(2, 2, &[[200, 100, 50], [10, 20, 30], [40, 50, 60], [70, 80, 90]]);
+    let materials = r#"[{"name":"Cotton"},{"name":"Satin","pbrMetallicRoughness":{"baseColorTexture":{"index":1}},
+"extensions":{"KHR_materials_anisotropy":{"anisotropyStrength":1.0,"anisotropyTexture":{"index":0}}}}]"#;
+    std::fs::write(tmp.path("dress.glb"), glb(materials, &[aniso, colour])).unwrap();
+    let out = succeeds(&tmp, &["pattern", "--gltf", "dress.glb", "-o", "a.png"]);
+    let text = stdout(&out);
+    assert!(
+        text.contains("wrote a.png (2×2, coverage 0.750, from the anisotropyTexture of material 1 'Satin';"),
+        "{text}"
+    );
+    assert!(text.contains("mean anisotropy strength 0.750") && text.contains("colour map a.colour.png"), "{text}");
+    assert!(tmp.path("a.preview.png").is_file());
+    let map = image::open(tmp.path("a.png")).unwrap().to_rgba16();
+    let t = |x: u32, y: u32| {
+        let p = map.get_pixel(x, y).0;
+        ([0, 1, 2].map(|k| 2.0 * f32::from(p[k]) / 65535.0 - 1.0), f32::from(p[3]) / 65535.0)
+    };
+    let near = |(t, c): ([f32; 3], f32), want: [f32; 3], cov: f32| {
+        t.iter().zip(want).all(|(a, b)| (a - b).abs() < 0.02) && (c - cov).abs() < 1e-4
+    };
+    assert!(near(t(0, 0), [0.0, -1.0, 0.0], 1.0), "{:?}", t(0, 0));
+    assert!(near(t(1, 0), [-1.0, 0.0, 0.0], 1.0), "{:?}", t(1, 0));
+    assert_eq!(t(0, 1).1, 0.0, "mid-grey is a gap");
+    assert!(near(t(1, 1), [0.0, 1.0, 0.0], 1.0), "{:?}", t(1, 1));
+    let colours = image::open(tmp.path("a.colour.png")).unwrap().to_rgb8();
+    assert_eq!(colours.get_pixel(0, 0).0, [200, 100, 50]);
+    assert_eq!(colours.get_pixel(1, 1).0, [70, 80, 90]);
+    fails(
+        &tmp,
+        &["pattern", "--gltf", "dress.glb", "--material", "0", "-o", "x.png"],
+        &["dress.glb: material 0 'Cotton' has no KHR_materials_anisotropy"],
+    );
+    fails(&tmp, &["pattern", "--gltf", "dress.glb", "--material", "2", "-o", "x.png"], &["material 2", "2 materials"]);
+    fails(&tmp, &["pattern", "--material", "1", "-o", "x.png"], &["--gltf"]);
+    fails(&tmp, &["pattern", "--gltf", "dress.glb", "--repeats", "2", "-o", "x.png"], &["cannot be used with"]);
+    fails(&tmp, &["pattern", "knit", "--gltf", "dress.glb", "-o", "x.png"], &["cannot be used with"]);
+    fails(&tmp, &["pattern", "--gltf", "missing.glb", "-o", "x.png"], &["missing.glb"]);
+    for f in ["x.png", "x.preview.png", "x.colour.png"] {
+        assert!(!tmp.path(f).exists(), "{f} was written");
+    }
+}
+
 #[test]
 fn bake_then_inspect() {
     let tmp = Tmp::new("bake");

@@ -89,7 +89,7 @@ struct Raw {
 const MAX_MESH: u64 = fiberlod::fs::MAX_INPUT;
 
 /// The bytes of `path`, a bounded regular file ([`fiberlod::fs::read_regular`]).
-fn read_bounded(path: &Path) -> Result<Vec<u8>, String> {
+pub(crate) fn read_bounded(path: &Path) -> Result<Vec<u8>, String> {
     fiberlod::fs::read_regular(path, MAX_MESH).map_err(|e| e.to_string())
 }
 
@@ -220,27 +220,29 @@ fn percent_decode(uri: &str) -> Result<String, String> {
     String::from_utf8(out).map_err(|_| format!("uri '{uri}' is not UTF-8 once decoded"))
 }
 
+/// The bytes a glTF URI names: a base64 `data:` URI, or a file beside the
+/// glTF (`base` is its folder; a bounded regular file).
+pub(crate) fn uri_bytes(uri: &str, base: &Path) -> Result<Vec<u8>, String> {
+    if let Some(rest) = uri.strip_prefix("data:") {
+        let (_, data) = rest.split_once(";base64,").ok_or("a data URI that is not base64")?;
+        base64_decode(data)
+    } else if uri.contains("://") {
+        Err(format!("uri '{uri}': only files beside the glTF and data URIs are read"))
+    } else {
+        read_bounded(&base.join(percent_decode(uri)?))
+    }
+}
+
 /// Every buffer of `doc`: the GLB's binary chunk, a `data:` URI, or a file
-/// beside the glTF (a bounded regular file). Images are not read.
-fn gltf_buffers(doc: &gltf::Document, blob: Option<Vec<u8>>, base: &Path) -> Result<Vec<Vec<u8>>, String> {
+/// beside the glTF (a bounded regular file). Images are not read here.
+pub(crate) fn gltf_buffers(doc: &gltf::Document, blob: Option<Vec<u8>>, base: &Path) -> Result<Vec<Vec<u8>>, String> {
     let mut blob = blob;
     let mut out = Vec::new();
     for b in doc.buffers() {
         let at = format!("buffer {}", b.index());
         let data = match b.source() {
             gltf::buffer::Source::Bin => blob.take().ok_or(format!("{at}: the file has no binary chunk"))?,
-            gltf::buffer::Source::Uri(uri) => {
-                if let Some(rest) = uri.strip_prefix("data:") {
-                    let (_, data) =
-                        rest.split_once(";base64,").ok_or(format!("{at}: a data URI that is not base64"))?;
-                    base64_decode(data).map_err(|e| format!("{at}: {e}"))?
-                } else if uri.contains("://") {
-                    return Err(format!("{at}: uri '{uri}': only files beside the glTF and data URIs are read"));
-                } else {
-                    let file = base.join(percent_decode(uri).map_err(|e| format!("{at}: {e}"))?);
-                    read_bounded(&file).map_err(|e| format!("{at}: {e}"))?
-                }
-            }
+            gltf::buffer::Source::Uri(uri) => uri_bytes(uri, base).map_err(|e| format!("{at}: {e}"))?,
         };
         if data.len() < b.length() {
             return Err(format!("{at}: byteLength is {}, but its data has {} bytes", b.length(), data.len()));

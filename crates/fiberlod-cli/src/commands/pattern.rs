@@ -1,6 +1,7 @@
 //! `fiberlod pattern`: a procedural tangent map and its false-colour
-//! preview, or the tangent map, preview and colour map of a WIF weave draft
-//! (DESIGN.md, "Weave drafts (WIF)").
+//! preview, the tangent map, preview and colour map of a WIF weave draft
+//! (DESIGN.md, "Weave drafts (WIF)"), or those of a glTF material's
+//! `KHR_materials_anisotropy` (`fiberlod_scene::gltf_material`).
 
 use super::common::{err_opt, prepare_output, sibling, PATTERN_FLAGS};
 use anyhow::Result;
@@ -12,8 +13,8 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct PatternArgs {
-    /// Which pattern: knit (stockinette), plain, twill or satin (not with --wif).
-    #[arg(required_unless_present = "wif", conflicts_with = "wif")]
+    /// Which pattern: knit (stockinette), plain, twill or satin (not with --wif or --gltf).
+    #[arg(required_unless_present_any = ["wif", "gltf"], conflicts_with_all = ["wif", "gltf"])]
     pub pattern: Option<Pattern>,
     /// A weave draft (WIF 1.1, or 1.2) to weave instead of a built-in pattern: its whole draft is one
     /// repeat (ends along u, picks along v), repeated --repeats times across the tile [default: the
@@ -22,10 +23,21 @@ pub struct PatternArgs {
     /// does not read it yet).
     #[arg(long, value_name = "FILE")]
     pub wif: Option<PathBuf>,
+    /// A glTF (.gltf or .glb) whose material's KHR_materials_anisotropy to read instead of a pattern: its
+    /// anisotropyTexture's directions (red, green; turned by anisotropyRotation) run across the grooves, so each
+    /// fibre is one turned by 90°; a texel without a direction (mid-grey) is a gap; the texture must be square with
+    /// a power-of-two side; without one, the rotation's direction everywhere, --resolution texels a side. The
+    /// strength (blue × anisotropyStrength) is not carried, only reported. Also writes the material's base colour
+    /// (baseColorTexture × baseColorFactor, at the map's size) as OUTPUT with .colour.png.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["wif", "repeats", "yarn_width", "twist", "dip"])]
+    pub gltf: Option<PathBuf>,
+    /// With --gltf: the index of the material to read [default: the first with KHR_materials_anisotropy].
+    #[arg(long, value_name = "N", requires = "gltf")]
+    pub material: Option<usize>,
     /// Output tangent map: .png (16-bit, t = 2·rgb − 1, coverage in alpha) or .exr (float).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Tile resolution in texels (a power of two ≥ 8).
+    /// Tile resolution in texels (a power of two ≥ 8; with --gltf, the side of a map without an anisotropyTexture).
     #[arg(long, default_value_t = 256)]
     pub resolution: u32,
     /// Pattern cells across the tile [default: 4 for knit, 8 for woven; see --wif for a draft].
@@ -57,6 +69,9 @@ enum Source {
 }
 
 pub fn run(a: PatternArgs) -> Result<()> {
+    if let Some(path) = &a.gltf {
+        return run_gltf(&a, path);
+    }
     // A draft is read (and refused) before any work.
     let source = match (&a.wif, a.pattern) {
         (Some(path), _) => {
@@ -119,6 +134,38 @@ pub fn run(a: PatternArgs) -> Result<()> {
         map.height(),
         map.coverage_mean(),
         preview.display()
+    );
+    Ok(())
+}
+
+/// `--gltf`: a material's anisotropy as the tangent map, its preview, and
+/// its base colour as the colour map, all or none.
+fn run_gltf(a: &PatternArgs, path: &std::path::Path) -> Result<()> {
+    if !(a.resolution >= 8 && a.resolution.is_power_of_two()) {
+        anyhow::bail!("--resolution {}: use a power of two ≥ 8", a.resolution);
+    }
+    let m = fiberlod_scene::gltf_material::material_maps(path, a.material, a.resolution).map_err(anyhow::Error::msg)?;
+    let preview = a.preview.clone().unwrap_or_else(|| sibling(&a.output, "preview.png"));
+    let colour_path = sibling(&a.output, "colour.png");
+    prepare_output(&a.output)?;
+    prepare_output(&preview)?;
+    let mut out = Batch::new();
+    out.stage(&a.output, &m.map.encode(&a.output)?)?;
+    out.stage(&preview, &m.map.encode_preview(&preview)?)?;
+    out.stage(&colour_path, &m.colour.encode_png(&colour_path)?)?;
+    out.commit()?;
+    let from = if m.textured { "the anisotropyTexture" } else { "the anisotropyRotation alone" };
+    fiberlod_eval::outln!(
+        "wrote {} ({}×{}, coverage {:.3}, from {from} of {}; mean anisotropy strength {:.3}, not carried by the map), \
+preview {} and colour map {}",
+        a.output.display(),
+        m.map.width(),
+        m.map.height(),
+        m.map.coverage_mean(),
+        m.material,
+        m.strength_mean,
+        preview.display(),
+        colour_path.display()
     );
     Ok(())
 }

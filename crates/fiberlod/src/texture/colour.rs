@@ -39,6 +39,15 @@ impl ColourMap {
         Ok(Self { size, rgb })
     }
 
+    /// A map of `size × size` colours given row-major (8-bit sRGB);
+    /// refuses any other count.
+    pub fn from_rgb(size: u32, rgb: Vec<[u8; 3]>) -> Result<Self> {
+        if rgb.len() as u64 != u64::from(size) * u64::from(size) || size == 0 {
+            return Err(Error::param("colour map", format!("{size}² texels, but {} colours", rgb.len())));
+        }
+        Ok(Self { size, rgb })
+    }
+
     /// The side in texels.
     pub fn size(&self) -> u32 {
         self.size
@@ -99,5 +108,16 @@ mod tests {
         // A yarn without a colour is refused.
         let e = ColourMap::of_weave(64, &tops, &[red; 3], &[blue; 4]).unwrap_err().to_string();
         assert!(e.contains("warp 3 has no colour"), "{e}");
+    }
+
+    /// A map given its colours row-major reads them back by (x, y); any
+    /// other count is refused.
+    #[test]
+    fn colours_given_row_major() {
+        let c = ColourMap::from_rgb(2, vec![[1, 2, 3], [4, 5, 6], [7, 8, 9], [10, 11, 12]]).unwrap();
+        assert_eq!((c.at(1, 0), c.at(0, 1)), ([4, 5, 6], [7, 8, 9]));
+        let e = ColourMap::from_rgb(2, vec![[0; 3]; 3]).unwrap_err().to_string();
+        assert!(e.contains("2² texels, but 3 colours"), "{e}");
+        assert!(ColourMap::from_rgb(0, vec![]).is_err());
     }
 }
