@@ -61,7 +61,7 @@ pub struct SceneRenderArgs {
     pub swing_nodes: Option<bool>,
     /// Map tiles across the mesh's UV range: its UVs are multiplied by N, a positive number [default: the scene's
     /// texture.tiles].
-    #[arg(long)]
+    #[arg(long, value_name = "N")]
     pub tiles: Option<f32>,
     /// Turn the map on the surface by DEG degrees, within ±360 (the wale or warp direction): the UVs are turned
     /// before the shading frames are built, so the fibres turn with the pattern; positive turns the map's +u from

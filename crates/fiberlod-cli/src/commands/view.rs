@@ -32,7 +32,7 @@ pub struct ViewArgs {
     pub map: Option<String>,
     /// Map tiles across the mesh's UV range: its UVs are multiplied by N, a positive number [default: the scene's
     /// texture.tiles; 1 for a mesh, its UVs as they are].
-    #[arg(long)]
+    #[arg(long, value_name = "N")]
     pub tiles: Option<f32>,
     /// Turn the map on the surface by DEG degrees, within ±360 (the wale or warp direction): the UVs are turned
     /// before the shading frames are built, so the fibres turn with the pattern [default: the scene's
