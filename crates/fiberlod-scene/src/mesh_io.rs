@@ -67,6 +67,8 @@ pub fn load_mapped(path: &Path, map: UvMap) -> Result<Loaded, String> {
             raw.tangents.clear();
         }
     }
+    // An OBJ object split by `usemtl` comes as several parts of one name.
+    raw.skipped.dedup();
     let skipped = std::mem::take(&mut raw.skipped).into_iter().map(|s| format!("{name}: skipped {s}")).collect();
     let mesh = raw.into_mesh().map_err(|e| format!("{name}: {e}"))?;
     Ok(Loaded { mesh, skipped })
@@ -160,7 +162,8 @@ fn load_obj(path: &Path) -> Result<Raw, String> {
         }
     }
     if raw.positions.is_empty() && !raw.skipped.is_empty() {
-        let names: Vec<String> = models.iter().map(|m| format!("'{}'", m.name)).collect();
+        let mut names: Vec<String> = models.iter().map(|m| format!("'{}'", m.name)).collect();
+        names.dedup();
         return Err(format!(
             "no object has texture coordinates (vt) ({}); fiberlod maps tangents through UVs: unwrap the mesh \
 and export it with UVs",
@@ -978,7 +981,8 @@ mod tests {
     fn obj_objects_without_uvs_are_skipped_by_name() {
         let p = tmp("garment.obj");
         let text = "o cloth\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
-f 1/1 2/2 3/3 4/4\no hanger\nv 0 2 0\nv 1 2 0\nv 1 3 0\nf 5 6 7\ng belt\nv 0 -1 0\nv 1 -1 0\nv 1 -2 0\nf 8 9 10\n";
+f 1/1 2/2 3/3 4/4\no hanger\nv 0 2 0\nv 1 2 0\nv 1 3 0\nf 5 6 7\ng belt\nv 0 -1 0\nv 1 -1 0\nv 1 -2 0\nf 8 9 10\n\
+usemtl leather\nf 8 10 9\n";
         std::fs::write(&p, text).unwrap();
         let loaded = load_mapped(&p, UvMap::IDENTITY).unwrap();
         assert_eq!(loaded.mesh.vertices.len(), 4);
