@@ -386,6 +386,106 @@ fn pattern_weaves_a_wif_draft_with_its_colours() {
     }
 }
 
+/// An 8-bit RGB PNG of `w × h` row-major pixels.
+fn png_bytes(w: u32, h: u32, px: &[[u8; 3]]) -> Vec<u8> {
+    let img = image::RgbImage::from_raw(w, h, px.concat()).unwrap();
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, image::ImageFormat::Png).unwrap();
+    bytes.into_inner()
+}
+
+/// A GLB whose images (PNG bytes) lie in buffer views of its binary chunk,
+/// texture i showing image i, with `materials` (JSON).
+fn glb(materials: &str, images: &[Vec<u8>]) -> Vec<u8> {
+    let mut bin = Vec::new();
+    let mut views = Vec::new();
+    for img in images {
+        views.push(format!(r#"{{"buffer":0,"byteOffset":{},"byteLength":{}}}"#, bin.len(), img.len()));
+        bin.extend_from_slice(img);
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+    }
+    let textures: Vec<String> = (0..images.len()).map(|i| format!(r#"{{"source":{i}}}"#)).collect();
+    let imgs: Vec<String> =
+        (0..images.len()).map(|i| format!(r#"{{"bufferView":{i},"mimeType":"image/png"}}"#)).collect();
+    let mut json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"extensionsUsed":["KHR_materials_anisotropy"],"materials":{materials},
+"textures":[{}],"images":[{}],"bufferViews":[{}],"buffers":[{{"byteLength":{}}}]}}"#,
+        textures.join(","),
+        imgs.join(","),
+        views.join(","),
+        bin.len()
+    )
+    .into_bytes();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let mut out = Vec::new();
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&((12 + 8 + json.len() + 8 + bin.len()) as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    out
+}
+
+/// `pattern --gltf` reads a GLB material's KHR_materials_anisotropy into
+/// the tangent map (each fibre the texture's across-the-grooves direction
+/// turned by 90°, in the map's v-down frame; mid-grey a gap) and its base
+/// colour into `.colour.png`; the material is chosen by --material; bad
+/// choices are one line and write nothing.
+#[test]
+fn pattern_reads_a_gltf_materials_anisotropy() {
+    let tmp = Tmp::new("gltf-pattern");
+    // Directions (1, 0), (0, 1); none; (−1, 0): blue is the strength.
+    let aniso = png_bytes(2, 2, &[[255, 128, 255], [128, 255, 255], [128, 128, 0], [0, 128, 255]]);
+    let colour = png_bytes(2, 2, &[[200, 100, 50], [10, 20, 30], [40, 50, 60], [70, 80, 90]]);
+    let materials = r#"[{"name":"Cotton"},{"name":"Satin","pbrMetallicRoughness":{"baseColorTexture":{"index":1}},
+"extensions":{"KHR_materials_anisotropy":{"anisotropyStrength":1.0,"anisotropyTexture":{"index":0}}}}]"#;
+    std::fs::write(tmp.path("dress.glb"), glb(materials, &[aniso, colour])).unwrap();
+    let out = succeeds(&tmp, &["pattern", "--gltf", "dress.glb", "-o", "a.png"]);
+    let text = stdout(&out);
+    assert!(
+        text.contains("wrote a.png (2×2, coverage 0.750, from the anisotropyTexture of material 1 'Satin';"),
+        "{text}"
+    );
+    assert!(text.contains("mean anisotropy strength 0.750") && text.contains("colour map a.colour.png"), "{text}");
+    assert!(tmp.path("a.preview.png").is_file());
+    let map = image::open(tmp.path("a.png")).unwrap().to_rgba16();
+    let t = |x: u32, y: u32| {
+        let p = map.get_pixel(x, y).0;
+        ([0, 1, 2].map(|k| 2.0 * f32::from(p[k]) / 65535.0 - 1.0), f32::from(p[3]) / 65535.0)
+    };
+    let near = |(t, c): ([f32; 3], f32), want: [f32; 3], cov: f32| {
+        t.iter().zip(want).all(|(a, b)| (a - b).abs() < 0.02) && (c - cov).abs() < 1e-4
+    };
+    assert!(near(t(0, 0), [0.0, -1.0, 0.0], 1.0), "{:?}", t(0, 0));
+    assert!(near(t(1, 0), [-1.0, 0.0, 0.0], 1.0), "{:?}", t(1, 0));
+    assert_eq!(t(0, 1).1, 0.0, "mid-grey is a gap");
+    assert!(near(t(1, 1), [0.0, 1.0, 0.0], 1.0), "{:?}", t(1, 1));
+    let colours = image::open(tmp.path("a.colour.png")).unwrap().to_rgb8();
+    assert_eq!(colours.get_pixel(0, 0).0, [200, 100, 50]);
+    assert_eq!(colours.get_pixel(1, 1).0, [70, 80, 90]);
+    fails(
+        &tmp,
+        &["pattern", "--gltf", "dress.glb", "--material", "0", "-o", "x.png"],
+        &["dress.glb: material 0 'Cotton' has no KHR_materials_anisotropy"],
+    );
+    fails(&tmp, &["pattern", "--gltf", "dress.glb", "--material", "2", "-o", "x.png"], &["material 2", "2 materials"]);
+    fails(&tmp, &["pattern", "--material", "1", "-o", "x.png"], &["--gltf"]);
+    fails(&tmp, &["pattern", "--gltf", "dress.glb", "--repeats", "2", "-o", "x.png"], &["cannot be used with"]);
+    fails(&tmp, &["pattern", "knit", "--gltf", "dress.glb", "-o", "x.png"], &["cannot be used with"]);
+    fails(&tmp, &["pattern", "--gltf", "missing.glb", "-o", "x.png"], &["missing.glb"]);
+    for f in ["x.png", "x.preview.png", "x.colour.png"] {
+        assert!(!tmp.path(f).exists(), "{f} was written");
+    }
+}
+
 #[test]
 fn bake_then_inspect() {
     let tmp = Tmp::new("bake");
@@ -637,6 +737,82 @@ fn render_a_shipped_scene() {
     assert!(out.status.success(), "{}", stderr(&out));
     std::fs::write(tmp.path("quad.obj"), "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n").unwrap();
     assert_error(&tmp.run(&args), &args, &["quad.toml", "quad.obj", "texture coordinates"]);
+}
+
+/// `render --tiles` and `--rotate` replace the scene's texture.tiles and
+/// texture.rotation_deg: each changes the image of a mesh file, `--rotate`
+/// draws exactly what the same turn in the scene file draws, and bad
+/// values are refused naming the flag or the field. A mesh whose
+/// belt has no UVs draws the rest with a warning naming it; a Draco file
+/// is refused in one line saying what to do.
+#[test]
+fn render_tiles_and_turns_the_map_and_reports_skipped_parts() {
+    let tmp = Tmp::new("render-map");
+    std::fs::write(
+        tmp.path("quad.obj"),
+        "o cloth\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n\
+o belt\nv -1 -2 0\nv 1 -2 0\nv 1 -1.5 0\nf 5 6 7\n",
+    )
+    .unwrap();
+    let plane =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml")).unwrap();
+    let quad = plane.replace("kind = \"plane\"\nsize = 40.0", "kind = \"file\"\npath = \"quad.obj\"");
+    assert_ne!(quad, plane);
+    std::fs::write(tmp.path("quad.toml"), &quad).unwrap();
+    let render = |args: &[&str]| {
+        let out = tmp.run(args);
+        assert!(out.status.success(), "{args:?}: {}", stderr(&out));
+        out
+    };
+    let out = render(&["render", "quad.toml", "--size", "32x18", "-o", "quad.exr"]);
+    let err = stderr(&out);
+    let warnings: Vec<&str> = err.lines().filter(|l| l.starts_with("warning: ")).collect();
+    assert!(
+        !warnings.is_empty()
+            && warnings
+                .iter()
+                .all(|l| l.ends_with("quad.obj: skipped object 'belt': it has no texture coordinates (vt)")),
+        "{err}"
+    );
+    render(&["render", "quad.toml", "--size", "32x18", "--tiles", "3", "-o", "tiled.exr"]);
+    render(&["render", "quad.toml", "--size", "32x18", "--rotate", "-30", "-o", "turned.exr"]);
+    let load = |f: &str| fiberlod::Image::load_exr(&tmp.path(f)).unwrap();
+    let base = load("quad.exr");
+    assert_ne!(base.data, load("tiled.exr").data, "--tiles changes the image");
+    assert_ne!(base.data, load("turned.exr").data, "--rotate changes the image");
+    let turned_in_file = quad.replace("tiles = ", "rotation_deg = -30.0\ntiles = ");
+    assert_ne!(turned_in_file, quad);
+    std::fs::write(tmp.path("turned.toml"), &turned_in_file).unwrap();
+    render(&["render", "turned.toml", "--size", "32x18", "-o", "turned-file.exr"]);
+    assert_eq!(load("turned.exr").data, load("turned-file.exr").data, "--rotate is texture.rotation_deg");
+    for (flag, value, needles) in [
+        ("--tiles", "0", ["--tiles = 0", "positive"]),
+        ("--tiles", "inf", ["--tiles = inf", "positive"]),
+        ("--rotate", "nan", ["--rotate = NaN", "±360"]),
+        ("--rotate", "400", ["--rotate = 400", "±360"]),
+    ] {
+        let args = ["render", "quad.toml", flag, value, "-o", "x.exr"];
+        assert_error(&tmp.run(&args), &args, &needles);
+    }
+    std::fs::write(tmp.path("bad.toml"), quad.replace("tiles = ", "rotation_deg = nan\ntiles = ")).unwrap();
+    let args = ["render", "bad.toml", "-o", "x.exr"];
+    assert_error(&tmp.run(&args), &args, &["bad.toml", "texture.rotation_deg"]);
+    // A Draco-compressed glTF: one line naming the file, the extension and a fix.
+    std::fs::write(
+        tmp.path("coat.gltf"),
+        r#"{"asset":{"version":"2.0"},"extensionsUsed":["KHR_draco_mesh_compression"],
+"extensionsRequired":["KHR_draco_mesh_compression"],"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+"meshes":[{"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1},"indices":2,"extensions":
+{"KHR_draco_mesh_compression":{"bufferView":0,"attributes":{"POSITION":0,"TEXCOORD_0":1}}}}]}],
+"buffers":[{"byteLength":4,"uri":"data:application/octet-stream;base64,AAAAAA=="}],
+"bufferViews":[{"buffer":0,"byteLength":4}],
+"accessors":[{"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+{"componentType":5126,"count":3,"type":"VEC2"},{"componentType":5123,"count":3,"type":"SCALAR"}]}"#,
+    )
+    .unwrap();
+    std::fs::write(tmp.path("coat.toml"), quad.replace("quad.obj", "coat.gltf")).unwrap();
+    let args = ["render", "coat.toml", "-o", "x.exr"];
+    assert_error(&tmp.run(&args), &args, &["coat.toml", "coat.gltf", "KHR_draco_mesh_compression", "gltf-transform"]);
 }
 
 /// A scene may name a `.flbake` (relative to itself) instead of a map, and
