@@ -137,8 +137,60 @@ pub fn tangents_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<TangentMap> 
     })
 }
 
-/// `builtin:<pattern>` or a .png/.exr file, as the command line loads a
-/// `MAP` argument ([`fiberlod::texture::load_source`]), with its warning
+/// A `colour=` argument for a `w × h` map: float32 linear RGB of shape
+/// `(H, W, 3)`, every channel finite and in [0, 1] (what
+/// [`TangentMap::with_colour`] takes), row-major as the map's texels. Its
+/// errors name the argument and, for a bad value, the texel as
+/// [`tangents_arg`] names it: `colour: texel (3, 5): channel G is 1.5, not
+/// in [0, 1]` (column 3, row 5: `colour[5, 3]`).
+pub fn colour_arg(obj: &Bound<'_, PyAny>, name: &str, w: u32, h: u32) -> PyResult<Vec<Vec3>> {
+    let a = F32Array::new(obj, name)?;
+    let want = [h as usize, w as usize, 3];
+    if a.shape != want {
+        let [_, _, 3] = a.shape[..] else {
+            return Err(value_err(format!(
+                "{name}: expected linear RGB of shape (H, W, 3), got shape {}",
+                a.shape_str()
+            )));
+        };
+        return Err(value_err(format!(
+            "{name}: shape {} does not match the tangent map's {} (one linear RGB colour per texel)",
+            a.shape_str(),
+            shape_str(&want)
+        )));
+    }
+    let colour: Vec<Vec3> = a.data.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
+    for (i, c) in colour.iter().enumerate() {
+        if let Some((ch, v)) = ["R", "G", "B"].iter().zip(c.to_array()).find(|(_, v)| !(0.0..=1.0).contains(v)) {
+            let (x, y) = (i % w as usize, i / w as usize);
+            return Err(value_err(format!(
+                "{name}: texel ({x}, {y}): channel {ch} is {v}, not in [0, 1] (linear RGB)"
+            )));
+        }
+    }
+    Ok(colour)
+}
+
+/// `map` with the colour of a `colour=` argument ([`colour_arg`]) in place
+/// of any it had; `map` as it is when `colour` is `None`.
+pub fn with_colour_arg(map: TangentMap, colour: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<TangentMap> {
+    let Some(obj) = colour else { return Ok(map) };
+    let rgb = colour_arg(obj, name, map.width(), map.height())?;
+    // `colour_arg` has checked what `with_colour` checks; an error here
+    // would be a disagreement between the two, still named.
+    map.with_colour(rgb).map_err(|e| value_err(format!("{name}: {e}")))
+}
+
+/// The map's colour as `(H, W, 3)` linear float32, or `None` when it has none.
+pub fn colour_to_numpy<'py>(py: Python<'py>, map: &TangentMap) -> PyResult<Option<Bound<'py, PyArrayDyn<f32>>>> {
+    let Some(rgb) = map.colour() else { return Ok(None) };
+    let data = rgb.iter().flat_map(|c| c.to_array()).collect();
+    to_numpy(py, data, &[map.height() as usize, map.width() as usize, 3]).map(Some)
+}
+
+/// `builtin:<pattern>`, `builtin:<fabric>` (coloured), a .png/.exr file
+/// (with its colour map beside it, if any) or a .wif draft, as the command
+/// line loads a `MAP` argument ([`fiberlod::texture::load_source`]), with its warning
 /// about renormalised tangents raised as a Python `UserWarning`.
 pub fn load_map_source(py: Python<'_>, source: &str) -> PyResult<TangentMap> {
     let (map, warning) = py.detach(|| fiberlod::texture::load_source(source)).py()?;
@@ -165,6 +217,23 @@ pub fn path_text(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<String> {
 /// (its level 0, the map it was baked from). Also returns what names the
 /// map in messages: the path, or the argument's name.
 pub fn map_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(TangentMap, String)> {
+    map_arg_coloured(obj, name, None)
+}
+
+/// [`map_arg`] with a `colour=` argument: given, it replaces whatever
+/// colour the source brought (a colour map beside the file, a fabric's
+/// yarns, a bake's colour) or colours an uncoloured map
+/// ([`with_colour_arg`]).
+pub fn map_arg_coloured(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    colour: Option<&Bound<'_, PyAny>>,
+) -> PyResult<(TangentMap, String)> {
+    let (map, label) = map_arg_plain(obj, name)?;
+    Ok((with_colour_arg(map, colour, "colour")?, label))
+}
+
+fn map_arg_plain(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(TangentMap, String)> {
     if let Ok(b) = obj.cast::<crate::bake::PyBake>() {
         return Ok((b.get().map()?, name.to_string()));
     }

@@ -16,7 +16,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
 
-use crate::args::{dirs_arg, map_arg, map_to_numpy, seed_arg, shape_str, to_numpy, F32Array};
+use crate::args::{colour_to_numpy, dirs_arg, map_arg_coloured, map_to_numpy, seed_arg, shape_str, to_numpy, F32Array};
 use crate::errors::{value_err, OrPy};
 use crate::material::material_arg;
 
@@ -36,7 +36,11 @@ impl PyBake {
     pub fn map(&self) -> PyResult<TangentMap> {
         let n = self.bake.size();
         let texels = self.bake.base.iter().map(|b| Texel { t: Vec3::new(b[0], b[1], b[2]), c: b[3] }).collect();
-        TangentMap::new(n, n, texels).py()
+        let map = TangentMap::new(n, n, texels).py()?;
+        if !self.bake.has_colour() {
+            return Ok(map);
+        }
+        map.with_colour(self.bake.base_colour.iter().map(|&c| Vec3::from_array(c)).collect()).py()
     }
 }
 
@@ -44,6 +48,16 @@ impl PyBake {
 /// ([`filter::by_name`]), its error worded as `--method`'s.
 pub fn filter_arg(method: &str, params: fiberlod::Params) -> PyResult<Box<dyn fiberlod::Filter>> {
     filter::by_name(method, params).py()
+}
+
+/// A method whose bake is asked for (`bake_options`, `suits`): a
+/// [`Method`] id, or the baseline `separate`, which runs on vmf's bake
+/// (it is vmf with the footprint's mean colour).
+fn bake_method_arg(method: &str) -> PyResult<Method> {
+    if method == filter::SEPARATE {
+        return Ok(Method::Vmf);
+    }
+    method.parse().map_err(|e: String| value_err(format!("method: {e}, or the baseline {}", filter::SEPARATE)))
 }
 
 /// The cluster mode argument, worded as `--clusters`'s error.
@@ -94,11 +108,18 @@ pub fn k_arg(k: &Bound<'_, PyAny>) -> PyResult<usize> {
 /// array ((H, W, 3), or (H, W, 4) with coverage), a .png/.exr path or
 /// ``"builtin:<pattern>"``, and must be square with a power-of-two side.
 ///
+/// ``colour`` is the yarn's linear RGB per texel, (H, W, 3) in [0, 1]:
+/// the bake then stores colour statistics (``Bake.has_colour``) and every
+/// filter colours TT and D. It replaces any colour the source brought (a
+/// map file's ``<stem>.colour.png``, a ``builtin:`` fabric's yarns, a
+/// ``Bake``'s colour).
+///
 /// ``fiberlod.bake_options(method)`` gives the options each method is
 /// defined on (vmf-paper: fixed clusters without covariance).
 #[pyfunction]
-#[pyo3(signature = (tangents, k = None, clusters = "adaptive", seed = None, *, covariance = true))]
-#[pyo3(text_signature = "(tangents, k=16, clusters='adaptive', seed=1, *, covariance=True)")]
+#[pyo3(signature = (tangents, k = None, clusters = "adaptive", seed = None, *, covariance = true, colour = None))]
+#[pyo3(text_signature = "(tangents, k=16, clusters='adaptive', seed=1, *, covariance=True, colour=None)")]
+#[allow(clippy::too_many_arguments)]
 pub fn bake(
     py: Python<'_>,
     tangents: &Bound<'_, PyAny>,
@@ -106,9 +127,10 @@ pub fn bake(
     clusters: &str,
     seed: Option<&Bound<'_, PyAny>>,
     covariance: bool,
+    colour: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyBake> {
     // `fiberlod bake`'s order (commands/bake.rs): the map, the options, its size.
-    let (map, label) = map_arg(tangents, "tangents")?;
+    let (map, label) = map_arg_coloured(tangents, "tangents", colour)?;
     let k_default = 16usize.into_pyobject(py)?.into_any();
     let opts = bake_options_arg(k.unwrap_or(&k_default), clusters, covariance, seed)?;
     map.require_pow2_square(std::path::Path::new(&label)).py()?;
@@ -130,7 +152,7 @@ pub fn bake_options<'py>(
     k: Option<&Bound<'py, PyAny>>,
     seed: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let m: Method = method.parse().map_err(|e: String| value_err(format!("method: {e}")))?;
+    let m = bake_method_arg(method)?;
     let k = k.map(k_arg).transpose()?.unwrap_or(16);
     let o = m.bake_options(k, seed.map(seed_arg).transpose()?.unwrap_or(1));
     options_dict(py, &o)
@@ -223,19 +245,33 @@ impl PyBake {
         map_to_numpy(py, &self.map()?, coverage)
     }
 
+    /// Whether the bake carries yarn colour (``fiberlod.bake.Bake::has_colour``):
+    /// it was baked from a coloured map, and every filter colours TT and D.
+    #[getter]
+    fn has_colour(&self) -> bool {
+        self.bake.has_colour()
+    }
+
+    /// The linear RGB yarn colour of level 0, (H, W, 3) float32 in [0, 1]:
+    /// the colour it was baked with; ``None`` for an uncoloured bake.
+    fn colour<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArrayDyn<f32>>>> {
+        colour_to_numpy(py, &self.map()?)
+    }
+
     /// Whether this bake is the one ``method`` is defined on
-    /// (``bake_options(method)``'s cluster mode and covariance). Every
+    /// (``bake_options(method)``'s cluster mode and covariance; separate's
+    /// are vmf's). Every
     /// method runs on every bake, as in the library: vmf without
     /// covariance uses isotropic spreads, vmf-paper reads any clusters.
     fn suits(&self, method: &str) -> PyResult<bool> {
-        let m: Method = method.parse().map_err(|e: String| value_err(format!("method: {e}")))?;
+        let m = bake_method_arg(method)?;
         let want = m.bake_options(self.bake.k(), self.bake.options.seed);
         Ok(want.mode == self.bake.options.mode && want.covariance == self.bake.has_covariance())
     }
 
     /// What ``fiberlod inspect FILE.flbake`` prints, as numbers: ``size``,
     /// ``levels``, ``k``, ``clusters`` (the mode), ``seed``,
-    /// ``covariance``, ``coverage_mean`` (the 1×1 level's mean coverage),
+    /// ``covariance``, ``colour`` (``has_colour``), ``coverage_mean`` (the 1×1 level's mean coverage),
     /// ``format_version``, ``bytes`` (in memory and on disk, less the
     /// header) and ``full_bytes`` (the full pyramid), the GPU layout
     /// (``gpu_layers``, ``gpu_bytes_rgba16f``, ``gpu_bytes_rgba32f``,
@@ -254,6 +290,7 @@ impl PyBake {
         d.set_item("clusters", b.options.mode.name())?;
         d.set_item("seed", b.options.seed)?;
         d.set_item("covariance", b.has_covariance())?;
+        d.set_item("colour", b.has_colour())?;
         d.set_item("coverage_mean", top.mean[0][3])?;
         d.set_item("format_version", bakefile::VERSION)?;
         d.set_item("bytes", b.bytes())?;
@@ -379,12 +416,13 @@ impl PyBake {
     fn __repr__(&self) -> String {
         let b = &self.bake;
         format!(
-            "<fiberlod.Bake {n}×{n}, {} levels, K = {}, {} clusters (seed {}), covariance {}>",
+            "<fiberlod.Bake {n}×{n}, {} levels, K = {}, {} clusters (seed {}), covariance {}, colour {}>",
             b.levels.len(),
             b.k(),
             b.options.mode.name(),
             b.options.seed,
             if b.has_covariance() { "yes" } else { "no" },
+            if b.has_colour() { "yes" } else { "no" },
             n = b.size()
         )
     }

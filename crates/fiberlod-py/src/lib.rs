@@ -33,6 +33,7 @@ fn fiberlod_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<bake::PyBake>()?;
     m.add_function(wrap_pyfunction!(maps::pattern, m)?)?;
     m.add_function(wrap_pyfunction!(maps::load_map, m)?)?;
+    m.add_function(wrap_pyfunction!(maps::load_colour, m)?)?;
     m.add_function(wrap_pyfunction!(maps::save_map, m)?)?;
     m.add_function(wrap_pyfunction!(maps::texel_response, m)?)?;
     m.add_function(wrap_pyfunction!(maps::direction, m)?)?;
@@ -50,13 +51,19 @@ fn fiberlod_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(images::load_image, m)?)?;
 
     // The names the arguments take (`fiberlod::Method::ALL`, `Preset::ALL`,
-    // `Pattern::ALL`, `ortho::CONFIGS`).
+    // `Pattern::ALL`, `texture::fabrics::FABRICS`, `ortho::CONFIGS`).
     let methods: Vec<&str> = fiberlod::Method::ALL.iter().map(|m| m.name()).collect();
-    m.add("METHODS", pyo3::types::PyTuple::new(py, methods)?)?;
+    m.add("METHODS", pyo3::types::PyTuple::new(py, &methods)?)?;
+    // Every filter name without its variants: the methods and the baseline
+    // `separate` (`filter::by_name`); METHODS stays the five methods.
+    let filters: Vec<&str> = methods.iter().copied().chain([fiberlod::filter::SEPARATE]).collect();
+    m.add("FILTERS", pyo3::types::PyTuple::new(py, filters)?)?;
     let presets: Vec<&str> = fiberlod::Preset::ALL.iter().map(|p| p.name()).collect();
     m.add("PRESETS", pyo3::types::PyTuple::new(py, presets)?)?;
     let patterns: Vec<&str> = fiberlod::texture::Pattern::ALL.iter().map(|p| p.name()).collect();
     m.add("PATTERNS", pyo3::types::PyTuple::new(py, patterns)?)?;
+    let fabrics: Vec<&str> = fiberlod::texture::fabrics::FABRICS.iter().map(|f| f.name).collect();
+    m.add("FABRICS", pyo3::types::PyTuple::new(py, fabrics)?)?;
     let configs = PyDict::new(py);
     for c in fiberlod::ortho::CONFIGS {
         configs.set_item(c.id, (c.wi_deg, c.wo_deg))?;

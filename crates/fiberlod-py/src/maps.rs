@@ -9,7 +9,10 @@ use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 use rayon::prelude::*;
 
-use crate::args::{dirs_arg, map_arg, map_to_numpy, seed_arg, shape_str, tangents_arg, to_numpy, uint_arg};
+use crate::args::{
+    colour_to_numpy, dirs_arg, map_arg, map_arg_coloured, map_to_numpy, seed_arg, shape_str, tangents_arg, to_numpy,
+    uint_arg,
+};
 use crate::errors::{value_err, OrPy};
 use crate::material::material_arg;
 
@@ -74,8 +77,10 @@ pub fn pattern<'py>(
 
 /// Loads a tangent map as ``fiberlod`` reads a MAP argument: a .png
 /// (8 or 16 bit, ``t = 2·rgb − 1``, coverage in alpha) or .exr (float, t
-/// itself and coverage in A) file, or ``"builtin:knit"`` (plain, twill,
-/// satin) for a default procedural map. Every texel is validated and
+/// itself and coverage in A) file, a .wif weave draft (woven at 256²),
+/// ``"builtin:knit"`` (plain, twill, satin) for a default procedural map,
+/// or ``"builtin:shot-silk"`` (tartan; ``FABRICS``) for a coloured
+/// built-in fabric. ``load_colour`` gives its colour. Every texel is validated and
 /// renormalised as the library loads files; a map whose tangents needed
 /// more renormalising than quantisation explains gives a ``UserWarning``
 /// (the command line's ``warning:`` line).
@@ -92,10 +97,25 @@ pub fn load_map<'py>(path: &Bound<'py, PyAny>, coverage: bool) -> PyResult<Bound
     map_to_numpy(path.py(), &map, coverage)
 }
 
+/// The yarn colour a map source brings, as ``fiberlod`` loads it with the
+/// map: for ``m.png`` or ``m.exr`` the colour map beside it,
+/// ``m.colour.png`` (sRGB, decoded) or else ``m.colour.exr`` (linear); a
+/// .wif draft's or a ``builtin:`` fabric's yarn colours. ``path`` is what
+/// ``load_map`` takes. Returns (H, W, 3) float32 linear RGB in [0, 1]
+/// (``colour[y, x]``, the map's texel order), or ``None`` when the source
+/// has no colour (a procedural pattern, a map file with no colour map
+/// beside it). A colour map of another size than its tangent map, or with
+/// a channel outside [0, 1], is a ``ValueError`` naming the file.
+#[pyfunction]
+pub fn load_colour<'py>(path: &Bound<'py, PyAny>) -> PyResult<Option<Bound<'py, PyArrayDyn<f32>>>> {
+    let (map, _) = map_arg_path(path)?;
+    colour_to_numpy(path.py(), &map)
+}
+
 /// [`map_arg`] for an argument that must be a path.
 fn map_arg_path(path: &Bound<'_, PyAny>) -> PyResult<(TangentMap, String)> {
     if !crate::args::is_path(path) {
-        return Err(value_err("path: expected a path (str or os.PathLike) or \"builtin:<pattern>\""));
+        return Err(value_err("path: expected a path (str or os.PathLike), \"builtin:<pattern>\" or \"builtin:<fabric>\""));
     }
     map_arg(path, "path")
 }
@@ -130,23 +150,35 @@ pub fn save_map(py: Python<'_>, path: PathBuf, tangents: &Bound<'_, PyAny>, prev
 /// array ((H, W, 3) or (H, W, 4) with coverage), a map file or
 /// ``"builtin:<pattern>"``; ``wi`` (towards the light) and ``wo`` (towards
 /// the camera) are unit 3-vectors in the map's frame; ``material`` a
-/// ``Material`` or a preset name. Returns (H, W, 3) float32 linear RGB.
+/// ``Material`` or a preset name. A coloured map (``colour=``, linear RGB
+/// (H, W, 3) in [0, 1], or the colour its source brought) gives
+/// ``c · (S_R + rgb ⊙ (S_TT + S_D)) · cos θi`` (``bsdf::response_coloured``:
+/// R stays white). Returns (H, W, 3) float32 linear RGB.
 #[pyfunction]
-#[pyo3(text_signature = "(tangents, wi, wo, material='demo')")]
-#[pyo3(signature = (tangents, wi, wo, material = None))]
+#[pyo3(text_signature = "(tangents, wi, wo, material='demo', *, colour=None)")]
+#[pyo3(signature = (tangents, wi, wo, material = None, *, colour = None))]
 pub fn texel_response<'py>(
     py: Python<'py>,
     tangents: &Bound<'py, PyAny>,
     wi: &Bound<'py, PyAny>,
     wo: &Bound<'py, PyAny>,
     material: Option<&Bound<'py, PyAny>>,
+    colour: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
-    let (map, _) = map_arg(tangents, "tangents")?;
+    let (map, _) = map_arg_coloured(tangents, "tangents", colour)?;
     let wi = one_dir(wi, "wi")?;
     let wo = one_dir(wo, "wo")?;
     let params = material.map(material_arg).transpose()?.unwrap_or_default();
-    let data: Vec<f32> = py.detach(|| {
-        map.texels().par_iter().flat_map_iter(|x| bsdf::response(&params, x.t, x.c, wi, wo).to_array()).collect()
+    let data: Vec<f32> = py.detach(|| match map.colour() {
+        None => {
+            map.texels().par_iter().flat_map_iter(|x| bsdf::response(&params, x.t, x.c, wi, wo).to_array()).collect()
+        }
+        Some(rgb) => map
+            .texels()
+            .par_iter()
+            .zip(rgb)
+            .flat_map_iter(|(x, c)| bsdf::response_coloured(&params, x.t, x.c, *c, wi, wo).to_array())
+            .collect(),
     });
     to_numpy(py, data, &[map.height() as usize, map.width() as usize, 3])
 }

@@ -11,7 +11,7 @@ use glam::Vec3;
 use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 
-use crate::args::{image_to_numpy, light_arg, map_arg, size_arg};
+use crate::args::{image_to_numpy, light_arg, map_arg_coloured, size_arg};
 use crate::bake::{filter_arg, k_arg, PyBake};
 use crate::errors::{value_err, OrPy};
 use crate::material::material_arg;
@@ -70,11 +70,15 @@ fn scene_args(
 /// variant (vmf:near, …) or "reference" (the exact reference of the bake's
 /// map). ``config`` is a standard configuration id (``fiberlod.CONFIGS``:
 /// F1–F4 front-lit, B1–B4 back-lit) or a pair of unit directions
-/// ``(wi, wo)``. ``size`` is N or (W, H). Returns (H, W, 3) float32 linear
-/// radiance under unit irradiance.
+/// ``(wi, wo)``. ``size`` is N or (W, H). ``colour`` (linear RGB, (H, W,
+/// 3) in [0, 1]) colours a map given as an array, path or name, replacing
+/// any colour it brought, before it is baked; a ``Bake`` keeps the colour
+/// it was baked with, and ``colour`` with a ``Bake`` is refused (bake the
+/// map with ``colour=``). Returns (H, W, 3) float32 linear radiance under
+/// unit irradiance.
 #[pyfunction]
-#[pyo3(signature = (bake, method, config = None, lod = 3.0, size = None, *, offset = (0.0, 0.0), material = None, k = None))]
-#[pyo3(text_signature = "(bake, method, config='B1', lod=3.0, size=256, *, offset=(0.0, 0.0), material='demo', k=16)")]
+#[pyo3(signature = (bake, method, config = None, lod = 3.0, size = None, *, offset = (0.0, 0.0), material = None, k = None, colour = None))]
+#[pyo3(text_signature = "(bake, method, config='B1', lod=3.0, size=256, *, offset=(0.0, 0.0), material='demo', k=16, colour=None)")]
 #[allow(clippy::too_many_arguments)]
 pub fn render_ortho<'py>(
     py: Python<'py>,
@@ -86,14 +90,20 @@ pub fn render_ortho<'py>(
     offset: (f32, f32),
     material: Option<&Bound<'py, PyAny>>,
     k: Option<&Bound<'py, PyAny>>,
+    colour: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
     let (config, size) = defaults(py, config, size)?;
     // The source: a bake as given, or a map to bake (as without --bake).
     let given = bake.cast::<PyBake>().ok().map(|b| b.get().bake.clone());
+    if given.is_some() && colour.is_some() {
+        return Err(value_err(
+            "colour: a Bake keeps the colour it was baked with; bake the map with colour= (fiberlod.bake(tangents, colour=...))",
+        ));
+    }
     let map = match &given {
         Some(_) => None,
         None => {
-            let (map, label) = map_arg(bake, "bake")?;
+            let (map, label) = map_arg_coloured(bake, "bake", colour)?;
             map.require_pow2_square(std::path::Path::new(&label)).py()?;
             Some(map)
         }
@@ -149,12 +159,17 @@ fn defaults<'py>(
 /// each pixel the exact mean of the texel responses over its footprint,
 /// with fractional weights for texels it covers in part, summed in f64.
 /// ``tangents`` is an array ((H, W, 3), or (H, W, 4) with coverage), a map
-/// path, ``"builtin:<pattern>"`` or a ``Bake`` (its level 0). Other
-/// arguments as ``render_ortho``'s. Returns (H, W, 3) float32 linear radiance;
-/// ``fiberlod render-ortho --method reference``'s image, value for value.
+/// path, ``"builtin:<pattern>"`` or ``"builtin:<fabric>"`` or a ``Bake``
+/// (its level 0, with its colour). A coloured map's texels respond with
+/// their yarn's colour in TT and D (``bsdf::response_coloured``);
+/// ``colour`` (linear RGB, (H, W, 3) in [0, 1]) replaces any colour the
+/// source brought. Other arguments as ``render_ortho``'s. Returns (H, W, 3)
+/// float32 linear radiance; ``fiberlod render-ortho --method reference``'s
+/// image, value for value.
 #[pyfunction]
-#[pyo3(signature = (tangents, config = None, lod = 3.0, size = None, *, offset = (0.0, 0.0), material = None))]
-#[pyo3(text_signature = "(tangents, config='B1', lod=3.0, size=256, *, offset=(0.0, 0.0), material='demo')")]
+#[pyo3(signature = (tangents, config = None, lod = 3.0, size = None, *, offset = (0.0, 0.0), material = None, colour = None))]
+#[pyo3(text_signature = "(tangents, config='B1', lod=3.0, size=256, *, offset=(0.0, 0.0), material='demo', colour=None)")]
+#[allow(clippy::too_many_arguments)]
 pub fn reference_ortho<'py>(
     py: Python<'py>,
     tangents: &Bound<'py, PyAny>,
@@ -163,9 +178,10 @@ pub fn reference_ortho<'py>(
     size: Option<&Bound<'py, PyAny>>,
     offset: (f32, f32),
     material: Option<&Bound<'py, PyAny>>,
+    colour: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
     let (config, size) = defaults(py, config, size)?;
-    let (map, label): (TangentMap, String) = map_arg(tangents, "tangents")?;
+    let (map, label): (TangentMap, String) = map_arg_coloured(tangents, "tangents", colour)?;
     map.require_pow2_square(std::path::Path::new(&label)).py()?;
     let s = scene_args(&config, lod, &size, offset, material, map.width())?;
     let img = py.detach(|| reference::render(&map, &s.params, &s.view, s.wi, s.wo));

@@ -16,6 +16,12 @@ Conventions
   everything that takes a map takes either shape (``(H, W, 3)`` meaning
   coverage 1 everywhere), a .png/.exr path, or ``"builtin:knit"``
   (``plain``, ``twill``, ``satin``).
+- **Yarn colour** is float32 ``(H, W, 3)`` linear RGB in [0, 1], one per
+  texel: ``colour=`` wherever a map is taken (it replaces any colour the
+  source brought). A map file ``m.png`` brings ``m.colour.png`` (sRGB) or
+  ``m.colour.exr`` (linear) from beside it; ``"builtin:shot-silk"`` and
+  ``"builtin:tartan"`` (``FABRICS``) are coloured; ``load_colour`` reads a
+  source's colour. TT and D take the colour, R stays white.
 - **Images** are float32 ``(H, W, 3)`` linear RGB radiance under unit
   irradiance.
 - **Directions** ``wi`` (towards the light) and ``wo`` (towards the camera)
@@ -32,6 +38,8 @@ Conventions
 from ._fiberlod import (
     CONFIGS,
     DEFAULT_PPD,
+    FABRICS,
+    FILTERS,
     K_MAX,
     METHODS,
     PATTERNS,
@@ -45,6 +53,7 @@ from ._fiberlod import (
     exposure_for,
     flip,
     load_bake,
+    load_colour,
     load_image,
     load_map,
     mse,
@@ -61,6 +70,8 @@ from ._fiberlod import (
 __all__ = [
     "CONFIGS",
     "DEFAULT_PPD",
+    "FABRICS",
+    "FILTERS",
     "K_MAX",
     "METHODS",
     "PATTERNS",
@@ -74,6 +85,7 @@ __all__ = [
     "exposure_for",
     "flip",
     "load_bake",
+    "load_colour",
     "load_image",
     "load_map",
     "mse",

@@ -10,10 +10,14 @@ __version__: str
 
 METHODS: Tuple[str, ...]
 """The filter methods: naive, toksvig, moments, vmf-paper, vmf."""
+FILTERS: Tuple[str, ...]
+"""Every filter name without vmf's variants: the METHODS and the baseline separate (mean colour times vmf)."""
 PRESETS: Tuple[str, ...]
 """The material presets: demo, silk, cotton, polyester, fleece, gabardine."""
 PATTERNS: Tuple[str, ...]
 """The procedural patterns: knit, plain, twill, satin."""
+FABRICS: Tuple[str, ...]
+"""The built-in coloured fabrics, named "builtin:<fabric>" wherever a map is: shot-silk, tartan."""
 CONFIGS: Mapping[str, Tuple[Tuple[float, float], Tuple[float, float]]]
 """The standard light/view configurations: id -> ((θi, φi), (θo, φo)) in degrees."""
 K_MAX: int
@@ -23,7 +27,7 @@ DEFAULT_PPD: float
 
 PathLike = Union[str, "os.PathLike[str]"]
 MapLike = Union[ArrayLike, PathLike, "Bake"]
-"""A tangent map: (H, W, 3) or (H, W, 4) array, .png/.exr path, "builtin:<pattern>", or a Bake (its level 0)."""
+"""A tangent map: (H, W, 3) or (H, W, 4) array, .png/.exr/.wif path, "builtin:<pattern>", "builtin:<fabric>", or a Bake (its level 0)."""
 MaterialLike = Union["Material", str]
 """A Material, or a preset name."""
 Config = Union[str, Tuple[ArrayLike, ArrayLike]]
@@ -118,6 +122,11 @@ class Bake:
     def seed(self) -> int:
         """The k-means seed it was baked with."""
     @property
+    def has_colour(self) -> bool:
+        """Whether the bake carries yarn colour (every filter then colours TT and D)."""
+    def colour(self) -> NDArray[np.float32] | None:
+        """Level 0's linear RGB yarn colour, (H, W, 3), or None for an uncoloured bake."""
+    @property
     def directions(self) -> NDArray[np.float32]:
         """The K unit cluster directions, (K, 3)."""
     def options(self) -> dict[str, Any]:
@@ -139,7 +148,7 @@ class Bake:
         wo: ArrayLike,
         material: MaterialLike = "demo",
     ) -> NDArray[np.float32]:
-        """The filtered response at uv (..., 2) and lod (scalar or (...)) for wi, wo ((3,) or (..., 3)); returns (..., 3)."""
+        """The filtered response (any FILTERS name or a vmf variant) at uv (..., 2) and lod (scalar or (...)) for wi, wo ((3,) or (..., 3)); returns (..., 3)."""
 
 def pattern(
     name: str,
@@ -155,15 +164,23 @@ def pattern(
     """A procedural tangent map (``fiberlod pattern``): (H, W, 3), or (H, W, 4) with coverage."""
 
 def load_map(path: PathLike, *, coverage: bool = False) -> NDArray[np.float32]:
-    """Loads a .png/.exr tangent map or "builtin:<pattern>": (H, W, 3), or (H, W, 4) with coverage."""
+    """Loads a .png/.exr/.wif tangent map, "builtin:<pattern>" or "builtin:<fabric>": (H, W, 3), or (H, W, 4) with coverage."""
+
+def load_colour(path: PathLike) -> NDArray[np.float32] | None:
+    """The linear RGB yarn colour a map source brings (its <stem>.colour.png/.exr, a .wif's or a fabric's yarns), (H, W, 3), or None."""
 
 def save_map(path: PathLike, tangents: ArrayLike, *, preview: PathLike | None = None) -> None:
     """Saves a tangent map: .png 16-bit RGBA or .exr float RGBA; optionally the preview PNG."""
 
 def texel_response(
-    tangents: MapLike, wi: ArrayLike, wo: ArrayLike, material: MaterialLike = "demo"
+    tangents: MapLike,
+    wi: ArrayLike,
+    wo: ArrayLike,
+    material: MaterialLike = "demo",
+    *,
+    colour: ArrayLike | None = None,
 ) -> NDArray[np.float32]:
-    """The exact per-texel response c·S·cos θi, (H, W, 3)."""
+    """The exact per-texel response c·(S_R + rgb·(S_TT + S_D))·cos θi, (H, W, 3); rgb = 1 for an uncoloured map."""
 
 def direction(theta: float, phi: float) -> NDArray[np.float32]:
     """The unit direction at θ degrees from the normal and azimuth φ degrees, (3,)."""
@@ -175,8 +192,9 @@ def bake(
     seed: int = 1,
     *,
     covariance: bool = True,
+    colour: ArrayLike | None = None,
 ) -> Bake:
-    """Bakes a square power-of-two tangent map (``fiberlod bake``)."""
+    """Bakes a square power-of-two tangent map (``fiberlod bake``); colour (H, W, 3) linear RGB replaces the source's."""
 
 def bake_options(method: str, k: int = 16, seed: int = 1) -> dict[str, Any]:
     """The bake ``method`` is defined on, as ``bake``'s keyword arguments."""
@@ -194,8 +212,9 @@ def render_ortho(
     offset: Tuple[float, float] = (0.0, 0.0),
     material: MaterialLike = "demo",
     k: int = 16,
+    colour: ArrayLike | None = None,
 ) -> NDArray[np.float32]:
-    """The plane-ortho scene with one method (``fiberlod render-ortho``), (H, W, 3) linear."""
+    """The plane-ortho scene with one method (``fiberlod render-ortho``), (H, W, 3) linear; colour only with a map, not a Bake."""
 
 def reference_ortho(
     tangents: MapLike,
@@ -205,8 +224,9 @@ def reference_ortho(
     *,
     offset: Tuple[float, float] = (0.0, 0.0),
     material: MaterialLike = "demo",
+    colour: ArrayLike | None = None,
 ) -> NDArray[np.float32]:
-    """The exact plane-ortho reference, (H, W, 3) linear."""
+    """The exact plane-ortho reference, (H, W, 3) linear, with the map's yarn colour in TT and D."""
 
 def rel_mse(test: ArrayLike, reference: ArrayLike) -> float:
     """MSE / mean(reference²) on linear radiance (``fiberlod diff``'s relative MSE)."""
