@@ -332,8 +332,8 @@ impl PyBake {
     /// ``uv`` (shape (..., 2), texture coordinates, one tile = [0, 1)²,
     /// wrapping) is looked up at its ``lod`` (a scalar or shape (...)),
     /// trilinearly as a GPU sampler would (``Bake::sample``), and shaded by
-    /// ``method`` (naive, toksvig, moments, vmf-paper, vmf, or a vmf
-    /// variant such as vmf:near) for ``wi`` and ``wo`` (unit directions, (3,)
+    /// ``method`` (naive, toksvig, moments, vmf-paper, vmf, the baseline
+    /// separate, or a vmf variant such as vmf:near; ``FILTERS``) for ``wi`` and ``wo`` (unit directions, (3,)
     /// for all rows or (..., 3) per row). Returns float32 radiance under
     /// unit irradiance, shape (..., 3). At the plane-ortho pixel centres this
     /// is ``render_ortho``, value for value.

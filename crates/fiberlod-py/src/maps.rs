@@ -115,7 +115,9 @@ pub fn load_colour<'py>(path: &Bound<'py, PyAny>) -> PyResult<Option<Bound<'py, 
 /// [`map_arg`] for an argument that must be a path.
 fn map_arg_path(path: &Bound<'_, PyAny>) -> PyResult<(TangentMap, String)> {
     if !crate::args::is_path(path) {
-        return Err(value_err("path: expected a path (str or os.PathLike), \"builtin:<pattern>\" or \"builtin:<fabric>\""));
+        return Err(value_err(
+            "path: expected a path (str or os.PathLike), \"builtin:<pattern>\" or \"builtin:<fabric>\"",
+        ));
     }
     map_arg(path, "path")
 }

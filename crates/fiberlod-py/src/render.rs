@@ -66,9 +66,10 @@ fn scene_args(
 ///
 /// ``bake`` is a ``Bake``, or a map (array, path or ``"builtin:<pattern>"``)
 /// baked on the fly as the command line does (``bake_options(method, k)``,
-/// seed 1). ``method`` is naive, toksvig, moments, vmf-paper, vmf, a vmf
-/// variant (vmf:near, …) or "reference" (the exact reference of the bake's
-/// map). ``config`` is a standard configuration id (``fiberlod.CONFIGS``:
+/// seed 1). ``method`` is naive, toksvig, moments, vmf-paper, vmf, the
+/// baseline separate (the footprint's mean colour times uncoloured vmf; vmf
+/// on an uncoloured bake), a vmf variant (vmf:near, …) or "reference" (the
+/// exact reference of the bake's map). ``config`` is a standard configuration id (``fiberlod.CONFIGS``:
 /// F1–F4 front-lit, B1–B4 back-lit) or a pair of unit directions
 /// ``(wi, wo)``. ``size`` is N or (W, H). ``colour`` (linear RGB, (H, W,
 /// 3) in [0, 1]) colours a map given as an array, path or name, replacing
@@ -78,7 +79,9 @@ fn scene_args(
 /// unit irradiance.
 #[pyfunction]
 #[pyo3(signature = (bake, method, config = None, lod = 3.0, size = None, *, offset = (0.0, 0.0), material = None, k = None, colour = None))]
-#[pyo3(text_signature = "(bake, method, config='B1', lod=3.0, size=256, *, offset=(0.0, 0.0), material='demo', k=16, colour=None)")]
+#[pyo3(
+    text_signature = "(bake, method, config='B1', lod=3.0, size=256, *, offset=(0.0, 0.0), material='demo', k=16, colour=None)"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn render_ortho<'py>(
     py: Python<'py>,
@@ -168,7 +171,9 @@ fn defaults<'py>(
 /// image, value for value.
 #[pyfunction]
 #[pyo3(signature = (tangents, config = None, lod = 3.0, size = None, *, offset = (0.0, 0.0), material = None, colour = None))]
-#[pyo3(text_signature = "(tangents, config='B1', lod=3.0, size=256, *, offset=(0.0, 0.0), material='demo', colour=None)")]
+#[pyo3(
+    text_signature = "(tangents, config='B1', lod=3.0, size=256, *, offset=(0.0, 0.0), material='demo', colour=None)"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn reference_ortho<'py>(
     py: Python<'py>,

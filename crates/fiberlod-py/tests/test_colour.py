@@ -88,29 +88,31 @@ def test_colour_is_in_tt_and_d_only(weave) -> None:
 def test_vmf_follows_colour_where_separate_loses_it(weave) -> None:
     """Back-lit (B1) at LoD 3, vmf's coloured render is close to the coloured exact reference and far closer than ``separate``.
 
-    Each 8×8-texel pixel mixes red warp and blue weft, which transmit differently under B1; vmf
-    carries each cluster's colour, separate only the footprint's mean colour (MATH.md §6.1). The
-    bounds: vmf's relative MSE below 1e-3 (the uncoloured figure's order), separate's at least 5×
-    vmf's (the core's test asks 5× over the eight configurations).
+    Each 8×8-texel pixel (offset by (3, 5) texels, so that it straddles weave cells and the image
+    varies) mixes red warp and blue weft, which transmit differently under B1; vmf carries each
+    cluster's colour, separate only the footprint's mean colour (MATH.md §6.1). Measured: vmf
+    1.5e-5, separate 2.0e-3. The bounds: vmf's relative MSE below 1e-4, separate's at least 20×
+    vmf's (the core's own test asks 5× summed over the eight configurations).
     """
     t, c = weave
     b = fiberlod.bake(t, **fiberlod.bake_options("vmf"), colour=c)
     assert b.suits("separate") and b.suits("vmf")
-    ref = fiberlod.reference_ortho(t, "B1", 3, 32, colour=c)
-    vmf = fiberlod.render_ortho(b, "vmf", "B1", 3, 32)
-    sep = fiberlod.render_ortho(b, "separate", "B1", 3, 32)
+    off = (3.0, 5.0)
+    ref = fiberlod.reference_ortho(t, "B1", 3, 32, offset=off, colour=c)
+    vmf = fiberlod.render_ortho(b, "vmf", "B1", 3, 32, offset=off)
+    sep = fiberlod.render_ortho(b, "separate", "B1", 3, 32, offset=off)
     e_vmf, e_sep = fiberlod.rel_mse(vmf, ref), fiberlod.rel_mse(sep, ref)
-    assert e_vmf < 1e-3, e_vmf
-    assert e_sep > 5 * e_vmf, (e_sep, e_vmf)
-    # The colour shows: red and blue both present, and the image is not the uncoloured one tinted.
-    assert ref[..., 0].mean() > 0 and ref[..., 2].mean() > 0
-    assert not np.array_equal(vmf, fiberlod.render_ortho(fiberlod.bake(t), "vmf", "B1", 3, 32))
+    assert e_vmf < 1e-4, e_vmf
+    assert e_sep > 20 * e_vmf, (e_sep, e_vmf)
+    # The colour shows: red and blue both lit, the image varies, and it is not the uncoloured one.
+    assert ref[..., 0].mean() > 0 and ref[..., 2].mean() > 0 and ref.std(axis=(0, 1)).min() > 0
+    assert fiberlod.rel_mse(fiberlod.render_ortho(fiberlod.bake(t), "vmf", "B1", 3, 32, offset=off), ref) > 100 * e_vmf
     # On an uncoloured bake, separate is vmf.
     plain = fiberlod.bake(t)
     assert np.array_equal(fiberlod.render_ortho(plain, "separate", "B1", 3, 16), fiberlod.render_ortho(plain, "vmf", "B1", 3, 16))
     # Bake.filter takes it too, at the pixel centres as render_ortho.
-    x = (np.arange(32) + 0.5) * 8 / 64
-    u, v = np.meshgrid(x, x)
+    x = (np.arange(32) + 0.5) * 8
+    u, v = np.meshgrid((x + off[0]) / 64, (x + off[1]) / 64)
     uv = np.stack([u, v], axis=-1).astype(np.float32)
     wi, wo = fiberlod.direction(150, 0), fiberlod.direction(25, 180)
     assert np.array_equal(b.filter("separate", uv, 3.0, wi, wo), sep)
