@@ -27,7 +27,9 @@ const PATTERN_ARGS: &[(&str, &str)] = &[("ply_twist_deg", "twist"), ("dip_deg", 
 /// weaves); ``yarn_width`` the yarn's share of its pitch, in (0, 1];
 /// ``twist`` the ply twist and ``dip`` the knit's loop dip or the weave's
 /// crimp, in degrees; ``seed`` seeds the pattern's small jitter.
-/// Deterministic: the same arguments give the same map, bit for bit.
+/// Deterministic: the same arguments give the same map, bit for bit. The
+/// coloured built-in fabrics (``FABRICS``) are not patterns: they load as
+/// ``load_map("builtin:shot-silk")`` and ``load_colour(...)``.
 ///
 /// Returns float32 unit tangents of shape (H, W, 3), in the map's
 /// (T, B, N) frame (x along u to the right, y along v down, z the normal),
@@ -52,6 +54,12 @@ pub fn pattern<'py>(
     dip: Option<f32>,
     coverage: bool,
 ) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    if fiberlod::texture::fabrics::Fabric::named(name).is_some() {
+        return Err(value_err(format!(
+            "name: '{name}' is a coloured fabric, not a procedural pattern: load_map(\"builtin:{name}\") gives its \
+             tangents and load_colour(\"builtin:{name}\") its colour"
+        )));
+    }
     // `fiberlod pattern`'s own steps (commands/pattern.rs), in its order.
     let p: Pattern = name.parse().py()?;
     let mut params = PatternParams::default_for(p);

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import fiberlod
-from conftest import Cli
+from conftest import REPO, Cli
 
 RED = (0.8, 0.06, 0.04)
 BLUE = (0.04, 0.1, 0.85)
@@ -141,8 +141,24 @@ def test_builtin_fabrics_bring_colour() -> None:
     assert b.has_colour and np.array_equal(b.colour(), c)
     assert fiberlod.load_colour("builtin:knit") is None
     assert not fiberlod.bake("builtin:plain", k=2).has_colour
+    msg = 'name: \'shot-silk\' is a coloured fabric, not a procedural pattern: load_map("builtin:shot-silk")'
+    with pytest.raises(ValueError) as info:
+        fiberlod.pattern("shot-silk")
+    assert str(info.value).startswith(msg)
     tartan = fiberlod.load_colour("builtin:tartan")
     assert tartan.shape == (512, 512, 3) and len(np.unique(tartan.reshape(-1, 3), axis=0)) >= 4
+
+
+def test_wif_draft_brings_its_thread_colours() -> None:
+    """A .wif draft is woven (256²) with its threads' colours: the shipped shot-silk draft as a path."""
+    wif = REPO / "scenes" / "shot-silk.wif"
+    t = fiberlod.load_map(wif, coverage=True)
+    c = fiberlod.load_colour(wif)
+    assert t.shape == (256, 256, 4) and c.shape == (256, 256, 3)
+    crimson = c[..., 0] > c[..., 1]
+    assert 0.2 < crimson.mean() < 0.8
+    b = fiberlod.bake(str(wif), k=4)
+    assert b.has_colour and np.array_equal(b.colour(), c)
 
 
 def test_colour_map_beside_a_file(weave, tmp_path: Path) -> None:
