@@ -337,6 +337,59 @@ const TWILL_WIF: &str = "[WIF]\r\nVersion=1.1\r\nSource Program=fiberlod tests\r
     [THREADING]\r\n1=1\r\n2=2\r\n3=3\r\n4=4\r\n[TIEUP]\r\n1=1,2\r\n2=2,3\r\n3=3,4\r\n4=4,1\r\n\
     [TREADLING]\r\n1=1\r\n2=2\r\n3=3\r\n4=4\r\n";
 
+/// A draft's colour travels with its map: `bake` says so, `render-ortho`
+/// of vmf is closer to the coloured exact reference than `separate` where
+/// warp and weft shine differently (B3), a bake without colour is refused
+/// for the coloured map, and `compare --fabrics … --one-sheet` writes one
+/// sheet with the separate column.
+#[test]
+fn a_drafts_colour_map_is_read_with_its_map() {
+    let tmp = Tmp::new("colour");
+    std::fs::write(tmp.path("twill.wif"), TWILL_WIF).unwrap();
+    succeeds(&tmp, &["pattern", "--wif", "twill.wif", "--resolution", "64", "-o", "t.png"]);
+    let out = succeeds(&tmp, &["bake", "t.png", "-o", "t.flbake"]);
+    assert!(stdout(&out).contains("yarn colour yes"), "{}", stdout(&out));
+    let rel = |method: &str| -> f64 {
+        let args = ["render-ortho", "t.png", "--method", method, "--config", "B3", "--lod", "3", "--size", "16"];
+        let out = succeeds(&tmp, &[&args[..], &["-o", &format!("{method}.exr")]].concat());
+        let text = stdout(&out);
+        let at = text.find("relative MSE ").expect("a relative MSE") + "relative MSE ".len();
+        text[at..].split(',').next().unwrap().parse().unwrap()
+    };
+    let (vmf, separate) = (rel("vmf"), rel("separate"));
+    assert!(vmf < 1e-3 && separate > 10.0 * vmf, "vmf {vmf}, separate {separate}");
+    succeeds(&tmp, &["pattern", "twill", "--resolution", "64", "-o", "w.png"]);
+    succeeds(&tmp, &["bake", "w.png", "-o", "w.flbake"]);
+    fails(
+        &tmp,
+        &["render-ortho", "t.png", "--bake", "w.flbake", "-o", "x.exr"],
+        &["w.flbake: the bake has no yarn colour but the map has one"],
+    );
+    let out = succeeds(
+        &tmp,
+        &[
+            "compare",
+            "--fabrics",
+            "twill.wif",
+            "--configs",
+            "F1,B3",
+            "--lods",
+            "2",
+            "--size",
+            "16",
+            "--methods",
+            "vmf",
+            "--one-sheet",
+            "-o",
+            "cmp",
+        ],
+    );
+    assert!(stdout(&out).contains("| separate / vmf |"), "{}", stdout(&out));
+    assert!(tmp.path("cmp/sheet_twill.png").is_file() && !tmp.path("cmp/sheet_twill_B3.png").exists());
+    let sheet = image::open(tmp.path("cmp/sheet_twill.png")).unwrap();
+    assert!(sheet.height() > sheet.width() / 3, "two rows of five: {}×{}", sheet.width(), sheet.height());
+}
+
 #[test]
 fn pattern_weaves_a_wif_draft_with_its_colours() {
     let tmp = Tmp::new("wif");

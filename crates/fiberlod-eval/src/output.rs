@@ -143,19 +143,23 @@ fn crop_rgb8(w: u32, h: u32, data: &[u8], size: u32) -> Rgb8 {
     (cw, ch, out)
 }
 
-/// Collects, per (pattern, configuration), one sheet row per LoD:
-/// the reference, each method, then each method's ꟻLIP map.
+/// Collects, per (pattern, configuration), one sheet row per LoD (or, with
+/// `per_pattern`, per pattern one row per configuration and LoD, in sweep
+/// order): the reference, each method, then each method's ꟻLIP map.
 /// An RGB8 image: width, height, bytes.
 type Rgb8 = (u32, u32, Vec<u8>);
 
 #[derive(Default)]
 pub struct Sheets {
     rows: Vec<(String, Vec<Rgb8>)>,
+    /// One sheet per pattern instead of per (pattern, configuration).
+    pub per_pattern: bool,
 }
 
 impl Sheets {
     pub fn add(&mut self, cell: &CellImages, images_dir: Option<&Path>) -> Result<(), String> {
-        let key = format!("{}_{}", cell.pattern, cell.config.id);
+        let stem_key = format!("{}_{}", cell.pattern, cell.config.id);
+        let key = if self.per_pattern { cell.pattern.to_string() } else { stem_key.clone() };
         let r = cell.reference;
         let mut tiles = vec![crop_rgb8(r.width, r.height, &r.to_srgb8(cell.exposure), SHEET_CELL)];
         for (_, img, _) in cell.methods {
@@ -166,7 +170,7 @@ impl Sheets {
             tiles.push(crop_rgb8(flip.width, flip.height, &rgb, SHEET_CELL));
         }
         if let Some(dir) = images_dir {
-            let stem = format!("{key}_lod{}", cell.lod);
+            let stem = format!("{stem_key}_lod{}", cell.lod);
             let e = |e: fiberlod::Error| e.to_string();
             r.save_exr(&dir.join(format!("{stem}_reference.exr"))).map_err(e)?;
             r.save_png(&dir.join(format!("{stem}_reference.png")), cell.exposure).map_err(e)?;
@@ -184,7 +188,8 @@ impl Sheets {
         Ok(())
     }
 
-    /// Writes `sheet_<pattern>_<config>.png` files; returns their paths.
+    /// Writes `sheet_<pattern>_<config>.png` files (`sheet_<pattern>.png`
+    /// with `per_pattern`); returns their paths.
     pub fn write(&self, dir: &Path, columns: u32) -> Result<Vec<PathBuf>, String> {
         let mut paths = Vec::new();
         for (key, tiles) in &self.rows {
@@ -235,8 +240,9 @@ configurations {}. ꟻLIP is LDR ꟻLIP at {} pixels per degree, one exposure pe
     let cols: Vec<&str> = spec.entries.iter().map(|e| e.name.as_str()).collect();
     let _ = writeln!(
         md,
-        "\nSheets (`sheet_<pattern>_<config>.png`): one row per LoD; columns: reference, {}, then the ꟻLIP map of each \
-in the same order. Each cell is the top-left {SHEET_CELL}×{SHEET_CELL} pixels.",
+        "\nSheets (`sheet_<pattern>_<config>.png`): one row per LoD (`compare --one-sheet`: `sheet_<pattern>.png`, one \
+row per configuration and LoD); columns: reference, {}, then the ꟻLIP map of each in the same order. Each cell is the \
+top-left {SHEET_CELL}×{SHEET_CELL} pixels.",
         cols.join(", ")
     );
     write_file(&dir.join("summary.md"), &md)?;

@@ -13,7 +13,8 @@ use std::path::{Path, PathBuf};
 #[derive(Args, Clone)]
 pub struct SweepArgs {
     /// Patterns, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "knit,plain")]
+    /// [default: knit,plain; none when --fabrics is given]
+    #[arg(long, value_delimiter = ',')]
     pub patterns: Vec<Pattern>,
     /// Coloured maps, comma-separated, swept after the patterns, with the `separate` baseline (mean colour
     /// times vmf) added to the columns: built-in fabrics (shot-silk, tartan), .wif drafts, or maps with a
@@ -50,6 +51,10 @@ pub struct CompareArgs {
     /// Also write every cell's EXR, PNG and ꟻLIP error map (large).
     #[arg(long)]
     pub images: bool,
+    /// One figure sheet per pattern, a row per configuration and LoD (sheet_<pattern>.png), instead of one
+    /// per pattern and configuration.
+    #[arg(long)]
+    pub one_sheet: bool,
     /// Output folder.
     #[arg(short, long, default_value = "fiberlod-out/compare")]
     pub output: PathBuf,
@@ -78,8 +83,12 @@ fn spec_from(s: &SweepArgs, mut entries: Vec<Entry>) -> CompareSpec {
     if !s.fabrics.is_empty() && !entries.iter().any(|e| e.filter == fiberlod::filter::SEPARATE) {
         entries.push(Entry::separate(s.k));
     }
+    let patterns = match (&s.patterns[..], &s.fabrics[..]) {
+        ([], []) => CompareSpec::default().patterns,
+        (p, _) => p.to_vec(),
+    };
     CompareSpec {
-        patterns: s.patterns.clone(),
+        patterns,
         fabrics: s.fabrics.clone(),
         configs: s.configs.clone(),
         lods: s.lods.clone(),
@@ -94,11 +103,11 @@ fn spec_from(s: &SweepArgs, mut entries: Vec<Entry>) -> CompareSpec {
 /// Runs a sweep with a progress bar, writes every output into `dir`, and
 /// returns the Markdown summary.
 /// Ends with the run's elapsed time, so a stated time can be checked.
-fn run_sweep(spec: &CompareSpec, dir: &Path, images: bool, title: &str) -> Result<String> {
+fn run_sweep(spec: &CompareSpec, dir: &Path, images: bool, one_sheet: bool, title: &str) -> Result<String> {
     let t0 = std::time::Instant::now();
     let images_dir = dir.join("images");
     let fresh = !dir.exists();
-    let result = sweep_into(spec, dir, &images_dir, images, title);
+    let result = sweep_into(spec, dir, &images_dir, images, one_sheet, title);
     if result.is_err() && fresh {
         // Do not leave behind the empty folders of a sweep that failed
         // (remove_dir only removes empty ones).
@@ -108,7 +117,14 @@ fn run_sweep(spec: &CompareSpec, dir: &Path, images: bool, title: &str) -> Resul
     result.map(|md| format!("{md}\n{} cells in {:.1} s", sweep::cell_count(spec), t0.elapsed().as_secs_f64()))
 }
 
-fn sweep_into(spec: &CompareSpec, dir: &Path, images_dir: &Path, images: bool, title: &str) -> Result<String> {
+fn sweep_into(
+    spec: &CompareSpec,
+    dir: &Path,
+    images_dir: &Path,
+    images: bool,
+    one_sheet: bool,
+    title: &str,
+) -> Result<String> {
     create_dir(dir).msg()?;
     if images {
         create_dir(images_dir).msg()?;
@@ -116,6 +132,7 @@ fn sweep_into(spec: &CompareSpec, dir: &Path, images_dir: &Path, images: bool, t
     let cells = spec.map_count() * spec.configs.len() * spec.lods.len();
     let bar = progress(cells as u64, "cells");
     let mut sheets = Sheets::default();
+    sheets.per_pattern = one_sheet;
     let rows = sweep::run(spec, |cell| {
         sheets.add(cell, images.then_some(images_dir)).map_err(|m| fiberlod::Error::param("output", m))?;
         bar.set_message(format!("{} {}", cell.pattern, cell.config.id));
@@ -132,7 +149,7 @@ fn sweep_into(spec: &CompareSpec, dir: &Path, images_dir: &Path, images: bool, t
 pub fn compare(a: CompareArgs) -> Result<()> {
     let entries = a.methods.iter().map(|&m| Entry::method(m, a.sweep.k)).collect();
     let spec = spec_from(&a.sweep, entries);
-    let md = run_sweep(&spec, &a.output, a.images, "fiberlod compare: plane-ortho")?;
+    let md = run_sweep(&spec, &a.output, a.images, a.one_sheet, "fiberlod compare: plane-ortho")?;
     fiberlod_eval::outln!("{md}");
     fiberlod_eval::outln!(
         "wrote results.json, results.csv, summary.md, meta.json and sheets to {}",
@@ -153,7 +170,7 @@ pub fn demo(a: DemoArgs) -> Result<()> {
 5 methods and the separate baseline, {}² images",
         a.size
     );
-    let md = run_sweep(&spec, &a.output, false, "fiberlod demo: plane-ortho")?;
+    let md = run_sweep(&spec, &a.output, false, false, "fiberlod demo: plane-ortho")?;
     fiberlod_eval::outln!("{md}");
     fiberlod_eval::outln!("wrote results and sheet_<pattern>_<config>.png figure sheets to {}", a.output.display());
     Ok(())
@@ -161,7 +178,7 @@ pub fn demo(a: DemoArgs) -> Result<()> {
 
 pub fn ablate(a: AblateArgs) -> Result<()> {
     let spec = spec_from(&a.sweep, sweep::ablation_entries(a.sweep.k));
-    let md = run_sweep(&spec, &a.output, false, "fiberlod ablate: the parts of vmf")?;
+    let md = run_sweep(&spec, &a.output, false, false, "fiberlod ablate: the parts of vmf")?;
     fiberlod_eval::outln!("{md}");
     fiberlod_eval::outln!("wrote results to {}", a.output.display());
     Ok(())
