@@ -775,21 +775,24 @@ fn render_a_shipped_scene() {
     let args = ["render", "missing.toml"];
     assert_error(&tmp.run(&args), &args, &["missing.toml"]);
     // A mesh file, relative to the scene file; a broken one names both files.
-    std::fs::write(
-        tmp.path("quad.obj"),
-        "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n",
-    )
-    .unwrap();
-    let plane =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml")).unwrap();
-    let quad = plane.replace("kind = \"plane\"\nsize = 40.0", "kind = \"file\"\npath = \"quad.obj\"");
-    assert_ne!(quad, plane);
-    std::fs::write(tmp.path("quad.toml"), &quad).unwrap();
+    quad_scene(&tmp, "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n");
     let args = ["render", "quad.toml", "--size", "32x18", "-o", "quad.exr"];
     let out = tmp.run(&args);
     assert!(out.status.success(), "{}", stderr(&out));
     std::fs::write(tmp.path("quad.obj"), "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n").unwrap();
     assert_error(&tmp.run(&args), &args, &["quad.toml", "quad.obj", "texture coordinates"]);
+}
+
+/// Writes `quad.obj` (the given OBJ text) and `quad.toml`, plane-persp
+/// with the plane replaced by that mesh file; returns the scene's text.
+fn quad_scene(tmp: &Tmp, obj: &str) -> String {
+    std::fs::write(tmp.path("quad.obj"), obj).unwrap();
+    let plane =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml")).unwrap();
+    let quad = plane.replace("kind = \"plane\"\nsize = 40.0", "kind = \"file\"\npath = \"quad.obj\"");
+    assert_ne!(quad, plane);
+    std::fs::write(tmp.path("quad.toml"), &quad).unwrap();
+    quad
 }
 
 /// `render --tiles` and `--rotate` replace the scene's texture.tiles and
@@ -801,17 +804,11 @@ fn render_a_shipped_scene() {
 #[test]
 fn render_tiles_and_turns_the_map_and_reports_skipped_parts() {
     let tmp = Tmp::new("render-map");
-    std::fs::write(
-        tmp.path("quad.obj"),
+    let quad = quad_scene(
+        &tmp,
         "o cloth\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n\
 o belt\nv -1 -2 0\nv 1 -2 0\nv 1 -1.5 0\nf 5 6 7\n",
-    )
-    .unwrap();
-    let plane =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml")).unwrap();
-    let quad = plane.replace("kind = \"plane\"\nsize = 40.0", "kind = \"file\"\npath = \"quad.obj\"");
-    assert_ne!(quad, plane);
-    std::fs::write(tmp.path("quad.toml"), &quad).unwrap();
+    );
     let render = |args: &[&str]| {
         let out = tmp.run(args);
         assert!(out.status.success(), "{args:?}: {}", stderr(&out));

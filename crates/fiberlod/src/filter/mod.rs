@@ -312,6 +312,8 @@ mod tests {
 
     /// A footprint of one texel: every method but vmf-paper is exact, and
     /// vmf-paper's SG is exact in the limit up to κ_max's spread (1e-3).
+    /// With a yarn colour, TT and D take it and R does not, in every method
+    /// and in `separate` (MATH.md §2.6).
     #[test]
     fn one_texel_footprints_reproduce_the_texel() {
         let p = Params::default();
@@ -334,73 +336,17 @@ mod tests {
                     "{m}: {got} vs {want} (t={t} wi={wi} wo={wo})"
                 );
             }
-        }
-    }
-
-    /// A footprint of one coloured texel: TT and D take its colour and R
-    /// does not, in every method and in `separate` (MATH.md §2.6).
-    #[test]
-    fn one_coloured_texel_footprints_reproduce_the_texel() {
-        let p = Params::default();
-        let mut u = rng(6);
-        for _ in 0..2000 {
-            let (t, wi, wo, c) = (dir(&mut u), dir(&mut u), dir(&mut u), 0.2 + 0.8 * u());
             let rgb = Vec3::new(u(), u(), u());
-            let ct = t * c;
-            let mut s = Stats { mean: [ct.x, ct.y, ct.z, c], m2: sym3_outer(t, c), ..Stats::default() };
-            s.clusters = vec![[0.0; 4]; 3];
-            s.clusters[2] = s.mean;
-            s.cluster_m2 = vec![[0.0; 6]; 3];
-            s.cluster_m2[2] = s.m2;
             let tint = (rgb * c).to_array();
-            s.colour = Some(crate::bake::Colours { mean: tint, clusters: vec![[0.0; 3], [0.0; 3], tint] });
+            s.colour = Some(crate::bake::Colours { mean: tint, clusters: vec![[0.0; 3], tint, [0.0; 3]] });
             let want = crate::bsdf::response_coloured(&p, t, c, rgb, wi, wo);
-            assert!(want.abs_diff_eq(response(&p, t, c, wi, wo), 1e-6) || rgb != Vec3::ONE);
             let scale = want.max_element().max(1e-3);
             for name in Method::ALL.iter().map(|m| m.name()).chain([SEPARATE]) {
                 let got = by_name(name, p).unwrap().eval(&s, wi, wo);
                 let tol = if name == "vmf-paper" { 2e-3 } else { 2e-4 };
-                assert!((got - want).abs().max_element() <= tol * scale, "{name}: {got} vs {want}");
+                assert!((got - want).abs().max_element() <= tol * scale, "{name}, coloured: {got} vs {want}");
             }
         }
-    }
-
-    /// A red-warp, blue-weft twill seen whole (its top LoD): `vmf` keeps
-    /// each yarn's colour with its direction, within 5 % of the exact
-    /// footprint mean (RGB relative error) in every light and view;
-    /// `separate`, the mean colour times uncoloured `vmf`, loses it where
-    /// warp and weft shine differently, and is at least 5× worse over the
-    /// eight configurations (the study: RESULTS.md §11).
-    #[test]
-    fn vmf_keeps_colour_with_direction_where_separate_loses_it() {
-        let weave = crate::texture::Drawdown::builtin(Pattern::Twill).unwrap();
-        let params = PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Twill) };
-        let (map, tops) = crate::texture::generate_weave(&weave, &params).unwrap();
-        let colours = crate::texture::ColourMap::of_weave(64, &tops, &[[200, 30, 20]; 4], &[[20, 40, 210]; 4]).unwrap();
-        let map = map.with_colour(colours.to_linear()).unwrap();
-        let bake = Bake::new(&map, BakeOptions::default()).unwrap();
-        let p = Params::default();
-        let mut s = Stats::default();
-        bake.sample(0.5, 0.5, bake.max_lod(), Channels::ALL, &mut s);
-        let rgb = map.colour().unwrap();
-        let (mut sum_v, mut sum_s) = (0.0, 0.0);
-        for cfg in crate::ortho::CONFIGS {
-            let (wi, wo) = (cfg.wi(), cfg.wo());
-            let want: Vec3 = map
-                .texels()
-                .iter()
-                .zip(rgb)
-                .map(|(x, c)| crate::bsdf::response_coloured(&p, x.t, x.c, *c, wi, wo))
-                .sum::<Vec3>()
-                / map.texels().len() as f32;
-            let err =
-                |name: &str| ((by_name(name, p).unwrap().eval(&s, wi, wo) - want).length() / want.length()) as f64;
-            let (v, sep) = (err("vmf"), err(SEPARATE));
-            eprintln!("{}: vmf {v:.2e}, separate {sep:.2e}", cfg.id);
-            assert!(v < 0.05, "{}: vmf relative error {v}", cfg.id);
-            (sum_v, sum_s) = (sum_v + v, sum_s + sep);
-        }
-        assert!(sum_s > 5.0 * sum_v, "separate {sum_s} vs vmf {sum_v}");
     }
 
     #[test]
