@@ -108,6 +108,8 @@ pub(crate) fn taps_for(m: Method, r: &RenderSpec) -> Taps {
         swing: r.swing_nodes,
         count: false,
         compact: matches!(m, Method::Vmf | Method::VmfPaper),
+        colour: false,
+        separate: false,
     }
 }
 

@@ -14,6 +14,14 @@
 //! needs the `FLOAT32_FILTERABLE` feature, which [`GpuBake::with_storage`]
 //! checks by name.
 //!
+//! Yarn colour (MATH.md §4.4–4.5): a coloured bake's array has
+//! [`LayerLayout`]'s colour layers after the tangent ones, in the same
+//! storage; in the compact layout its level 0 is `rgba32uint`, `.zw` the
+//! texel's linear colour as two f16 pairs (`gpu_layout::pack_colour`,
+//! within 2⁻¹¹ relative of the CPU's f32 in either storage). An uncoloured
+//! bake uploads exactly what it did before colour, and the shaders compile
+//! its colour reads out (COLOUR = 0, [`GpuBake::colour`]).
+//!
 //! The supersampled references read level 0 of layer 0 with
 //! `textureLoad`, which does not filter; they get their own `rgba32float`
 //! copy of it ([`GpuBake::level0`]), so their tangents are not rounded.
@@ -150,13 +158,18 @@ pub struct GpuBake {
     /// Which levels `texture` holds.
     pub layout: Layout,
     /// [`Layout::Compact`]: level 0's `(t, c, id)`, `rg32uint` packed by
-    /// `gpu_layout::pack_base` (1×1 and unused in the full layout).
+    /// `gpu_layout::pack_base`, or with colour `rgba32uint`, `.zw` packed
+    /// by `gpu_layout::pack_colour` (1×1 and unused in the full layout).
     pub base: wgpu::TextureView,
     /// Level 0 of layer 0 `(c·t, c)` at full precision, for the references.
     pub level0: wgpu::TextureView,
     pub storage: Storage,
     pub k: u32,
     pub has_covariance: bool,
+    /// Whether the bake carries yarn colour: its colour layers (and in the
+    /// compact layout its level 0's colour) are uploaded, and the shaders
+    /// read them (COLOUR = 1).
+    pub colour: bool,
     pub size: u32,
     pub levels: u32,
 }
@@ -214,12 +227,26 @@ pub fn stats_level_bytes(b: &Bake, storage: Storage, layout: Layout) -> Vec<Vec<
 }
 
 /// The compact layout's level 0, packed ([`gpu_layout::pack_base`]): what
-/// [`GpuBake::base`] holds in that layout.
+/// [`GpuBake::base`] holds in that layout for an uncoloured bake.
 pub fn packed_base(b: &Bake) -> Vec<[u32; 2]> {
     b.base
         .iter()
         .zip(&b.ids)
         .map(|(t, &id)| gpu_layout::pack_base(glam::Vec3::new(t[0], t[1], t[2]), t[3], id))
+        .collect()
+}
+
+/// A coloured bake's compact level 0: [`packed_base`] in `.xy` and the
+/// texel's linear colour ([`gpu_layout::pack_colour`]) in `.zw`, as
+/// `rgba32uint` texels.
+pub fn packed_coloured_base(b: &Bake) -> Vec<[u32; 4]> {
+    packed_base(b)
+        .into_iter()
+        .zip(&b.base_colour)
+        .map(|(p, rgb)| {
+            let c = gpu_layout::pack_colour(*rgb);
+            [p[0], p[1], c[0], c[1]]
+        })
         .collect()
 }
 
@@ -241,7 +268,7 @@ impl GpuBake {
     /// with their MIP chains, and the compact layout's level 0: what an
     /// engine drawing only `method` uploads.
     pub fn method_bytes(&self, method: Method) -> u64 {
-        let layout = LayerLayout { k: self.k, covariance: self.has_covariance };
+        let layout = LayerLayout { k: self.k, covariance: self.has_covariance, colour: self.colour };
         self.layer_bytes() * u64::from(layout.method_layers(method)) + self.base_bytes()
     }
 
@@ -251,11 +278,11 @@ impl GpuBake {
         (self.layout.first_level() as u32..self.levels).map(|l| u64::from(self.size >> l).pow(2) * texel).sum()
     }
 
-    /// The compact layout's level 0: 8 bytes per texel.
+    /// The compact layout's level 0: 8 bytes per texel, 16 with colour.
     fn base_bytes(&self) -> u64 {
         match self.layout {
             Layout::Full => 0,
-            Layout::Compact => u64::from(self.size).pow(2) * 8,
+            Layout::Compact => u64::from(self.size).pow(2) * if self.colour { 16 } else { 8 },
         }
     }
 
@@ -343,12 +370,16 @@ impl GpuBake {
             dimension: Some(wgpu::TextureViewDimension::D2Array),
             ..Default::default()
         });
-        let packed: Vec<[u32; 2]> = match layout {
-            Layout::Compact => packed_base(b),
-            Layout::Full => vec![[0; 2]],
+        let base = match layout {
+            Layout::Compact if b.has_colour() => {
+                let packed = packed_coloured_base(b);
+                texture_2d(gpu, "bake base", size, wgpu::TextureFormat::Rgba32Uint, bytemuck::cast_slice(&packed))
+            }
+            Layout::Compact => {
+                texture_2d(gpu, "bake base", size, wgpu::TextureFormat::Rg32Uint, bytemuck::cast_slice(&packed_base(b)))
+            }
+            Layout::Full => texture_2d(gpu, "bake base", 1, wgpu::TextureFormat::Rg32Uint, &[0; 8]),
         };
-        let width = if layout == Layout::Compact { size } else { 1 };
-        let base = texture_2d(gpu, "bake base", width, wgpu::TextureFormat::Rg32Uint, bytemuck::cast_slice(&packed));
         Ok(GpuBake {
             texture,
             view,
@@ -358,6 +389,7 @@ impl GpuBake {
             storage,
             k: b.k() as u32,
             has_covariance: b.has_covariance(),
+            colour: b.has_colour(),
             size,
             levels: b.levels.len() as u32,
         })

@@ -261,23 +261,30 @@ mod tests {
 
     /// The shaders read the bake's layers where the upload put them: the
     /// contract's WGSL layer functions equal [`LayerLayout`]'s for every K
-    /// and cluster.
+    /// and cluster, the colour layers' (found from the layer count) with
+    /// and without covariance.
     #[test]
     fn layer_layout_agrees() {
         use fiberlod::bake::gpu_layout::LayerLayout;
         let (gpu, h) = gpu();
         let p = Params::default();
-        let cases: Vec<(u32, u32)> =
-            (1..=fiberlod::bake::K_MAX as u32).flat_map(|k| (0..k).map(move |j| (k, j))).collect();
-        let inputs: Vec<[f32; 4]> = cases.iter().map(|&(k, j)| [k as f32, j as f32, 0.0, 0.0]).collect();
+        let cases: Vec<(u32, u32, bool)> = (1..=fiberlod::bake::K_MAX as u32)
+            .flat_map(|k| (0..k).flat_map(move |j| [(k, j, true), (k, j, false)]))
+            .collect();
+        let coloured = |k, covariance| LayerLayout { k, covariance, colour: true };
+        let inputs: Vec<[f32; 4]> =
+            cases.iter().map(|&(k, j, cov)| [k as f32, j as f32, coloured(k, cov).count() as f32, 0.0]).collect();
         let n = cases.len();
-        let job = Job::cases("layout_cases", &p, n, &inputs, n);
+        let job = Job::cases("layout_cases", &p, n, &inputs, 2 * n);
         let out = h.run(&gpu, &job).unwrap();
-        for (g, &(k, j)) in out.iter().zip(&cases) {
-            let l = LayerLayout { k, covariance: true };
+        for (i, &(k, j, cov)) in cases.iter().enumerate() {
+            let l = LayerLayout { k, covariance: true, colour: false };
             let (m2b, odd) = l.cluster_m2b(j);
             let want = [l.cluster(j) as f32, l.cluster_m2a(j) as f32, m2b as f32, if odd { 1.0 } else { 0.0 }];
-            assert_eq!(*g, want, "K = {k}, cluster {j}");
+            assert_eq!(out[2 * i], want, "K = {k}, cluster {j}");
+            let c = coloured(k, cov);
+            let want = [c.colour_mean() as f32, c.colour_cluster(j) as f32, 0.0, 0.0];
+            assert_eq!(out[2 * i + 1], want, "K = {k}, cluster {j}, covariance {cov}: colour layers");
         }
     }
 
@@ -402,17 +409,31 @@ mod tests {
 
     /// Every filter's per-pixel evaluation from statistics sampled from real
     /// bakes, at random positions, LoDs and directions; `vmf` with the node
-    /// floor of `f32` storage (0) on the knit and of `f16` on the twill.
+    /// floor of `f32` storage (0) on the knits and of `f16` on the twill.
+    /// With yarn colour (a random linear RGB per texel, the knit and the
+    /// twill): every method's tints (MATH.md §2.6) and the `separate`
+    /// baseline (`filter::Separate`, GPU slot 5), to the same 1e-4, since
+    /// colour adds one product per lobe on either side; uncoloured, slot 5
+    /// must be vmf's.
     #[test]
     fn filters_agree() {
         let (gpu, h) = gpu();
         let mut rng = Rng::new(3);
         let p = Params::default();
         let k = 16;
-        for (pattern, node_floor) in [(Pattern::Knit, 0.0), (Pattern::Twill, fiberlod::filter::NODE_VAR_FLOOR)] {
-            let map =
+        let f16_floor = fiberlod::filter::NODE_VAR_FLOOR;
+        for (pattern, node_floor, coloured) in
+            [(Pattern::Knit, 0.0, false), (Pattern::Knit, 0.0, true), (Pattern::Twill, f16_floor, true)]
+        {
+            let mut map =
                 generate(pattern, &PatternParams { resolution: 64, ..PatternParams::default_for(pattern) }).unwrap();
+            if coloured {
+                let n = map.texels().len();
+                let rgb = (0..n).map(|_| Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32())).collect();
+                map = map.with_colour(rgb).unwrap();
+            }
             let bake = Bake::new(&map, BakeOptions { k, ..BakeOptions::default() }).unwrap();
+            assert_eq!(bake.has_colour(), coloured);
             let mut inputs = Vec::new();
             let mut clusters = Vec::new();
             let mut cases = Vec::new();
@@ -420,15 +441,19 @@ mod tests {
             for _ in 0..N {
                 bake.sample(rng.next_f32(), rng.next_f32(), rng.next_f32() * bake.max_lod(), Channels::ALL, &mut s);
                 let (wi, wo) = (rng.unit_vector(), rng.unit_vector());
+                // The tints as the shaders take them: (rgb, 1), or white.
+                let tint = |c: Option<[f32; 3]>| c.map_or([0.0; 4], |c| [c[0], c[1], c[2], 1.0]);
                 inputs.extend([
                     v4(wi, 0.0),
                     v4(wo, 0.0),
                     s.mean,
                     [s.m2[0], s.m2[1], s.m2[2], s.m2[3]],
                     [s.m2[4], s.m2[5], 0.0, 0.0],
+                    tint(s.colour.as_ref().map(|c| c.mean)),
                 ]);
-                for (cl, m) in s.clusters.iter().zip(&s.cluster_m2) {
-                    clusters.extend([*cl, [m[0], m[1], m[2], m[3]], [m[4], m[5], 0.0, 0.0]]);
+                for (j, (cl, m)) in s.clusters.iter().zip(&s.cluster_m2).enumerate() {
+                    let ct = tint(s.colour.as_ref().map(|c| c.clusters[j]));
+                    clusters.extend([*cl, [m[0], m[1], m[2], m[3]], [m[4], m[5], 0.0, 0.0], ct]);
                 }
                 cases.push((s.clone(), wi, wo));
             }
@@ -443,7 +468,7 @@ mod tests {
                         node_floor,
                         inputs: &inputs,
                         clusters: &clusters,
-                        n_out: 5 * N,
+                        n_out: 6 * N,
                     },
                 )
                 .unwrap();
@@ -451,16 +476,30 @@ mod tests {
             // `swing_sigmas`), the CPU's `Nodes::NearSwing`.
             let options = VmfOptions { node_floor, nodes: fiberlod::filter::Nodes::NearSwing, ..VmfOptions::default() };
             let scalar_vmf = Vmf { params: p, options };
-            for (slot, m) in Method::ALL.iter().enumerate() {
-                let f = m.filter(p);
+            // `separate` is vmf with flattened tints; uncoloured, vmf itself.
+            let separate = fiberlod::filter::Separate(Vmf { params: p, options });
+            let what = if coloured { "coloured" } else { "white" };
+            let names = Method::ALL.iter().map(|m| m.name()).chain([fiberlod::filter::SEPARATE]);
+            for (slot, name) in names.enumerate() {
                 let (mut g, mut c) = (Vec::new(), Vec::new());
                 for (i, (s, wi, wo)) in cases.iter().enumerate() {
                     // vmf's CPU twin of this WGSL is the readable scalar path.
-                    let cpu = if *m == Method::Vmf { scalar_vmf.eval_scalar(s, *wi, *wo) } else { f.eval(s, *wi, *wo) };
-                    g.extend_from_slice(&out[5 * i + slot][..3]);
+                    let cpu = match Method::ALL.get(slot) {
+                        Some(Method::Vmf) => scalar_vmf.eval_scalar(s, *wi, *wo),
+                        Some(m) => m.filter(p).eval(s, *wi, *wo),
+                        None => fiberlod::filter::Filter::eval(&separate, s, *wi, *wo),
+                    };
+                    g.extend_from_slice(&out[6 * i + slot][..3]);
                     c.extend_from_slice(&cpu.to_array());
                 }
-                assert_close(&format!("{pattern} {m}"), &g, &c);
+                assert_close(&format!("{what} {pattern} {name}"), &g, &c);
+                if coloured && slot == 5 {
+                    // Separate differs from vmf somewhere: the test sees colour.
+                    let vmf = (0..N).map(|i| out[6 * i + 4]);
+                    let differ =
+                        vmf.zip(0..N).filter(|(v, i)| (v[0] - out[6 * i + 5][0]).abs() > 1e-3 * v[0].abs()).count();
+                    assert!(differ > N / 10, "separate differs from vmf in only {differ} of {N} cases");
+                }
             }
         }
     }

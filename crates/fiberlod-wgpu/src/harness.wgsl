@@ -49,36 +49,51 @@ fn vmf_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     );
 }
 
-// In: wi, wo, mean, m2a, m2b; per cluster (cl, m2a, m2b) in `clusters`.
-// Out: naive, toksvig, moments, vmf-paper, vmf.
+// In: wi, wo, mean, m2a, m2b, the footprint's tint (mean c·rgb, 1; or
+// `white()`); per cluster (cl, m2a, m2b, tint) in `clusters`, tints white
+// exactly when the footprint's is. Out: naive, toksvig, moments, vmf-paper,
+// vmf, separate (vmf with `separate_tint`s).
 @compute @workgroup_size(64)
 fn filter_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     if (i >= u.n) {
         return;
     }
-    let wi = inputs[5u * i].xyz;
-    let wo = inputs[5u * i + 1u].xyz;
-    let mean = inputs[5u * i + 2u];
-    let m2a = inputs[5u * i + 3u];
-    let m2b = inputs[5u * i + 4u].xy;
+    let wi = inputs[6u * i].xyz;
+    let wo = inputs[6u * i + 1u].xyz;
+    let mean = inputs[6u * i + 2u];
+    let m2a = inputs[6u * i + 3u];
+    let m2b = inputs[6u * i + 4u].xy;
+    let tint = inputs[6u * i + 5u];
     var paper = vec3<f32>(0.0);
     var ours = vec3<f32>(0.0);
+    var flat = vec3<f32>(0.0);
     for (var j = 0u; j < u.k; j++) {
-        let base = 3u * (i * u.k + j);
+        let base = 4u * (i * u.k + j);
         let cl = clusters[base];
-        paper += vmf_paper_cluster(u.params, cl, wi, wo);
-        ours += vmf_cluster(u.params, cl, clusters[base + 1u], clusters[base + 2u].xy, wi, wo, u.node_floor, u.swing_sigmas);
+        let ct = clusters[base + 3u];
+        let ca = clusters[base + 1u];
+        let cb = clusters[base + 2u].xy;
+        paper += vmf_paper_cluster(u.params, cl, ct, wi, wo);
+        ours += vmf_cluster(u.params, cl, ca, cb, ct, wi, wo, u.node_floor, u.swing_sigmas);
+        var st = white();
+        if (tint.w != 0.0) {
+            st = separate_tint(tint.rgb, mean.w, cl.w);
+        }
+        flat += vmf_cluster(u.params, cl, ca, cb, st, wi, wo, u.node_floor, u.swing_sigmas);
     }
-    outputs[5u * i] = vec4<f32>(naive_eval(u.params, mean, wi, wo), 0.0);
-    outputs[5u * i + 1u] = vec4<f32>(toksvig_eval(u.params, mean, wi, wo), 0.0);
-    outputs[5u * i + 2u] = vec4<f32>(moments_eval(u.params, mean, m2a, m2b, wi, wo), 0.0);
-    outputs[5u * i + 3u] = vec4<f32>(paper, 0.0);
-    outputs[5u * i + 4u] = vec4<f32>(ours, 0.0);
+    outputs[6u * i] = vec4<f32>(naive_eval(u.params, mean, tint, wi, wo), 0.0);
+    outputs[6u * i + 1u] = vec4<f32>(toksvig_eval(u.params, mean, tint, wi, wo), 0.0);
+    outputs[6u * i + 2u] = vec4<f32>(moments_eval(u.params, mean, m2a, m2b, tint, wi, wo), 0.0);
+    outputs[6u * i + 3u] = vec4<f32>(paper, 0.0);
+    outputs[6u * i + 4u] = vec4<f32>(ours, 0.0);
+    outputs[6u * i + 5u] = vec4<f32>(flat, 0.0);
 }
 
-// In: (k, j, 0, 0). Out: the contract's layers of cluster j at K = k
-// (`fiberlod::bake::gpu_layout::LayerLayout`): (cluster, m2a, m2b, half).
+// In: (k, j, layers, 0). Out: the contract's layers of cluster j at K = k
+// (`fiberlod::bake::gpu_layout::LayerLayout`): (cluster, m2a, m2b, half),
+// then of a coloured bake of `layers` layers (colour mean, cluster j's
+// colour, 0, 0).
 @compute @workgroup_size(64)
 fn layout_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -87,12 +102,14 @@ fn layout_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let k = u32(inputs[i].x);
     let j = u32(inputs[i].y);
-    outputs[i] = vec4<f32>(
+    let layers = u32(inputs[i].z);
+    outputs[2u * i] = vec4<f32>(
         f32(layer_cluster(k, j)),
         f32(layer_cluster_m2a(k, j)),
         f32(layer_cluster_m2b(k, j)),
         f32(j & 1u),
     );
+    outputs[2u * i + 1u] = vec4<f32>(f32(layer_colour_mean(layers, k)), f32(layer_colour_cluster(layers, k, j)), 0.0, 0.0);
 }
 
 // In: (u, v, lod, s + 8n), (dx, dy). Out: the tap's (u, v, lod), 0.

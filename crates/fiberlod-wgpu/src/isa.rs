@@ -546,7 +546,16 @@ mod tests {
     /// in a process of its own: the device follows an environment variable.
     #[test]
     fn pipelines_declare_what_the_shaders_bind() {
-        let taps = Taps { taps: 1, aniso: 1, frame: true, swing: false, count: false, compact: true };
+        let taps = Taps {
+            taps: 1,
+            aniso: 1,
+            frame: true,
+            swing: false,
+            count: false,
+            compact: true,
+            colour: false,
+            separate: false,
+        };
         let m = mesh_pass(4, 16, &taps, 1).unwrap();
         use vk::DescriptorType as D;
         assert_eq!(m.bindings, [(0, D::UNIFORM_BUFFER), (1, D::SAMPLED_IMAGE), (2, D::SAMPLER), (3, D::SAMPLED_IMAGE)]);

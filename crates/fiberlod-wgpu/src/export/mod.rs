@@ -96,6 +96,8 @@ impl ExportOptions {
             swing: self.swing_nodes,
             count: false,
             compact: self.layout == Layout::Compact,
+            colour: false,
+            separate: false,
         };
         settings.overrides(self.method.index() as u32, k).to_vec()
     }

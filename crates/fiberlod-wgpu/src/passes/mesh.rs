@@ -16,10 +16,56 @@ use wgpu::util::DeviceExt;
 
 const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
-/// The scene shader's id of `method`, once the frame's bake can feed it.
-fn method_id(frame: &Frame, method: Method) -> Result<u32, GpuError> {
-    frame.bake.check_method(method, "scene")?;
-    Ok(method.index() as u32)
+/// The scene shader's id of `shading`, once the frame's bake can feed it:
+/// the method's index, with [`SEPARATE_BIT`] for `separate`.
+fn method_id(frame: &Frame, shading: impl Into<Shading>) -> Result<u32, GpuError> {
+    let s = shading.into();
+    frame.bake.check_method(s.method, "scene")?;
+    Ok(s.method.index() as u32 | if s.separate { SEPARATE_BIT } else { 0 })
+}
+
+/// The bit of an internal shader id that asks for `separate` (the
+/// pipeline's SEPARATE override); the rest is the method's index.
+const SEPARATE_BIT: u32 = 1 << 16;
+
+/// What the scene pass shades with: a [`Method`], or the `separate`
+/// baseline (`fiberlod::filter::SEPARATE`, MATH.md §6.1), which runs as
+/// vmf with every cluster's tint replaced by W_j times the footprint's mean
+/// colour (`shade.wgsl`'s SEPARATE). On an uncoloured bake it is vmf.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shading {
+    /// The method whose shader runs.
+    pub method: Method,
+    /// `separate` (with [`Method::Vmf`]).
+    pub separate: bool,
+}
+
+impl Shading {
+    /// `separate`.
+    pub const SEPARATE: Shading = Shading { method: Method::Vmf, separate: true };
+
+    /// A method's name ([`Method`]'s) or `separate`.
+    pub fn by_name(name: &str) -> Result<Shading, String> {
+        if name == fiberlod::filter::SEPARATE {
+            return Ok(Shading::SEPARATE);
+        }
+        name.parse::<Method>().map(Shading::from).map_err(|e| format!("{e}, or {}", fiberlod::filter::SEPARATE))
+    }
+
+    /// Its name, as [`Shading::by_name`] reads it.
+    pub fn name(self) -> &'static str {
+        if self.separate {
+            fiberlod::filter::SEPARATE
+        } else {
+            self.method.name()
+        }
+    }
+}
+
+impl From<Method> for Shading {
+    fn from(method: Method) -> Shading {
+        Shading { method, separate: false }
+    }
 }
 
 /// What `shade.wgsl` compiles in besides the method and K, as its
@@ -29,9 +75,11 @@ fn method_id(frame: &Frame, method: Method) -> Result<u32, GpuError> {
 /// pixel's frame spread (FRAME, `render.frame_aware`); whether vmf compiles
 /// in its swing nodes (SWING, `render.swing_nodes`); whether it writes its
 /// fetch count instead of radiance (COUNT,
-/// [`MeshRenderer::layers_per_pixel`]); and whether it reads the compact
-/// layout (COMPACT, [`GpuBake::layout`]). The mesh pass and `fiberlod
-/// export` both set them through [`Taps::overrides`].
+/// [`MeshRenderer::layers_per_pixel`]); whether it reads the compact
+/// layout (COMPACT, [`GpuBake::layout`]); whether the bake carries yarn
+/// colour (COLOUR, [`GpuBake::colour`]); and whether vmf runs as the
+/// `separate` baseline (SEPARATE, [`Shading`]). The mesh pass and
+/// `fiberlod export` both set them through [`Taps::overrides`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Taps {
     pub taps: u32,
@@ -40,17 +88,28 @@ pub struct Taps {
     pub swing: bool,
     pub count: bool,
     pub compact: bool,
+    pub colour: bool,
+    pub separate: bool,
 }
 
 impl Taps {
-    fn of(r: &RenderSpec, count: bool, bake: &GpuBake) -> Taps {
+    fn of(r: &RenderSpec, count: bool, bake: &GpuBake, separate: bool) -> Taps {
         let compact = bake.layout == Layout::Compact;
-        Taps { taps: r.taps, aniso: r.anisotropy as u32, frame: r.frame_aware, swing: r.swing_nodes, count, compact }
+        Taps {
+            taps: r.taps,
+            aniso: r.anisotropy as u32,
+            frame: r.frame_aware,
+            swing: r.swing_nodes,
+            count,
+            compact,
+            colour: bake.colour,
+            separate,
+        }
     }
 
     /// `shade.wgsl`'s override values for method id `method`
     /// ([`Method::index`]) at `k` clusters with these settings.
-    pub fn overrides(&self, method: u32, k: u32) -> [(&'static str, f64); 8] {
+    pub fn overrides(&self, method: u32, k: u32) -> [(&'static str, f64); 10] {
         let swing = if self.swing { fiberlod::filter::SWING_SIGMAS as f64 } else { 0.0 };
         [
             ("METHOD", method as f64),
@@ -61,6 +120,8 @@ impl Taps {
             ("SWING", swing),
             ("COUNT", self.count as u32 as f64),
             ("COMPACT", self.compact as u32 as f64),
+            ("COLOUR", self.colour as u32 as f64),
+            ("SEPARATE", self.separate as u32 as f64),
         ]
     }
 }
@@ -172,7 +233,7 @@ impl MeshRenderer {
                 // Cloth is seen from both sides; nothing is culled.
                 let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
                 let shade_constants = taps.overrides(id, k);
-                let [_, _, t, a, _, _, _, compact] = shade_constants;
+                let [_, _, t, a, _, _, _, compact, _, _] = shade_constants;
                 let reference_constants = [("KERNEL", id as f64), t, a, compact];
                 let scene_constants = scene_overrides(&taps, id, k, lights);
                 let constants: &[(&str, f64)] =
@@ -184,7 +245,7 @@ impl MeshRenderer {
 
     /// Renders `mesh` as `scene` describes, with `method` over `bake`, at
     /// `size` pixels; returns linear radiance.
-    pub fn render(&self, gpu: &Gpu, frame: &Frame, method: Method) -> Result<Image, GpuError> {
+    pub fn render(&self, gpu: &Gpu, frame: &Frame, method: impl Into<Shading>) -> Result<Image, GpuError> {
         self.draw(gpu, frame, method_id(frame, method)?)
     }
 
@@ -192,7 +253,12 @@ impl MeshRenderer {
     /// timed as [`timing::time_once`] times it (GPU timestamps around the
     /// frame's passes where the device has them, else fenced): the frame
     /// and its milliseconds.
-    pub fn render_texture(&self, gpu: &Gpu, frame: &Frame, method: Method) -> Result<(Drawn, f64), GpuError> {
+    pub fn render_texture(
+        &self,
+        gpu: &Gpu,
+        frame: &Frame,
+        method: impl Into<Shading>,
+    ) -> Result<(Drawn, f64), GpuError> {
         self.render_texture_with(gpu, frame, method, false)
     }
 
@@ -202,7 +268,12 @@ impl MeshRenderer {
     /// coverage (divide by `.y`). The clusters read are those with weight in
     /// a tap (vmf-paper, vmf), averaged over the taps; 0 for the other
     /// methods. Timed as [`MeshRenderer::render_texture`].
-    pub fn diagnostics_texture(&self, gpu: &Gpu, frame: &Frame, method: Method) -> Result<(Drawn, f64), GpuError> {
+    pub fn diagnostics_texture(
+        &self,
+        gpu: &Gpu,
+        frame: &Frame,
+        method: impl Into<Shading>,
+    ) -> Result<(Drawn, f64), GpuError> {
         self.render_texture_with(gpu, frame, method, true)
     }
 
@@ -269,7 +340,7 @@ impl MeshRenderer {
     /// its coverage. vmf's count depends on the data: it fetches a
     /// cluster's second moments only where the cluster has weight in the
     /// footprint ([`layers_fetched`] is the CPU twin).
-    pub fn layers_per_pixel(&self, gpu: &Gpu, frame: &Frame, method: Method) -> Result<Fetches, GpuError> {
+    pub fn layers_per_pixel(&self, gpu: &Gpu, frame: &Frame, method: impl Into<Shading>) -> Result<Fetches, GpuError> {
         let p = self.prepare_counting(gpu, frame, method_id(frame, method)?, true)?;
         let enc = self.encode(gpu, &p, None);
         let img = pass::finish_and_read(gpu, enc, p.frame())?;
@@ -290,7 +361,13 @@ impl MeshRenderer {
     /// frame: GPU timestamps around the render pass where the device has
     /// them, else the fenced wall-clock time from submit to idle. Buffers
     /// and targets are made once, outside the timed region.
-    pub fn time_frames(&self, gpu: &Gpu, frame: &Frame, method: Method, frames: usize) -> Result<FrameTimes, GpuError> {
+    pub fn time_frames(
+        &self,
+        gpu: &Gpu,
+        frame: &Frame,
+        method: impl Into<Shading>,
+        frames: usize,
+    ) -> Result<FrameTimes, GpuError> {
         let mut t = self.time_interleaved(gpu, &[(*frame, method_id(frame, method)?)], frames)?;
         Ok(t.remove(0))
     }
@@ -377,7 +454,13 @@ impl MeshRenderer {
     /// draws while its input must stay live. The finished frame is
     /// [`MeshRenderer::render_texture`]'s.
     /// With `diagnostics`, [`MeshRenderer::diagnostics_texture`]'s frame.
-    pub fn banded(&self, gpu: &Gpu, frame: &Frame, method: Method, diagnostics: bool) -> Result<Banded, GpuError> {
+    pub fn banded(
+        &self,
+        gpu: &Gpu,
+        frame: &Frame,
+        method: impl Into<Shading>,
+        diagnostics: bool,
+    ) -> Result<Banded, GpuError> {
         Ok(Banded { prepared: self.prepare_counting(gpu, frame, method_id(frame, method)?, diagnostics)?, next: 0 })
     }
 
@@ -387,7 +470,7 @@ impl MeshRenderer {
         &self,
         gpu: &Gpu,
         frame: &Frame,
-        method: Method,
+        method: impl Into<Shading>,
         diagnostics: bool,
     ) -> Result<(Drawn, f64), GpuError> {
         let p = self.prepare_counting(gpu, frame, method_id(frame, method)?, diagnostics)?;
@@ -481,9 +564,9 @@ impl MeshRenderer {
         Ok(Prepared {
             pipeline: self.pipeline(
                 gpu,
-                method,
+                method & !SEPARATE_BIT,
                 bake.k,
-                Taps::of(&scene.render, count, bake),
+                Taps::of(&scene.render, count, bake, method & SEPARATE_BIT != 0 && self.shader == "scene"),
                 samples,
                 scene.lights.len() as u32,
             ),
@@ -711,7 +794,7 @@ pub struct Fetches {
 pub fn layers_fetched(method: Method, k: u32, stats: &fiberlod::bake::Stats, layout: Layout, lod: f32) -> u32 {
     let dense = match method {
         Method::Vmf => k + 2 * stats.clusters.iter().filter(|c| c[3] > 0.0).count() as u32,
-        m => fiberlod::bake::gpu_layout::LayerLayout { k, covariance: false }.method_layers(m),
+        m => fiberlod::bake::gpu_layout::LayerLayout { k, covariance: false, colour: false }.method_layers(m),
     };
     let dense_from = fiberlod::bake::DENSE_FROM as f32;
     match layout {

@@ -40,6 +40,18 @@ override COUNT: u32 = 0u;
 // lookup below it reads level 0's texels (`gather`).
 override COMPACT: u32 = 0u;
 
+// Yarn colour (MATH.md §2.6, §4.4–4.5; `GpuBake::colour`): 1 when the bake
+// carries it, and TT and D take each cluster's tint (the baselines the
+// footprint's mean colour) from the colour layers, the last 1 + K of
+// `stats` (`layer_colour_*`), and below DENSE_FROM in the compact layout
+// from `base`'s `.zw` (`unpack_colour`); 0 for white yarn, which reads no
+// colour and shades exactly as before colour (`white()`).
+override COLOUR: u32 = 0u;
+// The `separate` baseline (`filter::SEPARATE`): 1 replaces vmf's cluster
+// tints by W_j times the footprint's mean colour (`separate_tint`); only
+// with METHOD_VMF and COLOUR = 1 does it change anything.
+override SEPARATE: u32 = 0u;
+
 var<private> fetched: u32 = 0u;
 // The clusters with weight that `shade` read, over all taps (COUNT).
 var<private> clusters_read: u32 = 0u;
@@ -84,6 +96,10 @@ fn id_of(w: f32) -> u32 {
     return bitcast<u32>(w) & 63u;
 }
 var<private> g_dense: f32 = 0.0;
+// The gathered 4 × 4 block's first level-0 texel, and the map's size less
+// one (a mask), for `gathered`'s colour loads.
+var<private> g_origin: vec2<i32> = vec2<i32>(0);
+var<private> g_mask_xy: i32 = 0;
 // The clusters with weight among the gathered texels: bit j of `.x` for
 // j < 32, of `.y` for j ≥ 32 (K_MAX = 64).
 var<private> g_mask: vec2<u32> = vec2<u32>(0u);
@@ -117,6 +133,8 @@ fn gather(f: Footprint) {
     let origin = vec2<i32>(2.0 * x1);
     let at0 = vec2<i32>(x0);
     let mask = i32(size) - 1;
+    g_origin = origin;
+    g_mask_xy = mask;
     for (var i = 0u; i < 16u; i++) {
         let a = vec2<i32>(i32(i & 3u), i32(i >> 2u));
         let texel = origin + a;
@@ -141,16 +159,21 @@ fn gather(f: Footprint) {
     fetched += 16u;
 }
 
-// The gathered texels' (c t, c), (xx yy zz xy) and (xz yz) in cluster `j`,
-// or in every cluster (`j` = K_MAX).
+// The gathered texels' (c t, c), (xx yy zz xy), (xz yz) and, with COLOUR,
+// c·rgb in cluster `j`, or in every cluster (`j` = K_MAX).
 struct Gathered {
     m: vec4<f32>,
     a: vec4<f32>,
     b: vec2<f32>,
+    c: vec3<f32>,
 };
 
+fn no_gathered() -> Gathered {
+    return Gathered(vec4<f32>(0.0), vec4<f32>(0.0), vec2<f32>(0.0), vec3<f32>(0.0));
+}
+
 fn gathered(j: u32) -> Gathered {
-    var g = Gathered(vec4<f32>(0.0), vec4<f32>(0.0), vec2<f32>(0.0));
+    var g = no_gathered();
     for (var i = 0u; i < 16u; i++) {
         let wc = g_wc[i];
         if (wc > 0.0 && (j == K_MAX || id_of(wc) == j)) {
@@ -158,9 +181,21 @@ fn gathered(j: u32) -> Gathered {
             g.m += vec4<f32>(t * wc, wc);
             g.a += wc * vec4<f32>(t.x * t.x, t.y * t.y, t.z * t.z, t.x * t.y);
             g.b += wc * vec2<f32>(t.x * t.z, t.y * t.z);
+            if (COLOUR != 0u) {
+                // The texel `gather` loaded (counted there), again for its
+                // colour: two registers per texel were not kept for it.
+                let a = vec2<i32>(i32(i & 3u), i32(i >> 2u));
+                let c = vec2<u32>((g_origin + a) & vec2<i32>(g_mask_xy));
+                g.c += wc * unpack_colour(textureLoad(base, c, 0).zw);
+            }
         }
     }
     return g;
+}
+
+// The number of layers of `stats`, whose last 1 + K are the colour's.
+fn stat_layers() -> u32 {
+    return textureNumLayers(stats);
 }
 
 // A first moment (E[c t], E[c]) as the pixel's frames see it.
@@ -184,8 +219,10 @@ fn turned_m2(sp: FrameSpread, a: vec4<f32>, b: vec2<f32>) -> Sym3 {
 @group(0) @binding(1) var stats: texture_2d_array<f32>;
 @group(0) @binding(2) var samp: sampler;
 // The compact layout's level 0 (MATH.md §4.5): `(t, c, id)` packed
-// (`gpu_layout::pack_base`; `unpack_base` reads it). Not read in the full
-// layout (COMPACT = 0), where any 1 × 1 `rg32uint` texture will do.
+// (`gpu_layout::pack_base`; `unpack_base` reads it) in `.xy`, and with
+// COLOUR the linear yarn colour in `.zw` (`gpu_layout::pack_colour`, an
+// `rgba32uint` texture; `rg32uint` without). Not read in the full layout
+// (COMPACT = 0), where any 1 × 1 `rg32uint` texture will do.
 @group(0) @binding(3) var base: texture_2d<u32>;
 
 // The map's level-0 size in texels: `stats` starts at level DENSE_FROM in
@@ -287,7 +324,7 @@ fn shade_pixel(fp: Footprint, sp: FrameSpread, params: BcsdfParams, node_floor: 
 fn shade(fp: Footprint, sp: FrameSpread, params: BcsdfParams, node_floor: f32, wis: array<vec3<f32>, MAX_LIGHTS>, irr: array<vec3<f32>, MAX_LIGHTS>, n_lights: u32, wo: vec3<f32>) -> vec3<f32> {
     var out = vec3<f32>(0.0);
     let fine = compact_fine(fp);
-    var all = Gathered(vec4<f32>(0.0), vec4<f32>(0.0), vec2<f32>(0.0));
+    var all = no_gathered();
     if (fine) {
         gather(fp);
         all = gathered(K_MAX);
@@ -300,6 +337,15 @@ fn shade(fp: Footprint, sp: FrameSpread, params: BcsdfParams, node_floor: f32, w
             raw_mean += stat(fp, LAYER_MEAN);
         }
         let mean = turned_mean(sp, raw_mean);
+        // The footprint's mean colour, the baselines' tint.
+        var tint = white();
+        if (COLOUR != 0u) {
+            var col = all.c;
+            if (dense) {
+                col += stat(fp, layer_colour_mean(stat_layers(), K)).rgb;
+            }
+            tint = vec4<f32>(col, 1.0);
+        }
         // Only moments reads the second moments.
         var m2a = vec4<f32>(0.0);
         var m2b = vec2<f32>(0.0);
@@ -318,17 +364,23 @@ fn shade(fp: Footprint, sp: FrameSpread, params: BcsdfParams, node_floor: f32, w
             let wi = wis[i];
             var f = vec3<f32>(0.0);
             if (METHOD == METHOD_NAIVE) {
-                f = naive_eval(params, mean, wi, wo);
+                f = naive_eval(params, mean, tint, wi, wo);
             } else if (METHOD == METHOD_TOKSVIG) {
-                f = toksvig_eval(params, mean, wi, wo);
+                f = toksvig_eval(params, mean, tint, wi, wo);
             } else {
-                f = moments_eval(params, mean, m2a, m2b, wi, wo);
+                f = moments_eval(params, mean, m2a, m2b, tint, wi, wo);
             }
             out += f * irr[i];
         }
     } else {
+        // `separate`: the footprint's (mean c·rgb, mean c), once.
+        let separate = COLOUR != 0u && SEPARATE != 0u && METHOD == METHOD_VMF;
+        var flat = vec4<f32>(all.c, all.m.w);
+        if (separate && dense) {
+            flat += vec4<f32>(stat(fp, layer_colour_mean(stat_layers(), K)).rgb, stat(fp, LAYER_MEAN).w);
+        }
         for (var j = 0u; j < K; j++) {
-            var g = Gathered(vec4<f32>(0.0), vec4<f32>(0.0), vec2<f32>(0.0));
+            var g = no_gathered();
             if (fine) {
                 // Below level 1 a cluster no gathered texel holds has no weight.
                 if (!dense && !gathered_has(j)) {
@@ -361,12 +413,23 @@ fn shade(fp: Footprint, sp: FrameSpread, params: BcsdfParams, node_floor: f32, w
                 ca = m2.a;
                 cb = m2.b;
             }
+            // The cluster's tint: its mean c·rgb·1_j, or separate's.
+            var tint = white();
+            if (separate) {
+                tint = separate_tint(flat.rgb, flat.w, raw.w);
+            } else if (COLOUR != 0u) {
+                var col = g.c;
+                if (dense) {
+                    col += stat(fp, layer_colour_cluster(stat_layers(), K, j)).rgb;
+                }
+                tint = vec4<f32>(col, 1.0);
+            }
             for (var i = 0u; i < n_lights; i++) {
                 var f = vec3<f32>(0.0);
                 if (METHOD == METHOD_VMF_PAPER) {
-                    f = vmf_paper_cluster(params, cl, wis[i], wo);
+                    f = vmf_paper_cluster(params, cl, tint, wis[i], wo);
                 } else {
-                    f = vmf_cluster(params, cl, ca, cb, wis[i], wo, node_floor, SWING);
+                    f = vmf_cluster(params, cl, ca, cb, tint, wis[i], wo, node_floor, SWING);
                 }
                 out += f * irr[i];
             }

@@ -11,14 +11,24 @@
 //! | `3 + j` | cluster j's `(mean c·t·1_j, mean c·1_j)` |
 //! | `3 + K + j` | with covariance: cluster j's `(xx, yy, zz, xy)` |
 //! | `3 + 2K + j/2` | with covariance: `(xz, yz)` of clusters 2p (`.xy`) and 2p + 1 (`.zw`) |
+//! | `L − 1 − K` | with yarn colour: `(mean c·rgb, 0)`, the baselines' tint |
+//! | `L − K + j` | with yarn colour: cluster j's `(mean c·rgb·1_j, 0)` |
 //!
-//! So vmf reads 2.5 layers per cluster, not 3.
+//! So vmf reads 2.5 layers per cluster, not 3 (3.5 with colour). The colour
+//! layers are the last `1 + K` of the `L` ([`LayerLayout::count`]), so a
+//! shader finds them from the array's layer count alone
+//! (`textureNumLayers`), whatever the covariance; an uncoloured bake has
+//! none, and its layers are those it always had. Their `.a` is unused:
+//! packing the mean colour into a free half (`LAYER_M2B`'s `.zw`) would
+//! save one layer of `2 + 2.5K`, and packing clusters three to two layers
+//! would make every cluster read straddle layers.
 
 use super::{Bake, Sym3};
 use glam::{Vec2, Vec3};
 
 /// A level-0 texel of the compact layout (MATH.md §4.5) packed into two
-/// `u32` (one `rg32uint` texel): `.x` the unit tangent in octahedral
+/// `u32` (one `rg32uint` texel; with yarn colour, the `.xy` of an
+/// `rgba32uint` one, [`pack_colour`]): `.x` the unit tangent in octahedral
 /// coordinates (Cigolle et al. 2014), two 16-bit unorms; `.y` the coverage
 /// as a 16-bit unorm in the low half and the cluster id in the high half.
 /// The tangent comes back within 1e-4 rad (measured worst 6.3e-5; `f16`
@@ -43,12 +53,34 @@ pub fn unpack_base(p: [u32; 2]) -> (Vec3, f32, u32) {
     (n.normalize(), unorm(p[1]), p[1] >> 16)
 }
 
+/// A level-0 texel's linear yarn colour packed into two `u32`, the `.zw`
+/// of the compact layout's `rgba32uint` level 0 for a coloured bake
+/// (MATH.md §4.5): `(r, g)` and `(b, 0)` as `f16` pairs (WGSL's
+/// `pack2x16float`, round to nearest). A colour in `[0, 1]` comes back
+/// within 2⁻¹¹ = 4.9e-4 of itself, relatively, above f16's subnormals
+/// (6.1e-5; below them within 6e-8 absolutely): the `f16` statistics'
+/// rounding (measured worst 4.9e-4, test `packed_colours_round_trip`).
+/// `f16` rather than 8-bit sRGB (half the bytes): sRGB's steps are 5e-3
+/// relative at the top of the range and its decode is the driver's.
+pub fn pack_colour(rgb: [f32; 3]) -> [u32; 2] {
+    let h = |v: f32| u32::from(half::f16::from_f32(v).to_bits());
+    [h(rgb[0]) | (h(rgb[1]) << 16), h(rgb[2])]
+}
+
+/// The CPU twin of the WGSL `unpack_colour`: the linear colour of a
+/// [`pack_colour`]ed texel.
+pub fn unpack_colour(p: [u32; 2]) -> [f32; 3] {
+    let f = |v: u32| half::f16::from_bits((v & 0xffff) as u16).to_f32();
+    [f(p[0]), f(p[0] >> 16), f(p[1])]
+}
+
 /// `±1` per component (`+1` at 0), as WGSL's `select(-1, 1, v >= 0)`.
 fn sign(v: Vec2) -> Vec2 {
     Vec2::new(if v.x >= 0.0 { 1.0 } else { -1.0 }, if v.y >= 0.0 { 1.0 } else { -1.0 })
 }
 
-/// The WGSL twin of [`unpack_base`]: `(t, c)`; the id is `p.y >> 16u`.
+/// The WGSL twins of [`unpack_base`] (`(t, c)`; the id is `p.y >> 16u`)
+/// and [`unpack_colour`].
 pub const BASE_WGSL: &str = "\
 fn unpack_base(p: vec2<u32>) -> vec4<f32> {
     let f = unpack2x16unorm(p.x) * 2.0 - 1.0;
@@ -57,6 +89,10 @@ fn unpack_base(p: vec2<u32>) -> vec4<f32> {
     n.x += select(fold, -fold, n.x >= 0.0);
     n.y += select(fold, -fold, n.y >= 0.0);
     return vec4<f32>(normalize(n), unpack2x16unorm(p.y).x);
+}
+
+fn unpack_colour(p: vec2<u32>) -> vec3<f32> {
+    return vec3<f32>(unpack2x16float(p.x), unpack2x16float(p.y).x);
 }
 ";
 
@@ -70,19 +106,40 @@ pub const LAYER_M2B: u32 = 2;
 pub const LAYER_CLUSTERS: u32 = 3;
 
 /// The layers of a bake with `k` clusters, with or without per-cluster
-/// second moments.
+/// second moments, with or without yarn colour.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LayerLayout {
     /// Clusters per texel.
     pub k: u32,
     /// Whether the per-cluster second moments are stored.
     pub covariance: bool,
+    /// Whether the colour layers are stored (MATH.md §4.6).
+    pub colour: bool,
 }
 
 impl LayerLayout {
     /// The layout of `bake`.
     pub fn of(bake: &Bake) -> LayerLayout {
-        LayerLayout { k: bake.k() as u32, covariance: bake.has_covariance() }
+        LayerLayout { k: bake.k() as u32, covariance: bake.has_covariance(), colour: bake.has_colour() }
+    }
+
+    /// The layers before the colour ones: every tangent statistic.
+    fn tangent_layers(&self) -> u32 {
+        if self.covariance {
+            LAYER_CLUSTERS + 2 * self.k + self.k.div_ceil(2)
+        } else {
+            LAYER_CLUSTERS + self.k
+        }
+    }
+
+    /// With colour: the layer of `(mean c·rgb, 0)`, `count() − 1 − k`.
+    pub fn colour_mean(&self) -> u32 {
+        self.tangent_layers()
+    }
+
+    /// With colour: cluster `j`'s `(mean c·rgb·1_j, 0)`, `count() − k + j`.
+    pub fn colour_cluster(&self, j: u32) -> u32 {
+        self.tangent_layers() + 1 + j
     }
 
     /// Cluster `j`'s `(c·t, c)`.
@@ -103,11 +160,7 @@ impl LayerLayout {
 
     /// How many layers the texture array has.
     pub fn count(&self) -> u32 {
-        if self.covariance {
-            LAYER_CLUSTERS + 2 * self.k + self.k.div_ceil(2)
-        } else {
-            LAYER_CLUSTERS + self.k
-        }
+        self.tangent_layers() + if self.colour { 1 + self.k } else { 0 }
     }
 
     /// The layers' ranges and what each holds, for `fiberlod inspect`:
@@ -124,26 +177,37 @@ impl LayerLayout {
             let (first, last) = (self.cluster_m2b(0).0, self.cluster_m2b(k - 1).0);
             out.push((first, last, "clusters 2p and 2p + 1's (xz yz | xz yz)", "vmf"));
         }
+        if self.colour {
+            let m = self.colour_mean();
+            out.push((m, m, "(mean c·rgb, 0): the yarn colour", "naive, toksvig, moments, separate"));
+            let (first, last) = (self.colour_cluster(0), self.colour_cluster(k - 1));
+            out.push((first, last, "cluster j's (c·rgb, 0)", "vmf-paper, vmf"));
+        }
         out
     }
 
     /// How many of the layers `method`'s shader reads: what an engine that
     /// draws only that method would upload. naive and toksvig read the
     /// mean, moments also the mean second moment, vmf-paper every
-    /// cluster's mean, vmf every cluster's mean and second moment.
+    /// cluster's mean, vmf every cluster's mean and second moment; with
+    /// colour, the baselines also the mean colour and the cluster methods
+    /// every cluster's colour (`separate`, vmf with the mean colour, reads
+    /// vmf's layers and the mean colour's).
     pub fn method_layers(&self, method: crate::filter::Method) -> u32 {
         use crate::filter::Method;
+        let (mean, clusters) = if self.colour { (1, self.k) } else { (0, 0) };
         match method {
-            Method::Naive | Method::Toksvig => 1,
-            Method::Moments => LAYER_CLUSTERS,
-            Method::VmfPaper => self.k,
-            Method::Vmf => self.count() - LAYER_CLUSTERS,
+            Method::Naive | Method::Toksvig => 1 + mean,
+            Method::Moments => LAYER_CLUSTERS + mean,
+            Method::VmfPaper => self.k + clusters,
+            Method::Vmf => self.tangent_layers() - LAYER_CLUSTERS + clusters,
         }
     }
 
-    /// The WGSL twins of [`LayerLayout::cluster`], `cluster_m2a` and
-    /// `cluster_m2b` (the layer; the half is `j & 1`), as the shader
-    /// contract emits them.
+    /// The WGSL twins of [`LayerLayout::cluster`], `cluster_m2a`,
+    /// `cluster_m2b` (the layer; the half is `j & 1`), `colour_mean` and
+    /// `colour_cluster` (from the array's layer count, `layers`), as the
+    /// shader contract emits them.
     pub const WGSL: &'static str = "\
 fn layer_cluster(k: u32, j: u32) -> u32 {
     return LAYER_CLUSTERS + j;
@@ -155,6 +219,14 @@ fn layer_cluster_m2a(k: u32, j: u32) -> u32 {
 
 fn layer_cluster_m2b(k: u32, j: u32) -> u32 {
     return LAYER_CLUSTERS + 2u * k + j / 2u;
+}
+
+fn layer_colour_mean(layers: u32, k: u32) -> u32 {
+    return layers - 1u - k;
+}
+
+fn layer_colour_cluster(layers: u32, k: u32, j: u32) -> u32 {
+    return layers - k + j;
 }
 ";
 
@@ -181,6 +253,13 @@ fn layer_cluster_m2b(k: u32, j: u32) -> u32 {
                     let y = if 2 * pair + 1 < k { l.cluster_m2[i * k + 2 * pair + 1] } else { [0.0; 6] };
                     [x[4], x[5], y[4], y[5]]
                 }));
+            }
+        }
+        if self.colour {
+            let c = |v: &[f32; 3]| [v[0], v[1], v[2], 0.0];
+            out.extend(l.mean_colour.iter().map(c));
+            for j in 0..k {
+                out.extend((0..n).map(|i| c(&l.colour[i * k + j])));
             }
         }
         out
@@ -220,11 +299,46 @@ mod tests {
     #[test]
     fn method_layers_are_what_each_shader_reads() {
         use crate::filter::Method;
-        let l = LayerLayout { k: 16, covariance: true };
+        let l = LayerLayout { k: 16, covariance: true, colour: false };
         let got: Vec<u32> = Method::ALL.iter().map(|&m| l.method_layers(m)).collect();
         assert_eq!(got, [1, 1, 3, 16, 40]);
         assert_eq!(l.count(), 43);
-        assert_eq!(LayerLayout { k: 5, covariance: true }.method_layers(Method::Vmf), 13);
+        assert_eq!(LayerLayout { k: 5, covariance: true, colour: false }.method_layers(Method::Vmf), 13);
+        // With colour: one more layer for the baselines, one per cluster for
+        // the cluster methods; 17 more in all.
+        let c = LayerLayout { colour: true, ..l };
+        let got: Vec<u32> = Method::ALL.iter().map(|&m| c.method_layers(m)).collect();
+        assert_eq!(got, [2, 2, 4, 32, 56]);
+        assert_eq!(c.count(), 60);
+        assert_eq!((c.colour_mean(), c.colour_cluster(15)), (43, 59));
+    }
+
+    /// Every colour in `[0, 1]` comes back from [`pack_colour`] within
+    /// f16's rounding, 2⁻¹¹ relative (or 6e-8 absolute below f16's
+    /// normals); the measured worst is printed.
+    #[test]
+    fn packed_colours_round_trip() {
+        let mut rng = crate::rng::SplitMix64::new(5);
+        let mut worst = 0.0f32;
+        for i in 0..20_000 {
+            let mut v = || match i % 4 {
+                0 => rng.next_f64() as f32,
+                _ => (rng.next_f64() as f32).powf(2.2 + 4.0 * (i % 3) as f32),
+            };
+            let rgb = [v(), v(), v()];
+            let back = unpack_colour(pack_colour(rgb));
+            for (a, b) in rgb.iter().zip(back) {
+                let e = (a - b).abs();
+                if *a >= 6.1e-5 {
+                    worst = worst.max(e / a);
+                    assert!(e <= a * 4.89e-4, "{a} → {b}");
+                } else {
+                    assert!(e <= 6e-8, "{a} → {b}");
+                }
+            }
+        }
+        eprintln!("pack_colour: worst relative error {worst:.2e}");
+        assert!(worst > 1e-4, "the measurement saw f16's rounding ({worst})");
     }
 
     /// Every statistic has exactly one layer (and half), and they fill
@@ -232,8 +346,8 @@ mod tests {
     #[test]
     fn layers_are_a_partition() {
         for k in 1..=crate::bake::K_MAX as u32 {
-            for covariance in [false, true] {
-                let l = LayerLayout { k, covariance };
+            for (covariance, colour) in [(false, false), (true, false), (false, true), (true, true)] {
+                let l = LayerLayout { k, covariance, colour };
                 let mut used = vec![0u32; l.count() as usize];
                 for layer in [LAYER_MEAN, LAYER_M2A, LAYER_M2B] {
                     used[layer as usize] += 2;
@@ -244,11 +358,20 @@ mod tests {
                         used[l.cluster_m2a(j) as usize] += 2;
                         used[l.cluster_m2b(j).0 as usize] += 1;
                     }
+                    if colour {
+                        used[l.colour_cluster(j) as usize] += 2;
+                        assert_eq!(l.colour_cluster(j), l.count() - k + j, "the WGSL's rule");
+                    }
                 }
+                if colour {
+                    used[l.colour_mean() as usize] += 2;
+                    assert_eq!(l.colour_mean(), l.count() - 1 - k, "the WGSL's rule");
+                }
+                // The pair layer of an odd K's last cluster is half full.
                 let odd_tail = covariance && k % 2 == 1;
+                let half = odd_tail.then(|| l.cluster_m2b(k - 1).0 as usize);
                 for (i, u) in used.iter().enumerate() {
-                    let last = i + 1 == used.len();
-                    assert_eq!(*u, if odd_tail && last { 1 } else { 2 }, "k {k} cov {covariance} layer {i}");
+                    assert_eq!(*u, if Some(i) == half { 1 } else { 2 }, "k {k} cov {covariance} layer {i}");
                 }
             }
         }

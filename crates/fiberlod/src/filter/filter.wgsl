@@ -6,6 +6,34 @@
 // `mean = (mean c·t, mean c)`, a symmetric second moment as
 // `m2a = (xx, yy, zz, xy)`, `m2b = (xz, yz)`, and per cluster
 // `cl = (mean c·t·1_j, mean c·1_j)` with its second moment likewise.
+//
+// Yarn colour (MATH.md §2.6): each takes a `tint`, `.rgb` the footprint's
+// mean c·rgb (the baselines) or the cluster's mean c·rgb·1_j (vmf-paper,
+// vmf), and `.w` 1; R stays white, TT and D are weighed by the tint
+// (`filter::coloured_lobes`). `.w` 0 is white yarn (`white()`), whose
+// lobes combine exactly as they did before colour, weighed by c or W_j.
+
+fn white() -> vec4<f32> {
+    return vec4<f32>(0.0);
+}
+
+// One cluster's unit-albedo lobes `l` = (R, TT, D) with weight `w` and
+// `tint`: `filter::coloured_lobes`.
+fn coloured_lobes(p: BcsdfParams, l: vec3<f32>, w: f32, tint: vec4<f32>) -> vec3<f32> {
+    if (tint.w == 0.0) {
+        return (p.a_r.xyz * l.x + p.a_tt.xyz * l.y + eval_d(p) * l.z) * w;
+    }
+    return p.a_r.xyz * (l.x * w) + (p.a_tt.xyz * l.y + eval_d(p) * l.z) * tint.rgb;
+}
+
+// `separate`'s tint of a cluster of weight `w` (`filter::Separate`): the
+// footprint's mean colour `mean c·rgb / mean c` times `w`.
+fn separate_tint(mean_colour: vec3<f32>, mean_c: f32, w: f32) -> vec4<f32> {
+    if (mean_c <= 0.0) {
+        return vec4<f32>(0.0, 0.0, 0.0, 1.0);
+    }
+    return vec4<f32>(mean_colour / mean_c * w, 1.0);
+}
 
 // Cluster j's (xz, yz) from the layer it shares with its pair (see
 // `fiberlod::bake::gpu_layout`): .xy for even j, .zw for odd.
@@ -50,10 +78,13 @@ fn with_betas(p: BcsdfParams, beta_r: f32, beta_tt: f32) -> BcsdfParams {
     return q;
 }
 
-fn shade_single(p: BcsdfParams, c: f32, t: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>, beta_r: f32, beta_tt: f32) -> vec3<f32> {
+fn shade_single(p: BcsdfParams, c: f32, tint: vec4<f32>, t: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>, beta_r: f32, beta_tt: f32) -> vec3<f32> {
     let q = with_betas(p, beta_r, beta_tt);
     let a = fiber_angles(t, wi, wo);
-    return (eval_r(q, a) + eval_tt(q, a) + eval_d(q)) * (c * a.cos_theta_i);
+    if (tint.w == 0.0) {
+        return (eval_r(q, a) + eval_tt(q, a) + eval_d(q)) * (c * a.cos_theta_i);
+    }
+    return (eval_r(q, a) * c + (eval_tt(q, a) + eval_d(q)) * tint.rgb) * a.cos_theta_i;
 }
 
 // Normalised mean tangent (xyz) and |t̄| (w); cancelled tangents shade the normal.
@@ -66,21 +97,21 @@ fn mean_tangent(mean: vec4<f32>) -> vec4<f32> {
     return vec4<f32>(mean.xyz / len, min(len / c, 1.0));
 }
 
-fn naive_eval(p: BcsdfParams, mean: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+fn naive_eval(p: BcsdfParams, mean: vec4<f32>, tint: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
     let t = mean_tangent(mean);
-    return shade_single(p, mean.w, t.xyz, wi, wo, p.beta_r, p.beta_tt);
+    return shade_single(p, mean.w, tint, t.xyz, wi, wo, p.beta_r, p.beta_tt);
 }
 
-fn toksvig_eval(p: BcsdfParams, mean: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+fn toksvig_eval(p: BcsdfParams, mean: vec4<f32>, tint: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
     let t = mean_tangent(mean);
     var v = 1e4;
     if (t.w > 0.0) {
         v = (1.0 - t.w) / t.w;
     }
-    return shade_single(p, mean.w, t.xyz, wi, wo, sqrt(p.beta_r * p.beta_r + v), sqrt(p.beta_tt * p.beta_tt + v));
+    return shade_single(p, mean.w, tint, t.xyz, wi, wo, sqrt(p.beta_r * p.beta_r + v), sqrt(p.beta_tt * p.beta_tt + v));
 }
 
-fn moments_eval(p: BcsdfParams, mean: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+fn moments_eval(p: BcsdfParams, mean: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, tint: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
     let c = mean.w;
     if (c <= 0.0) {
         return vec3<f32>(0.0);
@@ -90,7 +121,7 @@ fn moments_eval(p: BcsdfParams, mean: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>,
     let g = grad_theta_h(t, wi, wo);
     let eg = dot(e, g);
     let v = max(sym3_quad(m2a / c, m2b / c, g) - eg * eg, 0.0);
-    return shade_single(p, c, t, wi, wo, sqrt(p.beta_r * p.beta_r + v), sqrt(p.beta_tt * p.beta_tt + v));
+    return shade_single(p, c, tint, t, wi, wo, sqrt(p.beta_r * p.beta_r + v), sqrt(p.beta_tt * p.beta_tt + v));
 }
 
 // The paper's SG longitudinal term convolved with vMF(μ, κ); see
@@ -109,8 +140,8 @@ fn sg_longitudinal(beta: f32, alpha: f32, theta_h: f32, grad_len: f32, kappa: f3
     return INV_SQRT_2PI / beta * kappa / denom * exp(e);
 }
 
-// One cluster of `vmf-paper`, weighted by its coverage.
-fn vmf_paper_cluster(p: BcsdfParams, cl: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+// One cluster of `vmf-paper`, weighted by its coverage and `tint`.
+fn vmf_paper_cluster(p: BcsdfParams, cl: vec4<f32>, tint: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
     let w = cl.w;
     if (w <= 0.0) {
         return vec3<f32>(0.0);
@@ -120,9 +151,8 @@ fn vmf_paper_cluster(p: BcsdfParams, cl: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>
     let s = a.cos_theta_i / a.cos2_theta_d;
     let mr = sg_longitudinal(p.beta_r, p.alpha_r, a.theta_h, a.cos_half_phi, lobe.kappa);
     let mtt = sg_longitudinal(p.beta_tt, p.alpha_tt, a.theta_h, a.cos_half_phi, lobe.kappa);
-    return (p.a_r.xyz * (0.5 * mr * s * n_r(a.cos_half_phi))
-        + p.a_tt.xyz * (0.5 * mtt * s * n_tt(p.gamma_tt, a.phi))
-        + eval_d(p) * a.cos_theta_i) * w;
+    let l = vec3<f32>(0.5 * mr * s * n_r(a.cos_half_phi), 0.5 * mtt * s * n_tt(p.gamma_tt, a.phi), a.cos_theta_i);
+    return coloured_lobes(p, l, w, tint);
 }
 
 fn exp_map(mu: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
@@ -233,7 +263,8 @@ fn conditioned_lobe(p: BcsdfParams, pl: ClusterPlane, mu: vec3<f32>, theta_h: f3
     return 0.5 * gaussian(sqrt(v), x) * mean;
 }
 
-// One cluster of `vmf` (default options): covariance widening along ∇θh,
+// One cluster of `vmf` (default options), weighted by its coverage and
+// `tint`: covariance widening along ∇θh,
 // R's slow factors at the lobe-tilted point, TT and D by the three-node
 // Gauss–Hermite rule along the major axis (`filter::tt_d_at_nodes`), whose
 // variance less `floor` (`VmfOptions::node_floor`: the stored moments'
@@ -241,7 +272,7 @@ fn conditioned_lobe(p: BcsdfParams, pl: ClusterPlane, mu: vec3<f32>, theta_h: f3
 // azimuth's swing (`swing` major deviations, `filter::SWING_SIGMAS`; 0
 // for none, which a constant argument compiles out), seven lobe-conditioned
 // nodes for R and TT instead.
-fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi: vec3<f32>, wo: vec3<f32>, floor: f32, swing: f32) -> vec3<f32> {
+fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, tint: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>, floor: f32, swing: f32) -> vec3<f32> {
     let w = cl.w;
     if (w <= 0.0) {
         return vec3<f32>(0.0);
@@ -258,7 +289,7 @@ fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi
         let pl = cluster_plane(ax, g, floor);
         let r = conditioned_lobe(p, pl, mu, a.theta_h, p.beta_r, p.alpha_r, 0u, wi, wo);
         let tt = conditioned_lobe(p, pl, mu, a.theta_h, p.beta_tt, p.alpha_tt, 1u, wi, wo);
-        return (p.a_r.xyz * r + p.a_tt.xyz * tt + eval_d(p) * a.cos_theta_i) * w;
+        return coloured_lobes(p, vec3<f32>(r, tt, a.cos_theta_i), w, tint);
     }
     let v = max(sym3_quad(m2a, m2b, g) / w, 0.0);
     let vr = p.beta_r * p.beta_r + v;
@@ -278,5 +309,5 @@ fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, wi
     let plus = tt_at(p, fiber_angles(exp_map(mu, step), wi, wo), vtt);
     let minus = tt_at(p, fiber_angles(exp_map(mu, -step), wi, wo), vtt);
     let nodes = (2.0 / 3.0) * tt_at(p, a, vtt) + (1.0 / 6.0) * (plus + minus);
-    return (p.a_r.xyz * (0.5 * gaussian(sqrt(vr), xr) * sr) + p.a_tt.xyz * (0.5 * nodes.x) + eval_d(p) * nodes.y) * w;
+    return coloured_lobes(p, vec3<f32>(0.5 * gaussian(sqrt(vr), xr) * sr, 0.5 * nodes.x, nodes.y), w, tint);
 }
