@@ -3,6 +3,7 @@
 //! GPU twin of `fiberlod::ortho::render`.
 
 use crate::bake_texture::GpuBake;
+use crate::passes::mesh::Shading;
 use crate::timing::{self, FrameTimes};
 use crate::uniforms::OrthoUniforms;
 use crate::{pass, Gpu, GpuError};
@@ -12,13 +13,14 @@ use fiberlod::image::Image;
 use fiberlod::ortho::OrthoView;
 use glam::Vec3;
 
-/// One pipeline per method and K, made on first use, with them compiled in
-/// (as `MeshRenderer` does), so that frame times are each method's own.
+/// One pipeline per method, K, colour and `separate`, made on first use,
+/// with them compiled in (as `MeshRenderer` does), so that frame times are
+/// each method's own.
 pub struct OrthoRenderer {
     module: wgpu::ShaderModule,
     layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
-    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32), wgpu::RenderPipeline>>,
+    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32, bool, bool), wgpu::RenderPipeline>>,
 }
 
 impl OrthoRenderer {
@@ -28,25 +30,31 @@ impl OrthoRenderer {
         Ok(OrthoRenderer { module, layout, sampler: pass::trilinear_sampler(gpu), pipelines: Default::default() })
     }
 
-    fn pipeline(&self, gpu: &Gpu, method: Method, k: u32) -> wgpu::RenderPipeline {
-        let id = method.index() as u32;
+    fn pipeline(&self, gpu: &Gpu, shading: Shading, k: u32, colour: bool) -> wgpu::RenderPipeline {
+        let id = shading.method.index() as u32;
+        let separate = shading.separate;
         let mut cache = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
         cache
-            .entry((id, k))
+            .entry((id, k, colour, separate))
             .or_insert_with(|| {
-                let constants = [("METHOD", id as f64), ("K", k as f64)];
+                let constants = [
+                    ("METHOD", id as f64),
+                    ("K", k as f64),
+                    ("COLOUR", colour as u32 as f64),
+                    ("SEPARATE", separate as u32 as f64),
+                ];
                 pass::hdr_pipeline(gpu, &self.module, &self.layout, &[], Default::default(), None, &constants, 1)
             })
             .clone()
     }
 
-    /// Renders `method` over `bake` (which must have covariance for `vmf`)
-    /// under light `wi` seen from `wo`.
+    /// Renders `method` (or `separate`) over `bake` (which must have
+    /// covariance for `vmf`) under light `wi` seen from `wo`.
     pub fn render(
         &self,
         gpu: &Gpu,
         bake: &GpuBake,
-        method: Method,
+        method: impl Into<Shading>,
         params: &Params,
         view: &OrthoView,
         (wi, wo): (Vec3, Vec3),
@@ -66,7 +74,7 @@ impl OrthoRenderer {
         &self,
         gpu: &Gpu,
         bake: &GpuBake,
-        method: Method,
+        method: impl Into<Shading>,
         params: &Params,
         view: &OrthoView,
         dirs: (Vec3, Vec3),
@@ -81,12 +89,13 @@ impl OrthoRenderer {
         &self,
         gpu: &Gpu,
         bake: &GpuBake,
-        method: Method,
+        method: impl Into<Shading>,
         params: &Params,
         view: &OrthoView,
         (wi, wo): (Vec3, Vec3),
     ) -> Result<Prepared, GpuError> {
-        bake.check_method(method, "ortho")?;
+        let shading = method.into();
+        bake.check_method(shading.method, "ortho")?;
         let (w, h) = (view.width, view.height);
         let u = OrthoUniforms {
             params: params.into(),
@@ -102,7 +111,7 @@ impl OrthoRenderer {
         let bind = pass::bind_stats(gpu, &self.layout, bytemuck::bytes_of(&u), bake, &self.sampler);
         let target = pass::colour_target(gpu, w, h);
         let target_view = target.create_view(&Default::default());
-        Ok(Prepared { pipeline: self.pipeline(gpu, method, bake.k), bind, target, target_view })
+        Ok(Prepared { pipeline: self.pipeline(gpu, shading, bake.k, bake.colour), bind, target, target_view })
     }
 
     fn encode(&self, gpu: &Gpu, p: &Prepared, timestamps: Option<&wgpu::QuerySet>) -> wgpu::CommandEncoder {
@@ -160,6 +169,51 @@ mod tests {
                     let e = rel_mse(&g, &cpu).unwrap();
                     eprintln!("{m} {} LoD {lod}: relative MSE GPU vs CPU {e:.2e}", cfg.id);
                     assert!(e <= 1e-4, "{m} {} LoD {lod}: {e}", cfg.id);
+                }
+            }
+        }
+    }
+
+    /// A coloured bake (a random linear RGB per texel) on the plane-ortho
+    /// scene: every method's GPU image and `separate`'s against the CPU
+    /// core's, relative MSE ≤ 1e-4 as above (f16 statistics, f16 colour
+    /// layers); and the image is coloured, not grey: its red-to-blue ratio
+    /// exceeds the uncoloured bake's by 0.5 % (measured 1.5 % and up: the
+    /// white R lobe dominates in front light).
+    #[test]
+    fn coloured_plane_ortho_images_match_the_cpu() {
+        let gpu = crate::device::test_gpu();
+        let r = OrthoRenderer::new(&gpu).unwrap_or_else(|e| panic!("{e}"));
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let mut rng = fiberlod::rng::SplitMix64::new(11);
+        let rgb = (0..64 * 64).map(|_| Vec3::new(0.8 * rng.next_f32() + 0.2, 0.5, 0.2 * rng.next_f32())).collect();
+        let plain = map.clone();
+        let map = map.with_colour(rgb).unwrap();
+        let p = Params::default();
+        let shadings = Method::ALL.iter().map(|&m| Shading::from(m)).chain([Shading::SEPARATE]);
+        for s in shadings {
+            let bake = Bake::new(&map, s.method.bake_options(16, 1)).unwrap();
+            let gb = GpuBake::new(&gpu, &bake).unwrap();
+            assert!(gb.colour);
+            let white = GpuBake::new(&gpu, &Bake::new(&plain, s.method.bake_options(16, 1)).unwrap()).unwrap();
+            let f = fiberlod::filter::by_name(s.name(), p).unwrap();
+            for cfg in [CONFIGS[0], CONFIGS[7]] {
+                for lod in [0.0, 2.5, 5.0] {
+                    let view = OrthoView { width: 32, height: 24, lod, offset: (3.0, 5.0) };
+                    let cpu = ortho::render(&bake, f.as_ref(), &view, cfg.wi(), cfg.wo()).unwrap();
+                    let g = r.render(&gpu, &gb, s, &p, &view, (cfg.wi(), cfg.wo())).unwrap();
+                    let e = rel_mse(&g, &cpu).unwrap();
+                    eprintln!("coloured {} {} LoD {lod}: relative MSE GPU vs CPU {e:.2e}", s.name(), cfg.id);
+                    assert!(e <= 1e-4, "{} {} LoD {lod}: {e}", s.name(), cfg.id);
+                    let ratio = |img: &Image| {
+                        let m = img.data.iter().fold(Vec3::ZERO, |a, v| a + *v);
+                        m.x / m.z
+                    };
+                    let grey = r.render(&gpu, &white, s, &p, &view, (cfg.wi(), cfg.wo())).unwrap();
+                    let (rg, rw) = (ratio(&g), ratio(&grey));
+                    assert!(rg > 1.005 * rw, "{}: red/blue {rg} coloured, {rw} white", s.name());
                 }
             }
         }
