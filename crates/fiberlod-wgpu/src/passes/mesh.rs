@@ -790,11 +790,30 @@ pub struct Fetches {
 /// and, where the cluster has weight, its second moment's two layers. In
 /// the compact layout a lookup below level 2 loads 16 packed level-0
 /// texels instead, and reads level 2's layers as above only where it has
-/// weight (between levels 1 and 2).
-pub fn layers_fetched(method: Method, k: u32, stats: &fiberlod::bake::Stats, layout: Layout, lod: f32) -> u32 {
+/// weight (between levels 1 and 2). With yarn colour (`stats.colour`) the
+/// baselines also read the mean colour's layer, and vmf-paper and vmf each
+/// weighted cluster's colour layer; `separate` (vmf with SEPARATE) reads
+/// 2 more than vmf (the mean coverage's and the mean colour's layers) and
+/// no cluster's colour. The compact layout's colour is in the level-0
+/// texels already loaded, and not counted again.
+pub fn layers_fetched(
+    shading: impl Into<Shading>,
+    k: u32,
+    stats: &fiberlod::bake::Stats,
+    layout: Layout,
+    lod: f32,
+) -> u32 {
+    let Shading { method, separate } = shading.into();
+    let weighted = stats.clusters.iter().filter(|c| c[3] > 0.0).count() as u32;
+    let coloured = stats.colour.is_some();
     let dense = match method {
-        Method::Vmf => k + 2 * stats.clusters.iter().filter(|c| c[3] > 0.0).count() as u32,
+        Method::Vmf => k + 2 * weighted,
         m => fiberlod::bake::gpu_layout::LayerLayout { k, covariance: false, colour: false }.method_layers(m),
+    } + match (coloured, method, separate) {
+        (false, ..) => 0,
+        (true, Method::Vmf, true) => 2,
+        (true, Method::Vmf | Method::VmfPaper, _) => weighted,
+        (true, ..) => 1,
     };
     let dense_from = fiberlod::bake::DENSE_FROM as f32;
     match layout {
@@ -1014,40 +1033,66 @@ mod tests {
     /// 0.5 %: f32 storage gives the CPU's statistics, but the sampler may
     /// round a tap's bilinear weight to 0 where the CPU's is a sliver
     /// (measured: equal).
+    /// With yarn colour, at LoDs 0.5 and 2.5, the colour layers and
+    /// `separate` too.
     #[test]
     fn the_shader_counts_the_layers_it_fetches() {
         for layout in [Layout::Full, Layout::Compact] {
             // The mesh path's LoDs 0, 0.5, 1.5 and 2.5 (`top_view_scene`'s tiling less 0.79).
             for tiling in [0.5, 1.3, 2.3, 3.3] {
-                counts_match(layout, tiling);
+                counts_match(layout, tiling, false);
+            }
+            for tiling in [1.3, 3.3] {
+                counts_match(layout, tiling, true);
             }
         }
     }
 
-    fn counts_match(layout: Layout, tiling: f32) {
-        let gpu = crate::device::test_gpu();
-        let mr = MeshRenderer::new(&gpu).unwrap();
+    /// A 64² knit, with a random linear RGB per texel if `coloured`.
+    fn knit_map(coloured: bool) -> fiberlod::texture::TangentMap {
         let map =
             generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
                 .unwrap();
+        if !coloured {
+            return map;
+        }
+        let mut rng = fiberlod::rng::SplitMix64::new(17);
+        let rgb = (0..64 * 64).map(|_| glam::Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32())).collect();
+        map.with_colour(rgb).unwrap()
+    }
+
+    /// Every method's shading, and with colour `separate`'s.
+    fn shadings(coloured: bool) -> Vec<Shading> {
+        let mut v: Vec<Shading> = Method::ALL.iter().map(|&m| m.into()).collect();
+        if coloured {
+            v.push(Shading::SEPARATE);
+        }
+        v
+    }
+
+    fn counts_match(layout: Layout, tiling: f32, coloured: bool) {
+        let gpu = crate::device::test_gpu();
+        let mr = MeshRenderer::new(&gpu).unwrap();
+        let map = knit_map(coloured);
         let (scene, mesh, px, lod) = top_view_scene(tiling);
         let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
         let l = mesh_lod(&view, 64);
-        for m in Method::ALL {
+        for sh in shadings(coloured) {
+            let m = sh.method;
             let bake = Bake::new(&map, m.bake_options(16, 1)).unwrap();
             let gb = GpuBake::with_layout(&gpu, &bake, Storage::F32, layout).unwrap();
             let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
-            let got = mr.layers_per_pixel(&gpu, &frame, m).unwrap();
+            let got = mr.layers_per_pixel(&gpu, &frame, sh).unwrap();
             assert_eq!(got.pixels, f64::from(px * px), "the plane fills the view");
             let got = got.per_pixel;
-            let diagnostics = mr.diagnostics_texture(&gpu, &frame, m).unwrap().0.read_texels(&gpu).unwrap();
+            let diagnostics = mr.diagnostics_texture(&gpu, &frame, sh).unwrap().0.read_texels(&gpu).unwrap();
             let mut st = fiberlod::bake::Stats::default();
             let (mut want, mut clusters_got, mut clusters_want) = (0.0, 0.0, 0.0);
             for y in 0..px {
                 for x in 0..px {
                     let (u, v) = view.uv(x, y, 64);
                     bake.sample(u, v, l, fiberlod::bake::Channels::ALL, &mut st);
-                    want += f64::from(layers_fetched(m, 16, &st, layout, l));
+                    want += f64::from(layers_fetched(sh, 16, &st, layout, l));
                     // The overlays' LoD and clusters read (the image's rows run down, world y up).
                     let d = diagnostics[((px - 1 - y) * px + x) as usize];
                     assert!((d[2] - l).abs() < 1e-3, "{m}: LoD {} at ({x}, {y}), CPU {l}", d[2]);
@@ -1060,10 +1105,11 @@ mod tests {
             want /= f64::from(px * px);
             let n = f64::from(px * px);
             let (clusters_got, clusters_want) = (clusters_got / n, clusters_want / n);
+            let m = sh.name();
             eprintln!("{layout} layout, {m}: {clusters_got:.3} clusters read per pixel, {clusters_want:.3} by the CPU");
             assert!((clusters_got - clusters_want).abs() <= 5e-3 * clusters_want.max(1.0), "{m}");
             eprintln!("{layout} layout, LoD {l}, {m}: {got:.3} layers per pixel counted by the shader, {want:.3} by its CPU twin");
-            if m == Method::Vmf {
+            if sh.method == Method::Vmf || (coloured && sh.method == Method::VmfPaper) {
                 assert!((got - want).abs() <= 5e-3 * want && want >= 16.0, "{m}: {got} vs {want}");
             } else {
                 assert_eq!(got, want, "{m}");
@@ -1143,6 +1189,85 @@ mod tests {
             compact.texture_bytes(),
             full.texture_bytes()
         );
+    }
+
+    /// Yarn colour in the mesh path (MATH.md §4.4–4.5): a coloured knit
+    /// (a random linear RGB per texel) seen from the top, every method and
+    /// `separate`, at LoDs within and between levels 0, 1 and 2 and above,
+    /// in the full and the compact layouts (f32 statistics): each matches
+    /// the CPU filter (`Bake::sample`'s colour statistics) to relative MSE
+    /// ≤ 1e-6, as uncoloured, and the two layouts give the same image to
+    /// ≤ 1e-6 (the compact layout's level-0 colour is f16, 2⁻¹¹ relative;
+    /// measured: printed).
+    #[test]
+    fn coloured_full_and_compact_layouts_match_the_cpu_and_each_other() {
+        let gpu = crate::device::test_gpu();
+        let mr = MeshRenderer::new(&gpu).unwrap();
+        let map = knit_map(true);
+        let cfg = CONFIGS[5];
+        // The mesh path's LoDs here: 0, 1.0, 1.5, 2.5 and 3.5.
+        for tiling in [0.3, 1.8, 2.3, 3.3, 4.3] {
+            let (scene, mesh, px, tiling) = top_view_scene(tiling);
+            let view = OrthoView { width: px, height: px, lod: tiling, offset: (0.0, 0.0) };
+            let lod = mesh_lod(&view, 64);
+            for sh in shadings(true) {
+                let bake = Bake::new(&map, sh.method.bake_options(16, 1)).unwrap();
+                let f = fiberlod::filter::by_name(sh.name(), scene.params()).unwrap();
+                let want = fiberlod::ortho::render_at_lod(&bake, &*f, &view, lod, cfg.wi(), cfg.wo()).unwrap();
+                let mut images = Vec::new();
+                for layout in [Layout::Full, Layout::Compact] {
+                    let gb = GpuBake::with_layout(&gpu, &bake, Storage::F32, layout).unwrap();
+                    assert!(gb.colour);
+                    let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+                    let img = flip_rows(&mr.render(&gpu, &frame, sh).unwrap());
+                    let e = rel_mse(&img, &want).unwrap();
+                    eprintln!(
+                        "LoD {lod}, {}, {layout} layout: coloured vs the CPU filter, relative MSE {e:.2e}",
+                        sh.name()
+                    );
+                    assert!(e < 1e-6, "LoD {lod}, {}, {layout}: {e}", sh.name());
+                    images.push(img);
+                }
+                let e = rel_mse(&images[1], &images[0]).unwrap();
+                eprintln!("LoD {lod}, {}: coloured compact vs full, relative MSE {e:.2e}", sh.name());
+                assert!(e < 1e-6, "LoD {lod}, {}: compact vs full {e}", sh.name());
+            }
+        }
+    }
+
+    /// An uncoloured bake shades as it did before colour: it uploads no
+    /// colour layer (43 layers at K = 16 with covariance, and an `rg32uint`
+    /// level 0), its shaders compile the colour reads out (COLOUR = 0,
+    /// `white()`), and its image equals that of the same map with white
+    /// yarn (rgb = 1 everywhere, COLOUR = 1, whose tints equal c and W_j
+    /// exactly) up to the order of the lobes' products: worst relative
+    /// difference ≤ 1e-5 per pixel, every method, both layouts.
+    #[test]
+    fn an_uncoloured_bake_renders_as_white_yarn() {
+        let gpu = crate::device::test_gpu();
+        let mr = MeshRenderer::new(&gpu).unwrap();
+        let plain = knit_map(false);
+        let white = plain.clone().with_colour(vec![glam::Vec3::ONE; 64 * 64]).unwrap();
+        let (scene, mesh, px, _) = top_view_scene(1.8);
+        for m in Method::ALL {
+            let opts = m.bake_options(16, 1);
+            let (a, b) = (Bake::new(&plain, opts).unwrap(), Bake::new(&white, opts).unwrap());
+            for layout in [Layout::Full, Layout::Compact] {
+                let ga = GpuBake::with_layout(&gpu, &a, Storage::F32, layout).unwrap();
+                let gb = GpuBake::with_layout(&gpu, &b, Storage::F32, layout).unwrap();
+                assert!(!ga.colour && gb.colour);
+                let base = fiberlod::bake::gpu_layout::LayerLayout::of(&a).count();
+                assert_eq!(ga.texture.depth_or_array_layers(), base);
+                assert_eq!(gb.texture.depth_or_array_layers(), base + 17);
+                let render = |g: &GpuBake| {
+                    mr.render(&gpu, &Frame { scene: &scene, mesh: &mesh, bake: g, size: (px, px) }, m).unwrap()
+                };
+                let (ia, ib) = (render(&ga), render(&gb));
+                let e = worst_relative_difference(&ia, &ib, 1e-6);
+                eprintln!("{m}, {layout} layout: uncoloured vs white yarn, worst relative difference {e:.2e}");
+                assert!(e <= 1e-5, "{m} {layout}: {e}");
+            }
+        }
     }
 
     /// With `render.taps = 4` each pixel is the mean of four lookups, one per
