@@ -161,7 +161,8 @@ pub struct GpuBake {
     /// `gpu_layout::pack_base`, or with colour `rgba32uint`, `.zw` packed
     /// by `gpu_layout::pack_colour` (1×1 and unused in the full layout).
     pub base: wgpu::TextureView,
-    /// Level 0 of layer 0 `(c·t, c)` at full precision, for the references.
+    /// Level 0 of layer 0 `(c·t, c)` at full precision, for the references,
+    /// and with colour the yarn's linear RGB as a second layer.
     pub level0: wgpu::TextureView,
     pub storage: Storage,
     pub k: u32,
@@ -202,9 +203,40 @@ fn texture_2d(gpu: &Gpu, label: &str, width: u32, format: wgpu::TextureFormat, b
     texture.create_view(&Default::default())
 }
 
-/// Level 0's `(c·t, c)` as an `rgba32float` texture (not filtered).
+/// Level 0 for the references, an `rgba32float` 2D array (not filtered):
+/// layer 0 `(c·t, c)`, and for a coloured bake layer 1 the linear yarn
+/// colour `(rgb, 0)`, both at the CPU's f32.
 fn level0(gpu: &Gpu, b: &Bake) -> wgpu::TextureView {
-    texture_2d(gpu, "bake level 0", b.size(), wgpu::TextureFormat::Rgba32Float, bytemuck::cast_slice(&b.level0_mean()))
+    let width = b.size();
+    let mut texels = b.level0_mean();
+    texels.extend(b.base_colour.iter().map(|c| [c[0], c[1], c[2], 0.0]));
+    let layers = if b.has_colour() { 2 } else { 1 };
+    let size = wgpu::Extent3d { width, height: width, depth_or_array_layers: layers };
+    let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("bake level 0"),
+        size,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba32Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    gpu.queue.write_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture: &texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        bytemuck::cast_slice(&texels),
+        wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(16 * width), rows_per_image: Some(width) },
+        size,
+    );
+    texture.create_view(&wgpu::TextureViewDescriptor {
+        dimension: Some(wgpu::TextureViewDimension::D2Array),
+        ..Default::default()
+    })
 }
 
 /// `values` as `storage`'s bytes: f32 as they are, or rounded to f16.

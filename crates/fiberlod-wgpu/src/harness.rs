@@ -353,23 +353,25 @@ mod tests {
                     wo = -wi; // forward scattering
                 }
                 let c = rng.next_f32();
-                inputs.extend([v4(t, c), v4(wi, 0.0), v4(wo, 0.0)]);
-                cases.push((t, c, wi, wo));
+                let rgb = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+                inputs.extend([v4(t, c), v4(wi, 0.0), v4(wo, 0.0), v4(rgb, 0.0)]);
+                cases.push((t, c, wi, wo, rgb));
             }
-            let out = h.run(&gpu, &Job::cases("bcsdf_cases", &p, N, &inputs, 5 * N)).unwrap();
-            let names = ["R", "TT", "D", "S", "response"];
+            let out = h.run(&gpu, &Job::cases("bcsdf_cases", &p, N, &inputs, 6 * N)).unwrap();
+            let names = ["R", "TT", "D", "S", "response", "coloured response"];
             for (slot, name) in names.iter().enumerate() {
                 let (mut g, mut c) = (Vec::new(), Vec::new());
-                for (i, &(t, cov, wi, wo)) in cases.iter().enumerate() {
+                for (i, &(t, cov, wi, wo, rgb)) in cases.iter().enumerate() {
                     let a = Angles::new(t, wi, wo);
                     let cpu = match slot {
                         0 => bsdf::eval_r(&p, &a),
                         1 => bsdf::eval_tt(&p, &a),
                         2 => bsdf::eval_d(&p),
                         3 => bsdf::eval(&p, t, wi, wo),
-                        _ => bsdf::response(&p, t, cov, wi, wo),
+                        4 => bsdf::response(&p, t, cov, wi, wo),
+                        _ => bsdf::response_coloured(&p, t, cov, rgb, wi, wo),
                     };
-                    g.extend_from_slice(&out[5 * i + slot][..3]);
+                    g.extend_from_slice(&out[6 * i + slot][..3]);
                     c.extend_from_slice(&cpu.to_array());
                 }
                 assert_close(&format!("{preset:?} {name}"), &g, &c);

@@ -11,23 +11,25 @@
 @group(0) @binding(2) var<storage, read> clusters: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> outputs: array<vec4<f32>>;
 
-// In: (t, c), wi, wo. Out: R, TT, D, S, ρ.
+// In: (t, c), wi, wo, (rgb, 0). Out: R, TT, D, S, ρ, ρ of yarn coloured rgb.
 @compute @workgroup_size(64)
 fn bcsdf_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     if (i >= u.n) {
         return;
     }
-    let t = inputs[3u * i].xyz;
-    let c = inputs[3u * i].w;
-    let wi = inputs[3u * i + 1u].xyz;
-    let wo = inputs[3u * i + 2u].xyz;
+    let t = inputs[4u * i].xyz;
+    let c = inputs[4u * i].w;
+    let wi = inputs[4u * i + 1u].xyz;
+    let wo = inputs[4u * i + 2u].xyz;
+    let rgb = inputs[4u * i + 3u].xyz;
     let a = fiber_angles(t, wi, wo);
-    outputs[5u * i] = vec4<f32>(eval_r(u.params, a), 0.0);
-    outputs[5u * i + 1u] = vec4<f32>(eval_tt(u.params, a), 0.0);
-    outputs[5u * i + 2u] = vec4<f32>(eval_d(u.params), 0.0);
-    outputs[5u * i + 3u] = vec4<f32>(bcsdf_eval(u.params, t, wi, wo), 0.0);
-    outputs[5u * i + 4u] = vec4<f32>(bcsdf_response(u.params, t, c, wi, wo), 0.0);
+    outputs[6u * i] = vec4<f32>(eval_r(u.params, a), 0.0);
+    outputs[6u * i + 1u] = vec4<f32>(eval_tt(u.params, a), 0.0);
+    outputs[6u * i + 2u] = vec4<f32>(eval_d(u.params), 0.0);
+    outputs[6u * i + 3u] = vec4<f32>(bcsdf_eval(u.params, t, wi, wo), 0.0);
+    outputs[6u * i + 4u] = vec4<f32>(bcsdf_response(u.params, t, c, wi, wo), 0.0);
+    outputs[6u * i + 5u] = vec4<f32>(bcsdf_response_coloured(u.params, t, c, rgb, wi, wo), 0.0);
 }
 
 // In: (t, κ), (μ, r). Out: (pdf, A(κ), κ(r), κ of the mean μ·r).

@@ -114,7 +114,8 @@ pub fn hdr_pipeline(
 
 /// Binding 0: uniforms; 1: the bake's `texture_2d_array`; 2: its sampler;
 /// 3: the compact layout's packed level 0 (`GpuBake::base`); 4: the bake's
-/// unfiltered full-precision level 0 (`GpuBake::level0`). Bindings 1–3 are
+/// unfiltered full-precision level 0 (`GpuBake::level0`, a 2D array: with
+/// colour, its second layer the yarn's RGB). Bindings 1–3 are
 /// `shade.wgsl`'s, the ones the exported library declares too.
 pub fn stats_layout(gpu: &Gpu, stages: wgpu::ShaderStages) -> wgpu::BindGroupLayout {
     let frag = wgpu::ShaderStages::FRAGMENT;
@@ -129,7 +130,7 @@ pub fn stats_layout(gpu: &Gpu, stages: wgpu::ShaderStages) -> wgpu::BindGroupLay
                 ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
                 count: None,
             },
-            float_texture_entry(4, frag, false, wgpu::TextureViewDimension::D2),
+            float_texture_entry(4, frag, false, wgpu::TextureViewDimension::D2Array),
             wgpu::BindGroupLayoutEntry {
                 binding: 3,
                 visibility: frag,

@@ -18,8 +18,8 @@ pub struct PatternArgs {
     /// A weave draft (WIF 1.1, or 1.2) to weave instead of a built-in pattern: its whole draft is one
     /// repeat (ends along u, picks along v), repeated --repeats times across the tile [default: the
     /// most of 8, 4, 2, 1 leaving 2 texels per yarn]. Also writes the colour of the yarn on top at each
-    /// texel, as an 8-bit sRGB PNG named OUTPUT with .colour.png (e.g. map.colour.png; the renderer
-    /// does not read it yet).
+    /// texel, as an 8-bit sRGB PNG named OUTPUT with .colour.png (e.g. map.colour.png, which a scene
+    /// naming map.png, and fiberlod render, pick up beside it: the yarn colour, docs/MATH.md §4.6).
     #[arg(long, value_name = "FILE")]
     pub wif: Option<PathBuf>,
     /// Output tangent map: .png (16-bit, t = 2·rgb − 1, coverage in alpha) or .exr (float).

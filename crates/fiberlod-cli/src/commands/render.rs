@@ -10,7 +10,7 @@ use fiberlod_eval::output::progress;
 use fiberlod_scene::scene_file::{anisotropy_flag, one_of, RenderSpec, SceneFile};
 use fiberlod_scene::texture::SceneTexture;
 use fiberlod_wgpu::bake_texture::{GpuBake, Layout};
-use fiberlod_wgpu::passes::mesh::{Frame, Kernel, MeshRenderer};
+use fiberlod_wgpu::passes::mesh::{Frame, Kernel, MeshRenderer, Shading};
 use fiberlod_wgpu::Gpu;
 use std::path::PathBuf;
 
@@ -18,7 +18,8 @@ use std::path::PathBuf;
 pub struct SceneRenderArgs {
     /// Scene file (TOML), e.g. scenes/dress.toml.
     pub scene: PathBuf,
-    /// Method: reference (supersampled), naive, toksvig, moments, vmf-paper or vmf [default: the scene's].
+    /// Method: reference (supersampled), naive, toksvig, moments, vmf-paper, vmf, or separate (vmf with the
+    /// footprint's mean yarn colour, docs/MATH.md §6.1) [default: the scene's].
     #[arg(short, long)]
     pub method: Option<String>,
     /// Samples per pixel for the supersampled reference (stratified, jittered).
@@ -98,10 +99,11 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
         scene.render.swing_nodes = s;
     }
     let name = a.method.clone().unwrap_or_else(|| scene.render.method.clone());
-    let method = match name.as_str() {
+    let shading = match name.as_str() {
         "reference" => None,
-        m => Some(m.parse::<Method>().map_err(|e| format!("--method: {e}, or reference")).msg()?),
+        m => Some(Shading::by_name(m).map_err(|e| format!("--method: {e}, or reference")).msg()?),
     };
+    let method = shading.map(|s| s.method);
     if a.spp < 2 || a.spp > 1 << 16 {
         bail!("--spp {}: use 2..=65536 samples per pixel (the standard error needs two)", a.spp);
     }
@@ -127,8 +129,8 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
     let frame = Frame { scene: &scene, mesh: &mesh, bake: &gbake, size: (w, h) };
     let t0 = std::time::Instant::now();
     let mut stderr = None;
-    let img = match method {
-        Some(m) => MeshRenderer::new(&gpu).and_then(|r| r.render(&gpu, &frame, m))?,
+    let img = match shading {
+        Some(s) => MeshRenderer::new(&gpu).and_then(|r| r.render(&gpu, &frame, s))?,
         None => {
             let bar = progress(a.spp as u64, "samples");
             let r = MeshRenderer::reference(&gpu)?;

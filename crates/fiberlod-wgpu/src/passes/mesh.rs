@@ -233,8 +233,8 @@ impl MeshRenderer {
                 // Cloth is seen from both sides; nothing is culled.
                 let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
                 let shade_constants = taps.overrides(id, k);
-                let [_, _, t, a, _, _, _, compact, _, _] = shade_constants;
-                let reference_constants = [("KERNEL", id as f64), t, a, compact];
+                let [_, _, t, a, _, _, _, compact, colour, _] = shade_constants;
+                let reference_constants = [("KERNEL", id as f64), t, a, compact, colour];
                 let scene_constants = scene_overrides(&taps, id, k, lights);
                 let constants: &[(&str, f64)] =
                     if self.shader == "reference" { &reference_constants } else { &scene_constants };
@@ -884,25 +884,26 @@ mod tests {
         let rr = MeshRenderer::reference(&gpu).unwrap();
         // 2^2.5 texels per pixel: strata never line up with texel edges.
         let (scene, mesh, px, lod) = top_view_scene(2.5);
-        let map =
-            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
-                .unwrap();
-        let bake = Bake::new(&map, BakeOptions { k: 4, ..BakeOptions::default() }).unwrap();
-        let gb = GpuBake::new(&gpu, &bake).unwrap();
-        let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
-        let cfg = CONFIGS[5];
-        let exact = fiberlod::reference::render(&map, &scene.params(), &view, cfg.wi(), cfg.wo());
-        let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
-        let mut last = (f64::INFINITY, f32::INFINITY);
-        for spp in [16, 64, 256, 1024] {
-            let (mean, se) = rr.supersample(&gpu, &frame, spp, 7, Kernel::Pixel, |_, _| {}).unwrap();
-            let e = rel_mse(&flip_rows(&mean), &exact).unwrap();
-            let se_mean = se.data.iter().map(|v| v.x).sum::<f32>() / se.data.len() as f32;
-            eprintln!("{spp} spp: relative MSE {e:.2e}, mean standard error {se_mean:.2e}");
-            assert!(e < last.0 && se_mean < last.1, "{spp} spp: {e} (before {}), se {se_mean}", last.0);
-            last = (e, se_mean);
+        // White yarn, and coloured (the reference's level 0 then carries
+        // the yarn's RGB, `bsdf::response_coloured`).
+        for map in [knit_map(false), knit_map(true)] {
+            let bake = Bake::new(&map, BakeOptions { k: 4, ..BakeOptions::default() }).unwrap();
+            let gb = GpuBake::new(&gpu, &bake).unwrap();
+            let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
+            let cfg = CONFIGS[5];
+            let exact = fiberlod::reference::render(&map, &scene.params(), &view, cfg.wi(), cfg.wo());
+            let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+            let mut last = (f64::INFINITY, f32::INFINITY);
+            for spp in [16, 64, 256, 1024] {
+                let (mean, se) = rr.supersample(&gpu, &frame, spp, 7, Kernel::Pixel, |_, _| {}).unwrap();
+                let e = rel_mse(&flip_rows(&mean), &exact).unwrap();
+                let se_mean = se.data.iter().map(|v| v.x).sum::<f32>() / se.data.len() as f32;
+                eprintln!("colour {}, {spp} spp: relative MSE {e:.2e}, mean standard error {se_mean:.2e}", gb.colour);
+                assert!(e < last.0 && se_mean < last.1, "{spp} spp: {e} (before {}), se {se_mean}", last.0);
+                last = (e, se_mean);
+            }
+            assert!(last.0 <= 1e-3, "colour {}, 1024 spp: {}", gb.colour, last.0);
         }
-        assert!(last.0 <= 1e-3, "1024 spp: {}", last.0);
     }
 
     /// The MIP-kernel reference against its exact CPU twin

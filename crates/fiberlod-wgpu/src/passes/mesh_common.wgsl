@@ -6,8 +6,9 @@
 // bindings (1–3) and the shading are `shade.wgsl`'s.
 
 @group(0) @binding(0) var<uniform> u: SceneUniforms;
-// Level 0 of layer 0 at full precision, for the references.
-@group(0) @binding(4) var level0: texture_2d<f32>;
+// Level 0 of layer 0 at full precision, for the references: layer 0
+// (c·t, c), and with COLOUR layer 1 the yarn's linear (rgb, 0).
+@group(0) @binding(4) var level0: texture_2d_array<f32>;
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,

@@ -8,7 +8,6 @@ use crate::timing::{self, FrameTimes};
 use crate::uniforms::OrthoUniforms;
 use crate::{pass, Gpu, GpuError};
 use fiberlod::bsdf::Params;
-use fiberlod::filter::Method;
 use fiberlod::image::Image;
 use fiberlod::ortho::OrthoView;
 use glam::Vec3;
@@ -138,6 +137,7 @@ struct Prepared {
 mod tests {
     use super::*;
     use fiberlod::bake::{Bake, BakeOptions};
+    use fiberlod::filter::Method;
     use fiberlod::metrics::rel_mse;
     use fiberlod::ortho::{self, CONFIGS};
     use fiberlod::texture::{generate, Pattern, PatternParams};

@@ -27,13 +27,25 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     if (KERNEL == 1u) {
         texel = vec2<i32>(mip_kernel_texel(fp.uv, fp.lod, size.x, u.xi.xyz));
     }
-    let m = textureLoad(level0, min(texel, vec2<i32>(size) - 1), 0);
+    let at = min(texel, vec2<i32>(size) - 1);
+    let m = textureLoad(level0, at, 0, 0);
     var out = vec3<f32>(0.0);
     if (m.w > 0.0) {
         let t = normalize(m.xyz / m.w);
+        // The yarn's colour (COLOUR, `bsdf::response_coloured`), or white.
+        var rgb = vec3<f32>(1.0);
+        if (COLOUR != 0u) {
+            rgb = textureLoad(level0, at, 1, 0).rgb;
+        }
         for (var i = 0u; i < u.n_lights; i++) {
             let l = light_at(i, in.world);
-            out += bcsdf_response(u.params, t, m.w, to_local * l[0].xyz, wo) * l[1].rgb;
+            var r = vec3<f32>(0.0);
+            if (COLOUR != 0u) {
+                r = bcsdf_response_coloured(u.params, t, m.w, rgb, to_local * l[0].xyz, wo);
+            } else {
+                r = bcsdf_response(u.params, t, m.w, to_local * l[0].xyz, wo);
+            }
+            out += r * l[1].rgb;
         }
     }
     return vec4<f32>(out, 1.0);

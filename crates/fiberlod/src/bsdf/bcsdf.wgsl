@@ -138,3 +138,10 @@ fn bcsdf_response(p: BcsdfParams, t: vec3<f32>, c: f32, wi: vec3<f32>, wo: vec3<
     let a = fiber_angles(t, wi, wo);
     return (eval_r(p, a) + eval_tt(p, a) + eval_d(p)) * (c * a.cos_theta_i);
 }
+
+// The texel response of yarn of linear colour `rgb` (MATH.md §2.6,
+// `bsdf::response_coloured`): R white, TT and D times `rgb`.
+fn bcsdf_response_coloured(p: BcsdfParams, t: vec3<f32>, c: f32, rgb: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+    let a = fiber_angles(t, wi, wo);
+    return (eval_r(p, a) + (eval_tt(p, a) + eval_d(p)) * rgb) * (c * a.cos_theta_i);
+}
