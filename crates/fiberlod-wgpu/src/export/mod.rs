@@ -87,8 +87,8 @@ pub struct ExportOptions {
 
 impl ExportOptions {
     /// The library's override values for these options and a bake of `k`
-    /// clusters.
-    pub fn overrides(&self, k: u32) -> shaders::Overrides {
+    /// clusters, with yarn colour or without.
+    pub fn overrides(&self, k: u32, colour: bool) -> shaders::Overrides {
         let settings = Taps {
             taps: self.taps,
             aniso: self.anisotropy,
@@ -96,7 +96,7 @@ impl ExportOptions {
             swing: self.swing_nodes,
             count: false,
             compact: self.layout == Layout::Compact,
-            colour: false,
+            colour,
             separate: false,
         };
         settings.overrides(self.method.index() as u32, k).to_vec()
@@ -125,6 +125,9 @@ fn channel_names(l: &LayerLayout, layer: u32) -> [String; 4] {
     } else if layer < l.cluster(l.k) {
         let j = layer - l.cluster(0);
         mean(&format!(" 1_{j}")).collect()
+    } else if l.colour && layer >= l.colour_mean() {
+        let s = if layer == l.colour_mean() { String::new() } else { format!(" 1_{}", layer - l.colour_cluster(0)) };
+        vec![format!("E[c r{s}]"), format!("E[c g{s}]"), format!("E[c b{s}]"), "0".into()]
     } else if layer < l.cluster_m2a(l.k) {
         m2a(&format!(" 1_{}", layer - l.cluster_m2a(0))).to_vec()
     } else {
@@ -153,6 +156,13 @@ impl Export {
             ));
         }
         opts.layout.check(bake).map_err(|e| ExportError::Options(format!("{e} (use --layout full)")))?;
+        if bake.has_colour() && opts.layout == Layout::Compact {
+            return Err(ExportError::Options(
+                "a bake with yarn colour exports in the full layout only for now (its compact level 0 is rgba32uint, \
+                 which the KTX2 writer does not write yet): use --layout full"
+                    .into(),
+            ));
+        }
         if !fiberlod_scene::scene_file::RenderSpec::TAPS.contains(&opts.taps) {
             return Err(ExportError::Options(format!("--taps {}: expected 1 or 4", opts.taps)));
         }
@@ -168,6 +178,7 @@ impl Export {
                 "layout": opts.layout.to_string(),
                 "k": layout.k,
                 "covariance": layout.covariance,
+                "colour": layout.colour,
                 "first_level": first,
             });
             let mut bytes = v.to_string().into_bytes();
@@ -195,7 +206,7 @@ impl Export {
         if let Some(b) = &base {
             files.push(("fiberlod_base.ktx2".into(), ktx2::write(b, &writer())));
         }
-        let overrides = opts.overrides(layout.k);
+        let overrides = opts.overrides(layout.k, layout.colour);
         let sh = shaders::generate(&overrides)?;
         let uniforms = FiberlodUniforms {
             params: BcsdfParams::from(&opts.material),
@@ -258,6 +269,7 @@ impl Export {
                 "k": l.k,
                 "clusters": bake.options.mode.name(),
                 "covariance": l.covariance,
+                "colour": l.colour,
                 "seed": bake.options.seed,
                 "levels": bake.levels.len(),
             },
@@ -390,6 +402,33 @@ mod tests {
             taps: 1,
             anisotropy: 1,
             source: "test".into(),
+        }
+    }
+
+    /// A coloured bake exports its colour layers (the last 1 + K, named by
+    /// channel) with COLOUR = 1 in the full layout, and the compact layout
+    /// is refused for it (not written yet); an uncoloured one has COLOUR = 0
+    /// and no colour layer.
+    #[test]
+    fn a_coloured_bake_exports_its_colour_layers() {
+        let texel = Texel { t: glam::Vec3::X, c: 1.0 };
+        let map = TangentMap::new(8, 8, vec![texel; 64]).unwrap();
+        let coloured = map.clone().with_colour(vec![glam::Vec3::new(0.5, 0.25, 1.0); 64]).unwrap();
+        let k = 3;
+        for (m, colour) in [(&map, false), (&coloured, true)] {
+            let bake = Bake::new(m, BakeOptions { k, ..BakeOptions::default() }).unwrap();
+            let e = Export::new(&bake, &options(Layout::Full)).unwrap();
+            let layers = e.manifest["layers"].as_array().unwrap();
+            let base = LayerLayout { k: k as u32, covariance: true, colour: false }.count() as usize;
+            assert_eq!(layers.len(), base + if colour { 1 + k } else { 0 });
+            assert_eq!(e.manifest["bake"]["colour"], colour);
+            assert_eq!(e.manifest["shader"]["overrides"]["COLOUR"], if colour { 1.0 } else { 0.0 });
+            if colour {
+                assert_eq!(layers[base]["channels"][0], "E[c r]");
+                assert_eq!(layers[base + 1 + k - 1]["channels"][2], format!("E[c b 1_{}]", k - 1));
+                let err = Export::new(&bake, &options(Layout::Compact)).err().expect("refused").to_string();
+                assert!(err.contains("--layout full"), "{err}");
+            }
         }
     }
 
