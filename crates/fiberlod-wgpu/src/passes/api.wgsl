@@ -10,7 +10,8 @@
 // sampler with linear min/mag/mip filtering, repeat addressing and no
 // anisotropy; 3 `base`, the compact layout's `rg32uint` level 0
 // (`fiberlod_base.ktx2`), or any 1 × 1 `rg32uint` texture in the full
-// layout. The overrides (METHOD, K, COMPACT, FRAME, SWING, TAPS, ANISO)
+// layout. The overrides (METHOD, K, COMPACT, FRAME, SWING, TAPS, ANISO,
+// COLOUR, SEPARATE)
 // are set to the export's values; `manifest.json` names them.
 
 @group(0) @binding(0) var<uniform> fiberlod: FiberlodUniforms;
