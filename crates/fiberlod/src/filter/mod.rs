@@ -175,6 +175,7 @@ fn hermite_order(name: &str) -> Option<u8> {
 /// Shading the BCSDF at a single tangent with (possibly widened) longitudinal
 /// widths: `c · S · cos θi`, the shared core of the three baselines, with
 /// TT and D coloured by the footprint's `tint = mean(c·rgb)` (MATH.md §2.6).
+#[allow(clippy::too_many_arguments)]
 fn shade_single(p: &Params, c: f32, tint: Rgb, t: Vec3, wi: Vec3, wo: Vec3, beta_r: f32, beta_tt: f32) -> Rgb {
     let q = Params { beta_r, beta_tt, ..*p };
     let a = Angles::new(t, wi, wo);
