@@ -544,6 +544,65 @@ fn help_of_every_subcommand() {
     assert!(stdout(&out).starts_with("fiberlod "), "{}", stdout(&out));
 }
 
+/// A twill woven from a WIF draft with red warp and blue weft, rendered on
+/// the GPU: the colour map beside the tangent map (`pattern --wif` writes
+/// it, the scene's loader picks it up) colours every method, `separate`
+/// and the supersampled reference: TT and D take the yarn's colour, so the
+/// back-lit plane's mean red and blue each exceed its green by 1.6×
+/// (measured 2.1–3.2×; white yarn would give them equal); vmf keeps the
+/// colour with each yarn's direction and `separate` (the mean colour) does
+/// not, so their images differ, and vmf's blue-to-red ratio is nearer the
+/// reference's (measured 1.176 and 1.068 against 1.164).
+#[test]
+fn render_a_coloured_weave() {
+    let tmp = Tmp::new("colour");
+    let wif = "[WIF]\nVersion=1.1\nDate=April 20, 1997\nDevelopers=wif@mhsoft.com\nSource Program=test\n\
+               [CONTENTS]\nCOLOR PALETTE=yes\nWEAVING=yes\nWARP=yes\nWEFT=yes\nTHREADING=yes\nTIEUP=yes\n\
+               TREADLING=yes\nCOLOR TABLE=yes\n[COLOR PALETTE]\nEntries=2\nRange=0,255\n[COLOR TABLE]\n\
+               1=200,30,20\n2=20,40,210\n[WEAVING]\nShafts=4\nTreadles=4\n[WARP]\nThreads=4\nColor=1\n\
+               [WEFT]\nThreads=4\nColor=2\n[THREADING]\n1=1\n2=2\n3=3\n4=4\n[TIEUP]\n1=1,2\n2=2,3\n3=3,4\n\
+               4=4,1\n[TREADLING]\n1=1\n2=2\n3=3\n4=4\n";
+    std::fs::write(tmp.path("twill.wif"), wif).unwrap();
+    succeeds(&tmp, &["pattern", "--wif", "twill.wif", "--resolution", "64", "-o", "map.png"]);
+    assert!(tmp.path("map.colour.png").exists());
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml");
+    let text = std::fs::read_to_string(scene).unwrap();
+    let map = tmp.path("map.png");
+    let text =
+        text.replace("\"builtin:knit\"", &format!("{:?}", map.to_str().unwrap())).replace("tiles = 160", "tiles = 40");
+    std::fs::write(tmp.path("twill.toml"), text).unwrap();
+    let scene = tmp.path("twill.toml");
+    let scene = scene.to_str().unwrap();
+    let load = |f: &str| fiberlod::Image::load_exr(&tmp.path(f)).unwrap();
+    let mean = |img: &fiberlod::Image| img.data.iter().fold(glam::Vec3::ZERO, |a, v| a + *v);
+    for m in ["naive", "moments", "vmf-paper", "vmf", "separate", "reference"] {
+        let out = format!("{m}.exr");
+        let mut args = vec!["render", scene, "--method", m, "--size", "48x27", "-o", &out];
+        if m == "reference" {
+            args.extend(["--spp", "16"]);
+        }
+        let run = tmp.run(&args);
+        assert!(run.status.success(), "{m}: {}", stderr(&run));
+        let c = mean(&load(&out));
+        eprintln!("{m}: mean radiance {c}");
+        assert!(c.x > 1.6 * c.y && c.z > 1.6 * c.y, "{m}: {c}");
+    }
+    let ratio = |f: &str| {
+        let c = mean(&load(f));
+        c.z / c.x
+    };
+    let (r, v, s) = (ratio("reference.exr"), ratio("vmf.exr"), ratio("separate.exr"));
+    assert!((v - r).abs() < (s - r).abs(), "blue/red: vmf {v}, separate {s}, reference {r}");
+    let (vmf, separate) = (load("vmf.exr"), load("separate.exr"));
+    let differ = vmf
+        .data
+        .iter()
+        .zip(&separate.data)
+        .filter(|(a, b)| (**a - **b).abs().max_element() > 1e-3 * a.max_element())
+        .count();
+    assert!(differ > vmf.data.len() / 20, "separate differs from vmf in only {differ} pixels");
+}
+
 /// `fiberlod render` on a shipped scene: prints the adapter, writes EXR and
 /// PNG; a bad scene names the file and the field (before any GPU work).
 #[test]

@@ -124,6 +124,11 @@ pub fn run(mut a: ExportArgs) -> Result<()> {
     let render = scene.as_ref().map(|s| s.render.clone()).unwrap_or_default();
     let method = match (a.method, &scene) {
         (Some(m), _) => m,
+        (None, Some(s)) if s.render.method == fiberlod::filter::SEPARATE => bail!(
+            "{}: render.method: {} is not exported yet (the library would need SEPARATE = 1); pass --method vmf",
+            a.input,
+            fiberlod::filter::SEPARATE
+        ),
         (None, Some(s)) => {
             s.render.method.parse::<Method>().map_err(|e| format!("{}: render.method: {e}", a.input)).msg()?
         }
