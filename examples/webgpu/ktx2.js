@@ -13,6 +13,7 @@ export const FORMATS = {
   97: { format: 'rgba16float', bytes: 8 },
   109: { format: 'rgba32float', bytes: 16 },
   101: { format: 'rg32uint', bytes: 8 },
+  107: { format: 'rgba32uint', bytes: 16 },
 };
 
 // Parses `buffer` (an ArrayBuffer holding the file `name`): the format,

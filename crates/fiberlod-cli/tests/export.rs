@@ -26,6 +26,7 @@ fn vk_format(v: u64) -> wgpu::TextureFormat {
         97 => wgpu::TextureFormat::Rgba16Float,
         109 => wgpu::TextureFormat::Rgba32Float,
         101 => wgpu::TextureFormat::Rg32Uint,
+        107 => wgpu::TextureFormat::Rgba32Uint,
         _ => panic!("the manifest names vkFormat {v}, which this engine does not load"),
     }
 }
@@ -299,16 +300,38 @@ fn engine_render(dir: &Path, scene: &Path, size: (u32, u32)) -> Image {
 /// the same device, in the same order for one light (measured 0 on
 /// plane-persp, in the compact layout vmf uses and in the full layout with
 /// a baseline); the dress's two lights are summed per call here and inside
-/// one call by the renderer, which rounds differently.
+/// one call by the renderer, which rounds differently. A coloured twill
+/// (`pattern --wif`, red warp and blue weft; `twill`) too, in both layouts:
+/// the colour layers and the compact layout's `rgba32uint` level 0.
 #[test]
 fn exported_wgsl_renders_what_render_renders() {
     let tmp = Tmp::new("export-render");
+    let wif = "[WIF]\nVersion=1.1\n[CONTENTS]\nCOLOR PALETTE=yes\nWEAVING=yes\nWARP=yes\nWEFT=yes\nTHREADING=yes\n\
+               TIEUP=yes\nTREADLING=yes\nCOLOR TABLE=yes\n[COLOR PALETTE]\nEntries=2\nRange=0,255\n\
+               [COLOR TABLE]\n1=200,30,20\n2=20,40,210\n[WEAVING]\nShafts=4\nTreadles=4\n[WARP]\nThreads=4\n\
+               Color=1\n[WEFT]\nThreads=4\nColor=2\n[THREADING]\n1=1\n2=2\n3=3\n4=4\n[TIEUP]\n1=1,2\n2=2,3\n\
+               3=3,4\n4=4,1\n[TREADLING]\n1=1\n2=2\n3=3\n4=4\n";
+    std::fs::write(tmp.path("twill.wif"), wif).unwrap();
+    let out = tmp.run(&["pattern", "--wif", "twill.wif", "--resolution", "64", "-o", "twill.png"]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let persp = std::fs::read_to_string(format!("{SCENES}/plane-persp.toml")).unwrap();
+    let map = format!("{:?}", tmp.path("twill.png").to_str().unwrap());
+    std::fs::write(
+        tmp.path("twill.toml"),
+        persp.replace("\"builtin:knit\"", &map).replace("tiles = 160", "tiles = 40"),
+    )
+    .unwrap();
     for (scene, method, layout, (w, h)) in [
         ("plane-persp", "vmf", "compact", (320, 180)),
         ("plane-persp", "moments", "full", (320, 180)),
         ("dress", "vmf", "compact", (200, 200)),
+        ("twill", "vmf", "compact", (160, 90)),
+        ("twill", "naive", "full", (160, 90)),
     ] {
-        let path = format!("{SCENES}/{scene}.toml");
+        let path = match scene {
+            "twill" => tmp.path("twill.toml").to_str().unwrap().to_string(),
+            _ => format!("{SCENES}/{scene}.toml"),
+        };
         let dir = tmp.path(&format!("export-{scene}-{method}"));
         let out = tmp.run(&["export", &path, "-o", dir.to_str().unwrap(), "--method", method, "--layout", layout]);
         assert!(out.status.success(), "{}", common::stderr(&out));

@@ -35,6 +35,9 @@ pub enum TexelFormat {
     Rgba32Float,
     /// `VK_FORMAT_R32G32_UINT` (101): the compact layout's packed level 0.
     Rg32Uint,
+    /// `VK_FORMAT_R32G32B32A32_UINT` (107): a coloured bake's compact level
+    /// 0, the yarn colour in `.zw` (`gpu_layout::pack_colour`).
+    Rgba32Uint,
 }
 
 impl TexelFormat {
@@ -44,12 +47,13 @@ impl TexelFormat {
             TexelFormat::Rgba16Float => 97,
             TexelFormat::Rgba32Float => 109,
             TexelFormat::Rg32Uint => 101,
+            TexelFormat::Rgba32Uint => 107,
         }
     }
 
     /// The format with `VkFormat` `v`, if fiberlod stores it.
     pub fn from_vk_format(v: u32) -> Option<TexelFormat> {
-        [TexelFormat::Rgba16Float, TexelFormat::Rgba32Float, TexelFormat::Rg32Uint]
+        [TexelFormat::Rgba16Float, TexelFormat::Rgba32Float, TexelFormat::Rg32Uint, TexelFormat::Rgba32Uint]
             .into_iter()
             .find(|f| f.vk_format() == v)
     }
@@ -60,6 +64,7 @@ impl TexelFormat {
             TexelFormat::Rgba16Float => "rgba16float",
             TexelFormat::Rgba32Float => "rgba32float",
             TexelFormat::Rg32Uint => "rg32uint",
+            TexelFormat::Rgba32Uint => "rgba32uint",
         }
     }
 
@@ -69,6 +74,7 @@ impl TexelFormat {
             TexelFormat::Rgba16Float => (4, 2, true),
             TexelFormat::Rgba32Float => (4, 4, true),
             TexelFormat::Rg32Uint => (2, 4, false),
+            TexelFormat::Rgba32Uint => (4, 4, false),
         }
     }
 
@@ -127,7 +133,7 @@ impl Texture {
             TexelFormat::Rgba32Float => {
                 Some(bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
             }
-            TexelFormat::Rg32Uint => None,
+            TexelFormat::Rg32Uint | TexelFormat::Rgba32Uint => None,
         }
     }
 }
@@ -278,7 +284,9 @@ pub fn read(bytes: &[u8]) -> Result<Texture, String> {
     let f = Fields(bytes);
     let vk = f.u32(12);
     let format = TexelFormat::from_vk_format(vk).ok_or_else(|| {
-        format!("vkFormat {vk} is not one fiberlod stores (97 rgba16float, 109 rgba32float, 101 rg32uint)")
+        format!(
+            "vkFormat {vk} is not one fiberlod stores (97 rgba16float, 109 rgba32float, 101 rg32uint, 107 rgba32uint)"
+        )
     })?;
     let (_, channel_bytes, _) = format.shape();
     let [type_size, width, height, depth, layer_count, faces, level_count, scheme] =
@@ -419,9 +427,12 @@ mod tests {
     /// key/value data and every level, byte for byte, for each format.
     #[test]
     fn written_files_read_back_with_the_ktx2_crate() {
-        for (format, layers) in
-            [(TexelFormat::Rgba16Float, 5), (TexelFormat::Rgba32Float, 3), (TexelFormat::Rg32Uint, 1)]
-        {
+        for (format, layers) in [
+            (TexelFormat::Rgba16Float, 5),
+            (TexelFormat::Rgba32Float, 3),
+            (TexelFormat::Rg32Uint, 1),
+            (TexelFormat::Rgba32Uint, 1),
+        ] {
             let t = sample(format, layers);
             let bytes = write(&t, "fiberlod test");
             let r = ::ktx2::Reader::new(&bytes[..]).unwrap();
@@ -535,11 +546,15 @@ mod tests {
     fn mutated_ktx2_files_never_panic() {
         use fiberlod::rng::SplitMix64;
         let mut rng = SplitMix64::new(0x4B54_5832);
-        let goods: Vec<Vec<u8>> =
-            [(TexelFormat::Rgba16Float, 5), (TexelFormat::Rgba32Float, 1), (TexelFormat::Rg32Uint, 1)]
-                .into_iter()
-                .map(|(f, l)| write(&sample(f, l), "fiberlod fuzz"))
-                .collect();
+        let goods: Vec<Vec<u8>> = [
+            (TexelFormat::Rgba16Float, 5),
+            (TexelFormat::Rgba32Float, 1),
+            (TexelFormat::Rg32Uint, 1),
+            (TexelFormat::Rgba32Uint, 1),
+        ]
+        .into_iter()
+        .map(|(f, l)| write(&sample(f, l), "fiberlod fuzz"))
+        .collect();
         let edge = [0u64, 1, 2, 3, 4, 7, 8, 80, 0xFF, 1 << 16, 1 << 29, 536870920, 0x7FFF_FFFF, 0xFFFF_FFFF, u64::MAX];
         let (mut accepted, mut refused) = (0, 0);
         for case in 0..3000 {

@@ -18,7 +18,7 @@ pub mod ktx2;
 pub mod shaders;
 pub mod web;
 
-use crate::bake_texture::{packed_base, stats_level_bytes, Layout, Storage};
+use crate::bake_texture::{packed_base, packed_coloured_base, stats_level_bytes, Layout, Storage};
 use crate::passes::mesh::Taps;
 use crate::uniforms::{BcsdfParams, FiberlodUniforms};
 use fiberlod::bake::gpu_layout::LayerLayout;
@@ -156,13 +156,6 @@ impl Export {
             ));
         }
         opts.layout.check(bake).map_err(|e| ExportError::Options(format!("{e} (use --layout full)")))?;
-        if bake.has_colour() && opts.layout == Layout::Compact {
-            return Err(ExportError::Options(
-                "a bake with yarn colour exports in the full layout only for now (its compact level 0 is rgba32uint, \
-                 which the KTX2 writer does not write yet): use --layout full"
-                    .into(),
-            ));
-        }
         if !fiberlod_scene::scene_file::RenderSpec::TAPS.contains(&opts.taps) {
             return Err(ExportError::Options(format!("--taps {}: expected 1 or 4", opts.taps)));
         }
@@ -195,13 +188,20 @@ impl Export {
             key_values: vec![describe("stats")],
         };
         let mut files = vec![("fiberlod.ktx2".to_string(), ktx2::write(&stats, &writer()))];
-        let base = (opts.layout == Layout::Compact).then(|| ktx2::Texture {
-            format: ktx2::TexelFormat::Rg32Uint,
-            width: size,
-            height: size,
-            layers: 1,
-            levels: vec![bytemuck::cast_slice(&packed_base(bake)).to_vec()],
-            key_values: vec![describe("base")],
+        let base = (opts.layout == Layout::Compact).then(|| {
+            let (format, bytes) = if bake.has_colour() {
+                (ktx2::TexelFormat::Rgba32Uint, bytemuck::cast_slice(&packed_coloured_base(bake)).to_vec())
+            } else {
+                (ktx2::TexelFormat::Rg32Uint, bytemuck::cast_slice(&packed_base(bake)).to_vec())
+            };
+            ktx2::Texture {
+                format,
+                width: size,
+                height: size,
+                layers: 1,
+                levels: vec![bytes],
+                key_values: vec![describe("base")],
+            }
         });
         if let Some(b) = &base {
             files.push(("fiberlod_base.ktx2".into(), ktx2::write(b, &writer())));
@@ -303,7 +303,7 @@ impl Export {
                 {"group": 0, "binding": 2, "name": "samp", "kind": "filtering sampler"},
                 {"group": 0, "binding": 3, "name": "base", "kind": "texture_2d<u32>",
                  "file": if base.is_some() { json!("fiberlod_base.ktx2") } else { json!(null) },
-                 "note": if base.is_some() { "the compact layout's packed level 0" } else { "not read in the full layout: bind any 1×1 rg32uint texture" }},
+                 "note": if base.is_some() { "the compact layout's packed level 0 (rgba32uint with yarn colour in .zw)" } else { "not read in the full layout: bind any 1×1 rg32uint texture" }},
             ],
             "shader": {
                 "entry_point": shaders::ENTRY,
@@ -406,9 +406,9 @@ mod tests {
     }
 
     /// A coloured bake exports its colour layers (the last 1 + K, named by
-    /// channel) with COLOUR = 1 in the full layout, and the compact layout
-    /// is refused for it (not written yet); an uncoloured one has COLOUR = 0
-    /// and no colour layer.
+    /// channel) with COLOUR = 1, and in the compact layout an `rgba32uint`
+    /// level 0 whose `.zw` are the colour (what `GpuBake` uploads); an
+    /// uncoloured one has COLOUR = 0, no colour layer and `rg32uint`.
     #[test]
     fn a_coloured_bake_exports_its_colour_layers() {
         let texel = Texel { t: glam::Vec3::X, c: 1.0 };
@@ -426,8 +426,16 @@ mod tests {
             if colour {
                 assert_eq!(layers[base]["channels"][0], "E[c r]");
                 assert_eq!(layers[base + 1 + k - 1]["channels"][2], format!("E[c b 1_{}]", k - 1));
-                let err = Export::new(&bake, &options(Layout::Compact)).err().expect("refused").to_string();
-                assert!(err.contains("--layout full"), "{err}");
+            }
+            let c = Export::new(&bake, &options(Layout::Compact)).unwrap();
+            assert_eq!(c.manifest["base"]["format"], if colour { "rgba32uint" } else { "rg32uint" });
+            let file = &c.files.iter().find(|(n, _)| n == "fiberlod_base.ktx2").unwrap().1;
+            let t = ktx2::read(file).unwrap();
+            assert_eq!(t.format, if colour { ktx2::TexelFormat::Rgba32Uint } else { ktx2::TexelFormat::Rg32Uint });
+            if colour {
+                let texel: [u32; 4] = bytemuck::pod_read_unaligned(&t.levels[0][..16]);
+                let rgb = fiberlod::bake::gpu_layout::unpack_colour([texel[2], texel[3]]);
+                assert_eq!(rgb, [0.5, 0.25, 1.0]);
             }
         }
     }
