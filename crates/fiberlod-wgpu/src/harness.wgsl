@@ -11,23 +11,25 @@
 @group(0) @binding(2) var<storage, read> clusters: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> outputs: array<vec4<f32>>;
 
-// In: (t, c), wi, wo. Out: R, TT, D, S, ρ.
+// In: (t, c), wi, wo, (rgb, 0). Out: R, TT, D, S, ρ, ρ of yarn coloured rgb.
 @compute @workgroup_size(64)
 fn bcsdf_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     if (i >= u.n) {
         return;
     }
-    let t = inputs[3u * i].xyz;
-    let c = inputs[3u * i].w;
-    let wi = inputs[3u * i + 1u].xyz;
-    let wo = inputs[3u * i + 2u].xyz;
+    let t = inputs[4u * i].xyz;
+    let c = inputs[4u * i].w;
+    let wi = inputs[4u * i + 1u].xyz;
+    let wo = inputs[4u * i + 2u].xyz;
+    let rgb = inputs[4u * i + 3u].xyz;
     let a = fiber_angles(t, wi, wo);
-    outputs[5u * i] = vec4<f32>(eval_r(u.params, a), 0.0);
-    outputs[5u * i + 1u] = vec4<f32>(eval_tt(u.params, a), 0.0);
-    outputs[5u * i + 2u] = vec4<f32>(eval_d(u.params), 0.0);
-    outputs[5u * i + 3u] = vec4<f32>(bcsdf_eval(u.params, t, wi, wo), 0.0);
-    outputs[5u * i + 4u] = vec4<f32>(bcsdf_response(u.params, t, c, wi, wo), 0.0);
+    outputs[6u * i] = vec4<f32>(eval_r(u.params, a), 0.0);
+    outputs[6u * i + 1u] = vec4<f32>(eval_tt(u.params, a), 0.0);
+    outputs[6u * i + 2u] = vec4<f32>(eval_d(u.params), 0.0);
+    outputs[6u * i + 3u] = vec4<f32>(bcsdf_eval(u.params, t, wi, wo), 0.0);
+    outputs[6u * i + 4u] = vec4<f32>(bcsdf_response(u.params, t, c, wi, wo), 0.0);
+    outputs[6u * i + 5u] = vec4<f32>(bcsdf_response_coloured(u.params, t, c, rgb, wi, wo), 0.0);
 }
 
 // In: (t, κ), (μ, r). Out: (pdf, A(κ), κ(r), κ of the mean μ·r).
@@ -49,36 +51,51 @@ fn vmf_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     );
 }
 
-// In: wi, wo, mean, m2a, m2b; per cluster (cl, m2a, m2b) in `clusters`.
-// Out: naive, toksvig, moments, vmf-paper, vmf.
+// In: wi, wo, mean, m2a, m2b, the footprint's tint (mean c·rgb, 1; or
+// `white()`); per cluster (cl, m2a, m2b, tint) in `clusters`, tints white
+// exactly when the footprint's is. Out: naive, toksvig, moments, vmf-paper,
+// vmf, separate (vmf with `separate_tint`s).
 @compute @workgroup_size(64)
 fn filter_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     if (i >= u.n) {
         return;
     }
-    let wi = inputs[5u * i].xyz;
-    let wo = inputs[5u * i + 1u].xyz;
-    let mean = inputs[5u * i + 2u];
-    let m2a = inputs[5u * i + 3u];
-    let m2b = inputs[5u * i + 4u].xy;
+    let wi = inputs[6u * i].xyz;
+    let wo = inputs[6u * i + 1u].xyz;
+    let mean = inputs[6u * i + 2u];
+    let m2a = inputs[6u * i + 3u];
+    let m2b = inputs[6u * i + 4u].xy;
+    let tint = inputs[6u * i + 5u];
     var paper = vec3<f32>(0.0);
     var ours = vec3<f32>(0.0);
+    var flat = vec3<f32>(0.0);
     for (var j = 0u; j < u.k; j++) {
-        let base = 3u * (i * u.k + j);
+        let base = 4u * (i * u.k + j);
         let cl = clusters[base];
-        paper += vmf_paper_cluster(u.params, cl, wi, wo);
-        ours += vmf_cluster(u.params, cl, clusters[base + 1u], clusters[base + 2u].xy, wi, wo, u.node_floor, u.swing_sigmas);
+        let ct = clusters[base + 3u];
+        let ca = clusters[base + 1u];
+        let cb = clusters[base + 2u].xy;
+        paper += vmf_paper_cluster(u.params, cl, ct, wi, wo);
+        ours += vmf_cluster(u.params, cl, ca, cb, ct, wi, wo, u.node_floor, u.swing_sigmas);
+        var st = white();
+        if (tint.w != 0.0) {
+            st = separate_tint(tint.rgb, mean.w, cl.w);
+        }
+        flat += vmf_cluster(u.params, cl, ca, cb, st, wi, wo, u.node_floor, u.swing_sigmas);
     }
-    outputs[5u * i] = vec4<f32>(naive_eval(u.params, mean, wi, wo), 0.0);
-    outputs[5u * i + 1u] = vec4<f32>(toksvig_eval(u.params, mean, wi, wo), 0.0);
-    outputs[5u * i + 2u] = vec4<f32>(moments_eval(u.params, mean, m2a, m2b, wi, wo), 0.0);
-    outputs[5u * i + 3u] = vec4<f32>(paper, 0.0);
-    outputs[5u * i + 4u] = vec4<f32>(ours, 0.0);
+    outputs[6u * i] = vec4<f32>(naive_eval(u.params, mean, tint, wi, wo), 0.0);
+    outputs[6u * i + 1u] = vec4<f32>(toksvig_eval(u.params, mean, tint, wi, wo), 0.0);
+    outputs[6u * i + 2u] = vec4<f32>(moments_eval(u.params, mean, m2a, m2b, tint, wi, wo), 0.0);
+    outputs[6u * i + 3u] = vec4<f32>(paper, 0.0);
+    outputs[6u * i + 4u] = vec4<f32>(ours, 0.0);
+    outputs[6u * i + 5u] = vec4<f32>(flat, 0.0);
 }
 
-// In: (k, j, 0, 0). Out: the contract's layers of cluster j at K = k
-// (`fiberlod::bake::gpu_layout::LayerLayout`): (cluster, m2a, m2b, half).
+// In: (k, j, layers, 0). Out: the contract's layers of cluster j at K = k
+// (`fiberlod::bake::gpu_layout::LayerLayout`): (cluster, m2a, m2b, half),
+// then of a coloured bake of `layers` layers (colour mean, cluster j's
+// colour, 0, 0).
 @compute @workgroup_size(64)
 fn layout_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -87,12 +104,14 @@ fn layout_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let k = u32(inputs[i].x);
     let j = u32(inputs[i].y);
-    outputs[i] = vec4<f32>(
+    let layers = u32(inputs[i].z);
+    outputs[2u * i] = vec4<f32>(
         f32(layer_cluster(k, j)),
         f32(layer_cluster_m2a(k, j)),
         f32(layer_cluster_m2b(k, j)),
         f32(j & 1u),
     );
+    outputs[2u * i + 1u] = vec4<f32>(f32(layer_colour_mean(layers, k)), f32(layer_colour_cluster(layers, k, j)), 0.0, 0.0);
 }
 
 // In: (u, v, lod, s + 8n), (dx, dy). Out: the tap's (u, v, lod), 0.

@@ -18,7 +18,7 @@ pub mod ktx2;
 pub mod shaders;
 pub mod web;
 
-use crate::bake_texture::{packed_base, stats_level_bytes, Layout, Storage};
+use crate::bake_texture::{packed_base, packed_coloured_base, stats_level_bytes, Layout, Storage};
 use crate::passes::mesh::Taps;
 use crate::uniforms::{BcsdfParams, FiberlodUniforms};
 use fiberlod::bake::gpu_layout::LayerLayout;
@@ -87,8 +87,8 @@ pub struct ExportOptions {
 
 impl ExportOptions {
     /// The library's override values for these options and a bake of `k`
-    /// clusters.
-    pub fn overrides(&self, k: u32) -> shaders::Overrides {
+    /// clusters, with yarn colour or without.
+    pub fn overrides(&self, k: u32, colour: bool) -> shaders::Overrides {
         let settings = Taps {
             taps: self.taps,
             aniso: self.anisotropy,
@@ -96,6 +96,8 @@ impl ExportOptions {
             swing: self.swing_nodes,
             count: false,
             compact: self.layout == Layout::Compact,
+            colour,
+            separate: false,
         };
         settings.overrides(self.method.index() as u32, k).to_vec()
     }
@@ -123,6 +125,9 @@ fn channel_names(l: &LayerLayout, layer: u32) -> [String; 4] {
     } else if layer < l.cluster(l.k) {
         let j = layer - l.cluster(0);
         mean(&format!(" 1_{j}")).collect()
+    } else if l.colour && layer >= l.colour_mean() {
+        let s = if layer == l.colour_mean() { String::new() } else { format!(" 1_{}", layer - l.colour_cluster(0)) };
+        vec![format!("E[c r{s}]"), format!("E[c g{s}]"), format!("E[c b{s}]"), "0".into()]
     } else if layer < l.cluster_m2a(l.k) {
         m2a(&format!(" 1_{}", layer - l.cluster_m2a(0))).to_vec()
     } else {
@@ -166,6 +171,7 @@ impl Export {
                 "layout": opts.layout.to_string(),
                 "k": layout.k,
                 "covariance": layout.covariance,
+                "colour": layout.colour,
                 "first_level": first,
             });
             let mut bytes = v.to_string().into_bytes();
@@ -182,18 +188,25 @@ impl Export {
             key_values: vec![describe("stats")],
         };
         let mut files = vec![("fiberlod.ktx2".to_string(), ktx2::write(&stats, &writer()))];
-        let base = (opts.layout == Layout::Compact).then(|| ktx2::Texture {
-            format: ktx2::TexelFormat::Rg32Uint,
-            width: size,
-            height: size,
-            layers: 1,
-            levels: vec![bytemuck::cast_slice(&packed_base(bake)).to_vec()],
-            key_values: vec![describe("base")],
+        let base = (opts.layout == Layout::Compact).then(|| {
+            let (format, bytes) = if bake.has_colour() {
+                (ktx2::TexelFormat::Rgba32Uint, bytemuck::cast_slice(&packed_coloured_base(bake)).to_vec())
+            } else {
+                (ktx2::TexelFormat::Rg32Uint, bytemuck::cast_slice(&packed_base(bake)).to_vec())
+            };
+            ktx2::Texture {
+                format,
+                width: size,
+                height: size,
+                layers: 1,
+                levels: vec![bytes],
+                key_values: vec![describe("base")],
+            }
         });
         if let Some(b) = &base {
             files.push(("fiberlod_base.ktx2".into(), ktx2::write(b, &writer())));
         }
-        let overrides = opts.overrides(layout.k);
+        let overrides = opts.overrides(layout.k, layout.colour);
         let sh = shaders::generate(&overrides)?;
         let uniforms = FiberlodUniforms {
             params: BcsdfParams::from(&opts.material),
@@ -256,6 +269,7 @@ impl Export {
                 "k": l.k,
                 "clusters": bake.options.mode.name(),
                 "covariance": l.covariance,
+                "colour": l.colour,
                 "seed": bake.options.seed,
                 "levels": bake.levels.len(),
             },
@@ -289,7 +303,7 @@ impl Export {
                 {"group": 0, "binding": 2, "name": "samp", "kind": "filtering sampler"},
                 {"group": 0, "binding": 3, "name": "base", "kind": "texture_2d<u32>",
                  "file": if base.is_some() { json!("fiberlod_base.ktx2") } else { json!(null) },
-                 "note": if base.is_some() { "the compact layout's packed level 0" } else { "not read in the full layout: bind any 1×1 rg32uint texture" }},
+                 "note": if base.is_some() { "the compact layout's packed level 0 (rgba32uint with yarn colour in .zw)" } else { "not read in the full layout: bind any 1×1 rg32uint texture" }},
             ],
             "shader": {
                 "entry_point": shaders::ENTRY,
@@ -388,6 +402,41 @@ mod tests {
             taps: 1,
             anisotropy: 1,
             source: "test".into(),
+        }
+    }
+
+    /// A coloured bake exports its colour layers (the last 1 + K, named by
+    /// channel) with COLOUR = 1, and in the compact layout an `rgba32uint`
+    /// level 0 whose `.zw` are the colour (what `GpuBake` uploads); an
+    /// uncoloured one has COLOUR = 0, no colour layer and `rg32uint`.
+    #[test]
+    fn a_coloured_bake_exports_its_colour_layers() {
+        let texel = Texel { t: glam::Vec3::X, c: 1.0 };
+        let map = TangentMap::new(8, 8, vec![texel; 64]).unwrap();
+        let coloured = map.clone().with_colour(vec![glam::Vec3::new(0.5, 0.25, 1.0); 64]).unwrap();
+        let k = 3;
+        for (m, colour) in [(&map, false), (&coloured, true)] {
+            let bake = Bake::new(m, BakeOptions { k, ..BakeOptions::default() }).unwrap();
+            let e = Export::new(&bake, &options(Layout::Full)).unwrap();
+            let layers = e.manifest["layers"].as_array().unwrap();
+            let base = LayerLayout { k: k as u32, covariance: true, colour: false }.count() as usize;
+            assert_eq!(layers.len(), base + if colour { 1 + k } else { 0 });
+            assert_eq!(e.manifest["bake"]["colour"], colour);
+            assert_eq!(e.manifest["shader"]["overrides"]["COLOUR"], if colour { 1.0 } else { 0.0 });
+            if colour {
+                assert_eq!(layers[base]["channels"][0], "E[c r]");
+                assert_eq!(layers[base + 1 + k - 1]["channels"][2], format!("E[c b 1_{}]", k - 1));
+            }
+            let c = Export::new(&bake, &options(Layout::Compact)).unwrap();
+            assert_eq!(c.manifest["base"]["format"], if colour { "rgba32uint" } else { "rg32uint" });
+            let file = &c.files.iter().find(|(n, _)| n == "fiberlod_base.ktx2").unwrap().1;
+            let t = ktx2::read(file).unwrap();
+            assert_eq!(t.format, if colour { ktx2::TexelFormat::Rgba32Uint } else { ktx2::TexelFormat::Rg32Uint });
+            if colour {
+                let texel: [u32; 4] = bytemuck::pod_read_unaligned(&t.levels[0][..16]);
+                let rgb = fiberlod::bake::gpu_layout::unpack_colour([texel[2], texel[3]]);
+                assert_eq!(rgb, [0.5, 0.25, 1.0]);
+            }
         }
     }
 
