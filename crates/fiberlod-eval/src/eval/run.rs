@@ -9,7 +9,6 @@ use crate::metrics;
 use crate::output::progress;
 use crate::video_study::{self, LightChoice, VideoReport, VideoSpec};
 use fiberlod::bake::{Bake, BakeOptions};
-use fiberlod::filter::Method;
 use fiberlod::image::Image;
 use fiberlod::ortho::{self, OrthoView};
 use fiberlod::reference;
@@ -17,7 +16,7 @@ use fiberlod_scene::camera_path::CameraPath;
 use fiberlod_scene::scene_file::{Camera, Light, SceneFile};
 use fiberlod_scene::texture::load_map;
 use fiberlod_wgpu::bake_texture::GpuBake;
-use fiberlod_wgpu::passes::mesh::{Frame, Kernel, MeshRenderer};
+use fiberlod_wgpu::passes::mesh::{Frame, Kernel, MeshRenderer, Shading};
 use fiberlod_wgpu::passes::ortho::OrthoRenderer;
 use fiberlod_wgpu::timing::{Clock, FrameTimes};
 use fiberlod_wgpu::Gpu;
@@ -121,7 +120,7 @@ struct SceneGpu {
     /// The map's pattern: `builtin:knit` is `knit`, a file its stem.
     pattern: String,
     map: fiberlod::texture::TangentMap,
-    bakes: Vec<(Method, GpuBake)>,
+    bakes: Vec<(Shading, GpuBake)>,
     ortho: Option<OrthoRenderer>,
     mesh: Option<(MeshRenderer, MeshRenderer)>,
 }
@@ -142,7 +141,7 @@ fn eval_scene(id: &str, spec: &EvalSpec) -> Result<SceneFile, String> {
     Ok(scene)
 }
 
-fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result<SceneGpu, String> {
+fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Shading], spec: &EvalSpec) -> Result<SceneGpu, String> {
     let seed = spec.seed;
     let scene = eval_scene(id, spec)?;
     // eval bakes every method itself, with the bake options it is defined on.
@@ -158,7 +157,7 @@ fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Method], spec: &EvalSpec) -> Result
     let mut cpu_bakes: Vec<(BakeOptions, Bake)> = Vec::new();
     let mut bakes = Vec::new();
     for &m in methods {
-        let o = m.bake_options(scene.texture.k, seed);
+        let o = m.method.bake_options(scene.texture.k, seed);
         if !cpu_bakes.iter().any(|(b, _)| *b == o) {
             cpu_bakes.push((o, Bake::new(&map, o).map_err(|e| format!("scenes/{id}.toml: texture: {e}"))?));
         }
@@ -207,7 +206,7 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
         read_json::<RefRecord>(&lay.ref_json(g)).is_none()
             || (!g.is_ortho() && read_json::<RefRecord>(&lay.ref_mip_json(g)).is_none())
     };
-    let todo_cell = |g: &Group, m: Method| read_json::<Row>(&lay.cell_json(&g.cell_id(m.name()))).is_none();
+    let todo_cell = |g: &Group, m: Shading| read_json::<Row>(&lay.cell_json(&g.cell_id(m.name()))).is_none();
     let total_cells = groups.len() * methods.len();
     let todo: usize = groups.iter().map(|g| methods.iter().filter(|&&m| todo_cell(g, m)).count()).sum();
     let units: u64 = groups
@@ -331,7 +330,7 @@ fn run_temporal(spec: &EvalSpec, lay: &Layout) -> Result<Vec<(String, VideoRepor
                     path,
                     frames: spec.temporal_frames,
                     size: (spec.temporal_size[0], spec.temporal_size[1]),
-                    methods: spec.method_list(),
+                    methods: spec.methods_only(),
                     spp: spec.temporal_spp,
                     stochastic: STOCHASTIC_SPP.to_vec(),
                     light,
@@ -358,7 +357,7 @@ fn run_group(
     gpu: &Gpu,
     sg: &SceneGpu,
     g: &Group,
-    methods: &[Method],
+    methods: &[Shading],
     sat: &mut Option<(String, reference::PeriodicSat)>,
     bar: &indicatif::ProgressBar,
 ) -> Result<(), String> {
@@ -472,7 +471,7 @@ fn run_group(
             Some(img)
         }
     };
-    let todo = |m: &Method| read_json::<Row>(&lay.cell_json(&g.cell_id(m.name()))).is_none();
+    let todo = |m: &Shading| read_json::<Row>(&lay.cell_json(&g.cell_id(m.name()))).is_none();
     let floors = match &mip {
         Some(mip) if methods.iter().any(todo) => Some(Floors::of(spec, lay, &gid, &refimg, rec.exposure, mip)?),
         _ => None,

@@ -6,17 +6,19 @@ use crate::metrics;
 use fiberlod::filter::Method;
 use fiberlod::ortho;
 use fiberlod_scene::scene_file::{anisotropy_flag, one_of, RenderSpec};
-use fiberlod_wgpu::passes::mesh::Kernel;
+use fiberlod_wgpu::passes::mesh::{Kernel, Shading};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// The four scenes of EVALUATION.md, as shipped in `scenes/`, built into
 /// the binary so a run does not depend on the working directory.
-pub const SCENES: [(&str, &str); 4] = [
+pub const SCENES: [(&str, &str); 6] = [
     ("plane-ortho", include_str!("../../../../scenes/plane-ortho.toml")),
     ("plane-persp", include_str!("../../../../scenes/plane-persp.toml")),
     ("dress", include_str!("../../../../scenes/dress.toml")),
     ("tablecloth", include_str!("../../../../scenes/tablecloth.toml")),
+    ("shot-silk", include_str!("../../../../scenes/shot-silk.toml")),
+    ("tartan", include_str!("../../../../scenes/tartan.toml")),
 ];
 
 /// The supersampling kernels of the mesh scenes' references: the jittered
@@ -189,10 +191,12 @@ impl EvalSpec {
         }
         let methods: Vec<String> = match &a.methods {
             Some(m) => m.clone(),
-            None => Method::ALL.iter().map(|m| m.name().to_string()).collect(),
+            None => {
+                Method::ALL.iter().map(|m| m.name()).chain([fiberlod::filter::SEPARATE]).map(String::from).collect()
+            }
         };
         for m in &methods {
-            m.parse::<Method>().map_err(|e| format!("--methods: {e}"))?;
+            Shading::by_name(m).map_err(|e| format!("--methods: {e}"))?;
         }
         let configs: Vec<String> = match &a.configs {
             Some(c) => c.clone(),
@@ -309,8 +313,14 @@ impl EvalSpec {
         (self.spp / (self.mip_ssaa * self.mip_ssaa)).max(2)
     }
 
-    pub fn method_list(&self) -> Vec<Method> {
-        self.methods.iter().map(|m| m.parse().expect("validated in from_args")).collect()
+    /// The compared columns: methods, and the `separate` baseline.
+    pub fn method_list(&self) -> Vec<Shading> {
+        self.methods.iter().map(|m| Shading::by_name(m).expect("validated in from_args")).collect()
+    }
+
+    /// The columns that are methods (the temporal section's).
+    pub fn methods_only(&self) -> Vec<Method> {
+        self.method_list().into_iter().filter(|s| !s.separate).map(|s| s.method).collect()
     }
 
     /// Every (scene, lighting, level) group in run order.
