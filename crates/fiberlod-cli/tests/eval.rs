@@ -104,8 +104,8 @@ fn screenshot_stats(png: &Path) -> (f64, usize) {
 /// nothing and changes nothing; changed parameters are refused; and the
 /// HTML page loads in Chromium without errors and draws something.
 /// A sweep sized for a test: every scene, both lightings and every method,
-/// at tiny sizes (80 cells, well under a minute on two cores). The quick run
-/// (`--quick`, 170 cells at 128×96) is `.ci/run`'s.
+/// at tiny sizes (144 cells, about a minute on two cores). The quick run
+/// (`--quick`, 276 cells at 128×96) is `.ci/run`'s.
 const SWEEP: &[&str] = &[
     "eval",
     "--configs",
@@ -135,14 +135,15 @@ fn eval_report_resume_and_browser_check() {
     let tmp = Tmp::new("sweep");
     let dir = tmp.path("eval");
     let t0 = Instant::now();
-    say("eval: the test sweep (80 cells on every scene), its report and the browser check…");
+    say("eval: the test sweep (144 cells on every scene), its report and the browser check…");
     let out = succeeds(&tmp, SWEEP);
     say(&format!("eval: the sweep took {:.1} s", t0.elapsed().as_secs_f64()));
     let so = text(&out.stdout);
-    // 2 configurations × 2 LoDs + 3 scenes × 2 lightings × 2 distances, × 5 methods.
-    assert!(so.contains("16 groups × 5 methods = 80 cells, 0 already recorded, 80 to compute"), "{so}");
+    // 2 configurations × 2 LoDs + 5 scenes × 2 lightings × 2 distances, × 5
+    // methods and separate.
+    assert!(so.contains("24 groups × 6 methods = 144 cells, 0 already recorded, 144 to compute"), "{so}");
     let rs = rows(&dir);
-    assert_eq!(rs.len(), 80);
+    assert_eq!(rs.len(), 144);
     for r in &rs {
         let id = r["id"].as_str().unwrap();
         for f in [format!("{id}.exr"), format!("{id}.png"), format!("{id}_flip.png")] {
@@ -186,14 +187,17 @@ fn eval_report_resume_and_browser_check() {
         assert!(dir.join(f).is_file(), "missing {f}");
     }
     let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 81);
+    assert_eq!(csv.lines().count(), 145);
     assert!(csv
         .starts_with("id,scene,pattern,lighting,config,level_kind,level,method,mse,rel_mse,rel_mse_mip,flip,frame_ms"));
     assert!(csv.lines().next().unwrap().ends_with(",ref_flip_floor,footprint_rel_mse,footprint_flip"));
     let md = std::fs::read_to_string(dir.join("results.md")).unwrap();
     assert!(md.contains("### dress, back: relative MSE") && md.contains("## Every cell"));
     assert!(md.contains("### dress, back: relative MSE against the MIP-kernel reference"));
-    for scene in ["plane-ortho", "plane-persp", "dress", "tablecloth"] {
+    // The coloured scenes have the separate baseline in their tables.
+    assert!(md.contains("### shot-silk, back: relative MSE") && md.contains("| separate / vmf |"), "{md}");
+    assert!(rs.iter().any(|r| r["scene"] == "tartan" && r["method"] == "separate"));
+    for scene in ["plane-ortho", "plane-persp", "dress", "tablecloth", "shot-silk", "tartan"] {
         for l in ["front", "back"] {
             for ext in ["svg", "png"] {
                 assert!(dir.join(format!("plots/relmse_{scene}_{l}.{ext}")).is_file(), "plot {scene} {l} {ext}");
@@ -224,7 +228,7 @@ fn eval_report_resume_and_browser_check() {
     );
     assert!(md.contains("At equal cost: vmf at one shading point"), "the temporal section's equal-cost table");
     let sheets = std::fs::read_dir(dir.join("sheets")).unwrap().count();
-    assert_eq!(sheets, 2 + 3 * 2, "one sheet per plane-ortho configuration and per mesh scene × lighting");
+    assert_eq!(sheets, 2 + 5 * 2, "one sheet per plane-ortho configuration and per mesh scene × lighting");
     // The filtering claim on plane-ortho, with margin for the test's sizes.
     for l in ["front", "back"] {
         for lod in [3.0] {
@@ -239,7 +243,7 @@ fn eval_report_resume_and_browser_check() {
     // Resume: nothing left to compute, the same rows.
     let t1 = Instant::now();
     let again = succeeds(&tmp, SWEEP);
-    assert!(text(&again.stdout).contains("80 already recorded, 0 to compute"), "{}", text(&again.stdout));
+    assert!(text(&again.stdout).contains("144 already recorded, 0 to compute"), "{}", text(&again.stdout));
     assert!(!text(&again.stdout).contains("GPU:"), "a finished run needs no device");
     assert_eq!(rows(&dir), rs);
     eprintln!("resumed (nothing to do) in {:.1} s", t1.elapsed().as_secs_f64());
