@@ -12,7 +12,7 @@ use fiberlod_scene::texture::SceneTexture;
 use fiberlod_wgpu::bake_texture::{GpuBake, Layout};
 use fiberlod_wgpu::passes::mesh::{Frame, Kernel, MeshRenderer, Shading};
 use fiberlod_wgpu::Gpu;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args)]
 pub struct SceneRenderArgs {
@@ -60,6 +60,11 @@ pub struct SceneRenderArgs {
     /// unless it says otherwise].
     #[arg(long, action = clap::ArgAction::Set)]
     pub swing_nodes: Option<bool>,
+    /// Tangent map instead of the scene's texture.map (or texture.bake), relative to the working directory: a
+    /// .png/.exr file with its yarn colour from <stem>.colour.png beside it, a .wif draft, or builtin:NAME (knit,
+    /// plain, twill, satin, shot-silk, tartan).
+    #[arg(long, value_name = "MAP")]
+    pub map: Option<String>,
     /// Map tiles across the mesh's UV range: its UVs are multiplied by N, a positive number [default: the scene's
     /// texture.tiles].
     #[arg(long, value_name = "N")]
@@ -106,6 +111,16 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
     }
     if let Some(s) = a.swing_nodes {
         scene.render.swing_nodes = s;
+    }
+    if let Some(m) = &a.map {
+        let p = Path::new(m);
+        let bare = p.extension().is_none() && p.components().count() == 1;
+        scene.texture.map = Some(match () {
+            _ if m.starts_with("builtin:") || p.is_absolute() => m.clone(),
+            _ if bare => format!("builtin:{m}"),
+            _ => std::env::current_dir()?.join(p).to_string_lossy().into_owned(),
+        });
+        scene.texture.bake = None;
     }
     if let Some(t) = a.tiles {
         scene.texture.tiles = Texture::check_tiles("--tiles", t).msg()?;
