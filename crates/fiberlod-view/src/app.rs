@@ -13,7 +13,6 @@ use crate::orbit::{DRAG_TURN, WHEEL_ZOOM};
 use crate::panel::{self, Status};
 use crate::source;
 use crate::viewer::{DivisorCosts, Side, Viewer};
-use fiberlod::Method;
 use fiberlod_wgpu::passes::composite::Overlay;
 use fiberlod_wgpu::Gpu;
 use std::collections::HashSet;
@@ -47,7 +46,7 @@ pub struct Options {
     pub screenshot: Option<PathBuf>,
     pub script: Script,
     pub camera_path: Option<Path3>,
-    pub method: Option<Method>,
+    pub method: Option<fiberlod_wgpu::passes::mesh::Shading>,
     pub right: Side,
     pub overlay: Overlay,
     pub panel: bool,
@@ -294,7 +293,7 @@ impl App {
             Action::ToggleSplit => {
                 v.settings.right = if v.settings.right == Side::None { Side::Reference } else { Side::None }
             }
-            Action::Method(m) => v.settings.left = m,
+            Action::Method(m) => v.settings.left = m.into(),
             Action::Overlay(o) => v.settings.overlay = if v.settings.overlay == o { Overlay::None } else { o },
             Action::Screenshot => self.status.screenshot = true,
             Action::TogglePanel => self.panel = !self.panel,

@@ -13,6 +13,7 @@ use fiberlod::bsdf::Preset;
 use fiberlod::Method;
 use fiberlod_scene::scene_file::{Albedo, Light, RenderSpec};
 use fiberlod_wgpu::passes::composite::{lut_entry, Overlay};
+use fiberlod_wgpu::passes::mesh::Shading;
 use fiberlod_wgpu::uniforms::composite_constant;
 
 /// What the window tells the panel, and what the panel asks of it.
@@ -70,9 +71,15 @@ pub fn show(ctx: &egui::Context, v: &mut Viewer, status: &mut Status) -> bool {
     (v.scene.clone(), v.settings.clone()) != before
 }
 
-fn method_combo(ui: &mut Ui, id: &str, m: &mut Method) {
+/// Every method, and `separate` (vmf with the footprint's mean colour; vmf
+/// itself on an uncoloured map).
+fn shadings() -> impl Iterator<Item = Shading> {
+    Method::ALL.into_iter().map(Shading::from).chain([Shading::SEPARATE])
+}
+
+fn method_combo(ui: &mut Ui, id: &str, m: &mut Shading) {
     egui::ComboBox::from_id_salt(id).selected_text(m.name()).show_ui(ui, |ui| {
-        for x in Method::ALL {
+        for x in shadings() {
             ui.selectable_value(m, x, x.name());
         }
     });
@@ -92,7 +99,7 @@ fn methods(ui: &mut Ui, v: &mut Viewer) {
         egui::ComboBox::from_id_salt("right").selected_text(name).show_ui(ui, |ui| {
             ui.selectable_value(&mut v.settings.right, Side::None, "nothing");
             ui.selectable_value(&mut v.settings.right, Side::Reference, "reference (progressive)");
-            for m in Method::ALL {
+            for m in shadings() {
                 ui.selectable_value(&mut v.settings.right, Side::Method(m), m.name());
             }
         });
@@ -159,7 +166,7 @@ fn overlay(ui: &mut Ui, v: &mut Viewer) {
         Overlay::Lod => colour_bar(ui, turbo32, "LoD 0", &format!("LoD {:.0}", v.max_lod())),
         Overlay::Clusters => {
             colour_bar(ui, turbo32, "0", &format!("{} clusters read", v.scene.texture.k));
-            if !matches!(v.settings.left, Method::Vmf | Method::VmfPaper) {
+            if !matches!(v.settings.left.method, Method::Vmf | Method::VmfPaper) {
                 ui.label(format!("{} reads no clusters: it shows 0", v.settings.left));
             }
         }

@@ -15,7 +15,7 @@ use fiberlod_scene::scene_file::{RenderSpec, SceneFile};
 use fiberlod_scene::texture::SceneTexture;
 use fiberlod_wgpu::bake_texture::{GpuBake, Layout};
 use fiberlod_wgpu::passes::composite::{self, Compositor, Inputs, Overlay, Right, LUT_SIZE, VIEW_FORMAT};
-use fiberlod_wgpu::passes::mesh::{Banded, Drawn, Frame, Kernel, MeshRenderer, Progressive};
+use fiberlod_wgpu::passes::mesh::{Banded, Drawn, Frame, Kernel, MeshRenderer, Progressive, Shading};
 use fiberlod_wgpu::timing::Clock;
 use fiberlod_wgpu::{Gpu, GpuError};
 use std::collections::HashMap;
@@ -32,8 +32,8 @@ pub const MAX_COARSE: u32 = 4;
 pub enum Side {
     /// No split: the left method fills the view.
     None,
-    /// A second method.
-    Method(Method),
+    /// A second method (or `separate`).
+    Method(Shading),
     /// The progressive reference (the `pixel` kernel: what a camera sees).
     Reference,
 }
@@ -41,8 +41,9 @@ pub enum Side {
 /// What the panel and the keys set, besides the scene itself.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
-    /// The method on the left (the whole view without a split).
-    pub left: Method,
+    /// The method on the left (the whole view without a split), or
+    /// `separate`.
+    pub left: Shading,
     pub right: Side,
     /// The divider's place, as a fraction of the view's width.
     pub split: f32,
@@ -56,7 +57,7 @@ impl Settings {
     /// The scene's method alone, no overlay.
     pub fn of(scene: &SceneFile) -> Settings {
         Settings {
-            left: scene.render.method.parse().unwrap_or(Method::Vmf),
+            left: Shading::by_name(&scene.render.method).unwrap_or(Method::Vmf.into()),
             right: Side::None,
             split: 0.5,
             overlay: Overlay::None,
@@ -225,8 +226,8 @@ impl Viewer {
         let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", source.path.display()))?;
         let mut settings = Settings::of(&scene);
         // A bake without second moments (vmf-paper's) cannot be shaded by vmf.
-        if matches!(&texture, SceneTexture::Bake(b) if !b.has_covariance()) && settings.left == Method::Vmf {
-            settings.left = Method::VmfPaper;
+        if matches!(&texture, SceneTexture::Bake(b) if !b.has_covariance()) && settings.left.method == Method::Vmf {
+            settings.left = Method::VmfPaper.into();
         }
         let e = |e: GpuError| e.to_string();
         let mut v = Viewer {
@@ -260,9 +261,9 @@ impl Viewer {
             last: None,
         };
         // The first bake is made before the window opens.
-        let key = v.key_for(v.settings.left);
+        let key = v.key_for(v.settings.left.method);
         let t0 = Instant::now();
-        let bake = v.texture.bake_for(v.settings.left, &v.scene.texture)?.into_owned();
+        let bake = v.texture.bake_for(v.settings.left.method, &v.scene.texture)?.into_owned();
         v.last_bake = Some((key, t0.elapsed()));
         v.bakes.insert(key, Arc::new(bake));
         Ok(v)
@@ -386,11 +387,11 @@ impl Viewer {
         &mut self,
         gpu: &Gpu,
         (scene, key_of_scene): (&SceneFile, &str),
-        (method, diagnostics): (Method, bool),
+        (method, diagnostics): (Shading, bool),
         slot: Slot,
         band_ms: Option<f64>,
     ) -> Result<(Option<String>, bool, f64), String> {
-        let bake_key = self.bake_key(method);
+        let bake_key = self.bake_key(method.method);
         let coarse = self.coarse;
         let key = format!("{key_of_scene}|{method}|{bake_key:?}|{diagnostics}|{coarse}");
         self.requested.push(key.clone());
@@ -398,7 +399,7 @@ impl Viewer {
             self.shown.insert(slot, key.clone());
             return Ok((Some(key), true, 0.0));
         }
-        let upload = self.gpu_bake(gpu, bake_key, method)?;
+        let upload = self.gpu_bake(gpu, bake_key, method.method)?;
         if coarse > 1 && self.coarse_mesh.as_ref().is_none_or(|(c, _)| *c != coarse) {
             let m = self.scene.mesh_coarse(coarse).map_err(|e| format!("{}: mesh: {e}", self.source.path.display()))?;
             self.coarse_mesh = Some((coarse, m));
@@ -582,8 +583,11 @@ impl Viewer {
 
     /// The largest LoD of the bake the left method reads, for the LoD colour map.
     pub fn max_lod(&self) -> f32 {
-        let key =
-            self.fallback.get(&self.key_for(self.settings.left)).copied().unwrap_or(self.key_for(self.settings.left));
+        let key = self
+            .fallback
+            .get(&self.key_for(self.settings.left.method))
+            .copied()
+            .unwrap_or(self.key_for(self.settings.left.method));
         self.bakes.get(&key).or_else(|| self.bakes.values().next()).map_or(1.0, |b| b.max_lod().max(1.0))
     }
 
@@ -618,7 +622,7 @@ impl Viewer {
             self.flip = None;
             let scene = self.scene_at(size);
             // The reference reads only level 0: the left method's bake will do.
-            let key = self.bake_key(self.settings.left);
+            let key = self.bake_key(self.settings.left.method);
             let upload = self.gpu_bake(gpu, key, Method::Naive)?;
             let frame = Frame { scene: &scene, mesh: &self.mesh, bake: &self.gpu_bakes[&upload], size };
             let p =
@@ -751,9 +755,10 @@ impl Viewer {
     }
 
     /// Whether `method` can shade this scene's bake: all can, but vmf
-    /// needs second moments, which a vmf-paper `.flbake` lacks.
-    pub fn can_shade(&self, method: Method) -> bool {
-        method != Method::Vmf || !matches!(&*self.texture, SceneTexture::Bake(b) if !b.has_covariance())
+    /// (and `separate`) needs second moments, which a vmf-paper `.flbake`
+    /// lacks.
+    pub fn can_shade(&self, method: impl Into<Shading>) -> bool {
+        method.into().method != Method::Vmf || !matches!(&*self.texture, SceneTexture::Bake(b) if !b.has_covariance())
     }
 }
 
@@ -843,16 +848,31 @@ mod tests {
     /// Swapping exchanges two methods, and leaves a reference on the right.
     #[test]
     fn swapping_sides() {
-        let mut s = Settings { left: Method::Vmf, right: Side::Method(Method::Naive), ..Settings::of(&plane()) };
+        let mut s =
+            Settings { left: Method::Vmf.into(), right: Side::Method(Method::Naive.into()), ..Settings::of(&plane()) };
         s.swap();
-        assert_eq!((s.left, s.right), (Method::Naive, Side::Method(Method::Vmf)));
+        assert_eq!((s.left, s.right), (Method::Naive.into(), Side::Method(Method::Vmf.into())));
         s.right = Side::Reference;
         s.swap();
-        assert_eq!((s.left, s.right), (Method::Naive, Side::Reference));
+        assert_eq!((s.left, s.right), (Method::Naive.into(), Side::Reference));
     }
 
     fn plane() -> SceneFile {
         SceneFile::parse(include_str!("../../../scenes/plane-persp.toml")).unwrap()
+    }
+
+    /// A scene whose `render.method` is `separate` opens with it on the
+    /// left (the panel lists it after the five methods), and its view's
+    /// sidecar names it again; an unknown name falls back to vmf.
+    #[test]
+    fn a_scene_naming_separate_opens_with_it() {
+        let mut scene = plane();
+        scene.render.method = "separate".into();
+        let s = Settings::of(&scene);
+        assert_eq!(s.left, Shading::SEPARATE);
+        assert_eq!(s.left.name(), "separate");
+        scene.render.method = "nonsense".into();
+        assert_eq!(Settings::of(&scene).left, Method::Vmf.into());
     }
 
     fn gpu() -> Gpu {
@@ -904,7 +924,7 @@ mod tests {
 
         let view = |v: &Viewer| v.read_view(&gpu).unwrap().2;
         let before = view(&v);
-        v.settings.left = Method::Naive;
+        v.settings.left = Method::Naive.into();
         settle(&mut v, &gpu, size);
         assert_ne!(view(&v), before, "a method change shows");
         v.scene.material.beta_r_deg = Some(20.0);
@@ -918,7 +938,7 @@ mod tests {
         assert_ne!(view(&v), wide, "a light change shows");
 
         // A new K: the old bake is drawn at once, the new one once baked.
-        v.settings.left = Method::Vmf;
+        v.settings.left = Method::Vmf.into();
         settle(&mut v, &gpu, size);
         let k16 = v.read_left(&gpu).unwrap();
         v.scene.texture.k = 4;
@@ -936,7 +956,7 @@ mod tests {
         let b = Bake::new(&fiberlod_scene::texture::load_map("builtin:plain").unwrap(), Method::Vmf.bake_options(8, 1))
             .unwrap();
         fiberlod::bake::file::save(&b, &flbake).unwrap();
-        v.settings.right = Side::Method(Method::Vmf);
+        v.settings.right = Side::Method(Method::Vmf.into());
         v.open(&gpu, crate::source::open(&flbake.to_string_lossy(), None).unwrap()).unwrap();
         assert!(v.is_fixed_bake());
         settle(&mut v, &gpu, size);
@@ -949,10 +969,10 @@ mod tests {
         .unwrap();
         fiberlod::bake::file::save(&b, &paper).unwrap();
         v.open(&gpu, crate::source::open(&paper.to_string_lossy(), None).unwrap()).unwrap();
-        assert_eq!((v.settings.left, v.settings.right), (Method::VmfPaper, Side::None));
+        assert_eq!((v.settings.left, v.settings.right), (Method::VmfPaper.into(), Side::None));
         assert!(!v.can_shade(Method::Vmf) && v.can_shade(Method::Moments));
         settle(&mut v, &gpu, size);
-        v.settings.left = Method::Vmf;
+        v.settings.left = Method::Vmf.into();
         let e = v.draw(&gpu, size, 1, 5.0, 5.0).unwrap_err();
         assert!(e.contains("second moments"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();

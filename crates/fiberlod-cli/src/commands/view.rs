@@ -3,7 +3,6 @@
 use super::common::parse_size;
 use anyhow::{anyhow, bail, Result};
 use clap::Args;
-use fiberlod::Method;
 use fiberlod_view::input::{Path3, Script};
 use fiberlod_view::viewer::Side;
 use fiberlod_wgpu::passes::composite::Overlay;
@@ -33,9 +32,9 @@ pub struct ViewArgs {
     /// The window's size WxH in pixels.
     #[arg(long, value_parser = parse_size, default_value = "640x360")]
     pub size: (u32, u32),
-    /// The method on the left [default: the scene's].
+    /// The method on the left, or separate (vmf with the mean yarn colour) [default: the scene's].
     #[arg(short, long)]
-    pub method: Option<Method>,
+    pub method: Option<fiberlod_wgpu::passes::mesh::Shading>,
     /// The split view's right side: a method, or reference (the progressive reference) [default: no split].
     #[arg(long)]
     pub split: Option<String>,

@@ -62,6 +62,19 @@ impl Shading {
     }
 }
 
+impl std::str::FromStr for Shading {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Shading, String> {
+        Shading::by_name(s)
+    }
+}
+
+impl std::fmt::Display for Shading {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 impl From<Method> for Shading {
     fn from(method: Method) -> Shading {
         Shading { method, separate: false }
