@@ -754,6 +754,13 @@ fn render_a_coloured_weave() {
         .filter(|(a, b)| (**a - **b).abs().max_element() > 1e-3 * a.max_element())
         .count();
     assert!(differ > vmf.data.len() / 20, "separate differs from vmf in only {differ} pixels");
+    // `--map` puts the woven map (and its colour map) on a shipped scene:
+    // the same image as the scene file that names it.
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml");
+    let args = ["render", shipped.to_str().unwrap(), "--map", "map.png", "--tiles", "40", "--size", "48x27"];
+    succeeds(&tmp, &[&args[..], &["-o", "flag.exr"]].concat());
+    assert_eq!(load("flag.exr").data, vmf.data, "render --map draws what texture.map draws");
+    fails(&tmp, &[&args[..2], &["--map", "none.png", "-o", "x.exr"]].concat(), &["none.png"]);
 }
 
 /// `fiberlod render` on a shipped scene: prints the adapter, writes EXR and
