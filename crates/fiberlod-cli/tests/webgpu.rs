@@ -166,6 +166,8 @@ fn base64_decode(s: &str) -> Vec<u8> {
 /// 0.006): measured 2.0e-3 (toksvig) to 2.6e-3 (moments, naive) on
 /// plane-persp in either layout, so moments is held to 5e-3 (docs/DESIGN.md
 /// "Export and the WebGPU page").
+/// A coloured export (the shot-silk scene) is drawn with its colour: the
+/// exported shader's COLOUR override and the compact level 0's rgba32uint.
 /// The page draws the plane in 64 × 64 quads (`web::PLANE_QUADS`): as two
 /// triangles, SwiftShader's UVs are off by a mean of 11 texels.
 #[test]
@@ -186,19 +188,28 @@ fn the_webgpu_page_draws_what_render_draws() {
     ] {
         assert!(site.join(f).is_file(), "{f} is missing from the page folder");
     }
-    let server = Server::start(site.clone());
+    // A coloured export too: the shot-silk scene's bake (the dress's mesh,
+    // camera and lights, the silk material), drawn as the page's dress.
+    let silk = tmp.path("site-silk");
+    let out = tmp.run(&["export", &format!("{SCENES}/shot-silk.toml"), "--web", silk.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let (server, silk_server) = (Server::start(site.clone()), Server::start(silk));
+    // (page scene, the scene file `fiberlod render` draws, method, size, bound, server)
     let cases = [
-        ("plane-persp", "vmf", (320, 180), 1e-3),
-        ("dress", "vmf", (200, 200), 1e-3),
-        ("plane-persp", "moments", (320, 180), 5e-3),
+        ("plane-persp", "plane-persp", "vmf", (320, 180), 1e-3, &server),
+        ("dress", "dress", "vmf", (200, 200), 1e-3, &server),
+        ("plane-persp", "plane-persp", "moments", (320, 180), 5e-3, &server),
+        // Silk's 1° R lobe magnifies the devices' LoD differences as the
+        // baselines' sharp lobes do: measured 1.2e-3.
+        ("dress", "shot-silk", "vmf", (200, 200), 2.5e-3, &silk_server),
     ];
-    for (scene, method, (w, h), bound) in cases {
-        let exr = tmp.path(&format!("{scene}-{method}.exr"));
+    for (scene, file, method, (w, h), bound, server) in cases {
+        let exr = tmp.path(&format!("{file}-{method}.exr"));
         let size = format!("{w}x{h}");
         // The page's bake is the export's: the compact layout, whatever the method.
         let r = tmp.run(&[
             "render",
-            &format!("{SCENES}/{scene}.toml"),
+            &format!("{SCENES}/{file}.toml"),
             "--method",
             method,
             "--layout",
@@ -210,13 +221,13 @@ fn the_webgpu_page_draws_what_render_draws() {
         ]);
         assert!(r.status.success(), "{}", common::stderr(&r));
         let reference = Image::load_exr(&exr).unwrap();
-        let report = format!("/result-{scene}-{method}");
+        let report = format!("/result-{file}-{method}");
         let url = format!(
             "http://127.0.0.1:{}/index.html?test={scene}&method={method}&size={size}&report={report}",
             server.port
         );
-        let log = tmp.path(&format!("chromium-{scene}-{method}.log"));
-        let mut child = browser(&tmp.path(&format!("profile-{scene}-{method}")), &log, &url);
+        let log = tmp.path(&format!("chromium-{file}-{method}.log"));
+        let mut child = browser(&tmp.path(&format!("profile-{file}-{method}")), &log, &url);
         let body = server.wait_for(&report, Duration::from_secs(180), &mut child);
         stop(child);
         let v: serde_json::Value = serde_json::from_slice(&body).expect("the page's report is JSON");
@@ -234,10 +245,10 @@ fn the_webgpu_page_draws_what_render_draws() {
         }
         let e = fiberlod::metrics::rel_mse(&page, &reference).unwrap();
         say(&format!(
-            "WebGPU page ({}) {scene} {method} {size}: relative MSE {e:.3e} against fiberlod render",
+            "WebGPU page ({}) {file} {method} {size}: relative MSE {e:.3e} against fiberlod render",
             v["adapter"]
         ));
-        assert!(e <= bound, "{scene} {method}: relative MSE {e:e} against fiberlod render (bound {bound:e})");
+        assert!(e <= bound, "{file} {method}: relative MSE {e:e} against fiberlod render (bound {bound:e})");
         let lit = (0..h)
             .flat_map(|y| (0..w).map(move |x| (x, y)))
             .filter(|&(x, y)| page.get(x, y).max_element() > 1e-3)
