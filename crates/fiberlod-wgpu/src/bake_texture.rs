@@ -175,9 +175,10 @@ pub struct GpuBake {
     pub levels: u32,
 }
 
-/// A `width²` 2D texture of one level in `format`, holding `bytes`.
-fn texture_2d(gpu: &Gpu, label: &str, width: u32, format: wgpu::TextureFormat, bytes: &[u8]) -> wgpu::TextureView {
-    let size = wgpu::Extent3d { width, height: width, depth_or_array_layers: 1 };
+/// A `width²` texture of one level and `layers` layers in `format`, holding
+/// `bytes` (layer after layer).
+fn upload(gpu: &Gpu, label: &str, width: u32, layers: u32, format: wgpu::TextureFormat, bytes: &[u8]) -> wgpu::Texture {
+    let size = wgpu::Extent3d { width, height: width, depth_or_array_layers: layers };
     let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size,
@@ -188,7 +189,7 @@ fn texture_2d(gpu: &Gpu, label: &str, width: u32, format: wgpu::TextureFormat, b
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
-    let texel = bytes.len() as u32 / (width * width);
+    let texel = bytes.len() as u32 / (width * width * layers);
     gpu.queue.write_texture(
         wgpu::TexelCopyTextureInfo {
             texture: &texture,
@@ -200,39 +201,23 @@ fn texture_2d(gpu: &Gpu, label: &str, width: u32, format: wgpu::TextureFormat, b
         wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(texel * width), rows_per_image: Some(width) },
         size,
     );
-    texture.create_view(&Default::default())
+    texture
+}
+
+/// A `width²` 2D texture of one level in `format`, holding `bytes`.
+fn texture_2d(gpu: &Gpu, label: &str, width: u32, format: wgpu::TextureFormat, bytes: &[u8]) -> wgpu::TextureView {
+    upload(gpu, label, width, 1, format, bytes).create_view(&Default::default())
 }
 
 /// Level 0 for the references, an `rgba32float` 2D array (not filtered):
 /// layer 0 `(c·t, c)`, and for a coloured bake layer 1 the linear yarn
 /// colour `(rgb, 0)`, both at the CPU's f32.
 fn level0(gpu: &Gpu, b: &Bake) -> wgpu::TextureView {
-    let width = b.size();
     let mut texels = b.level0_mean();
     texels.extend(b.base_colour.iter().map(|c| [c[0], c[1], c[2], 0.0]));
     let layers = if b.has_colour() { 2 } else { 1 };
-    let size = wgpu::Extent3d { width, height: width, depth_or_array_layers: layers };
-    let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("bake level 0"),
-        size,
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba32Float,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    });
-    gpu.queue.write_texture(
-        wgpu::TexelCopyTextureInfo {
-            texture: &texture,
-            mip_level: 0,
-            origin: wgpu::Origin3d::ZERO,
-            aspect: wgpu::TextureAspect::All,
-        },
-        bytemuck::cast_slice(&texels),
-        wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(16 * width), rows_per_image: Some(width) },
-        size,
-    );
+    let texture =
+        upload(gpu, "bake level 0", b.size(), layers, wgpu::TextureFormat::Rgba32Float, bytemuck::cast_slice(&texels));
     texture.create_view(&wgpu::TextureViewDescriptor {
         dimension: Some(wgpu::TextureViewDimension::D2Array),
         ..Default::default()
