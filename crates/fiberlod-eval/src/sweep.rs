@@ -174,13 +174,14 @@ pub fn run(spec: &CompareSpec, mut on_cell: impl FnMut(&CellImages) -> Result<()
             let (wi, wo) = (cfg.wi(), cfg.wo());
             // The texel responses depend on the light and view, not the LoD.
             let sat = reference::responses_sat(&map, &spec.params, wi, wo);
+            let decorrelated = reference::Decorrelated::new(&map, &spec.params, wi, wo);
             for &lod in &spec.lods {
                 let view = OrthoView { width: spec.size, height: spec.size, lod, offset: (0.0, 0.0) };
                 bakes[0].1.check_lod(lod)?;
                 let refimg = reference::render_from(&sat, &view);
                 let exposure = metrics::exposure_for(&refimg);
-                let correlation = match reference::render_decorrelated(&map, &spec.params, &view, wi, wo) {
-                    Some(flat) => Some(metrics::rel_mse(&flat, &refimg)?),
+                let correlation = match &decorrelated {
+                    Some(d) => Some(metrics::rel_mse(&d.render(&view), &refimg)?),
                     None => None,
                 };
                 let mut images = Vec::with_capacity(spec.entries.len());

@@ -108,32 +108,56 @@ pub fn render(map: &TangentMap, params: &Params, view: &OrthoView, wi: Vec3, wo:
 /// much of the image the correlation of colour with direction holds: the
 /// floor of any base-colour MIP chain. `None` for an uncoloured map.
 pub fn render_decorrelated(map: &TangentMap, params: &Params, view: &OrthoView, wi: Vec3, wo: Vec3) -> Option<Image> {
-    let rgb = map.colour()?;
-    let n = map.width() as usize;
-    let parts: Vec<[DVec3; 3]> = map
-        .texels()
-        .par_iter()
-        .zip(rgb)
-        .map(|(x, rgb)| {
-            let a = crate::bsdf::Angles::new(x.t, wi, wo);
-            let w = x.c * a.cos_theta_i;
-            let r = crate::bsdf::eval_r(params, &a) * w;
-            let td = (crate::bsdf::eval_tt(params, &a) + crate::bsdf::eval_d(params)) * w;
-            [r.as_dvec3(), td.as_dvec3(), (*rgb * x.c).as_dvec3()]
+    Some(Decorrelated::new(map, params, wi, wo)?.render(view))
+}
+
+/// The periodic integrals [`render_decorrelated`] reads for one light/view
+/// pair: build them once, then [`Decorrelated::render`] any number of views
+/// (as [`responses_sat`] and [`render_from`]).
+pub struct Decorrelated {
+    /// `c·S_R·cos θi`.
+    r: PeriodicSat,
+    /// `c·(S_TT + S_D)·cos θi`, uncoloured.
+    td: PeriodicSat,
+    /// `c·rgb`.
+    tint: PeriodicSat,
+    /// `c` (in every channel).
+    c: PeriodicSat,
+}
+
+impl Decorrelated {
+    /// The integrals of a coloured map; `None` for an uncoloured one.
+    pub fn new(map: &TangentMap, params: &Params, wi: Vec3, wo: Vec3) -> Option<Decorrelated> {
+        let rgb = map.colour()?;
+        let n = map.width() as usize;
+        let parts: Vec<[DVec3; 4]> = map
+            .texels()
+            .par_iter()
+            .zip(rgb)
+            .map(|(x, rgb)| {
+                let a = crate::bsdf::Angles::new(x.t, wi, wo);
+                let w = x.c * a.cos_theta_i;
+                let r = crate::bsdf::eval_r(params, &a) * w;
+                let td = (crate::bsdf::eval_tt(params, &a) + crate::bsdf::eval_d(params)) * w;
+                [r.as_dvec3(), td.as_dvec3(), (*rgb * x.c).as_dvec3(), DVec3::splat(f64::from(x.c))]
+            })
+            .collect();
+        let sat = |i: usize| PeriodicSat::new(n, &parts.iter().map(|p| p[i]).collect::<Vec<_>>());
+        Some(Decorrelated { r: sat(0), td: sat(1), tint: sat(2), c: sat(3) })
+    }
+
+    /// The decorrelated image of one view.
+    pub fn render(&self, view: &OrthoView) -> Image {
+        let s = view.pixel_size();
+        let (ox, oy) = (f64::from(view.offset.0), f64::from(view.offset.1));
+        Image::from_fn(view.width, view.height, |x, y| {
+            let (x0, y0) = (f64::from(x) * s + ox, f64::from(y) * s + oy);
+            let mean = |t: &PeriodicSat| t.box_mean(x0, y0, x0 + s, y0 + s);
+            let cov = mean(&self.c).x;
+            let colour = if cov > 0.0 { mean(&self.tint) / cov } else { DVec3::ZERO };
+            (mean(&self.r) + mean(&self.td) * colour).as_vec3()
         })
-        .collect();
-    let coverage: Vec<DVec3> = map.texels().iter().map(|x| DVec3::splat(f64::from(x.c))).collect();
-    let sat = |i: usize| PeriodicSat::new(n, &parts.iter().map(|p| p[i]).collect::<Vec<_>>());
-    let (r, td, tint, c) = (sat(0), sat(1), sat(2), PeriodicSat::new(n, &coverage));
-    let s = view.pixel_size();
-    let (ox, oy) = (f64::from(view.offset.0), f64::from(view.offset.1));
-    Some(Image::from_fn(view.width, view.height, |x, y| {
-        let (x0, y0) = (f64::from(x) * s + ox, f64::from(y) * s + oy);
-        let mean = |t: &PeriodicSat| t.box_mean(x0, y0, x0 + s, y0 + s);
-        let cov = mean(&c).x;
-        let colour = if cov > 0.0 { mean(&tint) / cov } else { DVec3::ZERO };
-        (mean(&r) + mean(&td) * colour).as_vec3()
-    }))
+    }
 }
 
 /// The plane-ortho image of the MIP-kernel reference: each pixel is the
