@@ -120,7 +120,11 @@ struct SceneGpu {
     /// The map's pattern: `builtin:knit` is `knit`, a file its stem.
     pattern: String,
     map: fiberlod::texture::TangentMap,
-    bakes: Vec<(Shading, GpuBake)>,
+    /// One upload per distinct bake: the baselines, vmf and `separate`
+    /// share vmf's.
+    gpu_bakes: Vec<GpuBake>,
+    /// Each compared column's bake, an index into `gpu_bakes`.
+    bakes: Vec<(Shading, usize)>,
     ortho: Option<OrthoRenderer>,
     mesh: Option<(MeshRenderer, MeshRenderer)>,
 }
@@ -154,15 +158,21 @@ fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Shading], spec: &EvalSpec) -> Resul
     let pattern = source.strip_prefix("builtin:").map(str::to_string).unwrap_or_else(|| {
         std::path::Path::new(source).file_stem().map_or(source.to_string(), |s| s.to_string_lossy().into_owned())
     });
-    let mut cpu_bakes: Vec<(BakeOptions, Bake)> = Vec::new();
+    let mut options: Vec<BakeOptions> = Vec::new();
+    let mut gpu_bakes = Vec::new();
     let mut bakes = Vec::new();
     for &m in methods {
         let o = m.method.bake_options(scene.texture.k, seed);
-        if !cpu_bakes.iter().any(|(b, _)| *b == o) {
-            cpu_bakes.push((o, Bake::new(&map, o).map_err(|e| format!("scenes/{id}.toml: texture: {e}"))?));
-        }
-        let b = &cpu_bakes.iter().find(|(b, _)| *b == o).expect("baked above").1;
-        bakes.push((m, GpuBake::new(gpu, b).map_err(|e| e.to_string())?));
+        let i = match options.iter().position(|b| *b == o) {
+            Some(i) => i,
+            None => {
+                let b = Bake::new(&map, o).map_err(|e| format!("scenes/{id}.toml: texture: {e}"))?;
+                gpu_bakes.push(GpuBake::new(gpu, &b).map_err(|e| e.to_string())?);
+                options.push(o);
+                options.len() - 1
+            }
+        };
+        bakes.push((m, i));
     }
     let gpu_err = |e: fiberlod_wgpu::GpuError| e.to_string();
     let (ortho, mesh) = if id == "plane-ortho" {
@@ -170,7 +180,7 @@ fn scene_gpu(gpu: &Gpu, id: &str, methods: &[Shading], spec: &EvalSpec) -> Resul
     } else {
         (None, Some((MeshRenderer::new(gpu).map_err(gpu_err)?, MeshRenderer::reference(gpu).map_err(gpu_err)?)))
     };
-    Ok(SceneGpu { scene, pattern, map, bakes, ortho, mesh })
+    Ok(SceneGpu { scene, pattern, map, gpu_bakes, bakes, ortho, mesh })
 }
 
 /// The `mip` reference's kernel as its record names it: `mip`, or `mip at
@@ -404,7 +414,7 @@ fn run_group(
                 (img, se, "exact", 0, 0)
             } else {
                 let (_, rr) = sg.mesh.as_ref().expect("mesh scene");
-                let f = frame(&sg.bakes[0].1).expect("mesh scene");
+                let f = frame(&sg.gpu_bakes[0]).expect("mesh scene");
                 let seed = reference_seed(spec.seed, &gid);
                 let (img, se) = supersampled_reference(rr, gpu, &f, spec.spp, seed, Kernel::Pixel, |_, _| bar.inc(1))?;
                 (img, se, "supersampled", spec.spp, seed)
@@ -445,7 +455,7 @@ fn run_group(
                 v.render.ssaa = spec.mip_ssaa;
                 v
             });
-            let f = frame_of(&fine, &mesh, &sg.bakes[0].1, (w, h)).expect("mesh scene");
+            let f = frame_of(&fine, &mesh, &sg.gpu_bakes[0], (w, h)).expect("mesh scene");
             let seed = reference_seed(spec.seed, &mip_stem);
             let (passes, points) = (spec.mip_passes(), spec.mip_ssaa * spec.mip_ssaa);
             let (img, se) =
@@ -478,7 +488,7 @@ fn run_group(
     };
     for &m in methods.iter().filter(|m| todo(m)) {
         let cid = g.cell_id(m.name());
-        let bake = &sg.bakes.iter().find(|(b, _)| *b == m).expect("one bake per method").1;
+        let bake = &sg.gpu_bakes[sg.bakes.iter().find(|(b, _)| *b == m).expect("one bake per method").1];
         let (img, times): (Image, FrameTimes) = match (&sg.ortho, &sg.mesh) {
             (Some(or), _) => (
                 or.render(gpu, bake, m, &params, &view, (wi, wo)).map_err(gpu_err)?,

@@ -490,7 +490,7 @@ impl Bake {
 
     /// Level 0's `c·rgb` per texel; empty for an uncoloured bake.
     pub fn level0_tint(&self) -> Vec<Tint> {
-        self.base_colour.iter().zip(&self.base).map(|(rgb, b)| rgb.map(|v| v * b[3])).collect()
+        (0..self.base_colour.len()).map(|i| self.base_tint(i)).collect()
     }
 
     /// Whether the bake carries yarn colour (MATH.md §4.6).
