@@ -450,21 +450,60 @@ fn png_bytes(w: u32, h: u32, px: &[[u8; 3]]) -> Vec<u8> {
 /// A GLB whose images (PNG bytes) lie in buffer views of its binary chunk,
 /// texture i showing image i, with `materials` (JSON).
 fn glb(materials: &str, images: &[Vec<u8>]) -> Vec<u8> {
+    glb_with_quads(materials, images, &[])
+}
+
+/// [`glb`] with a mesh of one primitive per `(x0, x1, material)`: the
+/// quad x0..x1 × −1..1 in the z = 0 plane, its UVs 0..1 across it.
+fn glb_with_quads(materials: &str, images: &[Vec<u8>], quads: &[(f32, f32, usize)]) -> Vec<u8> {
     let mut bin = Vec::new();
     let mut views = Vec::new();
-    for img in images {
-        views.push(format!(r#"{{"buffer":0,"byteOffset":{},"byteLength":{}}}"#, bin.len(), img.len()));
-        bin.extend_from_slice(img);
+    let mut push = |bytes: &[u8], bin: &mut Vec<u8>| {
+        views.push(format!(r#"{{"buffer":0,"byteOffset":{},"byteLength":{}}}"#, bin.len(), bytes.len()));
+        bin.extend_from_slice(bytes);
         while bin.len() % 4 != 0 {
             bin.push(0);
         }
+        views.len() - 1
+    };
+    for img in images {
+        push(img, &mut bin);
     }
+    let (mut accessors, mut prims) = (Vec::new(), Vec::new());
+    for &(x0, x1, material) in quads {
+        let pos: Vec<f32> = vec![x0, -1.0, 0.0, x1, -1.0, 0.0, x1, 1.0, 0.0, x0, 1.0, 0.0];
+        let uv: Vec<f32> = vec![0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0];
+        let idx: Vec<u16> = vec![0, 1, 2, 0, 2, 3];
+        let f = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let vp = push(&f(&pos), &mut bin);
+        let vu = push(&f(&uv), &mut bin);
+        let vi = push(&idx.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>(), &mut bin);
+        let a = accessors.len();
+        accessors.push(format!(
+            r#"{{"bufferView":{vp},"componentType":5126,"count":4,"type":"VEC3","min":[{x0},-1,0],"max":[{x1},1,0]}}"#
+        ));
+        accessors.push(format!(r#"{{"bufferView":{vu},"componentType":5126,"count":4,"type":"VEC2"}}"#));
+        accessors.push(format!(r#"{{"bufferView":{vi},"componentType":5123,"count":6,"type":"SCALAR"}}"#));
+        prims.push(format!(
+            r#"{{"attributes":{{"POSITION":{a},"TEXCOORD_0":{}}},"indices":{},"material":{material}}}"#,
+            a + 1,
+            a + 2
+        ));
+    }
+    let geometry = match quads {
+        [] => String::new(),
+        _ => format!(
+            r#","scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],"meshes":[{{"name":"Garment","primitives":[{}]}}],"accessors":[{}]"#,
+            prims.join(","),
+            accessors.join(",")
+        ),
+    };
     let textures: Vec<String> = (0..images.len()).map(|i| format!(r#"{{"source":{i}}}"#)).collect();
     let imgs: Vec<String> =
         (0..images.len()).map(|i| format!(r#"{{"bufferView":{i},"mimeType":"image/png"}}"#)).collect();
     let mut json = format!(
         r#"{{"asset":{{"version":"2.0"}},"extensionsUsed":["KHR_materials_anisotropy"],"materials":{materials},
-"textures":[{}],"images":[{}],"bufferViews":[{}],"buffers":[{{"byteLength":{}}}]}}"#,
+"textures":[{}],"images":[{}],"bufferViews":[{}],"buffers":[{{"byteLength":{}}}]{geometry}}}"#,
         textures.join(","),
         imgs.join(","),
         views.join(","),
@@ -485,6 +524,109 @@ fn glb(materials: &str, images: &[Vec<u8>]) -> Vec<u8> {
     out.extend_from_slice(b"BIN\0");
     out.extend_from_slice(&bin);
     out
+}
+
+/// `texture.map = "materials"` (or `render --map materials`) draws each
+/// primitive of a glTF mesh with its own material's KHR_materials_anisotropy
+/// and base colour, in one frame: a garment of three quads whose first
+/// material ('Buttons') has no anisotropy (skipped, named in a warning,
+/// black), a red 'Denim' and a green 'Silk' whose directions are turned
+/// 90° from each other. Each quad's third of the image takes its own
+/// material's colour (its mean red or green above the other's by 1.5×;
+/// measured ≥ 5×), every method and the reference draw it, and a map
+/// that is only the Denim material's (`pattern --gltf --material 1`)
+/// draws every quad red. `materials` on a mesh that is not glTF, or on a
+/// glTF none of whose drawn primitives has a material with anisotropy, is
+/// one line naming the scene and why.
+#[test]
+fn render_each_primitive_with_its_own_material() {
+    let tmp = Tmp::new("materials");
+    let materials = r#"[{"name":"Buttons","pbrMetallicRoughness":{"baseColorFactor":[0.9,0.9,0.9,1]}},
+{"name":"Denim","pbrMetallicRoughness":{"baseColorFactor":[0.8,0.05,0.05,1]},
+"extensions":{"KHR_materials_anisotropy":{"anisotropyStrength":0.8}}},
+{"name":"Silk","pbrMetallicRoughness":{"baseColorFactor":[0.05,0.8,0.05,1]},
+"extensions":{"KHR_materials_anisotropy":{"anisotropyStrength":0.8,"anisotropyRotation":1.5707964}}}]"#;
+    let quads = [(-3.0, -1.0, 0), (-1.0, 1.0, 1), (1.0, 3.0, 2)];
+    std::fs::write(tmp.path("garment.glb"), glb_with_quads(materials, &[], &quads)).unwrap();
+    let scene = "[mesh]\nkind = \"file\"\npath = \"garment.glb\"\n[camera]\nkind = \"orthographic\"\n\
+eye = [0.0, -1.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nheight = 2.6\n[[light]]\n\
+kind = \"directional\"\ntowards = [0.3, 0.5, -0.8]\nirradiance = 1.0\n[material]\npreset = \"demo\"\n\
+[texture]\nmap = \"materials\"\ntiles = 8\nk = 8\n[render]\nmethod = \"vmf\"\nsize = [96, 32]\n";
+    std::fs::write(tmp.path("garment.toml"), scene).unwrap();
+    let load = |f: &str| fiberlod::Image::load_exr(&tmp.path(f)).unwrap();
+    // Mean radiance over columns x0..x1 of the 96-wide image.
+    let third = |img: &fiberlod::Image, t: usize| {
+        let mut sum = glam::Vec3::ZERO;
+        for y in 0..32 {
+            for x in 32 * t + 4..32 * t + 28 {
+                sum += img.data[y * 96 + x];
+            }
+        }
+        sum / (24.0 * 32.0)
+    };
+    for m in ["naive", "vmf", "separate", "reference"] {
+        let out = format!("{m}.exr");
+        let mut args = vec!["render", "garment.toml", "--method", m, "-o", &out];
+        if m == "reference" {
+            args.extend(["--spp", "4"]);
+        }
+        let run = succeeds(&tmp, &args);
+        let (text, err) = (stdout(&run), stderr(&run));
+        assert!(
+            text.contains("2 primitives drawn, each with its material's map: material 1 'Denim', material 2 'Silk'"),
+            "{m}: {text}"
+        );
+        let warnings: Vec<&str> = err.lines().filter(|l| l.starts_with("warning: ")).collect();
+        assert_eq!(
+            warnings,
+            ["warning: skipped mesh 0 'Garment' primitive 0: its material 0 'Buttons' has no \
+KHR_materials_anisotropy, so no fibre direction"],
+            "{m}: {err}"
+        );
+        let img = load(&out);
+        let (buttons, denim, silk) = (third(&img, 0), third(&img, 1), third(&img, 2));
+        eprintln!("{m}: buttons {buttons}, denim {denim}, silk {silk}");
+        assert_eq!(buttons, glam::Vec3::ZERO, "{m}: the skipped primitive is not drawn");
+        assert!(denim.x > 1.5 * silk.x && silk.y > 1.5 * denim.y, "{m}: denim {denim}, silk {silk}");
+        assert!(denim.x > 1.5 * denim.y && silk.y > 1.5 * silk.x, "{m}: denim {denim}, silk {silk}");
+    }
+    // One material's map on every primitive: all three quads are Denim's.
+    succeeds(&tmp, &["pattern", "--gltf", "garment.glb", "--material", "1", "--resolution", "256", "-o", "denim.png"]);
+    succeeds(&tmp, &["render", "garment.toml", "--map", "denim.png", "-o", "denim.exr"]);
+    let one = load("denim.exr");
+    for t in 0..3 {
+        let c = third(&one, t);
+        assert!(c.x > 1.5 * c.y, "quad {t} drawn with the Denim map: {c}");
+    }
+    // Bad uses: one line naming the scene and why, nothing written.
+    quad_scene(&tmp, "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 3/3\n");
+    fails(
+        &tmp,
+        &["render", "quad.toml", "--map", "materials", "-o", "x.exr"],
+        &["quad.toml", "texture.map", "quad.obj is not .gltf or .glb"],
+    );
+    let plane = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane-persp.toml");
+    fails(
+        &tmp,
+        &["render", plane.to_str().unwrap(), "--map", "materials", "-o", "x.exr"],
+        &["plane-persp.toml", "texture.map", "procedural"],
+    );
+    std::fs::write(tmp.path("plain.glb"), glb_with_quads(materials, &[], &[(-1.0, 1.0, 0)])).unwrap();
+    std::fs::write(tmp.path("plain.toml"), scene.replace("garment.glb", "plain.glb")).unwrap();
+    fails(
+        &tmp,
+        &["render", "plain.toml", "-o", "x.exr"],
+        &["plain.toml", "no drawn primitive's material has KHR_materials_anisotropy", "'Buttons'"],
+    );
+    let buttons = r#"[{"name":"Buttons"}]"#;
+    std::fs::write(tmp.path("none.glb"), glb_with_quads(buttons, &[], &[(-1.0, 1.0, 0)])).unwrap();
+    std::fs::write(tmp.path("none.toml"), scene.replace("garment.glb", "none.glb")).unwrap();
+    fails(
+        &tmp,
+        &["render", "none.toml", "-o", "x.exr"],
+        &["none.toml", "texture.map", "none.glb", "no material has KHR_materials_anisotropy (1 materials)"],
+    );
+    assert!(!tmp.path("x.exr").exists() && !tmp.path("x.png").exists());
 }
 
 /// `pattern --gltf` reads a GLB material's KHR_materials_anisotropy into

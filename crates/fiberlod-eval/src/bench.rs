@@ -236,13 +236,10 @@ pub fn run(a: BenchArgs) -> Res {
         })
         .collect();
     let vmf_bake = &bakes[Method::Vmf.index()];
-    let mut jobs: Vec<_> = Method::ALL
-        .iter()
-        .zip(&bakes)
-        .map(|(m, b)| (Frame { scene: &scene, mesh: &mesh, bake: b, size: a.size }, *m))
-        .collect();
-    jobs.extend(flipped.iter().map(|v| (Frame { scene: v, mesh: &mesh, bake: vmf_bake, size: a.size }, Method::Vmf)));
-    jobs.extend(vmf_other.iter().map(|b| (Frame { scene: &scene, mesh: &mesh, bake: b, size: a.size }, Method::Vmf)));
+    let mut jobs: Vec<_> =
+        Method::ALL.iter().zip(&bakes).map(|(m, b)| (Frame::new(&scene, &mesh, b, a.size), *m)).collect();
+    jobs.extend(flipped.iter().map(|v| (Frame::new(v, &mesh, vmf_bake, a.size), Method::Vmf)));
+    jobs.extend(vmf_other.iter().map(|b| (Frame::new(&scene, &mesh, b, a.size), Method::Vmf)));
     let times = renderer.time_methods(&gpu, &jobs, a.frames).map_err(gpu_err)?;
     let texel_bytes = a.storage.texel_bytes();
     let on_off = |on: bool| if on { "on" } else { "off" };

@@ -198,11 +198,8 @@ pub fn measure(a: &TiersArgs) -> Result<TiersReport, String> {
         c.layout.check(&b).map_err(|e| format!("{}: {}: {e}", a.scene.display(), c.name))?;
         bakes.push(GpuBake::with_layout(&gpu, &b, Storage::F16, c.layout).map_err(|e| e.to_string())?);
     }
-    let jobs: Vec<_> = configs
-        .iter()
-        .zip(&bakes)
-        .map(|(c, b)| (Frame { scene: &scene, mesh: &mesh, bake: b, size: a.size }, c.method))
-        .collect();
+    let jobs: Vec<_> =
+        configs.iter().zip(&bakes).map(|(c, b)| (Frame::new(&scene, &mesh, b, a.size), c.method)).collect();
     let bar = crate::output::progress(1, "frames");
     let times = renderer.time_methods(&gpu, &jobs, a.frames).map_err(|e| e.to_string())?;
     bar.finish_and_clear();

@@ -178,7 +178,7 @@ fn measure_equal_cost(
     };
     let sc = spec.path.scene_at(scene, CameraPath::times(spec.frames)[0]);
     let mesh = sc.mesh().map_err(|e| format!("{}: mesh: {e}", spec.scene_path.display()))?;
-    let frame = |bake| Frame { scene: &sc, mesh: &mesh, bake, size: spec.size };
+    let frame = |bake| Frame::new(&sc, &mesh, bake, spec.size);
     let jobs = [(frame(&bakes[ni]), Method::Naive), (frame(&bakes[vi]), Method::Vmf)];
     let t = renderer.time_methods(gpu, &jobs, EQUAL_COST_FRAMES).map_err(|e| e.to_string())?;
     let clock = fiberlod_wgpu::timing::Clock::of(gpu);
@@ -295,7 +295,7 @@ pub fn run(spec: &VideoSpec) -> Result<VideoReport, String> {
     for (i, t) in CameraPath::times(spec.frames).into_iter().enumerate() {
         let sc = spec.path.scene_at(&scene, t);
         let mesh = sc.mesh().map_err(|e| format!("{}: mesh: {e}", spec.scene_path.display()))?;
-        let frame = |bake| Frame { scene: &sc, mesh: &mesh, bake, size: (w, h) };
+        let frame = |bake| Frame::new(&sc, &mesh, bake, (w, h));
         let (r, se) =
             reference.supersample(&gpu, &frame(ref_bake), spec.spp, spec.seed, Kernel::Pixel, |_, _| {}).map_err(g)?;
         bar.inc(1);

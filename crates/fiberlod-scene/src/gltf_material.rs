@@ -59,7 +59,14 @@ fn named(what: String, name: Option<&str>) -> String {
     }
 }
 
-fn read(path: &Path, material: Option<usize>, resolution: u32) -> Result<MaterialMaps, String> {
+/// The file's materials, textures and images, parsed once.
+struct Opened {
+    doc: gltf::Document,
+    buffers: Vec<Vec<u8>>,
+    base: std::path::PathBuf,
+}
+
+fn open(path: &Path, resolution: u32) -> Result<Opened, String> {
     if !(resolution >= 1 && resolution.is_power_of_two() && resolution <= 8192) {
         return Err(format!("resolution {resolution}: use a power of two up to 8192"));
     }
@@ -72,18 +79,51 @@ fn read(path: &Path, material: Option<usize>, resolution: u32) -> Result<Materia
     let mut root = document.into_json();
     root.extensions_required.clear();
     let doc = gltf::Document::from_json(root).map_err(|e| e.to_string())?;
-    let base = path.parent().unwrap_or(Path::new(""));
-    let buffers = gltf_buffers(&doc, blob, base)?;
-    let count = doc.materials().len();
-    let m = match material {
-        Some(n) => doc.materials().nth(n).ok_or_else(|| {
-            format!("material {n}: the file has {count} material{}", if count == 1 { "" } else { "s" })
-        })?,
-        None => doc
+    let base = path.parent().unwrap_or(Path::new("")).to_path_buf();
+    let buffers = gltf_buffers(&doc, blob, &base)?;
+    Ok(Opened { doc, buffers, base })
+}
+
+fn read(path: &Path, material: Option<usize>, resolution: u32) -> Result<MaterialMaps, String> {
+    let o = open(path, resolution)?;
+    let count = o.doc.materials().len();
+    let m =
+        match material {
+            Some(n) => o.doc.materials().nth(n).ok_or_else(|| {
+                format!("material {n}: the file has {count} material{}", if count == 1 { "" } else { "s" })
+            })?,
+            None => o.doc.materials().find(|m| m.extension_value(ANISOTROPY).is_some()).ok_or_else(|| {
+                format!("no material has {ANISOTROPY} ({count} materials): it gives no fibre direction")
+            })?,
+        };
+    read_material(&o, &m, resolution)
+}
+
+/// Every material of the glTF at `path` that has [`ANISOTROPY`], by
+/// index, read as [`material_maps`] reads one (the file parsed once): what
+/// a scene whose `texture.map` is `materials` draws each primitive with.
+/// A file with none is refused, naming how many materials it has.
+pub fn anisotropic_materials(path: &Path, resolution: u32) -> Result<Vec<(usize, MaterialMaps)>, String> {
+    let name = format!("{}: ", path.display());
+    let read_all = || {
+        let o = open(path, resolution)?;
+        let out = o
+            .doc
             .materials()
-            .find(|m| m.extension_value(ANISOTROPY).is_some())
-            .ok_or_else(|| format!("no material has {ANISOTROPY} ({count} materials): it gives no fibre direction"))?,
+            .filter(|m| m.extension_value(ANISOTROPY).is_some())
+            .map(|m| Ok((m.index().expect("a listed material has an index"), read_material(&o, &m, resolution)?)))
+            .collect::<Result<Vec<_>, String>>()?;
+        if out.is_empty() {
+            let count = o.doc.materials().len();
+            return Err(format!("no material has {ANISOTROPY} ({count} materials): it gives no fibre direction"));
+        }
+        Ok(out)
     };
+    read_all().map_err(|e: String| if e.starts_with(&name) { e } else { format!("{name}{e}") })
+}
+
+fn read_material(o: &Opened, m: &gltf::Material, resolution: u32) -> Result<MaterialMaps, String> {
+    let (doc, buffers, base) = (&o.doc, &o.buffers[..], o.base.as_path());
     let label = named(format!("material {}", m.index().map_or("default".into(), |i| i.to_string())), m.name());
     let ext = m.extension_value(ANISOTROPY).ok_or_else(|| format!("{label} has no {ANISOTROPY}"))?;
     let number = |key: &str, default: f32| -> Result<f32, String> {
@@ -118,7 +158,7 @@ fn read(path: &Path, material: Option<usize>, resolution: u32) -> Result<Materia
         }
         Some(info) => {
             let at = format!("{label}: {ANISOTROPY}.anisotropyTexture");
-            let img = texture_image(&doc, info.get("index").and_then(|i| i.as_u64()), &buffers, base, &at)?;
+            let img = texture_image(doc, info.get("index").and_then(|i| i.as_u64()), buffers, base, &at)?;
             let rgb = img.to_rgb32f();
             let (w, h) = rgb.dimensions();
             if w != h || !w.is_power_of_two() {
@@ -143,7 +183,7 @@ fn read(path: &Path, material: Option<usize>, resolution: u32) -> Result<Materia
             (map, true, (sum / (f64::from(w) * f64::from(h))) as f32)
         }
     };
-    let colour = base_colour(&doc, &m, &buffers, base, &label, map.width())?;
+    let colour = base_colour(doc, m, buffers, base, &label, map.width())?;
     Ok(MaterialMaps { map, colour, material: label, textured, strength_mean })
 }
 

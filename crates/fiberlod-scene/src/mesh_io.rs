@@ -30,6 +30,36 @@ pub struct Loaded {
     /// has no texture coordinates, naming the file and it: the caller
     /// prints them as warnings.
     pub skipped: Vec<String>,
+    /// The drawn triangles by the part of the file they came from, in
+    /// index order, covering every index once: a glTF file's primitives
+    /// each with its material; one part for an OBJ file or a procedural
+    /// mesh.
+    pub parts: Vec<MeshPart>,
+}
+
+/// A run of a mesh's indices from one part of its file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshPart {
+    /// The part, e.g. `mesh 0 'Shirt' primitive 1`.
+    pub label: String,
+    /// Its glTF material's index (`None`: the file gives none).
+    pub material: Option<usize>,
+    /// That material, named: `material 0 'Buttons'`, or `no material`.
+    pub material_label: String,
+    /// Its indices in [`Mesh::indices`].
+    pub indices: std::ops::Range<u32>,
+}
+
+impl MeshPart {
+    /// The one part of a mesh drawn whole.
+    pub fn whole(mesh: &Mesh) -> MeshPart {
+        MeshPart {
+            label: "the mesh".into(),
+            material: None,
+            material_label: "no material".into(),
+            indices: 0..mesh.indices.len() as u32,
+        }
+    }
 }
 
 /// Loads `.obj`, `.gltf` or `.glb` (by extension) with the UVs as the
@@ -70,8 +100,12 @@ pub fn load_mapped(path: &Path, map: UvMap) -> Result<Loaded, String> {
     // An OBJ object split by `usemtl` comes as several parts of one name.
     raw.skipped.dedup();
     let skipped = std::mem::take(&mut raw.skipped).into_iter().map(|s| format!("{name}: skipped {s}")).collect();
+    let mut parts = std::mem::take(&mut raw.parts);
     let mesh = raw.into_mesh().map_err(|e| format!("{name}: {e}"))?;
-    Ok(Loaded { mesh, skipped })
+    if parts.is_empty() {
+        parts.push(MeshPart::whole(&mesh));
+    }
+    Ok(Loaded { mesh, skipped, parts })
 }
 
 /// Triangles with optional normals and tangents, before frames are built.
@@ -85,6 +119,8 @@ struct Raw {
     indices: Vec<u32>,
     /// The parts left out for want of UVs, each with why.
     skipped: Vec<String>,
+    /// The parts drawn (glTF primitives; none for OBJ: one whole part).
+    parts: Vec<MeshPart>,
 }
 
 /// The largest mesh file read (OBJ, glTF, GLB, or a glTF buffer): 4 GiB.
@@ -477,6 +513,7 @@ fn load_gltf(path: &Path) -> Result<Raw, String> {
                 }
                 None => missing_tangents = true,
             }
+            let first = raw.indices.len() as u32;
             match reader.read_indices() {
                 Some(i) => {
                     let i: Vec<u32> = i.into_u32().collect();
@@ -488,6 +525,17 @@ fn load_gltf(path: &Path) -> Result<Raw, String> {
                 None if prim.indices().is_some() => return Err(format!("{at}: its indices could not be read")),
                 None => raw.indices.extend(base..base + pos.len() as u32),
             }
+            // A trailing incomplete triangle is not drawn.
+            raw.indices.truncate(first as usize + (raw.indices.len() - first as usize) / 3 * 3);
+            raw.parts.push(MeshPart {
+                label: at.clone(),
+                material: prim.material().index(),
+                material_label: match prim.material().index() {
+                    Some(i) => named(format!("material {i}"), prim.material().name()),
+                    None => "no material".into(),
+                },
+                indices: first..raw.indices.len() as u32,
+            });
         }
     }
     if raw.positions.is_empty() && triangle_prims > 0 && raw.skipped.len() == triangle_prims {

@@ -171,8 +171,11 @@ impl Material {
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Texture {
-    /// A .png/.exr tangent map or `builtin:knit|plain|twill|satin`, baked
-    /// for each method when the scene loads.
+    /// A .png/.exr tangent map, a `.wif` draft or `builtin:NAME`, baked
+    /// for each method when the scene loads; or `materials`: a glTF mesh's
+    /// primitives each shaded with its own material's
+    /// `KHR_materials_anisotropy` and base colour
+    /// ([`crate::texture::SceneTexture::Materials`]).
     #[serde(default)]
     pub map: Option<String>,
     /// Or a `.flbake` file from `fiberlod bake` (relative to the scene
@@ -520,7 +523,8 @@ impl SceneFile {
             MeshSpec::File { path } => return crate::mesh_io::load_mapped(&self.base.join(path), self.uv_map()),
         };
         mesh.rotate_map(self.texture.rotation_deg);
-        Ok(crate::mesh_io::Loaded { mesh, skipped: Vec::new() })
+        let parts = vec![crate::mesh_io::MeshPart::whole(&mesh)];
+        Ok(crate::mesh_io::Loaded { mesh, skipped: Vec::new(), parts })
     }
 }
 

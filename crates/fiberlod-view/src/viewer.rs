@@ -409,7 +409,7 @@ impl Viewer {
             _ => &self.mesh,
         };
         let size = (scene.render.size[0], scene.render.size[1]);
-        let frame = Frame { scene, mesh, bake: &self.gpu_bakes[&upload], size };
+        let frame = Frame::new(scene, mesh, &self.gpu_bakes[&upload], size);
         let e = |e: GpuError| e.to_string();
         let pixels = f64::from(size.0) * f64::from(size.1);
         let (drawn, ms) = match band_ms.filter(|_| self.ms_per_pixel > 0.0) {
@@ -624,7 +624,7 @@ impl Viewer {
             // The reference reads only level 0: the left method's bake will do.
             let key = self.bake_key(self.settings.left.method);
             let upload = self.gpu_bake(gpu, key, Method::Naive)?;
-            let frame = Frame { scene: &scene, mesh: &self.mesh, bake: &self.gpu_bakes[&upload], size };
+            let frame = Frame::new(&scene, &self.mesh, &self.gpu_bakes[&upload], size);
             let p =
                 self.reference_pass.progressive(gpu, &frame, 1 << 16, 1, Kernel::Pixel).map_err(|e| e.to_string())?;
             self.reference = Some(Reference { key: view_key.to_string(), progressive: p });
@@ -907,7 +907,7 @@ mod tests {
         let bake = v.texture.bake_for(Method::Vmf, &scene.texture).unwrap();
         let gb =
             GpuBake::with_layout(&gpu, &bake, Default::default(), Layout::default_for(Method::Vmf, &bake)).unwrap();
-        let frame = Frame { scene: &scene, mesh: &v.mesh, bake: &gb, size };
+        let frame = Frame::new(&scene, &v.mesh, &gb, size);
         let want = v.scene_pass.render(&gpu, &frame, Method::Vmf).unwrap();
         assert!(left.data == want.data, "the viewer's drawing is the renderer's");
         let again = v.draw(&gpu, size, 1, 5.0, 5.0).unwrap();

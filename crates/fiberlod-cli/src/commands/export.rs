@@ -168,7 +168,7 @@ pub fn run(mut a: ExportArgs) -> Result<()> {
             match SceneTexture::load(Path::new(&a.input), s).msg()? {
                 // As `fiberlod render` bakes it: K, the method's options and
                 // the scene's cluster mode (`SceneTexture::bake_for`).
-                map @ SceneTexture::Map(_) => {
+                map @ (SceneTexture::Map(_) | SceneTexture::Materials(_)) => {
                     method.bake_options(texture.k, 1).validate().map_err(err_opt(K_FLAG))?;
                     map.bake_for(method, &texture).msg()?.into_owned()
                 }

@@ -8,9 +8,9 @@ use fiberlod::Method;
 use fiberlod_eval::metrics;
 use fiberlod_eval::output::progress;
 use fiberlod_scene::scene_file::{anisotropy_flag, one_of, RenderSpec, SceneFile, Texture};
-use fiberlod_scene::texture::SceneTexture;
+use fiberlod_scene::texture::{SceneTexture, MATERIALS};
 use fiberlod_wgpu::bake_texture::{GpuBake, Layout};
-use fiberlod_wgpu::passes::mesh::{Frame, Kernel, MeshRenderer, Shading};
+use fiberlod_wgpu::passes::mesh::{Frame, Kernel, MeshRenderer, Part, Shading};
 use fiberlod_wgpu::Gpu;
 use std::path::{Path, PathBuf};
 
@@ -61,8 +61,9 @@ pub struct SceneRenderArgs {
     #[arg(long, action = clap::ArgAction::Set)]
     pub swing_nodes: Option<bool>,
     /// Tangent map instead of the scene's texture.map (or texture.bake), relative to the working directory: a
-    /// .png/.exr file with its yarn colour from <stem>.colour.png beside it, a .wif draft, or builtin:NAME (knit,
-    /// plain, twill, satin, shot-silk, tartan).
+    /// .png/.exr file with its yarn colour from <stem>.colour.png beside it, a .wif draft, builtin:NAME (knit,
+    /// plain, twill, satin, shot-silk, tartan), or `materials`: each primitive of a glTF mesh with its own
+    /// material's KHR_materials_anisotropy and base colour.
     #[arg(long, value_name = "MAP")]
     pub map: Option<String>,
     /// Map tiles across the mesh's UV range: its UVs are multiplied by N, a positive number [default: the scene's
@@ -116,7 +117,7 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
         let p = Path::new(m);
         let bare = p.extension().is_none() && p.components().count() == 1;
         scene.texture.map = Some(match () {
-            _ if m.starts_with("builtin:") || p.is_absolute() => m.clone(),
+            _ if m == MATERIALS || m.starts_with("builtin:") || p.is_absolute() => m.clone(),
             _ if bare => format!("builtin:{m}"),
             _ => std::env::current_dir()?.join(p).to_string_lossy().into_owned(),
         });
@@ -150,13 +151,36 @@ pub fn run(a: SceneRenderArgs) -> Result<()> {
     prepare_output(&a.output)?;
     // The reference reads only level 0 of a bake; any bake will do.
     let texture = SceneTexture::load(&a.scene, &scene).msg()?;
-    let bake = texture.bake_for(method.unwrap_or(Method::Vmf), &scene.texture).msg()?;
-    let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", a.scene.display())).msg()?;
+    let loaded = scene.mesh_loaded(1).map_err(|e| format!("{}: mesh: {e}", a.scene.display())).msg()?;
+    let baked = texture
+        .part_bakes(method.unwrap_or(Method::Vmf), &scene.texture, &loaded.parts)
+        .map_err(|e| format!("{}: {e}", a.scene.display()))
+        .msg()?;
+    for w in loaded.skipped.iter().chain(&baked.skipped) {
+        eprintln!("warning: {w}");
+    }
+    let mesh = loaded.mesh;
     let gpu = Gpu::new()?;
     fiberlod_eval::outln!("GPU: {gpu}");
-    let layout = a.layout.unwrap_or_else(|| Layout::default_for(method.unwrap_or(Method::Vmf), &bake));
-    let gbake = GpuBake::with_layout(&gpu, &bake, a.storage, layout)?;
-    let frame = Frame { scene: &scene, mesh: &mesh, bake: &gbake, size: (w, h) };
+    let gbakes = baked
+        .bakes
+        .iter()
+        .map(|bake| {
+            let layout = a.layout.unwrap_or_else(|| Layout::default_for(method.unwrap_or(Method::Vmf), bake));
+            GpuBake::with_layout(&gpu, bake, a.storage, layout)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let parts: Vec<Part> =
+        baked.parts.iter().map(|(indices, b)| Part { indices: indices.clone(), bake: &gbakes[*b] }).collect();
+    if let SceneTexture::Materials(_) = &texture {
+        fiberlod_eval::outln!(
+            "{} primitive{} drawn, each with its material's map: {}",
+            parts.len(),
+            if parts.len() == 1 { "" } else { "s" },
+            baked.labels.join(", ")
+        );
+    }
+    let frame = Frame { parts: &parts, ..Frame::new(&scene, &mesh, &gbakes[0], (w, h)) };
     let t0 = std::time::Instant::now();
     let mut stderr = None;
     let img = match shading {

@@ -395,7 +395,7 @@ fn run_group(
         bake: &'a GpuBake,
         size: (u32, u32),
     ) -> Option<Frame<'a>> {
-        Some(Frame { scene: var.as_ref()?, mesh: mesh.as_ref()?, bake, size })
+        Some(Frame::new(var.as_ref()?, mesh.as_ref()?, bake, size))
     }
     let frame = |bake| frame_of(&var, &mesh, bake, (w, h));
     let ref_stem = format!("{gid}_reference");

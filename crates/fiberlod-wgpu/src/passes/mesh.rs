@@ -20,7 +20,9 @@ const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// the method's index, with [`SEPARATE_BIT`] for `separate`.
 fn method_id(frame: &Frame, shading: impl Into<Shading>) -> Result<u32, GpuError> {
     let s = shading.into();
-    frame.bake.check_method(s.method, "scene")?;
+    for bake in frame.bakes() {
+        bake.check_method(s.method, "scene")?;
+    }
     Ok(s.method.index() as u32 | if s.separate { SEPARATE_BIT } else { 0 })
 }
 
@@ -165,14 +167,46 @@ pub fn gpu_light(l: &Light) -> GpuLight {
 }
 
 /// What one image shows: a scene file's camera and lights over `mesh`,
-/// shaded from `bake`, at `size` pixels (drawn at `render.ssaa` times that
-/// and resolved, except by the pixel reference, which jitters instead).
+/// shaded from `bake` (or each of `parts` from its own), at `size` pixels
+/// (drawn at `render.ssaa` times that and resolved, except by the pixel
+/// reference, which jitters instead).
 #[derive(Clone, Copy)]
 pub struct Frame<'a> {
     pub scene: &'a SceneFile,
     pub mesh: &'a Mesh,
     pub bake: &'a GpuBake,
+    /// Runs of `mesh`'s indices each shaded from its own bake, in one
+    /// pass (a glTF mesh's primitives with their materials); empty: the
+    /// whole mesh from `bake`.
+    pub parts: &'a [Part<'a>],
     pub size: (u32, u32),
+}
+
+/// A run of a mesh's indices and the bake it shades from ([`Frame::parts`]).
+#[derive(Clone)]
+pub struct Part<'a> {
+    pub indices: std::ops::Range<u32>,
+    pub bake: &'a GpuBake,
+}
+
+impl<'a> Frame<'a> {
+    /// The whole of `mesh` shaded from `bake`.
+    pub fn new(scene: &'a SceneFile, mesh: &'a Mesh, bake: &'a GpuBake, size: (u32, u32)) -> Frame<'a> {
+        Frame { scene, mesh, bake, parts: &[], size }
+    }
+
+    /// The runs drawn, each with its bake.
+    fn draws(&self) -> Vec<(std::ops::Range<u32>, &'a GpuBake)> {
+        match self.parts {
+            [] => vec![(0..self.mesh.indices.len() as u32, self.bake)],
+            parts => parts.iter().map(|p| (p.indices.clone(), p.bake)).collect(),
+        }
+    }
+
+    /// Every bake drawn from.
+    fn bakes(&self) -> Vec<&'a GpuBake> {
+        self.draws().into_iter().map(|(_, b)| b).collect()
+    }
 }
 
 /// A pipeline's settings: shader id, K, [`Taps`], samples per pixel, lights.
@@ -450,11 +484,13 @@ impl MeshRenderer {
             if band.is_some() {
                 rp.set_scissor_rect(0, rows.start, w, rows.end - rows.start);
             }
-            rp.set_pipeline(&p.pipeline);
-            rp.set_bind_group(0, &p.bind, &[]);
             rp.set_vertex_buffer(0, p.vbuf.slice(..));
             rp.set_index_buffer(p.ibuf.slice(..), wgpu::IndexFormat::Uint32);
-            rp.draw_indexed(0..p.n_indices, 0, 0..1);
+            for d in &p.draws {
+                rp.set_pipeline(&d.pipeline);
+                rp.set_bind_group(0, &d.bind, &[]);
+                rp.draw_indexed(d.indices.clone(), 0, 0..1);
+            }
         }
         if let (Some(r), true) = (&p.resolve, resolve_now) {
             r.encode(&mut enc, resolve_writes);
@@ -496,7 +532,7 @@ impl MeshRenderer {
     }
 
     fn prepare_counting(&self, gpu: &Gpu, frame: &Frame, method: u32, count: bool) -> Result<Prepared, GpuError> {
-        let Frame { scene, mesh, bake, size } = *frame;
+        let Frame { scene, mesh, size, .. } = *frame;
         let dev = &gpu.device;
         // The pixel reference jitters whole passes, which averages coverage
         // and shading over the box already; every other pass takes the
@@ -523,7 +559,7 @@ impl MeshRenderer {
             params: (&scene.params()).into(),
             lights,
             n_lights: scene.lights.len() as u32,
-            node_floor: bake.storage.node_floor(),
+            node_floor: 0.0,
             _pad1: 0,
             _pad2: 0,
             jitter: [0.0; 2],
@@ -540,8 +576,22 @@ impl MeshRenderer {
             contents: bytemuck::cast_slice(&mesh.indices),
             usage: wgpu::BufferUsages::INDEX,
         });
-        let ubuf = pass::uniform_buffer(gpu, bytemuck::bytes_of(&u));
-        let bind = pass::bind_stats_with(gpu, &self.layout, &ubuf, bake, &self.sampler);
+        if let Some((r, _)) = frame.draws().iter().find(|(r, _)| r.end > mesh.indices.len() as u32 || r.start > r.end) {
+            return Err(GpuError::Frame(format!(
+                "a part's indices {r:?} run past the mesh's {} indices",
+                mesh.indices.len()
+            )));
+        }
+        let separate = method & SEPARATE_BIT != 0 && self.shader == "scene";
+        let mut draws = Vec::new();
+        for (indices, bake) in frame.draws() {
+            let node_floor = bake.storage.node_floor();
+            let ubuf = pass::uniform_buffer(gpu, bytemuck::bytes_of(&SceneUniforms { node_floor, ..u }));
+            let bind = pass::bind_stats_with(gpu, &self.layout, &ubuf, bake, &self.sampler);
+            let taps = Taps::of(&scene.render, count, bake, separate);
+            let pipeline = self.pipeline(gpu, method & !SEPARATE_BIT, bake.k, taps, samples, scene.lights.len() as u32);
+            draws.push(Draw { pipeline, ubuf, bind, indices, node_floor });
+        }
         let extent = wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 };
         let format = if samples > 1 { pass::MSAA_TARGET } else { pass::TARGET };
         let target = pass::colour_target_of(gpu, w, h, format);
@@ -574,27 +624,7 @@ impl MeshRenderer {
             1 => None,
             s => Some(Resolve::new(gpu, once(&self.resolve, || Resolve::pipeline(gpu))?, &target, s)),
         };
-        Ok(Prepared {
-            pipeline: self.pipeline(
-                gpu,
-                method & !SEPARATE_BIT,
-                bake.k,
-                Taps::of(&scene.render, count, bake, method & SEPARATE_BIT != 0 && self.shader == "scene"),
-                samples,
-                scene.lights.len() as u32,
-            ),
-            uniforms: u,
-            ubuf,
-            bind,
-            vbuf,
-            ibuf,
-            n_indices: mesh.indices.len() as u32,
-            target,
-            target_view,
-            msaa_view,
-            depth_view,
-            resolve,
-        })
+        Ok(Prepared { uniforms: u, draws, vbuf, ibuf, target, target_view, msaa_view, depth_view, resolve })
     }
 }
 
@@ -609,15 +639,24 @@ fn once(
     Ok(cell.get().expect("set above"))
 }
 
-/// Everything one frame binds, made once.
-struct Prepared {
+/// One draw of a frame: a run of indices with its bake's pipeline,
+/// uniforms and bindings.
+struct Draw {
     pipeline: wgpu::RenderPipeline,
-    uniforms: SceneUniforms,
     ubuf: wgpu::Buffer,
     bind: wgpu::BindGroup,
+    indices: std::ops::Range<u32>,
+    /// Its bake's storage's vmf node floor (the one uniform that differs).
+    node_floor: f32,
+}
+
+/// Everything one frame binds, made once.
+struct Prepared {
+    /// The uniforms every draw shares (`node_floor` is each draw's own).
+    uniforms: SceneUniforms,
+    draws: Vec<Draw>,
     vbuf: wgpu::Buffer,
     ibuf: wgpu::Buffer,
-    n_indices: u32,
     target: wgpu::Texture,
     target_view: wgpu::TextureView,
     /// The multisampled target that resolves into `target`, when
@@ -690,7 +729,10 @@ impl Progressive {
                     p.uniforms.xi = [sx as f32, sy as f32, z as f32, t as f32]
                 }
             }
-            gpu.queue.write_buffer(&p.ubuf, 0, bytemuck::bytes_of(&p.uniforms));
+            for d in &p.draws {
+                let u = SceneUniforms { node_floor: d.node_floor, ..p.uniforms };
+                gpu.queue.write_buffer(&d.ubuf, 0, bytemuck::bytes_of(&u));
+            }
             if timed {
                 ms += timing::time_once(gpu, clock, |qs| renderer.encode(gpu, p, qs))?;
                 let mut enc = gpu.device.create_command_encoder(&Default::default());
@@ -905,7 +947,7 @@ mod tests {
             let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
             let cfg = CONFIGS[5];
             let exact = fiberlod::reference::render(&map, &scene.params(), &view, cfg.wi(), cfg.wo());
-            let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+            let frame = Frame::new(&scene, &mesh, &gb, (px, px));
             let mut last = (f64::INFINITY, f32::INFINITY);
             for spp in [16, 64, 256, 1024] {
                 let (mean, se) = rr.supersample(&gpu, &frame, spp, 7, Kernel::Pixel, |_, _| {}).unwrap();
@@ -941,7 +983,7 @@ mod tests {
         let p = scene.params();
         let exact_mip = fiberlod::reference::render_mip(&map, &p, &view, mesh_lod(&view, 64), cfg.wi(), cfg.wo());
         let exact_box = fiberlod::reference::render(&map, &p, &view, cfg.wi(), cfg.wo());
-        let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+        let frame = Frame::new(&scene, &mesh, &gb, (px, px));
         let mut last = f64::INFINITY;
         for spp in [16, 64, 256, 1024] {
             let (mean, _) = rr.supersample(&gpu, &frame, spp, 7, Kernel::Mip, |_, _| {}).unwrap();
@@ -976,7 +1018,7 @@ mod tests {
         for (msaa, ssaa) in [(1, 1), (4, 1), (1, 2), (4, 2)] {
             scene.render.msaa = msaa;
             scene.render.ssaa = ssaa;
-            let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (96, 54) };
+            let frame = Frame::new(&scene, &mesh, &gb, (96, 54));
             let whole = mr.render_texture(&gpu, &frame, Method::Vmf).unwrap().0.read_texels(&gpu).unwrap();
             let mut b = mr.banded(&gpu, &frame, Method::Vmf, false).unwrap();
             let mut steps = 0;
@@ -1003,7 +1045,7 @@ mod tests {
                 .unwrap();
         let bake = Bake::new(&map, BakeOptions { k: 4, covariance: false, ..BakeOptions::default() }).unwrap();
         let gb = GpuBake::new(&gpu, &bake).unwrap();
-        let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+        let frame = Frame::new(&scene, &mesh, &gb, (px, px));
         let view = OrthoView { width: px, height: px, lod, offset: (0.0, 0.0) };
         let dirs = (CONFIGS[0].wi(), CONFIGS[0].wo());
         let p = scene.params();
@@ -1031,7 +1073,7 @@ mod tests {
             generate(Pattern::Plain, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Plain) })
                 .unwrap();
         let gb = GpuBake::new(&gpu, &Bake::new(&map, BakeOptions { k: 4, ..BakeOptions::default() }).unwrap()).unwrap();
-        let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+        let frame = Frame::new(&scene, &mesh, &gb, (px, px));
         let t = r.time_frames(&gpu, &frame, Method::Vmf, 3).unwrap();
         assert_eq!(t.samples_ms.len(), 3);
         assert!(t.samples_ms.iter().all(|&x| x.is_finite() && x > 0.0), "{t:?}");
@@ -1095,7 +1137,7 @@ mod tests {
             let m = sh.method;
             let bake = Bake::new(&map, m.bake_options(16, 1)).unwrap();
             let gb = GpuBake::with_layout(&gpu, &bake, Storage::F32, layout).unwrap();
-            let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+            let frame = Frame::new(&scene, &mesh, &gb, (px, px));
             let got = mr.layers_per_pixel(&gpu, &frame, sh).unwrap();
             assert_eq!(got.pixels, f64::from(px * px), "the plane fills the view");
             let got = got.per_pixel;
@@ -1152,7 +1194,7 @@ mod tests {
         for m in Method::ALL {
             let bake = Bake::new(&map, m.bake_options(16, 1)).unwrap();
             let gb = GpuBake::with_storage(&gpu, &bake, Storage::F32).unwrap();
-            let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+            let frame = Frame::new(&scene, &mesh, &gb, (px, px));
             let img = mr.render(&gpu, &frame, m).unwrap();
             let want =
                 fiberlod::ortho::render_at_lod(&bake, &*m.filter(p), &view, mesh_lod(&view, 64), wi, cfg.wo()).unwrap();
@@ -1186,7 +1228,7 @@ mod tests {
                     fiberlod::ortho::render_at_lod(&bake, &*m.filter(scene.params()), &view, lod, cfg.wi(), cfg.wo())
                         .unwrap();
                 let gb = GpuBake::with_layout(&gpu, &bake, Storage::F32, Layout::Compact).unwrap();
-                let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+                let frame = Frame::new(&scene, &mesh, &gb, (px, px));
                 let e = rel_mse(&flip_rows(&mr.render(&gpu, &frame, m).unwrap()), &want).unwrap();
                 eprintln!("LoD {lod}, {m}: compact layout vs the CPU filter, relative MSE {e:.2e}");
                 assert!(e < 1e-6, "LoD {lod}, {m}: {e}");
@@ -1232,7 +1274,7 @@ mod tests {
                 for layout in [Layout::Full, Layout::Compact] {
                     let gb = GpuBake::with_layout(&gpu, &bake, Storage::F32, layout).unwrap();
                     assert!(gb.colour);
-                    let frame = Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) };
+                    let frame = Frame::new(&scene, &mesh, &gb, (px, px));
                     let img = flip_rows(&mr.render(&gpu, &frame, sh).unwrap());
                     let e = rel_mse(&img, &want).unwrap();
                     eprintln!(
@@ -1273,9 +1315,7 @@ mod tests {
                 let base = fiberlod::bake::gpu_layout::LayerLayout::of(&a).count();
                 assert_eq!(ga.texture.depth_or_array_layers(), base);
                 assert_eq!(gb.texture.depth_or_array_layers(), base + 17);
-                let render = |g: &GpuBake| {
-                    mr.render(&gpu, &Frame { scene: &scene, mesh: &mesh, bake: g, size: (px, px) }, m).unwrap()
-                };
+                let render = |g: &GpuBake| mr.render(&gpu, &Frame::new(&scene, &mesh, g, (px, px)), m).unwrap();
                 let (ia, ib) = (render(&ga), render(&gb));
                 let e = worst_relative_difference(&ia, &ib, 1e-6);
                 eprintln!("{m}, {layout} layout: uncoloured vs white yarn, worst relative difference {e:.2e}");
@@ -1302,7 +1342,7 @@ mod tests {
         let bake = Bake::new(&map, BakeOptions::default()).unwrap();
         let gb = GpuBake::with_storage(&gpu, &bake, Storage::F32).unwrap();
         let render = |scene: &SceneFile| {
-            let frame = Frame { scene, mesh: &mesh, bake: &gb, size: (px, px) };
+            let frame = Frame::new(scene, &mesh, &gb, (px, px));
             flip_rows(&mr.render(&gpu, &frame, Method::Vmf).unwrap())
         };
         let (img, img1) = (render(&four), render(&one_tap));
@@ -1357,7 +1397,7 @@ mod tests {
         let n = fiberlod::footprint::aniso_taps(dx, dy, 8);
         assert_eq!(n, STRETCH as u32);
         let render = |scene: &SceneFile| {
-            let frame = Frame { scene, mesh: &mesh, bake: &gb, size: (px, px) };
+            let frame = Frame::new(scene, &mesh, &gb, (px, px));
             flip_rows(&mr.render(&gpu, &frame, Method::Vmf).unwrap())
         };
         let img1 = render(&one_tap);
@@ -1400,7 +1440,7 @@ mod tests {
             let exact = Image::from_fn(px, px, |x, y| {
                 (lookups(x, y).map(|(uv, l)| pyramid.sample(uv, l)).sum::<glam::DVec3>() / count as f64).as_vec3()
             });
-            let frame = Frame { scene: &aniso, mesh: &mesh, bake: &gb, size: (px, px) };
+            let frame = Frame::new(&aniso, &mesh, &gb, (px, px));
             let (mean, _) = rr.supersample(&gpu, &frame, 1024, 7, Kernel::Mip, |_, _| {}).unwrap();
             let e = rel_mse(&flip_rows(&mean), &exact).unwrap();
             eprintln!("mip kernel over the {count} lookups, 1024 spp: relative MSE {e:.2e}");
@@ -1429,7 +1469,7 @@ mod tests {
         let gb = GpuBake::new(&gpu, &bake).unwrap();
         let mut render = |msaa: u32| {
             scene.render.msaa = msaa;
-            mr.render(&gpu, &Frame { scene: &scene, mesh: &mesh, bake: &gb, size: (px, px) }, Method::Naive).unwrap()
+            mr.render(&gpu, &Frame::new(&scene, &mesh, &gb, (px, px)), Method::Naive).unwrap()
         };
         let (one, four) = (render(1), render(4));
         let value = one.data[(px / 2 * px + px / 2) as usize];
@@ -1476,7 +1516,7 @@ mod tests {
         let mut coarse = fine.clone();
         coarse.render.ssaa = 2;
         let gb = GpuBake::new(&gpu, &Bake::new(&map, BakeOptions::default()).unwrap()).unwrap();
-        let frame = |scene, size| Frame { scene, mesh: &mesh, bake: &gb, size };
+        let frame = |scene, size| Frame::new(scene, &mesh, &gb, size);
         let (small, big) = ((px / 2, px / 2), (px, px));
         let close = |a: &Image, b: &Image, tol: f32, what: &str| {
             assert_eq!((a.width, a.height), (b.width, b.height), "{what}");
@@ -1514,7 +1554,7 @@ mod tests {
         off.render.frame_aware = false;
         let gb = GpuBake::new(&gpu, &Bake::new(&map, BakeOptions::default()).unwrap()).unwrap();
         for m in Method::ALL {
-            let draw = |scene| mr.render(&gpu, &Frame { scene, mesh: &mesh, bake: &gb, size: (px, px) }, m).unwrap();
+            let draw = |scene| mr.render(&gpu, &Frame::new(scene, &mesh, &gb, (px, px)), m).unwrap();
             let (a, b) = (draw(&on), draw(&off));
             let worst = worst_relative_difference(&a, &b, 1e-4);
             assert!(worst <= 1e-6, "{m}: frame-aware changed a flat plane by {worst:e}");
@@ -1555,7 +1595,7 @@ mod tests {
         fine.render.ssaa = 4;
         let gb = GpuBake::new(&gpu, &Bake::new(&map, BakeOptions::default()).unwrap()).unwrap();
         let size = (24, 24);
-        let frame = |scene| Frame { scene, mesh: &mesh, bake: &gb, size };
+        let frame = |scene| Frame::new(scene, &mesh, &gb, size);
         let reference = rr.supersample(&gpu, &frame(&fine), 16, 3, Kernel::Mip, |_, _| {}).unwrap().0;
         assert!(reference.data.iter().all(|v| v.min_element() > 0.0), "the view lies inside the cylinder");
         for m in [Method::Toksvig, Method::Moments, Method::VmfPaper, Method::Vmf] {
@@ -1598,6 +1638,58 @@ mod tests {
 
     /// A 2×2 plane filling a 64² orthographic top view, lit from behind as
     /// B2, tiled so that one pixel covers 2^lod texels of a 64² map.
+    /// A frame of several parts, each shaded from its own bake, is the sum
+    /// of the frames of each part's triangles alone with its bake, pixel
+    /// for pixel (one sample per pixel: each pixel's centre lies in exactly
+    /// one triangle, the other frames are black there), for every shading
+    /// and for the supersampled reference; the bakes differ in K, colour
+    /// and layout, so each part has its own pipeline. A part past the
+    /// mesh's indices is refused.
+    #[test]
+    fn parts_shade_each_from_its_own_bake() {
+        let gpu = crate::device::test_gpu();
+        let (mr, rr) = (MeshRenderer::new(&gpu).unwrap(), MeshRenderer::reference(&gpu).unwrap());
+        let (scene, mesh, px, _) = top_view_scene(1.3);
+        let twill =
+            generate(Pattern::Twill, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Twill) })
+                .unwrap();
+        let a = Bake::new(&knit_map(true), BakeOptions { k: 8, ..BakeOptions::default() }).unwrap();
+        let b = Bake::new(&twill, BakeOptions { k: 16, ..BakeOptions::default() }).unwrap();
+        let ga = GpuBake::with_layout(&gpu, &a, Storage::F16, Layout::Compact).unwrap();
+        let gb = GpuBake::with_layout(&gpu, &b, Storage::F32, Layout::Full).unwrap();
+        // The plane's first triangle (of its two), and the rest.
+        assert_eq!(mesh.indices.len(), 6);
+        let split = 3;
+        let n = mesh.indices.len() as u32;
+        let only = |r: std::ops::Range<u32>| Mesh {
+            vertices: mesh.vertices.clone(),
+            indices: mesh.indices[r.start as usize..r.end as usize].to_vec(),
+        };
+        let (mesh_a, mesh_b) = (only(0..split), only(split..n));
+        let parts = [Part { indices: 0..split, bake: &ga }, Part { indices: split..n, bake: &gb }];
+        let both = Frame { parts: &parts, ..Frame::new(&scene, &mesh, &ga, (px, px)) };
+        let sum =
+            |x: &Image, y: &Image| -> Vec<glam::Vec3> { x.data.iter().zip(&y.data).map(|(p, q)| *p + *q).collect() };
+        for sh in shadings(true) {
+            let whole = mr.render(&gpu, &both, sh).unwrap();
+            let alone_a = mr.render(&gpu, &Frame::new(&scene, &mesh_a, &ga, (px, px)), sh).unwrap();
+            let alone_b = mr.render(&gpu, &Frame::new(&scene, &mesh_b, &gb, (px, px)), sh).unwrap();
+            assert!(alone_a.data.iter().any(|v| v.max_element() > 0.0), "{}: part a draws", sh.name());
+            assert!(alone_b.data.iter().any(|v| v.max_element() > 0.0), "{}: part b draws", sh.name());
+            assert_eq!(whole.data, sum(&alone_a, &alone_b), "{}", sh.name());
+        }
+        let reference = |f: &Frame| rr.supersample(&gpu, f, 4, 3, Kernel::Mip, |_, _| {}).unwrap().0;
+        let whole = reference(&both);
+        let (ra, rb) = (
+            reference(&Frame::new(&scene, &mesh_a, &ga, (px, px))),
+            reference(&Frame::new(&scene, &mesh_b, &gb, (px, px))),
+        );
+        assert_eq!(whole.data, sum(&ra, &rb), "the reference");
+        let past = [Part { indices: 0..n + 3, bake: &ga }];
+        let e = mr.render(&gpu, &Frame { parts: &past, ..both }, Method::Vmf).unwrap_err().to_string();
+        assert!(e.contains("run past the mesh's"), "{e}");
+    }
+
     fn top_view_scene(lod: f32) -> (SceneFile, Mesh, u32, f32) {
         let px = 64u32;
         let tiles = lod.exp2() * px as f32 / 64.0;
