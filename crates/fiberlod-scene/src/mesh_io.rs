@@ -1082,6 +1082,47 @@ usemtl leather\nf 8 10 9\n";
         assert!(e.contains("prims.gltf: no primitive has texture coordinates (mesh 0 'Coat' primitive 0"), "{e}");
     }
 
+    /// Each glTF primitive drawn is a part: its run of indices (in order,
+    /// covering every index once, after the skipped ones are left out) and
+    /// its material, named; an OBJ file or procedural mesh is one part.
+    #[test]
+    fn gltf_primitives_are_parts_with_their_materials() {
+        let p = write_gltf("parts", &QUAD_UVS, None, r#"[{"mesh":0}]"#);
+        let json = std::fs::read_to_string(&p).unwrap();
+        let prim = r#"{"attributes":{"POSITION":0,"TEXCOORD_0":1},"indices":2}"#;
+        let with = |m: usize| prim.replace(r#""indices":2}"#, &format!(r#""indices":2,"material":{m}}}"#));
+        let no_uv = r#"{"attributes":{"POSITION":0},"indices":2}"#;
+        let three = json.replacen(
+            &format!(r#""meshes":[{{"primitives":[{prim}]}}]"#),
+            &format!(
+                r#""materials":[{{"name":"Lining"}},{{}}],"meshes":[{{"name":"Coat","primitives":[{},{no_uv},{},{prim}]}}]"#,
+                with(1),
+                with(0)
+            ),
+            1,
+        );
+        assert_ne!(three, json);
+        std::fs::write(&p, &three).unwrap();
+        let loaded = load_mapped(&p, UvMap::IDENTITY).unwrap();
+        std::fs::remove_dir_all(p.parent().unwrap()).ok();
+        let parts: Vec<(&str, Option<usize>, &str, std::ops::Range<u32>)> = loaded
+            .parts
+            .iter()
+            .map(|q| (q.label.as_str(), q.material, q.material_label.as_str(), q.indices.clone()))
+            .collect();
+        assert_eq!(
+            parts,
+            [
+                ("mesh 0 'Coat' primitive 0", Some(1), "material 1", 0..6),
+                ("mesh 0 'Coat' primitive 2", Some(0), "material 0 'Lining'", 6..12),
+                ("mesh 0 'Coat' primitive 3", None, "no material", 12..18),
+            ]
+        );
+        assert_eq!(loaded.mesh.indices.len(), 18);
+        let plane = crate::mesh::Mesh::plane(2.0, 1.0);
+        assert_eq!(MeshPart::whole(&plane).indices, 0..plane.indices.len() as u32);
+    }
+
     /// A scene's map turned by θ turns a file mesh's frames with it: the
     /// fibre of a tangent (1, 0) lies θ from the old T towards the old B,
     /// whatever the file's tangents said; tiles multiply the turned UVs.
