@@ -74,6 +74,7 @@
 
 pub mod bake;
 pub mod bsdf;
+pub mod environment;
 pub mod error;
 pub mod filter;
 pub mod footprint;

@@ -120,3 +120,67 @@ pub fn render_at_lod(
     });
     Ok(img)
 }
+
+/// [`render_at_lod`] under several directional lights `(wi, irradiance)`,
+/// each pixel's statistics sampled once and the filter evaluated per light
+/// (MATH.md §11.3): `Σ_j E_j ⊙ f(stats; wi_j, wo)`. An environment is
+/// shaded as its light cut ([`crate::environment::cut`]) this way.
+pub fn render_lights_at_lod(
+    bake: &Bake,
+    filter: &dyn Filter,
+    view: &OrthoView,
+    lod: f32,
+    lights: &[(Vec3, Vec3)],
+    wo: Vec3,
+) -> Result<Image> {
+    bake.check_lod(lod)?;
+    let n = bake.levels[0].width;
+    let (w, h) = (view.width, view.height);
+    let mut img = Image::new(w, h);
+    let channels = filter.channels();
+    img.data.par_chunks_mut(w as usize).enumerate().for_each_init(Stats::default, |stats, (y, row)| {
+        for (x, px) in row.iter_mut().enumerate() {
+            let (u, v) = view.uv(x as u32, y as u32, n);
+            bake.sample(u, v, lod, channels, stats);
+            *px = lights.iter().fold(Vec3::ZERO, |a, (wi, e)| a + *e * filter.eval(stats, *wi, wo));
+        }
+    });
+    Ok(img)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::texture::{generate, Pattern, PatternParams};
+
+    /// Many lights with one fetch are the sum of one-light renders, each
+    /// scaled by its irradiance (to f32 rounding of the sum, 1e-6
+    /// relative), for every method.
+    #[test]
+    fn many_lights_are_the_sum_of_one_light_renders() {
+        let map =
+            generate(Pattern::Knit, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Knit) })
+                .unwrap();
+        let params = crate::Preset::Demo.params();
+        let view = OrthoView { width: 8, height: 8, lod: 2.5, offset: (3.0, 1.0) };
+        let wo = crate::bsdf::dir_from_deg(30.0, 250.0);
+        let lights = [
+            (crate::bsdf::dir_from_deg(40.0, 10.0), Vec3::new(1.0, 0.5, 0.25)),
+            (crate::bsdf::dir_from_deg(130.0, 80.0), Vec3::new(0.2, 0.3, 2.0)),
+            (crate::bsdf::dir_from_deg(75.0, 200.0), Vec3::splat(0.7)),
+        ];
+        for m in crate::Method::ALL {
+            let bake = Bake::new(&map, m.bake_options(8, 1)).unwrap();
+            let f = crate::filter::by_name(m.name(), params).unwrap();
+            let all = render_lights_at_lod(&bake, &*f, &view, 2.5, &lights, wo).unwrap();
+            let mut sum = vec![Vec3::ZERO; 64];
+            for (wi, e) in lights {
+                let one = render_at_lod(&bake, &*f, &view, 2.5, wi, wo).unwrap();
+                sum.iter_mut().zip(&one.data).for_each(|(s, v)| *s += *v * e);
+            }
+            for (a, b) in all.data.iter().zip(&sum) {
+                assert!((*a - *b).abs().max_element() <= 1e-6 * b.max_element().max(1e-6), "{}: {a} vs {b}", m.name());
+            }
+        }
+    }
+}

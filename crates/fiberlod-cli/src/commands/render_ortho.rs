@@ -47,6 +47,28 @@ pub struct RenderArgs {
     /// Material preset: demo, silk, cotton, polyester, fleece, gabardine.
     #[arg(long, default_value = "demo")]
     pub material: Preset,
+    /// Light the plane with an environment instead of --config's or --wi's light: builtin:sky, builtin:studio, or an
+    /// equirectangular .exr/.hdr (z up, row 0 the zenith; docs/MATH.md §11). The view stays --config's or --wo's;
+    /// the method shades the environment as --env-lights lights, scored against a Monte Carlo reference of --spp
+    /// directions.
+    #[arg(long, value_name = "ENV")]
+    pub environment: Option<String>,
+    /// With --environment: its radiance scale.
+    #[arg(long, default_value_t = 1.0, requires = "environment")]
+    pub env_intensity: f32,
+    /// With --environment: its turn about the up axis, degrees within ±360.
+    #[arg(long, default_value_t = 0.0, requires = "environment", allow_negative_numbers = true)]
+    pub env_rotate: f32,
+    /// With --environment: the directional lights it is cut into for the filtered methods (1..=256; docs/MATH.md
+    /// §11.3).
+    #[arg(long, default_value_t = 16, requires = "environment")]
+    pub env_lights: usize,
+    /// With --environment: directions of the Monte Carlo reference (2..=65536).
+    #[arg(long, default_value_t = 256, requires = "environment")]
+    pub spp: u32,
+    /// With --environment: the seed of the reference's directions; recorded in its output line.
+    #[arg(long, default_value_t = 1, requires = "environment")]
+    pub seed: u64,
     /// Output linear EXR; a tonemapped PNG is written beside it.
     #[arg(short, long, default_value = "render.exr")]
     pub output: PathBuf,
@@ -107,6 +129,9 @@ pub fn run(a: RenderArgs) -> Result<()> {
         };
         Some((f, bake))
     };
+    if let Some(source) = &a.environment {
+        return run_environment(&a, source, &map, &params, &view, wo, &label, filtered);
+    }
     let refimg = reference::render(&map, &params, &view, wi, wo);
     let exposure = metrics::exposure_for(&refimg);
     let img = match filtered {
@@ -128,6 +153,91 @@ pub fn run(a: RenderArgs) -> Result<()> {
         a.output.display(),
         png.display(),
         flip.mean
+    );
+    Ok(())
+}
+
+/// `--environment`: the Monte Carlo reference, and the method under the
+/// environment's light cut scored against it, with the reference's noise
+/// floor and the cut's own error (the exact reference under the cut).
+#[allow(clippy::too_many_arguments)]
+fn run_environment(
+    a: &RenderArgs,
+    source: &str,
+    map: &fiberlod::TangentMap,
+    params: &fiberlod::Params,
+    view: &OrthoView,
+    wo: glam::Vec3,
+    label: &str,
+    filtered: Option<(Box<dyn fiberlod::Filter>, Bake)>,
+) -> Result<()> {
+    use fiberlod::environment::{self as env, Environment};
+    if !(2..=1 << 16).contains(&a.spp) {
+        bail!("--spp {}: use 2..=65536 directions (the standard error needs two)", a.spp);
+    }
+    let environment = Environment::from_source(source)
+        .and_then(|e| e.scaled(a.env_intensity))
+        .and_then(|e| e.rotated(a.env_rotate))
+        .map_err(|e| anyhow::anyhow!("--environment: {e}"))?;
+    let cut_lights = env::cut(&environment, a.env_lights).map_err(|e| anyhow::anyhow!("--env-lights: {e}"))?;
+    let lights: Vec<(glam::Vec3, glam::Vec3)> = cut_lights.iter().map(|l| (l.direction, l.irradiance)).collect();
+    let bar = fiberlod_eval::output::progress(u64::from(a.spp), "directions");
+    let mc = env::reference::render(map, params, view, wo, &environment, a.spp, a.seed, |done, _| {
+        bar.set_position(u64::from(done))
+    })?;
+    bar.finish_and_clear();
+    // The exact reference under the cut: what the cut alone costs.
+    let mut cut_exact = fiberlod::Image::new(view.width, view.height);
+    let mut cut_wide = fiberlod::Image::new(view.width, view.height);
+    for (l, (wi, e)) in cut_lights.iter().zip(&lights) {
+        let one = reference::render(map, params, view, *wi, wo);
+        cut_exact.data.iter_mut().zip(&one.data).for_each(|(c, v)| *c += *v * *e);
+        let one = reference::render(map, &l.widen(params), view, *wi, wo);
+        cut_wide.data.iter_mut().zip(&one.data).for_each(|(c, v)| *c += *v * *e);
+    }
+    eprintln!("widened: {:.3e}", metrics::rel_mse(&cut_wide, &mc.mean)?);
+    let img = match &filtered {
+        None => mc.mean.clone(),
+        Some((f, bake)) => ortho::render_lights_at_lod(bake, f.as_ref(), view, view.lod, &lights, wo)?,
+    };
+    let exposure = metrics::exposure_for(&mc.mean);
+    let png = a.output.with_extension("png");
+    let se_path = super::common::sibling(&a.output, "stderr.exr");
+    let mut out = Batch::new();
+    out.stage(&a.output, &img.encode_exr(&a.output)?)?;
+    out.stage(&png, &img.encode_png(&png, exposure)?)?;
+    if filtered.is_none() {
+        out.stage(&se_path, &mc.stderr.encode_exr(&se_path)?)?;
+    }
+    out.commit()?;
+    let floor = mc.noise_floor();
+    let name = environment.name();
+    if filtered.is_none() {
+        fiberlod_eval::outln!(
+            "Monte Carlo reference under {name} at LoD {} (view {label}): {} directions, seed {}; wrote {}, {} and \
+its per-pixel standard error {}; noise floor (relative MSE an exact image would score) {floor:.2e}",
+            a.lod,
+            mc.samples,
+            mc.seed,
+            a.output.display(),
+            png.display(),
+            se_path.display()
+        );
+        return Ok(());
+    }
+    let rel = metrics::rel_mse(&img, &mc.mean)?;
+    let cut_rel = metrics::rel_mse(&cut_exact, &mc.mean)?;
+    fiberlod_eval::outln!(
+        "{} under {name} as {} lights at LoD {} (view {label}): wrote {} and {}; against the Monte Carlo reference \
+({} directions, seed {}, noise floor {floor:.2e}): relative MSE {rel:.3e}; the exact reference under the same \
+lights: {cut_rel:.3e}",
+        a.method,
+        lights.len(),
+        a.lod,
+        a.output.display(),
+        png.display(),
+        mc.samples,
+        mc.seed
     );
     Ok(())
 }
