@@ -164,6 +164,24 @@ pub fn run(options: Options) -> Result<(), String> {
 /// (the camera moving), their median and largest time, the longest any
 /// input waited for its frame, and how long the view took to be whole
 /// again after the last of them.
+/// The viewer's [`Viewer::warnings`] on stderr, one `warning:` line each
+/// (the parts of the mesh not drawn), and with `texture.map = "materials"`
+/// the materials drawn, on stdout.
+fn warn(v: &Viewer) {
+    for w in v.warnings() {
+        eprintln!("warning: {w}");
+    }
+    let m = v.materials();
+    if !m.is_empty() {
+        fiberlod_eval::outln!(
+            "{} material{} drawn, each on its own primitives: {}",
+            m.len(),
+            if m.len() == 1 { "" } else { "s" },
+            m.join(", ")
+        );
+    }
+}
+
 fn summary(reports: &[FrameReport]) -> String {
     let median = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
@@ -253,6 +271,7 @@ impl App {
         surface.configure(&gpu.device, &config);
         fiberlod_eval::outln!("fiberlod view: {} on {gpu}", src.label);
         let mut viewer = Viewer::new(&gpu, src)?;
+        warn(&viewer);
         if let Some(m) = self.options.method {
             viewer.settings.left = m;
         }
@@ -662,6 +681,9 @@ impl ApplicationHandler for App {
             WindowEvent::DroppedFile(path) => {
                 let p = path.to_string_lossy().into_owned();
                 let opened = source::open(&p, None).and_then(|s| r.viewer.open(&r.gpu, s));
+                if opened.is_ok() {
+                    warn(&r.viewer);
+                }
                 // What the old scene could draw says nothing of the new one.
                 self.good = None;
                 window.set_title(&format!("fiberlod view: {}", r.viewer.source.label));

@@ -37,6 +37,13 @@ pub fn show(ctx: &egui::Context, v: &mut Viewer, status: &mut Status) -> bool {
         .show(ctx, |ui| {
             egui::ScrollArea::vertical().max_height(ctx.content_rect().height() - 60.0).show(ui, |ui| {
                 ui.label(RichText::new(&v.source.label).strong());
+                let materials = v.materials();
+                if !materials.is_empty() {
+                    ui.small(format!("each primitive with its material's map: {}", materials.join(", ")));
+                }
+                for w in v.warnings() {
+                    ui.small(RichText::new(w).color(Color32::from_rgb(255, 170, 90)));
+                }
                 if let Some(m) = &status.message {
                     ui.colored_label(Color32::from_rgb(255, 170, 90), m);
                 }
@@ -233,6 +240,9 @@ fn bake(ui: &mut Ui, v: &mut Viewer) {
     if v.is_fixed_bake() {
         ui.label("A .flbake is shaded as it was baked: its K and cluster mode are its own.");
         return;
+    }
+    if !v.materials().is_empty() {
+        ui.label("K and the cluster mode apply to every material's bake.");
     }
     let mut k = v.scene.texture.k;
     ui.add(egui::Slider::new(&mut k, 1..=fiberlod::bake::K_MAX).text("K (clusters)"));

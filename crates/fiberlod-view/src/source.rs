@@ -3,9 +3,11 @@
 //! a map. Everything but a scene file is placed in a default scene: the
 //! plane-persp scene for a map or bake, and for a mesh a camera framing
 //! its bounds. Paths are made absolute, so a screenshot's sidecar
-//! reopens from anywhere.
+//! reopens from anywhere; the map `materials` (a glTF mesh's primitives
+//! each with its own material, [`MATERIALS`]) is no path and stays as it is.
 
 use fiberlod_scene::scene_file::{Camera, MeshSpec, SceneFile, Texture};
+use fiberlod_scene::texture::MATERIALS;
 use std::path::{Path, PathBuf};
 
 /// The scene a map or bake is shown in (scenes/plane-persp.toml).
@@ -60,8 +62,9 @@ impl Kind {
     }
 }
 
+/// `path` made absolute; a built-in pattern, and [`MATERIALS`], as they are.
 fn absolute(path: &str) -> Result<String, String> {
-    if path.starts_with("builtin:") {
+    if path.starts_with("builtin:") || path == MATERIALS {
         return Ok(path.to_string());
     }
     let p = Path::new(path);
@@ -72,11 +75,19 @@ fn absolute(path: &str) -> Result<String, String> {
 }
 
 /// Opens `path`; `map` is the tangent map for a mesh ([`DEFAULT_MAP`]
-/// unless given), refused with anything else.
+/// unless given), refused with anything else; `materials` (only for a
+/// `.gltf` or `.glb`) draws each primitive with its own material's
+/// `KHR_materials_anisotropy` and base colour.
 pub fn open(path: &str, map: Option<&str>) -> Result<Source, String> {
     let kind = Kind::of(path)?;
     if let Some(m) = map.filter(|_| kind != Kind::Mesh) {
         return Err(format!("--map {m}: only a mesh (.obj, .gltf, .glb) takes a map; {path} has its own"));
+    }
+    let ext = Path::new(path).extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if map == Some(MATERIALS) && !matches!(ext.as_str(), "gltf" | "glb") {
+        return Err(format!(
+            "--map {MATERIALS}: reads a glTF file's materials (KHR_materials_anisotropy), and {path} is not .gltf or .glb"
+        ));
     }
     let mut scene = match kind {
         Kind::Scene | Kind::Sidecar => SceneFile::load(Path::new(path))?,
@@ -125,13 +136,14 @@ impl Source {
 }
 
 /// The scene's mesh and texture paths, resolved against its folder and
-/// made absolute; `base` is then irrelevant but kept.
+/// made absolute (`texture.map = "materials"` is no path: kept); `base`
+/// is then irrelevant but kept.
 fn make_paths_absolute(scene: &mut SceneFile) -> Result<(), String> {
     let resolve = |scene: &SceneFile, p: &str| absolute(&scene.resolve(p).to_string_lossy());
     if let MeshSpec::File { path } = &scene.mesh {
         scene.mesh = MeshSpec::File { path: resolve(scene, path)? };
     }
-    if let Some(m) = scene.texture.map.clone() {
+    if let Some(m) = scene.texture.map.clone().filter(|m| m != MATERIALS) {
         scene.texture.map = Some(resolve(scene, &m)?);
     }
     if let Some(b) = scene.texture.bake.clone() {
@@ -194,6 +206,51 @@ mod tests {
         }
         let (eye, target, _) = s.scene.camera.frame();
         assert!((target - glam::Vec3::new(0.5, 0.5, 0.0)).length() < 1e-5 && eye.z > 0.0);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// `--map materials` on a glTF mesh, and `texture.map = "materials"`
+    /// in a scene file, stay the literal `materials` (no file of that
+    /// name is looked for), while the mesh's path is made absolute; on a
+    /// mesh that is not glTF it is refused naming the mesh.
+    #[test]
+    fn materials_is_no_path() {
+        let dir = std::env::temp_dir().join(format!("fiberlod-view-materials-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let gltf = dir.join("quad.gltf");
+        // A quad (two triangles, UVs) in an embedded buffer.
+        let f = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let mut bin = f(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0]);
+        bin.extend(f(&[0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0]));
+        std::fs::write(dir.join("quad.bin"), &bin).unwrap();
+        std::fs::write(
+            &gltf,
+            r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+"meshes":[{"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1}}]}],
+"accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+{"bufferView":1,"componentType":5126,"count":4,"type":"VEC2"}],
+"bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},{"buffer":0,"byteOffset":48,"byteLength":32}],
+"buffers":[{"uri":"quad.bin","byteLength":80}]}"#,
+        )
+        .unwrap();
+        let s = open(&gltf.to_string_lossy(), Some(MATERIALS)).unwrap();
+        assert_eq!(s.scene.texture.map.as_deref(), Some(MATERIALS));
+        assert!(matches!(&s.scene.mesh, MeshSpec::File { path } if Path::new(path).is_absolute()));
+        assert!(s.label.ends_with("with materials"), "{}", s.label);
+        let toml = dir.join("quad.toml");
+        // The plane scene, on the glTF with its materials.
+        let scene = PLANE_SCENE
+            .replace("kind = \"plane\"\nsize = 40.0", "kind = \"file\"\npath = \"quad.gltf\"")
+            .replace("map = \"builtin:knit\"", "map = \"materials\"");
+        assert!(scene.contains("quad.gltf") && scene.contains("\"materials\""));
+        std::fs::write(&toml, scene).unwrap();
+        let s = open(&toml.to_string_lossy(), None).unwrap();
+        assert_eq!(s.scene.texture.map.as_deref(), Some(MATERIALS));
+        assert!(matches!(&s.scene.mesh, MeshSpec::File { path } if Path::new(path).is_absolute()));
+        let obj = dir.join("quad.obj");
+        std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 3/3\n").unwrap();
+        let e = open(&obj.to_string_lossy(), Some(MATERIALS)).unwrap_err();
+        assert!(e.contains("--map materials") && e.contains("quad.obj") && e.contains(".glb"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

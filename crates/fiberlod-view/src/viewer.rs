@@ -4,6 +4,12 @@
 //! progressive reference drawn on the GPU, the overlays, and the composite
 //! a window shows. [`crate::app`] puts it in a window; tests drive it
 //! headless.
+//!
+//! With `texture.map = "materials"` every bake is a set of bakes, one per
+//! glTF material drawn ([`SceneTexture::part_bakes`]), and every drawing
+//! (each method, `separate`, either side of the split, the overlays, the
+//! progressive reference) draws each primitive from its own material's,
+//! as `fiberlod render` does.
 
 use crate::orbit::Orbit;
 use crate::source::Source;
@@ -11,11 +17,12 @@ use fiberlod::bake::ClusterMode;
 use fiberlod::image::Image;
 use fiberlod::{Bake, Method};
 use fiberlod_scene::mesh::Mesh;
-use fiberlod_scene::scene_file::{RenderSpec, SceneFile};
+use fiberlod_scene::mesh_io::MeshPart;
+use fiberlod_scene::scene_file::{MeshSpec, RenderSpec, SceneFile, Texture};
 use fiberlod_scene::texture::SceneTexture;
 use fiberlod_wgpu::bake_texture::{GpuBake, Layout};
 use fiberlod_wgpu::passes::composite::{self, Compositor, Inputs, Overlay, Right, LUT_SIZE, VIEW_FORMAT};
-use fiberlod_wgpu::passes::mesh::{Banded, Drawn, Frame, Kernel, MeshRenderer, Progressive, Shading};
+use fiberlod_wgpu::passes::mesh::{Banded, Drawn, Frame, Kernel, MeshRenderer, Part, Progressive, Shading};
 use fiberlod_wgpu::timing::Clock;
 use fiberlod_wgpu::{Gpu, GpuError};
 use std::collections::HashMap;
@@ -84,12 +91,49 @@ struct BakeKey {
     covariance: bool,
 }
 
+/// The bakes of one [`BakeKey`] ([`SceneTexture::part_bakes`]): one for a
+/// map or a `.flbake`; with `texture.map = "materials"`, one per material
+/// drawn, in the order the mesh first meets them.
+struct Baked {
+    bakes: Vec<Bake>,
+    /// What each of `bakes` is of: `texture.map`, `texture.bake`, or a
+    /// material (`material 1 'Denim'`).
+    labels: Vec<String>,
+    /// With materials, each drawn primitive's indices and its bake's place
+    /// in `bakes` (a primitive without an anisotropic material is in none,
+    /// so not drawn); else empty: the whole mesh draws from `bakes[0]`, as
+    /// the coarse stand-in of a procedural mesh (other indices) must.
+    parts: Vec<(std::ops::Range<u32>, usize)>,
+    /// The primitives not drawn, each with why.
+    skipped: Vec<String>,
+}
+
+impl Baked {
+    /// `texture`'s bakes for `method` at `tex`'s K and cluster mode, for
+    /// the mesh whose parts are `parts`.
+    fn make(texture: &SceneTexture, method: Method, tex: &Texture, parts: &[MeshPart]) -> Result<Baked, String> {
+        let b = texture.part_bakes(method, tex, parts)?;
+        let materials = matches!(texture, SceneTexture::Materials(_));
+        Ok(Baked {
+            bakes: b.bakes.into_iter().map(|b| b.into_owned()).collect(),
+            labels: b.labels,
+            parts: if materials { b.parts } else { Vec::new() },
+            skipped: b.skipped,
+        })
+    }
+
+    /// The [`Frame::parts`] of these bakes uploaded as `gpu` (one each, in order).
+    fn frame_parts<'a>(&self, gpu: &'a [GpuBake]) -> Vec<Part<'a>> {
+        self.parts.iter().map(|(indices, b)| Part { indices: indices.clone(), bake: &gpu[*b] }).collect()
+    }
+}
+
 /// A bake being made on another thread.
 struct Job {
     key: BakeKey,
     started: Instant,
     expected: Duration,
-    done: mpsc::Receiver<Result<Bake, String>>,
+    done: mpsc::Receiver<Result<Baked, String>>,
 }
 
 /// Milliseconds of each of the last frame's passes.
@@ -158,14 +202,21 @@ pub struct Viewer {
     pub settings: Settings,
     texture: Arc<SceneTexture>,
     mesh: Mesh,
+    /// The mesh's parts (a glTF file's primitives), for the bakes of
+    /// `texture.map = "materials"`.
+    parts: Arc<Vec<MeshPart>>,
+    /// The mesh's parts left out (no UVs; with materials, no anisotropic
+    /// material), each with why.
+    warnings: Vec<String>,
     /// The coarser mesh drawn while the camera moves, and its coarseness.
     coarse_mesh: Option<(u32, Mesh)>,
     /// The coarseness of this frame's drawings (1: the scene's mesh).
     coarse: u32,
     /// This frame advanced a drawing by a band.
     banded: bool,
-    bakes: HashMap<BakeKey, Arc<Bake>>,
-    gpu_bakes: HashMap<(BakeKey, Layout), GpuBake>,
+    bakes: HashMap<BakeKey, Arc<Baked>>,
+    /// Each key's bakes uploaded, one per bake, in their layouts.
+    gpu_bakes: HashMap<(BakeKey, Vec<Layout>), Vec<GpuBake>>,
     /// The bake drawn for each key asked for but not yet made.
     fallback: HashMap<BakeKey, BakeKey>,
     job: Option<Job>,
@@ -223,7 +274,7 @@ impl Viewer {
     pub fn new(gpu: &Gpu, source: Source) -> Result<Viewer, String> {
         let scene = source.scene.clone();
         let texture = SceneTexture::load(&source.path, &scene)?;
-        let mesh = scene.mesh().map_err(|e| format!("{}: mesh: {e}", source.path.display()))?;
+        let loaded = scene.mesh_loaded(1).map_err(|e| format!("{}: mesh: {e}", source.path.display()))?;
         let mut settings = Settings::of(&scene);
         // A bake without second moments (vmf-paper's) cannot be shaded by vmf.
         if matches!(&texture, SceneTexture::Bake(b) if !b.has_covariance()) && settings.left.method == Method::Vmf {
@@ -236,7 +287,9 @@ impl Viewer {
             source,
             settings,
             texture: Arc::new(texture),
-            mesh,
+            mesh: loaded.mesh,
+            parts: Arc::new(loaded.parts),
+            warnings: loaded.skipped,
             coarse_mesh: None,
             coarse: 1,
             banded: false,
@@ -263,10 +316,30 @@ impl Viewer {
         // The first bake is made before the window opens.
         let key = v.key_for(v.settings.left.method);
         let t0 = Instant::now();
-        let bake = v.texture.bake_for(v.settings.left.method, &v.scene.texture)?.into_owned();
+        let baked = Baked::make(&v.texture, v.settings.left.method, &v.scene.texture, &v.parts)
+            .map_err(|e| format!("{}: {e}", v.source.path.display()))?;
         v.last_bake = Some((key, t0.elapsed()));
-        v.bakes.insert(key, Arc::new(bake));
+        v.warnings.extend(baked.skipped.iter().cloned());
+        v.bakes.insert(key, Arc::new(baked));
         Ok(v)
+    }
+
+    /// The parts of the mesh that are not drawn, each with why (a file's
+    /// parts without UVs; with `texture.map = "materials"`, the primitives
+    /// without an anisotropic material): `fiberlod view` prints each as a
+    /// `warning:` line.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// With `texture.map = "materials"`, the materials the primitives are
+    /// drawn with (`material 1 'Denim'`), in the order the mesh first
+    /// meets them; else empty.
+    pub fn materials(&self) -> Vec<String> {
+        match *self.texture {
+            SceneTexture::Materials(_) => self.bakes.values().next().map_or(Vec::new(), |b| b.labels.clone()),
+            _ => Vec::new(),
+        }
     }
 
     fn key_for(&self, method: Method) -> BakeKey {
@@ -304,13 +377,15 @@ impl Viewer {
 
     fn start_bake(&mut self, key: BakeKey) {
         let (tx, rx) = mpsc::channel();
-        let texture = Arc::clone(&self.texture);
+        let (texture, parts) = (Arc::clone(&self.texture), Arc::clone(&self.parts));
         let (method, mut tex) =
             (if key.covariance { Method::Vmf } else { Method::VmfPaper }, self.scene.texture.clone());
         tex.k = key.k;
         tex.clusters = Some(key.mode);
+        let path = self.source.path.clone();
         std::thread::spawn(move || {
-            let _ = tx.send(texture.bake_for(method, &tex).map(|b| b.into_owned()));
+            let baked = Baked::make(&texture, method, &tex, &parts).map_err(|e| format!("{}: {e}", path.display()));
+            let _ = tx.send(baked);
         });
         let expected = self.last_bake.map_or(Duration::from_secs(1), |(k, d)| d.mul_f64(key.k as f64 / k.k as f64));
         self.job = Some(Job { key, started: Instant::now(), expected, done: rx });
@@ -356,14 +431,27 @@ impl Viewer {
         Ok(())
     }
 
-    /// Uploads bake `key` in `method`'s layout, once; the key of the upload.
-    fn gpu_bake(&mut self, gpu: &Gpu, key: BakeKey, method: Method) -> Result<(BakeKey, Layout), String> {
-        let bake = Arc::clone(&self.bakes[&key]);
-        let layout = Layout::default_for(method, &bake);
-        if let std::collections::hash_map::Entry::Vacant(e) = self.gpu_bakes.entry((key, layout)) {
-            e.insert(GpuBake::with_layout(gpu, &bake, Default::default(), layout).map_err(|e| e.to_string())?);
+    /// Uploads the bakes of `key`, each in `method`'s layout for it, once;
+    /// the key of the upload, and the bakes.
+    fn gpu_bake(
+        &mut self,
+        gpu: &Gpu,
+        key: BakeKey,
+        method: Method,
+    ) -> Result<((BakeKey, Vec<Layout>), Arc<Baked>), String> {
+        let baked = Arc::clone(&self.bakes[&key]);
+        let layouts: Vec<Layout> = baked.bakes.iter().map(|b| Layout::default_for(method, b)).collect();
+        if let std::collections::hash_map::Entry::Vacant(e) = self.gpu_bakes.entry((key, layouts.clone())) {
+            let up = baked
+                .bakes
+                .iter()
+                .zip(&layouts)
+                .map(|(b, &layout)| GpuBake::with_layout(gpu, b, Default::default(), layout))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| e.to_string())?;
+            e.insert(up);
         }
-        Ok((key, layout))
+        Ok(((key, layouts), baked))
     }
 
     /// The scene drawn now: the panel's, through the orbit's camera, at
@@ -399,17 +487,22 @@ impl Viewer {
             self.shown.insert(slot, key.clone());
             return Ok((Some(key), true, 0.0));
         }
-        let upload = self.gpu_bake(gpu, bake_key, method.method)?;
-        if coarse > 1 && self.coarse_mesh.as_ref().is_none_or(|(c, _)| *c != coarse) {
+        let (upload, baked) = self.gpu_bake(gpu, bake_key, method.method)?;
+        // A file's mesh is its own stand-in (`mesh_coarse` would load it again, warnings and all), so the
+        // indices of its parts hold for it.
+        let procedural = !matches!(self.scene.mesh, MeshSpec::File { .. });
+        if coarse > 1 && procedural && self.coarse_mesh.as_ref().is_none_or(|(c, _)| *c != coarse) {
             let m = self.scene.mesh_coarse(coarse).map_err(|e| format!("{}: mesh: {e}", self.source.path.display()))?;
             self.coarse_mesh = Some((coarse, m));
         }
         let mesh = match &self.coarse_mesh {
-            Some((c, m)) if *c == coarse => m,
+            Some((c, m)) if *c == coarse && procedural => m,
             _ => &self.mesh,
         };
         let size = (scene.render.size[0], scene.render.size[1]);
-        let frame = Frame::new(scene, mesh, &self.gpu_bakes[&upload], size);
+        let gpu_bakes = &self.gpu_bakes[&upload];
+        let parts = baked.frame_parts(gpu_bakes);
+        let frame = Frame { parts: &parts, ..Frame::new(scene, mesh, &gpu_bakes[0], size) };
         let e = |e: GpuError| e.to_string();
         let pixels = f64::from(size.0) * f64::from(size.1);
         let (drawn, ms) = match band_ms.filter(|_| self.ms_per_pixel > 0.0) {
@@ -581,14 +674,18 @@ impl Viewer {
         Ok(drew)
     }
 
-    /// The largest LoD of the bake the left method reads, for the LoD colour map.
+    /// The largest LoD of the bake the left method reads, for the LoD
+    /// colour map; with `texture.map = "materials"` the largest over its
+    /// materials' bakes (one colour bar serves every primitive, so a
+    /// material baked from a smaller map never reaches its top).
     pub fn max_lod(&self) -> f32 {
         let key = self
             .fallback
             .get(&self.key_for(self.settings.left.method))
             .copied()
             .unwrap_or(self.key_for(self.settings.left.method));
-        self.bakes.get(&key).or_else(|| self.bakes.values().next()).map_or(1.0, |b| b.max_lod().max(1.0))
+        let baked = self.bakes.get(&key).or_else(|| self.bakes.values().next());
+        baked.map_or(1.0, |b| b.bakes.iter().map(|b| b.max_lod()).fold(1.0, f32::max))
     }
 
     fn auto_exposure(&mut self, gpu: &Gpu, view_key: &str) -> Result<f32, String> {
@@ -623,8 +720,10 @@ impl Viewer {
             let scene = self.scene_at(size);
             // The reference reads only level 0: the left method's bake will do.
             let key = self.bake_key(self.settings.left.method);
-            let upload = self.gpu_bake(gpu, key, Method::Naive)?;
-            let frame = Frame::new(&scene, &self.mesh, &self.gpu_bakes[&upload], size);
+            let (upload, baked) = self.gpu_bake(gpu, key, Method::Naive)?;
+            let gpu_bakes = &self.gpu_bakes[&upload];
+            let parts = baked.frame_parts(gpu_bakes);
+            let frame = Frame { parts: &parts, ..Frame::new(&scene, &self.mesh, &gpu_bakes[0], size) };
             let p =
                 self.reference_pass.progressive(gpu, &frame, 1 << 16, 1, Kernel::Pixel).map_err(|e| e.to_string())?;
             self.reference = Some(Reference { key: view_key.to_string(), progressive: p });
@@ -975,6 +1074,189 @@ mod tests {
         v.settings.left = Method::Vmf.into();
         let e = v.draw(&gpu, size, 1, 5.0, 5.0).unwrap_err();
         assert!(e.contains("second moments"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Writes `dir/garment.gltf` and its `garment.bin`: a mesh 'Garment' of
+    /// one primitive per `(x0, x1, material)`, the quad x0..x1 × −1..1 in
+    /// the z = 0 plane with its UVs 0..1 across it, and `materials` (JSON).
+    fn garment(dir: &std::path::Path, materials: &str, quads: &[(f32, f32, usize)]) -> std::path::PathBuf {
+        let (mut bin, mut views, mut accessors, mut prims) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for &(x0, x1, material) in quads {
+            let pos = [x0, -1.0, 0.0, x1, -1.0, 0.0, x1, 1.0, 0.0, x0, 1.0, 0.0];
+            let uv = [0.0f32, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0];
+            let idx = [0u32, 1, 2, 0, 2, 3];
+            let a = accessors.len();
+            for (bytes, acc) in [
+                (
+                    pos.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>(),
+                    format!(r#""componentType":5126,"count":4,"type":"VEC3","min":[{x0},-1,0],"max":[{x1},1,0]"#),
+                ),
+                (
+                    uv.iter().flat_map(|x| x.to_le_bytes()).collect(),
+                    r#""componentType":5126,"count":4,"type":"VEC2""#.into(),
+                ),
+                (
+                    idx.iter().flat_map(|x| x.to_le_bytes()).collect(),
+                    r#""componentType":5125,"count":6,"type":"SCALAR""#.into(),
+                ),
+            ] {
+                views.push(format!(r#"{{"buffer":0,"byteOffset":{},"byteLength":{}}}"#, bin.len(), bytes.len()));
+                accessors.push(format!(r#"{{"bufferView":{},{acc}}}"#, views.len() - 1));
+                bin.extend_from_slice(&bytes);
+            }
+            prims.push(format!(
+                r#"{{"attributes":{{"POSITION":{a},"TEXCOORD_0":{}}},"indices":{},"material":{material}}}"#,
+                a + 1,
+                a + 2
+            ));
+        }
+        std::fs::write(dir.join("garment.bin"), &bin).unwrap();
+        let json = format!(
+            r#"{{"asset":{{"version":"2.0"}},"extensionsUsed":["KHR_materials_anisotropy"],"materials":{materials},
+"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],"meshes":[{{"name":"Garment","primitives":[{}]}}],
+"accessors":[{}],"bufferViews":[{}],"buffers":[{{"uri":"garment.bin","byteLength":{}}}]}}"#,
+            prims.join(","),
+            accessors.join(","),
+            views.join(","),
+            bin.len()
+        );
+        let path = dir.join("garment.gltf");
+        std::fs::write(&path, json).unwrap();
+        path
+    }
+
+    /// The materials of [`garment`]'s quads: 'Buttons' without
+    /// KHR_materials_anisotropy, a red 'Denim', and a green 'Silk' whose
+    /// direction is turned 90° from Denim's.
+    const GARMENT_MATERIALS: &str = r#"[{"name":"Buttons","pbrMetallicRoughness":{"baseColorFactor":[0.9,0.9,0.9,1]}},
+{"name":"Denim","pbrMetallicRoughness":{"baseColorFactor":[0.8,0.05,0.05,1]},
+"extensions":{"KHR_materials_anisotropy":{"anisotropyStrength":0.8}}},
+{"name":"Silk","pbrMetallicRoughness":{"baseColorFactor":[0.05,0.8,0.05,1]},
+"extensions":{"KHR_materials_anisotropy":{"anisotropyStrength":0.8,"anisotropyRotation":1.5707964}}}]"#;
+
+    /// The mean radiance of third `t` of a 96 × 32 image (its columns
+    /// 32t + 4 .. 32t + 28, clear of the quads' edges).
+    fn third(img: &Image, t: usize) -> glam::Vec3 {
+        let mut sum = glam::Vec3::ZERO;
+        for y in 0..32 {
+            for x in 32 * t + 4..32 * t + 28 {
+                sum += img.data[y * 96 + x];
+            }
+        }
+        sum / (24.0 * 32.0)
+    }
+
+    /// The garment's quads as `img` shows them: Buttons (skipped) black,
+    /// Denim red and Silk green, each by 1.5× at least over the other's
+    /// colour and its own other channel.
+    fn each_in_its_own_colour(img: &Image, what: &str) {
+        let (buttons, denim, silk) = (third(img, 0), third(img, 1), third(img, 2));
+        assert_eq!(buttons, glam::Vec3::ZERO, "{what}: the skipped primitive is not drawn");
+        assert!(denim.x > 1.5 * silk.x && silk.y > 1.5 * denim.y, "{what}: denim {denim}, silk {silk}");
+        assert!(denim.x > 1.5 * denim.y && silk.y > 1.5 * silk.x, "{what}: denim {denim}, silk {silk}");
+    }
+
+    /// `texture.map = "materials"` in the viewer, on [`garment`]'s three
+    /// quads: the Buttons quad is skipped and named in
+    /// [`Viewer::warnings`], the other two are drawn each from its own
+    /// material's bake, in its own colour, by every method and `separate`,
+    /// and each drawing is `fiberlod render`'s (its frame: the scene's
+    /// [`SceneTexture::part_bakes`] for the method, one upload per bake in
+    /// its default layout, [`Frame::parts`]; the same bits); the split
+    /// view's right method, the progressive reference, the LoD overlay and
+    /// a moving view (whose stand-in is the file's mesh itself, so the
+    /// parts' indices hold) draw them too; a new K rebakes every material
+    /// in the background, and its bakes are then drawn.
+    #[test]
+    fn a_gltf_is_drawn_with_each_primitive_in_its_own_material() {
+        let gpu = gpu();
+        let size = (96, 32);
+        let dir = std::env::temp_dir().join(format!("fiberlod-viewer-materials-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        garment(&dir, GARMENT_MATERIALS, &[(-3.0, -1.0, 0), (-1.0, 1.0, 1), (1.0, 3.0, 2)]);
+        let toml = dir.join("garment.toml");
+        std::fs::write(
+            &toml,
+            "[mesh]\nkind = \"file\"\npath = \"garment.gltf\"\n[camera]\nkind = \"orthographic\"\n\
+eye = [0.0, -1.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nheight = 2.6\n[[light]]\n\
+kind = \"directional\"\ntowards = [0.3, 0.5, -0.8]\nirradiance = 1.0\n[material]\npreset = \"demo\"\n\
+[texture]\nmap = \"materials\"\ntiles = 8\nk = 8\n[render]\nmethod = \"vmf\"\nsize = [96, 32]\n",
+        )
+        .unwrap();
+        let mut v = Viewer::new(&gpu, crate::source::open(&toml.to_string_lossy(), None).unwrap()).unwrap();
+        assert_eq!(v.scene.texture.map.as_deref(), Some("materials"), "`materials` is not resolved as a path");
+        assert_eq!(
+            v.warnings(),
+            ["skipped mesh 0 'Garment' primitive 0: its material 0 'Buttons' has no KHR_materials_anisotropy, so \
+no fibre direction"]
+        );
+        assert_eq!(v.materials(), ["material 1 'Denim'", "material 2 'Silk'"]);
+
+        for s in Method::ALL.into_iter().map(Shading::from).chain([Shading::SEPARATE]) {
+            v.settings.left = s;
+            v.finish_bake().unwrap();
+            settle(&mut v, &gpu, size);
+            v.finish_bake().unwrap();
+            settle(&mut v, &gpu, size);
+            let left = v.read_left(&gpu).unwrap();
+            each_in_its_own_colour(&left, s.name());
+            // What `fiberlod render` draws of this scene with this method.
+            let scene = v.scene_at(size);
+            let loaded = scene.mesh_loaded(1).unwrap();
+            let baked = v.texture.part_bakes(s.method, &scene.texture, &loaded.parts).unwrap();
+            let gb: Vec<GpuBake> = baked
+                .bakes
+                .iter()
+                .map(|b| GpuBake::with_layout(&gpu, b, Default::default(), Layout::default_for(s.method, b)).unwrap())
+                .collect();
+            let parts: Vec<Part> =
+                baked.parts.iter().map(|(i, b)| Part { indices: i.clone(), bake: &gb[*b] }).collect();
+            assert_eq!(parts.len(), 2, "{s}: Denim's and Silk's quads");
+            let frame = Frame { parts: &parts, ..Frame::new(&scene, &loaded.mesh, &gb[0], size) };
+            let want = v.scene_pass.render(&gpu, &frame, s).unwrap();
+            assert!(left.data == want.data, "{s}: the viewer's drawing is the renderer's");
+        }
+
+        // The split view: a second method on the right, then the progressive reference.
+        v.settings.left = Method::Vmf.into();
+        v.settings.right = Side::Method(Method::Naive.into());
+        settle(&mut v, &gpu, size);
+        let right = v.shown[&Slot::Right].clone();
+        each_in_its_own_colour(&v.drawn[&right].read(&gpu).unwrap(), "the right side");
+        v.settings.right = Side::Reference;
+        for _ in 0..4 {
+            settle(&mut v, &gpu, size);
+        }
+        assert!(v.reference_spp() >= 2, "{} reference passes", v.reference_spp());
+        let (mean, _) = v.reference.as_ref().unwrap().progressive.read(&gpu).unwrap();
+        each_in_its_own_colour(&mean, "the reference");
+        // The LoD overlay reads every material's bake.
+        v.settings.right = Side::None;
+        v.settings.overlay = Overlay::Lod;
+        settle(&mut v, &gpu, size);
+        assert!(v.max_lod() >= 1.0);
+        v.settings.overlay = Overlay::None;
+        // Moving: drawn smaller, on the file's own mesh.
+        v.orbit.turn(0.05, 0.0);
+        let d = v.draw(&gpu, size, 2, 5.0, 5.0).unwrap();
+        assert_eq!(d.divisor, 2);
+        assert!(v.coarse_mesh.is_none(), "a file's mesh is its own stand-in");
+        v.orbit.reset();
+        settle(&mut v, &gpu, size);
+
+        // A new K: every material rebaked in the background, then drawn (a material without an anisotropy
+        // texture has one direction everywhere, so its image is K's at any K).
+        v.scene.texture.k = 2;
+        v.draw(&gpu, size, 1, 1e6, 5.0).unwrap();
+        assert!(v.baking().is_some_and(|b| b.k == 2), "K = 2 is baked in the background");
+        v.finish_bake().unwrap();
+        settle(&mut v, &gpu, size);
+        let k2 = &v.bakes[&v.key_for(Method::Vmf)];
+        assert_eq!(k2.labels, ["material 1 'Denim'", "material 2 'Silk'"]);
+        assert!(k2.bakes.iter().all(|b| b.options.k == 2), "every material at K = 2");
+        assert!(v.left_full.as_ref().is_some_and(|k| k.contains("k: 2")), "{:?}", v.left_full);
+        each_in_its_own_colour(&v.read_left(&gpu).unwrap(), "K = 2");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
