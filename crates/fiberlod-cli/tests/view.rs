@@ -155,6 +155,115 @@ fn a_mesh_with_a_tiled_turned_map() {
     assert!(e <= 1e-3, "the tiled, turned view against its render: relative MSE {e}");
 }
 
+/// Writes `garment.gltf` and its `garment.bin` in `tmp`: a mesh 'Garment'
+/// of one primitive per `(x0, x1, material)`, the quad x0..x1 × −1..1 in
+/// the z = 0 plane with its UVs 0..1 across it, and `materials` (JSON).
+fn garment(tmp: &Tmp, materials: &str, quads: &[(f32, f32, usize)]) {
+    let (mut bin, mut views, mut accessors, mut prims) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let f = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    for &(x0, x1, material) in quads {
+        let a = accessors.len();
+        for (bytes, acc) in [
+            (
+                f(&[x0, -1.0, 0.0, x1, -1.0, 0.0, x1, 1.0, 0.0, x0, 1.0, 0.0]),
+                format!(r#""componentType":5126,"count":4,"type":"VEC3","min":[{x0},-1,0],"max":[{x1},1,0]"#),
+            ),
+            (f(&[0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0]), r#""componentType":5126,"count":4,"type":"VEC2""#.into()),
+            (
+                [0u32, 1, 2, 0, 2, 3].iter().flat_map(|x| x.to_le_bytes()).collect(),
+                r#""componentType":5125,"count":6,"type":"SCALAR""#.into(),
+            ),
+        ] {
+            views.push(format!(r#"{{"buffer":0,"byteOffset":{},"byteLength":{}}}"#, bin.len(), bytes.len()));
+            accessors.push(format!(r#"{{"bufferView":{},{acc}}}"#, views.len() - 1));
+            bin.extend_from_slice(&bytes);
+        }
+        prims.push(format!(
+            r#"{{"attributes":{{"POSITION":{a},"TEXCOORD_0":{}}},"indices":{},"material":{material}}}"#,
+            a + 1,
+            a + 2
+        ));
+    }
+    std::fs::write(tmp.path("garment.bin"), &bin).unwrap();
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"extensionsUsed":["KHR_materials_anisotropy"],"materials":{materials},
+"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],"meshes":[{{"name":"Garment","primitives":[{}]}}],
+"accessors":[{}],"bufferViews":[{}],"buffers":[{{"uri":"garment.bin","byteLength":{}}}]}}"#,
+        prims.join(","),
+        accessors.join(","),
+        views.join(","),
+        bin.len()
+    );
+    std::fs::write(tmp.path("garment.gltf"), json).unwrap();
+}
+
+/// The mean of linear RGB `img` (`w` pixels wide) over third `t` of its
+/// width, clear of the thirds' edges by an eighth of a third.
+fn third(img: &[f64], w: usize, t: usize) -> [f64; 3] {
+    let (h, cw) = (img.len() / 3 / w, w / 3);
+    let mut sum = [0.0; 3];
+    for y in 0..h {
+        for x in cw * t + cw / 8..cw * (t + 1) - cw / 8 {
+            for (c, s) in sum.iter_mut().enumerate() {
+                *s += img[3 * (y * w + x) + c];
+            }
+        }
+    }
+    sum.map(|s| s / (h * (cw - cw / 4)) as f64)
+}
+
+/// `fiberlod view` of a glTF garment with `texture.map = "materials"` (a
+/// scene file), and of the glTF itself with `--map materials`: its
+/// first quad's material ('Buttons') has no KHR_materials_anisotropy, so
+/// that quad is skipped and named in a `warning:` line; a red 'Denim' and
+/// a green 'Silk' (directions 90° apart) are each drawn on their own quad
+/// in their own colour; the sidecar keeps `materials`, and `fiberlod
+/// render` of it draws the view's image (relative MSE ≤ 1e-3), with the
+/// framed perspective camera of a mesh opened on its own too.
+#[test]
+fn a_gltf_with_materials_draws_each_primitive_in_its_own() {
+    let tmp = Tmp::new("view-materials");
+    let materials = r#"[{"name":"Buttons","pbrMetallicRoughness":{"baseColorFactor":[0.9,0.9,0.9,1]}},
+{"name":"Denim","pbrMetallicRoughness":{"baseColorFactor":[0.8,0.05,0.05,1]},
+"extensions":{"KHR_materials_anisotropy":{"anisotropyStrength":0.8}}},
+{"name":"Silk","pbrMetallicRoughness":{"baseColorFactor":[0.05,0.8,0.05,1]},
+"extensions":{"KHR_materials_anisotropy":{"anisotropyStrength":0.8,"anisotropyRotation":1.5707964}}}]"#;
+    garment(&tmp, materials, &[(-3.0, -1.0, 0), (-1.0, 1.0, 1), (1.0, 3.0, 2)]);
+    // The three quads side by side across the view, each a third of it.
+    let scene = "[mesh]\nkind = \"file\"\npath = \"garment.gltf\"\n[camera]\nkind = \"orthographic\"\n\
+eye = [0.0, -1.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nheight = 2.0\n[[light]]\n\
+kind = \"directional\"\ntowards = [0.3, 0.5, -0.8]\nirradiance = 1.0\n[material]\npreset = \"demo\"\n\
+[texture]\nmap = \"materials\"\ntiles = 8\nk = 8\n[render]\nmethod = \"vmf\"\nsize = [192, 64]\n";
+    std::fs::write(tmp.path("garment.toml"), scene).unwrap();
+    let warning = "warning: skipped mesh 0 'Garment' primitive 0: its material 0 'Buttons' has no \
+KHR_materials_anisotropy, so no fibre direction";
+    let drawn = "2 materials drawn, each on its own primitives: material 1 'Denim', material 2 'Silk'";
+    let runs: [&[&str]; 2] = [&["garment.toml", "--size", "192x64"], &["garment.gltf", "--map", "materials"]];
+    for (run, shot) in runs.into_iter().zip(["scene", "mesh"]) {
+        let png = format!("{shot}.png");
+        let out = view(&tmp, &[run, &["--frames", "2", "--no-panel", "--screenshot", &png]].concat());
+        let warnings: Vec<String> =
+            stderr(&out).lines().filter(|l| l.starts_with("warning: ")).map(String::from).collect();
+        assert_eq!(warnings, [warning], "{shot}: {}", stderr(&out));
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains(drawn), "{shot}: {text}");
+        let s = sidecar(&tmp.path(&format!("{shot}.json")));
+        assert_eq!(s["scene"]["texture"]["map"], "materials", "{s}");
+        let e = against_render(&tmp, shot);
+        eprintln!("{shot}: the view against fiberlod render: relative MSE {e:.2e}");
+        assert!(e <= 1e-3, "{shot}: relative MSE {e}");
+    }
+    let (w, _, img) = linear_png(&tmp.path("scene.png"));
+    let [buttons, denim, silk] = [0, 1, 2].map(|t| third(&img, w as usize, t));
+    eprintln!("buttons {buttons:?}, denim {denim:?}, silk {silk:?}");
+    assert!(buttons.iter().all(|&c| c < 1e-3), "the skipped primitive is not drawn: {buttons:?}");
+    assert!(denim[0] > 1.5 * silk[0] && silk[1] > 1.5 * denim[1], "denim {denim:?}, silk {silk:?}");
+    assert!(denim[0] > 1.5 * denim[1] && silk[1] > 1.5 * silk[0], "denim {denim:?}, silk {silk:?}");
+    // A mesh that is not glTF has no materials to read: refused before a window opens.
+    std::fs::write(tmp.path("quad.obj"), "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 3/3\n").unwrap();
+    fails(&tmp, &["view", "quad.obj", "--map", "materials", "--frames", "1"], &["--map materials", "quad.obj"]);
+}
+
 /// Bad arguments are refused before a window opens, by name.
 #[test]
 fn bad_view_arguments_are_refused() {

@@ -26,7 +26,8 @@ pub struct ViewArgs {
     /// builtin:knit|plain|twill|satin) or a bake (.flbake), both on the plane-persp scene, or a mesh (.obj, .gltf,
     /// .glb) with --map.
     pub source: String,
-    /// The tangent map of a mesh [default: builtin:knit].
+    /// The tangent map of a mesh [default: builtin:knit], or `materials`: each primitive of a glTF mesh with its
+    /// own material's KHR_materials_anisotropy and base colour.
     #[arg(long)]
     pub map: Option<String>,
     /// Map tiles across the mesh's UV range: its UVs are multiplied by N, a positive number [default: the scene's
