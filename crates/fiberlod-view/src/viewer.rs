@@ -128,6 +128,9 @@ impl Baked {
     }
 }
 
+/// Which upload of a key's bakes: the key, and each bake's layout.
+type UploadKey = (BakeKey, Vec<Layout>);
+
 /// A bake being made on another thread.
 struct Job {
     key: BakeKey,
@@ -216,7 +219,7 @@ pub struct Viewer {
     banded: bool,
     bakes: HashMap<BakeKey, Arc<Baked>>,
     /// Each key's bakes uploaded, one per bake, in their layouts.
-    gpu_bakes: HashMap<(BakeKey, Vec<Layout>), Vec<GpuBake>>,
+    gpu_bakes: HashMap<UploadKey, Vec<GpuBake>>,
     /// The bake drawn for each key asked for but not yet made.
     fallback: HashMap<BakeKey, BakeKey>,
     job: Option<Job>,
@@ -433,12 +436,7 @@ impl Viewer {
 
     /// Uploads the bakes of `key`, each in `method`'s layout for it, once;
     /// the key of the upload, and the bakes.
-    fn gpu_bake(
-        &mut self,
-        gpu: &Gpu,
-        key: BakeKey,
-        method: Method,
-    ) -> Result<((BakeKey, Vec<Layout>), Arc<Baked>), String> {
+    fn gpu_bake(&mut self, gpu: &Gpu, key: BakeKey, method: Method) -> Result<(UploadKey, Arc<Baked>), String> {
         let baked = Arc::clone(&self.bakes[&key]);
         let layouts: Vec<Layout> = baked.bakes.iter().map(|b| Layout::default_for(method, b)).collect();
         if let std::collections::hash_map::Entry::Vacant(e) = self.gpu_bakes.entry((key, layouts.clone())) {
