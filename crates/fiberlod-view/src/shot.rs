@@ -2,7 +2,10 @@
 //! the left method's linear radiance (EXR), and a JSON sidecar holding the
 //! scene as drawn (camera, lights, material, render settings, method,
 //! size) and the view's settings. `fiberlod render OUT.json -o X.exr`
-//! reads the sidecar as a scene file and draws the left side again.
+//! reads the sidecar as a scene file and draws the left side again; a
+//! scene with `texture.map = "materials"` keeps it (its mesh's path made
+//! absolute), so that render draws each primitive from its own material
+//! again.
 //! The three files are written whole or not at all.
 
 use crate::viewer::{Side, Viewer};
