@@ -510,7 +510,7 @@ fn glb_with_quads(materials: &str, images: &[Vec<u8>], quads: &[(f32, f32, usize
         bin.len()
     )
     .into_bytes();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let mut out = Vec::new();
