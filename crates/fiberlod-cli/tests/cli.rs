@@ -707,6 +707,64 @@ fn render_ortho_writes_exr_and_png() {
     assert_eq!((png.width(), png.height()), (32, 32));
 }
 
+/// `render-ortho --environment` lights the plane with a built-in or an
+/// equirectangular file: `reference` is the Monte Carlo estimate with its
+/// standard error beside it, a method is scored against it with the
+/// reference's noise floor and the cut's own error; the seed is recorded;
+/// more lights bring vmf nearer; a map that is not 2:1, a negative texel,
+/// an unknown built-in or format, or a missing file is one line naming
+/// it, and nothing is written.
+#[test]
+fn render_ortho_under_an_environment() {
+    let tmp = Tmp::new("environment");
+    let base = ["render-ortho", "builtin:knit", "--lod", "3", "--size", "16", "--spp", "64", "--environment"];
+    let run = |env: &str, extra: &[&str], out: &str| {
+        let args: Vec<&str> = [&base[..], &[env], extra, &["-o", out]].concat();
+        stdout(&succeeds(&tmp, &args))
+    };
+    let text = run("builtin:studio", &["--method", "reference", "--seed", "5"], "mc.exr");
+    assert!(
+        text.contains("Monte Carlo reference under builtin:studio") && text.contains("64 directions, seed 5"),
+        "{text}"
+    );
+    assert!(tmp.path("mc.stderr.exr").is_file() && tmp.path("mc.png").is_file());
+    let score = |text: &str| -> f64 {
+        let at = text.find("relative MSE ").expect("a score") + "relative MSE ".len();
+        text[at..].split(';').next().unwrap().trim().parse().unwrap()
+    };
+    let few = run("builtin:studio", &["--method", "vmf", "--env-lights", "4"], "v4.exr");
+    let many = run("builtin:studio", &["--method", "vmf", "--env-lights", "64"], "v64.exr");
+    assert!(few.contains("vmf under builtin:studio as 4 lights") && few.contains("noise floor"), "{few}");
+    assert!(score(&many) < score(&few), "64 lights {many} vs 4 lights {few}");
+    // An equirectangular file, and bad ones.
+    let write = |name: &str, w: u32, h: u32, v: f32| {
+        let img = image::Rgb32FImage::from_raw(w, h, vec![v; (w * h * 3) as usize]).unwrap();
+        image::DynamicImage::ImageRgb32F(img).save(tmp.path(name)).unwrap();
+    };
+    write("grey.exr", 64, 32, 0.5);
+    let text = run("grey.exr", &["--method", "naive"], "grey-out.exr");
+    assert!(text.contains("naive under") && text.contains("grey.exr"), "{text}");
+    write("square.exr", 32, 32, 0.5);
+    write("negative.exr", 8, 4, -1.0);
+    for (env, needles) in [
+        ("square.exr", &["square.exr", "2:1", "32×32"][..]),
+        ("negative.exr", &["negative.exr", "texel (0, 0)", "negative"]),
+        ("builtin:moon", &["--environment", "'moon'", "sky or studio"]),
+        ("sky.png", &["sky.png", ".exr or .hdr"]),
+        ("missing.hdr", &["missing.hdr"]),
+    ] {
+        let args: Vec<&str> = [&base[..], &[env, "-o", "x.exr"]].concat();
+        fails(&tmp, &args, needles);
+    }
+    fails(
+        &tmp,
+        &[&base[..], &["builtin:sky", "--env-lights", "0", "-o", "x.exr"]].concat(),
+        &["--env-lights", "1..=256"],
+    );
+    fails(&tmp, &["render-ortho", "builtin:knit", "--spp", "64", "-o", "x.exr"], &["--environment"]);
+    assert!(!tmp.path("x.exr").exists() && !tmp.path("x.png").exists());
+}
+
 #[test]
 fn diff_scores_two_renders_and_names_mismatched_files() {
     let tmp = Tmp::new("diff");

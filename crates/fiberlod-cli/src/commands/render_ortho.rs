@@ -179,23 +179,20 @@ fn run_environment(
         .and_then(|e| e.scaled(a.env_intensity))
         .and_then(|e| e.rotated(a.env_rotate))
         .map_err(|e| anyhow::anyhow!("--environment: {e}"))?;
-    let cut_lights = env::cut(&environment, a.env_lights).map_err(|e| anyhow::anyhow!("--env-lights: {e}"))?;
-    let lights: Vec<(glam::Vec3, glam::Vec3)> = cut_lights.iter().map(|l| (l.direction, l.irradiance)).collect();
+    let lights = env::cut(&environment, a.env_lights).map_err(|e| anyhow::anyhow!("--env-lights: {e}"))?;
+    let lights: Vec<(glam::Vec3, glam::Vec3)> = lights.iter().map(|l| (l.direction, l.irradiance)).collect();
     let bar = fiberlod_eval::output::progress(u64::from(a.spp), "directions");
-    let mc = env::reference::render(map, params, view, wo, &environment, a.spp, a.seed, |done, _| {
+    let directions = env::reference::Directions { count: a.spp, seed: a.seed };
+    let mc = env::reference::render(map, params, view, wo, &environment, directions, |done, _| {
         bar.set_position(u64::from(done))
     })?;
     bar.finish_and_clear();
     // The exact reference under the cut: what the cut alone costs.
     let mut cut_exact = fiberlod::Image::new(view.width, view.height);
-    let mut cut_wide = fiberlod::Image::new(view.width, view.height);
-    for (l, (wi, e)) in cut_lights.iter().zip(&lights) {
+    for (wi, e) in &lights {
         let one = reference::render(map, params, view, *wi, wo);
         cut_exact.data.iter_mut().zip(&one.data).for_each(|(c, v)| *c += *v * *e);
-        let one = reference::render(map, &l.widen(params), view, *wi, wo);
-        cut_wide.data.iter_mut().zip(&one.data).for_each(|(c, v)| *c += *v * *e);
     }
-    eprintln!("widened: {:.3e}", metrics::rel_mse(&cut_wide, &mc.mean)?);
     let img = match &filtered {
         None => mc.mean.clone(),
         Some((f, bake)) => ortho::render_lights_at_lod(bake, f.as_ref(), view, view.lod, &lights, wo)?,

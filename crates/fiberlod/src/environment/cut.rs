@@ -29,21 +29,6 @@ pub struct EnvLight {
     pub spread_deg: f32,
 }
 
-impl EnvLight {
-    /// `params` with the longitudinal widths of R and TT and the azimuthal
-    /// width of TT widened by the light's spread (MATH.md §11.3): each
-    /// `β² + s²/2`, `s` the region's RMS angle (radians), half of it along
-    /// each axis. A lobe seeing a region of light instead of a point is
-    /// the lobe convolved with the region; for Gaussian lobes and a
-    /// Gaussian region that is this widening, and the lobes stay
-    /// normalised, so the light's power is kept.
-    pub fn widen(&self, params: &crate::Params) -> crate::Params {
-        let s2 = f64::from(self.spread_deg).to_radians().powi(2) / 2.0;
-        let w = |b: f32| (f64::from(b).powi(2) + s2).sqrt() as f32;
-        crate::Params { beta_r: w(params.beta_r), beta_tt: w(params.beta_tt), gamma_tt: w(params.gamma_tt), ..*params }
-    }
-}
-
 /// The most lights a cut makes.
 pub const MAX_LIGHTS: usize = 256;
 
@@ -72,8 +57,7 @@ pub fn cut(env: &Environment, n: usize) -> crate::Result<Vec<EnvLight>> {
     let power = |r: &Region| -> f64 { (r.y0..r.y1).map(|y| (r.x0..r.x1).map(|x| weight(x, y)).sum::<f64>()).sum() };
     // A region's sides in radians: across at its widest row, and up.
     let sides = |r: &Region| -> (f64, f64) {
-        let widest =
-            (r.y0..r.y1).map(|y| (PI * (f64::from(y) + 0.5) / f64::from(h)).sin()).fold(0.0f64, f64::max);
+        let widest = (r.y0..r.y1).map(|y| (PI * (f64::from(y) + 0.5) / f64::from(h)).sin()).fold(0.0f64, f64::max);
         (f64::from(r.x1 - r.x0) / f64::from(w) * 2.0 * PI * widest, f64::from(r.y1 - r.y0) / f64::from(h) * PI)
     };
     let mut regions = vec![Region { x0: 0, x1: w, y0: 0, y1: h, power: 0.0 }];

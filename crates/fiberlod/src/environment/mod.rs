@@ -288,3 +288,5 @@ mod tests {
         assert!(e.contains("square.exr") && e.contains("2:1") && e.contains("4×4"), "{e}");
     }
 }
+#[cfg(test)]
+mod study;

@@ -45,19 +45,28 @@ impl EnvReference {
     }
 }
 
+/// How many directions a reference draws, and the seed of their strata.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Directions {
+    /// Directions drawn (≥ 2).
+    pub count: u32,
+    /// The seed of the strata's jitter and order.
+    pub seed: u64,
+}
+
 /// The reference of `view` of `map` seen from `wo` under `env`, with
-/// `samples` directions (≥ 2) on jittered strata seeded by `seed`;
-/// `progress(done, samples)` after each.
+/// `directions.count` directions (≥ 2) on jittered strata seeded by
+/// `directions.seed`; `progress(done, count)` after each.
 pub fn render(
     map: &TangentMap,
     params: &Params,
     view: &OrthoView,
     wo: Vec3,
     env: &Environment,
-    samples: u32,
-    seed: u64,
+    directions: Directions,
     mut progress: impl FnMut(u32, u32),
 ) -> crate::Result<EnvReference> {
+    let Directions { count: samples, seed } = directions;
     if samples < 2 {
         return Err(crate::Error::param("samples", format!("{samples}: the standard error needs two or more")));
     }
@@ -66,16 +75,17 @@ pub fn render(
     let n_uniform = if sampler.is_black() { n } else { n / 8 };
     let n_env = n - n_uniform;
     let mut rng = SplitMix64::new(seed ^ 0xE4F1_5EED);
-    let mut directions = Vec::with_capacity(n);
+    let mut drawn = Vec::with_capacity(n);
     for (count, from_env) in [(n_env, true), (n_uniform, false)] {
         for (u1, u2) in strata(count, &mut rng) {
-            let d = if from_env { sampler.sample(u1, u2).expect("not black").0 } else { sampling::uniform_sphere(u1, u2) };
-            directions.push(d);
+            let d =
+                if from_env { sampler.sample(u1, u2).expect("not black").0 } else { sampling::uniform_sphere(u1, u2) };
+            drawn.push(d);
         }
     }
     let pixels = (view.width * view.height) as usize;
     let (mut mean, mut m2) = (vec![DVec3::ZERO; pixels], vec![DVec3::ZERO; pixels]);
-    for (i, d) in directions.iter().enumerate() {
+    for (i, d) in drawn.iter().enumerate() {
         // The balance heuristic over both strategies' counts.
         let p = (n_env as f64 * sampler.pdf(*d) + n_uniform as f64 / (4.0 * PI)) / n as f64;
         let l = env.radiance(*d).as_dvec3() / p;
@@ -99,9 +109,9 @@ pub fn render(
         progress(i as u32 + 1, samples);
     }
     let nf = n as f64;
-    let to_image = |f: &(dyn Fn(usize) -> DVec3 + Sync)| Image::from_fn(view.width, view.height, |x, y| {
-        f((y * view.width + x) as usize).as_vec3()
-    });
+    let to_image = |f: &(dyn Fn(usize) -> DVec3 + Sync)| {
+        Image::from_fn(view.width, view.height, |x, y| f((y * view.width + x) as usize).as_vec3())
+    };
     let mean_img = to_image(&|j| mean[j]);
     let stderr = to_image(&|j| (m2[j] / (nf - 1.0) / nf).map(f64::sqrt));
     Ok(EnvReference { mean: mean_img, stderr, samples, seed })
@@ -133,7 +143,8 @@ mod tests {
     use crate::texture::{generate, Pattern, PatternParams};
 
     fn small_map() -> TangentMap {
-        generate(Pattern::Twill, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Twill) }).unwrap()
+        generate(Pattern::Twill, &PatternParams { resolution: 64, ..PatternParams::default_for(Pattern::Twill) })
+            .unwrap()
     }
 
     /// Under a map lit in one texel only, every draw lands in that texel,
@@ -156,7 +167,7 @@ mod tests {
         let params = crate::Preset::Demo.params();
         let view = OrthoView { width: 8, height: 8, lod: 2.0, offset: (0.0, 0.0) };
         let wo = crate::bsdf::dir_from_deg(30.0, 250.0);
-        let r = render(&map, &params, &view, wo, &env, 256, 7, |_, _| {}).unwrap();
+        let r = render(&map, &params, &view, wo, &env, Directions { count: 256, seed: 7 }, |_, _| {}).unwrap();
         let wi = env.direction_at(f64::from(x) + 0.5, f64::from(y) + 0.5).as_vec3();
         let one = crate::reference::render(&map, &params, &view, wi, wo);
         let e = (env.texel_solid_angle(y) as f32) * Vec3::new(1.0, 2.0, 3.0);
@@ -178,10 +189,10 @@ mod tests {
         let params = crate::Preset::Demo.params();
         let view = OrthoView { width: 4, height: 4, lod: 3.0, offset: (0.0, 0.0) };
         let wo = crate::bsdf::dir_from_deg(20.0, 270.0);
-        let fine = render(&map, &params, &view, wo, &env, 4096, 1, |_, _| {}).unwrap();
+        let fine = render(&map, &params, &view, wo, &env, Directions { count: 4096, seed: 1 }, |_, _| {}).unwrap();
         let mut last = f64::INFINITY;
         for n in [64, 1024] {
-            let r = render(&map, &params, &view, wo, &env, n, 2, |_, _| {}).unwrap();
+            let r = render(&map, &params, &view, wo, &env, Directions { count: n, seed: 2 }, |_, _| {}).unwrap();
             let e = crate::metrics::rel_mse(&r.mean, &fine.mean).unwrap();
             assert!(e < last, "{n}: {e} after {last}");
             last = e;
@@ -196,6 +207,6 @@ mod tests {
                 / r.mean.data.len() as f64;
             assert!(z < 4.0, "{n}: mean |z| {z}");
         }
-        assert!(render(&map, &params, &view, wo, &env, 1, 1, |_, _| {}).is_err());
+        assert!(render(&map, &params, &view, wo, &env, Directions { count: 1, seed: 1 }, |_, _| {}).is_err());
     }
 }

@@ -124,9 +124,16 @@ mod tests {
     #[test]
     fn draws_follow_luminance_times_solid_angle() {
         let mut rng = SplitMix64::new(5);
-        let radiance: Vec<Vec3> = (0..32 * 16)
-            .map(|i| if i % 7 == 0 { Vec3::ZERO } else { Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 3.0 })
-            .collect();
+        let radiance: Vec<Vec3> =
+            (0..32 * 16)
+                .map(|i| {
+                    if i % 7 == 0 {
+                        Vec3::ZERO
+                    } else {
+                        Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 3.0
+                    }
+                })
+                .collect();
         let env = Environment::new(32, 16, radiance, "random").unwrap();
         let s = Sampler::new(&env);
         let mut integral = 0.0;
