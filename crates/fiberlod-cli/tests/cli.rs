@@ -461,7 +461,7 @@ fn glb_with_quads(materials: &str, images: &[Vec<u8>], quads: &[(f32, f32, usize
     let mut push = |bytes: &[u8], bin: &mut Vec<u8>| {
         views.push(format!(r#"{{"buffer":0,"byteOffset":{},"byteLength":{}}}"#, bin.len(), bytes.len()));
         bin.extend_from_slice(bytes);
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         views.len() - 1

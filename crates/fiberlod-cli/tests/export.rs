@@ -132,6 +132,7 @@ fn engine_render(dir: &Path, scene: &Path, size: (u32, u32)) -> Image {
             Some(Light::Point { position, intensity }) => {
                 [position[0], position[1], position[2], 1.0, *intensity, *intensity, *intensity, 0.0]
             }
+            Some(Light::Spot { .. }) => panic!("the page shades no spot lights"),
             None => [0.0; 8],
         });
     }

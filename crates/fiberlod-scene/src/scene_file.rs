@@ -83,12 +83,30 @@ pub enum Light {
         towards: [f32; 3],
         irradiance: f32,
     },
+    /// `intensity` over the squared distance (MATH.md §2.7).
     Point {
         #[serde(deserialize_with = "exact")]
         position: [f32; 3],
         intensity: f32,
     },
+    /// A point light at `position` aimed at the point `towards` (its axis
+    /// runs from `position` to `towards`), lit fully within `inner_deg` of
+    /// the axis and not at all beyond `outer_deg`, with a smooth step
+    /// between (MATH.md §2.7).
+    Spot {
+        #[serde(deserialize_with = "exact")]
+        position: [f32; 3],
+        #[serde(deserialize_with = "exact")]
+        towards: [f32; 3],
+        intensity: f32,
+        inner_deg: f32,
+        outer_deg: f32,
+    },
 }
+
+/// The most `[[light]]` tables a scene may have, and the most lights one
+/// shading call takes: `fiberlod_wgpu::uniforms` emits it into the WGSL.
+pub const MAX_LIGHTS: usize = 16;
 
 /// A preset, optionally with some of its parameters replaced (angles in
 /// degrees, albedos as one grey value or RGB).
@@ -421,8 +439,8 @@ impl SceneFile {
             Camera::Orthographic { height, .. } => pos("camera.height", height)?,
             _ => {}
         }
-        if self.lights.is_empty() || self.lights.len() > 4 {
-            return Err(format!("a scene needs 1 to 4 [[light]] tables, found {}", self.lights.len()));
+        if self.lights.is_empty() || self.lights.len() > MAX_LIGHTS {
+            return Err(format!("a scene needs 1 to {MAX_LIGHTS} [[light]] tables, found {}", self.lights.len()));
         }
         for (i, l) in self.lights.iter().enumerate() {
             match l {
@@ -433,6 +451,24 @@ impl SceneFile {
                 Light::Point { position, intensity } => {
                     point(&format!("light[{i}].position"), *position)?;
                     pos(&format!("light[{i}].intensity"), *intensity)?;
+                }
+                Light::Spot { position, towards, intensity, inner_deg, outer_deg } => {
+                    let p = point(&format!("light[{i}].position"), *position)?;
+                    let t = point(&format!("light[{i}].towards"), *towards)?;
+                    if (t - p).length() < 1e-6 * p.abs().max_element().max(1.0) {
+                        return Err(format!(
+                            "light[{i}].towards = {towards:?} must differ from light[{i}].position (the spot aims at it)"
+                        ));
+                    }
+                    pos(&format!("light[{i}].intensity"), *intensity)?;
+                    if !(*outer_deg > 0.0 && *outer_deg <= 180.0) {
+                        return Err(format!("light[{i}].outer_deg = {outer_deg} must be within (0, 180]"));
+                    }
+                    if !(*inner_deg >= 0.0 && *inner_deg < *outer_deg) {
+                        return Err(format!(
+                            "light[{i}].inner_deg = {inner_deg} must be within [0, light[{i}].outer_deg = {outer_deg})"
+                        ));
+                    }
                 }
             }
         }
@@ -759,6 +795,45 @@ tiles = 16
         }
         let e = SceneFile::load(Path::new("/nonexistent/scene.toml")).unwrap_err();
         assert!(e.contains("/nonexistent/scene.toml"), "{e}");
+    }
+
+    /// A spot light parses, and each of its fields is checked by name:
+    /// the aim point, the cone's angles and their order, and its intensity;
+    /// 16 lights are allowed and 17 refused.
+    #[test]
+    fn spot_lights_parse_and_bad_ones_name_the_field() {
+        let spot = "[[light]]\nkind = \"spot\"\nposition = [0.0, 0.0, 3.0]\ntowards = [0.0, 0.0, 0.0]\nintensity = 9.0\ninner_deg = 20.0\nouter_deg = 30.0\n";
+        let with = |l: &str| GOOD.replace("[texture]", &format!("{l}[texture]"));
+        let s = SceneFile::parse(&with(spot)).unwrap();
+        assert_eq!(
+            s.lights[1],
+            Light::Spot {
+                position: [0.0, 0.0, 3.0],
+                towards: [0.0, 0.0, 0.0],
+                intensity: 9.0,
+                inner_deg: 20.0,
+                outer_deg: 30.0
+            }
+        );
+        let cases = [
+            (spot.replace("towards = [0.0, 0.0, 0.0]", "towards = [0.0, 0.0, 3.0]"), "light[1].towards"),
+            (spot.replace("towards = [0.0, 0.0, 0.0]", "towards = [0.0, nan, 0.0]"), "light[1].towards"),
+            (spot.replace("position = [0.0, 0.0, 3.0]", "position = [0.0, 3.0]"), "expected 3 values"),
+            (spot.replace("intensity = 9.0", "intensity = -1.0"), "light[1].intensity"),
+            (spot.replace("outer_deg = 30.0", "outer_deg = 190.0"), "light[1].outer_deg"),
+            (spot.replace("inner_deg = 20.0", "inner_deg = 30.0"), "light[1].inner_deg"),
+            (spot.replace("inner_deg = 20.0", "inner_deg = -1.0"), "light[1].inner_deg"),
+            (spot.replace("inner_deg = 20.0\n", ""), "inner_deg"),
+        ];
+        for (l, field) in cases {
+            let e = SceneFile::parse(&with(&l)).unwrap_err();
+            assert!(e.contains(field), "expected '{field}' in: {e}");
+            assert!(!e.contains('\n'), "one line: {e}");
+        }
+        let sixteen = with(&spot.repeat(MAX_LIGHTS - 1));
+        assert_eq!(SceneFile::parse(&sixteen).unwrap().lights.len(), MAX_LIGHTS);
+        let e = SceneFile::parse(&with(&spot.repeat(MAX_LIGHTS))).unwrap_err();
+        assert!(e.contains("1 to 16 [[light]]") && e.contains("found 17"), "{e}");
     }
 
     /// `texture.rotation_deg` turns the map (0 unless given, and then not

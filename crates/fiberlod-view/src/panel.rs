@@ -303,7 +303,9 @@ fn light(ui: &mut Ui, v: &mut Viewer) {
     let Some(light) = v.scene.lights.first_mut() else { return };
     let dir = match *light {
         Light::Directional { towards, .. } => glam::Vec3::from(towards).normalize(),
-        Light::Point { position, .. } => (glam::Vec3::from(position) - v.orbit.target).normalize(),
+        Light::Point { position, .. } | Light::Spot { position, .. } => {
+            (glam::Vec3::from(position) - v.orbit.target).normalize()
+        }
     };
     let (x, y, z) = (dir.dot(right), dir.dot(up), dir.dot(toward_camera));
     let size = 110.0;
@@ -332,7 +334,7 @@ fn light(ui: &mut Ui, v: &mut Viewer) {
         let d = d.normalize();
         match light {
             Light::Directional { towards, .. } => *towards = d.to_array(),
-            Light::Point { position, .. } => {
+            Light::Point { position, .. } | Light::Spot { position, .. } => {
                 let dist = (glam::Vec3::from(*position) - v.orbit.target).length();
                 *position = (v.orbit.target + d * dist).to_array();
             }

@@ -573,4 +573,67 @@ mod tests {
             worst[0], worst[1], worst[2]
         );
     }
+
+    /// 10⁴ random lights (a third each directional, point and spot, the
+    /// spots' cones from 0° to 180°, points on both sides of them and some
+    /// within 1e-4 of the light) through `fiberlod_light_at` and
+    /// `fiberlod::light::light_at`, by way of the scene file's light
+    /// ([`crate::passes::mesh::gpu_light`]): wi and the irradiance to 1e-4
+    /// (f32 division and square roots; the cone's step is a polynomial).
+    #[test]
+    fn lights_agree() {
+        use fiberlod_scene::scene_file::Light;
+        let (gpu, h) = gpu();
+        let mut rng = Rng::new(17);
+        let p = Params::default();
+        let (mut inputs, mut wis, mut es) = (Vec::new(), Vec::new(), Vec::new());
+        let mut lit_in_cone_edge = 0;
+        for i in 0..N {
+            let pos = (rng.unit_vector() * 4.0 * rng.next_f32()).to_array();
+            let strength = 0.1 + 10.0 * rng.next_f32();
+            let light = match i % 3 {
+                0 => Light::Directional { towards: (rng.unit_vector() * 3.0).to_array(), irradiance: strength },
+                1 => Light::Point { position: pos, intensity: strength },
+                _ => {
+                    let outer_deg = 1.0 + 179.0 * rng.next_f32();
+                    Light::Spot {
+                        position: pos,
+                        towards: (Vec3::from(pos) + rng.unit_vector()).to_array(),
+                        intensity: strength,
+                        inner_deg: outer_deg * rng.next_f32(),
+                        outer_deg,
+                    }
+                }
+            };
+            let g = crate::passes::mesh::gpu_light(&light);
+            let at = if i % 97 == 0 {
+                Vec3::from(pos) + rng.unit_vector() * 1e-4
+            } else {
+                Vec3::from(pos) + rng.unit_vector() * (0.01 + 3.0 * rng.next_f32())
+            };
+            inputs.extend([g.pos_or_dir, g.radiance, g.axis, g.cone, v4(at, 0.0)]);
+            let (wi, e) = fiberlod::light::light_at(&g.raw(), at);
+            if matches!(light, Light::Spot { .. })
+                && e.x > 0.0
+                && e.x < strength / (Vec3::from(pos) - at).length_squared() * 0.99
+            {
+                lit_in_cone_edge += 1;
+            }
+            wis.extend(wi.to_array());
+            es.extend(e.to_array());
+        }
+        let out = h.run(&gpu, &Job::cases("light_cases", &p, N, &inputs, 2 * N)).unwrap();
+        let g_wi: Vec<f32> = out.iter().step_by(2).flat_map(|v| v[..3].to_vec()).collect();
+        let g_e: Vec<f32> = out.iter().skip(1).step_by(2).flat_map(|v| v[..3].to_vec()).collect();
+        for (i, (g, c)) in g_wi.iter().zip(&wis).enumerate() {
+            assert!((g - c).abs() <= 1e-4, "case {}: wi GPU {g} vs CPU {c}", i / 3);
+        }
+        // Irradiances span 1e-1..1e9 (1/d² near a light): each to 1e-4 of itself.
+        for (i, (g, c)) in g_e.iter().zip(&es).enumerate() {
+            assert!(g.is_finite(), "case {}: GPU irradiance {g}", i / 3);
+            assert!((g - c).abs() <= 1e-4 * c.abs().max(1e-6), "case {}: irradiance GPU {g} vs CPU {c}", i / 3);
+        }
+        eprintln!("lights: {lit_in_cone_edge} spot cases within a cone's smooth edge");
+        assert!(lit_in_cone_edge > 50, "the cone's edge is exercised: {lit_in_cone_edge}");
+    }
 }

@@ -2,6 +2,7 @@
 // #import filter
 // #import footprint
 // #import frame
+// #import light
 
 // Compute entry points that evaluate every WGSL function on arrays of
 // inputs, so tests can compare them with the Rust core.
@@ -183,4 +184,18 @@ fn frame_cases(@builtin(global_invocation_id) id: vec3<u32>) {
     outputs[5u * i + 2u] = spread_mean(sp, inputs[b + 9u]);
     outputs[5u * i + 3u] = m2.a;
     outputs[5u * i + 4u] = vec4<f32>(m2.b, 0.0, 0.0);
+}
+
+// In: a light's pos_or_dir, radiance, axis, cone (`FiberlodLight`), and
+// the point p. Out: wi, the irradiance (`fiberlod::light::light_at`).
+@compute @workgroup_size(64)
+fn light_cases(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (i >= u.n) {
+        return;
+    }
+    let b = 5u * i;
+    let l = fiberlod_light_at(inputs[b], inputs[b + 1u].rgb, inputs[b + 2u].xyz, inputs[b + 3u].xy, inputs[b + 4u].xyz);
+    outputs[2u * i] = vec4<f32>(l[0], 0.0);
+    outputs[2u * i + 1u] = vec4<f32>(l[1], 0.0);
 }

@@ -8,17 +8,39 @@ pub use fiberlod::shader::contract::BcsdfParams;
 use fiberlod::shader::contract::GpuStruct;
 
 gpu_struct! {
-    /// One light of a mesh scene.
-    pub struct Light {
-        /// xyz: the direction towards the light (w = 0) or its position (w = 1).
+    /// One light (MATH.md §2.7), as the mesh pass and the exported
+    /// library's `fiberlod_shade_lights` read it: the Rust twin of its
+    /// shading is [`fiberlod::light::light_at`] (see [`FiberlodLight::raw`]).
+    pub struct FiberlodLight {
+        /// xyz: the direction towards the light (w = 0, directional) or its
+        /// position (w = 1, point; w = 2, spot).
         pub pos_or_dir: [f32; 4],
-        /// rgb: irradiance (directional) or intensity (point, falls off as 1/d²).
+        /// rgb: irradiance (directional) or intensity (point and spot, over d²).
         pub radiance: [f32; 4],
+        /// A spot's unit axis (xyz), the direction it shines along.
+        pub axis: [f32; 4],
+        /// A spot's (cos θ_inner, cos θ_outer), θ_inner < θ_outer; zw unused.
+        pub cone: [f32; 4],
     }
 }
 
-/// The most lights a mesh scene has.
-pub const MAX_LIGHTS: usize = 4;
+impl FiberlodLight {
+    /// The light as [`fiberlod::light::light_at`] takes it.
+    pub fn raw(&self) -> fiberlod::light::LightRaw {
+        use glam::Vec4;
+        fiberlod::light::LightRaw {
+            pos_or_dir: Vec4::from(self.pos_or_dir),
+            radiance: Vec4::from(self.radiance).truncate(),
+            axis: Vec4::from(self.axis).truncate(),
+            cone: [self.cone[0], self.cone[1]],
+        }
+    }
+}
+
+/// The most lights one shading call (a mesh scene, the exported
+/// library's `fiberlod_shade_lights`) takes: the scene files' limit, one
+/// constant, emitted into the WGSL as `MAX_LIGHTS`.
+pub use fiberlod_scene::scene_file::MAX_LIGHTS;
 
 gpu_struct! {
     /// The mesh pass's uniforms (`passes/mesh*.wgsl`).
@@ -30,7 +52,7 @@ gpu_struct! {
         /// The material.
         pub params: BcsdfParams,
         /// The lights; `n_lights` are used.
-        pub lights: [Light; 4],
+        pub lights: [FiberlodLight; MAX_LIGHTS],
         /// How many lights are used.
         pub n_lights: u32,
         /// `vmf`'s node floor for this bake's storage (`Storage::node_floor`).
@@ -175,12 +197,13 @@ gpu_struct! {
 }
 
 /// The `shade_uniforms` module that `shade.wgsl` and the exported library
-/// import: [`FiberlodUniforms`] and [`MAX_LIGHTS`], and nothing of the
+/// import: [`FiberlodUniforms`], [`FiberlodLight`] and [`MAX_LIGHTS`], and nothing of the
 /// passes', so that the export carries no uniform it does not use.
 pub fn shade_wgsl() -> String {
     format!(
-        "// #import contract\n\n// Emitted from Rust by `fiberlod_wgpu::uniforms`: edit the Rust definitions,\n// not this text.\n\n{}\n// The most lights one call shades.\nconst MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n",
-        FiberlodUniforms::wgsl_declaration()
+        "// #import contract\n\n// Emitted from Rust by `fiberlod_wgpu::uniforms`: edit the Rust definitions,\n// not this text.\n\n{}\n{}\n// The most lights one call shades.\nconst MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n",
+        FiberlodUniforms::wgsl_declaration(),
+        FiberlodLight::wgsl_declaration()
     )
 }
 
@@ -205,10 +228,9 @@ pub fn composite_constant(name: &str) -> u32 {
 /// The `uniforms` module: every struct above, in dependency order.
 pub fn wgsl() -> String {
     let mut s = String::from(
-        "// #import contract\n\n// The passes' uniform structs, emitted from Rust by `fiberlod_wgpu::uniforms`:\n// edit the Rust definitions, not this text.\n\n",
+        "// #import contract\n// #import shade_uniforms\n\n// The passes' uniform structs, emitted from Rust by `fiberlod_wgpu::uniforms`:\n// edit the Rust definitions, not this text.\n\n",
     );
     for decl in [
-        Light::wgsl_declaration(),
         SceneUniforms::wgsl_declaration(),
         OrthoUniforms::wgsl_declaration(),
         ToneUniforms::wgsl_declaration(),
@@ -238,7 +260,6 @@ mod tests {
         let src = crate::pass::compose("uniforms").unwrap();
         let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&src)));
         check_layout::<BcsdfParams>(&module).unwrap();
-        check_layout::<Light>(&module).unwrap();
         check_layout::<SceneUniforms>(&module).unwrap();
         check_layout::<OrthoUniforms>(&module).unwrap();
         check_layout::<ToneUniforms>(&module).unwrap();
@@ -249,9 +270,10 @@ mod tests {
         let src = crate::pass::compose("shade_uniforms").unwrap();
         let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&src)));
         check_layout::<FiberlodUniforms>(&module).unwrap();
+        check_layout::<FiberlodLight>(&module).unwrap();
         let c = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some("MAX_LIGHTS")).unwrap().1;
-        assert!(matches!(module.global_expressions[c.init], naga::Expression::Literal(naga::Literal::U32(4))));
-        assert_eq!(MAX_LIGHTS, 4);
+        assert!(matches!(module.global_expressions[c.init], naga::Expression::Literal(naga::Literal::U32(16))));
+        assert_eq!(MAX_LIGHTS, 16);
     }
 
     /// The composite pass's ids are the Rust ones, as the shader reads them.

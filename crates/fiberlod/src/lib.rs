@@ -12,6 +12,7 @@
 //! | filter | [`filter`] | the five filters of a footprint's statistics |
 //! | | [`footprint`] | the footprint of a pixel: LoD, anisotropic lookups, the MIP kernel |
 //! | | [`frame`] | frame-aware filtering: the shading frame's turn across a pixel |
+//! | | [`light`] | directional, point and spot lights: each one's wi and irradiance at a point |
 //! | render | [`ortho`] | the plane-ortho scene on the CPU and its standard configurations |
 //! | evaluate | [`reference`], [`metrics`] | the exact reference; MSE and relative MSE |
 //!
@@ -81,6 +82,7 @@ pub mod frame;
 pub mod fs;
 pub mod hash;
 pub mod image;
+pub mod light;
 pub mod metrics;
 pub mod ortho;
 pub mod reference;

@@ -5,7 +5,7 @@ use crate::passes::accumulate::Accumulation;
 use crate::passes::ssaa::Resolve;
 use crate::timing;
 pub use crate::timing::FrameTimes;
-use crate::uniforms::{Light as GpuLight, SceneUniforms};
+use crate::uniforms::{FiberlodLight as GpuLight, SceneUniforms, MAX_LIGHTS};
 use crate::{pass, Gpu, GpuError};
 use bytemuck::Zeroable;
 use fiberlod::filter::Method;
@@ -152,16 +152,30 @@ pub fn scene_overrides(taps: &Taps, method: u32, k: u32, lights: u32) -> Vec<(&'
     v
 }
 
-/// A scene file's light as the shaders take it: `pos_or_dir.w` 0 for a
-/// direction towards the light, 1 for a position; the irradiance or
-/// intensity in `radiance`.
+/// A scene file's light as the shaders take it (MATH.md §2.7):
+/// `pos_or_dir.w` 0 for a direction towards the light, 1 for a point
+/// light's position, 2 for a spot's; the irradiance or intensity in
+/// `radiance`; a spot's unit axis (from its position to its aim point) and
+/// the cosines of its inner and outer half-angles.
 pub fn gpu_light(l: &Light) -> GpuLight {
+    use fiberlod::light::{LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT};
+    let none = [0.0; 4];
     match *l {
-        Light::Directional { towards, irradiance } => {
-            GpuLight { pos_or_dir: [towards[0], towards[1], towards[2], 0.0], radiance: [irradiance; 4] }
+        Light::Directional { towards: [x, y, z], irradiance } => {
+            GpuLight { pos_or_dir: [x, y, z, LIGHT_DIRECTIONAL], radiance: [irradiance; 4], axis: none, cone: none }
         }
-        Light::Point { position, intensity } => {
-            GpuLight { pos_or_dir: [position[0], position[1], position[2], 1.0], radiance: [intensity; 4] }
+        Light::Point { position: [x, y, z], intensity } => {
+            GpuLight { pos_or_dir: [x, y, z, LIGHT_POINT], radiance: [intensity; 4], axis: none, cone: none }
+        }
+        Light::Spot { position, towards, intensity, inner_deg, outer_deg } => {
+            let axis = (glam::Vec3::from(towards) - glam::Vec3::from(position)).normalize();
+            let [x, y, z] = position;
+            GpuLight {
+                pos_or_dir: [x, y, z, LIGHT_SPOT],
+                radiance: [intensity; 4],
+                axis: axis.extend(0.0).to_array(),
+                cone: [inner_deg.to_radians().cos(), outer_deg.to_radians().cos(), 0.0, 0.0],
+            }
         }
     }
 }
@@ -541,7 +555,7 @@ impl MeshRenderer {
         let (samples, ssaa) = if pixel_reference { (1, 1) } else { (scene.render.msaa, scene.render.ssaa) };
         RenderSpec::check_size(size, ssaa).map_err(GpuError::Frame)?;
         let (w, h) = (size.0 * ssaa, size.1 * ssaa);
-        let mut lights = [GpuLight::zeroed(); 4];
+        let mut lights = [GpuLight::zeroed(); MAX_LIGHTS];
         for (g, l) in lights.iter_mut().zip(&scene.lights) {
             *g = gpu_light(l);
         }

@@ -1,6 +1,6 @@
 // #import mesh_common
 
-// Meshes under directional and point lights: each fragment builds its
+// Meshes under directional, point and spot lights: each fragment builds its
 // (T, B, N) frame, moves wi and wo into it, takes its LoD from the UV
 // derivatives (`footprint`, the rule the MIP-kernel reference shares), and
 // evaluates the chosen filter (`shade.wgsl`'s `shade_pixel`).
@@ -23,8 +23,8 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     var irr: array<vec3<f32>, MAX_LIGHTS>;
     for (var i = 0u; i < LIGHTS; i++) {
         let l = light_at(i, in.world);
-        wis[i] = to_local * l[0].xyz;
-        irr[i] = l[1].rgb;
+        wis[i] = to_local * l[0];
+        irr[i] = l[1];
     }
     let r = shade_pixel(fp, sp, u.params, u.node_floor, wis, irr, LIGHTS, wo);
     if (COUNT != 0u) {

@@ -1,5 +1,6 @@
 // #import uniforms
 // #import shade
+// #import light
 
 // What every mesh pass shares: the scene uniforms, the vertex stage,
 // lights, and the per-fragment shading frame and footprint. The bake's
@@ -32,15 +33,11 @@ fn vs_main(
     return VsOut(clip, pos, uv, t, b, n);
 }
 
-// wi in world space and the irradiance it brings, for light i at point p.
-fn light_at(i: u32, p: vec3<f32>) -> array<vec4<f32>, 2> {
+// wi in world space and the irradiance it brings, for light i at point p
+// (MATH.md §2.7, `fiberlod_light_at`).
+fn light_at(i: u32, p: vec3<f32>) -> array<vec3<f32>, 2> {
     let l = u.lights[i];
-    if (l.pos_or_dir.w == 0.0) {
-        return array<vec4<f32>, 2>(vec4<f32>(normalize(l.pos_or_dir.xyz), 0.0), l.radiance);
-    }
-    let d = l.pos_or_dir.xyz - p;
-    let d2 = max(dot(d, d), 1e-8);
-    return array<vec4<f32>, 2>(vec4<f32>(d / sqrt(d2), 0.0), l.radiance / d2);
+    return fiberlod_light_at(l.pos_or_dir, l.radiance.rgb, l.axis.xyz, l.cone.xy, p);
 }
 
 // The interpolated frame, re-orthonormalised (B keeps its side), as the

@@ -41,11 +41,11 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
             let l = light_at(i, in.world);
             var r = vec3<f32>(0.0);
             if (COLOUR != 0u) {
-                r = bcsdf_response_coloured(u.params, t, m.w, rgb, to_local * l[0].xyz, wo);
+                r = bcsdf_response_coloured(u.params, t, m.w, rgb, to_local * l[0], wo);
             } else {
-                r = bcsdf_response(u.params, t, m.w, to_local * l[0].xyz, wo);
+                r = bcsdf_response(u.params, t, m.w, to_local * l[0], wo);
             }
-            out += r * l[1].rgb;
+            out += r * l[1];
         }
     }
     return vec4<f32>(out, 1.0);

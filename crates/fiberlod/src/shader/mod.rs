@@ -22,7 +22,7 @@ use std::collections::HashMap;
 
 /// The library's shader modules, by name: the WGSL twins of
 /// [`crate::bsdf`], [`crate::vmf`], [`crate::footprint`],
-/// [`crate::filter`] and [`crate::frame`], each beside its Rust file, and the generated
+/// [`crate::filter`], [`crate::frame`] and [`crate::light`], each beside its Rust file, and the generated
 /// `contract`.
 pub fn modules() -> Vec<(&'static str, String)> {
     vec![
@@ -32,6 +32,7 @@ pub fn modules() -> Vec<(&'static str, String)> {
         ("vmf", include_str!("../vmf.wgsl").into()),
         ("filter", include_str!("../filter/filter.wgsl").into()),
         ("frame", include_str!("../frame.wgsl").into()),
+        ("light", include_str!("../light.wgsl").into()),
     ]
 }
 
