@@ -1704,6 +1704,83 @@ mod tests {
         assert!(e.contains("run past the mesh's"), "{e}");
     }
 
+    /// N lights in one pass are the sum of the N one-light frames (MATH.md
+    /// §2.7: the filters are linear in each light's irradiance), for every
+    /// shading, under a back directional light, two point lights and a
+    /// spot whose cone edge crosses the plane, eight lights in all; and the
+    /// shader fetches the same layers per pixel under eight lights as under
+    /// one (each tap's statistics are read once for all lights). Tolerance:
+    /// per pixel, 1e-5 of the frame's brightest value: the sums differ only
+    /// in f32 rounding order (8 terms of up to ~1e-7 relative error each,
+    /// inside the cluster loop against across frames; measured 0 for the
+    /// baselines, whose light loop sums in the frames' order, and 3.8e-7
+    /// for vmf-paper, vmf and separate on lavapipe).
+    #[test]
+    fn n_lights_are_the_sum_of_n_one_light_frames() {
+        use fiberlod_scene::scene_file::Light;
+        let gpu = crate::device::test_gpu();
+        let mr = MeshRenderer::new(&gpu).unwrap();
+        let (mut scene, mesh, px, _) = top_view_scene(1.3);
+        let spot = |x: f32, y: f32, inner_deg: f32, outer_deg: f32| Light::Spot {
+            position: [x, y, 1.5],
+            towards: [0.0, 0.0, 0.0],
+            intensity: 3.0,
+            inner_deg,
+            outer_deg,
+        };
+        let lights = vec![
+            scene.lights[0].clone(),
+            Light::Directional { towards: [0.3, -0.2, 0.9], irradiance: 0.7 },
+            Light::Directional { towards: [-0.5, 0.4, -0.7], irradiance: 1.3 },
+            Light::Point { position: [0.6, 0.4, 0.8], intensity: 0.9 },
+            Light::Point { position: [-0.9, -0.3, 1.4], intensity: 2.0 },
+            spot(0.8, -0.8, 10.0, 25.0),
+            spot(-0.4, 0.9, 0.0, 40.0),
+            Light::Directional { towards: [0.0, 0.9, 0.3], irradiance: 0.4 },
+        ];
+        let map = knit_map(true);
+        let mut worst = 0.0f32;
+        for sh in shadings(true) {
+            let bake = Bake::new(&map, sh.method.bake_options(8, 1)).unwrap();
+            let gb = GpuBake::new(&gpu, &bake).unwrap();
+            scene.lights = lights.clone();
+            let frame = Frame::new(&scene, &mesh, &gb, (px, px));
+            let all = mr.render(&gpu, &frame, sh).unwrap();
+            let fetched_all = mr.layers_per_pixel(&gpu, &frame, sh).unwrap().per_pixel;
+            let mut sum = Image::new(px, px);
+            for (i, l) in lights.iter().enumerate() {
+                scene.lights = vec![l.clone()];
+                let frame = Frame::new(&scene, &mesh, &gb, (px, px));
+                let one = mr.render(&gpu, &frame, sh).unwrap();
+                let lit = one.data.iter().filter(|v| v.max_element() > 1e-4).count();
+                if matches!(l, Light::Spot { inner_deg, .. } if *inner_deg > 0.0) {
+                    assert!(
+                        lit > 0 && lit < one.data.len(),
+                        "{sh}: spot {i} lights {lit} pixels, not part of the plane"
+                    );
+                } else {
+                    assert!(lit > one.data.len() / 4, "{sh}: light {i} lights only {lit} pixels");
+                }
+                if i == 0 {
+                    let fetched_one = mr.layers_per_pixel(&gpu, &frame, sh).unwrap().per_pixel;
+                    assert_eq!(fetched_all, fetched_one, "{sh}: layers fetched under 8 lights and under 1");
+                }
+                for (s, o) in sum.data.iter_mut().zip(&one.data) {
+                    *s += *o;
+                }
+            }
+            let top = all.data.iter().fold(0.0f32, |m, v| m.max(v.max_element()));
+            let diff = all.data.iter().zip(&sum.data).fold(0.0f32, |m, (a, b)| m.max((*a - *b).abs().max_element()));
+            eprintln!(
+                "{sh}: 8 lights against the sum of 8 frames: max difference {:.2e} of the brightest value",
+                diff / top
+            );
+            assert!(diff <= 1e-5 * top, "{sh}: max difference {diff} (brightest {top})");
+            worst = worst.max(diff / top);
+        }
+        eprintln!("worst: {worst:.2e}");
+    }
+
     fn top_view_scene(lod: f32) -> (SceneFile, Mesh, u32, f32) {
         let px = 64u32;
         let tiles = lod.exp2() * px as f32 / 64.0;
