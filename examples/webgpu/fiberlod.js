@@ -100,7 +100,10 @@ class Demo {
         { binding: 3, resource: this.base.createView() },
       ],
     });
-    this.pageUniforms = dev.createBuffer({ size: 224, usage: GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST });
+    // `PageUniforms` (page.wgsl): view_proj, eye, MAX_LIGHTS × FiberlodLight, n_lights, padding.
+    this.maxLights = m.shader.max_lights;
+    this.pageBytes = 4 * (20 + 16 * this.maxLights + 4);
+    this.pageUniforms = dev.createBuffer({ size: this.pageBytes, usage: GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST });
     this.pageGroup = dev.createBindGroup({ layout: this.pageLayout, entries: [{ binding: 0, resource: { buffer: this.pageUniforms } }] });
     this.layout = dev.createPipelineLayout({ bindGroupLayouts: [this.libraryLayout, this.pageLayout] });
     const index = await fetchOk('scenes/index.json', 'json');
@@ -157,12 +160,19 @@ class Demo {
   // `divider` and `right` from it.
   draw(encoder, scene, orbit, width, height, left, right, divider) {
     this.targets(width, height);
-    const u = new ArrayBuffer(224);
+    const u = new ArrayBuffer(this.pageBytes);
     const f = new Float32Array(u), w = new Uint32Array(u);
     f.set(orbit.viewProj(width / height), 0);
     f.set([...orbit.eye(), 1], 16);
-    scene.meta.lights.forEach((l, i) => { f.set(l.pos_or_dir, 20 + 8 * i); f.set([...l.radiance, 0], 24 + 8 * i); });
-    w[52] = scene.meta.lights.length;
+    // `FiberlodLight`: pos_or_dir, radiance, axis, cone (16 floats each).
+    scene.meta.lights.slice(0, this.maxLights).forEach((l, i) => {
+      const at = 20 + 16 * i;
+      f.set(l.pos_or_dir, at);
+      f.set([...l.radiance, 0], at + 4);
+      f.set(l.axis, at + 8);
+      f.set(l.cone, at + 12);
+    });
+    w[20 + 16 * this.maxLights] = Math.min(scene.meta.lights.length, this.maxLights);
     this.device.queue.writeBuffer(this.pageUniforms, 0, u);
     const pass = encoder.beginRenderPass({
       colorAttachments: [{ view: this.hdr.createView(), loadOp: 'clear', storeOp: 'store', clearValue: [0, 0, 0, 0] }],

@@ -3,17 +3,13 @@
 // is the library's (uniforms, bake, sampler, base); group 1 the page's
 // camera and lights.
 
-struct PageLight {
-    // xyz: the direction towards the light (w = 0) or its position (w = 1).
-    pos_or_dir: vec4<f32>,
-    // rgb: irradiance (directional) or intensity (point, falls off as 1/d²).
-    radiance: vec4<f32>,
-};
-
+// The lights are the library's `FiberlodLight`s (pos_or_dir: xyz a
+// direction towards the light, w = 0, or a position, w = 1 point, 2 spot;
+// radiance rgb; a spot's axis and cone), up to MAX_LIGHTS of them.
 struct PageUniforms {
     view_proj: mat4x4<f32>,
     eye: vec4<f32>,
-    lights: array<PageLight, 4>,
+    lights: array<FiberlodLight, MAX_LIGHTS>,
     n_lights: u32,
     _pad0: u32,
     _pad1: u32,
@@ -37,26 +33,13 @@ fn page_vs(@location(0) pos: vec3<f32>, @location(1) uv: vec2<f32>, @location(2)
     return Varyings(page.view_proj * vec4<f32>(pos, 1.0), pos, uv, t, b, n);
 }
 
-// Linear radiance: the sum of fiberlod_shade over the lights. The loop's
-// bound is a uniform, so the library's derivatives stay in uniform control
+// Linear radiance under all the lights, from one call: the library reads
+// the footprint's statistics once and evaluates every light
+// (`fiberlod_shade_lights`). Its derivatives are taken in uniform control
 // flow.
 @fragment
 fn page_fs(v: Varyings) -> @location(0) vec4<f32> {
     let wo = normalize(page.eye.xyz - v.world);
-    let duv_dx = dpdxFine(v.uv);
-    let duv_dy = dpdyFine(v.uv);
-    var rgb = vec3<f32>(0.0);
-    for (var i = 0u; i < page.n_lights; i++) {
-        let l = page.lights[i];
-        var wi = normalize(l.pos_or_dir.xyz);
-        var radiance = l.radiance.rgb;
-        if (l.pos_or_dir.w != 0.0) {
-            let d = l.pos_or_dir.xyz - v.world;
-            let d2 = max(dot(d, d), 1e-8);
-            wi = d / sqrt(d2);
-            radiance = radiance / d2;
-        }
-        rgb += fiberlod_shade(v.uv, duv_dx, duv_dy, v.t, v.b, v.n, wi, wo, radiance);
-    }
+    let rgb = fiberlod_shade_lights(v.uv, dpdxFine(v.uv), dpdyFine(v.uv), v.t, v.b, v.n, wo, v.world, page.lights, page.n_lights);
     return vec4<f32>(rgb, 1.0);
 }

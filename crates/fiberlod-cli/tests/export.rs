@@ -9,7 +9,7 @@ mod common;
 
 use common::{fails, stdout, Tmp};
 use fiberlod::image::Image;
-use fiberlod_scene::scene_file::{Light, SceneFile};
+use fiberlod_scene::scene_file::SceneFile;
 use serde_json::Value;
 use std::path::Path;
 use wgpu::util::DeviceExt;
@@ -18,7 +18,8 @@ const SCENES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes");
 
 /// The engine side: the WebGPU page's own stages (`examples/webgpu/
 /// page.wgsl`, what an engine writes around the library: a vertex stage and
-/// a fragment stage that sums `fiberlod_shade` over the lights), group 1.
+/// a fragment stage that shades all the lights with one
+/// `fiberlod_shade_lights` call), group 1.
 const ENGINE_WGSL: &str = include_str!("../../../examples/webgpu/page.wgsl");
 
 fn vk_format(v: u64) -> wgpu::TextureFormat {
@@ -121,23 +122,17 @@ fn engine_render(dir: &Path, scene: &Path, size: (u32, u32)) -> Image {
     let scene = SceneFile::load(scene).unwrap();
     let mesh = scene.mesh().unwrap();
     let (eye, _, _) = scene.camera.frame();
-    // `PageUniforms`: view_proj, eye, 4 × (pos_or_dir, radiance), n_lights, 3 × padding.
+    // `PageUniforms`: view_proj, eye, MAX_LIGHTS × `FiberlodLight` (pos_or_dir,
+    // radiance, axis, cone), n_lights, 3 × padding.
+    let max = fiberlod_wgpu::uniforms::MAX_LIGHTS;
     let mut camera: Vec<f32> = scene.camera.view_proj(size.0 as f32 / size.1 as f32).to_cols_array().to_vec();
     camera.extend([eye.x, eye.y, eye.z, 1.0]);
-    for i in 0..4 {
-        camera.extend(match scene.lights.get(i) {
-            Some(Light::Directional { towards, irradiance }) => {
-                [towards[0], towards[1], towards[2], 0.0, *irradiance, *irradiance, *irradiance, 0.0]
-            }
-            Some(Light::Point { position, intensity }) => {
-                [position[0], position[1], position[2], 1.0, *intensity, *intensity, *intensity, 0.0]
-            }
-            Some(Light::Spot { .. }) => panic!("the page shades no spot lights"),
-            None => [0.0; 8],
-        });
+    for i in 0..max {
+        let l = scene.lights.get(i).map(fiberlod_wgpu::passes::mesh::gpu_light);
+        camera.extend(l.map(bytemuck::cast::<_, [f32; 16]>).unwrap_or([0.0; 16]));
     }
     camera.extend([f32::from_bits(scene.lights.len() as u32), 0.0, 0.0, 0.0]);
-    assert_eq!(camera.len() * 4, 224);
+    assert_eq!(camera.len() * 4, 80 + 64 * max + 16);
     let cbuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("engine camera"),
         contents: bytemuck::cast_slice(&camera),
@@ -298,10 +293,12 @@ fn engine_render(dir: &Path, scene: &Path, size: (u32, u32)) -> Image {
 
 /// The export of a scene, drawn through the exported WGSL alone, is
 /// `fiberlod render`'s image within relative MSE 1e-5: f32 arithmetic on
-/// the same device, in the same order for one light (measured 0 on
-/// plane-persp, in the compact layout vmf uses and in the full layout with
-/// a baseline); the dress's two lights are summed per call here and inside
-/// one call by the renderer, which rounds differently. A coloured twill
+/// the same device in the same order, for one light (plane-persp, in the
+/// compact layout vmf uses and in the full layout with a baseline), the
+/// dress's two and plane-lights' eight directional, point and spot lights
+/// (the page's one `fiberlod_shade_lights` call reads the statistics once
+/// and sums the lights as the renderer's pass does); measured 0 in every
+/// case on lavapipe. A coloured twill
 /// (`pattern --wif`, red warp and blue weft; `twill`) too, in both layouts:
 /// the colour layers and the compact layout's `rgba32uint` level 0.
 #[test]
@@ -326,6 +323,8 @@ fn exported_wgsl_renders_what_render_renders() {
         ("plane-persp", "vmf", "compact", (320, 180)),
         ("plane-persp", "moments", "full", (320, 180)),
         ("dress", "vmf", "compact", (200, 200)),
+        ("plane-lights", "vmf", "compact", (320, 180)),
+        ("plane-lights", "moments", "full", (320, 180)),
         ("twill", "vmf", "compact", (160, 90)),
         ("twill", "naive", "full", (160, 90)),
     ] {

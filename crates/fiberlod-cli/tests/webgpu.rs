@@ -161,7 +161,8 @@ fn base64_decode(s: &str) -> Vec<u8> {
 /// `fiberlod render`'s, and no error logged. The two run the same WGSL on
 /// different devices (SwiftShader, lavapipe). vmf is held to the issue's
 /// relative MSE 1e-3 (measured 1.7e-5 on plane-persp, 6.2e-4 on the
-/// dress). The baselines' single sharp lobe per pixel magnifies the two
+/// dress, 1.4e-5 on plane-lights' eight lights in one
+/// `fiberlod_shade_lights` call). The baselines' single sharp lobe per pixel magnifies the two
 /// devices' differences (their footprints' LoD differs by a mean of
 /// 0.006): measured 2.0e-3 (toksvig) to 2.6e-3 (moments, naive) on
 /// plane-persp in either layout, so moments is held to 5e-3 (docs/DESIGN.md
@@ -185,6 +186,7 @@ fn the_webgpu_page_draws_what_render_draws() {
         "display.wgsl",
         "export/manifest.json",
         "scenes/dress.bin",
+        "scenes/plane-lights.json",
     ] {
         assert!(site.join(f).is_file(), "{f} is missing from the page folder");
     }
@@ -198,6 +200,9 @@ fn the_webgpu_page_draws_what_render_draws() {
     let cases = [
         ("plane-persp", "plane-persp", "vmf", (320, 180), 1e-3, &server),
         ("dress", "dress", "vmf", (200, 200), 1e-3, &server),
+        // Eight lights (directional, point, spot) through one
+        // `fiberlod_shade_lights` call per pixel.
+        ("plane-lights", "plane-lights", "vmf", (320, 180), 1e-3, &server),
         ("plane-persp", "plane-persp", "moments", (320, 180), 5e-3, &server),
         // Silk's 1° R lobe magnifies the devices' LoD differences as the
         // baselines' sharp lobes do: measured 1.2e-3.

@@ -706,7 +706,7 @@ tiles = 16
     #[test]
     fn scenes_round_trip_through_toml_and_sidecars() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
-        for name in ["dress", "plane-ortho", "plane-persp", "tablecloth"] {
+        for name in ["dress", "plane-ortho", "plane-persp", "plane-lights", "tablecloth"] {
             let mut s = SceneFile::load(&dir.join(format!("{name}.toml"))).unwrap();
             s.texture.clusters = Some(fiberlod::bake::ClusterMode::Fixed);
             s.base = Default::default();
@@ -726,7 +726,7 @@ tiles = 16
     #[test]
     fn shipped_scenes_parse() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
-        for name in ["plane-ortho", "plane-persp", "dress", "tablecloth", "shot-silk", "tartan"] {
+        for name in ["plane-ortho", "plane-persp", "plane-lights", "dress", "tablecloth", "shot-silk", "tartan"] {
             let s = SceneFile::load(&dir.join(format!("{name}.toml"))).unwrap_or_else(|e| panic!("{e}"));
             assert!(!s.mesh().unwrap().indices.is_empty());
         }

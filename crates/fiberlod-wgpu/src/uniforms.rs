@@ -37,6 +37,25 @@ impl FiberlodLight {
     }
 }
 
+gpu_struct! {
+    /// The lights of the exported library's example many-light fragment
+    /// stage (`api_fragment.wgsl`'s `fiberlod_fragment_lights`, group 0
+    /// binding 4): what an engine's own uniform holds for
+    /// `fiberlod_shade_lights`.
+    pub struct FiberlodLights {
+        /// The lights; the first `count` are used.
+        pub lights: [FiberlodLight; MAX_LIGHTS],
+        /// How many lights are used (at most `MAX_LIGHTS`).
+        pub count: u32,
+        /// Padding.
+        pub _pad0: u32,
+        /// Padding.
+        pub _pad1: u32,
+        /// Padding.
+        pub _pad2: u32,
+    }
+}
+
 /// The most lights one shading call (a mesh scene, the exported
 /// library's `fiberlod_shade_lights`) takes: the scene files' limit, one
 /// constant, emitted into the WGSL as `MAX_LIGHTS`.
@@ -197,13 +216,14 @@ gpu_struct! {
 }
 
 /// The `shade_uniforms` module that `shade.wgsl` and the exported library
-/// import: [`FiberlodUniforms`], [`FiberlodLight`] and [`MAX_LIGHTS`], and nothing of the
+/// import: [`FiberlodUniforms`], [`FiberlodLight`], [`FiberlodLights`] and [`MAX_LIGHTS`], and nothing of the
 /// passes', so that the export carries no uniform it does not use.
 pub fn shade_wgsl() -> String {
     format!(
-        "// #import contract\n\n// Emitted from Rust by `fiberlod_wgpu::uniforms`: edit the Rust definitions,\n// not this text.\n\n{}\n{}\n// The most lights one call shades.\nconst MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n",
+        "// #import contract\n\n// Emitted from Rust by `fiberlod_wgpu::uniforms`: edit the Rust definitions,\n// not this text.\n\n{}\n{}\n{}\n// The most lights one call shades.\nconst MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n",
         FiberlodUniforms::wgsl_declaration(),
-        FiberlodLight::wgsl_declaration()
+        FiberlodLight::wgsl_declaration(),
+        FiberlodLights::wgsl_declaration()
     )
 }
 
@@ -271,6 +291,7 @@ mod tests {
         let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&src)));
         check_layout::<FiberlodUniforms>(&module).unwrap();
         check_layout::<FiberlodLight>(&module).unwrap();
+        check_layout::<FiberlodLights>(&module).unwrap();
         let c = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some("MAX_LIGHTS")).unwrap().1;
         assert!(matches!(module.global_expressions[c.init], naga::Expression::Literal(naga::Literal::U32(16))));
         assert_eq!(MAX_LIGHTS, 16);

@@ -18,8 +18,9 @@ use std::path::{Path, PathBuf};
 pub const EXPORT_ABOUT: &str = "\
 Export a bake for an engine: DIR/fiberlod.ktx2 (KTX 2.0, the 2D array with its mip chain, in the storage \
 format the renderer uploads; fiberlod_base.ktx2 too in the compact layout), DIR/manifest.json (layers, \
-channels, uniforms, sampler, bindings, entry point), DIR/shaders/fiberlod.{wgsl,glsl,hlsl,metal,spv} (one \
-function, fiberlod_shade, generated with naga from the WGSL the renderer runs) and DIR/README.md.
+channels, uniforms, sampler, bindings, entry point), DIR/shaders/fiberlod.{wgsl,glsl,hlsl,metal,spv} \
+(fiberlod_shade for one light and fiberlod_shade_lights for up to 16 directional, point and spot lights \
+from one read of the footprint, generated with naga from the WGSL the renderer runs) and DIR/README.md.
 
 The input is a tangent map (.png/.exr or builtin:NAME, baked here with -k, --clusters, --seed), a bake \
 (.flbake, exported as baked) or a scene file (.toml, or a viewer screenshot's .json: its texture, K, \

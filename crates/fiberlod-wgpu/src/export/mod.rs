@@ -20,7 +20,7 @@ pub mod web;
 
 use crate::bake_texture::{packed_base, packed_coloured_base, stats_level_bytes, Layout, Storage};
 use crate::passes::mesh::Taps;
-use crate::uniforms::{BcsdfParams, FiberlodUniforms};
+use crate::uniforms::{BcsdfParams, FiberlodLight, FiberlodLights, FiberlodUniforms};
 use fiberlod::bake::gpu_layout::LayerLayout;
 use fiberlod::bake::Bake;
 use fiberlod::bsdf::Params;
@@ -308,11 +308,19 @@ impl Export {
             "shader": {
                 "entry_point": shaders::ENTRY,
                 "signature": shaders::SIGNATURE,
+                "lights_entry_point": shaders::ENTRY_LIGHTS,
+                "lights_signature": shaders::SIGNATURE_LIGHTS,
+                "max_lights": crate::uniforms::MAX_LIGHTS,
+                "light_struct": FiberlodLight::NAME,
+                "light_bytes": std::mem::size_of::<FiberlodLight>(),
                 "method": opts.method.name(),
                 "methods": Method::ALL.iter().map(|m| json!({"name": m.name(), "id": m.index()})).collect::<Vec<_>>(),
                 "overrides": overrides.iter().map(|(n, v)| (n.to_string(), json!(v))).collect::<serde_json::Map<_, _>>(),
                 "fragment_entry_point": shaders::FRAGMENT_ENTRY,
                 "fragment_varyings": ["0 uv: vec2", "1 t: vec3", "2 b: vec3", "3 n: vec3", "4 wi: vec3", "5 wo: vec3", "6 light_radiance: vec3"],
+                "fragment_entry_point_lights": shaders::FRAGMENT_ENTRY_LIGHTS,
+                "fragment_varyings_lights": ["0 uv: vec2", "1 t: vec3", "2 b: vec3", "3 n: vec3", "4 p: vec3", "5 wo: vec3"],
+                "fragment_lights_binding": {"group": 0, "binding": 4, "kind": "uniform buffer", "type": FiberlodLights::NAME},
                 "files": {
                     "wgsl": "shaders/fiberlod.wgsl", "glsl": "shaders/fiberlod.glsl", "hlsl": "shaders/fiberlod.hlsl",
                     "msl": "shaders/fiberlod.metal", "spirv": "shaders/fiberlod.spv",
@@ -330,7 +338,7 @@ impl Export {
              3. Fill a uniform buffer with the floats in `manifest.json` → `uniforms.f32` (the material; struct `FiberlodUniforms`).\n\
              4. Bind group 0: 0 the uniforms, 1 the texture, 2 the sampler, 3 the base texture (a 1×1 `rg32uint` one in the full layout).\n\
              5. Include `shaders/fiberlod.wgsl`, `.glsl` (after `#version 450`) or `.hlsl`; in Metal use `fiberlod.metal`; in Vulkan `fiberlod.spv` is a whole fragment shader (entry `fiberlod_fragment`, varyings in the manifest).\n\
-             6. In your fragment shader, per light: `rgb = fiberlod_shade(uv, dpdxFine(uv), dpdyFine(uv), T, B, N, wi, wo, light_radiance)` (world space, unit wi and wo; fine derivatives, as the renderer takes them).\n\
+             6. In your fragment shader, per light: `rgb = fiberlod_shade(uv, dpdxFine(uv), dpdyFine(uv), T, B, N, wi, wo, light_radiance)` (world space, unit wi and wo; fine derivatives, as the renderer takes them); or for up to {max_lights} directional, point and spot lights at once, reading the footprint once: `rgb = fiberlod_shade_lights(uv, dpdxFine(uv), dpdyFine(uv), T, B, N, wo, p, lights, count)` (p the world position; `lights` an array of {max_lights} `FiberlodLight`, by value; `manifest.json` → `shader.lights_signature`).\n\
              7. Call it in uniform control flow: it takes the screen derivatives of T, B, N.\n\
              8. The WGSL's overrides (METHOD 0 naive … 4 vmf, K, COMPACT, …) are set to this export's values; the other languages have them compiled in.\n\
              9. Each file's header comment names its bindings; `manifest.json` names every layer's channels.\n\
@@ -339,6 +347,7 @@ impl Export {
             layout = opts.layout,
             storage = opts.storage,
             writer = writer(),
+            max_lights = crate::uniforms::MAX_LIGHTS,
         )
     }
 

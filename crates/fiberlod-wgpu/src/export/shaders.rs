@@ -5,15 +5,16 @@
 //!   export's values (a WebGPU or wgpu pipeline may still override them).
 //! - **GLSL 450**, **HLSL (Shader Model 6)**: naga's translation of the
 //!   library specialised to those values, cut down to an include: the
-//!   example entry point (`passes/api_fragment.wgsl`) and its varyings are
-//!   removed and the resources get readable names.
+//!   example entry points (`passes/api_fragment.wgsl`), their varyings and
+//!   the many-light one's uniform are removed and the resources get readable names.
 //! - **MSL**: naga's translation, whole. Metal has no global resources, so
 //!   naga passes the textures, the sampler, the uniforms and the shader's
 //!   private variables to every function as arguments; the kept entry
 //!   point `fiberlod_fragment` shows the call.
-//! - **SPIR-V**: the whole fragment module with entry point
-//!   `fiberlod_fragment`, its inputs varyings (a SPIR-V module cannot be
-//!   included).
+//! - **SPIR-V**: the whole fragment module with entry points
+//!   `fiberlod_fragment` (one light) and `fiberlod_fragment_lights` (the
+//!   lights in a `FiberlodLights` uniform at binding 4), their inputs
+//!   varyings (a SPIR-V module cannot be included).
 //!
 //! Three rewrites keep the HLSL within glslang's HLSL front end (the test's
 //! compiler; DXC accepts both spellings): array zero-initialisers
@@ -32,14 +33,25 @@ use crate::pass;
 /// The pipeline-overridable constants of the library and their values.
 pub type Overrides = Vec<(&'static str, f64)>;
 
-/// The name of the library's function.
+/// The name of the library's one-light function.
 pub const ENTRY: &str = "fiberlod_shade";
+
+/// The name of its many-light function (MATH.md §2.7).
+pub const ENTRY_LIGHTS: &str = "fiberlod_shade_lights";
 
 /// The example fragment entry point of the MSL and SPIR-V files.
 pub const FRAGMENT_ENTRY: &str = "fiberlod_fragment";
 
+/// Their many-light example fragment entry point (lights in a
+/// `FiberlodLights` uniform at group 0 binding 4).
+pub const FRAGMENT_ENTRY_LIGHTS: &str = "fiberlod_fragment_lights";
+
 /// `fiberlod_shade`'s signature, as WGSL writes it.
 pub const SIGNATURE: &str = "fn fiberlod_shade(uv: vec2<f32>, duv_dx: vec2<f32>, duv_dy: vec2<f32>, t: vec3<f32>, b: vec3<f32>, n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>, light_radiance: vec3<f32>) -> vec3<f32>";
+
+/// `fiberlod_shade_lights`'s signature, as WGSL writes it (`MAX_LIGHTS` is
+/// the library's constant, [`crate::uniforms::MAX_LIGHTS`]).
+pub const SIGNATURE_LIGHTS: &str = "fn fiberlod_shade_lights(uv: vec2<f32>, duv_dx: vec2<f32>, duv_dy: vec2<f32>, t: vec3<f32>, b: vec3<f32>, n: vec3<f32>, wo: vec3<f32>, p: vec3<f32>, lights: array<FiberlodLight, MAX_LIGHTS>, count: u32) -> vec3<f32>";
 
 /// The library in every language.
 #[derive(Clone, Debug)]
@@ -110,7 +122,14 @@ const CALL: &str = "Call, per light, in a fragment shader (uniform control flow:
     x and y (fine derivatives, per pixel, as the renderer takes them); T, B, N: the tangent frame (the map's +u, +v and the normal) in world\n\
     space; wi, wo: unit directions towards the light and the eye, world space;\n\
     light_radiance: a directional light's radiance, or a point light's intensity\n\
-    over distance squared. Returns the reflected radiance (linear RGB).";
+    over distance squared. Returns the reflected radiance (linear RGB).\n\n\
+    Or, for up to MAX_LIGHTS (16) lights at once, the footprint's statistics read once:\n\
+    rgb = fiberlod_shade_lights(uv, duv_dx, duv_dy, T, B, N, wo, p, lights, count)\n\
+    p: the surface point (world space); lights: an array of MAX_LIGHTS FiberlodLight\n\
+    (by value; the first count are used), each pos_or_dir (xyz, w = 0 directional:\n\
+    the direction towards it; 1 point, 2 spot: its position), radiance (rgb: irradiance\n\
+    or intensity), axis (a spot's unit axis, the way it shines), cone (a spot's\n\
+    cos inner, cos outer half-angle); docs/MATH.md §2.7 gives the falloffs.";
 
 /// The WGSL library: `api` composed, its overrides' defaults set.
 pub fn wgsl(overrides: &Overrides) -> Result<String, ExportError> {
@@ -133,8 +152,9 @@ fn specialised(overrides: &Overrides) -> Result<(naga::Module, naga::valid::Modu
         .validate(&module)
         .map_err(|e| shader_err("WGSL", format!("{e:?}")))?;
     let constants: naga::back::PipelineConstants = overrides.iter().map(|(n, v)| (n.to_string(), *v)).collect();
-    let ep = Some((naga::ShaderStage::Fragment, FRAGMENT_ENTRY));
-    let (m, i) = naga::back::pipeline_constants::process_overrides(&module, &info, ep, &constants)
+    // Both example entry points are kept: naga drops what no entry point
+    // reaches, and `fiberlod_shade_lights` is reached from the second.
+    let (m, i) = naga::back::pipeline_constants::process_overrides(&module, &info, None, &constants)
         .map_err(|e| shader_err("WGSL", format!("{e:?}")))?;
     Ok((m.into_owned(), i.into_owned()))
 }
@@ -233,7 +253,7 @@ fn hlsl(m: &naga::Module, i: &naga::valid::ModuleInfo, overrides: &Overrides) ->
     use naga::back::hlsl;
     let options =
         hlsl::Options { shader_model: hlsl::ShaderModel::V6_0, fake_missing_bindings: true, ..Default::default() };
-    let po = hlsl::PipelineOptions { entry_point: None };
+    let po = hlsl::PipelineOptions { entry_point: Some((naga::ShaderStage::Fragment, FRAGMENT_ENTRY.into())) };
     let mut out = String::new();
     hlsl::Writer::new(&mut out, &options, &po).write(m, i, None).map_err(|e| shader_err("HLSL", e))?;
     let entry_input = format!("struct FragmentInput_{FRAGMENT_ENTRY} {{");
@@ -244,6 +264,12 @@ fn hlsl(m: &naga::Module, i: &naga::valid::ModuleInfo, overrides: &Overrides) ->
         let end = start + s[start..].find("};\n").ok_or("an unterminated input struct")? + 3;
         Ok(format!("{}{}", &s[..start], s[end..].trim_start_matches('\n')))
     };
+    // The many-light example stage's uniform is the example's, not the library's.
+    let lights_uniform = "cbuffer fiberlod_lights : register(b4)";
+    if !out.contains(lights_uniform) {
+        return Err(shader_err("HLSL", format!("naga's output has no '{lights_uniform}'")));
+    }
+    let out: String = out.lines().filter(|l| !l.starts_with(lights_uniform)).map(|l| l.to_string() + "\n").collect();
     let lib = cut(&out).and_then(|s| hlsl_for_glslang(&s)).map_err(|e| shader_err("HLSL", e))?;
     let bind = "Shader Model 6 (DXC), or glslangValidator -D. Bind: cbuffer fiberlod :\n\
         register(b0) (FiberlodUniforms); Texture2DArray<float4> stats : register(t1);\n\
@@ -255,24 +281,19 @@ fn hlsl(m: &naga::Module, i: &naga::valid::ModuleInfo, overrides: &Overrides) ->
 fn msl(m: &naga::Module, i: &naga::valid::ModuleInfo, overrides: &Overrides) -> Result<String, ExportError> {
     use naga::back::msl;
     let options = msl::Options { fake_missing_bindings: true, ..Default::default() };
-    let po = msl::PipelineOptions {
-        entry_point: Some((naga::ShaderStage::Fragment, FRAGMENT_ENTRY.into())),
-        ..Default::default()
-    };
+    let po = msl::PipelineOptions { entry_point: None, ..Default::default() };
     let (out, _) = msl::write_string(m, i, &options, &po).map_err(|e| shader_err("MSL", e))?;
     let bind = "Metal Shading Language. Metal has no global resources: naga passes the\n\
         uniforms (`constant FiberlodUniforms& fiberlod`), the textures `stats` and `base`,\n\
-        the sampler `samp` and the shader's private variables to fiberlod_shade as\n\
-        arguments. The fragment function fiberlod_fragment at the end declares them\n\
-        all and shows the call; bind its buffer(0) and textures/sampler by index.";
+        the sampler `samp` and the shader's private variables to fiberlod_shade and\n\
+        fiberlod_shade_lights as arguments. The fragment functions fiberlod_fragment and\n\
+        fiberlod_fragment_lights (its lights in a FiberlodLights buffer) at the end declare\n\
+        them all and show the calls; bind their buffers and textures/sampler by index.";
     Ok(header("MSL", bind, CALL, overrides) + &out)
 }
 
+/// Both example fragment stages, [`FRAGMENT_ENTRY`] and [`FRAGMENT_ENTRY_LIGHTS`].
 fn spv(m: &naga::Module, i: &naga::valid::ModuleInfo) -> Result<Vec<u8>, ExportError> {
-    let po = naga::back::spv::PipelineOptions {
-        shader_stage: naga::ShaderStage::Fragment,
-        entry_point: FRAGMENT_ENTRY.into(),
-    };
     // naga's default flags add debug names only in debug builds; name them
     // always, so that the file does not depend on how fiberlod was built
     // and a reflecting engine or debugger sees the WGSL's names.
@@ -282,7 +303,7 @@ fn spv(m: &naga::Module, i: &naga::valid::ModuleInfo) -> Result<Vec<u8>, ExportE
         | WriterFlags::CLAMP_FRAG_DEPTH
         | WriterFlags::DEBUG;
     let options = naga::back::spv::Options { flags, ..Default::default() };
-    let words = naga::back::spv::write_vec(m, i, &options, Some(&po)).map_err(|e| shader_err("SPIR-V", e))?;
+    let words = naga::back::spv::write_vec(m, i, &options, None).map_err(|e| shader_err("SPIR-V", e))?;
     Ok(bytemuck::cast_slice(&words).to_vec())
 }
 
@@ -353,11 +374,13 @@ mod tests {
             assert_eq!(got, v, "{name}");
         }
         assert!(src.contains(SIGNATURE), "the documented signature is the function's");
+        assert!(src.contains(SIGNATURE_LIGHTS), "the documented many-light signature is the function's");
         assert!(set_override(&src, "NOPE", 1.0).unwrap_err().to_string().contains("NOPE"));
     }
 
     /// The GLSL include, wrapped in a minimal fragment shader that calls
-    /// `fiberlod_shade`, compiles with glslangValidator for OpenGL and for
+    /// `fiberlod_shade` and `fiberlod_shade_lights` (two lights, one a
+    /// spot), compiles with glslangValidator for OpenGL and for
     /// Vulkan, in both layouts.
     #[test]
     fn glsl_compiles_with_glslang() {
@@ -370,7 +393,12 @@ mod tests {
                 "#version 450\n{}\nlayout(location = 0) in vec2 v_uv;\nlayout(location = 1) in vec3 v_t;\n\
                  layout(location = 2) in vec3 v_b;\nlayout(location = 3) in vec3 v_n;\nlayout(location = 0) out vec4 colour;\n\
                  void main() {{\n    vec3 wi = normalize(vec3(0.3, 0.2, 1.0));\n    vec3 wo = vec3(0.0, 0.0, 1.0);\n\
-                 colour = vec4(fiberlod_shade(v_uv, dFdx(v_uv), dFdy(v_uv), v_t, v_b, v_n, wi, wo, vec3(1.0)), 1.0);\n}}\n",
+                 FiberlodLight ls[MAX_LIGHTS];\n    for (uint i = 0u; i < MAX_LIGHTS; i++) {{\n\
+                 ls[i] = FiberlodLight(vec4(wi, 0.0), vec4(1.0), vec4(0.0), vec4(0.0));\n    }}\n\
+                 ls[1] = FiberlodLight(vec4(0.0, 0.0, 2.0, 2.0), vec4(3.0), vec4(0.0, 0.0, -1.0, 0.0), vec4(0.9, 0.8, 0.0, 0.0));\n\
+                 vec3 one = fiberlod_shade(v_uv, dFdx(v_uv), dFdy(v_uv), v_t, v_b, v_n, wi, wo, vec3(1.0));\n\
+                 vec3 many = fiberlod_shade_lights(v_uv, dFdx(v_uv), dFdy(v_uv), v_t, v_b, v_n, wo, vec3(v_uv, 0.0), ls, 2u);\n\
+                 colour = vec4(one + many, 1.0);\n}}\n",
                 s.glsl
             );
             let f = d.join("wrapper.frag");
@@ -396,7 +424,13 @@ mod tests {
         let wrapper = format!(
             "{}\nfloat4 main(float2 uv : TEXCOORD0, float3 t : TEXCOORD1, float3 b : TEXCOORD2, float3 n : TEXCOORD3) : SV_Target0\n{{\n\
              float3 wi = normalize(float3(0.3, 0.2, 1.0));\n    float3 wo = float3(0.0, 0.0, 1.0);\n\
-             return float4(fiberlod_shade(uv, ddx(uv), ddy(uv), t, b, n, wi, wo, float3(1.0, 1.0, 1.0)), 1.0);\n}}\n",
+             FiberlodLight ls[MAX_LIGHTS];\n    for (uint i = 0u; i < MAX_LIGHTS; i++) {{\n\
+             ls[i].pos_or_dir = float4(wi, 0.0); ls[i].radiance = float4(1.0, 1.0, 1.0, 1.0);\n\
+             ls[i].axis = float4(0.0, 0.0, -1.0, 0.0); ls[i].cone = float4(0.9, 0.8, 0.0, 0.0);\n    }}\n\
+             ls[1].pos_or_dir = float4(0.0, 0.0, 2.0, 2.0);\n\
+             float3 one = fiberlod_shade(uv, ddx(uv), ddy(uv), t, b, n, wi, wo, float3(1.0, 1.0, 1.0));\n\
+             float3 many = fiberlod_shade_lights(uv, ddx(uv), ddy(uv), t, b, n, wo, float3(uv, 0.0), ls, 2u);\n\
+             return float4(one + many, 1.0);\n}}\n",
             s.hlsl
         );
         let f = d.join("wrapper.hlsl");
@@ -409,6 +443,7 @@ mod tests {
         );
         run("spirv-val", "spirv-tools", &[spv.to_str().unwrap()]);
         assert!(!s.hlsl.contains(FRAGMENT_ENTRY), "an include, not a shader");
+        assert!(!s.hlsl.contains("fiberlod_lights") && !s.glsl.contains("fiberlod_lights"), "no example uniform");
     }
 
     /// The SPIR-V module validates, with its fragment entry point; the MSL
@@ -427,10 +462,17 @@ mod tests {
             "{}",
             &dis[..400]
         );
+        assert!(dis.contains(&format!("OpEntryPoint Fragment %{FRAGMENT_ENTRY_LIGHTS}")), "{}", &dis[..600]);
         assert!(dis.contains("OpName %fiberlod_shade \"fiberlod_shade\""), "the SPIR-V carries the WGSL's names");
         assert!(
+            dis.contains("OpName %fiberlod_shade_lights \"fiberlod_shade_lights\""),
+            "the SPIR-V module carries the many-light function"
+        );
+        assert!(
             s.msl.contains(&format!("{ENTRY}("))
+                && s.msl.contains(&format!("{ENTRY_LIGHTS}("))
                 && s.msl.contains(&format!("fragment {FRAGMENT_ENTRY}Output {FRAGMENT_ENTRY}("))
+                && s.msl.contains(&format!("fragment {FRAGMENT_ENTRY_LIGHTS}Output {FRAGMENT_ENTRY_LIGHTS}("))
         );
         for text in [&s.wgsl, &s.glsl, &s.hlsl, &s.msl] {
             assert!(

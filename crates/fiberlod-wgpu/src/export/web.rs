@@ -5,7 +5,8 @@
 //! serves a working demo.
 //!
 //! The page's files are compiled into fiberlod ([`PAGE`]); the scenes are
-//! the repository's `scenes/plane-persp.toml` and `scenes/dress.toml`
+//! the repository's `scenes/plane-persp.toml`, `scenes/dress.toml` and
+//! `scenes/plane-lights.toml` (eight lights)
 //! ([`SCENES`]), their meshes made by `fiberlod_scene` as `render` makes
 //! them. Each scene is `NAME.json` (camera, lights, counts) and `NAME.bin`
 //! (14 `f32` per vertex: position, uv, tangent, bitangent, normal; then
@@ -30,6 +31,7 @@ pub const PAGE: &[(&str, &str)] = &[
 pub const SCENES: &[(&str, &str)] = &[
     ("plane-persp", include_str!("../../../../scenes/plane-persp.toml")),
     ("dress", include_str!("../../../../scenes/dress.toml")),
+    ("plane-lights", include_str!("../../../../scenes/plane-lights.toml")),
 ];
 
 /// Quads per side of the page's plane. `render` draws the plane as two
@@ -68,7 +70,7 @@ pub fn scene_files(name: &str, scene: &SceneFile) -> Result<Vec<(String, Vec<u8>
         .iter()
         .map(|l| {
             let g = crate::passes::mesh::gpu_light(l);
-            json!({"pos_or_dir": g.pos_or_dir, "radiance": &g.radiance[..3]})
+            json!({"pos_or_dir": g.pos_or_dir, "radiance": &g.radiance[..3], "axis": g.axis, "cone": g.cone})
         })
         .collect();
     let meta = json!({
