@@ -1,6 +1,7 @@
 //! The viewer's egui panel: methods and the split view, overlays with
 //! their colour bars, the reference's progress, the material, the bake's K
-//! and cluster mode, the render settings, the light (dragged on a sphere),
+//! and cluster mode, the render settings, the lights (added, removed, each
+//! dragged on a sphere or edited as fields),
 //! the exposure, and the frame's timings. Every change lands in the
 //! [`Viewer`]'s scene or settings, so the next frame shows it.
 
@@ -11,7 +12,7 @@ use egui::{Color32, RichText, Ui};
 use fiberlod::bake::ClusterMode;
 use fiberlod::bsdf::Preset;
 use fiberlod::Method;
-use fiberlod_scene::scene_file::{Albedo, Light, RenderSpec};
+use fiberlod_scene::scene_file::{Albedo, Light, RenderSpec, MAX_LIGHTS};
 use fiberlod_wgpu::passes::composite::{lut_entry, Overlay};
 use fiberlod_wgpu::passes::mesh::Shading;
 use fiberlod_wgpu::uniforms::composite_constant;
@@ -46,7 +47,7 @@ pub fn show(ctx: &egui::Context, v: &mut Viewer, status: &mut Status) -> bool {
                 egui::CollapsingHeader::new("Material").default_open(false).show(ui, |ui| material(ui, v));
                 egui::CollapsingHeader::new("Bake").default_open(false).show(ui, |ui| bake(ui, v));
                 egui::CollapsingHeader::new("Render").default_open(false).show(ui, |ui| render(ui, v));
-                egui::CollapsingHeader::new("Light").default_open(false).show(ui, |ui| light(ui, v));
+                egui::CollapsingHeader::new("Lights").default_open(false).show(ui, |ui| light(ui, v));
                 timings(ui, v, status);
                 egui::CollapsingHeader::new("Keys").default_open(false).show(ui, |ui| {
                     egui::Grid::new("keys").show(ui, |ui| {
@@ -295,16 +296,147 @@ fn render(ui: &mut Ui, v: &mut Viewer) {
     }
 }
 
-/// The first light's direction, dragged on a sphere seen from the camera:
-/// the disk is the hemisphere facing the camera, or with "from behind" the
-/// one facing away (back light).
+/// The lights (MATH.md §2.7), up to [`MAX_LIGHTS`]: add one (a
+/// directional light from above the camera, [`add_light`]), remove one
+/// ([`remove_light`]), change its kind, and edit the selected one: its
+/// direction dragged on a sphere seen from the camera (the disk is the
+/// hemisphere facing the camera, or with "from behind" the one facing away:
+/// a back light; a point or spot light keeps its distance from the orbit
+/// target), its position, aim point, strength and cone as fields.
 fn light(ui: &mut Ui, v: &mut Viewer) {
+    let id = ui.scope_id().with("fiberlod-selected-light");
+    let mut selected = ui.data_mut(|d| *d.get_temp_mut_or(id, 0usize)).min(v.scene.lights.len().saturating_sub(1));
+    ui.horizontal(|ui| {
+        if ui.add_enabled(v.scene.lights.len() < MAX_LIGHTS, egui::Button::new("add light")).clicked() {
+            selected = add_light(v);
+        }
+        let can_remove = v.scene.lights.len() > 1;
+        if ui.add_enabled(can_remove, egui::Button::new(format!("remove light {}", selected + 1))).clicked() {
+            remove_light(v, selected);
+            selected = selected.min(v.scene.lights.len() - 1);
+        }
+    });
+    ui.horizontal_wrapped(|ui| {
+        for (i, l) in v.scene.lights.iter().enumerate() {
+            ui.selectable_value(&mut selected, i, format!("{} {}", i + 1, kind_name(l)));
+        }
+    });
+    ui.data_mut(|d| d.insert_temp(id, selected));
+    let Some(light) = v.scene.lights.get_mut(selected) else { return };
+    let mut kind = kind_name(light);
+    egui::ComboBox::from_id_salt("light-kind").selected_text(kind).show_ui(ui, |ui| {
+        for k in ["directional", "point", "spot"] {
+            ui.selectable_value(&mut kind, k, k);
+        }
+    });
+    if kind != kind_name(light) {
+        *light = with_kind(light, kind, v.orbit.target, v.orbit.eye());
+    }
+    direction_sphere(ui, v, selected);
+    let light = &mut v.scene.lights[selected];
+    let xyz = |ui: &mut Ui, label: &str, p: &mut [f32; 3]| {
+        ui.horizontal(|ui| {
+            ui.label(label);
+            for c in p.iter_mut() {
+                ui.add(egui::DragValue::new(c).speed(0.02).range(-1e6..=1e6).max_decimals(3));
+            }
+        });
+    };
+    let strength = |ui: &mut Ui, label: &str, x: &mut f32| {
+        ui.add(egui::Slider::new(x, 1e-3..=1e3).logarithmic(true).text(label));
+    };
+    match light {
+        Light::Directional { towards, irradiance } => {
+            xyz(ui, "towards", towards);
+            if glam::Vec3::from(*towards).length() < 1e-6 {
+                *towards = [0.0, 0.0, 1.0];
+            }
+            strength(ui, "irradiance", irradiance);
+        }
+        Light::Point { position, intensity } => {
+            xyz(ui, "position", position);
+            strength(ui, "intensity", intensity);
+        }
+        Light::Spot { position, towards, intensity, inner_deg, outer_deg } => {
+            xyz(ui, "position", position);
+            xyz(ui, "aims at", towards);
+            if (glam::Vec3::from(*towards) - glam::Vec3::from(*position)).length() < 1e-3 {
+                towards[2] = position[2] - 1.0;
+            }
+            strength(ui, "intensity", intensity);
+            ui.add(egui::Slider::new(outer_deg, 0.5..=180.0).text("outer cone (°)"));
+            let max_inner = (*outer_deg - 0.1).max(0.0);
+            ui.add(egui::Slider::new(inner_deg, 0.0..=max_inner).text("inner cone (°)"));
+            *inner_deg = inner_deg.min(max_inner);
+        }
+    }
+    ui.label(format!("{} of {MAX_LIGHTS} lights, shaded from one read of each footprint", v.scene.lights.len()));
+}
+
+/// A light's `kind` as a scene file names it.
+fn kind_name(l: &Light) -> &'static str {
+    match l {
+        Light::Directional { .. } => "directional",
+        Light::Point { .. } => "point",
+        Light::Spot { .. } => "spot",
+    }
+}
+
+/// `l` as a light of `kind`, in the same direction from `target`: a point
+/// or spot light half the camera's distance away (a spot aimed at
+/// `target`), a directional light towards where `l` was.
+fn with_kind(l: &Light, kind: &str, target: glam::Vec3, eye: glam::Vec3) -> Light {
+    let dist = 0.5 * (eye - target).length().max(1e-3);
+    let (dir, strength) = match *l {
+        Light::Directional { towards, irradiance } => (glam::Vec3::from(towards).normalize(), irradiance),
+        Light::Point { position, intensity } | Light::Spot { position, intensity, .. } => {
+            let d = glam::Vec3::from(position) - target;
+            (d.normalize_or(glam::Vec3::Z), intensity / d.length_squared().max(1e-6))
+        }
+    };
+    let position = (target + dir * dist).to_array();
+    match kind {
+        "directional" => Light::Directional { towards: dir.to_array(), irradiance: strength },
+        "point" => Light::Point { position, intensity: strength * dist * dist },
+        _ => Light::Spot {
+            position,
+            towards: target.to_array(),
+            intensity: strength * dist * dist,
+            inner_deg: 15.0,
+            outer_deg: 30.0,
+        },
+    }
+}
+
+/// Adds a directional light (irradiance ½) from above the camera, towards
+/// the orbit target; returns its index. Refused past [`MAX_LIGHTS`] (the
+/// index of the last light is returned).
+pub fn add_light(v: &mut Viewer) -> usize {
+    if v.scene.lights.len() < MAX_LIGHTS {
+        let (toward_camera, right, up) = v.orbit.view_axes();
+        let d = (toward_camera + 0.8 * up + 0.3 * right).normalize();
+        v.scene.lights.push(Light::Directional { towards: d.to_array(), irradiance: 0.5 });
+    }
+    v.scene.lights.len() - 1
+}
+
+/// Removes light `i`, unless it is the only one.
+pub fn remove_light(v: &mut Viewer, i: usize) {
+    if v.scene.lights.len() > 1 && i < v.scene.lights.len() {
+        v.scene.lights.remove(i);
+    }
+}
+
+/// Light `i`'s direction from the orbit target, dragged on a sphere seen
+/// from the camera.
+fn direction_sphere(ui: &mut Ui, v: &mut Viewer, i: usize) {
     let (toward_camera, right, up) = v.orbit.view_axes();
-    let Some(light) = v.scene.lights.first_mut() else { return };
+    let target = v.orbit.target;
+    let Some(light) = v.scene.lights.get_mut(i) else { return };
     let dir = match *light {
         Light::Directional { towards, .. } => glam::Vec3::from(towards).normalize(),
         Light::Point { position, .. } | Light::Spot { position, .. } => {
-            (glam::Vec3::from(position) - v.orbit.target).normalize()
+            (glam::Vec3::from(position) - target).normalize()
         }
     };
     let (x, y, z) = (dir.dot(right), dir.dot(up), dir.dot(toward_camera));
@@ -335,13 +467,14 @@ fn light(ui: &mut Ui, v: &mut Viewer) {
         match light {
             Light::Directional { towards, .. } => *towards = d.to_array(),
             Light::Point { position, .. } | Light::Spot { position, .. } => {
-                let dist = (glam::Vec3::from(*position) - v.orbit.target).length();
-                *position = (v.orbit.target + d * dist).to_array();
+                let dist = (glam::Vec3::from(*position) - target).length();
+                *position = (target + d * dist).to_array();
             }
         }
     }
     ui.label(format!(
-        "light 1 of {}: towards ({:.2}, {:.2}, {:.2}) in the world",
+        "light {} of {}: towards ({:.2}, {:.2}, {:.2}) from the target",
+        i + 1,
         v.scene.lights.len(),
         dir.x,
         dir.y,
@@ -374,5 +507,67 @@ fn timings(ui: &mut Ui, v: &Viewer, status: &Status) {
     ui.small(format!("passes timed by {clock}; a pass shown as – was reused from the last frame"));
     if d.divisor > 1 {
         ui.small(format!("moving: drawn at 1/{} resolution, refined when the camera rests", d.divisor));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Draws until the view is whole; returns its pixels.
+    fn settled(v: &mut Viewer, gpu: &fiberlod_wgpu::Gpu, size: (u32, u32)) -> Vec<u8> {
+        for _ in 0..200 {
+            if v.draw(gpu, size, 1, 5.0, 5.0).unwrap().complete {
+                return v.read_view(gpu).unwrap().2;
+            }
+        }
+        panic!("the view never became whole");
+    }
+
+    /// The panel's light controls, headless: adding a light changes the
+    /// view and removing it restores it bit for bit; a spot made from it
+    /// draws; the last light cannot be removed, nor a seventeenth added.
+    #[test]
+    fn adding_a_light_changes_the_view_and_removing_it_restores_it() {
+        let gpu = fiberlod_wgpu::Gpu::new().unwrap_or_else(|e| panic!("the viewer's tests need a device: {e}"));
+        let size = (64, 36);
+        let mut v = Viewer::new(&gpu, crate::source::open("builtin:knit", None).unwrap()).unwrap();
+        let one = settled(&mut v, &gpu, size);
+        let i = add_light(&mut v);
+        assert_eq!((i, v.scene.lights.len()), (1, 2));
+        let two = settled(&mut v, &gpu, size);
+        assert_ne!(two, one, "an added light shows");
+        let spot = with_kind(&v.scene.lights[1], "spot", v.orbit.target, v.orbit.eye());
+        assert!(matches!(spot, Light::Spot { .. }));
+        v.scene.lights[1] = spot;
+        let spotted = settled(&mut v, &gpu, size);
+        assert!(spotted != one && spotted != two, "a spot instead of the directional light shows");
+        remove_light(&mut v, 1);
+        assert_eq!(settled(&mut v, &gpu, size), one, "removing the light restores the view");
+        remove_light(&mut v, 0);
+        assert_eq!(v.scene.lights.len(), 1, "the last light stays");
+        while v.scene.lights.len() < MAX_LIGHTS {
+            add_light(&mut v);
+        }
+        assert_eq!(add_light(&mut v), MAX_LIGHTS - 1);
+        assert_eq!(v.scene.lights.len(), MAX_LIGHTS);
+        let many = settled(&mut v, &gpu, size);
+        assert_ne!(many, one, "sixteen lights draw");
+        // The controls of each kind draw headless, and drawing them alone
+        // changes no light.
+        for (i, kind) in ["directional", "point", "spot"].into_iter().enumerate() {
+            v.scene.lights[i] = with_kind(&v.scene.lights[i], kind, v.orbit.target, v.orbit.eye());
+        }
+        let ctx = egui::Context::default();
+        for i in 0..3 {
+            ctx.data_mut(|d| d.clear());
+            let before = v.scene.lights.clone();
+            let mut out = ctx.run_ui(Default::default(), |ui| {
+                ui.data_mut(|d| d.insert_temp(ui.scope_id().with("fiberlod-selected-light"), i));
+                light(ui, &mut v);
+            });
+            out.textures_delta.clear();
+            assert_eq!(v.scene.lights, before, "drawing light {i}'s controls changed it");
+        }
     }
 }
