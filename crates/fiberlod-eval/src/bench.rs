@@ -2,7 +2,9 @@
 //! frame time and ratio to naive's in the same run, the texture layers its
 //! shader fetches per pixel (counted by the shader), its texture memory,
 //! and the least time those fetches take on named GPUs at their published
-//! texel rates ([`TexelRate`]). `--json` writes the same as JSON.
+//! texel rates ([`TexelRate`]); and vmf under one light against eight
+//! ([`light_variants`], MATH.md §2.7: one statistics read for all of a
+//! pixel's lights). `--json` writes the same as JSON.
 //!
 //! How vmf compares with stochastic supersampling is `fiberlod video`'s
 //! temporal table (per-frame error and flicker at 1–64 spp,
@@ -10,7 +12,7 @@
 //! still-frame "equal-error speedup" this command used to print.
 
 use fiberlod::filter::Method;
-use fiberlod_scene::scene_file::{RenderSpec, SceneFile};
+use fiberlod_scene::scene_file::{Light, RenderSpec, SceneFile};
 use fiberlod_scene::texture::SceneTexture;
 use fiberlod_wgpu::bake_texture::{GpuBake, Layout, Storage};
 use fiberlod_wgpu::passes::mesh::{Fetches, Frame, MeshRenderer};
@@ -141,8 +143,31 @@ pub struct BenchReport {
     pub this_gpu: Option<String>,
     /// One row per method, in `Method::ALL`'s order.
     pub methods: Vec<MethodRow>,
-    /// vmf with each render switch flipped.
+    /// vmf with each render switch flipped, in the other layout, and
+    /// under one and eight lights.
     pub variants: Vec<MethodRow>,
+    /// vmf's frame under eight lights over its frame under one, in the
+    /// same rounds.
+    pub eight_lights_x_one: f64,
+}
+
+/// How many lights the many-light row times.
+pub const MANY_LIGHTS: usize = 8;
+
+/// `scene` under its first light alone, and under [`MANY_LIGHTS`]: its own
+/// first eight, or as many as it has followed by directional lights
+/// (irradiance ½) turned about +z from `(0.3, 0.3, 0.9)` in steps of 45°.
+pub fn light_variants(scene: &SceneFile) -> (SceneFile, SceneFile) {
+    let mut one = scene.clone();
+    one.lights.truncate(1);
+    let mut many = scene.clone();
+    many.lights.truncate(MANY_LIGHTS);
+    for i in many.lights.len()..MANY_LIGHTS {
+        let a = i as f32 * std::f32::consts::FRAC_PI_4;
+        let (s, c) = a.sin_cos();
+        many.lights.push(Light::Directional { towards: [0.3 * c - 0.3 * s, 0.3 * s + 0.3 * c, 0.9], irradiance: 0.5 });
+    }
+    (one, many)
 }
 
 /// A render switch whose cost on vmf `fiberlod bench` times.
@@ -236,20 +261,27 @@ pub fn run(a: BenchArgs) -> Res {
         })
         .collect();
     let vmf_bake = &bakes[Method::Vmf.index()];
+    let (one_light, many_lights) = light_variants(&scene);
+    let on_off = |on: bool| if on { "on" } else { "off" };
     let mut jobs: Vec<_> =
         Method::ALL.iter().zip(&bakes).map(|(m, b)| (Frame::new(&scene, &mesh, b, a.size), *m)).collect();
+    let mut variants: Vec<Option<String>> = vec![None; jobs.len()];
     jobs.extend(flipped.iter().map(|v| (Frame::new(v, &mesh, vmf_bake, a.size), Method::Vmf)));
+    variants.extend(
+        SWITCHES.iter().zip(&flipped).map(|(sw, v)| Some(format!("{} {}", sw.row, on_off((sw.get)(&v.render))))),
+    );
     jobs.extend(vmf_other.iter().map(|b| (Frame::new(&scene, &mesh, b, a.size), Method::Vmf)));
+    variants.extend(vmf_other.iter().map(|_| Some(format!("{other} layout"))));
+    let lights_at = jobs.len();
+    for (v, name) in [(&one_light, "1 light".to_string()), (&many_lights, format!("{MANY_LIGHTS} lights"))] {
+        jobs.push((Frame::new(v, &mesh, vmf_bake, a.size), Method::Vmf));
+        variants.push(Some(name));
+    }
     let times = renderer.time_methods(&gpu, &jobs, a.frames).map_err(gpu_err)?;
     let texel_bytes = a.storage.texel_bytes();
-    let on_off = |on: bool| if on { "on" } else { "off" };
     let mut rows = Vec::new();
-    for (i, ((frame, m), t)) in jobs.iter().zip(&times).enumerate() {
+    for (((frame, m), t), variant) in jobs.iter().zip(&times).zip(variants) {
         let Fetches { per_pixel, pixels } = renderer.layers_per_pixel(&gpu, frame, *m).map_err(gpu_err)?;
-        let variant = (i >= Method::ALL.len()).then(|| match SWITCHES.get(i - Method::ALL.len()) {
-            Some(sw) => format!("{} {}", sw.row, on_off((sw.get)(&flipped[i - Method::ALL.len()].render))),
-            None => format!("{other} layout"),
-        });
         rows.push(MethodRow {
             method: m.to_string(),
             variant,
@@ -291,14 +323,24 @@ pub fn run(a: BenchArgs) -> Res {
             100.0 * (t_on / t_off - 1.0)
         );
     }
-    if let Some(t) = times.get(Method::ALL.len() + SWITCHES.len()) {
+    if vmf_other.is_some() {
+        let t = &times[Method::ALL.len() + SWITCHES.len()];
         crate::outln!(
             "vmf's {other} layout (--layout): {:.2} MiB against {:.2} MiB, its frame {:+.0} %",
-            mib(rows.last().map_or(0, |r| r.texture_bytes)),
+            mib(rows[Method::ALL.len() + SWITCHES.len()].texture_bytes),
             mib(rows[Method::Vmf.index()].texture_bytes),
             100.0 * (t.median_ms / t_scene - 1.0)
         );
     }
+    let (t1, t8) = (times[lights_at].median_ms, times[lights_at + 1].median_ms);
+    let eight_lights_x_one = t8 / t1;
+    crate::outln!(
+        "lights (MATH.md §2.7): vmf under its first light {t1:.2} ms, under {MANY_LIGHTS} lights {t8:.2} ms: \
+{eight_lights_x_one:.2}× one light's frame (one statistics read per footprint tap for all lights; the layers fetched \
+per pixel: {:.1} and {:.1})",
+        rows[lights_at].layers_per_pixel,
+        rows[lights_at + 1].layers_per_pixel
+    );
     crate::outln!("\nclock: {}; methods timed in turn, one frame each per round", times[0].clock);
     crate::outln!(
         "layers are counted by the shader (one trilinear fetch of one {} array layer each), over the pixels the mesh \
@@ -337,6 +379,7 @@ covers ({:.0} of {})",
         this_gpu: this_gpu.map(|g| g.name.to_string()),
         variants: rows.split_off(Method::ALL.len()),
         methods: rows,
+        eight_lights_x_one,
     };
     if let Some(path) = &a.json {
         let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
@@ -379,7 +422,25 @@ fn print_floors(rows: &[MethodRow], texel_bytes: u32) {
 
 #[cfg(test)]
 mod tests {
-    use super::{TexelRate, GPUS};
+    use super::{light_variants, TexelRate, GPUS, MANY_LIGHTS};
+    use fiberlod_scene::scene_file::{Light, SceneFile};
+
+    /// The light variants: the first light alone, and eight lights (a
+    /// scene's own first eight, else its own then distinct directional ones).
+    #[test]
+    fn the_light_variants_are_one_and_eight_lights() {
+        let persp = SceneFile::parse(include_str!("../../../scenes/plane-persp.toml")).unwrap();
+        let (one, many) = light_variants(&persp);
+        assert_eq!((one.lights.len(), many.lights.len()), (1, MANY_LIGHTS));
+        assert_eq!((&one.lights[0], &many.lights[0]), (&persp.lights[0], &persp.lights[0]));
+        for (i, l) in many.lights.iter().enumerate().skip(1) {
+            assert!(matches!(l, Light::Directional { .. }) && !many.lights[..i].contains(l), "light {i}: {l:?}");
+        }
+        let eight = SceneFile::parse(include_str!("../../../scenes/plane-lights.toml")).unwrap();
+        let (one, many) = light_variants(&eight);
+        assert_eq!((&one.lights[..], &many.lights[..]), (&eight.lights[..1], &eight.lights[..]));
+        assert!(SceneFile::parse(&many.to_toml()).is_ok(), "the eight-light scene validates");
+    }
 
     /// The issue's arithmetic: 40 trilinear rgba16float fetches per pixel
     /// at 1920 × 1080 are 166 M bilinear taps, at least 0.71 ms on an RTX
