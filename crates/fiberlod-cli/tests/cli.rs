@@ -1143,9 +1143,15 @@ fn bench_reports_ratios_fetches_and_memory() {
     assert_eq!(methods[4]["texture_bytes"].as_u64(), Some(40 * 5_461 * 8 + 256 * 256 * 8));
     assert!(json.get("equal_error").is_none(), "{json}");
     let variants = json["variants"].as_array().unwrap();
-    assert_eq!(variants.len(), 3);
+    assert_eq!(variants.len(), 5);
     assert_eq!(variants[2]["variant"], "full layout");
     assert_eq!(variants[2]["texture_bytes"].as_u64(), Some(40 * 87_381 * 8));
+    // vmf under one light and eight (plane-persp's one, then seven
+    // directional ones): the same layers fetched, the ratio reported.
+    assert_eq!((&variants[3]["variant"], &variants[4]["variant"]), (&"1 light".into(), &"8 lights".into()));
+    assert_eq!(variants[3]["layers_per_pixel"], variants[4]["layers_per_pixel"]);
+    assert!(json["eight_lights_x_one"].as_f64().unwrap() > 0.0, "{json}");
+    assert!(text.contains("| vmf, 8 lights |") && text.contains("× one light's frame"), "{text}");
     let args = ["bench", scene, "--json", "no/such/dir/b.json"];
     assert_error(&tmp.run(&args), &args, &["--json", "no/such/dir"]);
     let args = ["bench", scene, "--frames", "0"];
@@ -1185,6 +1191,15 @@ fn bench_isa_compiles_every_method_on_five_chips() {
             let s = &of("vmf")["stats"];
             assert!(s["vgprs"].as_f64().unwrap() > 0.0 && s["waves_per_simd"].as_f64().unwrap() >= 1.0, "{s}");
         }
+        // vmf's mesh pass compiled for 1 and 8 lights: the loop over lights
+        // costs code, and the one-light row is the ratios' base.
+        let lights = c["lights"].as_array().unwrap();
+        assert_eq!(
+            lights.iter().map(|r| r["shader"].as_str().unwrap()).collect::<Vec<_>>(),
+            ["mesh, 1 light", "mesh, 8 lights"]
+        );
+        assert_eq!(lights[0]["instructions_x_naive"].as_f64(), Some(1.0));
+        assert!(lights[1]["instructions_x_naive"].as_f64().unwrap() > 1.0, "{}", c["chip"]);
     }
     // No Vulkan driver at all: one line naming what to install.
     let out = Command::new(env!("CARGO_BIN_EXE_fiberlod"))

@@ -66,6 +66,10 @@ pub struct IsaChip {
     /// The driver and its version.
     pub driver: String,
     pub rows: Vec<IsaRow>,
+    /// vmf's mesh pass compiled for 1 and for [`crate::bench::MANY_LIGHTS`]
+    /// lights (MATH.md §2.7); their `_x_naive` figures are over the
+    /// one-light row's.
+    pub lights: Vec<IsaRow>,
 }
 
 /// Everything `fiberlod bench --isa --json` writes.
@@ -166,12 +170,30 @@ pub fn measure(a: &IsaArgs) -> Result<IsaReport, String> {
                 });
             }
         }
+        let mut light_rows: Vec<IsaRow> = Vec::new();
+        for (n, shader) in [(1, "mesh, 1 light"), (crate::bench::MANY_LIGHTS as u32, "mesh, 8 lights")] {
+            let m = Method::Vmf;
+            let pair = isa::mesh_pass(m.index() as u32, k, &taps_for(m, &render), n)
+                .map_err(|e| format!("{shader} shader, {m}: {e}"))?;
+            let stats = c.compile(&pair).map_err(|e| format!("{chip}: {shader} shader, {m}: {e}"))?;
+            let one = light_rows.first().map(|r| r.stats.clone()).unwrap_or_else(|| stats.clone());
+            let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::NAN };
+            light_rows.push(IsaRow {
+                shader,
+                method: m.name(),
+                instructions_x_naive: ratio(stats.instructions, one.instructions),
+                latency_x_naive: ratio(stats.latency, one.latency),
+                inverse_throughput_x_naive: ratio(stats.inverse_throughput, one.inverse_throughput),
+                stats,
+            });
+        }
         chips.push(IsaChip {
             chip: chip.into(),
             architecture: architecture(chip),
             device: c.name.clone(),
             driver: c.driver.clone(),
             rows,
+            lights: light_rows,
         });
     }
     Ok(IsaReport {
@@ -205,7 +227,12 @@ and shader.\n",
         let _ = writeln!(s, "\n{} ({}): {}, {}\n", c.chip, c.architecture, c.device, c.driver.trim());
         s += "| shader | method | instructions | VGPRs | SGPRs | spilled VGPRs | spilled SGPRs | scratch (B) | waves per SIMD | latency | inverse throughput | × naive (instr., latency, inv. tp) |\n";
         s += "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-        for row in &c.rows {
+        for (i, row) in c.rows.iter().chain(&c.lights).enumerate() {
+            if i == c.rows.len() {
+                s += "\nvmf's mesh pass under 1 and 8 lights (MATH.md §2.7); × here: over the one-light row.\n\n";
+                s += "| shader | method | instructions | VGPRs | SGPRs | spilled VGPRs | spilled SGPRs | scratch (B) | waves per SIMD | latency | inverse throughput | × 1 light (instr., latency, inv. tp) |\n";
+                s += "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+            }
             let t = &row.stats;
             let _ = writeln!(
                 s,

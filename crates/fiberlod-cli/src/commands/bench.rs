@@ -1,6 +1,7 @@
 //! `fiberlod bench`: every method's GPU frame time on a scene and its ratio
 //! to naive, the layers its shader fetches per pixel, its texture memory
-//! and texture-rate floor on named GPUs (run by `fiberlod_eval::bench`).
+//! and texture-rate floor on named GPUs, and vmf under 1 and 8 lights (run
+//! by `fiberlod_eval::bench`).
 //! vmf against stochastic supersampling is `fiberlod video`'s temporal table.
 
 use super::common::{parse_size, OrMsg};
@@ -16,7 +17,8 @@ pub struct BenchArgs {
     /// Instead of timing frames: compile every method's mesh-pass and exported fragment shader with AMD's
     /// production compiler (ACO) on RADV null devices for gfx1100, navi21, navi10, vega10 and polaris10, and
     /// print instructions, registers, spills, scratch, waves per SIMD and ACO's latency and throughput
-    /// estimates, with ratios to naive (needs Mesa's RADV: apt-get install mesa-vulkan-drivers; no GPU).
+    /// estimates, with ratios to naive, and vmf's mesh pass for 1 and 8 lights (needs Mesa's RADV: apt-get
+    /// install mesa-vulkan-drivers; no GPU).
     #[arg(long)]
     pub isa: bool,
     /// Frame size for the frame times, WxH.
