@@ -540,8 +540,9 @@ mod tests {
     /// group 0's uniform buffer, the statistics array, the sampler and the
     /// packed base (the references' level 0 at binding 4 is not in the
     /// specialised pass), and the five vertex attributes
-    /// (position, UV, T, B, N); the exported fragment binds the export's
-    /// four (`manifest.json`'s bindings). Opening a null device is tested
+    /// (position, UV, T, B, N); the exported fragment module binds the
+    /// export's four (`manifest.json`'s bindings) and the many-light
+    /// example stage's `FiberlodLights` at 4. Opening a null device is tested
     /// through the binary (`bench_isa_compiles_every_method_on_five_chips`),
     /// in a process of its own: the device follows an environment variable.
     #[test]
@@ -563,7 +564,16 @@ mod tests {
         assert_eq!(inputs, [(0, 12), (1, 8), (2, 12), (3, 12), (4, 12)]);
         assert_eq!(&m.fragment[..1], &[0x0723_0203], "SPIR-V magic");
         let e = exported(&taps.overrides(4, 16).to_vec()).unwrap();
-        assert_eq!(e.bindings, [(0, D::UNIFORM_BUFFER), (1, D::SAMPLED_IMAGE), (2, D::SAMPLER), (3, D::SAMPLED_IMAGE)]);
+        assert_eq!(
+            e.bindings,
+            [
+                (0, D::UNIFORM_BUFFER),
+                (1, D::SAMPLED_IMAGE),
+                (2, D::SAMPLER),
+                (3, D::SAMPLED_IMAGE),
+                (4, D::UNIFORM_BUFFER)
+            ]
+        );
         assert_eq!(e.fragment_entry, shaders::FRAGMENT_ENTRY);
         assert_eq!(methods().len(), 5);
     }

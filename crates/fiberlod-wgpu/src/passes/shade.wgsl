@@ -424,12 +424,17 @@ fn shade(fp: Footprint, sp: FrameSpread, params: BcsdfParams, node_floor: f32, w
                 }
                 tint = vec4<f32>(col, 1.0);
             }
+            // vmf's light-independent set-up, once for all lights (MATH.md §2.7).
+            var prep: VmfPrep;
+            if (METHOD == METHOD_VMF) {
+                prep = vmf_cluster_prep(cl, ca, cb, node_floor);
+            }
             for (var i = 0u; i < n_lights; i++) {
                 var f = vec3<f32>(0.0);
                 if (METHOD == METHOD_VMF_PAPER) {
                     f = vmf_paper_cluster(params, cl, tint, wis[i], wo);
                 } else {
-                    f = vmf_cluster(params, cl, ca, cb, tint, wis[i], wo, node_floor, SWING);
+                    f = vmf_cluster_lit(params, prep, ca, cb, tint, wis[i], wo, node_floor, SWING);
                 }
                 out += f * irr[i];
             }

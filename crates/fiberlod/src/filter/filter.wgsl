@@ -273,15 +273,38 @@ fn conditioned_lobe(p: BcsdfParams, pl: ClusterPlane, mu: vec3<f32>, theta_h: f3
 // for none, which a constant argument compiles out), seven lobe-conditioned
 // nodes for R and TT instead.
 fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, tint: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>, floor: f32, swing: f32) -> vec3<f32> {
-    let w = cl.w;
-    if (w <= 0.0) {
+    if (cl.w <= 0.0) {
         return vec3<f32>(0.0);
     }
-    let lobe = vmf_from_mean(cl.xyz / w);
-    let mu = lobe.mu;
+    return vmf_cluster_lit(p, vmf_cluster_prep(cl, m2a, m2b, floor), m2a, m2b, tint, wi, wo, floor, swing);
+}
+
+// What `vmf_cluster` computes of a cluster (weight w > 0) before it sees a
+// light (MATH.md §2.7: one set-up for all of a pixel's lights): its mean
+// direction, principal axes and the two TT/D nodes off mu.
+struct VmfPrep {
+    mu: vec3<f32>,
+    w: f32,
+    ax: Axes,
+    t_plus: vec3<f32>,
+    t_minus: vec3<f32>,
+};
+
+fn vmf_cluster_prep(cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, floor: f32) -> VmfPrep {
+    let w = cl.w;
+    let mu = vmf_from_mean(cl.xyz / w).mu;
+    let ax = principal_axes(m2a, m2b, w, mu);
+    let step = ax.u1 * min(sqrt(3.0 * max(ax.l1 - floor, 0.0)), 0.5 * PI);
+    return VmfPrep(mu, w, ax, exp_map(mu, step), exp_map(mu, -step));
+}
+
+// `vmf_cluster` of a prepared cluster under one light.
+fn vmf_cluster_lit(p: BcsdfParams, c: VmfPrep, m2a: vec4<f32>, m2b: vec2<f32>, tint: vec4<f32>, wi: vec3<f32>, wo: vec3<f32>, floor: f32, swing: f32) -> vec3<f32> {
+    let w = c.w;
+    let mu = c.mu;
     let a = fiber_angles(mu, wi, wo);
     let g = grad_theta_h(mu, wi, wo);
-    let ax = principal_axes(m2a, m2b, w, mu);
+    let ax = c.ax;
     // Near the azimuth's swing: seven lobe-conditioned nodes for R and TT,
     // D at mu (`filter::near_swing_at`, `filter::conditioned_lobes`).
     let so = dot(wo, mu);
@@ -305,9 +328,8 @@ fn vmf_cluster(p: BcsdfParams, cl: vec4<f32>, m2a: vec4<f32>, m2b: vec2<f32>, ti
     let sr = at.x / at.y * n_r(at.z);
     let g2 = dot(g, ax.u2);
     let vtt = p.beta_tt * p.beta_tt + ax.l2 * g2 * g2;
-    let step = ax.u1 * min(sqrt(3.0 * max(ax.l1 - floor, 0.0)), 0.5 * PI);
-    let plus = tt_at(p, fiber_angles(exp_map(mu, step), wi, wo), vtt);
-    let minus = tt_at(p, fiber_angles(exp_map(mu, -step), wi, wo), vtt);
+    let plus = tt_at(p, fiber_angles(c.t_plus, wi, wo), vtt);
+    let minus = tt_at(p, fiber_angles(c.t_minus, wi, wo), vtt);
     let nodes = (2.0 / 3.0) * tt_at(p, a, vtt) + (1.0 / 6.0) * (plus + minus);
     return coloured_lobes(p, vec3<f32>(0.5 * gaussian(sqrt(vr), xr) * sr, 0.5 * nodes.x, nodes.y), w, tint);
 }
