@@ -106,19 +106,8 @@ pub fn render_at_lod(
     wi: Vec3,
     wo: Vec3,
 ) -> Result<Image> {
-    bake.check_lod(lod)?;
-    let n = bake.levels[0].width;
-    let (w, h) = (view.width, view.height);
-    let mut img = Image::new(w, h);
-    let channels = filter.channels();
-    img.data.par_chunks_mut(w as usize).enumerate().for_each_init(Stats::default, |stats, (y, row)| {
-        for (x, px) in row.iter_mut().enumerate() {
-            let (u, v) = view.uv(x as u32, y as u32, n);
-            bake.sample(u, v, lod, channels, stats);
-            *px = filter.eval(stats, wi, wo);
-        }
-    });
-    Ok(img)
+    // One light of unit irradiance: `0 + 1·f` is `f` exactly.
+    render_lights_at_lod(bake, filter, view, lod, &[(wi, Vec3::ONE)], wo)
 }
 
 /// [`render_at_lod`] under several directional lights `(wi, irradiance)`,
