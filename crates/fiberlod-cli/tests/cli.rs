@@ -711,7 +711,8 @@ fn render_ortho_writes_exr_and_png() {
 /// equirectangular file: `reference` is the Monte Carlo estimate with its
 /// standard error beside it, a method is scored against it with the
 /// reference's noise floor and the cut's own error; the seed is recorded;
-/// more lights bring vmf nearer; a map that is not 2:1, a negative texel,
+/// more lights bring vmf nearer; TT comes from the blurred map unless
+/// `--env-tt lights`; `--wo` alone gives the view; a map that is not 2:1, a negative texel,
 /// an unknown built-in or format, or a missing file is one line naming
 /// it, and nothing is written.
 #[test]
@@ -736,6 +737,16 @@ fn render_ortho_under_an_environment() {
     let many = run("builtin:studio", &["--method", "vmf", "--env-lights", "64"], "v64.exr");
     assert!(few.contains("vmf under builtin:studio as 4 lights") && few.contains("noise floor"), "{few}");
     assert!(score(&many) < score(&few), "64 lights {many} vs 4 lights {few}");
+    // TT from the blurred map (the default) or from the lights; the view
+    // alone with --wo.
+    assert!(few.contains("for R and D, TT from the blurred map at -wo"), "{few}");
+    let lights = run("builtin:studio", &["--method", "vmf", "--env-tt", "lights", "--wo", "60,250"], "vl.exr");
+    assert!(lights.contains("as 16 lights at LoD 3 (view wo 60,250)"), "{lights}");
+    fails(
+        &tmp,
+        &["render-ortho", "builtin:knit", "--wo", "60,250", "-o", "x.exr"],
+        &["--wo needs --wi", "--environment"],
+    );
     // An equirectangular file, and bad ones.
     let write = |name: &str, w: u32, h: u32, v: f32| {
         let img = image::Rgb32FImage::from_raw(w, h, vec![v; (w * h * 3) as usize]).unwrap();

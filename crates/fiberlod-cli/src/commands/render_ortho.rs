@@ -26,8 +26,8 @@ pub struct RenderArgs {
     /// Light direction as θ,φ in degrees (θ from the normal; > 90 lights from behind). Needs --wo.
     #[arg(long, value_parser = parse_angles, requires = "wo")]
     pub wi: Option<(f32, f32)>,
-    /// View direction as θ,φ in degrees. Needs --wi.
-    #[arg(long, value_parser = parse_angles, requires = "wi")]
+    /// View direction as θ,φ in degrees. Needs --wi, except with --environment, which is the light.
+    #[arg(long, value_parser = parse_angles)]
     pub wo: Option<(f32, f32)>,
     /// Level of detail: each pixel covers 2^LOD × 2^LOD texels (fractional allowed).
     #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
@@ -63,6 +63,11 @@ pub struct RenderArgs {
     /// §11.3).
     #[arg(long, default_value_t = 16, requires = "environment")]
     pub env_lights: usize,
+    /// With --environment: how the filtered methods take TT, the lobe that looks through the cloth: lookup (one
+    /// value of the map blurred about −wo, times the footprint's mean colour; docs/MATH.md §11.5) or lights (the cut's
+    /// lights, like R and D; §11.4 shows what that loses).
+    #[arg(long, default_value = "lookup", value_parser = ["lookup", "lights"], requires = "environment")]
+    pub env_tt: String,
     /// With --environment: directions of the Monte Carlo reference (2..=65536).
     #[arg(long, default_value_t = 256, requires = "environment")]
     pub spp: u32,
@@ -85,6 +90,10 @@ pub fn run(a: RenderArgs) -> Result<()> {
         (Some(i), Some(o)) => {
             (fiberlod::bsdf::dir_from_deg(i.0, i.1), fiberlod::bsdf::dir_from_deg(o.0, o.1), "explicit".into())
         }
+        (None, Some(o)) if a.environment.is_some() => {
+            (glam::Vec3::Z, fiberlod::bsdf::dir_from_deg(o.0, o.1), format!("wo {},{}", o.0, o.1))
+        }
+        (None, Some(_)) => bail!("--wo needs --wi (the light's direction), or --environment"),
         _ => {
             let c = ortho::config(&a.config).map_err(err_opt(&[("config", "--config")]))?;
             (c.wi(), c.wo(), c.id.to_string())
@@ -179,8 +188,8 @@ fn run_environment(
         .and_then(|e| e.scaled(a.env_intensity))
         .and_then(|e| e.rotated(a.env_rotate))
         .map_err(|e| anyhow::anyhow!("--environment: {e}"))?;
-    let lights = env::cut(&environment, a.env_lights).map_err(|e| anyhow::anyhow!("--env-lights: {e}"))?;
-    let lights: Vec<(glam::Vec3, glam::Vec3)> = lights.iter().map(|l| (l.direction, l.irradiance)).collect();
+    let cut = env::cut(&environment, a.env_lights).map_err(|e| anyhow::anyhow!("--env-lights: {e}"))?;
+    let lights: Vec<(glam::Vec3, glam::Vec3)> = cut.iter().map(|l| (l.direction, l.irradiance)).collect();
     let bar = fiberlod_eval::output::progress(u64::from(a.spp), "directions");
     let directions = env::reference::Directions { count: a.spp, seed: a.seed };
     let mc = env::reference::render(map, params, view, wo, &environment, directions, |done, _| {
@@ -193,8 +202,16 @@ fn run_environment(
         let one = reference::render(map, params, view, *wi, wo);
         cut_exact.data.iter_mut().zip(&one.data).for_each(|(c, v)| *c += *v * *e);
     }
+    let lookup = a.env_tt == "lookup";
     let img = match &filtered {
         None => mc.mean.clone(),
+        Some((_, bake)) if lookup => {
+            // TT from the lookup: the lights shade R and D only.
+            let no_tt = fiberlod::Params { a_tt: glam::Vec3::ZERO, ..*params };
+            let f = filter::by_name(&a.method, no_tt).map_err(err_opt(&[("method", "--method")]))?;
+            let shading = env::shade::EnvShading::new(&environment, &cut, wo, params.a_tt);
+            env::shade::render_ortho(bake, f.as_ref(), view, view.lod, &shading, wo)?
+        }
         Some((f, bake)) => ortho::render_lights_at_lod(bake, f.as_ref(), view, view.lod, &lights, wo)?,
     };
     let exposure = metrics::exposure_for(&mc.mean);
@@ -225,11 +242,12 @@ its per-pixel standard error {}; noise floor (relative MSE an exact image would 
     let rel = metrics::rel_mse(&img, &mc.mean)?;
     let cut_rel = metrics::rel_mse(&cut_exact, &mc.mean)?;
     fiberlod_eval::outln!(
-        "{} under {name} as {} lights at LoD {} (view {label}): wrote {} and {}; against the Monte Carlo reference \
+        "{} under {name} as {} lights{} at LoD {} (view {label}): wrote {} and {}; against the Monte Carlo reference \
 ({} directions, seed {}, noise floor {floor:.2e}): relative MSE {rel:.3e}; the exact reference under the same \
 lights: {cut_rel:.3e}",
         a.method,
         lights.len(),
+        if lookup { " for R and D, TT from the blurred map at -wo" } else { "" },
         a.lod,
         a.output.display(),
         png.display(),

@@ -12,7 +12,8 @@
 //! of its own.
 //!
 //! What it cannot do: no MIP chain of the map (the filtered methods shade
-//! it as a light cut, [`cut`]), no compressed or tiled HDR formats, and
+//! it as a light cut, [`cut`], and TT as one blurred value per view,
+//! [`shade`]), no compressed or tiled HDR formats, and
 //! an image's usual `y`-up convention must be turned to `z`-up by the
 //! caller (the map's top row is the zenith whatever the file's axis).
 
@@ -20,6 +21,7 @@ pub mod builtin;
 pub mod cut;
 pub mod reference;
 pub mod sampling;
+pub mod shade;
 
 use crate::error::{Error, Result};
 use glam::{DVec3, Vec3};

@@ -81,7 +81,7 @@ fn per_lobe_error_of_the_cut() {
 /// the lobe's scale, a footprint's TT is about `A_TT · box(c·rgb) ·
 /// L_σ(−wo)`, `L_σ` the map blurred by a Gaussian of σ. This prints its
 /// relative MSE against the TT-only Monte Carlo reference for four views
-/// and five σ: the estimate MATH.md §11.4 proposes to build on.
+/// and five σ: the estimate MATH.md §11.5 builds on (`super::shade`).
 #[test]
 #[ignore = "a study: prints MATH.md §11.4's tables"]
 fn tt_from_the_blurred_map_at_minus_wo() {
@@ -108,7 +108,7 @@ fn tt_from_the_blurred_map_at_minus_wo() {
             .expect("reference");
             let mut row = format!("| {name} | ({th}°, {ph}°) | {:.1e} |", mc.noise_floor());
             for s in sigmas {
-                let l = blurred(&env, (-wo).as_dvec3(), s.to_radians());
+                let l = env.blurred((-wo).as_dvec3(), s.to_radians());
                 let img = crate::Image::from_fn(16, 16, |x, y| cov.get(x, y) * p.a_tt * l);
                 let e = crate::metrics::rel_mse(&img, &mc.mean).expect("same size");
                 row += &format!(" {e:.1e} |");
@@ -116,19 +116,4 @@ fn tt_from_the_blurred_map_at_minus_wo() {
             eprintln!("{row}");
         }
     }
-}
-
-/// The map's radiance blurred by a Gaussian of `sigma` radians about `d`.
-fn blurred(env: &super::Environment, d: DVec3, sigma: f64) -> Vec3 {
-    let (mut num, mut den) = (DVec3::ZERO, 0.0);
-    for y in 0..env.height() {
-        let omega = env.texel_solid_angle(y);
-        for x in 0..env.width() {
-            let a = env.direction_at(f64::from(x) + 0.5, f64::from(y) + 0.5).dot(d).clamp(-1.0, 1.0).acos();
-            let g = (-a * a / (2.0 * sigma * sigma)).exp() * omega;
-            num += env.texel(x, y).as_dvec3() * g;
-            den += g;
-        }
-    }
-    (num / den).as_vec3()
 }
