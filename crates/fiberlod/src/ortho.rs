@@ -122,6 +122,24 @@ pub fn render_lights_at_lod(
     lights: &[(Vec3, Vec3)],
     wo: Vec3,
 ) -> Result<Image> {
+    render_shaded_at_lod(bake, filter, view, lod, |stats| lights_term(filter, stats, lights, wo))
+}
+
+/// `Σ_j E_j ⊙ f(stats; wi_j, wo)`: `lights` shaded from one lookup's statistics.
+pub fn lights_term(filter: &dyn Filter, stats: &Stats, lights: &[(Vec3, Vec3)], wo: Vec3) -> Vec3 {
+    lights.iter().fold(Vec3::ZERO, |a, (wi, e)| a + *e * filter.eval(stats, *wi, wo))
+}
+
+/// Every pixel of `view`: the bake's statistics sampled once at its
+/// footprint's centre and `lod` (the channels `filter` reads), then
+/// `shade(stats)`.
+pub fn render_shaded_at_lod(
+    bake: &Bake,
+    filter: &dyn Filter,
+    view: &OrthoView,
+    lod: f32,
+    shade: impl Fn(&Stats) -> Vec3 + Sync,
+) -> Result<Image> {
     bake.check_lod(lod)?;
     let n = bake.levels[0].width;
     let (w, h) = (view.width, view.height);
@@ -131,7 +149,7 @@ pub fn render_lights_at_lod(
         for (x, px) in row.iter_mut().enumerate() {
             let (u, v) = view.uv(x as u32, y as u32, n);
             bake.sample(u, v, lod, channels, stats);
-            *px = lights.iter().fold(Vec3::ZERO, |a, (wi, e)| a + *e * filter.eval(stats, *wi, wo));
+            *px = shade(stats);
         }
     });
     Ok(img)

@@ -12,12 +12,11 @@
 //! built).
 
 use super::{EnvLight, Environment};
-use crate::bake::{Bake, Stats};
+use crate::bake::Bake;
 use crate::filter::Filter;
 use crate::image::Image;
 use crate::ortho::OrthoView;
 use glam::{DVec3, Vec3};
-use rayon::prelude::*;
 
 /// The blur of the TT lookup, degrees: the best of §11.4's σ over its
 /// eight views (10°–25° measured).
@@ -70,19 +69,9 @@ pub fn render_ortho(
     shading: &EnvShading,
     wo: Vec3,
 ) -> crate::Result<Image> {
-    bake.check_lod(lod)?;
-    let n = bake.levels[0].width;
-    let mut img = Image::new(view.width, view.height);
-    let channels = filter.channels();
-    img.data.par_chunks_mut(view.width as usize).enumerate().for_each_init(Stats::default, |stats, (y, row)| {
-        for (x, px) in row.iter_mut().enumerate() {
-            let (u, v) = view.uv(x as u32, y as u32, n);
-            bake.sample(u, v, lod, channels, stats);
-            let lit = shading.lights.iter().fold(Vec3::ZERO, |a, (wi, e)| a + *e * filter.eval(stats, *wi, wo));
-            *px = lit + shading.tt * stats.tint();
-        }
-    });
-    Ok(img)
+    crate::ortho::render_shaded_at_lod(bake, filter, view, lod, |stats| {
+        crate::ortho::lights_term(filter, stats, &shading.lights, wo) + shading.tt * stats.tint()
+    })
 }
 
 #[cfg(test)]

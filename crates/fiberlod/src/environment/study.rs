@@ -31,6 +31,18 @@ fn under_lights(
     img
 }
 
+/// The studies' reference: 4096 directions, seed 1.
+fn reference(
+    map: &crate::TangentMap,
+    p: &crate::Params,
+    view: &crate::ortho::OrthoView,
+    wo: Vec3,
+    env: &super::Environment,
+) -> super::reference::EnvReference {
+    let directions = super::reference::Directions { count: 4096, seed: 1 };
+    super::reference::render(map, p, view, wo, env, directions, |_, _| {}).expect("reference")
+}
+
 /// Per lobe (the other two albedos zeroed), the relative MSE of the
 /// exact image under a cut of 4, 16 and 64 lights against the Monte Carlo
 /// reference, and the ratio of their means. The cut holds D and R at 16
@@ -51,16 +63,7 @@ fn per_lobe_error_of_the_cut() {
             ("TT", crate::Params { a_r: Vec3::ZERO, a_d: Vec3::ZERO, ..base }),
             ("D", crate::Params { a_r: Vec3::ZERO, a_tt: Vec3::ZERO, ..base }),
         ] {
-            let mc = super::reference::render(
-                &map,
-                &p,
-                &view,
-                wo,
-                &env,
-                super::reference::Directions { count: 4096, seed: 1 },
-                |_, _| {},
-            )
-            .expect("reference");
+            let mc = reference(&map, &p, &view, wo, &env);
             let mut row = format!("| {name} | {lobe} | {:.1e} |", mc.noise_floor());
             for m in [4, 16, 64] {
                 let img = under_lights(&map, &p, &view, &super::cut(&env, m).expect("cut"), wo);
@@ -81,7 +84,7 @@ fn per_lobe_error_of_the_cut() {
 /// the lobe's scale, a footprint's TT is about `A_TT · box(c·rgb) ·
 /// L_σ(−wo)`, `L_σ` the map blurred by a Gaussian of σ. This prints its
 /// relative MSE against the TT-only Monte Carlo reference for four views
-/// and five σ: the estimate MATH.md §11.5 builds on (`super::shade`).
+/// and four σ: the estimate MATH.md §11.5 builds on (`super::shade`).
 #[test]
 #[ignore = "a study: prints MATH.md §11.4's tables"]
 fn tt_from_the_blurred_map_at_minus_wo() {
@@ -96,16 +99,7 @@ fn tt_from_the_blurred_map_at_minus_wo() {
         let env = super::builtin::by_name(name).expect("a built-in");
         for (th, ph) in [(30.0f32, 270.0f32), (60.0, 250.0), (10.0, 90.0), (75.0, 0.0)] {
             let wo = crate::bsdf::dir_from_deg(th, ph);
-            let mc = super::reference::render(
-                &map,
-                &p,
-                &view,
-                wo,
-                &env,
-                super::reference::Directions { count: 4096, seed: 1 },
-                |_, _| {},
-            )
-            .expect("reference");
+            let mc = reference(&map, &p, &view, wo, &env);
             let mut row = format!("| {name} | ({th}°, {ph}°) | {:.1e} |", mc.noise_floor());
             for s in sigmas {
                 let l = env.blurred((-wo).as_dvec3(), s.to_radians());
